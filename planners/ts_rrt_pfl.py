@@ -209,6 +209,9 @@ class SwingUpOptions:
         min_margin: Rank-condition threshold [-].
         saturation: ``"scale"`` or ``"clip"``.
         scale_shape: Under saturation, scale the shape task's deviation (True) or the COM task's.
+        max_joint_rate: Joint rate bound of the steering [rad/s] (inf: none;
+            :class:`~ompl_taskspace.controllers.pfl_steering.PFLSteeringOptions`).
+        rate_horizon: Its look-ahead [s].
     """
 
     hip: float = 0.5
@@ -221,6 +224,8 @@ class SwingUpOptions:
     min_margin: float = 0.01
     saturation: str = "scale"
     scale_shape: bool = True
+    max_joint_rate: float = math.inf
+    rate_horizon: float = 0.05
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.hip <= 1.0:
@@ -228,7 +233,17 @@ class SwingUpOptions:
         if not (self.hold_kp >= 0 and self.hold_kd >= 0):
             raise InvalidValueError("hold_kp, hold_kd", (self.hold_kp, self.hold_kd), "non-negative gains")
         PFLOptions(rank_policy=self.rank_policy, min_margin=self.min_margin, saturation=self.saturation)
-        PFLSteeringOptions(self.horizon, self.max_task_acceleration, max_task_deviation=self.max_task_deviation)
+        self.steering_options()
+
+    def steering_options(self) -> PFLSteeringOptions:
+        """The options of the steering controller."""
+        return PFLSteeringOptions(
+            self.horizon,
+            self.max_task_acceleration,
+            max_task_deviation=self.max_task_deviation,
+            max_joint_rate=self.max_joint_rate,
+            rate_horizon=self.rate_horizon,
+        )
 
 
 def hip_joint(n_joints: int, actuated: NDArray[np.bool_], hip: float) -> int:
@@ -281,7 +296,7 @@ def make_swingup_controller(
     steer = PFLSteeringController(
         pfl,
         phase,
-        PFLSteeringOptions(opts.horizon, opts.max_task_acceleration, max_task_deviation=opts.max_task_deviation),
+        opts.steering_options(),
         task_rows=[[0]],
         steered_tasks=[len(tasks) - 1],
     )
@@ -329,6 +344,14 @@ _PARAMS: tuple[Param, ...] = (
     Param("horizon", "float", 0.5, "steering horizon [s]", low=1e-6),
     Param("max_task_deviation", "float", 2.0, "bound on |theta_com'' - drift| [rad/s^2]", low=1e-9),
     Param("max_task_acceleration", "float", 30.0, "bound on |theta_com''| [rad/s^2]", low=1e-9),
+    Param(
+        "max_joint_rate",
+        "float",
+        math.inf,
+        "joint rate bound the steering keeps the joints it drives within [rad/s] (inf: none)",
+        low=1e-9,
+    ),
+    Param("rate_horizon", "float", 0.05, "look-ahead of max_joint_rate [s]", low=1e-6),
     Param("rank_policy", "choice", "damp", "on a rank-condition failure: damp or refuse", choices=RANK_POLICIES),
     Param("min_margin", "float", 0.01, "rank-condition threshold on sigma_min", low=1e-12),
     Param("saturation", "choice", "scale", "torque saturation: scale or clip", choices=SATURATION_POLICIES),

@@ -280,6 +280,64 @@ def test_steering_acceleration_toward_a_phase_target() -> None:
         PFLSteeringController(pfl, phase, task_rows=[[0, 1]])
 
 
+@pytest.mark.parametrize("weighted", [False, True])
+def test_acceleration_map_is_the_derivative_of_the_hierarchy(weighted: bool) -> None:
+    """``G = dq''/dy''_d`` of each task matches finite differences of :meth:`TaskSpacePFL.compute`,
+    the lower task's correction included (the map is exact: ``q''`` is affine in ``y''_d``)."""
+    robot = make_passive_arm(6, effort_limit=BIG)
+    polar = PolarCom.from_robot(robot)
+    tasks = [PFLTask(polar.select(("theta",))), PFLTask(JointTaskSpace(6, [4, 5]), target=np.zeros(2), kp=4.0, kd=1.0)]
+    options = PFLOptions(joint_weights=(1.0, 3.0, 1.0, 2.0, 1.0)) if weighted else PFLOptions()
+    pfl = TaskSpacePFL(robot, tasks, options)
+    x = _state(6, np.random.default_rng(21))
+    base = [np.array([0.7]), np.array([0.2, -0.4])]
+    q0 = pfl.compute(x, base).qdd
+    for task in range(2):
+        G = pfl.acceleration_map(x, task)
+        assert G.shape == (6, tasks[task].dimension)
+        for j in range(G.shape[1]):
+            moved = [a.copy() for a in base]
+            moved[task][j] += 0.5
+            np.testing.assert_allclose((pfl.compute(x, moved).qdd - q0) / 0.5, G[:, j], rtol=1e-9, atol=1e-9)
+    with pytest.raises(ControllerError, match="not one of the 2"):
+        pfl.acceleration_map(x, 2)
+
+
+def test_steering_keeps_the_joints_it_drives_within_the_rate_bound() -> None:
+    """``max_joint_rate``: the deviation ``a - c`` is scaled so that no joint it pushes outward passes
+    the bound within ``rate_horizon``; a joint already at the bound leaves the task its drift."""
+    robot = make_passive_arm(3, effort_limit=BIG)
+    polar = PolarCom.from_robot(robot)
+    theta = polar.select(("theta",))
+    pfl = TaskSpacePFL(robot, [PFLTask(theta)])
+    phase = PhaseTaskSpace(polar, [-8, -1], [8, 1], 0.3)
+    target = phase.phase(np.array([2.5, 0.5]), np.array([0.0, 0.0]))
+    x = np.array([0.2, 0.1, 0.0, 0.0, 0.0, 0.0])
+    free = PFLSteeringController(pfl, phase, task_rows=[[0]])
+    (a_free,) = free.acceleration_toward(x, target)
+    _, cs, _ = pfl.reduced(x)
+    push = pfl.acceleration_map(x, 0) @ (a_free - cs[0])
+    j = int(np.argmax(np.abs(push)))
+    rate, tau = 2.0, 0.05
+    bounded = PFLSteeringController(
+        pfl, phase, PFLSteeringOptions(max_joint_rate=rate, rate_horizon=tau), task_rows=[[0]]
+    )
+    for v in (0.0, 0.9 * rate, 1.5 * rate):  # far from, near and past the bound, moving outward
+        x[3 + j] = v * np.sign(push[j])
+        _, cs, _ = pfl.reduced(x)
+        (a,) = bounded.acceleration_toward(x, target)
+        (unbounded,) = free.acceleration_toward(x, target)
+        qdd = pfl.acceleration_map(x, 0) @ (a - cs[0])
+        assert np.all(np.abs(x[3:] + tau * qdd) <= rate + 1e-9) or v > rate
+        assert abs(a[0] - cs[0][0]) <= abs(unbounded[0] - cs[0][0]) + 1e-12
+        if v > rate:
+            assert a[0] == pytest.approx(cs[0][0])  # past the bound: the drift alone
+    with pytest.raises(InvalidValueError, match="max_joint_rate"):
+        PFLSteeringOptions(max_joint_rate=0.0)
+    with pytest.raises(InvalidValueError, match="rate_horizon"):
+        PFLSteeringOptions(rate_horizon=math.inf)
+
+
 def test_lqr_balances_the_upright_and_solves_the_riccati_equation() -> None:
     from ompl_taskspace.controllers.lqr import EquilibriumLQR, dare
 

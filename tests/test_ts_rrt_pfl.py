@@ -117,6 +117,22 @@ def test_polar_com_planning_space_and_the_acrobot():
     assert planner.controller.pfl.tasks[-1].name == "com_angle" and len(planner.controller.pfl.tasks) == 1
 
 
+def test_joint_rate_bound_reaches_the_steering_and_the_tree_stays_within_it(arm3):
+    """``max_joint_rate`` goes to the steering; with it below the state's rate bound the hip the
+    steering drives keeps to it (the swing-up's extensions then rarely end on the rate bound)."""
+    _, setup = arm3
+    planner, _ = _solve(setup, {"seed": 3, "max_extension_steps": 60, "max_joint_rate": 6.0, "rate_horizon": 0.05}, 80)
+    assert planner.last_error is None, planner.last_error
+    options = planner.controller.options
+    assert (options.max_joint_rate, options.rate_horizon) == (6.0, 0.05)
+    assert planner.parameters()["controller max_joint_rate"] == "6.0"
+    hip = planner.controller.pfl.tasks[0].space.indices  # the shape task holds every joint but the hip
+    n = planner.controller.pfl.n
+    free = sorted(set(range(1, n)) - {int(i) for i in hip})
+    assert planner.tree_size > 1
+    assert np.max(np.abs(planner.X.view[:, n + free[0]])) <= 6.0 + 0.5  # the bound, plus one step's overshoot
+
+
 def test_problems_without_the_com_task_space_are_refused():
     setup = make_setup(make_problem("passive-arm", {"n_links": 3}))
     with pytest.raises(PlannerError, match="task_space = com"):

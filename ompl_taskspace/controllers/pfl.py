@@ -544,6 +544,36 @@ class TaskSpacePFL:
         self.last = PFLResult(u, u_raw, qdd, tuple(margins), tuple(damped), saturated, saturation, task_scale)
         return self.last
 
+    def acceleration_map(
+        self,
+        x: FloatArray,
+        task: int,
+        reduced: tuple[list[FloatArray], list[FloatArray], dict[str, Any]] | None = None,
+    ) -> FloatArray:
+        """``G = dq''/dy''_d`` of task ``task`` at ``x``: the joint accelerations ``(n, p)`` per unit of
+        that task's commanded acceleration, through the hierarchy as :meth:`compute` resolves it
+        (the lower tasks' corrections included; torque saturation and rank refusal left out:
+        damped inverses are used where the rank condition fails).
+
+        ``q''`` is affine in each task's ``y''_d``, so ``q''(y''_d + e) = q''(y''_d) + G e`` while no
+        torque saturates.
+        """
+        x = np.asarray(x, dtype=float)
+        if not 0 <= task < len(self.tasks):
+            raise ControllerError(f"task {task} is not one of the {len(self.tasks)} PFL tasks")
+        Hbars, _, terms = self.reduced(x) if reduced is None else reduced
+        Hws, inverses, _, _, _ = self._hierarchy(Hbars, raise_on_failure=False)
+        U, gain, Vt = inverses[task]
+        D = Vt.T @ (gain[:, None] * U.T)  # dz/dr_task
+        for (Uj, gj, Vtj), Hb in zip(inverses[task + 1 :], Hws[task + 1 :], strict=True):
+            D = D - Vtj.T @ (gj[:, None] * (Uj.T @ (Hb @ D)))
+        ws = self._w_inv_sqrt
+        D2 = D if ws is None else ws[:, None] * D
+        G = np.empty((self.n, D.shape[1]))
+        G[self.actuated] = D2
+        G[self.passive] = -terms["X"][:, : self.m] @ D2
+        return G
+
     def _hierarchy(self, Hbars: list[FloatArray], raise_on_failure: bool) -> tuple[Any, ...]:
         """The recursion's factors: weighted ``Hbar_i``, ``(U, gain, V^T)`` of each ``A_i^#``, the
         final projector ``P_k``, the margins and the damping flags (module docstring)."""

@@ -67,6 +67,9 @@ class PFLSteeringOptions:
         max_joint_acceleration: Budget ``alpha`` on ``||Hbar^+ (y''_d - c)||`` [rad/s^2] (inf: none).
         max_task_deviation: Bound ``delta`` on ``||y''_d - c||`` [task units/s^2] (inf: none).
         steps: Propagation steps per command (1: torques recomputed at every step).
+        max_joint_rate: Joint rate bound [rad/s] the deviation ``y''_d - c`` must not push a joint
+            past within ``rate_horizon`` (inf: none; module docstring).
+        rate_horizon: The look-ahead of that bound [s].
     """
 
     horizon: float = 0.5
@@ -74,6 +77,8 @@ class PFLSteeringOptions:
     max_joint_acceleration: float = math.inf
     max_task_deviation: float = math.inf
     steps: int = 1
+    max_joint_rate: float = math.inf
+    rate_horizon: float = 0.05
 
     def __post_init__(self) -> None:
         if not (self.horizon > 0 and math.isfinite(self.horizon)):
@@ -88,6 +93,10 @@ class PFLSteeringOptions:
             raise InvalidValueError("max_task_deviation", self.max_task_deviation, "a positive bound (inf: none)")
         if not (isinstance(self.steps, int) and self.steps >= 1):
             raise InvalidValueError("steps", self.steps, "an integer >= 1")
+        if not self.max_joint_rate > 0:
+            raise InvalidValueError("max_joint_rate", self.max_joint_rate, "a positive rate [rad/s] (inf: none)")
+        if not (self.rate_horizon > 0 and math.isfinite(self.rate_horizon)):
+            raise InvalidValueError("rate_horizon", self.rate_horizon, "a positive duration [s]")
 
 
 class PFLSteeringController:
@@ -205,9 +214,11 @@ class PFLSteeringController:
         amax = self.options.max_task_acceleration
         alpha = self.options.max_joint_acceleration
         delta = self.options.max_task_deviation
+        rate = self.options.max_joint_rate
         Hbars, cs = (None, None)
-        if math.isfinite(alpha) or math.isfinite(delta):
-            Hbars, cs, _ = self.pfl.reduced(x) if reduced is None else reduced
+        if math.isfinite(alpha) or math.isfinite(delta) or math.isfinite(rate):
+            reduced = self.pfl.reduced(x) if reduced is None else reduced
+            Hbars, cs, _ = reduced
         for i, rows in zip(self.steered, self.task_rows, strict=True):
             ai = a[rows]
             norm = math.sqrt(float(ai @ ai))
@@ -223,9 +234,24 @@ class PFLSteeringController:
                     wn = math.sqrt(float(w @ w))
                     if wn > alpha:
                         dev = dev * (alpha / wn)
+                if math.isfinite(rate):
+                    dev = dev * self._rate_scale(x, self.pfl.acceleration_map(x, i, reduced) @ dev, rate)
                 ai = cs[i] + dev
             out.append(ai)
         return out
+
+    def _rate_scale(self, x: FloatArray, qdd: FloatArray, rate: float) -> float:
+        """The largest ``lam`` in [0, 1] keeping ``|q' + tau lam q''| <= rate`` where ``q''`` pushes outward."""
+        n = self.pfl.n
+        v = np.asarray(x, dtype=float)[n : 2 * n]
+        tau = self.options.rate_horizon
+        lam = 1.0
+        up, down = qdd > 0, qdd < 0
+        if np.any(up):
+            lam = min(lam, float(np.min(np.maximum(0.0, (rate - v[up]) / (tau * qdd[up])))))
+        if np.any(down):
+            lam = min(lam, float(np.min(np.maximum(0.0, (-rate - v[down]) / (tau * qdd[down])))))
+        return lam
 
     def __call__(self, x: FloatArray, target: FloatArray) -> Command:
         x = np.asarray(x, dtype=float)
