@@ -66,6 +66,7 @@ dynamics, so saturation shows as imperfect tracking, never as unphysical motion.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -223,6 +224,36 @@ class PrimitiveResult:
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+
+def launch_force_bounds(az: float, mu: float, normals: Sequence[tuple[float, float]]) -> tuple[float, float]:
+    """The body's horizontal accelerations ``[ax_lo, ax_hi]`` whose net ground force per unit mass
+    ``f = (ax, g + az)`` lies inside the friction cone ``|f . t| <= mu f . n`` about every ground
+    normal ``n = (-sin th, cos th)`` (``t = (cos th, sin th)``; ``th`` the ground's slope under a
+    foot, uphill toward +x positive). With ``G = g + az`` the two sides of the cone are the linear
+    conditions ``ax (cos th + mu sin th) <= G (mu cos th - sin th)`` and
+    ``ax (cos th - mu sin th) >= -G (mu cos th + sin th)``; on ground flatter than the cone's
+    half-angle they bound ``ax`` above and below:
+
+        -G (mu cos th + sin th) / (cos th - mu sin th) <= ax <= G (mu cos th - sin th) / (cos th + mu sin th)
+
+    On level ground ``|ax| <= mu G``; uphill the forward bound shrinks, downhill the backward one,
+    and on a slope steeper than the friction angle the forward bound is negative (the feet cannot
+    hold the body still). No ``ax`` at all: ``lo > hi``.
+    """
+    G = GRAVITY + az
+    lo, hi = -math.inf, math.inf
+    for nx, nz in normals:
+        c, s = nz, -nx  # cos th, sin th of the unit normal (-sin th, cos th)
+        # a ax <= b, twice
+        for a, b in ((c + mu * s, G * (mu * c - s)), (-(c - mu * s), G * (mu * c + s))):
+            if a > 0:
+                hi = min(hi, b / a)
+            elif a < 0:
+                lo = max(lo, b / a)
+            elif b < 0:
+                return math.inf, -math.inf
+    return lo, hi
 
 
 def _tracking(error: float, rate: float, omega: float, max_rate: float, feedforward: float = 0.0) -> float:
@@ -482,8 +513,8 @@ class BoundingDynamics(Dynamics):
                 # m (a + g)) points inside the friction cone with margin, and never pulls down
                 mu = o.friction_margin * self.contact.friction
                 az = min(max(gain * (speed * math.cos(beta) - v[1]), -0.8 * GRAVITY), o.launch_accel)
-                ax_max = 0.8 * mu * (GRAVITY + az)
-                ax = min(max(gain * (speed * math.sin(beta) - v[0]), -ax_max), ax_max)
+                ax_lo, ax_hi = launch_force_bounds(az, 0.8 * mu, [c.normal for c in stance])
+                ax = min(max(gain * (speed * math.sin(beta) - v[0]), ax_lo), ax_hi)
                 for idx, rate in (
                     (0, ax),
                     (1, az),

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from ompl_taskspace.bounding_primitives import BoundingDynamics, BoundOptions, LegIK
+from ompl_taskspace.bounding_primitives import GRAVITY, BoundingDynamics, BoundOptions, LegIK, launch_force_bounds
 from ompl_taskspace.contact_dynamics import Contact, ContactDynamics
 from ompl_taskspace.problems_bounding import standing_state
 from ompl_taskspace.robots.bounding_dog import (
@@ -251,6 +251,37 @@ def test_pulling_on_the_ground_is_detected_and_ends_the_stance(contact, standing
     fw = contact.forward(q, v, np.zeros(4), stance)
     assert len(fw.contacts) == 2
     assert all(f[1] > 0 for f in fw.forces.values())
+
+
+@pytest.mark.parametrize("degrees", [-25.0, -15.0, 0.0, 5.0, 15.0, 25.0])
+def test_launch_force_bounds_put_the_net_force_on_the_cone_about_the_ground_normal(degrees):
+    """The launch's horizontal acceleration bounds: at each bound the net ground force per unit
+    mass ``(ax, g + az)`` is on the edge of the friction cone about the sloped ground's normal, and
+    inside it between them; level ground gives ``|ax| <= mu (g + az)``."""
+    mu, az = 0.64, 1.5
+    th = math.radians(degrees)
+    n, t = (-math.sin(th), math.cos(th)), (math.cos(th), math.sin(th))
+    lo, hi = launch_force_bounds(az, mu, [n])
+
+    def ratio(ax: float) -> float:
+        f = (ax, GRAVITY + az)
+        return abs(f[0] * t[0] + f[1] * t[1]) / (f[0] * n[0] + f[1] * n[1])
+
+    assert ratio(lo) == pytest.approx(mu) and ratio(hi) == pytest.approx(mu)
+    assert ratio(0.5 * (lo + hi)) < mu
+    if degrees == 0.0:
+        assert (lo, hi) == (-mu * (GRAVITY + az), mu * (GRAVITY + az))
+    if degrees > 0:  # uphill: less forward push than on level ground, more braking
+        assert hi < mu * (GRAVITY + az) < -lo
+    # two feet on different grounds: both cones hold
+    lo2, hi2 = launch_force_bounds(az, mu, [n, (0.0, 1.0)])
+    assert (lo2, hi2) == (max(lo, -mu * (GRAVITY + az)), min(hi, mu * (GRAVITY + az)))
+
+
+def test_launch_force_bounds_on_a_slope_steeper_than_the_friction_angle():
+    th = math.atan(0.5) + 0.1
+    lo, hi = launch_force_bounds(0.0, 0.5, [(-math.sin(th), math.cos(th))])
+    assert lo < hi < 0.0  # standing still (ax = 0) is outside the cone: the body must accelerate downhill
 
 
 def test_slipping_outside_the_friction_cone_is_detected(robot, terrain, standing):
