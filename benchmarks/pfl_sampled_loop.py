@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ompl_taskspace.benchmark.spec import read_benchmark
+from ompl_taskspace.dynamics import wrap_angles
 from ompl_taskspace.exit_noise import silence_exit_noise
 from ompl_taskspace.planner_registry import planner_spec
 from ompl_taskspace.planners.ts_rrt_pfl import SwingUpOptions, make_swingup_controller
@@ -56,15 +57,12 @@ def growth_rates(config: Path, propagation_step: float | None) -> dict[str, floa
     )
     n = robot.n_dofs
     x_eq = np.asarray(problem.goal.center, dtype=float)
-    wraps = np.array([d.wraps for d in robot.dofs], dtype=bool)
     acc: list[np.ndarray | None] = [None] * len(pfl.tasks)
     acc[-1] = np.zeros(1)
     dt = problem.propagation_step
 
     def difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        d = a - b
-        d[:n][wraps] = np.remainder(d[:n][wraps] + math.pi, 2 * math.pi) - math.pi
-        return d
+        return wrap_angles(a - b, dyn.angle_mask)
 
     def flow(x: np.ndarray) -> np.ndarray:
         return np.concatenate([x[n:], pfl.compute(x, acc).qdd])
