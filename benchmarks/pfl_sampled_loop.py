@@ -16,7 +16,9 @@ actuated joint but the hip straight, COM-angle task through the hip, here with
   fastest growth rate is ``max Re(log z) / dt`` over the eigenvalues ``z``.
 
 Where the two differ the hold, not the controller, sets the behaviour near the goal: the search
-can pass through the upright but the chain's shape does not settle there.
+can pass through the upright but the chain's shape does not settle there. For the fastest sampled
+mode the table also gives where it lives: the joint with the largest rate in its eigenvector and
+the share of its joint-rate norm (squared) in the joints between the base and the hip.
 """
 
 from __future__ import annotations
@@ -80,8 +82,21 @@ def growth_rates(config: Path, propagation_step: float | None) -> dict[str, floa
         A[:, j] = (flow(x_eq + e) - flow(x_eq - e)) / (2 * eps)
         J[:, j] = difference(step(x_eq + e), step(x_eq - e)) / (2 * eps)
     continuous = float(np.max(np.linalg.eigvals(A).real))
-    sampled = float(np.max(np.log(np.linalg.eigvals(J).astype(complex)).real) / dt)
-    return {"n_links": n, "dt": dt, "continuous": continuous, "sampled": sampled}
+    z, modes = np.linalg.eig(J)
+    rates = np.log(z.astype(complex)).real / dt
+    fastest = int(np.argmax(rates))
+    joint_rates = np.abs(modes[n:, fastest]) ** 2
+    held = {int(k) for k in pfl.tasks[0].space.indices}
+    hip = next(int(k) for k in np.flatnonzero(robot.actuated) if int(k) not in held)
+    return {
+        "n_links": n,
+        "dt": dt,
+        "continuous": continuous,
+        "sampled": float(rates[fastest]),
+        "hip": hip,
+        "peak_joint": int(np.argmax(joint_rates)),
+        "below_hip": float(np.sum(joint_rates[:hip]) / np.sum(joint_rates)),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,15 +119,19 @@ def main(argv: list[str] | None = None) -> int:
         "`theta_com'' = 0`) linearised about the upright at rest. *Continuous*: the fastest growth rate "
         "`max Re(lambda)` of `x' = (q', q''(x))` with the accelerations PFL realises. *Sampled*: "
         "`max Re(log z) / dt` of one propagation step through the problem's dynamics with PFL's torques "
-        "held over it. A sampled rate well above the continuous one is the hold's doing.",
+        "held over it. A sampled rate well above the continuous one is the hold's doing. The last three "
+        "columns locate the fastest sampled mode: the hip (the free joint; joint 0 is the passive base), the "
+        "joint with the largest rate in the mode, and the share of the mode's squared joint rates in joints "
+        "0 to hip - 1.",
         "",
-        "| config | links | propagation step [ms] | the config's step | continuous [1/s] | sampled [1/s] |",
-        "|---|---:|---:|:---:|---:|---:|",
+        "| config | links | propagation step [ms] | the config's step | continuous [1/s] | sampled [1/s] "
+        "| hip joint | mode's fastest joint | mode below the hip |",
+        "|---|---:|---:|:---:|---:|---:|---:|---:|---:|",
     ]
     for name, own_step, r in rows:
         lines.append(
             f"| `{name}` | {r['n_links']} | {r['dt'] * 1e3:g} | {'yes' if own_step else ''} | "
-            f"{r['continuous']:.3g} | {r['sampled']:.3g} |"
+            f"{r['continuous']:.3g} | {r['sampled']:.3g} | {r['hip']} | {r['peak_joint']} | {r['below_hip']:.0%} |"
         )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
