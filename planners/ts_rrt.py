@@ -337,6 +337,10 @@ class TSRRT(PlannerBase):
             self.stats["graph motions"] += 1
         return len(self.X) - 1
 
+    def _nearest(self, y: FloatArray) -> tuple[int, float]:
+        """The node nearest to the task value ``y`` and its distance."""
+        return self.nn.nearest(y)
+
     # ----------------------------------------------------------------- goal
     def _goal_functions(self, goal: Any) -> tuple[Callable[[FloatArray, FloatArray], float], float]:
         """``dist(x, y)`` to the goal and its threshold; also prepares the goal sampler."""
@@ -419,7 +423,7 @@ class TSRRT(PlannerBase):
                 continue
             y_rand = self._sample_task()
             t0 = time.perf_counter()
-            i_near, d_near = self.nn.nearest(y_rand)
+            i_near, d_near = self._nearest(y_rand)
             timing["nearest neighbour"] += time.perf_counter() - t0
             self.stats["nearest-neighbour queries"] += 1
             if d_near > self.domain[i_near]:

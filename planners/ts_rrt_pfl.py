@@ -36,7 +36,8 @@ which the task should move (the chain's fast modes: a 20-link arm needs a 2 ms c
 one extension has hundreds of steps. Every step is a tree node (a path segment), but only every
 ``node_every``-th step of an extension is a *search node* that nearest-neighbour queries see;
 the others stay in the tree as the states between them (as OMPL's ``control::RRT`` keeps one
-motion per control duration). The planner reports ``search nodes`` next to ``graph states``.
+motion per control duration). Queries scan a set of the search nodes alone, so their cost grows
+with the search nodes, not with every state of the tree. The planner reports ``search nodes`` next to ``graph states``.
 
 **Capture** (``capture_cost > 0``, off by default): an LQR about the goal state
 (:class:`~ompl_taskspace.controllers.lqr.EquilibriumLQR`) replaces the steering wherever its
@@ -73,7 +74,7 @@ from ompl_taskspace.controllers.pfl import (
 from ompl_taskspace.controllers.pfl_steering import PFLSteeringController, PFLSteeringOptions
 from ompl_taskspace.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import PlannerSpec, register_planner
-from ompl_taskspace.planners.tree import GrowingArray
+from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors
 from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
 from ompl_taskspace.problem import Param
 from ompl_taskspace.spaces.com_task_space import PolarCom, nearest_actuated_joint
@@ -140,6 +141,10 @@ class KinodynamicTSRRT(TSRRT):
         assert self.system is not None
         self.Y = GrowingArray(self.task_dim, 1024)  # the task value of every node
         self._since = GrowingArray((), 1024, dtype=np.int64)  # steps since the last search node
+        # the search nodes alone, in the order they were added (their node indices in `_search`):
+        # queries scan these instead of every state of the tree (node_every times fewer)
+        self._search_nn = NearestNeighbors(self.task_dim, None, 1024)
+        self._search = GrowingArray((), 1024, dtype=np.int64)
         self.stats["search nodes"] = 0
 
     def _reset_counters(self) -> None:
@@ -156,7 +161,17 @@ class KinodynamicTSRRT(TSRRT):
         self._since.append(since)
         self.Y.append(y)
         # a state between search nodes is invisible to nearest-neighbour queries (infinitely far)
-        return super()._add_node(x, y if search else np.full_like(y, np.inf), parent, u, k, d)
+        node = super()._add_node(x, y if search else np.full_like(y, np.inf), parent, u, k, d)
+        if search:
+            self._search_nn.add(y)
+            self._search.append(node)
+        return node
+
+    def _nearest(self, y: FloatArray) -> tuple[int, float]:
+        # the same node as a scan of every node (the others are infinitely far; ties go to the
+        # earliest node either way), at a node_every-th of the cost
+        i, d = self._search_nn.nearest(y)
+        return int(self._search[i]), d
 
     def tree_task_points(self) -> FloatArray:
         """The task values of every node ``(n, p)`` (search nodes and the states between them)."""

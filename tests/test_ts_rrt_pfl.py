@@ -108,6 +108,22 @@ def test_same_seed_grows_the_same_tree(arm3):
     assert trees[2][0].shape != trees[0][0].shape or not np.array_equal(trees[2][0], trees[0][0])
 
 
+def test_nearest_search_node_is_the_nearest_node_of_the_whole_tree(arm3):
+    """Queries scan the search nodes alone; the answer is the node (and distance) a scan of every
+    node gives, where states between search nodes are infinitely far, including its tie rule."""
+    _, setup = arm3
+    planner, _ = _solve(setup, {"seed": 4, "max_extension_steps": 60, "node_every": 4}, 80)
+    mask = planner.search_node_mask()
+    assert 1 < int(mask.sum()) < planner.tree_size  # both kinds of node are there
+    Y = planner.tree_task_points()
+    rng = np.random.default_rng(0)
+    queries = [*rng.uniform(Y[mask].min(axis=0) - 1, Y[mask].max(axis=0) + 1, size=(50, Y.shape[1])), *Y[mask][:5]]
+    for y in queries:
+        node, dist = planner._nearest(y)
+        every = np.linalg.norm(planner.nn.points.view - y, axis=1)  # inf for the states between search nodes
+        assert mask[node] and node == int(np.argmin(every)) and dist == pytest.approx(float(every.min()), abs=1e-12)
+
+
 def test_polar_com_planning_space_and_the_acrobot():
     problem = make_problem("acrobot", {"task_space": "com", "goal_radius": 2.5, "propagation_step": 0.02})
     setup = make_setup(problem)
