@@ -37,7 +37,8 @@ one extension has hundreds of steps. Every step is a tree node (a path segment),
 ``node_every``-th step of an extension is a *search node* that nearest-neighbour queries see;
 the others stay in the tree as the states between them (as OMPL's ``control::RRT`` keeps one
 motion per control duration). Queries scan a set of the search nodes alone, so their cost grows
-with the search nodes, not with every state of the tree. The planner reports ``search nodes`` next to ``graph states``.
+with the search nodes, not with every state of the tree. The planner reports ``search nodes``
+next to ``graph states``.
 
 **Capture** (``capture_cost > 0``, off by default): an LQR about the goal state
 (:class:`~ompl_taskspace.controllers.lqr.EquilibriumLQR`) replaces the steering wherever its
