@@ -446,13 +446,15 @@ class TSRRT(PlannerBase):
         self.stats["propagations"] = self.system.propagations
         self.stats["collision checks"] = self.system.validity_checks
 
-    def _command(self, x: FloatArray, target: FloatArray) -> Command | None:
+    def _command(self, x: FloatArray, target: FloatArray, controller: Any = None) -> Command | None:
+        """The command of ``controller`` (default the planner's) at ``x`` toward ``target``; None if refused."""
         sysm = self.system
         assert sysm is not None
         t0 = time.perf_counter()
         self.stats["controller commands"] += 1
         try:
-            cmd = as_command(self.controller(x, target), sysm.min_steps, sysm.control_dim)
+            given = self.controller if controller is None else controller
+            cmd = as_command(given(x, target), sysm.min_steps, sysm.control_dim)
         except ControllerError as exc:  # the controller refuses (e.g. a rank condition fails)
             self.stats["controller refusals"] += 1
             if self.stats["controller refusals"] == 1:
@@ -463,6 +465,10 @@ class TSRRT(PlannerBase):
             self.stats["controller refusals"] += 1
             return None
         return cmd
+
+    def _extension_command(self, node: int, x: FloatArray, target: FloatArray) -> Command | None:
+        """The command an extension applies at its node ``node`` (state ``x``) toward ``target``."""
+        return self._command(x, target)
 
     def _propagate_while_valid(self, x: FloatArray, u: FloatArray, steps: int) -> tuple[FloatArray, int]:
         """The last valid state of ``steps`` propagation steps under ``u`` and how many were valid."""
@@ -500,7 +506,7 @@ class TSRRT(PlannerBase):
             if gap <= 1e-9 * step:
                 break
             target = y + delta * min(1.0, step / gap) if gap > step else y_rand
-            cmd = self._command(x, target)
+            cmd = self._extension_command(node, x, target)
             if cmd is None:
                 break
             x_new, k = self._propagate_while_valid(x, cmd.control, cmd.steps)

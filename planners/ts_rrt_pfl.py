@@ -40,6 +40,18 @@ motion per control duration). Queries scan a set of the search nodes alone, so t
 with the search nodes, not with every state of the tree. The planner reports ``search nodes``
 next to ``graph states``.
 
+**Goal approach** (``approach_distance > 0``, off by default): an extension step from a state
+whose goal distance (the goal's own ``distanceGoal``, which the planner evaluates for every node)
+is at most ``approach_distance`` is computed by the ``approach`` controller, toward the same
+target. The search's steering is made for reaching the goal's neighbourhood in task space; the
+approach is the step from "near" to "in", where the states the task space does not see (for the
+swing-up, the held joints' shape) must settle too. The targets stay the search's: near the goal
+they are what selects the coordinates the controller does not steer (the swing-up's hip).
+``tsrrt_pfl``'s approach controller is the steering with a lead of half a propagation step
+(:class:`~ompl_taskspace.controllers.pfl_steering.PFLSteeringOptions`): at the upright of a long
+chain the held torque of a step otherwise excites the chain's fast modes, which the search, away
+from the upright, does not need to pay for. The planner reports ``approach commands``.
+
 **Capture** (``capture_cost > 0``, off by default): an LQR about the goal state
 (:class:`~ompl_taskspace.controllers.lqr.EquilibriumLQR`) replaces the steering wherever its
 cost-to-go is below ``capture_cost``, the thesis's "swing up, then balance".
@@ -93,6 +105,7 @@ PLAN_COUNTERS = (
     "plan hbar margin min",
     "plan saturated fraction",
     "plan states",
+    "approach commands",
 )
 
 
@@ -105,8 +118,9 @@ class KinodynamicTSRRT(TSRRT):
         node_every: Every how many propagation steps of an extension a search node is made.
         margins: ``x -> (hierarchy margin, Hbar margin)`` evaluated along returned plans
             (None: no margins recorded).
-        saturation_limit: Torque magnitude per control counted as "at the limit" for the plan's
-            saturated fraction (None: the control bounds).
+        approach: The goal-approach controller ``(x, target) -> Command`` (None: ``controller``).
+        approach_distance: Goal distance within which extensions use ``approach`` (0: no
+            approach phase; module docstring).
     """
 
     def __init__(
@@ -120,17 +134,24 @@ class KinodynamicTSRRT(TSRRT):
         margins: Callable[[FloatArray], tuple[float, float]] | None = None,
         dynamics: Any | None = None,
         validity: Callable[[FloatArray], bool] | None = None,
+        approach: Callable[[FloatArray, FloatArray], Any] | None = None,
+        approach_distance: float = 0.0,
         name: str = "TSRRT+PFL",
     ) -> None:
         if not (isinstance(node_every, int) and node_every >= 1):
             raise InvalidValueError("node_every", node_every, "an integer >= 1")
+        if not (approach_distance >= 0 and math.isfinite(approach_distance)):
+            raise InvalidValueError("approach_distance", approach_distance, "a non-negative goal distance (0: off)")
         self.node_every = node_every
         self._margins = margins
+        self.approach = approach
+        self.approach_distance = float(approach_distance)
         super().__init__(si, task_space, controller, options, dynamics=dynamics, validity=validity, name=name)
 
     def parameters(self) -> dict[str, str]:
         out = super().parameters()
         out["node_every"] = str(self.node_every)
+        out["approach_distance"] = str(self.approach_distance)
         given = getattr(self.controller, "parameters", None)
         if callable(given):
             out.update({f"controller {k}": v for k, v in given().items()})
@@ -151,7 +172,7 @@ class KinodynamicTSRRT(TSRRT):
     def _reset_counters(self) -> None:
         super()._reset_counters()
         for key in PLAN_COUNTERS:  # counts are ints, margins and fractions floats (the log's column types)
-            self.stats[key] = 0 if key in ("search nodes", "plan states") else 0.0
+            self.stats[key] = 0 if key in ("search nodes", "plan states", "approach commands") else 0.0
 
     def _add_node(self, x: FloatArray, y: FloatArray, parent: int, u: FloatArray | None, k: int, d: float) -> int:
         since = 0 if parent < 0 else int(self._since[parent]) + int(k)
@@ -173,6 +194,13 @@ class KinodynamicTSRRT(TSRRT):
         # earliest node either way), at a node_every-th of the cost
         i, d = self._search_nn.nearest(y)
         return int(self._search[i]), d
+
+    # ----------------------------------------------------------------- goal approach
+    def _extension_command(self, node: int, x: FloatArray, target: FloatArray) -> Any:
+        if self.approach_distance > 0 and self.goal_dist[node] <= self.approach_distance:
+            self.stats["approach commands"] += 1
+            return self._command(x, target, self.approach)
+        return self._command(x, target)
 
     def tree_task_points(self) -> FloatArray:
         """The task values of every node ``(n, p)`` (search nodes and the states between them)."""
@@ -373,6 +401,20 @@ _PARAMS: tuple[Param, ...] = (
     Param("saturation", "choice", "scale", "torque saturation: scale or clip", choices=SATURATION_POLICIES),
     Param("scale_shape", "bool", True, "under saturation scale the shape task (else the COM task)"),
     Param(
+        "approach_distance",
+        "float",
+        0.0,
+        "goal distance within which extensions use the approach controller (0: off)",
+        low=0.0,
+    ),
+    Param(
+        "approach_lead",
+        "float",
+        0.5,
+        "the approach controller's lead, in propagation steps (0: the steering itself)",
+        low=0.0,
+    ),
+    Param(
         "capture_cost",
         "float",
         0.0,
@@ -421,6 +463,10 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
             angle_mask=[d.wraps for d in problem.robot.dofs],
         )
         steer.capture_cost = capture
+    approach_distance = float(values.get("approach_distance", 0.0))
+    approach = None
+    if approach_distance > 0:
+        approach = steer.with_options(lead_time=float(values.get("approach_lead", 0.5)) * problem.propagation_step)
     tsrrt = TSRRTOptions(
         task_step=1e9,  # the controller steers toward the sample itself (its horizon), not a task-space step
         domain_radius=0.0,
@@ -436,6 +482,8 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
         margins=plan_margins(pfl, len(pfl.tasks) - 1),
         dynamics=problem.dynamics,
         validity=numpy_validity(setup),
+        approach=approach,
+        approach_distance=approach_distance,
     )
 
 

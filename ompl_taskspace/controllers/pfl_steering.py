@@ -34,13 +34,23 @@ would have to imitate by chance.
 
 The command is re-planned every ``steps`` propagation steps (default 1): TS-RRT asks for one
 command per step, so each tree edge carries one constant torque over one step and the
-``oc.PathControl`` re-propagates exactly through the OMPL propagator. A
+``oc.PathControl`` re-propagates exactly through the OMPL propagator.
+
+*Lead* (``lead_time`` ``t_l > 0``, off by default): a torque held over a step of length ``dt``
+meets the states of the whole step, not only its first, and where the plant has fast modes
+(a light chain balanced upright) the linearizing torque of the step's first state leaves a
+growing error. With a lead the command is computed twice: first at ``x`` (its joint
+accelerations ``q''`` under the model), then at the state predicted ``t_l`` ahead,
+``(q + q' t_l + q'' t_l^2 / 2, q' + q'' t_l)``, whose torques are returned (``t_l = dt / 2``: the
+midpoint of the hold). It doubles the cost of a command. A
 :class:`~ompl_taskspace.exceptions.RankConditionError` from the PFL propagates to TS-RRT, which
 counts it as a refusal and ends the extension.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
@@ -70,6 +80,8 @@ class PFLSteeringOptions:
         max_joint_rate: Joint rate bound [rad/s] the deviation ``y''_d - c`` must not push a joint
             past within ``rate_horizon`` (inf: none; module docstring).
         rate_horizon: The look-ahead of that bound [s].
+        lead_time: The torques are those of the state predicted this far ahead [s] (0: of the
+            state itself; module docstring).
     """
 
     horizon: float = 0.5
@@ -79,6 +91,7 @@ class PFLSteeringOptions:
     steps: int = 1
     max_joint_rate: float = math.inf
     rate_horizon: float = 0.05
+    lead_time: float = 0.0
 
     def __post_init__(self) -> None:
         if not (self.horizon > 0 and math.isfinite(self.horizon)):
@@ -97,6 +110,8 @@ class PFLSteeringOptions:
             raise InvalidValueError("max_joint_rate", self.max_joint_rate, "a positive rate [rad/s] (inf: none)")
         if not (self.rate_horizon > 0 and math.isfinite(self.rate_horizon)):
             raise InvalidValueError("rate_horizon", self.rate_horizon, "a positive duration [s]")
+        if not (self.lead_time >= 0 and math.isfinite(self.lead_time)):
+            raise InvalidValueError("lead_time", self.lead_time, "a non-negative duration [s] (0: off)")
 
 
 class PFLSteeringController:
@@ -259,15 +274,34 @@ class PFLSteeringController:
         if self.capture is not None and self.capture.cost(x) <= self.capture_cost:
             self.captures += 1  # inside the balancing controller's basin: it takes over
             return Command(self.capture(x), self.options.steps)
+        result = self._pfl_command(x, target)
+        lead = self.options.lead_time
+        if lead > 0:  # the torques of the state predicted `lead` ahead under these accelerations
+            n = self.pfl.n
+            v, qdd = x[n : 2 * n], result.qdd
+            ahead = x.copy()
+            ahead[:n] += v * lead + 0.5 * qdd * lead * lead
+            ahead[n : 2 * n] += qdd * lead
+            result = self._pfl_command(ahead, target)
+        self.saturated += result.saturated
+        return Command(result.u, self.options.steps)
+
+    def _pfl_command(self, x: FloatArray, target: FloatArray) -> Any:
+        """The PFL result for the steered accelerations toward ``target`` at ``x``."""
         reduced = self.pfl.reduced(x)
         steered = self.acceleration_toward(x, target, reduced)
         self.last_acceleration = steered[0]
         acc: list[FloatArray | None] = [None] * len(self.pfl.tasks)
         for i, a in zip(self.steered, steered, strict=True):
             acc[i] = a
-        result = self.pfl.compute(x, acc, reduced=reduced)
-        self.saturated += result.saturated
-        return Command(result.u, self.options.steps)
+        return self.pfl.compute(x, acc, reduced=reduced)
+
+    def with_options(self, **changes: Any) -> PFLSteeringController:
+        """A steering controller like this one (the same PFL, rows and capture) with ``changes`` to its options."""
+        other = copy.copy(self)
+        other.options = dataclasses.replace(self.options, **changes)
+        other.commands = other.saturated = other.captures = 0
+        return other
 
     def parameters(self) -> dict[str, str]:
         """The steering and PFL options as text (for benchmark logs)."""
