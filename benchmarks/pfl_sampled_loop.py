@@ -16,7 +16,10 @@ actuated joint but the hip straight, COM-angle task through the hip, here with
   fastest growth rate is ``max Re(log z) / dt`` over the eigenvalues ``z``.
 
 Where the two differ the hold, not the controller, sets the behaviour near the goal: the search
-can pass through the upright but the chain's shape does not settle there. For the fastest sampled
+can pass through the upright but the chain's shape does not settle there. *Sampled, lead* is the
+same step with the torques of the state predicted half a step ahead
+(:func:`~ompl_taskspace.controllers.pfl_steering.predict_state`), the controller of
+``tsrrt_pfl``'s goal approach (``approach_distance``). For the fastest sampled
 mode the table also gives where it lives: the joint with the largest rate in its eigenvector and
 the share of its joint-rate norm (squared) in the joints between the base and the hip.
 """
@@ -31,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ompl_taskspace.benchmark.spec import read_benchmark
+from ompl_taskspace.controllers.pfl_steering import predict_state
 from ompl_taskspace.dynamics import wrap_angles
 from ompl_taskspace.exit_noise import silence_exit_noise
 from ompl_taskspace.planner_registry import planner_spec
@@ -72,16 +76,23 @@ def growth_rates(config: Path, propagation_step: float | None) -> dict[str, floa
     def step(x: np.ndarray) -> np.ndarray:
         return dyn.propagate(x, pfl.compute(x, acc).u, dt)
 
+    def step_lead(x: np.ndarray) -> np.ndarray:
+        ahead = predict_state(x, pfl.compute(x, acc).qdd, 0.5 * dt)
+        return dyn.propagate(x, pfl.compute(ahead, acc).u, dt)
+
     dim = 2 * n
     A = np.empty((dim, dim))
     J = np.empty((dim, dim))
+    J_lead = np.empty((dim, dim))
     eps = 1e-7
     for j in range(dim):
         e = np.zeros(dim)
         e[j] = eps
         A[:, j] = (flow(x_eq + e) - flow(x_eq - e)) / (2 * eps)
         J[:, j] = difference(step(x_eq + e), step(x_eq - e)) / (2 * eps)
+        J_lead[:, j] = difference(step_lead(x_eq + e), step_lead(x_eq - e)) / (2 * eps)
     continuous = float(np.max(np.linalg.eigvals(A).real))
+    lead = float(np.max(np.log(np.linalg.eigvals(J_lead).astype(complex)).real) / dt)
     z, modes = np.linalg.eig(J)
     rates = np.log(z.astype(complex)).real / dt
     fastest = int(np.argmax(rates))
@@ -93,6 +104,7 @@ def growth_rates(config: Path, propagation_step: float | None) -> dict[str, floa
         "dt": dt,
         "continuous": continuous,
         "sampled": float(rates[fastest]),
+        "lead": lead,
         "hip": hip,
         "peak_joint": int(np.argmax(joint_rates)),
         "below_hip": float(np.sum(joint_rates[:hip]) / np.sum(joint_rates)),
@@ -119,19 +131,22 @@ def main(argv: list[str] | None = None) -> int:
         "`theta_com'' = 0`) linearised about the upright at rest. *Continuous*: the fastest growth rate "
         "`max Re(lambda)` of `x' = (q', q''(x))` with the accelerations PFL realises. *Sampled*: "
         "`max Re(log z) / dt` of one propagation step through the problem's dynamics with PFL's torques "
-        "held over it. A sampled rate well above the continuous one is the hold's doing. The last three "
+        "held over it. A sampled rate well above the continuous one is the hold's doing. *Sampled, lead*: the "
+        "same step with the torques of the state predicted half a step ahead (the goal approach's controller, "
+        "`approach_distance`). The last three "
         "columns locate the fastest sampled mode: the hip (the free joint; joint 0 is the passive base), the "
         "joint with the largest rate in the mode, and the share of the mode's squared joint rates in joints "
         "0 to hip - 1.",
         "",
         "| config | links | propagation step [ms] | the config's step | continuous [1/s] | sampled [1/s] "
-        "| hip joint | mode's fastest joint | mode below the hip |",
-        "|---|---:|---:|:---:|---:|---:|---:|---:|---:|",
+        "| sampled, lead [1/s] | hip joint | mode's fastest joint | mode below the hip |",
+        "|---|---:|---:|:---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, own_step, r in rows:
         lines.append(
             f"| `{name}` | {r['n_links']} | {r['dt'] * 1e3:g} | {'yes' if own_step else ''} | "
-            f"{r['continuous']:.3g} | {r['sampled']:.3g} | {r['hip']} | {r['peak_joint']} | {r['below_hip']:.0%} |"
+            f"{r['continuous']:.3g} | {r['sampled']:.3g} | {r['lead']:.3g} | {r['hip']} | {r['peak_joint']} | "
+            f"{r['below_hip']:.0%} |"
         )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -338,6 +338,54 @@ def test_steering_keeps_the_joints_it_drives_within_the_rate_bound() -> None:
         PFLSteeringOptions(rate_horizon=math.inf)
 
 
+def test_steering_lead_is_the_command_of_the_predicted_state_and_the_hold_midpoint() -> None:
+    """``lead_time``: the torques are the steering's own at the state predicted ``t_l`` ahead under
+    the accelerations of its command at ``x``. At half the hold they are the mean of the torques a
+    steering recomputed continuously over the hold would apply, up to second order in the hold
+    (the plain command: first order), so halving the hold quarters the lead's gap and halves the
+    plain command's."""
+    from ompl_taskspace.planners.ts_rrt_pfl import SwingUpOptions, make_swingup_controller
+    from ompl_taskspace.spaces.com_task_space import com_phase_space
+
+    n = 6
+    robot = make_passive_arm(n, effort_limit=BIG, damping=0.005)
+    phase = com_phase_space(robot, hip=0.4)
+    plain, pfl = make_swingup_controller(robot, phase, SwingUpOptions(hip=0.4))
+    plant = ArticulatedDynamics(robot, "semi_implicit_euler", 1e-3, effort_limit=BIG)
+    rng = np.random.default_rng(8)
+    x = np.concatenate([rng.uniform(-0.3, 0.3, n), rng.uniform(-2.0, 2.0, n)])
+    target = phase.phase(np.array([0.3, -0.2]), np.array([0.5, 0.0]))
+    # the definition: the plain command's accelerations predict the state t_l ahead
+    t_l = 1e-3
+    u0 = plain(x, target).control
+    qdd = pfl.last.qdd
+    ahead = x.copy()
+    ahead[:n] += x[n:] * t_l + 0.5 * qdd * t_l**2
+    ahead[n:] += qdd * t_l
+    led = plain.with_options(lead_time=t_l)
+    np.testing.assert_array_equal(led(x, target).control, plain(ahead, target).control)
+    assert led.pfl is pfl and led.options.lead_time == t_l and plain.options.lead_time == 0.0
+    assert not np.array_equal(u0, led(x, target).control)
+
+    def gaps(hold: float) -> tuple[float, float]:
+        k = 400  # the continuously recomputed steering: k sub-steps, trapezoidal mean of its torques
+        h = hold / k
+        z, us = x.copy(), []
+        for _ in range(k + 1):
+            us.append(plain(z, target).control)
+            z = plant.propagate(z, us[-1], h)
+        mean = (0.5 * us[0] + np.sum(us[1:-1], axis=0) + 0.5 * us[-1]) / k
+        lead = plain.with_options(lead_time=hold / 2)(x, target).control
+        return float(np.linalg.norm(lead - mean)), float(np.linalg.norm(us[0] - mean))
+
+    lead_1, plain_1 = gaps(4e-3)
+    lead_2, plain_2 = gaps(2e-3)
+    assert lead_1 < 0.2 * plain_1 and lead_2 < 0.1 * plain_2
+    assert lead_2 / lead_1 < 0.35 and 0.4 < plain_2 / plain_1 < 0.6
+    with pytest.raises(InvalidValueError, match="lead_time"):
+        PFLSteeringOptions(lead_time=-1.0)
+
+
 def test_lqr_balances_the_upright_and_solves_the_riccati_equation() -> None:
     from ompl_taskspace.controllers.lqr import EquilibriumLQR, dare
 

@@ -124,6 +124,78 @@ def test_nearest_search_node_is_the_nearest_node_of_the_whole_tree(arm3):
         assert mask[node] and node == int(np.argmin(every)) and dist == pytest.approx(float(every.min()), abs=1e-12)
 
 
+def test_goal_approach_commands_within_its_distance_and_the_plan_re_propagates(arm3):
+    """``approach_distance``: every extension step from a node within that goal distance (and only
+    those) is the approach controller's, toward the extension's own target; the plan still
+    re-propagates step by step; the same seed grows the same tree, and with the approach off the
+    tree of the default planner."""
+    problem, _ = arm3
+    params = {"seed": 3, "max_extension_steps": 100, "node_every": 4}
+    reach = 2.8  # goal radius 2.4, start 3.14 away: the tree passes through the band before the goal
+
+    def solve(extra: dict, calls: int):
+        setup = make_setup(problem)  # a new goal too: its sampler's stream starts again
+        planner = make_planner("tsrrt_pfl", setup, {**params, **extra})
+        log: list[tuple[np.ndarray, np.ndarray, str]] = []
+        planner.given = {"controller": planner.controller, "approach": planner.approach}
+        for role, given in planner.given.items():
+            if given is None:
+                continue
+
+            def record(x, target, given=given, role=role):
+                log.append((np.array(x, copy=True), np.array(target, copy=True), role))
+                return given(x, target)
+
+            setattr(planner, role, record)
+        setup.clear()
+        setup.setPlanner(planner)
+        planner.setProblemDefinition(setup.getProblemDefinition())
+        planner.setup()
+        count = [0]
+
+        def stop() -> bool:
+            count[0] += 1
+            return count[0] > calls
+
+        planner.solve(ob.PlannerTerminationCondition(stop))
+        assert planner.last_error is None, planner.last_error
+        return planner, log, setup
+
+    planner, log, setup = solve({"approach_distance": reach}, 400)
+    assert planner.given["approach"].options.lead_time == pytest.approx(0.5 * problem.propagation_step)
+    assert planner.given["controller"].options.lead_time == 0.0
+    assert planner.parameters()["approach_distance"] == str(reach)
+    inside = [setup.goal.distance(x) <= reach for x, _, _ in log]
+    roles = [role for _, _, role in log]
+    assert roles == ["approach" if i else "controller" for i in inside]
+    assert 0 < planner.stats["approach commands"] == roles.count("approach") < len(roles)
+    pdef = setup.getProblemDefinition()
+    assert pdef.hasExactSolution()
+    si = setup.getSpaceInformation()
+    states, controls, steps = _path_arrays(si, pdef.getSolutionPath())
+    space, cspace = si.getStateSpace(), si.getControlSpace()
+    sbuf, cbuf = Buffer(space), Buffer(cspace)
+    a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
+    for k in range(len(controls)):
+        sbuf.write(states[k], a)
+        cbuf.write(controls[k], u)
+        si.propagate(a, u, int(steps[k]), b)
+        np.testing.assert_allclose(sbuf.read(b), states[k + 1], rtol=0, atol=1e-12)
+    # the approach keeps the extension's target: the targets are the same sequence of samples
+    # as long as the two trees agree (up to the first approach command)
+    again, _, _ = solve({"approach_distance": reach}, 400)
+    np.testing.assert_array_equal(again.X.view, planner.X.view)
+    off, log_off, _ = solve({"approach_distance": 0.0}, 400)
+    default, _, _ = solve({}, 400)
+    np.testing.assert_array_equal(off.X.view, default.X.view)
+    assert off.given["approach"] is None and off.stats["approach commands"] == 0
+    first = roles.index("approach")
+    for (_, t1, _), (_, t2, _) in zip(log[: first + 1], log_off[: first + 1], strict=True):
+        np.testing.assert_array_equal(t1, t2)
+    with pytest.raises(Exception, match="approach_distance"):
+        KinodynamicTSRRT(si, problem.task_space, planner.given["controller"], approach_distance=-1.0)
+
+
 def test_polar_com_planning_space_and_the_acrobot():
     problem = make_problem("acrobot", {"task_space": "com", "goal_radius": 2.5, "propagation_step": 0.02})
     setup = make_setup(problem)

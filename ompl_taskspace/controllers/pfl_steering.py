@@ -67,6 +67,17 @@ from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace
 FloatArray = NDArray[np.float64]
 
 
+def predict_state(x: FloatArray, qdd: FloatArray, t: float) -> FloatArray:
+    """The state ``t`` ahead of ``x = (q, q')`` under constant joint accelerations ``qdd``:
+    ``(q + q' t + q'' t^2 / 2, q' + q'' t)`` (a new array)."""
+    n = int(np.size(qdd))
+    out = np.array(x, dtype=float)
+    v = out[n : 2 * n].copy()
+    out[:n] += v * t + 0.5 * qdd * t * t
+    out[n : 2 * n] += qdd * t
+    return out
+
+
 @dataclass(frozen=True)
 class PFLSteeringOptions:
     """Options of :class:`PFLSteeringController`.
@@ -277,12 +288,7 @@ class PFLSteeringController:
         result = self._pfl_command(x, target)
         lead = self.options.lead_time
         if lead > 0:  # the torques of the state predicted `lead` ahead under these accelerations
-            n = self.pfl.n
-            v, qdd = x[n : 2 * n], result.qdd
-            ahead = x.copy()
-            ahead[:n] += v * lead + 0.5 * qdd * lead * lead
-            ahead[n : 2 * n] += qdd * lead
-            result = self._pfl_command(ahead, target)
+            result = self._pfl_command(predict_state(x, result.qdd, lead), target)
         self.saturated += result.saturated
         return Command(result.u, self.options.steps)
 
