@@ -31,6 +31,10 @@ PROBLEM = {
 def _solve(setup, params: dict, calls: int):
     """Solve with a termination condition that allows ``calls`` checks (deterministic)."""
     planner = make_planner("tsrrt_pfl", setup, params)
+    return planner, _run(setup, planner, calls)
+
+
+def _run(setup, planner, calls: int):
     setup.clear()
     setup.setPlanner(planner)
     planner.setProblemDefinition(setup.getProblemDefinition())
@@ -41,8 +45,7 @@ def _solve(setup, params: dict, calls: int):
         count[0] += 1
         return count[0] > calls
 
-    status = planner.solve(ob.PlannerTerminationCondition(stop))
-    return planner, status
+    return planner.solve(ob.PlannerTerminationCondition(stop))
 
 
 def _path_arrays(si, path):
@@ -52,6 +55,19 @@ def _path_arrays(si, path):
     controls = np.array([cbuf.read(path.getControl(i)).copy() for i in range(path.getControlCount())])
     steps = np.array([round(path.getControlDuration(i) / step) for i in range(path.getControlCount())])
     return states, controls, steps
+
+
+def _assert_re_propagates(si, states, controls, steps) -> None:
+    """Every segment of the plan, propagated through ``si.propagate``, ends at the plan's next state, a valid one."""
+    space, cspace = si.getStateSpace(), si.getControlSpace()
+    sbuf, cbuf = Buffer(space), Buffer(cspace)
+    a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
+    for k in range(len(controls)):
+        sbuf.write(states[k], a)
+        cbuf.write(controls[k], u)
+        si.propagate(a, u, int(steps[k]), b)
+        assert si.isValid(b)
+        np.testing.assert_allclose(sbuf.read(b), states[k + 1], rtol=0, atol=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -73,15 +89,7 @@ def test_plan_satisfies_the_invariants(arm3):
     low, high = problem.dynamics.control_low, problem.dynamics.control_high
     assert np.all(controls >= low) and np.all(controls <= high)
     assert np.all(steps == 1)  # the torques are recomputed at every propagation step
-    space, cspace = si.getStateSpace(), si.getControlSpace()
-    sbuf, cbuf = Buffer(space), Buffer(cspace)
-    a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
-    for k in range(len(controls)):
-        sbuf.write(states[k], a)
-        cbuf.write(controls[k], u)
-        si.propagate(a, u, 1, b)
-        assert si.isValid(b)
-        np.testing.assert_allclose(sbuf.read(b), states[k + 1], rtol=0, atol=1e-12)
+    _assert_re_propagates(si, states, controls, steps)
     stats = planner.progress()
     assert stats["graph states"] == planner.tree_size >= len(states)
     assert 1 <= stats["search nodes"] == int(planner.search_node_mask().sum()) < stats["graph states"]
@@ -147,17 +155,7 @@ def test_goal_approach_commands_within_its_distance_and_the_plan_re_propagates(a
                 return given(x, target)
 
             setattr(planner, role, record)
-        setup.clear()
-        setup.setPlanner(planner)
-        planner.setProblemDefinition(setup.getProblemDefinition())
-        planner.setup()
-        count = [0]
-
-        def stop() -> bool:
-            count[0] += 1
-            return count[0] > calls
-
-        planner.solve(ob.PlannerTerminationCondition(stop))
+        _run(setup, planner, calls)
         assert planner.last_error is None, planner.last_error
         return planner, log, setup
 
@@ -173,14 +171,7 @@ def test_goal_approach_commands_within_its_distance_and_the_plan_re_propagates(a
     assert pdef.hasExactSolution()
     si = setup.getSpaceInformation()
     states, controls, steps = _path_arrays(si, pdef.getSolutionPath())
-    space, cspace = si.getStateSpace(), si.getControlSpace()
-    sbuf, cbuf = Buffer(space), Buffer(cspace)
-    a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
-    for k in range(len(controls)):
-        sbuf.write(states[k], a)
-        cbuf.write(controls[k], u)
-        si.propagate(a, u, int(steps[k]), b)
-        np.testing.assert_allclose(sbuf.read(b), states[k + 1], rtol=0, atol=1e-12)
+    _assert_re_propagates(si, states, controls, steps)
     # the approach keeps the extension's target: the targets are the same sequence of samples
     # as long as the two trees agree (up to the first approach command)
     again, _, _ = solve({"approach_distance": reach}, 400)
