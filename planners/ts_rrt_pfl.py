@@ -152,6 +152,9 @@ class KinodynamicTSRRT(TSRRT):
         out = super().parameters()
         out["node_every"] = str(self.node_every)
         out["approach_distance"] = str(self.approach_distance)
+        lead = getattr(getattr(self.approach, "options", None), "lead_time", None)
+        if lead is not None:
+            out["approach lead_time"] = str(lead)
         given = getattr(self.controller, "parameters", None)
         if callable(given):
             out.update({f"controller {k}": v for k, v in given().items()})

@@ -163,6 +163,8 @@ def test_goal_approach_commands_within_its_distance_and_the_plan_re_propagates(a
     assert planner.given["approach"].options.lead_time == pytest.approx(0.5 * problem.propagation_step)
     assert planner.given["controller"].options.lead_time == 0.0
     assert planner.parameters()["approach_distance"] == str(reach)
+    logged = make_planner("tsrrt_pfl", make_setup(problem), {**params, "approach_distance": reach}).parameters()
+    assert float(logged["approach lead_time"]) == pytest.approx(0.5 * problem.propagation_step)
     inside = [setup.goal.distance(x) <= reach for x, _, _ in log]
     roles = [role for _, _, role in log]
     assert roles == ["approach" if i else "controller" for i in inside]
