@@ -164,10 +164,10 @@ class KinodynamicTSRRT(TSRRT):
     def _reset_tree(self) -> None:
         super()._reset_tree()
         assert self.system is not None
-        self.Y = GrowingArray(self.task_dim, 1024)  # the task value of every node
+        # the base class's `nn` keeps the task value of every node (read when an extension starts,
+        # and by tree_task_points); queries go to the search nodes alone, in the order they were
+        # added (their node indices in `_search`): node_every times fewer rows than the tree
         self._since = GrowingArray((), 1024, dtype=np.int64)  # steps since the last search node
-        # the search nodes alone, in the order they were added (their node indices in `_search`):
-        # queries scan these instead of every state of the tree (node_every times fewer)
         self._search_nn = NearestNeighbors(self.task_dim, None, 1024)
         self._search = GrowingArray((), 1024, dtype=np.int64)
         self.stats["search nodes"] = 0
@@ -184,17 +184,14 @@ class KinodynamicTSRRT(TSRRT):
             since = 0
             self.stats["search nodes"] += 1
         self._since.append(since)
-        self.Y.append(y)
-        # a state between search nodes is invisible to nearest-neighbour queries (infinitely far)
-        node = super()._add_node(x, y if search else np.full_like(y, np.inf), parent, u, k, d)
+        node = super()._add_node(x, y, parent, u, k, d)
         if search:
             self._search_nn.add(y)
             self._search.append(node)
         return node
 
     def _nearest(self, y: FloatArray) -> tuple[int, float]:
-        # the same node as a scan of every node (the others are infinitely far; ties go to the
-        # earliest node either way), at a node_every-th of the cost
+        # the states between search nodes are invisible to queries; ties go to the earliest node
         i, d = self._search_nn.nearest(y)
         return int(self._search[i]), d
 
@@ -204,10 +201,6 @@ class KinodynamicTSRRT(TSRRT):
             self.stats["approach commands"] += 1
             return self._command(x, target, self.approach)
         return self._command(x, target)
-
-    def tree_task_points(self) -> FloatArray:
-        """The task values of every node ``(n, p)`` (search nodes and the states between them)."""
-        return self.Y.view.copy()
 
     def search_node_mask(self) -> NDArray[np.bool_]:
         """Which nodes are search nodes."""

@@ -6,10 +6,23 @@ import atexit
 import os
 import sys
 
+from ompl import base as ob
 from ompl import util as ou
 
 # OMPL's informational messages would drown pytest's output; warnings and errors still show.
 ou.setLogLevel(ou.LOG_WARN)
+
+
+def check_budget(calls: int) -> ob.PlannerTerminationCondition:
+    """A termination condition that allows ``calls`` checks: a solve limited by it does not depend on
+    the machine's load, as a wall-clock limit would (``from conftest import check_budget``)."""
+    count = [0]
+
+    def stop() -> bool:
+        count[0] += 1
+        return count[0] > calls
+
+    return ob.PlannerTerminationCondition(stop)
 
 
 def _silence_nanobind_exit_report() -> None:

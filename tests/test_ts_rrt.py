@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import check_budget
 from ompl import base as ob
 from ompl import control as oc
 
@@ -73,23 +74,15 @@ def arm10():
     return problem, make_setup(problem)
 
 
-def budget(calls: int = 50_000):
-    """A termination condition that allows ``calls`` checks: the planners here solve within a few
-    thousand, and the result does not depend on the machine's load (as a wall-clock limit would)."""
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return ob.PlannerTerminationCondition(stop)
+#: termination checks a solve may use: the planners here solve within a few thousand
+BUDGET = 50_000
 
 
 def solve_arm(setup, params):
     planner = make_planner("tsrrt", setup, params)
     setup.setPlanner(planner)
     setup.clear()
-    status = setup.solve(budget())
+    status = setup.solve(check_budget(BUDGET))
     return planner, status
 
 
@@ -312,7 +305,7 @@ def test_tsrrt_on_a_hand_built_simple_setup_with_a_function_task_space():
     ss, si, task, goal, fk, _keep = hand_built_setup()
     planner = TSRRT(si, task, None, TSRRTOptions(seed=4))
     ss.setPlanner(planner)
-    ss.solve(budget())
+    ss.solve(check_budget(BUDGET))
     assert planner.last_error is None
     assert ss.haveExactSolutionPath()
     check_plan(si, ss.getSolutionPath(), np.array([0.2, 0.0, 0.0]), lambda x: np.linalg.norm(fk(x) - goal.point), 0.05)
@@ -329,7 +322,7 @@ def test_tsrrt_accepts_a_plain_function_as_controller():
 
     planner = TSRRT(si, task, controller, TSRRTOptions(seed=5, config_fraction=0.2))
     ss.setPlanner(planner)
-    ss.solve(budget())
+    ss.solve(check_budget(BUDGET))
     assert planner.last_error is None
     assert ss.haveExactSolutionPath()
     check_plan(si, ss.getSolutionPath(), np.array([0.2, 0.0, 0.0]), lambda x: np.linalg.norm(fk(x) - goal.point), 0.05)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ompl import base as ob
+from conftest import check_budget
 
 from ompl_taskspace.exceptions import PlannerError
 from ompl_taskspace.planner_registry import make_planner
@@ -39,13 +39,7 @@ def _run(setup, planner, calls: int):
     setup.setPlanner(planner)
     planner.setProblemDefinition(setup.getProblemDefinition())
     planner.setup()
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return planner.solve(ob.PlannerTerminationCondition(stop))
+    return planner.solve(check_budget(calls))
 
 
 def _path_arrays(si, path):
@@ -128,7 +122,7 @@ def test_nearest_search_node_is_the_nearest_node_of_the_whole_tree(arm3):
     queries = [*rng.uniform(Y[mask].min(axis=0) - 1, Y[mask].max(axis=0) + 1, size=(50, Y.shape[1])), *Y[mask][:5]]
     for y in queries:
         node, dist = planner._nearest(y)
-        every = np.linalg.norm(planner.nn.points.view - y, axis=1)  # inf for the states between search nodes
+        every = np.where(mask, np.linalg.norm(Y - y, axis=1), np.inf)  # the states between search nodes: unseen
         assert mask[node] and node == int(np.argmin(every)) and dist == pytest.approx(float(every.min()), abs=1e-12)
 
 
