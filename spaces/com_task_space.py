@@ -205,12 +205,19 @@ class PolarCom(TaskSpace):
         cdx, cdz = float(Jx @ v), float(Jz @ v)
         r2 = cx * cx + cz * cz
         r = math.sqrt(r2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            H = np.vstack([(cx * Jz - cz * Jx) / r2, (cx * Jx + cz * Jz) / r])
-            thd = (cx * cdz - cz * cdx) / r2 if r2 > 0 else math.nan
-            rd = (cx * cdx + cz * cdz) / r if r > 0 else math.nan
-            d_theta = (cx * a0z - cz * a0x) / r2 - 2.0 * thd * rd / r if r > 0 else math.nan
-            d_r = (cx * a0x + cz * a0z) / r + r * thd * thd if r > 0 else math.nan
+        H = np.empty((2, n))
+        if r > 0:
+            np.divide(cx * Jz - cz * Jx, r2, out=H[0])
+            np.divide(cx * Jx + cz * Jz, r, out=H[1])
+            thd = (cx * cdz - cz * cdx) / r2
+            rd = (cx * cdx + cz * cdz) / r
+            d_theta = (cx * a0z - cz * a0x) / r2 - 2.0 * thd * rd / r
+            d_r = (cx * a0x + cz * a0z) / r + r * thd * thd
+        else:  # the COM on the pivot: the polar coordinates are undefined
+            with np.errstate(divide="ignore", invalid="ignore"):
+                np.divide(cx * Jz - cz * Jx, r2, out=H[0])
+                np.divide(cx * Jx + cz * Jz, r, out=H[1])
+            thd = rd = d_theta = d_r = math.nan
         theta = (math.atan2(cz, cx) - ch.base_angle + math.pi) % (2 * math.pi) - math.pi
         value = (np.array([theta, r]), H, np.array([d_theta, d_r]))
         cache["key"] = key

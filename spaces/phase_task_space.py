@@ -65,6 +65,8 @@ class PhaseTaskSpace(TaskSpace):
         phi = task.high if position_high is None else np.broadcast_to(np.asarray(position_high, dtype=float), (p,))
         self.task = task
         self.n_q = task.n_q
+        self._last_key: bytes | None = None
+        self._last: tuple[FloatArray, FloatArray] = (np.zeros(0), np.zeros(0))
         self.velocity_scale = float(velocity_scale)
         self.weights = w
         self.name = f"phase of {task.name}"
@@ -83,14 +85,33 @@ class PhaseTaskSpace(TaskSpace):
         """The phase point ``z`` of a task position and velocity."""
         return np.concatenate([self.weights * y, (self.velocity_scale * self.weights) * ydot], axis=-1)
 
-    def project(self, x: FloatArray) -> FloatArray:
+    def task_state(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(y, y') = (h(q), H(q) q')`` at one state ``x = (q, q')`` (read-only arrays).
+
+        The last state's pair is kept: the planner projects each new state and the controller's
+        next command from it asks for the same pair.
+        """
         x = np.asarray(x, dtype=float)
         n = self.n_q
+        key = x[: 2 * n].tobytes()
+        if self._last_key == key:
+            return self._last
         if hasattr(self.task, "task_terms"):
             y, H, _ = self.task.task_terms(x)
         else:
             y, H = self.task.project(x), self.task.jacobian(x)
-        return self.phase(y, H @ x[n : 2 * n])
+        y = np.array(y, dtype=float)
+        ydot = H @ x[n : 2 * n]
+        y.setflags(write=False)
+        ydot.setflags(write=False)
+        self._last_key, self._last = key, (y, ydot)
+        return self._last
+
+    def project(self, x: FloatArray) -> FloatArray:
+        x = np.asarray(x, dtype=float)
+        if x.ndim > 1:
+            return self.project_batch(x)
+        return self.phase(*self.task_state(x))
 
     def project_batch(self, X: FloatArray) -> FloatArray:
         X = np.atleast_2d(np.asarray(X, dtype=float))

@@ -145,3 +145,21 @@ def test_phase_task_space_scales_and_splits() -> None:
     space = com_phase_space(robot)
     low, high = space.bounds
     assert low[1] == pytest.approx(5 * 0.9 * polar.r_max) and high[1] == pytest.approx(5 * polar.r_max)
+
+
+def test_phase_task_state_is_kept_for_the_last_state_only() -> None:
+    """The phase keeps ``(y, y')`` of its last state (planner and controller ask twice): equal
+    states give the identical pair, another state a new one, and the kept arrays are read-only."""
+    robot = make_passive_arm(4)
+    polar = PolarCom.from_robot(robot)
+    phase = PhaseTaskSpace(polar, [-8, -1], [8, 1], 0.3, weights=[1.0, 5.0])
+    rng = np.random.default_rng(3)
+    a, b = rng.uniform(-1, 1, 8), rng.uniform(-1, 1, 8)
+    for x in (a, b, a.copy(), a, b):
+        y, ydot = phase.task_state(x)
+        np.testing.assert_array_equal(y, polar.project(x))
+        np.testing.assert_array_equal(ydot, polar.jacobian(x) @ x[4:])
+        np.testing.assert_array_equal(phase.project(x), phase.phase(y, ydot))
+        with pytest.raises(ValueError):
+            y[0] = 0.0
+    assert phase.task_state(a)[0] is phase.task_state(a.copy())[0]

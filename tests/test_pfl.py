@@ -109,6 +109,41 @@ def test_rank_failure_is_detected_on_a_configuration_built_to_fail() -> None:
         TaskSpacePFL(robot, [PFLTask(PolarCom.from_robot(robot))], PFLOptions()).compute(x, [np.zeros(2)])
 
 
+def test_shared_factors_of_one_state_keep_the_refusal_and_the_results() -> None:
+    """The hierarchy's factors are computed once per :meth:`reduced` result and shared by the
+    acceleration map, the margins and the torques: a refusal still refuses after the factors were
+    made without raising, and shared results equal those of a fresh controller at every state."""
+    robot = make_passive_arm(2, effort_limit=BIG)
+    x = np.array([0.3, math.acos(-2.0 / 3.0), 0.2, -0.4])  # M12 = 0: the rank condition fails
+    refuse = TaskSpacePFL(robot, [PFLTask(JointTaskSpace.passive(robot))], PFLOptions(rank_policy="refuse"))
+    reduced = refuse.reduced(x)
+    refuse.acceleration_map(x, 0, reduced)  # makes the (damped) factors without raising
+    with pytest.raises(RankConditionError):
+        refuse.compute(x, [np.array([1.0])], reduced=reduced)
+    assert refuse.stats.refusals == 1
+    n = 7
+    arm = make_passive_arm(n, effort_limit=2.0)
+    theta = PolarCom.from_robot(arm).select(("theta",))
+    shape = JointTaskSpace(n, [1, 2, 4, 5, 6])
+
+    def tasks() -> list[PFLTask]:
+        return [PFLTask(shape, target=np.zeros(5), kp=100.0, kd=20.0), PFLTask(theta)]
+
+    shared = TaskSpacePFL(arm, tasks())
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        y = _state(n, rng, 2.0)
+        r = shared.reduced(y)
+        G = shared.acceleration_map(y, 1, r)
+        got = shared.compute(y, [None, np.array([3.0])], reduced=r)
+        fresh = TaskSpacePFL(arm, tasks())
+        want = fresh.compute(y, [None, np.array([3.0])])
+        np.testing.assert_array_equal(got.u, want.u)
+        np.testing.assert_array_equal(got.qdd, want.qdd)
+        np.testing.assert_array_equal(G, fresh.acceleration_map(y, 1))
+        assert got.margins == want.margins == shared.margins(y)
+
+
 def _spong_terms(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = SPONG
     g = 9.81

@@ -410,15 +410,18 @@ class TaskSpacePFL:
         # q2'' = W^-1/2 xi: the hierarchy runs on xi with Hbar W^-1/2 (None: unweighted)
         self._w_inv_sqrt = None if weights is None else 1.0 / np.sqrt(np.asarray(weights, dtype=float))
         self._wraps = np.array([d.wraps for d in robot.dofs], dtype=bool)[self.actuated]
-        # tasks that select actuated joints (Hbar = E, a row selection): no SVD needed at the top
+        # a top task that selects actuated joints has Hbar = E (a row selection): constant factors,
+        # no SVD; they and the identity are kept read-only
+        self._identity = _frozen(np.eye(self.m))
+        self._top_selection: tuple[FloatArray, FloatArray, FloatArray] | None = None
         pos = {int(j): k for k, j in enumerate(self.actuated)}
-        self._selection: list[NDArray[np.intp] | None] = []
-        for t in self.tasks:
-            idx = getattr(t.space, "indices", None)
-            sel = None
-            if idx is not None and type(t.space).__name__ == "JointTaskSpace" and all(int(j) in pos for j in idx):
-                sel = np.array([pos[int(j)] for j in idx], dtype=np.intp)
-            self._selection.append(sel)
+        top = self.tasks[0].space if self.tasks else None
+        idx = getattr(top, "indices", None)
+        if idx is not None and type(top).__name__ == "JointTaskSpace" and all(int(j) in pos for j in idx):
+            sel = np.array([pos[int(j)] for j in idx], dtype=np.intp)
+            P0 = np.eye(self.m)
+            P0[sel, sel] = 0.0
+            self._top_selection = (_frozen(np.eye(sel.size)), _frozen(np.ones(sel.size)), _frozen(P0))
         self._i11 = np.ix_(self.passive, self.passive)
         self._i12 = np.ix_(self.passive, self.actuated)
         self.last: PFLResult | None = None
@@ -490,7 +493,8 @@ class TaskSpacePFL:
             rs.append(np.asarray(ydd, dtype=float).reshape(-1) - cs[i])
         self.stats.calls += 1
         ws = self._w_inv_sqrt
-        Hws, inverses, P, margins, damped = self._hierarchy(Hbars, raise_on_failure=True)
+        Hws, inverses, P, margins, damped = self._factors((Hbars, cs, terms))
+        self._refuse_on_rank_failure(margins)
         if qdd2_ref is None:
             qdd2_ref = self._posture_reference(x)
         ref = np.asarray(qdd2_ref, dtype=float)
@@ -512,8 +516,8 @@ class TaskSpacePFL:
         qdd = joint_accelerations(rs)
         u_raw = M[a_idx] @ qdd + b[a_idx]
         low, high = self.control_low, self.control_high
-        saturation = float(np.max(np.abs(u_raw) / self._umax))
-        saturated = bool(np.any((u_raw < low) | (u_raw > high)))
+        saturation = float((np.abs(u_raw) / self._umax).max())
+        saturated = bool(((u_raw < low) | (u_raw > high)).any())
         task_scale = 1.0
         u = u_raw
         opts = self.options
@@ -561,8 +565,9 @@ class TaskSpacePFL:
         x = np.asarray(x, dtype=float)
         if not 0 <= task < len(self.tasks):
             raise ControllerError(f"task {task} is not one of the {len(self.tasks)} PFL tasks")
-        Hbars, _, terms = self.reduced(x) if reduced is None else reduced
-        Hws, inverses, _, _, _ = self._hierarchy(Hbars, raise_on_failure=False)
+        reduced = self.reduced(x) if reduced is None else reduced
+        terms = reduced[2]
+        Hws, inverses, _, _, _ = self._factors(reduced)
         U, gain, Vt = inverses[task]
         D = Vt.T @ (gain[:, None] * U.T)  # dz/dr_task
         for (Uj, gj, Vtj), Hb in zip(inverses[task + 1 :], Hws[task + 1 :], strict=True):
@@ -574,26 +579,44 @@ class TaskSpacePFL:
         G[self.passive] = -terms["X"][:, : self.m] @ D2
         return G
 
-    def _hierarchy(self, Hbars: list[FloatArray], raise_on_failure: bool) -> tuple[Any, ...]:
+    def _factors(self, reduced: tuple[list[FloatArray], list[FloatArray], dict[str, Any]]) -> tuple[Any, ...]:
+        """:meth:`_hierarchy` of a :meth:`reduced` result, computed once per result (kept in it)."""
+        terms = reduced[2]
+        factors = terms.get("factors")
+        if factors is None:
+            factors = terms["factors"] = self._hierarchy(reduced[0])
+        return factors
+
+    def _refuse_on_rank_failure(self, margins: Sequence[float]) -> None:
+        """Raise for the first required task below ``min_margin`` when ``rank_policy`` is ``"refuse"``."""
+        opts = self.options
+        if opts.rank_policy != "refuse":
+            return
+        for t, sig_min in zip(self.tasks, margins, strict=True):
+            if sig_min < opts.min_margin and t.required:
+                self.stats.refusals += 1
+                self.stats.min_margin = min(self.stats.min_margin, sig_min)
+                raise RankConditionError(t.name, sig_min, opts.min_margin, t.dimension, self.m)
+
+    def _hierarchy(self, Hbars: list[FloatArray]) -> tuple[Any, ...]:
         """The recursion's factors: weighted ``Hbar_i``, ``(U, gain, V^T)`` of each ``A_i^#``, the
-        final projector ``P_k``, the margins and the damping flags (module docstring)."""
+        final projector ``P_k``, the margins and the damping flags (module docstring). Tasks below
+        ``min_margin`` are damped here; :meth:`_refuse_on_rank_failure` applies ``"refuse"``."""
         opts = self.options
         m = self.m
         ws = self._w_inv_sqrt
         Hws = Hbars if ws is None else [Hb * ws for Hb in Hbars]
-        P = np.eye(m)
+        P = self._identity
         margins: list[float] = []
         damped: list[bool] = []
         inverses: list[tuple[FloatArray, FloatArray, FloatArray]] = []
         for i, t in enumerate(self.tasks):
-            sel = self._selection[i]
-            if i == 0 and sel is not None and ws is None:
-                # A = E (rows of the identity): U = I, singular values 1, V^T = E
+            if i == 0 and self._top_selection is not None and ws is None:
+                # A = E (rows of the identity): U = I, singular values 1, V^T = E, P = I - E^T E
+                eye, ones, P = self._top_selection
                 margins.append(1.0)
                 damped.append(False)
-                inverses.append((np.eye(sel.size), np.ones(sel.size), Hws[i]))
-                P = P.copy()
-                P[sel, sel] = 0.0
+                inverses.append((eye, ones, Hws[i]))
                 continue
             A = Hws[i] @ P
             U, sv, Vt = _svd(A)
@@ -601,13 +624,17 @@ class TaskSpacePFL:
             margins.append(sig_min)
             lam2 = 0.0
             if sig_min < opts.min_margin:
-                if raise_on_failure and t.required and opts.rank_policy == "refuse":
-                    self.stats.refusals += 1
-                    self.stats.min_margin = min(self.stats.min_margin, sig_min)
-                    raise RankConditionError(t.name, sig_min, opts.min_margin, t.dimension, m)
                 lam2 = opts.min_margin**2 - sig_min**2
             damped.append(lam2 > 0)
             # A^# e = V diag(s / (s^2 + lam^2)) U^T e  (the pseudo-inverse when lam = 0)
+            if sv.size == 1:  # one row (the common 1-D task): the same arithmetic on floats
+                s0 = float(sv[0])
+                keep1 = s0 > opts.rank_tol * max(s0, 1e-300)
+                gain = np.array([s0 / max(s0 * s0 + lam2, 1e-300) if keep1 or lam2 > 0 else 0.0])
+                inverses.append((U, gain, Vt))
+                if keep1:
+                    P = P - Vt.T @ Vt
+                continue
             keep = sv > opts.rank_tol * max(float(sv[0]) if sv.size else 0.0, 1e-300)
             gain = np.where(keep | (lam2 > 0), sv / np.maximum(sv * sv + lam2, 1e-300), 0.0)
             inverses.append((U, gain, Vt))
@@ -617,8 +644,7 @@ class TaskSpacePFL:
 
     def margins(self, x: FloatArray) -> tuple[float, ...]:
         """The rank-condition margins ``sigma_min(A_i)`` of every task at ``x`` (no torques, never raises)."""
-        Hbars, _, _ = self.reduced(x)
-        return tuple(self._hierarchy(Hbars, raise_on_failure=False)[3])
+        return tuple(self._factors(self.reduced(x))[3])
 
     def _posture_reference(self, x: FloatArray) -> FloatArray:
         opts = self.options
@@ -653,6 +679,11 @@ def _largest_step(u0: FloatArray, du: FloatArray, low: FloatArray, high: FloatAr
         down = np.where(du < 0, (low - u0) / du, np.inf)
     lam = min(lam, float(up.min(initial=np.inf)), float(down.min(initial=np.inf)))
     return max(0.0, lam)
+
+
+def _frozen(a: FloatArray) -> FloatArray:
+    a.setflags(write=False)
+    return a
 
 
 def _svd(A: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -209,6 +209,8 @@ class PFLSteeringController:
         self.last_acceleration = np.zeros(self.p)
 
     def _task_state(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        if isinstance(self.planning_space, PhaseTaskSpace):
+            return self.planning_space.task_state(x)
         n = self.pfl.n
         task = self.task
         if hasattr(task, "task_terms"):
@@ -273,10 +275,10 @@ class PFLSteeringController:
         tau = self.options.rate_horizon
         lam = 1.0
         up, down = qdd > 0, qdd < 0
-        if np.any(up):
-            lam = min(lam, float(np.min(np.maximum(0.0, (rate - v[up]) / (tau * qdd[up])))))
-        if np.any(down):
-            lam = min(lam, float(np.min(np.maximum(0.0, (-rate - v[down]) / (tau * qdd[down])))))
+        if up.any():
+            lam = min(lam, float(np.maximum(0.0, (rate - v[up]) / (tau * qdd[up])).min()))
+        if down.any():
+            lam = min(lam, float(np.maximum(0.0, (-rate - v[down]) / (tau * qdd[down])).min()))
         return lam
 
     def __call__(self, x: FloatArray, target: FloatArray) -> Command:
