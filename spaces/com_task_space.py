@@ -214,9 +214,7 @@ class PolarCom(TaskSpace):
             d_theta = (cx * a0z - cz * a0x) / r2 - 2.0 * thd * rd / r
             d_r = (cx * a0x + cz * a0z) / r + r * thd * thd
         else:  # the COM on the pivot: the polar coordinates are undefined
-            with np.errstate(divide="ignore", invalid="ignore"):
-                np.divide(cx * Jz - cz * Jx, r2, out=H[0])
-                np.divide(cx * Jx + cz * Jz, r, out=H[1])
+            H.fill(math.nan)
             thd = rd = d_theta = d_r = math.nan
         theta = (math.atan2(cz, cx) - ch.base_angle + math.pi) % (2 * math.pi) - math.pi
         value = (np.array([theta, r]), H, np.array([d_theta, d_r]))

@@ -27,6 +27,18 @@ from ompl_taskspace.spaces.task_space import TaskSpace
 FloatArray = NDArray[np.float64]
 
 
+def position_velocity(task: Any, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(h(q), H(q) q')`` of a position task space at one state ``x = (q, q')`` (one pass when the
+    space has ``task_terms``)."""
+    x = np.asarray(x, dtype=float)
+    n = int(task.n_q)
+    if hasattr(task, "task_terms"):
+        y, H, _ = task.task_terms(x)
+    else:
+        y, H = task.project(x), task.jacobian(x)
+    return np.asarray(y, dtype=float), H @ x[n : 2 * n]
+
+
 class PhaseTaskSpace(TaskSpace):
     """``z = (w y, s w y')`` of a position task space (see the module docstring).
 
@@ -96,12 +108,8 @@ class PhaseTaskSpace(TaskSpace):
         key = x[: 2 * n].tobytes()
         if self._last_key == key:
             return self._last
-        if hasattr(self.task, "task_terms"):
-            y, H, _ = self.task.task_terms(x)
-        else:
-            y, H = self.task.project(x), self.task.jacobian(x)
+        y, ydot = position_velocity(self.task, x)
         y = np.array(y, dtype=float)
-        ydot = H @ x[n : 2 * n]
         y.setflags(write=False)
         ydot.setflags(write=False)
         self._last_key, self._last = key, (y, ydot)

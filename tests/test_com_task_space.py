@@ -163,3 +163,5 @@ def test_phase_task_state_is_kept_for_the_last_state_only() -> None:
         with pytest.raises(ValueError):
             y[0] = 0.0
     assert phase.task_state(a)[0] is phase.task_state(a.copy())[0]
+    # a batch of states projects row by row, past the one-state memo
+    np.testing.assert_array_equal(phase.project(np.array([a, b])), np.array([phase.project(a), phase.project(b)]))

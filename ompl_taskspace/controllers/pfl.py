@@ -627,14 +627,6 @@ class TaskSpacePFL:
                 lam2 = opts.min_margin**2 - sig_min**2
             damped.append(lam2 > 0)
             # A^# e = V diag(s / (s^2 + lam^2)) U^T e  (the pseudo-inverse when lam = 0)
-            if sv.size == 1:  # one row (the common 1-D task): the same arithmetic on floats
-                s0 = float(sv[0])
-                keep1 = s0 > opts.rank_tol * max(s0, 1e-300)
-                gain = np.array([s0 / max(s0 * s0 + lam2, 1e-300) if keep1 or lam2 > 0 else 0.0])
-                inverses.append((U, gain, Vt))
-                if keep1:
-                    P = P - Vt.T @ Vt
-                continue
             keep = sv > opts.rank_tol * max(float(sv[0]) if sv.size else 0.0, 1e-300)
             gain = np.where(keep | (lam2 > 0), sv / np.maximum(sv * sv + lam2, 1e-300), 0.0)
             inverses.append((U, gain, Vt))

@@ -62,7 +62,7 @@ from numpy.typing import NDArray
 from ompl_taskspace.controllers.base import Command
 from ompl_taskspace.controllers.pfl import TaskSpacePFL
 from ompl_taskspace.exceptions import ControllerError, InvalidValueError
-from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace
+from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace, position_velocity
 
 FloatArray = NDArray[np.float64]
 
@@ -211,13 +211,7 @@ class PFLSteeringController:
     def _task_state(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         if isinstance(self.planning_space, PhaseTaskSpace):
             return self.planning_space.task_state(x)
-        n = self.pfl.n
-        task = self.task
-        if hasattr(task, "task_terms"):
-            y, H, _ = task.task_terms(x)
-        else:
-            y, H = task.project(x), task.jacobian(x)
-        return np.asarray(y, dtype=float), H @ np.asarray(x, dtype=float)[n : 2 * n]
+        return position_velocity(self.task, x)
 
     def acceleration_toward(self, x: FloatArray, target: FloatArray, reduced: Any = None) -> list[FloatArray]:
         """The constant task accelerations toward ``target``, one per steered PFL task (module docstring).
