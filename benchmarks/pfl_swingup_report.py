@@ -3,12 +3,12 @@
 Reads the outputs of the ``pfl_swingup_*.cfg`` benchmarks (each config's ``summary.json`` and
 its SQLite database) and writes ``PFL_SWINGUP_REPORT.md`` next to them (generated: never edit it by hand)::
 
-    python benchmarks/pfl_swingup_report.py                  # results/pfl_swingup_<n2|n5|n10|n20|acrobot>
+    python benchmarks/pfl_swingup_report.py                  # results/pfl_swingup_<n2|n5|n10|n20|acrobot|acrobot_2nm>
     python benchmarks/pfl_swingup_report.py --root benchmarks/results/pfl_swingup_reduced --layout short
 
 The report has
 
-* per N (and the acrobot), per planner: runs, success rate, median time, median tree size
+* per N (and the acrobot at 10 N m and at 2 N m), per planner: runs, success rate, median time, median tree size
   (``graph states``), the runs that never left the start (a tree of the start alone: no control
   the planner tried from it kept the state valid) and, for TSRRT+PFL, median search nodes (its
   nearest-neighbour candidates, one per 0.02 s of an extension);
@@ -32,13 +32,15 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
-CASES = ("n2", "n5", "n10", "n20", "acrobot")
+CASES = ("n2", "n5", "n10", "n20", "acrobot", "acrobot_2nm")
 PLANNER = "TSRRT+PFL"
 FLAT_RATIO = 2.0
 
 
 def _label(case: str) -> str:
-    return "acrobot" if case == "acrobot" else f"N = {case[1:]}"
+    if case.startswith("acrobot"):
+        return "acrobot, 2 N m" if case == "acrobot_2nm" else "acrobot, 10 N m"
+    return f"N = {case[1:]}"
 
 
 def _median(values: list[float]) -> float | None:

@@ -168,11 +168,47 @@ def _finish(
     )
 
 
-def _com_task_space(robot: Robot, kind: str, hip: float = 0.5) -> TaskSpace | None:
+def _com_task_params(com_speed: float, hip_range: float, hip_speed: float, why: str) -> list[Param]:
+    """The sampling bounds of the COM phase spaces (``task_space = com`` or ``com_hip``)."""
+    return [
+        Param(
+            "task_com_speed",
+            "float",
+            com_speed,
+            "task_space = com or com_hip: sampling bound of the COM angle's rate [rad/s]",
+            low=1e-9,
+        ),
+        Param(
+            "task_hip_range",
+            "float",
+            hip_range,
+            f"task_space = com_hip: sampling bound of the hip angle [rad] ({why})",
+            low=1e-9,
+        ),
+        Param(
+            "task_hip_speed",
+            "float",
+            hip_speed,
+            "task_space = com_hip: sampling bound of the hip's rate [rad/s]",
+            low=1e-9,
+        ),
+    ]
+
+
+def _com_task_space(robot: Robot, v: dict[str, Any], hip: float = 0.5) -> TaskSpace | None:
     """The problem's COM task space: none, the polar COM phase, or the (COM angle, hip joint) phase."""
+    kind = v["task_space"]
     if kind == "none":
         return None
-    return com_phase_space(robot, hip=hip if kind == "com_hip" else None)
+    if kind == "com":
+        return com_phase_space(robot, angular_speed=v["task_com_speed"])
+    return com_phase_space(
+        robot,
+        hip=hip,
+        angular_speed=v["task_com_speed"],
+        hip_range=v["task_hip_range"],
+        hip_speed=v["task_hip_speed"],
+    )
 
 
 # ---------------------------------------------------------------------------- pendulum
@@ -235,8 +271,14 @@ def _pendulum(v: dict[str, Any]) -> Problem:
             "choice",
             "none",
             "task space (TS-RRT, KPIECE/EST projection): none; com = phase of the polar centre of mass; "
-            "com_hip = phase of (COM angle, middle joint)",
+            "com_hip = phase of (COM angle, elbow)",
             choices=("none", "com", "com_hip"),
+        ),
+        *_com_task_params(
+            20.0,
+            math.pi,
+            15.0,
+            "the elbow's whole turn: an energy-pumping swing-up whirls the elbow through it",
         ),
         *_common(0.3),
         *_dynamic_params(),
@@ -252,7 +294,7 @@ def _acrobot(v: dict[str, Any]) -> Problem:
     goal = StateGoal(
         _vector(v, "goal", [math.pi, 0.0, 0.0, 0.0], 4, layout.names), v["goal_radius"], np.asarray(v["goal_weights"])
     )
-    ts = _com_task_space(robot, v["task_space"])
+    ts = _com_task_space(robot, v)
     return _finish("acrobot", robot, dyn, layout, v, start, goal, ts, "acrobot swing-up")
 
 
@@ -362,6 +404,7 @@ def _arm(v: dict[str, Any]) -> Problem:
             low=0.0,
             high=1.0,
         ),
+        *_com_task_params(8.0, 0.5, 3.0, "near the straight chain: the held chain swings as a two-link acrobot"),
         *_common(0.5),
         *_dynamic_params(0.01, "rk4"),
         *_nlink_model_param(),
@@ -380,7 +423,7 @@ def _passive_arm(v: dict[str, Any]) -> Problem:
     upright[0] = math.pi
     weights = np.concatenate([np.ones(n), np.full(n, v["goal_velocity_weight"])])
     goal = StateGoal(_vector(v, "goal", upright, 2 * n, layout.names), v["goal_radius"], weights)
-    ts = _com_task_space(robot, v["task_space"], v["hip"])
+    ts = _com_task_space(robot, v, v["hip"])
     return _finish("passive-arm", robot, dyn, layout, v, start, goal, ts, f"{n}-link passive-base arm swing-up")
 
 

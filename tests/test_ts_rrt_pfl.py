@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import check_budget
 
-from ompl_taskspace.exceptions import PlannerError
+from ompl_taskspace.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners.ts_rrt_pfl import KinodynamicTSRRT, hip_joint
 from ompl_taskspace.problem import make_problem
@@ -234,3 +234,22 @@ def test_passive_arm_hip_parameter_picks_the_planning_space_joint(hip, joint):
     x[joint] = 0.0
     x[joint - 1 if joint > 1 else joint + 1] = 0.3  # a neighbour moves the COM, not the hip coordinate
     assert problem.task_space.project(x)[1] == pytest.approx(0.0)
+
+
+def test_com_phase_sampling_bounds_are_problem_parameters():
+    """task_com_speed, task_hip_range and task_hip_speed set the phase space's sampling box (z = (theta, q_hip,
+    s theta', s q_hip')); the acrobot's default hip range is the elbow's whole turn, the passive arm's the
+    straight chain's neighbourhood."""
+    acro = make_problem("acrobot", {"task_space": "com_hip"}).task_space
+    s = acro.velocity_scale
+    np.testing.assert_allclose(acro.high, [np.pi, np.pi, s * 20.0, s * 15.0])
+    np.testing.assert_allclose(acro.low, -acro.high)
+    arm = make_problem("passive-arm", {"n_links": 5, "task_space": "com_hip"}).task_space
+    np.testing.assert_allclose(arm.high, [np.pi, 0.5, s * 8.0, s * 3.0])
+    given = {"task_space": "com_hip", "task_com_speed": 4.0, "task_hip_range": 1.0, "task_hip_speed": 2.0}
+    custom = make_problem("passive-arm", {"n_links": 5, **given}).task_space
+    np.testing.assert_allclose(custom.high, [np.pi, 1.0, s * 4.0, s * 2.0])
+    polar = make_problem("acrobot", {"task_space": "com", "task_com_speed": 5.0}).task_space
+    assert polar.high[2] == pytest.approx(s * 5.0)  # (theta, w r, s theta', s w r')
+    with pytest.raises(InvalidValueError, match="task_hip_range"):
+        make_problem("acrobot", {"task_space": "com_hip", "task_hip_range": -1.0})
