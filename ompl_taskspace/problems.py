@@ -184,6 +184,7 @@ def _com_task_params(com_speed: float, hip_range: float, hip_speed: float, why: 
             hip_range,
             f"task_space = com_hip: sampling bound of the hip angle [rad] ({why})",
             low=1e-9,
+            high=math.pi,
         ),
         Param(
             "task_hip_speed",

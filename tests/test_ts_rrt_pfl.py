@@ -251,5 +251,6 @@ def test_com_phase_sampling_bounds_are_problem_parameters():
     np.testing.assert_allclose(custom.high, [np.pi, 1.0, s * 4.0, s * 2.0])
     polar = make_problem("acrobot", {"task_space": "com", "task_com_speed": 5.0}).task_space
     assert polar.high[2] == pytest.approx(s * 5.0)  # (theta, w r, s theta', s w r')
-    with pytest.raises(InvalidValueError, match="task_hip_range"):
-        make_problem("acrobot", {"task_space": "com_hip", "task_hip_range": -1.0})
+    for bad in (-1.0, 4.0):  # an angle's sampling bound lies in (0, pi]
+        with pytest.raises(InvalidValueError, match="task_hip_range"):
+            make_problem("acrobot", {"task_space": "com_hip", "task_hip_range": bad})
