@@ -37,10 +37,17 @@ PLANNER = "TSRRT+PFL"
 FLAT_RATIO = 2.0
 
 
-def _label(case: str) -> str:
-    if case.startswith("acrobot"):
-        return "acrobot, 2 N m" if case == "acrobot_2nm" else "acrobot, 10 N m"
-    return f"N = {case[1:]}"
+def _label(case: str, folder: Path | None = None) -> str:
+    """``N = n``, or for the acrobot its torque bound as the run's RESULTS.md records it."""
+    if not case.startswith("acrobot"):
+        return f"N = {case[1:]}"
+    results = folder / "RESULTS.md" if folder is not None else None
+    found = (
+        re.search(r"^\| torque_limit \| ([^|]+?) \|", results.read_text(), re.M)
+        if results and results.exists()
+        else None
+    )
+    return f"acrobot, {float(found.group(1)):g} N m" if found else "acrobot"
 
 
 def _median(values: list[float]) -> float | None:
@@ -147,7 +154,7 @@ def report(found: dict[str, dict[str, Any]], root: Path) -> str:
             if name == PLANNER:
                 search_medians[case] = search
             lines.append(
-                f"| {_label(case)} | {name} | {len(mine)} | {len(ok) / len(mine):.0%} | "
+                f"| {_label(case, item['folder'])} | {name} | {len(mine)} | {len(ok) / len(mine):.0%} | "
                 f"{_fmt(_median([float(r['time']) for r in mine]))} | "
                 f"{_count(_median([float(r['graph_states']) for r in mine if r.get('graph_states') is not None]))} | "
                 f"{sum(1 for r in mine if r.get('graph_states') is not None and r['graph_states'] <= 1)} | "
@@ -157,7 +164,7 @@ def report(found: dict[str, dict[str, Any]], root: Path) -> str:
     for case, item in found.items():
         for t in item["summary"].get("targets", []):
             lines.append(
-                f"| {_label(case)} | `{t['key']} = {t['value']}` | {_fmt(t['measured'])} | "
+                f"| {_label(case, item['folder'])} | `{t['key']} = {t['value']}` | {_fmt(t['measured'])} | "
                 f"{'met' if t['met'] else '**MISSED**'} |"
             )
     a, b = search_medians.get("n5"), search_medians.get("n20")
@@ -186,7 +193,7 @@ def report(found: dict[str, dict[str, Any]], root: Path) -> str:
             if r["planner"] != PLANNER or not r.get("plan_states"):
                 continue
             lines.append(
-                f"| {_label(case)} | {r['seed']} | {'exact' if r['exact'] else 'approximate'} | {r['plan_states']} | "
+                f"| {_label(case, item['folder'])} | {r['seed']} | {'exact' if r['exact'] else 'approximate'} | {r['plan_states']} | "
                 f"{_fmt(r.get('plan_rank_margin_min'))} | {_fmt(r.get('plan_rank_margin_median'))} | "
                 f"{_fmt(r.get('plan_hbar_margin_min'))} | {_fmt(r.get('plan_saturated_fraction'), 2)} |"
             )
