@@ -1,0 +1,105 @@
+"""The bounding benchmark configs read as intended; the bounding report combines per-terrain runs.
+
+``bounding.cfg`` (issue 8: the full planner and its three ablations, 20 runs of up to 300 s on each
+of five terrains) takes many hours, so it is run one terrain at a time (``--set terrain=T``) and
+``benchmarks/bounding_report.py`` puts the runs side by side. Here the configs are only read, and
+one tiny per-terrain run goes through the real benchmark pipeline into the report.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "benchmarks"
+PLANNERS = ["BoundingRRT", "BoundingRRT-noRG", "BoundingRRT-noTS", "BoundingRRT-neither"]
+
+
+def _report_module():
+    spec = importlib.util.spec_from_file_location("bounding_report", BENCH / "bounding_report.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_bounding_config_has_the_terrain_suite_the_ablations_and_the_issue_targets():
+    from ompl_taskspace.benchmark.spec import read_benchmark
+
+    spec = read_benchmark(BENCH / "bounding.cfg")
+    assert [e.label for e in spec.experiments] == [f"terrain={t}" for t in ("flat", "steps", "gaps", "slope", "rough")]
+    assert [p.label for p in spec.planners] == PLANNERS
+    assert spec.run_count >= 20 and spec.time_limit == 300
+    keys = {t.key for t in spec.targets}
+    assert "target.BoundingRRT.success" in keys
+    assert {f"target.{p}.time_median_ratio_min" for p in PLANNERS[1:]} <= keys
+    one = read_benchmark(BENCH / "bounding.cfg", sets=[("terrain", "gaps")])
+    assert len(one.experiments) == 1 and one.seed == spec.seed
+
+
+@pytest.fixture(scope="module")
+def flat_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """bounding_smoke.cfg's planners on the flat terrain only, 1 run of 1 s each, a short course."""
+    from ompl_taskspace.benchmark.runner import run_benchmark
+
+    root = tmp_path_factory.mktemp("bounding")
+    run_benchmark(
+        BENCH / "bounding_smoke.cfg",
+        runs=1,
+        time=1.0,
+        jobs=2,
+        out=root / "flat",
+        overrides=["terrain=flat", "goal_x=0.12"],
+        progress=False,
+        plots=False,
+    )
+    return root
+
+
+def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
+    report = _report_module()
+    assert report.main(["bounding_report.py", str(flat_run)]) == 0
+    text = (flat_run / "BOUNDING_REPORT.md").read_text()
+    summary = json.loads((flat_run / "flat" / "summary.json").read_text())
+    planners = summary["experiments"][0]["planners"]
+    for name in PLANNERS:
+        # one row per planner in the ablation table and in the distance table
+        assert f"| [flat](flat/RESULTS.md) | {name} | 1 |" in text
+        assert f"| flat | {name} | 1 |" in text
+    base = planners["BoundingRRT"]["time_median"]
+    ratio = planners["BoundingRRT-neither"]["time_median"] / base
+    assert f"| {ratio:.2f} |" in text  # the ratio to the full planner of the same run
+    n = len(summary["targets"])
+    met = sum(t["met"] for t in summary["targets"])
+    assert f"{met} of {n} met" in text
+    # the smoke config's other terrain has no run here
+    assert "Not run yet (terrains of the config without a subfolder here): gaps." in text
+
+
+def test_report_reads_a_whole_sweep_run_per_experiment(tmp_path: Path) -> None:
+    """A run of bounding.cfg whole (one folder, one experiment per terrain) gives a row per terrain."""
+    report = _report_module()
+    reduced = BENCH / "results" / "bounding_reduced"
+    shutil.copytree(reduced, tmp_path / "whole")
+    text = report.combined_report(tmp_path)
+    summary = json.loads((reduced / "summary.json").read_text())
+    for experiment in summary["experiments"]:
+        terrain = experiment["values"]["terrain"]
+        for name in PLANNERS:
+            assert f"| [{terrain}](whole/RESULTS.md) | {name} |" in text
+    n = len(summary["targets"])
+    assert f"{sum(t['met'] for t in summary['targets'])} of {n} met" in text
+    assert text.count("| `target.") == n  # each target once, under its own terrain
+    assert "Not run yet" not in text
+
+
+def test_report_on_a_folder_without_runs_says_so(tmp_path: Path) -> None:
+    report = _report_module()
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit, match="no subfolder holds a benchmark run"):
+        report.main(["bounding_report.py", str(tmp_path)])
+    assert report.main(["bounding_report.py", str(tmp_path / "missing")]) == 2
