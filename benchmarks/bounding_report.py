@@ -237,13 +237,17 @@ def main(argv: list[str]) -> int:
     if not folder.is_dir():
         print(f"{folder}: no such folder", file=sys.stderr)
         return 2
+    # a run's own folder gets DISTANCE.md; a folder of runs (which may itself hold a whole run of
+    # bounding.cfg, whose default output it is) gets BOUNDING_REPORT.md
+    outputs = []
     if any(folder.glob("*.log")):
-        text, out = report(folder), folder / "DISTANCE.md"
-    else:
-        text, out = combined_report(folder), folder / "BOUNDING_REPORT.md"
-    out.write_text(text, encoding="utf-8")
-    print(text)
-    print(f"wrote {out}")
+        outputs.append((report(folder), folder / "DISTANCE.md"))
+    if terrain_runs(folder) or not outputs:
+        outputs.append((combined_report(folder), folder / "BOUNDING_REPORT.md"))
+    for text, out in outputs:
+        out.write_text(text, encoding="utf-8")
+        print(text)
+        print(f"wrote {out}")
     return 0
 
 

@@ -95,6 +95,12 @@ def test_report_reads_a_whole_sweep_run_per_experiment(tmp_path: Path) -> None:
     assert f"{sum(t['met'] for t in summary['targets'])} of {n} met" in text
     assert text.count("| `target.") == n  # each target once, under its own terrain
     assert "Not run yet" not in text
+    # bounding.cfg run whole into the folder of runs (its default output): both reports
+    for log in reduced.glob("*.log"):
+        shutil.copy(log, tmp_path)
+    assert report.main(["bounding_report.py", str(tmp_path)]) == 0
+    assert (tmp_path / "BOUNDING_REPORT.md").read_text() == text
+    assert "| flat | BoundingRRT | 1 |" in (tmp_path / "DISTANCE.md").read_text()
 
 
 def test_report_on_a_folder_without_runs_says_so(tmp_path: Path) -> None:
