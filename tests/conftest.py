@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import atexit
+import importlib.util
 import os
 import sys
+from pathlib import Path
+from types import ModuleType
 
 from ompl import base as ob
 from ompl import util as ou
@@ -23,6 +26,23 @@ def check_budget(calls: int) -> ob.PlannerTerminationCondition:
         return count[0] > calls
 
     return ob.PlannerTerminationCondition(stop)
+
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def benchmark_script(name: str) -> ModuleType:
+    """The script ``benchmarks/<name>.py`` loaded as a module (``from conftest import benchmark_script``);
+    the benchmarks folder is on ``sys.path`` while it loads, for the scripts' imports of each other."""
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+    finally:
+        sys.path.remove(str(BENCHMARKS))
 
 
 def _silence_nanobind_exit_report() -> None:

@@ -8,23 +8,16 @@ one tiny per-terrain run goes through the real benchmark pipeline into the repor
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 from pathlib import Path
 
 import pytest
+from conftest import benchmark_script
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks"
 PLANNERS = ["BoundingRRT", "BoundingRRT-noRG", "BoundingRRT-noTS", "BoundingRRT-neither"]
-
-
-def _report_module():
-    spec = importlib.util.spec_from_file_location("bounding_report", BENCH / "bounding_report.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_bounding_config_has_the_terrain_suite_the_ablations_and_the_issue_targets():
@@ -61,7 +54,7 @@ def flat_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
-    report = _report_module()
+    report = benchmark_script("bounding_report")
     assert report.main(["bounding_report.py", str(flat_run)]) == 0
     text = (flat_run / "BOUNDING_REPORT.md").read_text()
     summary = json.loads((flat_run / "flat" / "summary.json").read_text())
@@ -82,7 +75,7 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
 
 def test_report_reads_a_whole_sweep_run_per_experiment(tmp_path: Path) -> None:
     """A run of bounding.cfg whole (one folder, one experiment per terrain) gives a row per terrain."""
-    report = _report_module()
+    report = benchmark_script("bounding_report")
     reduced = BENCH / "results" / "bounding_reduced"
     shutil.copytree(reduced, tmp_path / "whole")
     text = report.combined_report(tmp_path)
@@ -104,7 +97,7 @@ def test_report_reads_a_whole_sweep_run_per_experiment(tmp_path: Path) -> None:
 
 
 def test_report_on_a_folder_without_runs_says_so(tmp_path: Path) -> None:
-    report = _report_module()
+    report = benchmark_script("bounding_report")
     (tmp_path / "empty").mkdir()
     with pytest.raises(SystemExit, match="no subfolder holds a benchmark run"):
         report.main(["bounding_report.py", str(tmp_path)])

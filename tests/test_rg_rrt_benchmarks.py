@@ -7,25 +7,13 @@ tiny budgets.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
+from conftest import benchmark_script
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks"
-
-
-def _script(name: str):
-    sys.path.insert(0, str(BENCH))
-    try:
-        spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.remove(str(BENCH))
 
 
 @pytest.mark.parametrize(
@@ -44,13 +32,13 @@ def test_configs_have_rgrrt_the_three_ompl_planners_and_the_issue_targets(config
 
 
 def test_overhead_report_runs(tmp_path):
-    overhead = _script("rgrrt_overhead")
+    overhead = benchmark_script("rgrrt_overhead")
     assert overhead.main(["--runs", "1", "--time", "0.3", "--problems", "car", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "OVERHEAD.md").read_text()
     assert "| rgrrt |" in text and "| rrt |" in text and "overhead per iteration" in text
 
 
 def test_replay_script_writes_a_pendulum_replay(tmp_path):
-    replays = _script("rgrrt_replays")
+    replays = benchmark_script("rgrrt_replays")
     assert replays.main(["--problems", "pendulum", "--time", "1.5", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "pendulum_rgrrt.rrd").stat().st_size > 10_000
