@@ -30,6 +30,8 @@ import statistics
 import sys
 from pathlib import Path
 
+from results_md import config_value, problem_parameter
+
 
 def parse_ompl_log(path: Path) -> tuple[dict[str, str], dict[str, list[dict[str, str]]]]:
     """Experiment properties and ``planner -> runs`` (property name -> text value) of an OMPL log."""
@@ -90,21 +92,10 @@ def _min(values: list[float]) -> str:
 BASELINE = "BoundingRRT"
 
 
-def _results_value(results: Path, key: str) -> str | None:
-    """A problem parameter's value in a run's RESULTS.md (its problem-parameter table)."""
-    if not results.exists():
-        return None
-    found = re.search(rf"^\| {re.escape(key)} \| ([^|]+?) \|", results.read_text(encoding="utf-8"), re.M)
-    return found.group(1).strip() if found else None
-
-
 def _config_terrains(results: Path) -> list[str]:
     """The terrains of the config a run's RESULTS.md embeds (its ``[problem]`` ``terrain`` line)."""
-    if not results.exists():
-        return []
-    block = re.search(r"^```ini\n(.*?)^```", results.read_text(encoding="utf-8"), re.M | re.S)
-    found = re.search(r"^terrain\s*=\s*(.+?)\s*$", block.group(1), re.M) if block else None
-    return [t.strip() for t in found.group(1).split(",") if t.strip()] if found else []
+    value = config_value(results, "terrain")
+    return [t.strip() for t in value.split(",") if t.strip()] if value else []
 
 
 def distance_rows(folder: Path) -> list[str]:
@@ -113,7 +104,7 @@ def distance_rows(folder: Path) -> list[str]:
     for log in sorted(folder.glob("*.log")):
         experiment, planners = parse_ompl_log(log)
         terrain = next((v for k, v in experiment.items() if k.startswith("terrain")), None)
-        terrain = terrain or _results_value(folder / "RESULTS.md", "terrain") or log.stem
+        terrain = terrain or problem_parameter(folder / "RESULTS.md", "terrain") or log.stem
         for name, runs in planners.items():
             exact = [_num(r.get("solved")) == 1 and _num(r.get("approximate solution")) == 0 for r in runs]
             dist = [_num(r.get("distance covered mm")) for r in runs]
@@ -169,7 +160,7 @@ def combined_report(root: Path) -> str:
     found: list[tuple[str, Path, dict, list[dict]]] = []
     for folder in runs:
         summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-        fixed = _results_value(folder / "RESULTS.md", "terrain") or folder.name
+        fixed = problem_parameter(folder / "RESULTS.md", "terrain") or folder.name
         planned += [t for t in _config_terrains(folder / "RESULTS.md") if t not in planned]
         targets = summary.get("targets", [])
         for experiment in summary.get("experiments", []):

@@ -31,6 +31,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from results_md import problem_parameter
+
 HERE = Path(__file__).resolve().parent
 CASES = ("n2", "n5", "n10", "n20", "acrobot", "acrobot_2nm")
 PLANNER = "TSRRT+PFL"
@@ -41,13 +43,8 @@ def _label(case: str, folder: Path | None = None) -> str:
     """``N = n``, or for the acrobot its torque bound as the run's RESULTS.md records it."""
     if not case.startswith("acrobot"):
         return f"N = {case[1:]}"
-    results = folder / "RESULTS.md" if folder is not None else None
-    found = (
-        re.search(r"^\| torque_limit \| ([^|]+?) \|", results.read_text(), re.M)
-        if results and results.exists()
-        else None
-    )
-    return f"acrobot, {float(found.group(1)):g} N m" if found else "acrobot"
+    found = problem_parameter(folder / "RESULTS.md", "torque_limit") if folder is not None else None
+    return f"acrobot, {float(found):g} N m" if found else "acrobot"
 
 
 def _median(values: list[float]) -> float | None:

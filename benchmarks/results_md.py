@@ -1,0 +1,31 @@
+"""Values a benchmark run's ``RESULTS.md`` records, for the report scripts next to this file.
+
+``ompl-taskspace bench`` writes every problem parameter the run was built with into RESULTS.md's
+problem-parameter table, and the config's text into its ``## Config`` block; ``summary.json``
+holds neither. The scripts import this module as ``results_md`` (run as ``python benchmarks/X.py``,
+the folder is on ``sys.path``).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+
+def _text(results: Path) -> str | None:
+    return results.read_text(encoding="utf-8") if results.exists() else None
+
+
+def problem_parameter(results: Path, key: str) -> str | None:
+    """The value of problem parameter ``key`` in RESULTS.md's table (None: no file or no row)."""
+    text = _text(results)
+    found = re.search(rf"^\| {re.escape(key)} \| ([^|]+?) \|", text, re.M) if text else None
+    return found.group(1).strip() if found else None
+
+
+def config_value(results: Path, key: str) -> str | None:
+    """The value of ``key = value`` in the config text RESULTS.md embeds (None: no file or no line)."""
+    text = _text(results)
+    block = re.search(r"^```ini\n(.*?)^```", text, re.M | re.S) if text else None
+    found = re.search(rf"^{re.escape(key)}\s*=\s*(.+?)\s*$", block.group(1), re.M) if block else None
+    return found.group(1) if found else None
