@@ -16,8 +16,9 @@ terrain at a time (each run still has its four planners side by side on the same
 
 Given a folder whose subfolders hold such runs, the script writes ``BOUNDING_REPORT.md`` there:
 per terrain and planner the success, the median time and its ratio to the full planner's, every
-target the runs evaluated (from their ``summary.json``), the config's terrains not run yet, and the
-distance table over all of them.
+target the runs evaluated (from their ``summary.json``), the config's terrains not run yet, the
+search effort behind the times (primitives, time per primitive, invalid primitives, rejected
+samples, refills) and the distance table over all of them.
 
     python benchmarks/bounding_report.py benchmarks/results/bounding
 """
@@ -98,26 +99,81 @@ def _config_terrains(results: Path) -> list[str]:
     return [t.strip() for t in value.split(",") if t.strip()] if value else []
 
 
-def distance_rows(folder: Path) -> list[str]:
-    """One distance-table row per terrain and planner of the OMPL logs in ``folder``."""
-    rows = []
+def log_runs(folder: Path) -> list[tuple[str, str, list[dict[str, str]]]]:
+    """``(terrain, planner, runs)`` for every planner of every OMPL log in ``folder``."""
+    found = []
     for log in sorted(folder.glob("*.log")):
         experiment, planners = parse_ompl_log(log)
         terrain = next((v for k, v in experiment.items() if k.startswith("terrain")), None)
         terrain = terrain or problem_parameter(folder / "RESULTS.md", "terrain") or log.stem
-        for name, runs in planners.items():
-            exact = [_num(r.get("solved")) == 1 and _num(r.get("approximate solution")) == 0 for r in runs]
-            dist = [_num(r.get("distance covered mm")) for r in runs]
-            times = [_num(r.get("time")) for r in runs]
-            unsolved = [d for d, e in zip(dist, exact, strict=True) if not e and d is not None]
-            alld = [d for d in dist if d is not None]
-            t_med = statistics.median([t for t in times if t is not None]) if times else None
-            rows.append(
-                f"| {terrain} | {name.removeprefix('control_')} | {len(runs)} | {sum(exact)} "
-                f"| {'-' if t_med is None else f'{t_med:.1f}'} | {_median(alld)} | {_min(alld)} "
-                f"| {_median(unsolved)} | {_min(unsolved)} |"
-            )
+        found += [(terrain, name.removeprefix("control_"), runs) for name, runs in planners.items()]
+    return found
+
+
+def distance_rows(folder: Path) -> list[str]:
+    """One distance-table row per terrain and planner of the OMPL logs in ``folder``."""
+    rows = []
+    for terrain, name, runs in log_runs(folder):
+        exact = [_num(r.get("solved")) == 1 and _num(r.get("approximate solution")) == 0 for r in runs]
+        dist = [_num(r.get("distance covered mm")) for r in runs]
+        times = [_num(r.get("time")) for r in runs]
+        unsolved = [d for d, e in zip(dist, exact, strict=True) if not e and d is not None]
+        alld = [d for d in dist if d is not None]
+        t_med = statistics.median([t for t in times if t is not None]) if times else None
+        rows.append(
+            f"| {terrain} | {name} | {len(runs)} | {sum(exact)} "
+            f"| {'-' if t_med is None else f'{t_med:.1f}'} | {_median(alld)} | {_min(alld)} "
+            f"| {_median(unsolved)} | {_min(unsolved)} |"
+        )
     return rows
+
+
+def _per_run(runs: list[dict[str, str]], num: str, den: str, scale: float = 1.0) -> list[float]:
+    """``scale * num / den`` of each run that recorded both (and a non-zero ``den``)."""
+    out = []
+    for r in runs:
+        a, b = _num(r.get(num)), _num(r.get(den))
+        if a is not None and b:
+            out.append(scale * a / b)
+    return out
+
+
+def _med(values: list[float], digits: str) -> str:
+    return f"{statistics.median(values):{digits}}" if values else "-"
+
+
+def effort_rows(folder: Path) -> list[str]:
+    """One search-effort row per terrain and planner of the OMPL logs in ``folder``."""
+    found = log_runs(folder)
+    base = {
+        terrain: statistics.median(p)
+        for terrain, name, runs in found
+        if name == BASELINE and (p := [v for r in runs if (v := _num(r.get("primitives"))) is not None])
+    }
+    rows = []
+    for terrain, name, runs in found:
+        prims = [v for r in runs if (v := _num(r.get("primitives"))) is not None]
+        ratio = f"{statistics.median(prims) / base[terrain]:.2f}" if prims and base.get(terrain) else "-"
+        refills = [v for r in runs if (v := _num(r.get("refills"))) is not None]
+        rows.append(
+            f"| {terrain} | {name} | {_median(prims)} | {ratio} "
+            f"| {_med(_per_run(runs, 'time', 'primitives', 1000.0), '.1f')} "
+            f"| {_med(_per_run(runs, 'invalid primitives', 'primitives'), '.0%')} "
+            f"| {_med(_per_run(runs, 'rejected samples', 'iterations'), '.0%')} | {_median(refills)} |"
+        )
+    return rows
+
+
+EFFORT_HEAD = (
+    "A run's time is its primitives times the time per primitive, so fewer primitives buy less time\n"
+    "where each costs more. A primitive's cost is where its simulation ends: an invalid one stops at\n"
+    "its first failure. With reachability guidance every new node simulates its whole reachable set\n"
+    "(the primitive box's corners, grid and random primitives), used or not. Medians over the runs;\n"
+    "time per primitive is the run's time (search included) over its primitives; rejected samples are\n"
+    "a share of the iterations (reachability guidance only).\n\n"
+    "| terrain | planner | median primitives | primitives / BoundingRRT | time per primitive [ms] "
+    "| invalid primitives | rejected samples | refills |\n|---|---|---:|---:|---:|---:|---:|---:|\n"
+)
 
 
 DISTANCE_HEAD = (
@@ -217,6 +273,9 @@ def combined_report(root: Path) -> str:
         )
     if missing:
         lines += ["", f"Not run yet (terrains of the config without a subfolder here): {', '.join(missing)}."]
+    lines += ["", "## Search effort", "", EFFORT_HEAD.rstrip("\n")]
+    for folder in runs:
+        lines += effort_rows(folder)
     lines += ["", "## Distance covered", "", DISTANCE_HEAD.rstrip("\n")]
     for folder in runs:
         lines += distance_rows(folder)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import shutil
+import sqlite3
+from contextlib import closing
 from pathlib import Path
 
 import pytest
@@ -66,6 +68,19 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
     base = planners["BoundingRRT"]["time_median"]
     ratio = planners["BoundingRRT-neither"]["time_median"] / base
     assert f"| {ratio:.2f} |" in text  # the ratio to the full planner of the same run
+    # the search effort, read from the OMPL log, against the run's database
+    (database,) = (flat_run / "flat").glob("*.db")
+    with closing(sqlite3.connect(database)) as db:
+        rows = db.execute(
+            "SELECT p.name, r.primitives, r.time, r.invalid_primitives FROM runs r "
+            "JOIN plannerConfigs p ON r.plannerid = p.id"
+        ).fetchall()
+    effort = text[text.index("## Search effort") : text.index("## Distance covered")]
+    prims = {name.removeprefix("control_"): n for name, n, _, _ in rows}
+    for name, n, seconds, invalid in rows:
+        name = name.removeprefix("control_")
+        ratio = f"{n / prims['BoundingRRT']:.2f}"
+        assert f"| flat | {name} | {n} | {ratio} | {1000 * seconds / n:.1f} | {invalid / n:.0%} |" in effort
     n = len(summary["targets"])
     met = sum(t["met"] for t in summary["targets"])
     assert f"{met} of {n} met" in text
