@@ -82,8 +82,13 @@ def _num(value: str | None) -> float | None:
         return None
 
 
-def _median(values: list[float]) -> str:
-    return f"{statistics.median(values):.0f}" if values else "-"
+def _median(values: list[float], spec: str = ".0f") -> str:
+    return f"{statistics.median(values):{spec}}" if values else "-"
+
+
+def _values(runs: list[dict[str, str]], key: str) -> list[float]:
+    """The values of ``key`` of the runs that recorded it."""
+    return [v for r in runs if (v := _num(r.get(key))) is not None]
 
 
 def _min(values: list[float]) -> str:
@@ -116,10 +121,10 @@ def distance_rows(folder: Path) -> list[str]:
     for terrain, name, runs in log_runs(folder):
         exact = [_num(r.get("solved")) == 1 and _num(r.get("approximate solution")) == 0 for r in runs]
         dist = [_num(r.get("distance covered mm")) for r in runs]
-        times = [_num(r.get("time")) for r in runs]
         unsolved = [d for d, e in zip(dist, exact, strict=True) if not e and d is not None]
         alld = [d for d in dist if d is not None]
-        t_med = statistics.median([t for t in times if t is not None]) if times else None
+        times = _values(runs, "time")
+        t_med = statistics.median(times) if times else None
         rows.append(
             f"| {terrain} | {name} | {len(runs)} | {sum(exact)} "
             f"| {'-' if t_med is None else f'{t_med:.1f}'} | {_median(alld)} | {_min(alld)} "
@@ -138,28 +143,24 @@ def _per_run(runs: list[dict[str, str]], num: str, den: str, scale: float = 1.0)
     return out
 
 
-def _med(values: list[float], digits: str) -> str:
-    return f"{statistics.median(values):{digits}}" if values else "-"
-
-
 def effort_rows(folder: Path) -> list[str]:
     """One search-effort row per terrain and planner of the OMPL logs in ``folder``."""
     found = log_runs(folder)
     base = {
         terrain: statistics.median(p)
         for terrain, name, runs in found
-        if name == BASELINE and (p := [v for r in runs if (v := _num(r.get("primitives"))) is not None])
+        if name == BASELINE and (p := _values(runs, "primitives"))
     }
     rows = []
     for terrain, name, runs in found:
-        prims = [v for r in runs if (v := _num(r.get("primitives"))) is not None]
+        prims = _values(runs, "primitives")
         ratio = f"{statistics.median(prims) / base[terrain]:.2f}" if prims and base.get(terrain) else "-"
-        refills = [v for r in runs if (v := _num(r.get("refills"))) is not None]
         rows.append(
             f"| {terrain} | {name} | {_median(prims)} | {ratio} "
-            f"| {_med(_per_run(runs, 'time', 'primitives', 1000.0), '.1f')} "
-            f"| {_med(_per_run(runs, 'invalid primitives', 'primitives'), '.0%')} "
-            f"| {_med(_per_run(runs, 'rejected samples', 'iterations'), '.0%')} | {_median(refills)} |"
+            f"| {_median(_per_run(runs, 'time', 'primitives', 1000.0), '.1f')} "
+            f"| {_median(_per_run(runs, 'invalid primitives', 'primitives'), '.0%')} "
+            f"| {_median(_per_run(runs, 'rejected samples', 'iterations'), '.0%')} "
+            f"| {_median(_values(runs, 'refills'))} |"
         )
     return rows
 
