@@ -16,9 +16,10 @@ terrain at a time (each run still has its four planners side by side on the same
 
 Given a folder whose subfolders hold such runs, the script writes ``BOUNDING_REPORT.md`` there:
 per terrain and planner the success, the median time and its ratio to the full planner's, every
-target the runs evaluated (from their ``summary.json``), the config's terrains not run yet, the
-search effort behind the times (primitives, time per primitive, invalid primitives, rejected
-samples, refills) and the distance table over all of them.
+target the runs evaluated (from their ``summary.json``), the config's terrains not run yet, how
+sure each ablation's time ratio is (:func:`ratio_interval`, :func:`p_slower`), the search effort
+behind the times (primitives, time per primitive, invalid primitives, rejected samples, refills)
+and the distance table over all of them.
 
     python benchmarks/bounding_report.py benchmarks/results/bounding
 """
@@ -31,6 +32,7 @@ import statistics
 import sys
 from pathlib import Path
 
+import numpy as np
 from results_md import config_value, problem_parameter
 
 
@@ -165,6 +167,77 @@ def effort_rows(folder: Path) -> list[str]:
     return rows
 
 
+#: bootstrap resamples behind each interval of the uncertainty table, and their seed (the report
+#: regenerates to the same file)
+RESAMPLES = 10_000
+BOOTSTRAP_SEED = 2011
+
+
+def ratio_interval(times: list[float], base: list[float], level: float = 0.95) -> tuple[float, float, float]:
+    """The ratio of the medians of ``times`` and ``base`` and its percentile-bootstrap interval.
+
+    Each of the two samples is resampled on its own (with replacement, :data:`RESAMPLES` times,
+    seeded), the ratio of the two resampled medians taken each time, and the interval is the
+    central ``level`` share of those ratios.
+    """
+    if not times or not base:
+        raise ValueError("both samples need at least one run")
+    a, b = np.asarray(times, dtype=float), np.asarray(base, dtype=float)
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    ra = np.median(a[rng.integers(0, a.size, (RESAMPLES, a.size))], axis=1)
+    rb = np.median(b[rng.integers(0, b.size, (RESAMPLES, b.size))], axis=1)
+    lo, hi = np.quantile(ra / rb, [(1 - level) / 2, (1 + level) / 2])
+    return float(np.median(a) / np.median(b)), float(lo), float(hi)
+
+
+def p_slower(times: list[float], base: list[float]) -> float:
+    """The chance that a run of ``times`` takes longer than a run of ``base`` (ties count half).
+
+    The share of all pairs ``(t, b)`` with ``t > b``: the Mann-Whitney U statistic over the number
+    of pairs (0.5: neither is slower).
+    """
+    a, b = np.asarray(times, dtype=float)[:, None], np.asarray(base, dtype=float)[None, :]
+    return float(((a > b).sum() + 0.5 * (a == b).sum()) / (a.size * b.size))
+
+
+def _reading(lo: float, hi: float) -> str:
+    if lo > 1:
+        return "slower"
+    if hi < 1:
+        return "faster"
+    return "not distinguishable"
+
+
+def uncertainty_rows(folder: Path) -> list[str]:
+    """One row per terrain and ablation of the OMPL logs in ``folder``: how sure its time ratio is."""
+    found = log_runs(folder)
+    base = {terrain: _values(runs, "time") for terrain, name, runs in found if name == BASELINE}
+    rows = []
+    for terrain, name, runs in found:
+        times, ref = _values(runs, "time"), base.get(terrain)
+        if name == BASELINE or not times or not ref:
+            continue
+        ratio, lo, hi = ratio_interval(times, ref)
+        rows.append(
+            f"| {terrain} | {name} | {len(times)} | {ratio:.2f} | {lo:.2f} – {hi:.2f} "
+            f"| {p_slower(times, ref):.2f} | {_reading(lo, hi)} |"
+        )
+    return rows
+
+
+UNCERTAINTY_HEAD = (
+    "How sure each ablation's time ratio is, from the runs' times in the OMPL log (a failed run\n"
+    "counting with the time it used, as above). The interval is a 95 % percentile-bootstrap interval\n"
+    f"of the ratio of the medians ({RESAMPLES} resamples of each planner's runs, seeded); P(slower)\n"
+    "is the chance that a run of the ablation takes longer than a run of the full planner (ties\n"
+    "half; 0.5 means neither is). The reading says whether the interval lies above 1 (slower), below\n"
+    "1 (faster) or holds 1 (not distinguishable with these runs). The targets above ask for a median\n"
+    "ratio of at least 1.25; this table says how far the measured ratio can be trusted.\n\n"
+    "| terrain | planner | runs | time / BoundingRRT | 95 % interval | P(slower) | reading |\n"
+    "|---|---|---:|---:|---:|---:|---|\n"
+)
+
+
 EFFORT_HEAD = (
     "A run's time is its primitives times the time per primitive, so fewer primitives buy less time\n"
     "where each costs more. A primitive's cost is where its simulation ends: an invalid one stops at\n"
@@ -274,6 +347,9 @@ def combined_report(root: Path) -> str:
         )
     if missing:
         lines += ["", f"Not run yet (terrains of the config without a subfolder here): {', '.join(missing)}."]
+    lines += ["", "## How sure the ratios are", "", UNCERTAINTY_HEAD.rstrip("\n")]
+    for folder in runs:
+        lines += uncertainty_rows(folder)
     lines += ["", "## Search effort", "", EFFORT_HEAD.rstrip("\n")]
     for folder in runs:
         lines += effort_rows(folder)

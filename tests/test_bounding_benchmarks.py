@@ -14,6 +14,7 @@ import sqlite3
 from contextlib import closing
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import benchmark_script
 
@@ -81,6 +82,14 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
         name = name.removeprefix("control_")
         ratio = f"{n / prims['BoundingRRT']:.2f}"
         assert f"| flat | {name} | {n} | {ratio} | {1000 * seconds / n:.1f} | {invalid / n:.0%} |" in effort
+    # how sure the ratios are: one run each, so the interval is the ratio itself
+    sure = text[text.index("## How sure the ratios are") : text.index("## Search effort")]
+    times = {name.removeprefix("control_"): seconds for name, _, seconds, _ in rows}
+    for name in PLANNERS[1:]:
+        t, b = times[name], times["BoundingRRT"]
+        p = 1.0 if t > b else 0.0 if t < b else 0.5
+        assert f"| flat | {name} | 1 | {t / b:.2f} | {t / b:.2f} – {t / b:.2f} | {p:.2f} |" in sure
+    assert "| flat | BoundingRRT |" not in sure  # the reference has no row of its own
     n = len(summary["targets"])
     met = sum(t["met"] for t in summary["targets"])
     assert f"{met} of {n} met" in text
@@ -117,3 +126,30 @@ def test_report_on_a_folder_without_runs_says_so(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="no subfolder holds a benchmark run"):
         report.main(["bounding_report.py", str(tmp_path)])
     assert report.main(["bounding_report.py", str(tmp_path / "missing")]) == 2
+
+
+def test_ratio_interval_holds_the_ratio_and_separates_what_differs() -> None:
+    report = benchmark_script("bounding_report")
+    rng = np.random.default_rng(5)
+    base = rng.uniform(10.0, 20.0, 20).tolist()
+    slow = rng.uniform(30.0, 40.0, 20).tolist()
+    ratio, lo, hi = report.ratio_interval(slow, base)
+    assert ratio == pytest.approx(np.median(slow) / np.median(base))
+    assert 1 < lo <= ratio <= hi  # three times slower, every resample says so
+    assert report.ratio_interval(slow, base) == (ratio, lo, hi)  # seeded: the report regenerates the same
+    same = rng.uniform(10.0, 20.0, 20).tolist()
+    _, lo, hi = report.ratio_interval(same, base)
+    assert lo < 1 < hi  # two samples of one distribution are not told apart
+    faster, lo, hi = report.ratio_interval(base, slow)
+    assert hi < 1 and lo <= faster <= hi
+    with pytest.raises(ValueError, match="at least one run"):
+        report.ratio_interval([], base)
+
+
+def test_p_slower_counts_the_pairs() -> None:
+    report = benchmark_script("bounding_report")
+    times, base = [1.0, 3.0, 3.0, 7.0], [2.0, 3.0, 5.0]
+    pairs = [(t > b) + 0.5 * (t == b) for t in times for b in base]
+    assert report.p_slower(times, base) == pytest.approx(sum(pairs) / len(pairs))
+    assert report.p_slower(base, base) == 0.5
+    assert report.p_slower([9.0], base) == 1.0 and report.p_slower([0.5], base) == 0.0
