@@ -296,10 +296,10 @@ class LegIK:
         hip = psi - math.atan2(L2 * math.sin(kappa), L1 + L2 * math.cos(kappa))
         return hip, kappa - self.beta
 
-    def foot(self, hip: float, knee: float) -> tuple[float, float]:
-        """Body-frame foot position relative to the hip."""
-        a2 = hip + knee + self.beta
-        return (-self.L1 * math.sin(hip) - self.L2 * math.sin(a2), -self.L1 * math.cos(hip) - self.L2 * math.cos(a2))
+    def foot(self, hip: FloatArray | float, knee: FloatArray | float) -> tuple[FloatArray, FloatArray]:
+        """Body-frame foot position relative to the hip (of one angle pair, or of arrays of them)."""
+        a2 = np.add(hip, knee) + self.beta
+        return (-self.L1 * np.sin(hip) - self.L2 * np.sin(a2), -self.L1 * np.cos(hip) - self.L2 * np.cos(a2))
 
 
 # ---------------------------------------------------------------------------- the primitive

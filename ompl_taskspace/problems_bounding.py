@@ -20,7 +20,11 @@ velocity bounds (3 m/s, 15 rad/s, 40 rad/s), which close the planning space but 
 standing leg length 0.13 m (the 3D model's nominal stance height).
 
 ``extras["bounding"]`` holds what the planner and the replay need: the terrain, the goal point in
-the task space, a goal state (the start, moved to the goal), the start state.
+the task space, a goal state (the start, moved to the goal), the start state, and the task spaces
+``bounding_rrt`` can sample in (its ``task_space`` parameter) with their goal points: ``body``
+(the problem's task space) and ``body_feet``
+(:class:`~ompl_taskspace.spaces.bounding_task_space.BodyFeetTaskSpace`: the body and each foot's
+``x`` from it, within its hip's ``x`` plus or minus the leg's reach).
 """
 
 from __future__ import annotations
@@ -31,8 +35,8 @@ import numpy as np
 
 from ompl_taskspace.bounding_primitives import BoundingDynamics, BoundOptions
 from ompl_taskspace.problem import Param, Problem, TaskGoal, register_problem
-from ompl_taskspace.robots.bounding_dog import FOOT_RADIUS, LEGS, make_bounding_dog
-from ompl_taskspace.spaces.bounding_task_space import BodyTaskSpace, BodyXTaskSpace
+from ompl_taskspace.robots.bounding_dog import FOOT_RADIUS, LEGS, leg_geometry, make_bounding_dog
+from ompl_taskspace.spaces.bounding_task_space import BodyFeetTaskSpace, BodyTaskSpace, BodyXTaskSpace
 from ompl_taskspace.spaces.state_space import StateLayout
 from ompl_taskspace.terrain import TERRAINS, make_terrain
 from ompl_taskspace.terrain_collision import TerrainChecker, foot_sphere_filter
@@ -99,6 +103,15 @@ def _bounding(v: dict[str, Any]) -> Problem:
     nominal_z = start[1] - terrain.height(0.0)
     task_space = BodyTaskSpace([-0.2, low_ground + 0.11, -0.4], [goal_x + 0.1, top + 0.19, 0.4])
     goal_task = np.array([goal_x + 0.05, terrain.height(goal_x) + nominal_z, 0.0])
+    # the body and its feet: each foot's x from the body within its hip's x plus or minus the leg's
+    # reach; the goal's feet stand as the start's do
+    reach = {leg: dynamics.ik[leg].L1 + dynamics.ik[leg].L2 for leg in LEGS}
+    hips = {leg: leg_geometry(leg).hip_x for leg in LEGS}
+    feet_space = BodyFeetTaskSpace(
+        [*task_space.low, *(hips[leg] - reach[leg] for leg in LEGS)],
+        [*task_space.high, *(hips[leg] + reach[leg] for leg in LEGS)],
+    )
+    goal_feet = np.concatenate([goal_task, feet_space.project(start)[3:]])
     goal_state = start.copy()
     goal_state[0], goal_state[1] = goal_task[0], goal_task[1]
     goal = TaskGoal(BodyXTaskSpace([-0.5], [goal_x + 1.0]), np.array([goal_x + GOAL_HALF_LENGTH]), GOAL_HALF_LENGTH)
@@ -121,6 +134,8 @@ def _bounding(v: dict[str, Any]) -> Problem:
                 "terrain": terrain,
                 "goal_x": goal_x,
                 "goal_task": goal_task,
+                # the task spaces bounding_rrt can sample in (its task_space parameter), with their goal points
+                "task_spaces": {"body": (task_space, goal_task), "body_feet": (feet_space, goal_feet)},
                 "goal_state": goal_state,
                 "start": start.copy(),
             }

@@ -248,6 +248,14 @@ class BoundingRRT(PlannerBase):
         controls = [self.U[i].copy() for i in chain[1:]]
         return states, controls, [1] * (len(chain) - 1)
 
+    def parameters(self) -> dict[str, str]:
+        """The options, and the task space sampled in (written into benchmark logs)."""
+        space = getattr(self.task_space, "name", type(self.task_space).__name__)
+        return {
+            **super().parameters(),
+            "task space": str(space) if self.options.task_space_bias else "off (state space)",
+        }
+
     def profile(self) -> dict[str, float]:
         return dict(self.timing)
 
@@ -473,9 +481,20 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
 }
 
 
+#: the bounding problems' task spaces ``bounding_rrt`` can sample in (``extras["bounding"]["task_spaces"]``)
+TASK_SPACES = ("body", "body_feet")
+
+
 def _params() -> tuple[Param, ...]:
     defaults = BoundingRRTOptions()
-    return tuple(
+    task_space = Param(
+        "task_space",
+        "choice",
+        "body",
+        "the bounding problem's task space to sample in: body (x, z, pitch), or body_feet (and each foot's x)",
+        choices=TASK_SPACES,
+    )
+    return (task_space,) + tuple(
         Param(
             f.name,
             _DOCS[f.name][0],
@@ -498,10 +517,16 @@ def _build(setup: Any, values: dict[str, Any]) -> BoundingRRT:
             "bounding_rrt plans over the bounding problems' motion primitives; use the 'bounding' problem, "
             "or build BoundingRRT(si, task_space, goal_task, goal_state) on your own setup"
         )
+    values = dict(values)
+    name = values.pop("task_space", "body")
+    spaces = info.get("task_spaces", {"body": (problem.task_space, info["goal_task"])})
+    if name not in spaces:
+        raise PlannerError(f"this bounding problem has no task space '{name}'; it has: {', '.join(spaces)}")
+    task_space, goal_task = spaces[name]
     return BoundingRRT(
         setup.getSpaceInformation(),
-        problem.task_space,
-        info["goal_task"],
+        task_space,
+        goal_task,
         info["goal_state"],
         BoundingRRTOptions(**values),
         dynamics=problem.dynamics,
