@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from ompl import base as ob
 
-from ompl_taskspace.exceptions import PlannerError
+from ompl_taskspace.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners.bounding_rrt import BoundingRRT, BoundingRRTOptions
 from ompl_taskspace.problem import make_problem
@@ -57,6 +57,10 @@ def _path(ss, problem):
 def test_full_planner_plan_invariants(problem):
     ss, planner, status = _plan(problem, BoundingRRTOptions(seed=3))
     assert status == ob.PlannerStatus.EXACT_SOLUTION
+    _check_plan(ss, planner, problem)
+
+
+def _check_plan(ss, planner, problem):
     states, controls, durations = _path(ss, problem)
     assert np.array_equal(states[0], problem.start)
     assert states[-1][0] >= GOAL_X  # the body is past the goal line
@@ -78,6 +82,62 @@ def test_full_planner_plan_invariants(problem):
     assert stats["graph states"] == planner.tree_size >= len(states)
     assert stats["primitives"] >= stats["graph motions"]
     assert stats["distance covered mm"] >= 1000 * GOAL_X
+
+
+def test_body_feet_task_space_is_the_body_and_pinocchios_feet(problem):
+    from ompl_taskspace.spaces.bounding_task_space import BodyFeetTaskSpace
+
+    space, goal = problem.extras["bounding"]["task_spaces"]["body_feet"]
+    assert isinstance(space, BodyFeetTaskSpace) and space.dimension == 5
+    cd = problem.dynamics.contact
+    rng = np.random.default_rng(0)
+    X = np.tile(problem.start, (20, 1))
+    X[:, :7] += rng.uniform(-0.6, 0.6, (20, 7))
+    Y = space.project_batch(X)
+    for x, y in zip(X, Y, strict=True):
+        cd.update_kinematics(x[:7], x[7:])  # Pinocchio's forward kinematics, frame by frame
+        want = [cd.foot_position(leg)[0] - x[0] for leg in ("back", "front")]
+        assert np.array_equal(y[:3], x[:3])
+        assert y[3:] == pytest.approx(want, abs=1e-12)
+        assert np.array_equal(space.project(x), y)
+    J = space.jacobian(X[0])
+    assert J.shape == (5, 7) and np.allclose(J[:3, :3], np.eye(3), atol=1e-8)
+    # the goal point: the body's goal with the feet standing as at the start
+    body, body_goal = problem.extras["bounding"]["task_spaces"]["body"]
+    assert body is problem.task_space
+    assert np.array_equal(goal[:3], body_goal)
+    assert goal[3:] == pytest.approx(space.project(problem.start)[3:])
+    low, high = space.bounds
+    assert np.all(low <= goal) and np.all(goal <= high)
+    assert np.array_equal(low[:3], body.low) and np.array_equal(high[:3], body.high)
+    with pytest.raises(InvalidValueError, match="5 values"):
+        BodyFeetTaskSpace(low[:3], high[:3])
+
+
+def test_full_planner_in_the_body_feet_task_space(problem):
+    ss = make_setup(problem)
+    planner = make_planner("bounding_rrt", ss, {"task_space": "body_feet", "seed": "3"})
+    assert planner.task_space is problem.extras["bounding"]["task_spaces"]["body_feet"][0]
+    assert planner.parameters()["task space"] == planner.task_space.name
+    ss.setPlanner(planner)
+    assert ss.solve(30.0) == ob.PlannerStatus.EXACT_SOLUTION
+    _check_plan(ss, planner, problem)
+    # without the task-space bias the log says so, whatever task space was given
+    off = make_planner("bounding_rrt", make_setup(problem), {"task_space_bias": "false"})
+    assert off.parameters()["task space"] == "off (state space)"
+
+
+def test_task_space_choice_is_checked_against_the_problem():
+    from ompl_taskspace.exceptions import InvalidValueError as Invalid
+
+    fresh = make_problem("bounding", {"terrain": "flat", "goal_x": GOAL_X})
+    ss = make_setup(fresh)
+    with pytest.raises(Invalid, match="one of body, body_feet"):
+        make_planner("bounding_rrt", ss, {"task_space": "feet"})
+    del fresh.extras["bounding"]["task_spaces"]  # a bounding problem built without them
+    assert make_planner("bounding_rrt", ss).task_space is fresh.task_space
+    with pytest.raises(PlannerError, match="no task space 'body_feet'; it has: body"):
+        make_planner("bounding_rrt", ss, {"task_space": "body_feet"})
 
 
 def test_same_seed_same_plan(problem):
