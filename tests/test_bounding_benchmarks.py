@@ -97,6 +97,21 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
     assert "Not run yet (terrains of the config without a subfolder here): gaps." in text
 
 
+def test_report_divides_by_the_baseline_asked_for(flat_run: Path) -> None:
+    report = benchmark_script("bounding_report")
+    text = report.combined_report(flat_run, "BoundingRRT-noRG")
+    planners = json.loads((flat_run / "flat" / "summary.json").read_text())["experiments"][0]["planners"]
+    ratio = planners["BoundingRRT"]["time_median"] / planners["BoundingRRT-noRG"]["time_median"]
+    assert "--baseline BoundingRRT-noRG` from the runs" in text
+    assert "| time / BoundingRRT-noRG |" in text and "primitives / BoundingRRT-noRG" in text
+    row = next(line for line in text.splitlines() if line.startswith("| [flat](flat/RESULTS.md) | BoundingRRT |"))
+    assert f"| {ratio:.2f} |" in row
+    sure = text[text.index("## How sure the ratios are") : text.index("## Search effort")]
+    assert "| flat | BoundingRRT | 1 |" in sure and "| flat | BoundingRRT-noRG |" not in sure
+    with pytest.raises(SystemExit, match="no planner 'RRT' in the runs; they have: BoundingRRT, "):
+        report.main(["bounding_report.py", str(flat_run), "--baseline", "RRT"])
+
+
 def test_report_reads_a_whole_sweep_run_per_experiment(tmp_path: Path) -> None:
     """A run of bounding.cfg whole (one folder, one experiment per terrain) gives a row per terrain."""
     report = benchmark_script("bounding_report")
