@@ -1,10 +1,12 @@
-"""Task spaces of the planar bounding dog: body position and pitch, and body x alone.
+"""Task spaces of the planar bounding dog: body position and pitch, with the feet, and body x alone.
 
 The thesis (ch. 6) biases the bounding planner's Voronoi regions in a low-dimensional task
 space instead of the 14-D (16-D with the foot positions) state space: what matters for crossing
-a terrain is where the body goes, not how its legs are folded. Both task spaces read the floating
-base coordinates of :mod:`ompl_taskspace.robots.bounding_dog` (``x``, ``z``, ``pitch``: the first
-three state coordinates), so ``J = dy/dq`` is constant.
+a terrain is where the body goes, not how its legs are folded. The body task spaces read the
+floating base coordinates of :mod:`ompl_taskspace.robots.bounding_dog` (``x``, ``z``, ``pitch``:
+the first three state coordinates), so their ``J = dy/dq`` is constant; the body-and-feet one adds
+where the feet are (on the gaps of the bounding benchmarks the body alone was not enough:
+``benchmarks/results/bounding_feet``).
 
 * :class:`BodyTaskSpace`: ``y = (x, z, pitch)`` [m, m, rad];
 * :class:`BodyFeetTaskSpace`: ``y = (x, z, pitch, back foot x - x, front foot x - x)`` [m, m,
