@@ -15,7 +15,7 @@ terrain at a time (each run still has its four planners side by side on the same
     ompl-taskspace bench benchmarks/bounding.cfg --set terrain=T --jobs 2 --out benchmarks/results/bounding/T
 
 Given a folder whose subfolders hold such runs, the script writes ``BOUNDING_REPORT.md`` there:
-per terrain and planner the success, the median time and its ratio to the full planner's, every
+per terrain and planner the task space it sampled in, the success, the median time and its ratio to the full planner's, every
 target the runs evaluated (from their ``summary.json``), the config's terrains not run yet, how
 sure each ablation's time ratio is (:func:`ratio_interval`, :func:`p_slower`), the search effort
 behind the times (primitives, time per primitive, invalid primitives, rejected samples, refills)
@@ -38,7 +38,10 @@ from results_md import config_value, problem_parameter
 
 
 def parse_ompl_log(path: Path) -> tuple[dict[str, str], dict[str, list[dict[str, str]]]]:
-    """Experiment properties and ``planner -> runs`` (property name -> text value) of an OMPL log."""
+    """Experiment properties and ``planner -> runs`` (property name -> text value) of an OMPL log.
+
+    A run's properties are its planner's common properties (its parameters) and its own.
+    """
     lines = [line.rstrip("\n") for line in path.read_text(encoding="utf-8", errors="replace").splitlines()]
     experiment: dict[str, str] = {}
     planners: dict[str, list[dict[str, str]]] = {}
@@ -58,7 +61,11 @@ def parse_ompl_log(path: Path) -> tuple[dict[str, str], dict[str, list[dict[str,
             for _ in range(int(m.group(1))):
                 name = lines[i]
                 i += 1
-                k = int(lines[i].split()[0])  # common properties
+                k = int(lines[i].split()[0])  # common properties: every run has them
+                common = {}
+                for line in lines[i + 1 : i + 1 + k]:
+                    key, _, value = line.partition("=")
+                    common[key.strip()] = value.strip()
                 i += 1 + k
                 k = int(lines[i].split()[0])  # properties for each run
                 props = [" ".join(p.split()[:-1]) for p in lines[i + 1 : i + 1 + k]]
@@ -67,7 +74,7 @@ def parse_ompl_log(path: Path) -> tuple[dict[str, str], dict[str, list[dict[str,
                 runs = []
                 for row in lines[i + 1 : i + 1 + r]:
                     values = [v.strip() for v in row.split(";")]
-                    runs.append(dict(zip(props, values, strict=False)))
+                    runs.append({**common, **dict(zip(props, values, strict=False))})
                 i += 1 + r
                 while i < n and lines[i].strip() != ".":
                     i += 1  # progress properties, if any
@@ -269,6 +276,27 @@ def report(folder: Path) -> str:
     return head + DISTANCE_HEAD + "\n".join(distance_rows(log_runs(folder))) + "\n"
 
 
+#: what a log without the planner's ``task space`` property sampled in: such logs predate the
+#: ``task_space`` parameter, when the body's (x, z, pitch) was the only task space
+BODY_BEFORE_CHOICE = "body (x, z, pitch)*"
+TASK_SPACE_NOTE = (
+    "*: inferred; the log predates the planner's `task space` property, when the body's (x, z, pitch) "
+    "was its only task space."
+)
+
+
+def task_space_of(runs: list[dict[str, str]]) -> str:
+    """The task space a planner's runs sampled in (the ``task space`` property of BoundingRRT's log)."""
+    if not runs:
+        return "–"
+    first = runs[0]
+    if "task space" in first:
+        return first["task space"]
+    if "task_space_bias" not in first:
+        return "–"  # not BoundingRRT
+    return BODY_BEFORE_CHOICE if first["task_space_bias"] == "True" else "off (state space)"
+
+
 def terrain_runs(root: Path) -> list[Path]:
     """The subfolders of ``root`` that hold a finished benchmark run (a ``summary.json``)."""
     return sorted(d for d in root.iterdir() if d.is_dir() and (d / "summary.json").exists())
@@ -318,23 +346,28 @@ def combined_report(root: Path, baseline: str = BASELINE) -> str:
         "Median times are over all runs, a failed run counting with the time it used; ratios divide by "
         f"{baseline}'s median in the same run.",
         "",
-        "| terrain | planner | runs | success | median time [s] | median time, solved [s] | "
+        "| terrain | planner | task space | runs | success | median time [s] | median time, solved [s] | "
         f"time / {baseline} "
         "| median propagations | crashes |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    parsed = {folder: log_runs(folder) for folder in runs}  # each OMPL log read once
+    spaces = {(folder, t, n): task_space_of(r) for folder in runs for t, n, r in parsed[folder]}
     for terrain, folder, experiment, _ in found:
         planners = experiment.get("planners", {})
         base = planners.get(baseline, {}).get("time_median")
         for name, p in planners.items():
             t = p.get("time_median")
             ratio = "–" if t is None or not base else f"{t / base:.2f}"
+            space = spaces.get((folder, terrain, name), "–")
             lines.append(
-                f"| [{terrain}]({folder.name}/RESULTS.md) | {name} | {p.get('runs', 0)} | "
+                f"| [{terrain}]({folder.name}/RESULTS.md) | {name} | {space} | {p.get('runs', 0)} | "
                 f"{p.get('solved', 0)}/{p.get('runs', 0)} ({p.get('success_rate', 0.0):.0%}) | {_fmt(t)} | "
                 f"{_fmt(p.get('time_solved_median'))} | {ratio} | {_count(p.get('propagations_median'))} | "
                 f"{p.get('crashes', 0)} |"
             )
+    if BODY_BEFORE_CHOICE in spaces.values():
+        lines += ["", TASK_SPACE_NOTE]
     targets = [(terrain, t) for terrain, _, _, mine in found for t in mine]
     met = sum(1 for _, t in targets if t["met"])
     lines += [
@@ -355,7 +388,6 @@ def combined_report(root: Path, baseline: str = BASELINE) -> str:
         )
     if missing:
         lines += ["", f"Not run yet (terrains of the config without a subfolder here): {', '.join(missing)}."]
-    parsed = {folder: log_runs(folder) for folder in runs}  # each OMPL log read once
     lines += ["", "## How sure the ratios are", "", UNCERTAINTY_HEAD.rstrip("\n").format(baseline=baseline)]
     for folder in runs:
         lines += uncertainty_rows(parsed[folder], baseline)

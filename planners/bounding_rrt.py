@@ -9,9 +9,15 @@ step: :class:`~ompl_taskspace.bounding_primitives.BoundingDynamics`). It combine
 two ideas, each switchable for ablations:
 
 * **task-space Voronoi bias** (``task_space_bias``): samples are drawn in a low-dimensional task
-  space ``y = h(x)`` (body ``x``, ``z`` and pitch; :class:`~ompl_taskspace.spaces.bounding_task_space.BodyTaskSpace`)
-  and nearest neighbours are found there (Euclidean, pitch weighted by ``pitch_weight`` [m/rad]),
-  so the tree spreads over where the body can be, not over the 14-D state space. Off: samples are
+  space ``y = h(x)`` and nearest neighbours are found there. The registry's ``bounding_rrt``
+  takes the bounding problem's task space by name (``task_space``): ``body_feet``, the default,
+  is the body's ``x``, ``z`` and pitch plus each foot's ``x`` from the body
+  (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyFeetTaskSpace`); ``body`` is the body
+  alone (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyTaskSpace`, the problem's
+  ``task_space``). Across steps and gaps the feet matter: where the body is says nothing of
+  whether the back foot has crossed (``benchmarks/results/bounding_feet``). Distances are
+  Euclidean there, the pitch weighted by ``pitch_weight`` [m/rad], so the tree spreads over where
+  the body and feet can be, not over the 14-D state space. Off: samples are
   uniform in the state space's bounds and distances are OMPL's state distance;
 * **reachability guidance** (``reachability``): every node keeps its reachable set, the end
   states of a set of primitives (:class:`~ompl_taskspace.planners.reachability.ControlSet`: the
@@ -470,7 +476,7 @@ class BoundingRRT(PlannerBase):
 # ---------------------------------------------------------------------------- registry
 _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "reachability": ("bool", "reachability guidance over the primitives' outcomes (off: ablation)", None, None),
-    "task_space_bias": ("bool", "sample and measure in the body task space (off: the state space)", None, None),
+    "task_space_bias": ("bool", "sample and measure in the task space (off: the state space)", None, None),
     "grid_points": ("int", "reachable-set primitives: grid values per parameter axis besides the corners", 0, 1000),
     "sampled_controls": ("int", "reachable-set primitives: random parameters per node", 0, 1000),
     "extend_controls": ("int", "without reachability guidance: random primitives tried per extension", 1, 1000),
@@ -483,6 +489,9 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
 
 #: the bounding problems' task spaces ``bounding_rrt`` can sample in (``extras["bounding"]["task_spaces"]``)
 TASK_SPACES = ("body", "body_feet")
+#: ``bounding_rrt``'s task space unless one is set: faster than ``body`` on the steps and gaps of
+#: ``benchmarks/bounding_feet.cfg``, no slower elsewhere
+DEFAULT_TASK_SPACE = "body_feet"
 
 
 def _params() -> tuple[Param, ...]:
@@ -490,8 +499,8 @@ def _params() -> tuple[Param, ...]:
     task_space = Param(
         "task_space",
         "choice",
-        "body",
-        "the bounding problem's task space to sample in: body (x, z, pitch), or body_feet (and each foot's x)",
+        DEFAULT_TASK_SPACE,
+        "the bounding problem's task space to sample in: body_feet (the body's x, z, pitch and each foot's x), or body",
         choices=TASK_SPACES,
     )
     return (task_space,) + tuple(
@@ -518,10 +527,12 @@ def _build(setup: Any, values: dict[str, Any]) -> BoundingRRT:
             "or build BoundingRRT(si, task_space, goal_task, goal_state) on your own setup"
         )
     values = dict(values)
-    name = values.pop("task_space", "body")
+    name = values.pop("task_space", DEFAULT_TASK_SPACE)
     spaces = info.get("task_spaces", {"body": (problem.task_space, info["goal_task"])})
     if name not in spaces:
-        raise PlannerError(f"this bounding problem has no task space '{name}'; it has: {', '.join(spaces)}")
+        raise PlannerError(
+            f"this bounding problem has no task space '{name}'; it has: {', '.join(spaces)} (set task_space)"
+        )
     task_space, goal_task = spaces[name]
     return BoundingRRT(
         setup.getSpaceInformation(),

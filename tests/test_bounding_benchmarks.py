@@ -62,10 +62,15 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
     text = (flat_run / "BOUNDING_REPORT.md").read_text()
     summary = json.loads((flat_run / "flat" / "summary.json").read_text())
     planners = summary["experiments"][0]["planners"]
+    # the task space each planner sampled in, from the planners' parameters in the OMPL log: the
+    # default (the body and its feet) unless the ablation has no task-space bias
+    feet, off = "body (x, z, pitch) + feet x", "off (state space)"
+    spaces = dict(zip(PLANNERS, (feet, feet, off, off), strict=True))
     for name in PLANNERS:
         # one row per planner in the ablation table and in the distance table
-        assert f"| [flat](flat/RESULTS.md) | {name} | 1 |" in text
+        assert f"| [flat](flat/RESULTS.md) | {name} | {spaces[name]} | 1 |" in text
         assert f"| flat | {name} | 1 |" in text
+    assert report.TASK_SPACE_NOTE not in text  # nothing inferred
     base = planners["BoundingRRT"]["time_median"]
     ratio = planners["BoundingRRT-neither"]["time_median"] / base
     assert f"| {ratio:.2f} |" in text  # the ratio to the full planner of the same run
@@ -121,8 +126,10 @@ def test_report_reads_a_whole_sweep_run_per_experiment(tmp_path: Path) -> None:
     summary = json.loads((reduced / "summary.json").read_text())
     for experiment in summary["experiments"]:
         terrain = experiment["values"]["terrain"]
-        for name in PLANNERS:
-            assert f"| [{terrain}](whole/RESULTS.md) | {name} |" in text
+        for name, space in zip(PLANNERS, ("body (x, z, pitch)*",) * 2 + ("off (state space)",) * 2, strict=True):
+            # its logs predate the task space property: the task space is inferred, and said so
+            assert f"| [{terrain}](whole/RESULTS.md) | {name} | {space} |" in text
+    assert report.TASK_SPACE_NOTE in text
     n = len(summary["targets"])
     assert f"{sum(t['met'] for t in summary['targets'])} of {n} met" in text
     assert text.count("| `target.") == n  # each target once, under its own terrain

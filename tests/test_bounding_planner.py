@@ -116,7 +116,7 @@ def test_body_feet_task_space_is_the_body_and_pinocchios_feet(problem):
 
 def test_full_planner_in_the_body_feet_task_space(problem):
     ss = make_setup(problem)
-    planner = make_planner("bounding_rrt", ss, {"task_space": "body_feet", "seed": "3"})
+    planner = make_planner("bounding_rrt", ss, {"seed": "3"})  # the default task space
     assert planner.task_space is problem.extras["bounding"]["task_spaces"]["body_feet"][0]
     assert planner.parameters()["task space"] == planner.task_space.name
     ss.setPlanner(planner)
@@ -134,10 +134,13 @@ def test_task_space_choice_is_checked_against_the_problem():
     ss = make_setup(fresh)
     with pytest.raises(Invalid, match="one of body, body_feet"):
         make_planner("bounding_rrt", ss, {"task_space": "feet"})
+    body = make_planner("bounding_rrt", ss, {"task_space": "body"})
+    assert body.task_space is fresh.task_space
+    assert body.parameters()["task space"] == "body (x, z, pitch)"
     del fresh.extras["bounding"]["task_spaces"]  # a bounding problem built without them
-    assert make_planner("bounding_rrt", ss).task_space is fresh.task_space
-    with pytest.raises(PlannerError, match="no task space 'body_feet'; it has: body"):
-        make_planner("bounding_rrt", ss, {"task_space": "body_feet"})
+    assert make_planner("bounding_rrt", ss, {"task_space": "body"}).task_space is fresh.task_space
+    with pytest.raises(PlannerError, match=r"no task space 'body_feet'; it has: body \(set task_space\)"):
+        make_planner("bounding_rrt", ss)  # the default needs the feet
 
 
 def test_same_seed_same_plan(problem):
