@@ -490,7 +490,7 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
 #: the bounding problems' task spaces ``bounding_rrt`` can sample in (``extras["bounding"]["task_spaces"]``)
 TASK_SPACES = ("body", "body_feet")
 #: ``bounding_rrt``'s task space unless one is set: faster than ``body`` on the steps and gaps of
-#: ``benchmarks/bounding_feet.cfg``, no slower elsewhere
+#: ``benchmarks/bounding_feet.cfg``, not distinguishable from it on the flat, slope and rough
 DEFAULT_TASK_SPACE = "body_feet"
 
 
