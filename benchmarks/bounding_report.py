@@ -15,11 +15,11 @@ terrain at a time (each run still has its four planners side by side on the same
     ompl-taskspace bench benchmarks/bounding.cfg --set terrain=T --jobs 2 --out benchmarks/results/bounding/T
 
 Given a folder whose subfolders hold such runs, the script writes ``BOUNDING_REPORT.md`` there:
-per terrain and planner the task space it sampled in, the success, the median time and its ratio to the full planner's, every
-target the runs evaluated (from their ``summary.json``), the config's terrains not run yet, how
-sure each ablation's time ratio is (:func:`ratio_interval`, :func:`p_slower`), the search effort
-behind the times (primitives, time per primitive, invalid primitives, rejected samples, refills)
-and the distance table over all of them.
+per terrain and planner the task space it sampled in, the success, the median time and its ratio
+to the full planner's, every target the runs evaluated (from their ``summary.json``), the config's
+terrains not run yet, how sure each ablation's time ratio is (:func:`ratio_interval`,
+:func:`p_slower`), the search effort behind the times (primitives, time per primitive, invalid
+primitives, rejected samples, refills) and the distance table over all of them.
 
     python benchmarks/bounding_report.py benchmarks/results/bounding
 """
@@ -37,6 +37,15 @@ import numpy as np
 from results_md import config_value, problem_parameter
 
 
+def _key_values(lines: list[str]) -> dict[str, str]:
+    """``key = value`` lines of an OMPL log as a dict (experiment and planner properties)."""
+    out = {}
+    for line in lines:
+        key, _, value = line.partition("=")
+        out[key.strip()] = value.strip()
+    return out
+
+
 def parse_ompl_log(path: Path) -> tuple[dict[str, str], dict[str, list[dict[str, str]]]]:
     """Experiment properties and ``planner -> runs`` (property name -> text value) of an OMPL log.
 
@@ -50,9 +59,7 @@ def parse_ompl_log(path: Path) -> tuple[dict[str, str], dict[str, list[dict[str,
     while i < n:
         m = re.fullmatch(r"(\d+) experiment properties", lines[i])
         if m:
-            for line in lines[i + 1 : i + 1 + int(m.group(1))]:
-                key, _, value = line.partition("=")
-                experiment[key.strip()] = value.strip()
+            experiment.update(_key_values(lines[i + 1 : i + 1 + int(m.group(1))]))
             i += 1 + int(m.group(1))
             continue
         m = re.fullmatch(r"(\d+) planners", lines[i])
@@ -62,10 +69,7 @@ def parse_ompl_log(path: Path) -> tuple[dict[str, str], dict[str, list[dict[str,
                 name = lines[i]
                 i += 1
                 k = int(lines[i].split()[0])  # common properties: every run has them
-                common = {}
-                for line in lines[i + 1 : i + 1 + k]:
-                    key, _, value = line.partition("=")
-                    common[key.strip()] = value.strip()
+                common = _key_values(lines[i + 1 : i + 1 + k])
                 i += 1 + k
                 k = int(lines[i].split()[0])  # properties for each run
                 props = [" ".join(p.split()[:-1]) for p in lines[i + 1 : i + 1 + k]]
