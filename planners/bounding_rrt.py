@@ -21,8 +21,10 @@ two ideas, each switchable for ablations:
   uniform in the state space's bounds and distances are OMPL's state distance;
 * **reachability guidance** (``reachability``): every node keeps its reachable set, the end
   states of a set of primitives (:class:`~ompl_taskspace.planners.reachability.ControlSet`: the
-  corners of the primitive-parameter box, a grid, random parameters per node), simulated when the
-  node is added. A sample is used only if some node's reachable point is nearer to it than the
+  corners of the primitive-parameter box (``extremes``), a grid, random parameters per node),
+  simulated when the node is added (with ``lazy``: when a sample first finds the node itself
+  nearest; the sample is then looked up again among the new points, so nodes no sample selects
+  cost nothing). A sample is used only if some node's reachable point is nearer to it than the
   nearest node; the tree then grows by that primitive, whose end state is already known (the
   primitive's outcome is discontinuous in its parameters, at touchdowns: reachable sets measure
   where the primitives actually go). Off: the nearest node is extended with the best of
@@ -70,6 +72,7 @@ PLANNER_COUNTERS = (
     "rejected samples",
     "goal samples",
     "reachable points",
+    "reachable sets",
     "primitives",
     "invalid primitives",
     "distance covered mm",
@@ -85,6 +88,7 @@ class BoundingRRTOptions:
     Attributes:
         reachability: Reachability guidance on (the thesis) or off (ablation).
         task_space_bias: Sample and measure in the task space (the thesis) or in the state space.
+        extremes: Reachable-set primitives: the ``2^m`` corners of the primitive-parameter box.
         grid_points: Reachable-set primitives: grid values per parameter axis besides the corners.
         sampled_controls: Reachable-set primitives: random parameters per node.
         extend_controls: Without reachability guidance: random primitives tried per extension.
@@ -92,6 +96,9 @@ class BoundingRRTOptions:
             node nearest to the last one gets ``sampled_controls`` new random primitives (used
             reachable points are deactivated, and a tree whose reachable sets are used up or all
             invalid would reject every sample).
+        lazy: With reachability guidance: simulate a node's reachable set when a sample first
+            finds the node itself nearest, not when the node is added (nodes no sample ever
+            selects cost no primitives). Off: the thesis's eager reachable sets.
         goal_bias: Probability of sampling the goal point instead of a random one.
         pitch_weight: Weight of the pitch in the task-space distance [m/rad].
         seed: Seed of the planner's random generator (None: from OMPL's seed).
@@ -99,10 +106,12 @@ class BoundingRRTOptions:
 
     reachability: bool = True
     task_space_bias: bool = True
+    extremes: bool = True
     grid_points: int = 0
     sampled_controls: int = 4
     extend_controls: int = 1
     refill_after: int = 20
+    lazy: bool = False
     goal_bias: float = 0.05
     pitch_weight: float = 0.1
     seed: int | None = None
@@ -116,6 +125,13 @@ class BoundingRRTOptions:
             raise InvalidValueError("refill_after", self.refill_after, "a positive integer")
         if not (isinstance(self.extend_controls, int) and 1 <= self.extend_controls <= 1000):
             raise InvalidValueError("extend_controls", self.extend_controls, "an integer in [1, 1000]")
+        for key in ("extremes", "lazy"):
+            if not isinstance(getattr(self, key), bool):
+                raise InvalidValueError(key, getattr(self, key), "true or false")
+        if self.reachability and not self.extremes and self.grid_points == 0 and self.sampled_controls == 0:
+            raise InvalidValueError(
+                "reachable-set primitives", 0, "at least one: extremes, grid_points or sampled_controls"
+            )
         if not (0.0 <= self.goal_bias <= 1.0):
             raise InvalidValueError("goal_bias", self.goal_bias, "a probability in [0, 1]")
         if not (self.pitch_weight >= 0 and math.isfinite(self.pitch_weight)):
@@ -200,7 +216,9 @@ class BoundingRRT(PlannerBase):
             self.low, self.high, _ = space_bounds(sysm.space)
             if self.goal_state.size != sysm.dim:
                 raise PlannerError(f"goal_state has {self.goal_state.size} values; the state has {sysm.dim}")
-        self.controls = ControlSet(sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls)
+        self.controls = ControlSet(
+            sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes
+        )
         self._reset_tree()
 
     def _reset_tree(self) -> None:
@@ -217,6 +235,7 @@ class BoundingRRT(PlannerBase):
         self.best_progress = -math.inf
         self._goal_node = -1
         self._rejections = 0
+        self._expanded: set[int] = set()  # the nodes whose reachable sets are simulated
         self._ready = True
 
     def _clear(self) -> None:
@@ -341,6 +360,18 @@ class BoundingRRT(PlannerBase):
         entry, _ = self.index.nearest(sample[None, :])
         self.timing["nearest neighbour"] += time.perf_counter() - t0
         e = int(entry[0])
+        if self.options.lazy and e >= 0 and self.index.kind[e] == ReachabilityIndex.NODE:
+            near = int(self.index.ref[e])
+            if near not in self._expanded:
+                # the node's first selection: its reachable set now, then the sample again (only
+                # the new points can be nearer than the node was)
+                self._expand(near)
+                if self._goal_node >= 0:
+                    return self._goal_node
+                t0 = time.perf_counter()
+                entry, _ = self.index.nearest(sample[None, :])
+                self.timing["nearest neighbour"] += time.perf_counter() - t0
+                e = int(entry[0])
         if e < 0 or self.index.kind[e] != ReachabilityIndex.REACHABLE:
             self.stats["rejected samples"] += 1
             self._rejections += 1
@@ -407,7 +438,7 @@ class BoundingRRT(PlannerBase):
             self.stats["graph motions"] += 1
         if self.options.reachability:
             self.index.add_node(point)
-            if gd > self._threshold:
+            if gd > self._threshold and not self.options.lazy:
                 self._expand(node)
         return node
 
@@ -417,6 +448,8 @@ class BoundingRRT(PlannerBase):
         if extra:
             U = self.control_rng.uniform(self.controls.low, self.controls.high, size=(extra, self.controls.low.size))
         else:
+            self._expanded.add(node)
+            self.stats["reachable sets"] += 1
             U = self.controls.draw(self.control_rng)
         states, valid = self._propagate(x, U)
         if not valid.any():
@@ -477,10 +510,12 @@ class BoundingRRT(PlannerBase):
 _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "reachability": ("bool", "reachability guidance over the primitives' outcomes (off: ablation)", None, None),
     "task_space_bias": ("bool", "sample and measure in the task space (off: the state space)", None, None),
+    "extremes": ("bool", "reachable-set primitives: the 2^m corners of the primitive-parameter box", None, None),
     "grid_points": ("int", "reachable-set primitives: grid values per parameter axis besides the corners", 0, 1000),
     "sampled_controls": ("int", "reachable-set primitives: random parameters per node", 0, 1000),
     "extend_controls": ("int", "without reachability guidance: random primitives tried per extension", 1, 1000),
     "refill_after": ("int", "rejected samples in a row after which the nearest node gets new primitives", 1, None),
+    "lazy": ("bool", "simulate a node's reachable set when a sample first selects it (off: when added)", None, None),
     "goal_bias": ("float", "probability of sampling the goal point", 0.0, 1.0),
     "pitch_weight": ("float", "weight of the pitch in the task-space distance [m/rad]", 0.0, None),
     "seed": ("int", "seed of the planner's random generator (default: from OMPL's seed)", 0, None),

@@ -189,3 +189,61 @@ def test_options_are_validated():
         BoundingRRTOptions(extend_controls=0)
     with pytest.raises(InvalidValueError):
         BoundingRRTOptions(sampled_controls=-1)
+    with pytest.raises(InvalidValueError, match="extremes"):
+        BoundingRRTOptions(extremes="no")
+
+
+def test_an_empty_reachable_set_is_refused(problem):
+    empty = {"extremes": "false", "sampled_controls": "0"}
+    with pytest.raises(InvalidValueError, match="at least one: extremes, grid_points or sampled_controls"):
+        make_planner("bounding_rrt", make_setup(problem), empty)
+    # without the guidance there are no reachable sets
+    assert make_planner("bounding_rrt", make_setup(problem), {**empty, "reachability": "false"})
+
+
+@pytest.mark.parametrize(
+    "lazy, extremes", [(False, True), (True, True), (True, False)], ids=["eager", "lazy", "lazy-random"]
+)
+def test_reachable_sets_are_accounted_for(problem, lazy, extremes):
+    """Every primitive simulated with the guidance is a reachable-set primitive or a refill's."""
+    options = BoundingRRTOptions(seed=3, lazy=lazy, extremes=extremes, sampled_controls=4 if extremes else 6)
+    ss, planner, status = _plan(problem, options)
+    assert status == ob.PlannerStatus.EXACT_SOLUTION
+    _check_plan(ss, planner, problem)
+    stats = planner.progress()
+    sets, refills = stats["reachable sets"], stats["refills"]
+    per_refill = planner.controls.sampled or 1
+    assert planner.controls.size == (8 if extremes else 0) + options.sampled_controls  # 3 primitive parameters
+    assert stats["primitives"] == sets * planner.controls.size + refills * per_refill
+    owners = set(planner.index.owner.view.tolist())
+    assert owners <= planner._expanded and len(planner._expanded) == sets
+    # eager: every node outside the goal has its set; lazy: only those a sample selected
+    outside = int((planner.goal_dist.view > planner._threshold).sum())
+    if lazy:
+        assert 1 <= sets <= outside
+    else:
+        assert sets == outside
+
+
+def test_lazy_reachable_sets_are_simulated_on_a_nodes_first_selection(problem):
+    ss, planner, _ = _plan(problem, BoundingRRTOptions(seed=2, lazy=True), time=0.5)
+    planner.clear()
+    planner._threshold, planner._goal = 1e-9, planner.goal_distance_fn()
+    root = planner._add_node(problem.start, -1, None)
+    assert planner.progress()["primitives"] == 0  # nothing simulated when the node is added
+    sample = planner.goal_task.copy()  # ahead of the root, the only node
+    planner._guided_step(sample)
+    stats = planner.progress()
+    assert stats["reachable sets"] == 1 and planner._expanded == {root}
+    assert stats["primitives"] == planner.controls.size
+    # the sample was looked up again among the new points and grew the tree by one of them: a
+    # node with no set yet
+    assert planner.tree_size == 2 and stats["rejected samples"] == 0
+    assert planner.index.owner.view.tolist() == [root] * planner.index.n_reachable
+    planner._guided_step(planner._point(problem.start))  # the root's own point: no second set
+    assert planner.progress()["reachable sets"] == 1 and planner.progress()["rejected samples"] == 1
+    planner._guided_step(planner._point(planner.X[1]))  # the child's first selection: its set
+    assert planner.progress()["reachable sets"] == 2 and planner._expanded == {0, 1}
+    with pytest.raises(InvalidValueError, match="lazy"):
+        BoundingRRTOptions(lazy=1)
+    assert make_planner("bounding_rrt", make_setup(problem), {"lazy": "true"}).options.lazy is True
