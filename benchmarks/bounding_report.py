@@ -15,7 +15,7 @@ terrain at a time (each run still has its four planners side by side on the same
     ompl-taskspace bench benchmarks/bounding.cfg --set terrain=T --jobs 2 --out benchmarks/results/bounding/T
 
 Given a folder whose subfolders hold such runs, the script writes ``BOUNDING_REPORT.md`` there:
-per terrain and planner the task space it sampled in, the success, the median time and its ratio
+per terrain and planner the task space it sampled in and its reachable sets, the success, the median time and its ratio
 to the full planner's, every target the runs evaluated (from their ``summary.json``), the config's
 terrains not run yet, how sure each ablation's time ratio is (:func:`ratio_interval`,
 :func:`p_slower`), the search effort behind the times (primitives, time per primitive, invalid
@@ -177,7 +177,8 @@ def effort_rows(found: LogRuns, baseline: str = BASELINE) -> list[str]:
             f"| {_median(_per_run(runs, 'time', 'primitives', 1000.0), '.1f')} "
             f"| {_median(_per_run(runs, 'invalid primitives', 'primitives'), '.0%')} "
             f"| {_median(_per_run(runs, 'rejected samples', 'iterations'), '.0%')} "
-            f"| {_median(_values(runs, 'refills'))} |"
+            f"| {_median(_values(runs, 'refills'))} "
+            f"| {_median(_per_run(runs, 'reachable sets', 'graph states'), '.0%')} |"
         )
     return rows
 
@@ -256,11 +257,14 @@ EFFORT_HEAD = (
     "A run's time is its primitives times the time per primitive, so fewer primitives buy less time\n"
     "where each costs more. A primitive's cost is where its simulation ends: an invalid one stops at\n"
     "its first failure. With reachability guidance every new node simulates its whole reachable set\n"
-    "(the primitive box's corners, grid and random primitives), used or not. Medians over the runs;\n"
-    "time per primitive is the run's time (search included) over its primitives; rejected samples are\n"
-    "a share of the iterations (reachability guidance only).\n\n"
+    "(the primitive box's corners, grid and random primitives), used or not; with lazy reachable sets\n"
+    "only the nodes a sample selects do. Medians over the runs; time per primitive is the run's time\n"
+    "(search included) over its primitives; rejected samples are a share of the iterations\n"
+    "(reachability guidance only); nodes with a set: the share of the tree's nodes whose reachable\n"
+    "set was simulated (runs older than the `reachable sets` counter: -).\n\n"
     "| terrain | planner | median primitives | primitives / {baseline} | time per primitive [ms] "
-    "| invalid primitives | rejected samples | refills |\n|---|---|---:|---:|---:|---:|---:|---:|\n"
+    "| invalid primitives | rejected samples | refills | nodes with a set |\n"
+    "|---|---|---:|---:|---:|---:|---:|---:|---:|\n"
 )
 
 
@@ -299,6 +303,23 @@ def task_space_of(runs: list[dict[str, str]]) -> str:
     if "task_space_bias" not in first:
         return "–"  # not BoundingRRT
     return BODY_BEFORE_CHOICE if first["task_space_bias"] == "True" else "off (state space)"
+
+
+def reachable_sets_of(runs: list[dict[str, str]]) -> str:
+    """When and of what BoundingRRT's runs simulated reachable sets (from its parameters in the log).
+
+    ``eager`` sets are simulated when a node is added, ``lazy`` ones when a sample first selects
+    it; logs older than the ``lazy`` and ``extremes`` parameters had eager sets with the corners.
+    """
+    if not runs or "reachability" not in runs[0]:
+        return "–"  # not BoundingRRT
+    first = runs[0]
+    if first["reachability"] != "True":
+        return "off"
+    parts = ["corners"] if first.get("extremes", "True") == "True" else []
+    grid, sampled = (int(_num(first.get(k)) or 0) for k in ("grid_points", "sampled_controls"))
+    parts += [f"grid {grid}"] * (grid > 0) + [f"{sampled} random"] * (sampled > 0)
+    return f"{'lazy' if first.get('lazy') == 'True' else 'eager'}: {' + '.join(parts)}"
 
 
 def terrain_runs(root: Path) -> list[Path]:
@@ -350,13 +371,14 @@ def combined_report(root: Path, baseline: str = BASELINE) -> str:
         "Median times are over all runs, a failed run counting with the time it used; ratios divide by "
         f"{baseline}'s median in the same run.",
         "",
-        "| terrain | planner | task space | runs | success | median time [s] | median time, solved [s] | "
+        "| terrain | planner | task space | reachable sets | runs | success | median time [s] | median time, solved [s] | "
         f"time / {baseline} "
         "| median propagations | crashes |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     parsed = {folder: log_runs(folder) for folder in runs}  # each OMPL log read once
     spaces = {(folder, t, n): task_space_of(r) for folder in runs for t, n, r in parsed[folder]}
+    sets = {(folder, t, n): reachable_sets_of(r) for folder in runs for t, n, r in parsed[folder]}
     for terrain, folder, experiment, _ in found:
         planners = experiment.get("planners", {})
         base = planners.get(baseline, {}).get("time_median")
@@ -364,8 +386,9 @@ def combined_report(root: Path, baseline: str = BASELINE) -> str:
             t = p.get("time_median")
             ratio = "–" if t is None or not base else f"{t / base:.2f}"
             space = spaces.get((folder, terrain, name), "–")
+            reach = sets.get((folder, terrain, name), "–")
             lines.append(
-                f"| [{terrain}]({folder.name}/RESULTS.md) | {name} | {space} | {p.get('runs', 0)} | "
+                f"| [{terrain}]({folder.name}/RESULTS.md) | {name} | {space} | {reach} | {p.get('runs', 0)} | "
                 f"{p.get('solved', 0)}/{p.get('runs', 0)} ({p.get('success_rate', 0.0):.0%}) | {_fmt(t)} | "
                 f"{_fmt(p.get('time_solved_median'))} | {ratio} | {_count(p.get('propagations_median'))} | "
                 f"{p.get('crashes', 0)} |"

@@ -66,9 +66,12 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
     # default (the body and its feet) unless the ablation has no task-space bias
     feet, off = "body (x, z, pitch) + feet x", "off (state space)"
     spaces = dict(zip(PLANNERS, (feet, feet, off, off), strict=True))
+    # and its reachable sets, from its parameters too (the smoke config's are bounding.cfg's)
+    eager = "eager: corners + 4 random"
+    sets = dict(zip(PLANNERS, (eager, "off", eager, "off"), strict=True))
     for name in PLANNERS:
         # one row per planner in the ablation table and in the distance table
-        assert f"| [flat](flat/RESULTS.md) | {name} | {spaces[name]} | 1 |" in text
+        assert f"| [flat](flat/RESULTS.md) | {name} | {spaces[name]} | {sets[name]} | 1 |" in text
         assert f"| flat | {name} | 1 |" in text
     assert report.TASK_SPACE_NOTE not in text  # nothing inferred
     base = planners["BoundingRRT"]["time_median"]
@@ -78,18 +81,21 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
     (database,) = (flat_run / "flat").glob("*.db")
     with closing(sqlite3.connect(database)) as db:
         rows = db.execute(
-            "SELECT p.name, r.primitives, r.time, r.invalid_primitives FROM runs r "
-            "JOIN plannerConfigs p ON r.plannerid = p.id"
+            "SELECT p.name, r.primitives, r.time, r.invalid_primitives, r.refills, r.reachable_sets, r.graph_states "
+            "FROM runs r JOIN plannerConfigs p ON r.plannerid = p.id"
         ).fetchall()
     effort = text[text.index("## Search effort") : text.index("## Distance covered")]
-    prims = {name.removeprefix("control_"): n for name, n, _, _ in rows}
-    for name, n, seconds, invalid in rows:
+    prims = {name.removeprefix("control_"): n for name, n, *_ in rows}
+    for name, n, seconds, invalid, refills, sets, states in rows:
         name = name.removeprefix("control_")
         ratio = f"{n / prims['BoundingRRT']:.2f}"
         assert f"| flat | {name} | {n} | {ratio} | {1000 * seconds / n:.1f} | {invalid / n:.0%} |" in effort
+        # the share of nodes whose reachable set was simulated (none without the guidance)
+        assert f"| {refills} | {sets / states:.0%} |" in effort
+        assert (sets == 0) == name.endswith(("noRG", "neither"))
     # how sure the ratios are: one run each, so the interval is the ratio itself
     sure = text[text.index("## How sure the ratios are") : text.index("## Search effort")]
-    times = {name.removeprefix("control_"): seconds for name, _, seconds, _ in rows}
+    times = {name.removeprefix("control_"): seconds for name, _, seconds, *_ in rows}
     for name in PLANNERS[1:]:
         t, b = times[name], times["BoundingRRT"]
         p = 1.0 if t > b else 0.0 if t < b else 0.5
@@ -126,9 +132,12 @@ def test_report_reads_a_whole_sweep_run_per_experiment(tmp_path: Path) -> None:
     summary = json.loads((reduced / "summary.json").read_text())
     for experiment in summary["experiments"]:
         terrain = experiment["values"]["terrain"]
-        for name, space in zip(PLANNERS, ("body (x, z, pitch)*",) * 2 + ("off (state space)",) * 2, strict=True):
-            # its logs predate the task space property: the task space is inferred, and said so
-            assert f"| [{terrain}](whole/RESULTS.md) | {name} | {space} |" in text
+        spaces = ("body (x, z, pitch)*",) * 2 + ("off (state space)",) * 2
+        sets = ("eager: corners + 4 random", "off") * 2
+        for name, space, reach in zip(PLANNERS, spaces, sets, strict=True):
+            # its logs predate the task space property: the task space is inferred, and said so;
+            # and the lazy and extremes parameters: its sets were eager, with the corners
+            assert f"| [{terrain}](whole/RESULTS.md) | {name} | {space} | {reach} |" in text
     assert report.TASK_SPACE_NOTE in text
     n = len(summary["targets"])
     assert f"{sum(t['met'] for t in summary['targets'])} of {n} met" in text
