@@ -98,7 +98,10 @@ class BoundingRRTOptions:
             invalid would reject every sample).
         lazy: With reachability guidance: simulate a node's reachable set when a sample first
             finds the node itself nearest, not when the node is added (nodes no sample ever
-            selects cost no primitives). Off: the thesis's eager reachable sets.
+            selects cost no primitives). Off: the thesis's eager reachable sets. Lazy sets of 4
+            random primitives (``extremes`` off) were faster than the default on four terrains of
+            ``benchmarks/bounding_reachable_sets.cfg`` and slower on the gaps, so eager stays the
+            default (``benchmarks/results/bounding_reachable_sets/BOUNDING_REPORT.md``).
         goal_bias: Probability of sampling the goal point instead of a random one.
         pitch_weight: Weight of the pitch in the task-space distance [m/rad].
         seed: Seed of the planner's random generator (None: from OMPL's seed).
