@@ -34,7 +34,8 @@ two ideas, each switchable for ablations:
 A used reachable point is deactivated, so reachable sets run out (or are all invalid, where the
 terrain is hard): after ``refill_after`` rejected samples in a row the node nearest to the last
 sample gets ``sampled_controls`` new random primitives (without this the guided tree can reject
-every sample forever). Both on is the thesis's planner; both off is an RRT over motion
+every sample forever). With ``exhausted_refills`` a sample that finds nearest a node whose set is
+used up refills that node at once (at most that many times per node). Both on is the thesis's planner; both off is an RRT over motion
 primitives. Nodes and reachable points share one exact nearest-neighbour index (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`,
 from RG-RRT) in the metric of the chosen space.
 
@@ -96,6 +97,11 @@ class BoundingRRTOptions:
             node nearest to the last one gets ``sampled_controls`` new random primitives (used
             reachable points are deactivated, and a tree whose reachable sets are used up or all
             invalid would reject every sample).
+        exhausted_refills: With reachability guidance: a sample that finds nearest a node whose
+            reachable set is used up (no unused valid point) gives the node ``sampled_controls``
+            new random primitives at once, at most this many times per node, and is looked up
+            again (0: off; such samples are rejected). Counted in ``refills``. Off by default: a
+            pilot only so far, no benchmark.
         lazy: With reachability guidance: simulate a node's reachable set when a sample first
             finds the node itself nearest, not when the node is added (nodes no sample ever
             selects cost no primitives). Off: the thesis's eager reachable sets. Lazy sets of 4
@@ -114,6 +120,7 @@ class BoundingRRTOptions:
     sampled_controls: int = 4
     extend_controls: int = 1
     refill_after: int = 20
+    exhausted_refills: int = 0
     lazy: bool = False
     goal_bias: float = 0.05
     pitch_weight: float = 0.1
@@ -124,6 +131,12 @@ class BoundingRRTOptions:
             value = getattr(self, key)
             if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 1000):
                 raise InvalidValueError(key, value, "an integer in [0, 1000]")
+        if not (
+            isinstance(self.exhausted_refills, int)
+            and not isinstance(self.exhausted_refills, bool)
+            and 0 <= self.exhausted_refills <= 1000
+        ):
+            raise InvalidValueError("exhausted_refills", self.exhausted_refills, "an integer in [0, 1000]")
         if not (isinstance(self.refill_after, int) and self.refill_after >= 1):
             raise InvalidValueError("refill_after", self.refill_after, "a positive integer")
         if not (isinstance(self.extend_controls, int) and 1 <= self.extend_controls <= 1000):
@@ -239,6 +252,8 @@ class BoundingRRT(PlannerBase):
         self._goal_node = -1
         self._rejections = 0
         self._expanded: set[int] = set()  # the nodes whose reachable sets are simulated
+        self._live: dict[int, int] = {}  # node -> its unused valid reachable points
+        self._exhausted: dict[int, int] = {}  # node -> refills given because its set was used up
         self._ready = True
 
     def _clear(self) -> None:
@@ -363,14 +378,26 @@ class BoundingRRT(PlannerBase):
         entry, _ = self.index.nearest(sample[None, :])
         self.timing["nearest neighbour"] += time.perf_counter() - t0
         e = int(entry[0])
-        if self.options.lazy and e >= 0 and self.index.kind[e] == ReachabilityIndex.NODE:
+        if e >= 0 and self.index.kind[e] == ReachabilityIndex.NODE:
             near = int(self.index.ref[e])
-            if near not in self._expanded:
-                # the node's first selection: its reachable set now, then the sample again (only
-                # the new points can be nearer than the node was)
-                self._expand(near)
+            extra = None  # primitives to simulate for the node: 0 is its whole reachable set
+            if self.options.lazy and near not in self._expanded:
+                extra = 0  # the node's first selection: its reachable set now
+            elif (
+                near in self._expanded
+                and self._live.get(near, 0) == 0
+                and self._exhausted.get(near, 0) < self.options.exhausted_refills
+            ):
+                # the node's set is used up: the rule cannot tell whether the sample is out of its
+                # reach, so the node gets new primitives at once
+                self._exhausted[near] = self._exhausted.get(near, 0) + 1
+                self.stats["refills"] += 1
+                extra = self.controls.sampled or 1
+            if extra is not None:
+                self._expand(near, extra)
                 if self._goal_node >= 0:
                     return self._goal_node
+                # the sample again: only the new points can be nearer than the node was
                 t0 = time.perf_counter()
                 entry, _ = self.index.nearest(sample[None, :])
                 self.timing["nearest neighbour"] += time.perf_counter() - t0
@@ -392,6 +419,7 @@ class BoundingRRT(PlannerBase):
         u = self.index.controls[reach].copy()
         x = self.reach_states[reach].copy()
         self.index.use(reach)
+        self._live[owner] -= 1
         node = self._add_node(x, owner, u)
         return node if self.goal_dist[node] <= self._threshold else -1
 
@@ -459,6 +487,7 @@ class BoundingRRT(PlannerBase):
             return
         states, U = states[valid], U[valid]
         ids = self.index.add_reachable(node, self._points(states), U, 1)
+        self._live[node] = self._live.get(node, 0) + len(ids)
         for i, s in zip(ids, states, strict=True):
             if int(i) != len(self.reach_states):  # pragma: no cover - ids are consecutive
                 raise PlannerError("reachable ids out of order")
@@ -467,6 +496,7 @@ class BoundingRRT(PlannerBase):
         for i, s in zip(ids, states, strict=True):
             if self._goal(s) <= self._threshold:
                 self.index.use(int(i))
+                self._live[node] -= 1
                 child = self.X.append(s)
                 self.parent.append(node)
                 self.U.append(U[int(i) - int(ids[0])])
@@ -518,6 +548,7 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "sampled_controls": ("int", "reachable-set primitives: random parameters per node", 0, 1000),
     "extend_controls": ("int", "without reachability guidance: random primitives tried per extension", 1, 1000),
     "refill_after": ("int", "rejected samples in a row after which the nearest node gets new primitives", 1, None),
+    "exhausted_refills": ("int", "refills at once for a node whose reachable set is used up, per node", 0, 1000),
     "lazy": ("bool", "simulate a node's reachable set when a sample first selects it (off: when added)", None, None),
     "goal_bias": ("float", "probability of sampling the goal point", 0.0, 1.0),
     "pitch_weight": ("float", "weight of the pitch in the task-space distance [m/rad]", 0.0, None),

@@ -180,6 +180,26 @@ def test_planner_needs_the_bounding_problem():
         make_planner("bounding_rrt", ss)
 
 
+def test_a_used_up_set_is_refilled_when_a_sample_selects_its_node(problem):
+    options = BoundingRRTOptions(seed=2, lazy=True, extremes=False, sampled_controls=1, exhausted_refills=1)
+    ss, planner, _ = _plan(problem, options, time=0.5)
+    planner.clear()
+    planner._threshold, planner._goal = 1e-9, planner.goal_distance_fn()
+    root = planner._add_node(problem.start, -1, None)
+    planner._guided_step(planner.goal_task.copy())  # the root's set of one primitive, used at once
+    assert planner.tree_size == 2 and planner._live[root] == 0
+    at_root = planner._point(problem.start)
+    planner._guided_step(at_root)  # the root, used up: one new primitive, then the sample again
+    stats = planner.progress()
+    assert stats["refills"] == 1 and stats["primitives"] == 2 and stats["rejected samples"] == 1
+    planner._live[root] = 0  # used up again (whatever the new primitive did)
+    planner._guided_step(at_root)  # at most exhausted_refills per node: rejected, no primitive
+    stats = planner.progress()
+    assert stats["refills"] == 1 and stats["primitives"] == 2 and stats["rejected samples"] == 2
+    with pytest.raises(InvalidValueError, match="exhausted_refills"):
+        BoundingRRTOptions(exhausted_refills=-1)
+
+
 def test_options_are_validated():
     from ompl_taskspace.exceptions import InvalidValueError
 
@@ -202,11 +222,15 @@ def test_an_empty_reachable_set_is_refused(problem):
 
 
 @pytest.mark.parametrize(
-    "lazy, extremes", [(False, True), (True, True), (True, False)], ids=["eager", "lazy", "lazy-random"]
+    "lazy, extremes, exhausted",
+    [(False, True, 0), (True, True, 0), (True, False, 0), (True, False, 2)],
+    ids=["eager", "lazy", "lazy-random", "lazy-random-exhausted"],
 )
-def test_reachable_sets_are_accounted_for(problem, lazy, extremes):
+def test_reachable_sets_are_accounted_for(problem, lazy, extremes, exhausted):
     """Every primitive simulated with the guidance is a reachable-set primitive or a refill's."""
-    options = BoundingRRTOptions(seed=3, lazy=lazy, extremes=extremes, sampled_controls=4 if extremes else 6)
+    options = BoundingRRTOptions(
+        seed=3, lazy=lazy, extremes=extremes, sampled_controls=4 if extremes else 6, exhausted_refills=exhausted
+    )
     ss, planner, status = _plan(problem, options)
     assert status == ob.PlannerStatus.EXACT_SOLUTION
     _check_plan(ss, planner, problem)
@@ -217,6 +241,12 @@ def test_reachable_sets_are_accounted_for(problem, lazy, extremes):
     assert stats["primitives"] == sets * planner.controls.size + refills * per_refill
     owners = set(planner.index.owner.view.tolist())
     assert owners <= planner._expanded and len(planner._expanded) == sets
+    # each node's count of unused valid reachable points is the index's
+    index = planner.index
+    active = index.nn.active[index.entry.view]
+    for node in owners:
+        assert planner._live[node] == int(active[index.owner.view == node].sum())
+    assert all(n <= exhausted for n in planner._exhausted.values())
     # eager: every node outside the goal has its set; lazy: only those a sample selected
     outside = int((planner.goal_dist.view > planner._threshold).sum())
     if lazy:
