@@ -100,8 +100,8 @@ class BoundingRRTOptions:
         exhausted_refills: With reachability guidance: a sample that finds nearest a node whose
             reachable set is used up (no unused valid point) gives the node ``sampled_controls``
             new random primitives at once, at most this many times per node, and is looked up
-            again (0: off; such samples are rejected). Counted in ``refills``. Off by default: a
-            pilot only so far, no benchmark.
+            again (0: off; such samples are rejected). Counted in ``refills``. Off by default: so far
+            benchmarked on the gaps only (``benchmarks/bounding_refills.cfg``).
         lazy: With reachability guidance: simulate a node's reachable set when a sample first
             finds the node itself nearest, not when the node is added (nodes no sample ever
             selects cost no primitives). Off: the thesis's eager reachable sets. Lazy sets of 4
