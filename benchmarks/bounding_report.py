@@ -310,6 +310,7 @@ def reachable_sets_of(runs: list[dict[str, str]]) -> str:
 
     ``eager`` sets are simulated when a node is added, ``lazy`` ones when a sample first selects
     it; logs older than the ``lazy`` and ``extremes`` parameters had eager sets with the corners.
+    With ``exhausted_refills``, how many times at most a used-up node's set is refilled on selection.
     """
     if not runs or "reachability" not in runs[0]:
         return "–"  # not BoundingRRT
@@ -319,7 +320,9 @@ def reachable_sets_of(runs: list[dict[str, str]]) -> str:
     parts = ["corners"] if first.get("extremes", "True") == "True" else []
     grid, sampled = (int(_num(first.get(k)) or 0) for k in ("grid_points", "sampled_controls"))
     parts += [f"grid {grid}"] * (grid > 0) + [f"{sampled} random"] * (sampled > 0)
-    return f"{'lazy' if first.get('lazy') == 'True' else 'eager'}: {' + '.join(parts)}"
+    sets = f"{'lazy' if first.get('lazy') == 'True' else 'eager'}: {' + '.join(parts)}"
+    refills = int(_num(first.get("exhausted_refills")) or 0)
+    return f"{sets}; refills when used up: {refills}" if refills else sets
 
 
 def terrain_runs(root: Path) -> list[Path]:
