@@ -21,23 +21,29 @@ two ideas, each switchable for ablations:
   uniform in the state space's bounds and distances are OMPL's state distance;
 * **reachability guidance** (``reachability``): every node keeps its reachable set, the end
   states of a set of primitives (:class:`~ompl_taskspace.planners.reachability.ControlSet`: the
-  corners of the primitive-parameter box (``extremes``), a grid, random parameters per node),
-  simulated when the node is added (with ``lazy``: when a sample first finds the node itself
-  nearest; the sample is then looked up again among the new points, so nodes no sample selects
-  cost nothing). A sample is used only if some node's reachable point is nearer to it than the
-  nearest node; the tree then grows by that primitive, whose end state is already known (the
-  primitive's outcome is discontinuous in its parameters, at touchdowns: reachable sets measure
-  where the primitives actually go). Off: the nearest node is extended with the best of
+  corners of the primitive-parameter box (``extremes``), a grid, random parameters per node; by
+  default 4 random primitives), simulated when a sample first finds the node itself nearest
+  (``lazy``, the default; the sample is then looked up again among the new points, so nodes no
+  sample selects cost nothing; off: when the node is added, as the thesis does). A sample is
+  used only if some node's reachable point is nearer to it than the nearest node; the tree then
+  grows by that primitive, whose end state is already known (the primitive's outcome is
+  discontinuous in its parameters, at touchdowns: reachable sets measure where the primitives
+  actually go). Off: the nearest node is extended with the best of
   ``extend_controls`` random primitives (the one ending nearest the sample), as OMPL's
   ``control::RRT`` does with a directed control sampler.
 
 A used reachable point is deactivated, so reachable sets run out (or are all invalid, where the
 terrain is hard): after ``refill_after`` rejected samples in a row the node nearest to the last
 sample gets ``sampled_controls`` new random primitives (without this the guided tree can reject
-every sample forever). With ``exhausted_refills`` a sample that finds nearest a node whose set is
-used up refills that node at once (at most that many times per node). Both on is the thesis's planner; both off is an RRT over motion
-primitives. Nodes and reachable points share one exact nearest-neighbour index (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`,
-from RG-RRT) in the metric of the chosen space.
+every sample forever). With ``exhausted_refills`` (default 2) a sample that finds nearest a node
+whose set is used up refills that node at once (at most that many times per node). Both on is the
+thesis's planner; both off is an RRT over motion primitives. The defaults (lazy sets of 4 random
+primitives, refilled when used up) were faster than the thesis's eager sets (the corners + 4
+random primitives per node) on the steps and the slope, and not distinguishable from them on the
+flat, the gaps and the rough boards (``benchmarks/results/bounding_refills/BOUNDING_REPORT.md``).
+Nodes and reachable points share one exact nearest-neighbour index
+(:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`, from RG-RRT) in the metric of
+the chosen space.
 
 The goal is an ``ompl.base.GoalRegion`` (the bounding problems: body ``x`` past the course);
 a node inside it ends the search. Otherwise the node nearest to the goal is returned as an
@@ -89,7 +95,8 @@ class BoundingRRTOptions:
     Attributes:
         reachability: Reachability guidance on (the thesis) or off (ablation).
         task_space_bias: Sample and measure in the task space (the thesis) or in the state space.
-        extremes: Reachable-set primitives: the ``2^m`` corners of the primitive-parameter box.
+        extremes: Reachable-set primitives: the ``2^m`` corners of the primitive-parameter box
+            (off by default; on, with ``lazy`` off: the thesis's reachable sets).
         grid_points: Reachable-set primitives: grid values per parameter axis besides the corners.
         sampled_controls: Reachable-set primitives: random parameters per node.
         extend_controls: Without reachability guidance: random primitives tried per extension.
@@ -100,14 +107,13 @@ class BoundingRRTOptions:
         exhausted_refills: With reachability guidance: a sample that finds nearest a node whose
             reachable set is used up (no unused valid point) gives the node ``sampled_controls``
             new random primitives at once, at most this many times per node, and is looked up
-            again (0: off; such samples are rejected). Counted in ``refills``. Off by default: so far
-            benchmarked on the gaps only (``benchmarks/bounding_refills.cfg``).
+            again (0: off; such samples are rejected). Counted in ``refills``. Default 2: lazy
+            sets without it ran out on the gaps and were slower there than eager sets
+            (``benchmarks/results/bounding_reachable_sets``); with it they were as fast
+            (``benchmarks/results/bounding_refills``).
         lazy: With reachability guidance: simulate a node's reachable set when a sample first
             finds the node itself nearest, not when the node is added (nodes no sample ever
-            selects cost no primitives). Off: the thesis's eager reachable sets. Lazy sets of 4
-            random primitives (``extremes`` off) were faster than the default on four terrains of
-            ``benchmarks/bounding_reachable_sets.cfg`` and slower on the gaps, so eager stays the
-            default (``benchmarks/results/bounding_reachable_sets/BOUNDING_REPORT.md``).
+            selects cost no primitives). On by default; off: the thesis's eager reachable sets.
         goal_bias: Probability of sampling the goal point instead of a random one.
         pitch_weight: Weight of the pitch in the task-space distance [m/rad].
         seed: Seed of the planner's random generator (None: from OMPL's seed).
@@ -115,13 +121,13 @@ class BoundingRRTOptions:
 
     reachability: bool = True
     task_space_bias: bool = True
-    extremes: bool = True
+    extremes: bool = False
     grid_points: int = 0
     sampled_controls: int = 4
     extend_controls: int = 1
     refill_after: int = 20
-    exhausted_refills: int = 0
-    lazy: bool = False
+    exhausted_refills: int = 2
+    lazy: bool = True
     goal_bias: float = 0.05
     pitch_weight: float = 0.1
     seed: int | None = None

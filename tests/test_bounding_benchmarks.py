@@ -66,9 +66,9 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
     # default (the body and its feet) unless the ablation has no task-space bias
     feet, off = "body (x, z, pitch) + feet x", "off (state space)"
     spaces = dict(zip(PLANNERS, (feet, feet, off, off), strict=True))
-    # and its reachable sets, from its parameters too (the smoke config's are bounding.cfg's)
-    eager = "eager: corners + 4 random"
-    sets = dict(zip(PLANNERS, (eager, "off", eager, "off"), strict=True))
+    # and its reachable sets, from its parameters too (the smoke config's are bounding_rrt's defaults)
+    lazy = "lazy: 4 random; refills when used up: 2"
+    sets = dict(zip(PLANNERS, (lazy, "off", lazy, "off"), strict=True))
     for name in PLANNERS:
         # one row per planner in the ablation table and in the distance table
         assert f"| [flat](flat/RESULTS.md) | {name} | {spaces[name]} | {sets[name]} | 1 |" in text
