@@ -133,16 +133,10 @@ class BoundingRRTOptions:
     seed: int | None = None
 
     def __post_init__(self) -> None:
-        for key in ("grid_points", "sampled_controls"):
+        for key in ("grid_points", "sampled_controls", "exhausted_refills"):
             value = getattr(self, key)
             if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 1000):
                 raise InvalidValueError(key, value, "an integer in [0, 1000]")
-        if not (
-            isinstance(self.exhausted_refills, int)
-            and not isinstance(self.exhausted_refills, bool)
-            and 0 <= self.exhausted_refills <= 1000
-        ):
-            raise InvalidValueError("exhausted_refills", self.exhausted_refills, "an integer in [0, 1000]")
         if not (isinstance(self.refill_after, int) and self.refill_after >= 1):
             raise InvalidValueError("refill_after", self.refill_after, "a positive integer")
         if not (isinstance(self.extend_controls, int) and 1 <= self.extend_controls <= 1000):
