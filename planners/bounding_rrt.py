@@ -22,9 +22,9 @@ two ideas, each switchable for ablations:
 * **reachability guidance** (``reachability``): every node keeps its reachable set, the end
   states of a set of primitives (:class:`~ompl_taskspace.planners.reachability.ControlSet`: the
   corners of the primitive-parameter box (``extremes``), a grid, random parameters per node; by
-  default 4 random primitives), simulated when a sample first finds the node itself nearest
-  (``lazy``, the default; the sample is then looked up again among the new points, so nodes no
-  sample selects cost nothing; off: when the node is added, as the thesis does). A sample is
+  default one random primitive, grown as below), simulated when a sample first finds the node
+  itself nearest (``lazy``, the default; the sample is then looked up again among the new points,
+  so nodes no sample selects cost nothing; off: when the node is added, as the thesis does). A sample is
   used only if some node's reachable point is nearer to it than the nearest node; the tree then
   grows by that primitive, whose end state is already known (the primitive's outcome is
   discontinuous in its parameters, at touchdowns: reachable sets measure where the primitives
@@ -35,12 +35,17 @@ two ideas, each switchable for ablations:
 A used reachable point is deactivated, so reachable sets run out (or are all invalid, where the
 terrain is hard): after ``refill_after`` rejected samples in a row the node nearest to the last
 sample gets ``sampled_controls`` new random primitives (without this the guided tree can reject
-every sample forever). With ``exhausted_refills`` (default 2) a sample that finds nearest a node
-whose set is used up refills that node at once (at most that many times per node). Both on is the
-thesis's planner; both off is an RRT over motion primitives. The defaults (lazy sets of 4 random
-primitives, refilled when used up) were faster than the thesis's eager sets (the corners + 4
-random primitives per node) on the steps and the slope, and not distinguishable from them on the
-flat, the gaps and the rough boards (``benchmarks/results/bounding_refills/BOUNDING_REPORT.md``).
+every sample forever). With ``exhausted_refills`` (default 8) a sample that finds nearest a node
+whose set is used up refills that node at once with ``sampled_controls`` more (at most that many
+times per node). Both on is the thesis's planner; both off is an RRT over motion primitives. The
+defaults grow a node's set one random primitive at a time: one when a sample first selects the
+node, one more each time a sample selects it with every point used or invalid, up to 9. They
+simulated fewer primitives than lazy sets of 4 random primitives refilled twice on every terrain,
+were faster on the flat and not distinguishable from them elsewhere
+(``benchmarks/results/bounding_one_at_a_time/BOUNDING_REPORT.md``); those, the defaults before,
+were faster than the thesis's eager sets (the corners + 4 random primitives per node) on the
+steps and the slope, and not distinguishable from them on the flat, the gaps and the rough boards
+(``benchmarks/results/bounding_refills/BOUNDING_REPORT.md``).
 Nodes and reachable points share one exact nearest-neighbour index
 (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`, from RG-RRT) in the metric of
 the chosen space.
@@ -98,7 +103,8 @@ class BoundingRRTOptions:
         extremes: Reachable-set primitives: the ``2^m`` corners of the primitive-parameter box
             (off by default; on, with ``lazy`` off: the thesis's reachable sets).
         grid_points: Reachable-set primitives: grid values per parameter axis besides the corners.
-        sampled_controls: Reachable-set primitives: random parameters per node.
+        sampled_controls: Reachable-set primitives: random parameters per node, and per refill
+            (default 1: with ``exhausted_refills``, a node's set grows one primitive at a time).
         extend_controls: Without reachability guidance: random primitives tried per extension.
         refill_after: With reachability guidance: after this many rejected samples in a row, the
             node nearest to the last one gets ``sampled_controls`` new random primitives (used
@@ -107,10 +113,12 @@ class BoundingRRTOptions:
         exhausted_refills: With reachability guidance: a sample that finds nearest a node whose
             reachable set is used up (no unused valid point) gives the node ``sampled_controls``
             new random primitives at once, at most this many times per node, and is looked up
-            again (0: off; such samples are rejected). Counted in ``refills``. Default 2: lazy
+            again (0: off; such samples are rejected). Counted in ``refills``. Default 8: lazy
             sets without it ran out on the gaps and were slower there than eager sets
             (``benchmarks/results/bounding_reachable_sets``); with it they were as fast
-            (``benchmarks/results/bounding_refills``).
+            (``benchmarks/results/bounding_refills``), and sets grown one primitive at a time
+            (``sampled_controls`` 1) simulated fewer primitives than sets of 4 refilled twice
+            (``benchmarks/results/bounding_one_at_a_time``).
         lazy: With reachability guidance: simulate a node's reachable set when a sample first
             finds the node itself nearest, not when the node is added (nodes no sample ever
             selects cost no primitives). On by default; off: the thesis's eager reachable sets.
@@ -123,10 +131,10 @@ class BoundingRRTOptions:
     task_space_bias: bool = True
     extremes: bool = False
     grid_points: int = 0
-    sampled_controls: int = 4
+    sampled_controls: int = 1
     extend_controls: int = 1
     refill_after: int = 20
-    exhausted_refills: int = 2
+    exhausted_refills: int = 8
     lazy: bool = True
     goal_bias: float = 0.05
     pitch_weight: float = 0.1
@@ -545,7 +553,7 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "task_space_bias": ("bool", "sample and measure in the task space (off: the state space)", None, None),
     "extremes": ("bool", "reachable-set primitives: the 2^m corners of the primitive-parameter box", None, None),
     "grid_points": ("int", "reachable-set primitives: grid values per parameter axis besides the corners", 0, 1000),
-    "sampled_controls": ("int", "reachable-set primitives: random parameters per node", 0, 1000),
+    "sampled_controls": ("int", "reachable-set primitives: random parameters per node and per refill", 0, 1000),
     "extend_controls": ("int", "without reachability guidance: random primitives tried per extension", 1, 1000),
     "refill_after": ("int", "rejected samples in a row after which the nearest node gets new primitives", 1, None),
     "exhausted_refills": ("int", "refills at once for a node whose reachable set is used up, per node", 0, 1000),

@@ -67,7 +67,7 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
     feet, off = "body (x, z, pitch) + feet x", "off (state space)"
     spaces = dict(zip(PLANNERS, (feet, feet, off, off), strict=True))
     # and its reachable sets, from its parameters too (the smoke config's are bounding_rrt's defaults)
-    lazy = "lazy: 4 random; refills when used up: 2"
+    lazy = "lazy: 1 random; refills when used up: 8"
     sets = dict(zip(PLANNERS, (lazy, "off", lazy, "off"), strict=True))
     for name in PLANNERS:
         # one row per planner in the ablation table and in the distance table

@@ -222,14 +222,14 @@ def test_an_empty_reachable_set_is_refused(problem):
 
 
 @pytest.mark.parametrize(
-    "lazy, extremes, exhausted",
-    [(False, True, 0), (True, True, 0), (True, False, 0), (True, False, 2)],
-    ids=["eager", "lazy", "lazy-random", "lazy-random-exhausted"],
+    "lazy, extremes, sampled, exhausted",
+    [(False, True, 4, 0), (True, True, 4, 0), (True, False, 6, 0), (True, False, 6, 2), (True, False, 1, 8)],
+    ids=["eager", "lazy", "lazy-random", "lazy-random-exhausted", "lazy-one-at-a-time"],
 )
-def test_reachable_sets_are_accounted_for(problem, lazy, extremes, exhausted):
+def test_reachable_sets_are_accounted_for(problem, lazy, extremes, sampled, exhausted):
     """Every primitive simulated with the guidance is a reachable-set primitive or a refill's."""
     options = BoundingRRTOptions(
-        seed=3, lazy=lazy, extremes=extremes, sampled_controls=4 if extremes else 6, exhausted_refills=exhausted
+        seed=3, lazy=lazy, extremes=extremes, sampled_controls=sampled, exhausted_refills=exhausted
     )
     ss, planner, status = _plan(problem, options)
     assert status == ob.PlannerStatus.EXACT_SOLUTION
@@ -256,7 +256,7 @@ def test_reachable_sets_are_accounted_for(problem, lazy, extremes, exhausted):
 
 
 def test_lazy_reachable_sets_are_simulated_on_a_nodes_first_selection(problem):
-    ss, planner, _ = _plan(problem, BoundingRRTOptions(seed=2, lazy=True), time=0.5)
+    ss, planner, _ = _plan(problem, BoundingRRTOptions(seed=2, lazy=True, sampled_controls=4), time=0.5)
     planner.clear()
     planner._threshold, planner._goal = 1e-9, planner.goal_distance_fn()
     root = planner._add_node(problem.start, -1, None)
