@@ -39,7 +39,8 @@ every sample forever). With ``exhausted_refills`` (default 8) a sample that find
 whose set is used up refills that node at once with ``sampled_controls`` more (at most that many
 times per node). Both on is the thesis's planner; both off is an RRT over motion primitives. The
 defaults grow a node's set one random primitive at a time: one when a sample first selects the
-node, one more each time a sample selects it with every point used or invalid, up to 9. They
+node, one more each time a sample selects it with every point used or invalid, up to 9 (besides
+the refills after ``refill_after`` rejected samples). They
 simulated fewer primitives than lazy sets of 4 random primitives refilled twice on every terrain,
 were faster on the flat and not distinguishable from them elsewhere
 (``benchmarks/results/bounding_one_at_a_time/BOUNDING_REPORT.md``); those, the defaults before,
