@@ -24,9 +24,9 @@ two ideas, each switchable for ablations:
   corners of the primitive-parameter box (``extremes``), a grid, random parameters per node; by
   default one random primitive, grown as below), simulated when a sample first finds the node
   itself nearest (``lazy``, the default; the sample is then looked up again among the new points,
-  so nodes no sample selects cost nothing; off: when the node is added, as the thesis does). A sample is
-  used only if some node's reachable point is nearer to it than the nearest node; the tree then
-  grows by that primitive, whose end state is already known (the primitive's outcome is
+  so nodes no sample selects cost nothing; off: when the node is added, as the thesis does). A
+  sample is used only if some node's reachable point is nearer to it than the nearest node; the
+  tree then grows by that primitive, whose end state is already known (the primitive's outcome is
   discontinuous in its parameters, at touchdowns: reachable sets measure where the primitives
   actually go). Off: the nearest node is extended with the best of
   ``extend_controls`` random primitives (the one ending nearest the sample), as OMPL's
@@ -40,9 +40,9 @@ whose set is used up refills that node at once with ``sampled_controls`` more (a
 times per node). Both on is the thesis's planner; both off is an RRT over motion primitives. The
 defaults grow a node's set one random primitive at a time: one when a sample first selects the
 node, one more each time a sample selects it with every point used or invalid, up to 9 (besides
-the refills after ``refill_after`` rejected samples). They
-simulated fewer primitives than lazy sets of 4 random primitives refilled twice on every terrain,
-were faster on the flat and not distinguishable from them elsewhere
+the refills after ``refill_after`` rejected samples). They simulated fewer primitives than lazy
+sets of 4 random primitives refilled twice on every terrain, were faster on the flat and not
+distinguishable from them elsewhere
 (``benchmarks/results/bounding_one_at_a_time/BOUNDING_REPORT.md``); those, the defaults before,
 were faster than the thesis's eager sets (the corners + 4 random primitives per node) on the
 steps and the slope, and not distinguishable from them on the flat, the gaps and the rough boards
