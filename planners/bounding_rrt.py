@@ -506,16 +506,8 @@ class BoundingRRT(PlannerBase):
             if self._goal(s) <= self._threshold:
                 self.index.use(int(i))
                 self._live[node] -= 1
-                child = self.X.append(s)
-                self.parent.append(node)
-                self.U.append(U[int(i) - int(ids[0])])
-                self.goal_dist.append(float(self._goal(s)))
-                self.nodes_nn.add(self._point(s))
-                self.index.add_node(self._point(s))
-                self.best_progress = max(self.best_progress, self.progress_of(s))
-                self.stats["graph states"] = len(self.X)
-                self.stats["graph motions"] += 1
-                self._goal_node = child
+                # a node in the goal is never expanded, so this adds it and nothing more
+                self._goal_node = self._add_node(s, node, U[int(i) - int(ids[0])])
                 return
 
     def _sync_counters(self) -> None:
