@@ -302,6 +302,8 @@ def write_summary(result: BenchmarkResult, machine: dict[str, str], path: Path) 
             {
                 "label": e.experiment.label,
                 "values": {k: v for k, v in e.experiment.values},
+                # every value the problem was built with (defaults included), as in RESULTS.md
+                "problem_params": dict(e.problem_params),
                 "log": str(e.log),
                 "planners": {label: _stats_json(s) for label, s in e.stats.items()},
             }
