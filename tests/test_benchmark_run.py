@@ -198,11 +198,11 @@ def test_smoke_outputs_exist_and_agree(smoke: tuple[int, Path]) -> None:
     summary = json.loads((out / "summary.json").read_text())
     in_summary = {k: (v["runs"], v["solved"]) for k, v in summary["experiments"][0]["planners"].items()}
     assert in_log == in_db == in_report == in_summary
-    # the problem's parameters, defaults included, in summary.json as in the report's table
-    params = summary["experiments"][0]["problem_params"]
-    assert params and all(f"| {k} | {v} |" in report.read_text() for k, v in params.items())
 
     text = report.read_text()
+    # the problem's parameters, defaults included, in summary.json as in the report's table
+    params = summary["experiments"][0]["problem_params"]
+    assert params and all(f"| {k} | {v} |" in text for k, v in params.items())
     assert "ompl-taskspace bench" in text and "--set benchmark.target.rrt.success=0" in text  # the command
     assert "[planner]\nrrt =\nrrt.goal_bias = 0.05\nkpiece =" in text  # the config
     assert re.search(r"\| machine \| .+: \d+ \(\d+ usable\) cores, ", text)
