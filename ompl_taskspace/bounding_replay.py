@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -41,9 +42,12 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_taskspace.exceptions import OmplTaskspaceError
+
 if TYPE_CHECKING:
     from ompl_taskspace.bounding_primitives import BoundingDynamics, PrimitiveResult
     from ompl_taskspace.problem import Problem
+    from ompl_taskspace.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace")
@@ -206,6 +210,25 @@ def write_bounding_rrd(
     return out
 
 
+def write_trajectory_rrd(path: str | Path, problem: Problem, trajectory: Trajectory) -> Path:
+    """The bounding replay of a planned motion (the bounding problem's ``write_replay``).
+
+    What ``ompl-taskspace plan bounding --rrd FILE`` writes: each control of ``trajectory`` (one
+    primitive) re-simulated from its start state with the contact phases recorded, then
+    :func:`write_bounding_rrd`.
+
+    Returns:
+        The absolute path of the written file.
+
+    Raises:
+        ValueError: An edge does not re-propagate to its stored end state.
+    """
+    results = record_plan(problem, list(trajectory.states), list(trajectory.controls))
+    terrain = problem.extras["bounding"]["terrain"]
+    title = f"plan on '{terrain.name}' terrain: {len(results)} primitives, {sum(r.duration for r in results):.2f} s of motion"
+    return write_bounding_rrd(path, problem, results, title=title).resolve()
+
+
 def plan_and_write(
     terrain: str, seed: int, time_limit: float, out: str | Path, options: dict[str, str] | None = None
 ) -> tuple[Path, bool, int]:
@@ -228,6 +251,8 @@ def plan_and_write(
     planner = make_planner("bounding_rrt", ss, {"seed": str(seed), **(options or {})})
     ss.setPlanner(planner)
     status = ss.solve(time_limit)
+    if not ss.haveSolutionPath():
+        raise OmplTaskspaceError(f"BoundingRRT found no path on '{terrain}' in {time_limit:g} s: nothing to replay")
     path = ss.getSolutionPath()
     layout = problem.layout
     ubuf = Buffer(ss.cspace)
@@ -244,14 +269,27 @@ def plan_and_write(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Plan a bound with BoundingRRT and write a Rerun replay.")
-    parser.add_argument("--terrain", default="steps", help="terrain of the suite (default: steps)")
+    from ompl_taskspace.terrain import TERRAINS
+
+    parser = argparse.ArgumentParser(
+        prog="python -m ompl_taskspace.bounding_replay",
+        description="Plan a bound with BoundingRRT and write a Rerun replay.",
+    )
+    parser.add_argument("--terrain", default="steps", choices=TERRAINS, help="terrain of the suite (default: steps)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--time", type=float, default=300.0, help="planning time limit [s]")
     parser.add_argument("--out", default=None, help="output .rrd (default: bounding_<terrain>.rrd)")
     args = parser.parse_args(argv)
+    if not (args.time > 0 and math.isfinite(args.time)):
+        parser.error(f"argument --time: expected a positive time limit [s], got {args.time:g}")
+    if args.seed < 0:
+        parser.error(f"argument --seed: expected a non-negative integer, got {args.seed}")
     out = args.out or f"bounding_{args.terrain}.rrd"
-    file, exact, n = plan_and_write(args.terrain, args.seed, args.time, out)
+    try:
+        file, exact, n = plan_and_write(args.terrain, args.seed, args.time, out)
+    except (OmplTaskspaceError, OSError) as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
     print(f"wrote {file} ({'exact' if exact else 'approximate'} plan, {n} primitives); open it with: rerun {file}")
     return 0
 

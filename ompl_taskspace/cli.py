@@ -77,8 +77,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 def _write_replay(result: Any, path: str) -> Path:
     from ompl_taskspace.replay import write_rrd
 
-    setup = result.setup
-    return write_rrd(path, setup.problem, result.trajectory)
+    problem = result.setup.problem
+    return (problem.write_replay or write_rrd)(path, problem, result.trajectory)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:

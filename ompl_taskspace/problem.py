@@ -28,11 +28,14 @@ from ompl_taskspace.exceptions import InvalidValueError, OmplTaskspaceError, Unk
 from ompl_taskspace.world import World, parse_obstacles
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from ompl_taskspace.collision import CollisionChecker
     from ompl_taskspace.dynamics import Dynamics
     from ompl_taskspace.robots.robot import Robot
     from ompl_taskspace.spaces.state_space import StateLayout
     from ompl_taskspace.spaces.task_space import TaskSpace
+    from ompl_taskspace.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 
@@ -234,6 +237,10 @@ class Problem:
         min_control_steps, max_control_steps: Control duration bounds, in steps.
         params: The resolved parameter values (logged with every run).
         description: One-line description.
+        extras: What a problem's own planners and replays need besides the above.
+        write_replay: ``(path, problem, trajectory) -> Path``: the problem's own Rerun replay of a
+            planned motion (``ompl-taskspace plan --rrd``); None: the generic
+            :func:`~ompl_taskspace.replay.write_rrd`.
     """
 
     name: str
@@ -251,6 +258,7 @@ class Problem:
     params: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
+    write_replay: Callable[[str | Path, Problem, Trajectory], Path] | None = None
 
     def summary(self) -> str:
         """Short human-readable description (CLI ``list`` and logs)."""

@@ -24,7 +24,9 @@ the task space, a goal state (the start, moved to the goal), the start state, an
 ``bounding_rrt`` can sample in (its ``task_space`` parameter) with their goal points: ``body``
 (the problem's task space) and ``body_feet``
 (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyFeetTaskSpace`: the body and each foot's
-``x`` from it, within its hip's ``x`` plus or minus the leg's reach).
+``x`` from it, within its hip's ``x`` plus or minus the leg's reach). Its ``write_replay`` is
+:func:`~ompl_taskspace.bounding_replay.write_trajectory_rrd` (``ompl-taskspace plan bounding
+--rrd FILE``: the terrain and the contact phases).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from ompl_taskspace.bounding_primitives import BoundingDynamics, BoundOptions
+from ompl_taskspace.bounding_replay import write_trajectory_rrd
 from ompl_taskspace.problem import Param, Problem, TaskGoal, register_problem
 from ompl_taskspace.robots.bounding_dog import FOOT_RADIUS, LEGS, leg_geometry, make_bounding_dog
 from ompl_taskspace.spaces.bounding_task_space import BodyFeetTaskSpace, BodyTaskSpace, BodyXTaskSpace
@@ -140,4 +143,5 @@ def _bounding(v: dict[str, Any]) -> Problem:
                 "start": start.copy(),
             }
         },
+        write_replay=write_trajectory_rrd,  # terrain, contact phases, ground forces
     )

@@ -649,6 +649,8 @@ class _Writer:
         goal = self.problem.goal
         if isinstance(goal, TaskGoal):
             canvas = task if task is not None else _generic(goal.center.size)
+            if canvas.width is not None and goal.center.size != canvas.width:
+                return  # a goal in a task space of its own (not the one drawn): the info document states it
             path = "world/goal" if canvas.in_world else f"{canvas.prefix}/goal"
             self._ball(path, canvas, goal.center, goal.radius)
             return
@@ -862,6 +864,9 @@ def _info_text(
     plain: Mapping[str, Any],
 ) -> str:
     lines = [f"# {problem.name}", "", problem.description or "", "", problem.summary(), ""]
+    goal = problem.goal
+    space = f"task space {type(goal.task_space).__name__}" if isinstance(goal, TaskGoal) else "state space"
+    lines.append(f"goal: within {goal.radius:g} of {np.round(goal.center, 4).tolist()} in the {space}")
     if trajectory is not None:
         lines.append(
             f"trajectory: {len(trajectory)} segments, {trajectory.duration:g} s, propagation step {trajectory.step:g} s"
