@@ -26,7 +26,9 @@ Timeline ``time`` [s]. Rerun's 2D views have their y axis pointing down, so ever
 Mode colours: flight blue, back stance orange, front stance green, double stance purple.
 
 ``python -m ompl_taskspace.bounding_replay --terrain steps --seed 1 --time 300`` plans (the full
-BoundingRRT) and writes ``bounding_<terrain>.rrd``.
+BoundingRRT) and writes ``bounding_<terrain>.rrd`` (``benchmarks/results/replays`` has the steps
+and the gaps). ``ompl-taskspace plan bounding --rrd FILE`` writes the same kind of replay
+(:func:`write_trajectory_rrd`, the bounding problem's ``write_replay``).
 """
 
 from __future__ import annotations
