@@ -245,7 +245,7 @@ def plan_and_write(
     from ompl_taskspace.planner_registry import make_planner
     from ompl_taskspace.problem import make_problem
     from ompl_taskspace.simple_setup import make_setup
-    from ompl_taskspace.spaces.conversions import Buffer
+    from ompl_taskspace.trajectory import Trajectory
 
     ou.RNG.setSeed(seed)
     problem = make_problem("bounding", {"terrain": terrain})
@@ -255,19 +255,15 @@ def plan_and_write(
     status = ss.solve(time_limit)
     if not ss.haveSolutionPath():
         raise OmplTaskspaceError(f"BoundingRRT found no path on '{terrain}' in {time_limit:g} s: nothing to replay")
-    path = ss.getSolutionPath()
-    layout = problem.layout
-    ubuf = Buffer(ss.cspace)
-    states = [layout.to_numpy(path.getState(i)) for i in range(path.getStateCount())]
-    controls = [ubuf.read(path.getControl(i)).copy() for i in range(path.getControlCount())]
-    results = record_plan(problem, states, controls)
+    traj = Trajectory.from_path(ss.getSolutionPath(), ss)
+    results = record_plan(problem, list(traj.states), list(traj.controls))
     exact = status == ob.PlannerStatus.EXACT_SOLUTION
     title = (
         f"BoundingRRT on '{terrain}' (seed {seed}): {'reaches the goal' if exact else 'approximate'}, "
-        f"{len(controls)} primitives, planned in {planner.timing['total']:.1f} s, {planner.tree_size} nodes"
+        f"{len(results)} primitives, planned in {planner.timing['total']:.1f} s, {planner.tree_size} nodes"
     )
     file = write_bounding_rrd(out, problem, results, planner.tree_states(), title=title)
-    return file, exact, len(controls)
+    return file, exact, len(results)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
