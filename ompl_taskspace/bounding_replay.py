@@ -212,12 +212,15 @@ def write_bounding_rrd(
     return out
 
 
-def write_trajectory_rrd(path: str | Path, problem: Problem, trajectory: Trajectory) -> Path:
+def write_trajectory_rrd(
+    path: str | Path, problem: Problem, trajectory: Trajectory, *, tree: FloatArray | None = None, title: str = ""
+) -> Path:
     """The bounding replay of a planned motion (the bounding problem's ``write_replay``).
 
     What ``ompl-taskspace plan bounding --rrd FILE`` writes: each control of ``trajectory`` (one
     primitive) re-simulated from its start state with the contact phases recorded, then
-    :func:`write_bounding_rrd`.
+    :func:`write_bounding_rrd` (``tree`` and ``title`` as there; the default title counts the
+    primitives and the seconds of motion).
 
     Returns:
         The absolute path of the written file.
@@ -227,8 +230,9 @@ def write_trajectory_rrd(path: str | Path, problem: Problem, trajectory: Traject
     """
     results = record_plan(problem, list(trajectory.states), list(trajectory.controls))
     terrain = problem.extras["bounding"]["terrain"]
-    title = f"plan on '{terrain.name}' terrain: {len(results)} primitives, {sum(r.duration for r in results):.2f} s of motion"
-    return write_bounding_rrd(path, problem, results, title=title).resolve()
+    motion = sum(r.duration for r in results)
+    title = title or f"plan on '{terrain.name}' terrain: {len(results)} primitives, {motion:.2f} s of motion"
+    return write_bounding_rrd(path, problem, results, tree, title=title).resolve()
 
 
 def plan_and_write(
@@ -256,14 +260,13 @@ def plan_and_write(
     if not ss.haveSolutionPath():
         raise OmplTaskspaceError(f"BoundingRRT found no path on '{terrain}' in {time_limit:g} s: nothing to replay")
     traj = Trajectory.from_path(ss.getSolutionPath(), ss)
-    results = record_plan(problem, list(traj.states), list(traj.controls))
     exact = status == ob.PlannerStatus.EXACT_SOLUTION
     title = (
         f"BoundingRRT on '{terrain}' (seed {seed}): {'reaches the goal' if exact else 'approximate'}, "
-        f"{len(results)} primitives, planned in {planner.timing['total']:.1f} s, {planner.tree_size} nodes"
+        f"{len(traj)} primitives, planned in {planner.timing['total']:.1f} s, {planner.tree_size} nodes"
     )
-    file = write_bounding_rrd(out, problem, results, planner.tree_states(), title=title)
-    return file, exact, len(results)
+    file = write_trajectory_rrd(out, problem, traj, tree=planner.tree_states(), title=title)
+    return file, exact, len(traj)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

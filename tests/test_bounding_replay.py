@@ -20,28 +20,10 @@ from ompl_taskspace.replay import write_rrd
 from ompl_taskspace.trajectory import Trajectory
 
 pytest.importorskip("rerun")
-from rerun.chunk import RrdReader  # noqa: E402
+from rrd_contents import read_rrd  # noqa: E402
 
 #: a bound from the standing start (push speed, launch angle, front touchdown angle)
 GOOD_LAUNCH = np.array([0.9, 0.6, 0.1])
-
-
-def entities(path: Path) -> dict[str, list[str]]:
-    """Entity path -> component names logged there (static or temporal)."""
-    reader = RrdReader(path)
-    out: dict[str, list[str]] = {}
-    for chunk in reader.stream().collect().stream():
-        names = [n for n in chunk.to_record_batch().schema.names if ":" in n]
-        out.setdefault(chunk.entity_path.lstrip("/"), []).extend(names)
-    return out
-
-
-def text_of(path: Path, entity: str) -> str:
-    reader = RrdReader(path)
-    for chunk in reader.stream().collect().stream():
-        if chunk.entity_path.lstrip("/") == entity:
-            return str(chunk.to_record_batch().column("TextDocument:text").to_pylist()[-1])
-    raise AssertionError(f"no {entity} in {path}")
 
 
 @pytest.fixture(scope="module")
@@ -90,11 +72,11 @@ def test_the_problems_replay_has_the_terrain_and_the_contact_phases(
     assert problem.write_replay is write_trajectory_rrd
     file = problem.write_replay(tmp_path / "sub" / "bound.rrd", problem, two_bounds)
     assert file.is_absolute() and file.is_file()
-    found = entities(file)
+    c = read_rrd(file)
     for entity in ("world/terrain", "world/goal", "world/robot/body", "world/robot/feet", "mode", "info"):
-        assert entity in found, entity
-    assert any(e.startswith("contact/") for e in found)
-    assert "2 primitives" in text_of(file, "info")
+        assert entity in c.entities, entity
+    assert c.under("contact")
+    assert "2 primitives" in c.static["info"]["TextDocument:text"][0]
 
 
 def test_the_generic_replay_names_a_goal_it_cannot_draw(
@@ -105,9 +87,9 @@ def test_the_generic_replay_names_a_goal_it_cannot_draw(
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # Rerun warns (and logs nothing) on a batch of the wrong shape
         file = write_rrd(tmp_path / "generic.rrd", problem, two_bounds, dense=False)
-    found = entities(file)
-    assert not any(e.endswith("goal") for e in found)
-    assert "goal: within 0.5 of [1.7] in the task space BodyXTaskSpace" in text_of(file, "info")
+    c = read_rrd(file)
+    assert not any(e.endswith("goal") for e in c.entities)
+    assert "goal: within 0.5 of [1.7] in the task space BodyXTaskSpace" in c.static["info"]["TextDocument:text"][0]
 
 
 def test_plan_rrd_writes_the_bounding_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -115,7 +97,7 @@ def test_plan_rrd_writes_the_bounding_replay(tmp_path: Path, capsys: pytest.Capt
     args = ["plan", "bounding", "--planner", "bounding_rrt", "--time", "3", "--seed", "1", "--rrd", str(out)]
     assert cli_main(args) == 0  # exact or approximate, a path is replayed
     assert f"wrote {out}" in capsys.readouterr().out
-    assert "mode" in entities(out) and "world/terrain" in entities(out)
+    assert {"mode", "world/terrain"} <= read_rrd(out).entities
 
 
 @pytest.mark.parametrize(
