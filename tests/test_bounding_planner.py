@@ -2,13 +2,15 @@
 
 Path starts at the start and ends in the goal, every edge re-propagates through OMPL to its stored
 state, every state is valid, controls are within bounds, the same seed gives the same plan, and
-the ablations (no reachability guidance, no task-space bias, neither) run through the registry.
+the ablations (no reachability guidance, no task-space bias, neither) run through the registry. The
+planner and its ablations also run on a hand-built ``oc.SimpleSetup`` with a user's task space.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from control_setups import check_path, double_integrator
 from ompl import base as ob
 
 from ompl_taskspace.exceptions import InvalidValueError, PlannerError
@@ -277,3 +279,69 @@ def test_lazy_reachable_sets_are_simulated_on_a_nodes_first_selection(problem):
     with pytest.raises(InvalidValueError, match="lazy"):
         BoundingRRTOptions(lazy=1)
     assert make_planner("bounding_rrt", make_setup(problem), {"lazy": "true"}).options.lazy is True
+
+
+# ---------------------------------------------------------------------------- any user's setup
+class _PositionTaskSpace:
+    """The double integrator's position ``(x, y)``: a task space as BoundingRRT reads one."""
+
+    name = "position"
+    bounds = (np.zeros(2), np.ones(2))
+
+    def project(self, x):
+        return np.asarray(x, dtype=float)[:2]
+
+    def project_batch(self, X):
+        return np.asarray(X, dtype=float)[:, :2]
+
+
+def _read4(state):
+    return np.array([state[i] for i in range(4)])
+
+
+def test_full_planner_on_a_hand_built_setup():
+    """No package problem: OMPL's own propagator and validity checker, a GoalState, a user's task space."""
+    ss, goal = double_integrator()
+    planner = BoundingRRT(
+        ss.getSpaceInformation(), _PositionTaskSpace(), [0.9, 0.9], [0.9, 0.9, 0.0, 0.0], BoundingRRTOptions(seed=3)
+    )
+    assert planner.dynamics is None and planner.validity is None  # si.propagate / si.isValid
+    ss.setPlanner(planner)
+    assert ss.solve(30.0) == ob.PlannerStatus.EXACT_SOLUTION
+    path = ss.getSolutionPath()
+    assert np.array_equal(_read4(path.getState(0)), [0.1, 0.1, 0.0, 0.0])
+    check_path(ss.getSpaceInformation(), goal, path, _read4, None)
+    assert planner.stats["reachable sets"] > 0 and planner.stats["distance covered mm"] > 0
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{"reachability": False}, {"task_space_bias": False}, {"reachability": False, "task_space_bias": False}],
+    ids=["noRG", "noTS", "neither"],
+)
+def test_ablations_on_a_hand_built_setup(params):
+    """Each ablation grows a valid tree on the user's setup; its path (exact or not) re-propagates."""
+    ss, goal = double_integrator()
+    planner = BoundingRRT(
+        ss.getSpaceInformation(),
+        _PositionTaskSpace(),
+        [0.9, 0.9],
+        [0.9, 0.9, 0.0, 0.0],
+        BoundingRRTOptions(seed=3, **params),
+    )
+    ss.setPlanner(planner)
+    status = ss.solve(1.0)
+    assert status in (ob.PlannerStatus.EXACT_SOLUTION, ob.PlannerStatus.APPROXIMATE_SOLUTION)
+    assert planner.tree_size > 10
+    path = ss.getSolutionPath()
+    assert np.array_equal(_read4(path.getState(0)), [0.1, 0.1, 0.0, 0.0])
+    exact = status == ob.PlannerStatus.EXACT_SOLUTION
+    check_path(ss.getSpaceInformation(), goal, path, _read4, None, exact_in_goal=exact)
+
+
+def test_a_goal_point_of_the_wrong_size_is_refused():
+    ss, _ = double_integrator()
+    planner = BoundingRRT(ss.getSpaceInformation(), _PositionTaskSpace(), [0.9, 0.9, 0.0], [0.9, 0.9, 0.0, 0.0])
+    ss.setPlanner(planner)
+    with pytest.raises(PlannerError, match="goal_task has 3 values; the task space has 2"):
+        ss.setup()

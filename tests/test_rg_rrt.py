@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 import pytest
+from control_setups import check_path, double_integrator
 from ompl import base as ob
-from ompl import control as oc
 
 from ompl_taskspace.exceptions import InvalidValueError
 from ompl_taskspace.planner_registry import make_planner
@@ -41,36 +41,6 @@ def _solve(setup, planner, seconds=20.0):
 def _numpy(space, state):
     n = space.getDimension() if hasattr(space, "getDimension") else None
     return np.array([state[i] for i in range(n)])
-
-
-def _check_path(si, goal, path, read, write_state, valid_fn=None, exact_in_goal=True):
-    """Start, goal, re-propagation, validity and control bounds of an ``oc.PathControl``."""
-    cs = si.getControlSpace()
-    low, high = np.asarray(cs.getBounds().low), np.asarray(cs.getBounds().high)
-    step = si.getPropagationStepSize()
-    result = si.allocState()
-    tmp_a, tmp_b = si.allocState(), si.allocState()
-    m = cs.getDimension()
-    for i in range(path.getControlCount()):
-        control = path.getControl(i)
-        u = np.array([control[k] for k in range(m)])
-        assert np.all(u >= low) and np.all(u <= high), u
-        steps = path.getControlDuration(i) / step
-        k = round(steps)
-        assert abs(steps - k) < 1e-9 and si.getMinControlDuration() <= k <= si.getMaxControlDuration()
-        si.propagate(path.getState(i), control, k, result)
-        assert np.array_equal(read(result), read(path.getState(i + 1))), f"segment {i} does not re-propagate"
-        # every intermediate state is valid
-        si.copyState(tmp_a, path.getState(i))
-        for _ in range(k):
-            si.propagate(tmp_a, control, 1, tmp_b)
-            assert si.isValid(tmp_b)
-            si.copyState(tmp_a, tmp_b)
-    for i in range(path.getStateCount()):
-        assert si.isValid(path.getState(i))
-    if exact_in_goal:
-        last = path.getState(path.getStateCount() - 1)
-        assert goal.distanceGoal(last) <= goal.getThreshold() + 1e-12
 
 
 def _pendulum_setup(torque=3.0):
@@ -211,7 +181,7 @@ def test_pendulum_invariants_and_reachable_points_equal_si_propagate():
     layout = ss.layout
     path = ss.getSolutionPath()
     assert np.array_equal(layout.to_numpy(path.getState(0)), ss.problem.start)
-    _check_path(si, ss.goal, path, layout.to_numpy, layout.from_numpy)
+    check_path(si, ss.goal, path, layout.to_numpy, layout.from_numpy)
     # every reachable point is si.propagate of its owner with its control and duration
     states, owner = planner.reachable_points()
     idx = planner.index
@@ -296,7 +266,7 @@ def test_approximate_solution_and_prompt_termination():
     assert elapsed < 0.3 + 0.25, elapsed
     assert status == ob.PlannerStatus.APPROXIMATE_SOLUTION
     path = ss.getSolutionPath()
-    _check_path(ss.getSpaceInformation(), ss.goal, path, ss.layout.to_numpy, None, exact_in_goal=False)
+    check_path(ss.getSpaceInformation(), ss.goal, path, ss.layout.to_numpy, None, exact_in_goal=False)
     # solving again continues the same tree; clear() empties it
     n = planner.tree_size
     ss.solve(0.1)
@@ -311,7 +281,7 @@ def test_car_with_obstacles_invariants_and_registry():
     assert isinstance(planner, RGRRT) and planner.dynamics is ss.problem.dynamics
     assert planner.parameters()["grid_points"] == "3"
     assert _solve(ss, planner, 30.0) == ob.PlannerStatus.EXACT_SOLUTION
-    _check_path(ss.getSpaceInformation(), ss.goal, ss.getSolutionPath(), ss.layout.to_numpy, None)
+    check_path(ss.getSpaceInformation(), ss.goal, ss.getSolutionPath(), ss.layout.to_numpy, None)
 
 
 def test_invalid_start_and_unsupported_goal():
@@ -342,55 +312,8 @@ def test_invalid_start_and_unsupported_goal():
 
 
 # ---------------------------------------------------------------------------- any user's setup
-def _double_integrator(speed_limit=math.inf):
-    """A 2-D double integrator (x, y, vx, vy) with a Python propagator and a disc obstacle."""
-    space = ob.RealVectorStateSpace(4)
-    b = ob.RealVectorBounds(4)
-    for i, (lo, hi) in enumerate([(0.0, 1.0), (0.0, 1.0), (-1.0, 1.0), (-1.0, 1.0)]):
-        b.setLow(i, lo)
-        b.setHigh(i, hi)
-    space.setBounds(b)
-    cspace = oc.RealVectorControlSpace(space, 2)
-    cb = ob.RealVectorBounds(2)
-    cb.setLow(-1.0)
-    cb.setHigh(1.0)
-    cspace.setBounds(cb)
-    ss = oc.SimpleSetup(cspace)
-    si = ss.getSpaceInformation()
-
-    def propagate(start, control, duration, result):
-        ax, ay = control[0], control[1]
-        for i, a in ((0, ax), (1, ay)):
-            p, v = start[i], start[i + 2]
-            result[i] = p + v * duration + 0.5 * a * duration * duration
-            result[i + 2] = v + a * duration
-
-    def valid(state):
-        x, y = state[0], state[1]
-        speed_ok = abs(state[2]) <= speed_limit and abs(state[3]) <= speed_limit
-        return si.satisfiesBounds(state) and speed_ok and (x - 0.5) ** 2 + (y - 0.5) ** 2 > 0.2**2
-
-    ss.setStatePropagator(propagate)
-    ss.setStateValidityChecker(valid)
-    si.setPropagationStepSize(0.1)
-    si.setMinMaxControlDuration(1, 5)
-    start = space.allocState()
-    for i, v in enumerate([0.1, 0.1, 0.0, 0.0]):
-        start[i] = v
-    goal_state = space.allocState()
-    for i, v in enumerate([0.9, 0.9, 0.0, 0.0]):
-        goal_state[i] = v
-    goal = ob.GoalState(si)
-    goal.setState(goal_state)
-    goal.setThreshold(0.1)
-    ss.setStartState(start)
-    ss.setGoal(goal)
-    ss._keep = [propagate, valid, start, goal_state, goal]  # the bindings keep no references
-    return ss, goal
-
-
 def test_hand_built_double_integrator_setup():
-    ss, goal = _double_integrator()
+    ss, goal = double_integrator()
     planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2"})
     assert planner.dynamics is None and planner.validity is None  # si.propagate / si.isValid
     status = _solve(ss, planner, 30.0)
@@ -400,13 +323,13 @@ def test_hand_built_double_integrator_setup():
     path = ss.getSolutionPath()
     read = lambda s: np.array([s[i] for i in range(4)])  # noqa: E731
     assert np.array_equal(read(path.getState(0)), [0.1, 0.1, 0.0, 0.0])
-    _check_path(si, goal, path, read, None)
+    check_path(si, goal, path, read, None)
     assert space.getDimension() == 4 and planner.stats["propagations"] > 0
 
 
 def test_a_tree_without_valid_reachable_points_stops_with_a_warning(caplog):
     """Every corner control leaves the valid states: RG-RRT can never accept a sample, says so, stops."""
-    ss, _ = _double_integrator(speed_limit=0.12)  # the corners reach |v| = 0.2 in reachable_steps = 2
+    ss, _ = double_integrator(speed_limit=0.12)  # the corners reach |v| = 0.2 in reachable_steps = 2
     planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2"})
     t0 = time.perf_counter()
     with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
