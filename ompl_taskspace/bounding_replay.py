@@ -71,9 +71,10 @@ def _flip(points: Any) -> FloatArray:
 
 
 def record_plan(
-    problem: Problem, states: Sequence[FloatArray], controls: Sequence[FloatArray]
+    problem: Problem, states: Sequence[FloatArray], controls: Sequence[FloatArray], record: bool = True
 ) -> list[PrimitiveResult]:
-    """Re-simulate each edge ``states[k] --controls[k]--> states[k+1]`` with its trajectory recorded.
+    """Re-simulate each edge ``states[k] --controls[k]--> states[k+1]`` (its trajectory recorded
+    unless ``record`` is False).
 
     Raises:
         ValueError: An edge does not re-propagate to its stored end state.
@@ -81,7 +82,7 @@ def record_plan(
     dyn = cast("BoundingDynamics", problem.dynamics)  # a bounding problem's dynamics
     out = []
     for k, u in enumerate(controls):
-        res = dyn.simulate(np.asarray(states[k], dtype=float), np.asarray(u, dtype=float), record=True)
+        res = dyn.simulate(np.asarray(states[k], dtype=float), np.asarray(u, dtype=float), record=record)
         if not np.array_equal(res.x, np.asarray(states[k + 1], dtype=float)):
             raise ValueError(f"edge {k} does not re-propagate to its stored state ({res.status})")
         out.append(res)
@@ -233,6 +234,17 @@ def write_trajectory_rrd(
     motion = sum(r.duration for r in results)
     title = title or f"plan on '{terrain.name}' terrain: {len(results)} primitives, {motion:.2f} s of motion"
     return write_bounding_rrd(path, problem, results, tree, title=title).resolve()
+
+
+def motion_duration(problem: Problem, trajectory: Trajectory) -> float:
+    """How long a planned bound lasts [s]: its primitives' simulated times (the bounding problem's
+    ``motion_duration``; a trajectory counts one propagation step per primitive).
+
+    Raises:
+        ValueError: An edge does not re-propagate to its stored end state.
+    """
+    results = record_plan(problem, list(trajectory.states), list(trajectory.controls), record=False)
+    return float(sum(r.duration for r in results))
 
 
 def plan_and_write(

@@ -241,6 +241,9 @@ class Problem:
         write_replay: ``(path, problem, trajectory) -> Path``: the problem's own Rerun replay of a
             planned motion (``ompl-taskspace plan --rrd``); None: the generic
             :func:`~ompl_taskspace.replay.write_rrd`.
+        motion_duration: ``(problem, trajectory) -> seconds``: how long a planned motion lasts,
+            where a propagation step is not a time (the bounding problem's step is one motion
+            primitive of its own length); None: the trajectory's duration.
     """
 
     name: str
@@ -259,6 +262,7 @@ class Problem:
     description: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
     write_replay: Callable[[str | Path, Problem, Trajectory], Path] | None = None
+    motion_duration: Callable[[Problem, Trajectory], float] | None = None
 
     def summary(self) -> str:
         """Short human-readable description (CLI ``list`` and logs)."""

@@ -26,7 +26,9 @@ the task space, a goal state (the start, moved to the goal), the start state, an
 (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyFeetTaskSpace`: the body and each foot's
 ``x`` from it, within its hip's ``x`` plus or minus the leg's reach). Its ``write_replay`` is
 :func:`~ompl_taskspace.bounding_replay.write_trajectory_rrd` (``ompl-taskspace plan bounding
---rrd FILE``: the terrain and the contact phases).
+--rrd FILE``: the terrain and the contact phases); its ``motion_duration``,
+:func:`~ompl_taskspace.bounding_replay.motion_duration`, gives a plan's length in seconds (``plan``'s
+``path_duration``: the primitives' simulated times, not one second per propagation step).
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from ompl_taskspace.bounding_primitives import BoundingDynamics, BoundOptions
-from ompl_taskspace.bounding_replay import write_trajectory_rrd
+from ompl_taskspace.bounding_replay import motion_duration, write_trajectory_rrd
 from ompl_taskspace.problem import Param, Problem, TaskGoal, register_problem
 from ompl_taskspace.robots.bounding_dog import FOOT_RADIUS, LEGS, leg_geometry, make_bounding_dog
 from ompl_taskspace.spaces.bounding_task_space import BodyFeetTaskSpace, BodyTaskSpace, BodyXTaskSpace
@@ -144,4 +146,5 @@ def _bounding(v: dict[str, Any]) -> Problem:
             }
         },
         write_replay=write_trajectory_rrd,  # terrain, contact phases, ground forces
+        motion_duration=motion_duration,  # one propagation step is one primitive, not one second
     )

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from ompl_taskspace.bounding_replay import main as replay_main
-from ompl_taskspace.bounding_replay import record_plan, write_trajectory_rrd
+from ompl_taskspace.bounding_replay import motion_duration, record_plan, write_trajectory_rrd
 from ompl_taskspace.cli import main as cli_main
+from ompl_taskspace.plan import plan
 from ompl_taskspace.problem import Problem, make_problem
 from ompl_taskspace.replay import write_rrd
 from ompl_taskspace.trajectory import Trajectory
@@ -64,6 +65,24 @@ def test_record_plan_re_simulates_each_edge_and_refuses_one_that_does_not_end_wh
     moved[2, 0] += 1e-9
     with pytest.raises(ValueError, match="edge 1 does not re-propagate"):
         record_plan(problem, list(moved), list(two_bounds.controls))
+
+
+def test_a_plans_duration_is_its_primitives_simulated_time(problem: Problem, two_bounds: Trajectory) -> None:
+    """One propagation step is one primitive: the motion lasts what the primitives simulate, not 1 s each."""
+    recorded = record_plan(problem, list(two_bounds.states), list(two_bounds.controls))
+    seconds = motion_duration(problem, two_bounds)
+    assert seconds == pytest.approx(sum(r.times[-1] - r.times[0] for r in recorded), abs=1e-9)
+    assert seconds == sum(r.duration for r in recorded) and 0 < seconds < two_bounds.duration
+    assert problem.motion_duration is motion_duration
+
+
+def test_plan_reports_the_motions_seconds_on_the_bounding_problem() -> None:
+    problem = make_problem("bounding", {"terrain": "flat", "goal_x": 0.3})  # two or three bounds ahead
+    result = plan(problem, planner="bounding_rrt", time=60.0, seed=1)
+    assert result.solved and result.trajectory is not None
+    assert result.path_duration == motion_duration(problem, result.trajectory)
+    assert result.path_duration < result.trajectory.duration == result.path_controls
+    assert f"lasting {result.path_duration:.3f} s" in result.summary()
 
 
 def test_the_problems_replay_has_the_terrain_and_the_contact_phases(
