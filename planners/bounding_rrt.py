@@ -359,6 +359,7 @@ class BoundingRRT(PlannerBase):
             log.error("%s: there are no valid initial states", self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         stats = self.stats
+        outcomes = dict(getattr(self.dynamics, "outcomes", None) or {})  # primitive results by status so far
         while solution < 0 and not ptc():
             stats["iterations"] += 1
             sample = self._sample()
@@ -371,6 +372,8 @@ class BoundingRRT(PlannerBase):
         status = self._finish(solution)
         self.timing["total"] += time.perf_counter() - t_start
         self._sync_counters()
+        if solution < 0 and self.tree_size == 1 and stats["primitives"] > 0:
+            self._warn_dead_start(outcomes)
         log.info(
             "%s: created %d states (%d iterations, %d rejected samples, %d primitives)",
             self.getName(),
@@ -380,6 +383,22 @@ class BoundingRRT(PlannerBase):
             stats["primitives"],
         )
         return status
+
+    def _warn_dead_start(self, before: dict[str, int]) -> None:
+        """Every primitive from the start was invalid: say so, with why where the dynamics counts it."""
+        why = ""
+        after = getattr(self.dynamics, "outcomes", None)
+        if isinstance(after, dict):
+            failed = {k: n - before.get(k, 0) for k, n in after.items() if k != "ok" and n > before.get(k, 0)}
+            if failed:
+                why = " (" + ", ".join(f"{k} {n}" for k, n in sorted(failed.items(), key=lambda kv: -kv[1])) + ")"
+        log.warning(
+            "%s: all %d primitives simulated from the start were invalid%s; the tree never grew "
+            "(the start state, the primitives' bounds or the problem's limits leave no valid motion)",
+            self.getName(),
+            self.stats["primitives"],
+            why,
+        )
 
     def _guided_step(self, sample: FloatArray) -> int:
         """The reachability rule: extend by the nearest reachable point, or reject the sample."""

@@ -345,3 +345,28 @@ def test_a_goal_point_of_the_wrong_size_is_refused():
     ss.setPlanner(planner)
     with pytest.raises(PlannerError, match="goal_task has 3 values; the task space has 2"):
         ss.setup()
+
+
+def test_a_start_with_no_valid_primitive_is_reported_with_the_reasons(caplog):
+    """Friction 0.2: every bound from the standing start slips at touchdown; the warning says so."""
+    slippery = make_problem("bounding", {"terrain": "flat", "goal_x": GOAL_X, "friction": 0.2})
+    with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
+        ss, planner, status = _plan(slippery, BoundingRRTOptions(seed=1), time=1.0)
+    assert status == ob.PlannerStatus.TIMEOUT and planner.tree_size == 1
+    messages = [r.getMessage() for r in caplog.records]
+    n = planner.stats["primitives"]
+    assert n > 0 and any(f"all {n} primitives simulated from the start were invalid (slip" in m for m in messages)
+
+
+def test_the_warning_needs_no_outcome_counts_from_the_dynamics(caplog):
+    """A user's setup whose every motion is invalid: the warning, without reasons."""
+    ss, _ = double_integrator(speed_limit=0.0)  # the start is at rest; any control moves it
+    planner = BoundingRRT(
+        ss.getSpaceInformation(), _PositionTaskSpace(), [0.9, 0.9], [0.9, 0.9, 0.0, 0.0], BoundingRRTOptions(seed=3)
+    )
+    ss.setPlanner(planner)
+    with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
+        assert ss.solve(0.5) == ob.PlannerStatus.TIMEOUT
+    n = planner.stats["primitives"]
+    assert any(r.getMessage().startswith(f"BoundingRRT: all {n} primitives simulated from the start were invalid;")
+               for r in caplog.records)  # fmt: skip
