@@ -45,20 +45,26 @@ def check_path(si, goal, path, read, write_state, valid_fn=None, exact_in_goal=T
         assert goal.distanceGoal(last) <= goal.getThreshold() + 1e-12
 
 
-def double_integrator(speed_limit=math.inf):
-    """A 2-D double integrator (x, y, vx, vy) with a Python propagator and a disc obstacle."""
-    space = ob.RealVectorStateSpace(4)
-    b = ob.RealVectorBounds(4)
-    for i, (lo, hi) in enumerate([(0.0, 1.0), (0.0, 1.0), (-1.0, 1.0), (-1.0, 1.0)]):
+def real_vector_setup(state_bounds, control_dim, control_bound=1.0):
+    """``(setup, state space, control space)``: an ``oc.SimpleSetup`` on a bounded real-vector
+    state space, controls in ``[-control_bound, control_bound]^control_dim``."""
+    space = ob.RealVectorStateSpace(len(state_bounds))
+    b = ob.RealVectorBounds(len(state_bounds))
+    for i, (lo, hi) in enumerate(state_bounds):
         b.setLow(i, lo)
         b.setHigh(i, hi)
     space.setBounds(b)
-    cspace = oc.RealVectorControlSpace(space, 2)
-    cb = ob.RealVectorBounds(2)
-    cb.setLow(-1.0)
-    cb.setHigh(1.0)
+    cspace = oc.RealVectorControlSpace(space, control_dim)
+    cb = ob.RealVectorBounds(control_dim)
+    cb.setLow(-control_bound)
+    cb.setHigh(control_bound)
     cspace.setBounds(cb)
-    ss = oc.SimpleSetup(cspace)
+    return oc.SimpleSetup(cspace), space, cspace
+
+
+def double_integrator(speed_limit=math.inf):
+    """A 2-D double integrator (x, y, vx, vy) with a Python propagator and a disc obstacle."""
+    ss, space, cspace = real_vector_setup([(0.0, 1.0), (0.0, 1.0), (-1.0, 1.0), (-1.0, 1.0)], 2)
     si = ss.getSpaceInformation()
 
     def propagate(start, control, duration, result):
@@ -88,5 +94,5 @@ def double_integrator(speed_limit=math.inf):
     goal.setThreshold(0.1)
     ss.setStartState(start)
     ss.setGoal(goal)
-    ss._keep = [propagate, valid, start, goal_state, goal]  # the bindings keep no references
+    ss._keep = [propagate, valid, start, goal_state, goal, space, cspace]  # the bindings keep no references
     return ss, goal

@@ -18,8 +18,8 @@ import time
 import numpy as np
 import pytest
 from conftest import check_budget
+from control_setups import real_vector_setup
 from ompl import base as ob
-from ompl import control as oc
 
 from ompl_taskspace.controllers import Command, KinematicControllerOptions, KinematicTaskController
 from ompl_taskspace.exceptions import ControllerError, InvalidValueError, PlannerError
@@ -257,17 +257,7 @@ def hand_built_setup():
         phi = np.cumsum(x[:3])
         return np.array([(lengths * np.cos(phi)).sum(), (lengths * np.sin(phi)).sum()])
 
-    space = ob.RealVectorStateSpace(3)
-    sb = ob.RealVectorBounds(3)
-    sb.setLow(-math.pi)
-    sb.setHigh(math.pi)
-    space.setBounds(sb)
-    cspace = oc.RealVectorControlSpace(space, 3)
-    cb = ob.RealVectorBounds(3)
-    cb.setLow(-1.0)
-    cb.setHigh(1.0)
-    cspace.setBounds(cb)
-    ss = oc.SimpleSetup(cspace)
+    ss, space, cspace = real_vector_setup([(-math.pi, math.pi)] * 3, 3)
     sbuf, rbuf, cbuf = Buffer(space), Buffer(space), Buffer(cspace)
 
     def propagate(start, control, duration, result):
