@@ -372,7 +372,7 @@ class BoundingRRT(PlannerBase):
         status = self._finish(solution)
         self.timing["total"] += time.perf_counter() - t_start
         self._sync_counters()
-        if solution < 0 and self.tree_size == 1 and stats["primitives"] > 0:
+        if solution < 0 and stats["graph motions"] == 0 and stats["primitives"] > 0:
             self._warn_dead_start(outcomes)
         log.info(
             "%s: created %d states (%d iterations, %d rejected samples, %d primitives)",
