@@ -2,8 +2,8 @@
 
 ``double_integrator``: a 2-D double integrator built with ``oc.SimpleSetup`` alone (a Python
 propagator, a validity checker with a disc obstacle; no package robot or problem), to show a planner
-working on any user's setup. ``check_path``: the invariants of an ``oc.PathControl`` through the
-setup's own ``si.propagate`` and ``si.isValid``.
+working on any user's setup; ``read_double_integrator`` reads its states. ``check_path``: the
+invariants of an ``oc.PathControl`` through the setup's own ``si.propagate`` and ``si.isValid``.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from ompl import base as ob
 from ompl import control as oc
 
 
-def check_path(si, goal, path, read, write_state, valid_fn=None, exact_in_goal=True):
-    """Start, goal, re-propagation, validity and control bounds of an ``oc.PathControl``."""
+def check_path(si, goal, path, read, exact_in_goal=True):
+    """Goal, re-propagation, validity and control bounds of an ``oc.PathControl`` (``read``: state -> array)."""
     cs = si.getControlSpace()
     low, high = np.asarray(cs.getBounds().low), np.asarray(cs.getBounds().high)
     step = si.getPropagationStepSize()
@@ -60,6 +60,11 @@ def real_vector_setup(state_bounds, control_dim, control_bound=1.0):
     cb.setHigh(control_bound)
     cspace.setBounds(cb)
     return oc.SimpleSetup(cspace), space, cspace
+
+
+def read_double_integrator(state):
+    """The double integrator's state ``(x, y, vx, vy)`` as an array."""
+    return np.array([state[i] for i in range(4)])
 
 
 def double_integrator(speed_limit=math.inf):

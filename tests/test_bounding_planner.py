@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from control_setups import check_path, double_integrator
+from control_setups import check_path, double_integrator, read_double_integrator
 from ompl import base as ob
 
 from ompl_taskspace.exceptions import InvalidValueError, PlannerError
@@ -295,10 +295,6 @@ class _PositionTaskSpace:
         return np.asarray(X, dtype=float)[:, :2]
 
 
-def _read4(state):
-    return np.array([state[i] for i in range(4)])
-
-
 def test_full_planner_on_a_hand_built_setup():
     """No package problem: OMPL's own propagator and validity checker, a GoalState, a user's task space."""
     ss, goal = double_integrator()
@@ -309,8 +305,8 @@ def test_full_planner_on_a_hand_built_setup():
     ss.setPlanner(planner)
     assert ss.solve(30.0) == ob.PlannerStatus.EXACT_SOLUTION
     path = ss.getSolutionPath()
-    assert np.array_equal(_read4(path.getState(0)), [0.1, 0.1, 0.0, 0.0])
-    check_path(ss.getSpaceInformation(), goal, path, _read4, None)
+    assert np.array_equal(read_double_integrator(path.getState(0)), [0.1, 0.1, 0.0, 0.0])
+    check_path(ss.getSpaceInformation(), goal, path, read_double_integrator)
     assert planner.stats["reachable sets"] > 0 and planner.stats["distance covered mm"] > 0
 
 
@@ -334,9 +330,9 @@ def test_ablations_on_a_hand_built_setup(params):
     assert status in (ob.PlannerStatus.EXACT_SOLUTION, ob.PlannerStatus.APPROXIMATE_SOLUTION)
     assert planner.tree_size > 10
     path = ss.getSolutionPath()
-    assert np.array_equal(_read4(path.getState(0)), [0.1, 0.1, 0.0, 0.0])
+    assert np.array_equal(read_double_integrator(path.getState(0)), [0.1, 0.1, 0.0, 0.0])
     exact = status == ob.PlannerStatus.EXACT_SOLUTION
-    check_path(ss.getSpaceInformation(), goal, path, _read4, None, exact_in_goal=exact)
+    check_path(ss.getSpaceInformation(), goal, path, read_double_integrator, exact_in_goal=exact)
 
 
 def test_a_goal_point_of_the_wrong_size_is_refused():

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 import pytest
-from control_setups import check_path, double_integrator
+from control_setups import check_path, double_integrator, read_double_integrator
 from ompl import base as ob
 
 from ompl_taskspace.exceptions import InvalidValueError
@@ -181,7 +181,7 @@ def test_pendulum_invariants_and_reachable_points_equal_si_propagate():
     layout = ss.layout
     path = ss.getSolutionPath()
     assert np.array_equal(layout.to_numpy(path.getState(0)), ss.problem.start)
-    check_path(si, ss.goal, path, layout.to_numpy, layout.from_numpy)
+    check_path(si, ss.goal, path, layout.to_numpy)
     # every reachable point is si.propagate of its owner with its control and duration
     states, owner = planner.reachable_points()
     idx = planner.index
@@ -266,7 +266,7 @@ def test_approximate_solution_and_prompt_termination():
     assert elapsed < 0.3 + 0.25, elapsed
     assert status == ob.PlannerStatus.APPROXIMATE_SOLUTION
     path = ss.getSolutionPath()
-    check_path(ss.getSpaceInformation(), ss.goal, path, ss.layout.to_numpy, None, exact_in_goal=False)
+    check_path(ss.getSpaceInformation(), ss.goal, path, ss.layout.to_numpy, exact_in_goal=False)
     # solving again continues the same tree; clear() empties it
     n = planner.tree_size
     ss.solve(0.1)
@@ -281,7 +281,7 @@ def test_car_with_obstacles_invariants_and_registry():
     assert isinstance(planner, RGRRT) and planner.dynamics is ss.problem.dynamics
     assert planner.parameters()["grid_points"] == "3"
     assert _solve(ss, planner, 30.0) == ob.PlannerStatus.EXACT_SOLUTION
-    check_path(ss.getSpaceInformation(), ss.goal, ss.getSolutionPath(), ss.layout.to_numpy, None)
+    check_path(ss.getSpaceInformation(), ss.goal, ss.getSolutionPath(), ss.layout.to_numpy)
 
 
 def test_invalid_start_and_unsupported_goal():
@@ -321,9 +321,9 @@ def test_hand_built_double_integrator_setup():
     si = ss.getSpaceInformation()
     space = si.getStateSpace()
     path = ss.getSolutionPath()
-    read = lambda s: np.array([s[i] for i in range(4)])  # noqa: E731
+    read = read_double_integrator
     assert np.array_equal(read(path.getState(0)), [0.1, 0.1, 0.0, 0.0])
-    check_path(si, goal, path, read, None)
+    check_path(si, goal, path, read)
     assert space.getDimension() == 4 and planner.stats["propagations"] > 0
 
 
