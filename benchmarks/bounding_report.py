@@ -15,7 +15,8 @@ terrain at a time (each run still has its four planners side by side on the same
     ompl-taskspace bench benchmarks/bounding.cfg --set terrain=T --jobs 2 --out benchmarks/results/bounding/T
 
 Given a folder whose subfolders hold such runs, the script writes ``BOUNDING_REPORT.md`` there:
-per terrain and planner the task space it sampled in and its reachable sets, the success, the median time and its ratio
+per terrain and planner the task space it sampled in, its reachable sets and where a node's random primitives came from
+(``control_sequence``), the success, the median time and its ratio
 to the full planner's, every target the runs evaluated (from their ``summary.json``), the config's
 terrains not run yet, how sure each ablation's time ratio is (:func:`ratio_interval`,
 :func:`p_slower`), the search effort behind the times (primitives, time per primitive, invalid
@@ -325,6 +326,16 @@ def reachable_sets_of(runs: list[dict[str, str]]) -> str:
     return f"{sets}; refills when used up: {refills}" if refills else sets
 
 
+def control_sequence_of(runs: list[dict[str, str]]) -> str:
+    """Where BoundingRRT's runs drew a node's random primitives from (``control_sequence`` in the log).
+
+    Logs older than the parameter drew independent uniform primitives: ``random``.
+    """
+    if not runs or "reachability" not in runs[0]:
+        return "–"  # not BoundingRRT
+    return runs[0].get("control_sequence", "random")
+
+
 def terrain_runs(root: Path) -> list[Path]:
     """The subfolders of ``root`` that hold a finished benchmark run (a ``summary.json``)."""
     return sorted(d for d in root.iterdir() if d.is_dir() and (d / "summary.json").exists())
@@ -374,14 +385,15 @@ def combined_report(root: Path, baseline: str = BASELINE) -> str:
         "Median times are over all runs, a failed run counting with the time it used; ratios divide by "
         f"{baseline}'s median in the same run.",
         "",
-        "| terrain | planner | task space | reachable sets | runs | success | median time [s] | median time, solved [s] | "
-        f"time / {baseline} "
+        "| terrain | planner | task space | reachable sets | node primitives | runs | success | median time [s] | "
+        f"median time, solved [s] | time / {baseline} "
         "| median propagations | crashes |",
-        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     parsed = {folder: log_runs(folder) for folder in runs}  # each OMPL log read once
     spaces = {(folder, t, n): task_space_of(r) for folder in runs for t, n, r in parsed[folder]}
     sets = {(folder, t, n): reachable_sets_of(r) for folder in runs for t, n, r in parsed[folder]}
+    sequences = {(folder, t, n): control_sequence_of(r) for folder in runs for t, n, r in parsed[folder]}
     for terrain, folder, experiment, _ in found:
         planners = experiment.get("planners", {})
         base = planners.get(baseline, {}).get("time_median")
@@ -390,8 +402,9 @@ def combined_report(root: Path, baseline: str = BASELINE) -> str:
             ratio = "–" if t is None or not base else f"{t / base:.2f}"
             space = spaces.get((folder, terrain, name), "–")
             reach = sets.get((folder, terrain, name), "–")
+            drawn = sequences.get((folder, terrain, name), "–")
             lines.append(
-                f"| [{terrain}]({folder.name}/RESULTS.md) | {name} | {space} | {reach} | {p.get('runs', 0)} | "
+                f"| [{terrain}]({folder.name}/RESULTS.md) | {name} | {space} | {reach} | {drawn} | {p.get('runs', 0)} | "
                 f"{p.get('solved', 0)}/{p.get('runs', 0)} ({p.get('success_rate', 0.0):.0%}) | {_fmt(t)} | "
                 f"{_fmt(p.get('time_solved_median'))} | {ratio} | {_count(p.get('propagations_median'))} | "
                 f"{p.get('crashes', 0)} |"

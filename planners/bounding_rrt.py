@@ -73,7 +73,13 @@ from ompl import base as ob
 from ompl_taskspace.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.base import PlannerBase
-from ompl_taskspace.planners.reachability import ControlSet, ReachabilityIndex, space_bounds
+from ompl_taskspace.planners.reachability import (
+    CONTROL_SEQUENCES,
+    ControlSet,
+    NodeControls,
+    ReachabilityIndex,
+    space_bounds,
+)
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
 from ompl_taskspace.problem import Param
 
@@ -123,6 +129,11 @@ class BoundingRRTOptions:
         lazy: With reachability guidance: simulate a node's reachable set when a sample first
             finds the node itself nearest, not when the node is added (nodes no sample ever
             selects cost no primitives). On by default; off: the thesis's eager reachable sets.
+        control_sequence: Where a node's random primitives come from, one draw after another (its
+            reachable set's, its refills', its plain extensions'): ``"random"``, independent
+            uniform draws in the primitive box; ``"halton"``, the node's own randomly shifted
+            Halton sequence (:class:`~ompl_taskspace.planners.reachability.NodeControls`): each
+            primitive as uniform, a node's primitives together spread over the box.
         goal_bias: Probability of sampling the goal point instead of a random one.
         pitch_weight: Weight of the pitch in the task-space distance [m/rad].
         seed: Seed of the planner's random generator (None: from OMPL's seed).
@@ -137,6 +148,7 @@ class BoundingRRTOptions:
     refill_after: int = 20
     exhausted_refills: int = 8
     lazy: bool = True
+    control_sequence: str = "random"
     goal_bias: float = 0.05
     pitch_weight: float = 0.1
     seed: int | None = None
@@ -153,6 +165,8 @@ class BoundingRRTOptions:
         for key in ("extremes", "lazy"):
             if not isinstance(getattr(self, key), bool):
                 raise InvalidValueError(key, getattr(self, key), "true or false")
+        if self.control_sequence not in CONTROL_SEQUENCES:
+            raise InvalidValueError("control_sequence", self.control_sequence, f"one of {', '.join(CONTROL_SEQUENCES)}")
         if self.reachability and not self.extremes and self.grid_points == 0 and self.sampled_controls == 0:
             raise InvalidValueError(
                 "reachable-set primitives", 0, "at least one: extremes, grid_points or sampled_controls"
@@ -244,6 +258,7 @@ class BoundingRRT(PlannerBase):
         self.controls = ControlSet(
             sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes
         )
+        self.node_controls = NodeControls(sysm.control_low, sysm.control_high, opts.control_sequence)
         self._reset_tree()
 
     def _reset_tree(self) -> None:
@@ -256,6 +271,7 @@ class BoundingRRT(PlannerBase):
         self.U = GrowingArray(sysm.control_dim, 1024)
         self.goal_dist = GrowingArray((), 1024)
         self.reach_states = GrowingArray(sysm.dim, 4096)
+        self.node_controls.clear()
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self.best_progress = -math.inf
         self._goal_node = -1
@@ -459,7 +475,7 @@ class BoundingRRT(PlannerBase):
         near, _ = self.nodes_nn.nearest(sample)
         self.timing["nearest neighbour"] += time.perf_counter() - t0
         x = self.X[near]
-        U = sysm.sample_control(self.control_rng, self.options.extend_controls)
+        U = self.node_controls.draw(near, self.options.extend_controls, self.control_rng)
         states, valid = self._propagate(x, U)
         if not valid.any():
             return -1
@@ -505,11 +521,13 @@ class BoundingRRT(PlannerBase):
         """Simulate node ``node``'s reachable set (or ``extra`` more random primitives) and index it."""
         x = self.X[node]
         if extra:
-            U = self.control_rng.uniform(self.controls.low, self.controls.high, size=(extra, self.controls.low.size))
+            U = self.node_controls.draw(node, extra, self.control_rng)
         else:
             self._expanded.add(node)
             self.stats["reachable sets"] += 1
-            U = self.controls.draw(self.control_rng)
+            U = self.node_controls.draw(node, self.controls.sampled, self.control_rng)
+            if len(self.controls.fixed):
+                U = np.vstack((self.controls.fixed, U))
         states, valid = self._propagate(x, U)
         if not valid.any():
             return
@@ -570,6 +588,12 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "refill_after": ("int", "rejected samples in a row after which the nearest node gets new primitives", 1, None),
     "exhausted_refills": ("int", "refills at once for a node whose reachable set is used up, per node", 0, 1000),
     "lazy": ("bool", "simulate a node's reachable set when a sample first selects it (off: when added)", None, None),
+    "control_sequence": (
+        "choice",
+        "a node's random primitives: independent draws (random) or the node's own shifted Halton sequence",
+        None,
+        None,
+    ),
     "goal_bias": ("float", "probability of sampling the goal point", 0.0, 1.0),
     "pitch_weight": ("float", "weight of the pitch in the task-space distance [m/rad]", 0.0, None),
     "seed": ("int", "seed of the planner's random generator (default: from OMPL's seed)", 0, None),
@@ -600,6 +624,7 @@ def _params() -> tuple[Param, ...]:
             _DOCS[f.name][1],
             low=_DOCS[f.name][2],
             high=_DOCS[f.name][3],
+            choices=CONTROL_SEQUENCES if f.name == "control_sequence" else (),
         )
         for f in fields(BoundingRRTOptions)
     )

@@ -10,6 +10,8 @@ planners (motion primitives over hybrid dynamics, issue 8) reuse them with their
 
 * :class:`ControlSet`: the controls of one node's reachable set (the corners of the control box,
   an optional grid, optionally a few random controls drawn per node).
+* :class:`NodeControls`: a node's controls drawn one after another from its own low-discrepancy
+  sequence (or independently), for sets grown a primitive at a time.
 * :func:`propagate_reachable`: one node's reachable points, in one batch propagation per step
   (``System.propagate_batch``: the problem's vectorised dynamics, or ``si.propagate``), each
   point valid only when every intermediate state is.
@@ -122,6 +124,93 @@ class ControlSet:
             return self.fixed
         extra = rng.uniform(self.low, self.high, size=(self.sampled, self.low.size))
         return np.vstack((self.fixed, extra)) if len(self.fixed) else extra
+
+
+def _primes(count: int) -> list[int]:
+    """The first ``count`` primes."""
+    primes: list[int] = []
+    k = 2
+    while len(primes) < count:
+        if all(k % p for p in primes if p * p <= k):
+            primes.append(k)
+        k += 1
+    return primes
+
+
+def radical_inverse(k: int, base: int) -> float:
+    """The ``k``-th term of the van der Corput sequence in ``base``: ``k``'s digits mirrored about the point."""
+    if k < 0 or base < 2:
+        raise InvalidValueError("radical inverse", (k, base), "k >= 0 and base >= 2")
+    value, scale = 0.0, 1.0
+    while k > 0:
+        k, digit = divmod(k, base)
+        scale /= base
+        value += digit * scale
+    return value
+
+
+#: how :class:`NodeControls` draws a node's successive controls
+CONTROL_SEQUENCES = ("halton", "random")
+
+
+class NodeControls:
+    """Each node's controls, drawn one after another.
+
+    ``"halton"``: node ``n``'s ``k``-th control (``k = 0, 1, ...`` over all the draws for ``n``) is
+    the ``k``-th point of the ``m``-D Halton sequence (bases: the first ``m`` primes), shifted by
+    the node's own uniform random offset modulo 1 (a Cranley-Patterson rotation) and scaled into
+    the box ``[low, high]``. Each control alone is uniform in the box, as an independent draw is,
+    but a node's controls together spread over it: along the axis of base ``b`` the first ``b^j``
+    fall one into each of ``b^j`` equal slices (of the rotated axis), where independent draws
+    clump and leave holes. A node whose primitives come one at a time (lazy reachable sets grown
+    on selection, refills, an RRT extending the same node again) tries parameters away from the
+    ones it already tried. ``"random"``: independent uniform draws, no state per node.
+
+    Args:
+        low, high: Control bounds ``(m,)``.
+        kind: One of :data:`CONTROL_SEQUENCES`.
+    """
+
+    def __init__(self, low: FloatArray, high: FloatArray, kind: str = "halton") -> None:
+        if kind not in CONTROL_SEQUENCES:
+            raise InvalidValueError("control_sequence", kind, f"one of {', '.join(CONTROL_SEQUENCES)}")
+        self.low = np.asarray(low, dtype=float).reshape(-1)
+        self.high = np.asarray(high, dtype=float).reshape(-1)
+        if self.low.shape != self.high.shape or self.low.size == 0 or np.any(~(self.low <= self.high)):
+            raise InvalidValueError("control bounds", (self.low, self.high), "1-D arrays with low <= high")
+        self.kind = kind
+        self.bases = _primes(self.low.size)
+        self._next: dict[int, tuple[FloatArray, int]] = {}  # node -> (its offset, its next index)
+
+    def draw(self, node: int, count: int, rng: np.random.Generator) -> FloatArray:
+        """Node ``node``'s next ``count`` controls ``(count, m)``; a new node's offset is drawn from ``rng``."""
+        m = self.low.size
+        if count <= 0:
+            return np.empty((0, m))
+        if self.kind == "random":
+            return rng.uniform(self.low, self.high, size=(count, m))
+        offset, k0 = self._next.get(node) or (rng.random(m), 0)
+        self._next[node] = (offset, k0 + count)
+        return self._points(offset, k0, k0 + count)
+
+    def _points(self, offset: FloatArray, start: int, stop: int) -> FloatArray:
+        points = np.array([[radical_inverse(k, b) for b in self.bases] for k in range(start, stop)])
+        return self.low + np.mod(points.reshape(stop - start, self.low.size) + offset, 1.0) * (self.high - self.low)
+
+    def drawn(self, node: int) -> int:
+        """How many controls node ``node`` has been given (0 with ``"random"``: nothing is kept)."""
+        entry = self._next.get(node)
+        return 0 if entry is None else entry[1]
+
+    def given(self, node: int) -> FloatArray:
+        """The controls node ``node`` has been given so far, in order (``"halton"``; none with ``"random"``)."""
+        entry = self._next.get(node)
+        if entry is None:
+            return np.empty((0, self.low.size))
+        return self._points(entry[0], 0, entry[1])
+
+    def clear(self) -> None:
+        self._next.clear()
 
 
 def propagate_reachable(

@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 from conftest import benchmark_script
 
+from ompl_taskspace.planners.bounding_rrt import BoundingRRTOptions
+
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks"
 PLANNERS = ["BoundingRRT", "BoundingRRT-noRG", "BoundingRRT-noTS", "BoundingRRT-neither"]
@@ -69,9 +71,10 @@ def test_report_combines_the_per_terrain_runs(flat_run: Path) -> None:
     # and its reachable sets, from its parameters too (the smoke config's are bounding_rrt's defaults)
     lazy = "lazy: 1 random; refills when used up: 8"
     sets = dict(zip(PLANNERS, (lazy, "off", lazy, "off"), strict=True))
+    sequence = BoundingRRTOptions().control_sequence  # where a node's primitives came from: the default
     for name in PLANNERS:
         # one row per planner in the ablation table and in the distance table
-        assert f"| [flat](flat/RESULTS.md) | {name} | {spaces[name]} | {sets[name]} | 1 |" in text
+        assert f"| [flat](flat/RESULTS.md) | {name} | {spaces[name]} | {sets[name]} | {sequence} | 1 |" in text
         assert f"| flat | {name} | 1 |" in text
     assert report.TASK_SPACE_NOTE not in text  # nothing inferred
     base = planners["BoundingRRT"]["time_median"]

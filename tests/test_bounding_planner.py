@@ -366,3 +366,94 @@ def test_the_warning_needs_no_outcome_counts_from_the_dynamics(caplog):
     n = planner.stats["primitives"]
     assert any(r.getMessage().startswith(f"BoundingRRT: all {n} primitives simulated from the start were invalid;")
                for r in caplog.records)  # fmt: skip
+
+
+# ---------------------------------------------------------------------------- node controls
+def test_radical_inverse_mirrors_the_digits():
+    from ompl_taskspace.planners.reachability import radical_inverse
+
+    assert [radical_inverse(k, 2) for k in range(8)] == [0, 0.5, 0.25, 0.75, 0.125, 0.625, 0.375, 0.875]
+    assert radical_inverse(4, 3) == pytest.approx(1 / 3 + 1 / 9)  # 4 = 11 in base 3
+    assert radical_inverse(7, 5) == pytest.approx(2 / 5 + 1 / 25)  # 7 = 12 in base 5
+    with pytest.raises(InvalidValueError):
+        radical_inverse(3, 1)
+
+
+def test_a_nodes_halton_controls_spread_over_the_box():
+    """Along the axis of base b the first b^j controls of a node are b^j evenly spaced values (cyclically)."""
+    from ompl_taskspace.planners.reachability import NodeControls
+
+    low, high = np.array([0.3, 0.2, -0.15]), np.array([1.2, 0.8, 0.3])
+    nc = NodeControls(low, high, "halton")
+    rng = np.random.default_rng(7)
+    U = nc.draw(4, 25, rng)
+    assert U.shape == (25, 3) and np.all(U >= low) and np.all(U <= high)
+    assert nc.drawn(4) == 25 and nc.drawn(5) == 0
+    for axis, count in ((0, 4), (0, 16), (1, 9), (2, 25)):  # bases 2, 3, 5
+        u = np.sort((U[:count, axis] - low[axis]) / (high[axis] - low[axis]))
+        gaps = np.diff(np.append(u, u[0] + 1.0))
+        assert gaps == pytest.approx(np.full(count, 1.0 / count))
+    # independent draws clump: the widest gap of 16 is far above 1/16 (seeded)
+    R = NodeControls(low, high, "random").draw(4, 16, np.random.default_rng(7))
+    r = np.sort((R[:, 0] - low[0]) / (high[0] - low[0]))
+    assert np.max(np.diff(np.append(r, r[0] + 1.0))) > 2.0 / 16
+
+
+def test_a_nodes_sequence_continues_across_draws_and_other_nodes():
+    from ompl_taskspace.planners.reachability import NodeControls
+
+    low, high = np.zeros(2), np.array([1.0, 2.0])
+    a, b = NodeControls(low, high, "halton"), NodeControls(low, high, "halton")
+    rng_a, rng_b = np.random.default_rng(3), np.random.default_rng(3)
+    first = a.draw(0, 3, rng_a)
+    other = a.draw(1, 2, rng_a)  # another node draws its own offset in between
+    rest = a.draw(0, 5, rng_a)
+    assert np.allclose(np.vstack((first, rest)), b.draw(0, 8, rng_b))
+    assert np.allclose(a.given(0), b.given(0)) and a.given(1).shape == (2, 2) and a.given(2).shape == (0, 2)
+    assert not np.allclose(other, first[:2])  # nodes have their own offsets
+    state = rng_a.bit_generator.state
+    assert a.draw(0, 0, rng_a).shape == (0, 2) and rng_a.bit_generator.state == state  # nothing drawn
+    a.clear()
+    assert a.drawn(0) == 0
+
+
+def test_each_halton_control_alone_is_uniform():
+    """Over many nodes a node's k-th control is uniform in the box (the offset is): its mean and spread."""
+    from ompl_taskspace.planners.reachability import NodeControls
+
+    nc = NodeControls(np.array([-1.0]), np.array([3.0]), "halton")
+    rng = np.random.default_rng(11)
+    third = np.array([nc.draw(n, 3, rng)[2, 0] for n in range(4000)])
+    assert third.mean() == pytest.approx(1.0, abs=0.06)
+    assert third.std() == pytest.approx(4.0 / np.sqrt(12.0), rel=0.05)
+
+
+def test_random_node_controls_are_independent_uniform_draws():
+    from ompl_taskspace.planners.reachability import NodeControls
+
+    low, high = np.array([0.0, -1.0]), np.array([1.0, 1.0])
+    U = NodeControls(low, high, "random").draw(9, 4, np.random.default_rng(5))
+    assert np.array_equal(U, np.random.default_rng(5).uniform(low, high, size=(4, 2)))
+    with pytest.raises(InvalidValueError, match="halton, random"):
+        NodeControls(low, high, "sobol")
+
+
+@pytest.mark.parametrize("reachability", [True, False], ids=["guided", "noRG"])
+def test_halton_primitives_are_each_nodes_own_sequence(problem, reachability):
+    """Every random primitive the search simulated came from its node's sequence; the plan's invariants hold."""
+    options = BoundingRRTOptions(seed=3, control_sequence="halton", reachability=reachability)
+    ss, planner, status = _plan(problem, options)
+    assert status == ob.PlannerStatus.EXACT_SOLUTION
+    _check_plan(ss, planner, problem)
+    stats = planner.progress()
+    drawn = sum(planner.node_controls.drawn(n) for n in range(planner.tree_size))
+    assert drawn == stats["primitives"] - stats["reachable sets"] * len(planner.controls.fixed)
+    # every edge's primitive is one of those its parent was given
+    nc = planner.node_controls
+    for child in range(1, planner.tree_size):
+        given = nc.given(int(planner.parent[child]))
+        assert np.any(np.all(np.abs(given - planner.U[child]) < 1e-12, axis=1))
+    with pytest.raises(InvalidValueError, match="control_sequence"):
+        BoundingRRTOptions(control_sequence="sobol")
+    planner = make_planner("bounding_rrt", make_setup(problem), {"control_sequence": "halton"})
+    assert planner.options.control_sequence == "halton"
