@@ -40,7 +40,9 @@ whose set is used up refills that node at once with ``sampled_controls`` more (a
 times per node). Both on is the thesis's planner; both off is an RRT over motion primitives. The
 defaults grow a node's set one random primitive at a time: one when a sample first selects the
 node, one more each time a sample selects it with every point used or invalid, up to 9 (besides
-the refills after ``refill_after`` rejected samples). They simulated fewer primitives than lazy
+the refills after ``refill_after`` rejected samples), each node's primitives drawn from its own
+randomly shifted Halton sequence (``control_sequence``), so that a node selected again tries
+parameters unlike those it tried (independent draws clump). Sets grown one at a time simulated fewer primitives than lazy
 sets of 4 random primitives refilled twice on every terrain, were faster on the flat and not
 distinguishable from them elsewhere
 (``benchmarks/results/bounding_one_at_a_time/BOUNDING_REPORT.md``); those, the defaults before,
@@ -130,10 +132,14 @@ class BoundingRRTOptions:
             finds the node itself nearest, not when the node is added (nodes no sample ever
             selects cost no primitives). On by default; off: the thesis's eager reachable sets.
         control_sequence: Where a node's random primitives come from, one draw after another (its
-            reachable set's, its refills', its plain extensions'): ``"random"``, independent
-            uniform draws in the primitive box; ``"halton"``, the node's own randomly shifted
-            Halton sequence (:class:`~ompl_taskspace.planners.reachability.NodeControls`): each
-            primitive as uniform, a node's primitives together spread over the box.
+            reachable set's, its refills', its plain extensions'): ``"halton"`` (default), the
+            node's own randomly shifted Halton sequence
+            (:class:`~ompl_taskspace.planners.reachability.NodeControls`): each primitive as
+            uniform, a node's primitives together spread over the box; ``"random"``, independent
+            uniform draws (the default before). With the guidance, the default simulated fewer
+            primitives in all on every terrain and was faster on the flat, the slope and the rough
+            boards, not distinguishable on the steps and the gaps
+            (``benchmarks/results/bounding_control_sequence/BOUNDING_REPORT.md``).
         goal_bias: Probability of sampling the goal point instead of a random one.
         pitch_weight: Weight of the pitch in the task-space distance [m/rad].
         seed: Seed of the planner's random generator (None: from OMPL's seed).
@@ -148,7 +154,7 @@ class BoundingRRTOptions:
     refill_after: int = 20
     exhausted_refills: int = 8
     lazy: bool = True
-    control_sequence: str = "random"
+    control_sequence: str = "halton"
     goal_bias: float = 0.05
     pitch_weight: float = 0.1
     seed: int | None = None
