@@ -42,9 +42,11 @@ defaults grow a node's set one random primitive at a time: one when a sample fir
 node, one more each time a sample selects it with every point used or invalid, up to 9 (besides
 the refills after ``refill_after`` rejected samples), each node's primitives drawn from its own
 randomly shifted Halton sequence (``control_sequence``), so that a node selected again tries
-parameters unlike those it tried (independent draws clump). Sets grown one at a time simulated fewer primitives than lazy
-sets of 4 random primitives refilled twice on every terrain, were faster on the flat and not
-distinguishable from them elsewhere
+parameters unlike those it tried, where independent draws clump: fewer primitives in all on every
+terrain, faster on the flat, the slope and the rough boards, not distinguishable on the steps and
+the gaps (``benchmarks/results/bounding_control_sequence/BOUNDING_REPORT.md``). Sets grown one at
+a time simulated fewer primitives than lazy sets of 4 random primitives refilled twice on every
+terrain, were faster on the flat and not distinguishable from them elsewhere
 (``benchmarks/results/bounding_one_at_a_time/BOUNDING_REPORT.md``); those, the defaults before,
 were faster than the thesis's eager sets (the corners + 4 random primitives per node) on the
 steps and the slope, and not distinguishable from them on the flat, the gaps and the rough boards
