@@ -476,9 +476,7 @@ class BoundingRRT(PlannerBase):
         return node if self.goal_dist[node] <= self._threshold else -1
 
     def _plain_step(self, sample: FloatArray) -> int:
-        """Nearest node, the best of ``extend_controls`` random primitives toward the sample."""
-        sysm = self.system
-        assert sysm is not None
+        """Nearest node, the best of ``extend_controls`` of its primitives toward the sample."""
         t0 = time.perf_counter()
         near, _ = self.nodes_nn.nearest(sample)
         self.timing["nearest neighbour"] += time.perf_counter() - t0
