@@ -35,11 +35,11 @@ import numpy as np
 
 from ompl_taskspace.benchmark.spec import read_benchmark
 from ompl_taskspace.controllers.pfl_steering import predict_state
-from ompl_taskspace.dynamics import wrap_angles
-from ompl_taskspace.exit_noise import silence_exit_noise
+from ompl_taskspace.core.dynamics import wrap_angles
+from ompl_taskspace.core.exit_noise import silence_exit_noise
 from ompl_taskspace.planner_registry import planner_spec
 from ompl_taskspace.planners.ts_rrt_pfl import SwingUpOptions, make_swingup_controller
-from ompl_taskspace.problem import make_problem
+from ompl_taskspace.problems import make_problem
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results" / "pfl_sampled_loop" / "SAMPLED_LOOP.md"

@@ -29,9 +29,9 @@ from ompl import util as ou
 
 from ompl_taskspace.benchmark.spec import read_benchmark
 from ompl_taskspace.planner_registry import make_planner
-from ompl_taskspace.problem import make_problem
+from ompl_taskspace.problems import make_problem
 from ompl_taskspace.replay import TreeSnapshot, write_rrd
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.setup import make_setup
 from ompl_taskspace.spaces.com_task_space import PolarCom
 from ompl_taskspace.trajectory import Trajectory
 
@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from ompl_taskspace.exit_noise import silence_exit_noise
+    from ompl_taskspace.core.exit_noise import silence_exit_noise
 
     silence_exit_noise()  # nanobind's leak report at exit is noise
     raise SystemExit(main())

@@ -26,7 +26,7 @@ the support polygon, and the largest task tracking error. A trial is *stable* wh
 inside the support polygon throughout (margin > 0) and the tasks are tracked within
 ``TRACK_TOL``. The fastest stable motion is found by bisection on ``T`` (log scale).
 
-A statically stable crawl (:mod:`ompl_taskspace.crawl`) is executed with the ``single_leg``
+A statically stable crawl (:mod:`ompl_taskspace.locomotion.quadruped.crawl`) is executed with the ``single_leg``
 strategy on flat ground and on rough block terrain (heights up to 40 % of the leg length) and
 replayed in 3D (``.rrd``, open with ``rerun FILE``).
 
@@ -55,15 +55,22 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ompl_taskspace.block_terrain import BlockTerrain
 from ompl_taskspace.controllers.quadruped import (
     STRATEGIES,
     QuadrupedController,
     QuadrupedControllerOptions,
     TaskTargets,
 )
-from ompl_taskspace.crawl import CrawlOptions, execute_crawl, incenter, swing_point, write_crawl_rrd
-from ompl_taskspace.exceptions import ControllerError
+from ompl_taskspace.core.exceptions import ControllerError
+from ompl_taskspace.locomotion.quadruped.block_terrain import BlockTerrain
+from ompl_taskspace.locomotion.quadruped.crawl import (
+    CrawlOptions,
+    execute_crawl,
+    incenter,
+    swing_point,
+    write_crawl_rrd,
+)
+from ompl_taskspace.locomotion.quadruped.zmp import compute_zmp, polygon_margin, support_polygon
 from ompl_taskspace.robots.littledog import (
     FOOT_FRAMES,
     FOOT_RADIUS,
@@ -74,7 +81,6 @@ from ompl_taskspace.robots.littledog import (
     NOMINAL_FOOTHOLDS,
     make_littledog,
 )
-from ompl_taskspace.zmp import compute_zmp, polygon_margin, support_polygon
 
 #: Control and integration step [s].
 DT = 0.002
@@ -484,7 +490,7 @@ def report(
         f"{CrawlOptions().shift_time} s COM shifts, {CrawlOptions().swing_time} s swings, body height "
         f"{CRAWL_BODY_HEIGHT * 1e3:.0f} mm); rough terrain: {BLOCK * 1e3:.0f} mm blocks up to "
         f"{MAX_BLOCK * 1e3:.0f} mm (40 % of the {LEG_LENGTH * 1e3:.0f} mm leg), {SMOOTHING} smoothing passes, flat "
-        "before x = 0.15 m; footholds by the terrain cost of `ompl_taskspace.crawl`; coal collision checks of the "
+        "before x = 0.15 m; footholds by the terrain cost of `ompl_taskspace.locomotion.quadruped.crawl`; coal collision checks of the "
         "robot against the terrain height field every 5 control steps.",
         "",
         "| terrain | cycles | ok | advance [mm] | min ZMP margin [mm] | max ZMP−COM [mm] | collisions / checks | "

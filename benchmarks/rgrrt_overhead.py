@@ -75,8 +75,8 @@ def read_scene(cfg_name: str, overrides: dict[str, str]) -> tuple[str, dict[str,
 
 def timed_setup(name: str, params: dict[str, str]) -> tuple[Any, dict[str, float]]:
     """A setup whose propagator and validity checker are timed (and count RRT's extensions)."""
-    from ompl_taskspace.problem import make_problem
-    from ompl_taskspace.simple_setup import make_propagator, make_setup, make_validity_checker
+    from ompl_taskspace.problems import make_problem
+    from ompl_taskspace.setup import make_propagator, make_setup, make_validity_checker
 
     problem = make_problem(name, params)
     ss = make_setup(problem)
@@ -137,8 +137,8 @@ def run_rgrrt(
     name: str, params: dict[str, str], options: dict[str, str], seconds: float, seed: int
 ) -> dict[str, float]:
     from ompl_taskspace.planner_registry import make_planner
-    from ompl_taskspace.problem import make_problem
-    from ompl_taskspace.simple_setup import make_setup
+    from ompl_taskspace.problems import make_problem
+    from ompl_taskspace.setup import make_setup
 
     ss = make_setup(make_problem(name, params))
     planner = make_planner("rgrrt", ss, {**options, "seed": str(seed)})
@@ -306,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from ompl_taskspace.exit_noise import silence_exit_noise
+    from ompl_taskspace.core.exit_noise import silence_exit_noise
 
     silence_exit_noise()  # nanobind's leak report at exit is noise
     raise SystemExit(main())

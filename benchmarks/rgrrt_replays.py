@@ -40,9 +40,9 @@ def make_replay(name: str, out: Path, seed: int, seconds: float) -> Path:
     from rgrrt_overhead import read_scene  # type: ignore[import-not-found]  (same folder)
 
     from ompl_taskspace.planner_registry import make_planner
-    from ompl_taskspace.problem import make_problem
+    from ompl_taskspace.problems import make_problem
     from ompl_taskspace.replay import TreeSnapshot, write_rrd
-    from ompl_taskspace.simple_setup import make_setup
+    from ompl_taskspace.setup import make_setup
     from ompl_taskspace.trajectory import Trajectory
 
     cfg, overrides, _ = SCENES[name]
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from ompl_taskspace.exit_noise import silence_exit_noise
+    from ompl_taskspace.core.exit_noise import silence_exit_noise
 
     silence_exit_noise()  # nanobind's leak report at exit is noise
     raise SystemExit(main())

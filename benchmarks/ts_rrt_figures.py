@@ -29,10 +29,11 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import util as ou
 
+from ompl_taskspace.core.problem import Problem
 from ompl_taskspace.planner_registry import make_planner
-from ompl_taskspace.problem import Problem, make_problem
+from ompl_taskspace.problems import make_problem
 from ompl_taskspace.replay import TreeSnapshot, write_rrd
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.setup import make_setup
 from ompl_taskspace.spaces.conversions import Buffer
 from ompl_taskspace.trajectory import Trajectory
 

@@ -42,8 +42,8 @@ from ompl import control as oc
 from ompl import util as ou
 
 from ompl_taskspace.planner_registry import make_planner
-from ompl_taskspace.problem import make_problem
-from ompl_taskspace.simple_setup import make_propagator, make_setup, make_validity_checker
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.setup import make_propagator, make_setup, make_validity_checker
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results"

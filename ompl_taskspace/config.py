@@ -19,8 +19,9 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ompl_taskspace.exceptions import ConfigError, OmplTaskspaceError, UnknownNameError
-from ompl_taskspace.problem import Problem, problem_spec
+from ompl_taskspace.core.exceptions import ConfigError, OmplTaskspaceError, UnknownNameError
+from ompl_taskspace.core.problem import Problem
+from ompl_taskspace.problems import problem_spec
 
 SECTIONS = ("problem", "benchmark", "planner")
 _HEADER = re.compile(r"^\[\s*([^\]]*?)\s*\]\s*$")

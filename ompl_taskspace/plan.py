@@ -20,9 +20,10 @@ import numpy as np
 from ompl import base as ob
 from ompl import util as ou
 
-from ompl_taskspace.exceptions import InvalidValueError
-from ompl_taskspace.problem import Problem, problem_spec
-from ompl_taskspace.simple_setup import TaskspaceSetup, make_setup
+from ompl_taskspace.core.exceptions import InvalidValueError
+from ompl_taskspace.core.problem import Problem
+from ompl_taskspace.problems import problem_spec
+from ompl_taskspace.setup import TaskspaceSetup, make_setup
 from ompl_taskspace.trajectory import Trajectory
 
 

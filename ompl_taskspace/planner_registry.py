@@ -20,8 +20,8 @@ from typing import Any
 
 from ompl import control as oc
 
-from ompl_taskspace.exceptions import UnknownNameError
-from ompl_taskspace.problem import Param
+from ompl_taskspace.core.exceptions import UnknownNameError
+from ompl_taskspace.core.params import Param
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 from ompl_taskspace.spaces.conversions import Buffer
 
 if TYPE_CHECKING:
-    from ompl_taskspace.dynamics import Dynamics
-    from ompl_taskspace.simple_setup import TaskspaceSetup
+    from ompl_taskspace.core.dynamics import Dynamics
+    from ompl_taskspace.setup import TaskspaceSetup
     from ompl_taskspace.spaces.task_space import TaskSpace
 
 FloatArray = NDArray[np.float64]

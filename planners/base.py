@@ -20,7 +20,7 @@ and turns any exception inside ``solve`` into ``PlannerStatus.CRASH`` (an except
 :class:`System` is the planner's numpy view of an ``oc.SpaceInformation``: states and controls
 as arrays (one memcpy each), one-step propagation and validity checks either through OMPL (any
 user's setup and propagator) or through the problem's numpy fast paths when given
-(``dynamics`` = a :class:`~ompl_taskspace.dynamics.Dynamics`, ``validity`` = ``x -> bool``).
+(``dynamics`` = a :class:`~ompl_taskspace.core.dynamics.Dynamics`, ``validity`` = ``x -> bool``).
 Fast paths must compute exactly what the OMPL propagator and checker compute, so that every
 edge of the tree re-propagates through OMPL to the stored state: a step is always one
 ``dynamics.propagate(x, u, step)`` call, as OMPL's propagator wrapper does.
@@ -42,7 +42,7 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import util as ou
 
-from ompl_taskspace.exceptions import PlannerError
+from ompl_taskspace.core.exceptions import PlannerError
 from ompl_taskspace.spaces.conversions import Buffer
 
 FloatArray = NDArray[np.float64]
@@ -341,7 +341,7 @@ class PlannerBase(ob.Planner):
         goal = self.getProblemDefinition().getGoal()
         if goal is None:
             raise PlannerError(f"{self.getName()}: the problem definition has no goal")
-        from ompl_taskspace.goals import StateRegionGoal, TaskRegionGoal
+        from ompl_taskspace.core.goals import StateRegionGoal, TaskRegionGoal
 
         if isinstance(goal, StateRegionGoal | TaskRegionGoal):
             return lambda x: float(goal.distance(x))  # the package's goals: no OMPL round trip

@@ -5,7 +5,7 @@ LittleDog robot", IJRR 30(2), 2011; A. Shkolnik, *Sample-Based Motion Planning i
 High-Dimensional and Differentially-Constrained Systems*, PhD thesis, MIT 2010, ch. 6.
 
 The planner grows a tree of touchdown states, each edge one motion primitive (one OMPL control
-step: :class:`~ompl_taskspace.bounding_primitives.BoundingDynamics`). It combines the thesis's
+step: :class:`~ompl_taskspace.locomotion.bounding.primitives.BoundingDynamics`). It combines the thesis's
 two ideas, each switchable for ablations:
 
 * **task-space Voronoi bias** (``task_space_bias``): samples are drawn in a low-dimensional task
@@ -74,7 +74,8 @@ import numpy as np
 from numpy.typing import NDArray
 from ompl import base as ob
 
-from ompl_taskspace.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.base import PlannerBase
 from ompl_taskspace.planners.reachability import (
@@ -85,7 +86,6 @@ from ompl_taskspace.planners.reachability import (
     space_bounds,
 )
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
-from ompl_taskspace.problem import Param
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace.planners")
@@ -637,7 +637,7 @@ def _params() -> tuple[Param, ...]:
 
 
 def _build(setup: Any, values: dict[str, Any]) -> BoundingRRT:
-    from ompl_taskspace.simple_setup import numpy_validity
+    from ompl_taskspace.setup import numpy_validity
 
     problem: Any = getattr(setup, "problem", None)
     info = getattr(problem, "extras", {}).get("bounding") if problem is not None else None

@@ -16,7 +16,7 @@ planners (motion primitives over hybrid dynamics, issue 8) reuse them with their
   (``System.propagate_batch``: the problem's vectorised dynamics, or ``si.propagate``), each
   point valid only when every intermediate state is.
 * :class:`ReachabilityIndex`: nodes and reachable points of the whole tree in *one* searchable
-  set (a :class:`~ompl_taskspace.planners.kd_nearest.KDNearestNeighbors`), so the rule above is
+  set (a :class:`~ompl_taskspace.planners.nearest.KDNearestNeighbors`), so the rule above is
   a single nearest-neighbour query: the nearest entry is a reachable point (use it) or a node
   (reject). Used reachable points are deactivated.
 * :class:`PendingSamples`: the rule for a whole batch of samples at once, kept exact while the
@@ -41,8 +41,8 @@ import numpy as np
 from numpy.typing import NDArray
 from ompl import base as ob
 
-from ompl_taskspace.exceptions import InvalidValueError, PlannerError
-from ompl_taskspace.planners.kd_nearest import EmbeddedMetric, KDNearestNeighbors
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.planners.nearest import EmbeddedMetric, KDNearestNeighbors
 from ompl_taskspace.planners.tree import GrowingArray, StateMetric
 
 FloatArray = NDArray[np.float64]
@@ -515,7 +515,7 @@ def space_bounds(space: Any) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]
 
 def goal_batch_distance(goal: Any, scalar: Callable[[FloatArray], float]) -> Callable[[FloatArray], FloatArray]:
     """``X (k, n) -> (k,)`` goal distances: vectorised for the package's state goals, else row by row."""
-    from ompl_taskspace.goals import StateRegionGoal
+    from ompl_taskspace.core.goals import StateRegionGoal
 
     if isinstance(goal, StateRegionGoal):
         layout, center, weights = goal.layout, goal.center, goal.weights

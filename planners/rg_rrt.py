@@ -67,7 +67,8 @@ import numpy as np
 from numpy.typing import NDArray
 from ompl import base as ob
 
-from ompl_taskspace.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.base import PlannerBase
 from ompl_taskspace.planners.reachability import (
@@ -79,7 +80,6 @@ from ompl_taskspace.planners.reachability import (
     space_bounds,
 )
 from ompl_taskspace.planners.tree import GrowingArray, StateMetric
-from ompl_taskspace.problem import Param
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace.planners")
@@ -326,12 +326,12 @@ class RGRRT(PlannerBase):
 
     # ----------------------------------------------------------------- goal
     def _prepare_goal(self, goal: Any) -> None:
-        from ompl_taskspace.goals import StateRegionGoal
+        from ompl_taskspace.core.goals import StateRegionGoal
 
         if not isinstance(goal, ob.GoalRegion):
             raise PlannerError(
                 f"{self.getName()}: the goal is a {type(goal).__name__}; RGRRT needs an ompl.base.GoalRegion "
-                "(distanceGoal + threshold), e.g. ompl_taskspace.goals.StateRegionGoal"
+                "(distanceGoal + threshold), e.g. ompl_taskspace.core.goals.StateRegionGoal"
             )
         self._threshold = float(goal.getThreshold())
         scalar = self.goal_distance_fn()
@@ -600,7 +600,7 @@ def _params() -> tuple[Param, ...]:
 
 
 def _build(setup: Any, values: dict[str, Any]) -> RGRRT:
-    from ompl_taskspace.simple_setup import TaskspaceSetup, numpy_validity
+    from ompl_taskspace.setup import TaskspaceSetup, numpy_validity
 
     values = dict(values)
     if values.get("metric_weights") is not None:

@@ -6,7 +6,7 @@
   states at once. It reads the space's structure (compound subspaces and their weights;
   ``SO2StateSpace`` = shortest arc, ``RealVectorStateSpace`` = Euclidean norm, nested compounds
   such as ``SE2StateSpace`` included), so it works on any user's space built from those; other
-  subspaces raise a :class:`~ompl_taskspace.exceptions.PlannerError` that lists what is supported.
+  subspaces raise a :class:`~ompl_taskspace.core.exceptions.PlannerError` that lists what is supported.
 * :class:`NearestNeighbors`: exact nearest neighbour by one vectorised distance evaluation over
   the stored points: O(n d) arithmetic in numpy and no Python loop per query. For the task
   spaces (2-4 dimensions) and trees (10^3-10^5 nodes) of this package one query costs tens of
@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from ompl import base as ob
 
-from ompl_taskspace.exceptions import PlannerError
+from ompl_taskspace.core.exceptions import PlannerError
 
 FloatArray = NDArray[np.float64]
 

@@ -22,7 +22,7 @@ One iteration (``ptc`` is checked before every controller command):
    few redundant joints make the task value a poor guide (the 5-link arm must fold its links
    to pass the obstacle field of the benchmark).
 2. Otherwise sample ``y_rand``: with probability ``goal_bias`` uniformly in the goal region
-   (a task-space ball: :class:`~ompl_taskspace.goals.TaskRegionGoal`; for a sampleable state
+   (a task-space ball: :class:`~ompl_taskspace.core.goals.TaskRegionGoal`; for a sampleable state
    goal, the task value of a goal sample), else uniformly in the task space's bounds.
 3. ``i = argmin_k ||y_k - y_rand||`` over the tree's task values (vectorised, see below). With
    a dynamic domain (``domain_radius > 0``; Yershova, Jaillet, Simeon & LaValle, "Dynamic-domain
@@ -89,11 +89,11 @@ from ompl_taskspace.controllers.kinematic import (
     KinematicTaskController,
     state_bounds,
 )
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, PlannerError
+from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.base import PlannerBase
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
-from ompl_taskspace.problem import Param
 from ompl_taskspace.spaces.task_space import TaskSpace
 
 FloatArray = NDArray[np.float64]
@@ -347,7 +347,7 @@ class TSRRT(PlannerBase):
         if not isinstance(goal, ob.GoalRegion):
             raise PlannerError(
                 f"{self.getName()}: the goal is a {type(goal).__name__}; TSRRT needs an ompl.base.GoalRegion "
-                "(distanceGoal + threshold), e.g. ompl_taskspace.goals.TaskRegionGoal or StateRegionGoal"
+                "(distanceGoal + threshold), e.g. ompl_taskspace.core.goals.TaskRegionGoal or StateRegionGoal"
             )
         threshold = float(goal.getThreshold())
         self._goal_center: FloatArray | None = None
@@ -360,7 +360,7 @@ class TSRRT(PlannerBase):
             self._goal_radius = float(getattr(goal, "radius", threshold))
         elif isinstance(goal, ob.GoalSampleableRegion):
             self._goal_state_sampler = goal
-        from ompl_taskspace.goals import TaskRegionGoal
+        from ompl_taskspace.core.goals import TaskRegionGoal
 
         if isinstance(goal, TaskRegionGoal) and goal.task_space is self.task_space and goal.max_speed is None:
             center_y = goal.center
@@ -670,7 +670,7 @@ def _params() -> tuple[Param, ...]:
 
 
 def _build(setup: Any, values: dict[str, Any]) -> TSRRT:
-    from ompl_taskspace.simple_setup import numpy_validity
+    from ompl_taskspace.setup import numpy_validity
 
     problem = getattr(setup, "problem", None)
     task_space = getattr(problem, "task_space", None)

@@ -85,11 +85,11 @@ from ompl_taskspace.controllers.pfl import (
     TaskSpacePFL,
 )
 from ompl_taskspace.controllers.pfl_steering import PFLSteeringController, PFLSteeringOptions
-from ompl_taskspace.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors
 from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
-from ompl_taskspace.problem import Param
 from ompl_taskspace.spaces.com_task_space import PolarCom, nearest_actuated_joint
 from ompl_taskspace.spaces.joint_task_space import JointTaskSpace
 from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace
@@ -422,7 +422,7 @@ _PARAMS: tuple[Param, ...] = (
 
 
 def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
-    from ompl_taskspace.simple_setup import numpy_validity
+    from ompl_taskspace.setup import numpy_validity
 
     problem = getattr(setup, "problem", None)
     phase = getattr(problem, "task_space", None)

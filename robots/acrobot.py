@@ -19,7 +19,7 @@ COMs), ``M12 = I2 + m2 lc2^2 + m2 l1 lc2 cos q2``, ``M22 = I2 + m2 lc2^2``.
 
 from __future__ import annotations
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots.chain import ChainLink, chain_robot
 from ompl_taskspace.robots.robot import Robot
 

@@ -56,7 +56,7 @@ Chosen (not from a source), with the reasoning:
 * **joint velocity bound 40 rad/s**: the 3D model's 12 rad/s is a placeholder for walking; a
   bound's push and swing move the light legs faster. The torque limit is the physical limit
   here; the velocity bound only closes the planning state space (the controllers command at
-  most 20 rad/s, :class:`~ompl_taskspace.bounding_primitives.BoundOptions`).
+  most 20 rad/s, :class:`~ompl_taskspace.locomotion.bounding.primitives.BoundOptions`).
 * **motor armature 5e-4 kg m^2 per leg joint** (``model.armature``): the reflected rotor inertia of
   geared motors, which LittleDog has but the sources do not quantify. Without it a leg's knee is
   nearly free under an impact, and a foot landing at 1 m/s would need a tangential impulse close
@@ -69,7 +69,7 @@ Chosen (not from a source), with the reasoning:
   0.23 x 0.08 x 0.05 m; thigh capsules of radius 0.012 m; shank capsules of radius 0.010 m from
   the knee to 0.015 m short of the foot centre; the foot sphere (radius 0.0103 m). The foot
   spheres are named ``*_foot_sphere``: ground contact of the feet is modelled by the hybrid
-  dynamics (:mod:`ompl_taskspace.contact_dynamics`), so the terrain checker leaves them out.
+  dynamics (:mod:`ompl_taskspace.locomotion.bounding.contact_dynamics`), so the terrain checker leaves them out.
 
 :func:`bounding_dog_urdf` generates the URDF text with yourdfpy; :func:`make_bounding_dog`
 returns the :class:`~ompl_taskspace.robots.robot.Robot`, with the leg geometry in ``metadata``.
@@ -295,7 +295,7 @@ def make_bounding_dog(torque_limit: float = TORQUE_LIMIT, joint_velocity_limit: 
         torque_limit: Torque bound of each leg joint [N m] (default 6 N m, see the module docstring).
         joint_velocity_limit: Velocity bound of each leg joint [rad/s].
     """
-    from ompl_taskspace.exceptions import InvalidValueError
+    from ompl_taskspace.core.exceptions import InvalidValueError
 
     for key, value in (("torque_limit", torque_limit), ("joint_velocity_limit", joint_velocity_limit)):
         if not (value > 0 and np.isfinite(value)):

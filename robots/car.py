@@ -27,8 +27,8 @@ import math
 import numpy as np
 import yourdfpy as yd
 
-from ompl_taskspace.dynamics import Dynamics, FloatArray, wrap_angles
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.dynamics import Dynamics, FloatArray, wrap_angles
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots.robot import Dof, Robot
 
 

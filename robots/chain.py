@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import yourdfpy as yd
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 
 if TYPE_CHECKING:
     from ompl_taskspace.robots.robot import Dof, Robot

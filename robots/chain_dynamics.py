@@ -1,7 +1,7 @@
 """Closed-form dynamics of the pendulum and the acrobot, for one state or a whole batch at once.
 
 :class:`ClosedFormChainDynamics` integrates exactly what
-:class:`~ompl_taskspace.dynamics.ArticulatedDynamics` integrates (same equations, integrator,
+:class:`~ompl_taskspace.core.dynamics.ArticulatedDynamics` integrates (same equations, integrator,
 sub-steps, damping, angle wrapping and NaN convention) for vertical-plane chains of one or two
 continuous joints, without Pinocchio in the loop. Pinocchio stays the reference model: the
 class *is* an ``ArticulatedDynamics`` (its ``acceleration`` and ``energy`` are Pinocchio's), and
@@ -42,8 +42,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ompl_taskspace.dynamics import ArticulatedDynamics, FloatArray
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.dynamics import ArticulatedDynamics, FloatArray
+from ompl_taskspace.core.exceptions import InvalidValueError
 
 if TYPE_CHECKING:
     from ompl_taskspace.robots.robot import Robot

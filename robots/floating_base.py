@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import RobotModelError, UnknownNameError
+from ompl_taskspace.core.exceptions import RobotModelError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots.chain import chain_robot
 from ompl_taskspace.robots.planar_arm import arm_links
 from ompl_taskspace.robots.robot import DEFAULT_MAX_PINOCCHIO_DOFS, Robot

@@ -18,7 +18,7 @@ Equation of motion (the test checks Pinocchio against it):
 
 from __future__ import annotations
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots.chain import chain_robot, point_mass, rod
 from ompl_taskspace.robots.robot import Robot
 

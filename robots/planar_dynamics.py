@@ -23,7 +23,7 @@ In joint coordinates ``phi = T q`` (``T`` lower triangular of ones) the generali
 
 ``A`` is symmetric positive definite (LU solve); everything is batched over leading axes.
 Gravity acts in the ``"xz"`` plane (along -w) and not in the horizontal ``"xy"`` plane. The
-integrators are the same as :class:`~ompl_taskspace.dynamics.ArticulatedDynamics`
+integrators are the same as :class:`~ompl_taskspace.core.dynamics.ArticulatedDynamics`
 (semi-implicit Euler or RK4 sub-steps; angle coordinates integrate as plain numbers, which is what
 Pinocchio's ``integrate`` does on SO2 joints), so both models give the same trajectories to
 rounding; the tests compare them.
@@ -37,8 +37,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.dynamics import INTEGRATORS, Dynamics, wrap_angles
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.dynamics import INTEGRATORS, Dynamics, wrap_angles
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots.chain import ChainLink
 from ompl_taskspace.robots.robot import Robot
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import RobotModelError, UnknownNameError
+from ompl_taskspace.core.exceptions import RobotModelError, UnknownNameError
 from ompl_taskspace.robots.planar_kinematics import PlanarChain
 
 FloatArray = NDArray[np.float64]

@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-from ompl_taskspace.exceptions import RobotModelError
+from ompl_taskspace.core.exceptions import RobotModelError
 from ompl_taskspace.robots.robot import DEFAULT_MAX_PINOCCHIO_DOFS, Robot
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "planar", "floating")

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import OmplTaskspaceError
+from ompl_taskspace.core.exceptions import OmplTaskspaceError
 
 # nanobind accepts a ``void*`` argument as a capsule named "nb_handle"; the name must stay alive.
 _CAPSULE_NAME = ctypes.create_string_buffer(b"nb_handle")

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.spaces.task_space import TaskSpace
 
 if TYPE_CHECKING:

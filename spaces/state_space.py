@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from ompl import base as ob
 from ompl import control as oc
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots.robot import Dof
 from ompl_taskspace.spaces.conversions import Buffer
 

@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 from ompl import base as ob
 
+from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.base import PlannerBase
-from ompl_taskspace.problem import Param
 
 
 @dataclass(frozen=True)

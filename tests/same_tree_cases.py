@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from ompl_taskspace.planner_registry import make_planner
-from ompl_taskspace.problem import problem_spec
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.problems import problem_spec
+from ompl_taskspace.setup import make_setup
 
 PACKAGE_PLANNERS = ("tsrrt", "rgrrt", "tsrrt_pfl", "bounding_rrt")
 

@@ -12,7 +12,7 @@ from ompl_taskspace.benchmark import read_benchmark, run_seed
 from ompl_taskspace.benchmark.preflight import preflight
 from ompl_taskspace.benchmark.stats import PlannerStats
 from ompl_taskspace.benchmark.targets import evaluate_targets
-from ompl_taskspace.exceptions import ConfigError
+from ompl_taskspace.core.exceptions import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -15,9 +15,17 @@ import math
 import numpy as np
 import pytest
 
-from ompl_taskspace.bounding_primitives import GRAVITY, BoundingDynamics, BoundOptions, LegIK, launch_force_bounds
-from ompl_taskspace.contact_dynamics import Contact, ContactDynamics
-from ompl_taskspace.problems_bounding import standing_state
+from ompl_taskspace.locomotion.bounding.contact_dynamics import Contact, ContactDynamics
+from ompl_taskspace.locomotion.bounding.primitives import (
+    GRAVITY,
+    BoundingDynamics,
+    BoundOptions,
+    LegIK,
+    launch_force_bounds,
+)
+from ompl_taskspace.locomotion.bounding.terrain import flat
+from ompl_taskspace.locomotion.bounding.terrain_collision import TerrainChecker, foot_sphere_filter
+from ompl_taskspace.problems.bounding import standing_state
 from ompl_taskspace.robots.bounding_dog import (
     BODY_MASS,
     FOOT_RADIUS,
@@ -27,8 +35,6 @@ from ompl_taskspace.robots.bounding_dog import (
     TOTAL_MASS,
     make_bounding_dog,
 )
-from ompl_taskspace.terrain import flat
-from ompl_taskspace.terrain_collision import TerrainChecker, foot_sphere_filter
 
 #: a launch that ends (from the standing start) in a valid bound
 GOOD_LAUNCH = np.array([0.9, 0.6, 0.1])
@@ -219,8 +225,8 @@ def test_a_primitive_repropagates_to_its_stored_end_state(dynamics, standing):
 def test_a_primitive_repropagates_through_ompl(standing):
     from ompl import control as oc  # noqa: F401
 
-    from ompl_taskspace.problem import make_problem
-    from ompl_taskspace.simple_setup import make_setup
+    from ompl_taskspace.problems import make_problem
+    from ompl_taskspace.setup import make_setup
 
     problem = make_problem("bounding", {"terrain": "flat"})
     ss = make_setup(problem)
@@ -353,7 +359,7 @@ def test_robot_parameters_match_the_3d_littledog(robot):
 
 
 def test_options_are_validated():
-    from ompl_taskspace.exceptions import InvalidValueError
+    from ompl_taskspace.core.exceptions import InvalidValueError
 
     with pytest.raises(InvalidValueError):
         BoundOptions(integration_step=0.0)

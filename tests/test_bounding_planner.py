@@ -13,11 +13,11 @@ import pytest
 from control_setups import check_path, double_integrator, read_double_integrator
 from ompl import base as ob
 
-from ompl_taskspace.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners.bounding_rrt import BoundingRRT, BoundingRRTOptions
-from ompl_taskspace.problem import make_problem
-from ompl_taskspace.simple_setup import make_setup, numpy_validity
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.setup import make_setup, numpy_validity
 from ompl_taskspace.spaces.conversions import Buffer
 
 #: a goal one or two bounds ahead keeps the tests short
@@ -130,7 +130,7 @@ def test_full_planner_in_the_body_feet_task_space(problem):
 
 
 def test_task_space_choice_is_checked_against_the_problem():
-    from ompl_taskspace.exceptions import InvalidValueError as Invalid
+    from ompl_taskspace.core.exceptions import InvalidValueError as Invalid
 
     fresh = make_problem("bounding", {"terrain": "flat", "goal_x": GOAL_X})
     ss = make_setup(fresh)
@@ -205,7 +205,7 @@ def test_a_used_up_set_is_refilled_when_a_sample_selects_its_node(problem):
 
 
 def test_options_are_validated():
-    from ompl_taskspace.exceptions import InvalidValueError
+    from ompl_taskspace.core.exceptions import InvalidValueError
 
     with pytest.raises(InvalidValueError):
         BoundingRRTOptions(goal_bias=1.5)

@@ -12,12 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ompl_taskspace.bounding_replay import main as replay_main
-from ompl_taskspace.bounding_replay import motion_duration, record_plan, write_trajectory_rrd
 from ompl_taskspace.cli import main as cli_main
+from ompl_taskspace.core.problem import Problem
 from ompl_taskspace.plan import plan
-from ompl_taskspace.problem import Problem, make_problem
+from ompl_taskspace.problems import make_problem
 from ompl_taskspace.replay import write_rrd
+from ompl_taskspace.replay.bounding import main as replay_main
+from ompl_taskspace.replay.bounding import motion_duration, record_plan, write_trajectory_rrd
 from ompl_taskspace.trajectory import Trajectory
 
 pytest.importorskip("rerun")
@@ -134,4 +135,4 @@ def test_replay_script_refuses_bad_input_in_one_line(
         replay_main(argv)
     assert stop.value.code == 2
     err = capsys.readouterr().err
-    assert f"python -m ompl_taskspace.bounding_replay: error: {message}" in err and "Traceback" not in err
+    assert f"python -m ompl_taskspace.replay.bounding: error: {message}" in err and "Traceback" not in err

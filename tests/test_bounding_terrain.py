@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from ompl_taskspace.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.locomotion.bounding.terrain import TERRAINS, Terrain, gaps, make_terrain, slope, steps
+from ompl_taskspace.locomotion.bounding.terrain_collision import TerrainChecker, foot_sphere_filter
 from ompl_taskspace.robots.bounding_dog import FOOT_RADIUS, LEG_LENGTH, make_bounding_dog
-from ompl_taskspace.terrain import TERRAINS, Terrain, gaps, make_terrain, slope, steps
-from ompl_taskspace.terrain_collision import TerrainChecker, foot_sphere_filter
 
 
 @pytest.fixture(scope="module")
@@ -88,8 +88,8 @@ def test_fast_checker_equals_coal_over_every_pair(robot, kind):
 
 
 def test_feet_are_not_collisions_but_the_body_is(robot):
-    from ompl_taskspace.bounding_primitives import BoundingDynamics
-    from ompl_taskspace.problems_bounding import standing_state
+    from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
+    from ompl_taskspace.problems.bounding import standing_state
 
     t = make_terrain("flat")
     checker = TerrainChecker(robot, t, foot_sphere_filter(FOOT_RADIUS))

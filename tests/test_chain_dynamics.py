@@ -13,12 +13,12 @@ import math
 import numpy as np
 import pytest
 
-from ompl_taskspace.dynamics import ArticulatedDynamics
-from ompl_taskspace.exceptions import InvalidValueError
-from ompl_taskspace.problem import make_problem
+from ompl_taskspace.core.dynamics import ArticulatedDynamics
+from ompl_taskspace.core.exceptions import InvalidValueError
+from ompl_taskspace.problems import make_problem
 from ompl_taskspace.robots import make_acrobot, make_car, make_pendulum, make_planar_arm
 from ompl_taskspace.robots.chain_dynamics import ClosedFormChainDynamics
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.setup import make_setup
 
 SEED = 2009
 

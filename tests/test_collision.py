@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from ompl_taskspace.collision import (
+from ompl_taskspace.core.collision import (
     CoalCollisionChecker,
     NoCollision,
     PlanarChainChecker,
@@ -23,9 +23,9 @@ from ompl_taskspace.collision import (
     segment_rect_distance,
     segment_segment_distance,
 )
-from ompl_taskspace.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.core.world import Obstacle, World, parse_obstacles
 from ompl_taskspace.robots import make_car, make_passive_arm, make_pendulum, make_planar_arm
-from ompl_taskspace.world import Obstacle, World, parse_obstacles
 
 SEED = 2009
 KNIFE_EDGE = 1e-6

@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots import make_acrobot, make_passive_arm, make_planar_arm
 from ompl_taskspace.spaces.com_task_space import PolarCom, com_phase_space
 from ompl_taskspace.spaces.joint_task_space import JointTaskSpace

@@ -1,6 +1,6 @@
 """OMPL.app-style ``.cfg`` files: parsing with line numbers, and problems built from them.
 
-Every :class:`~ompl_taskspace.exceptions.ConfigError` names the file and the line (and the key
+Every :class:`~ompl_taskspace.core.exceptions.ConfigError` names the file and the line (and the key
 when there is one), so a user can go straight to the mistake.
 """
 
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from ompl_taskspace.config import parse_config, problem_from_config, problem_overrides, read_config
-from ompl_taskspace.exceptions import ConfigError
-from ompl_taskspace.problem import TaskGoal
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.core.exceptions import ConfigError
+from ompl_taskspace.core.problem import TaskGoal
+from ompl_taskspace.setup import make_setup
 from ompl_taskspace.spaces.task_space import FramePosition
 
 

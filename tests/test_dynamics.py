@@ -18,8 +18,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ompl_taskspace.dynamics import ArticulatedDynamics, KinematicJoints, wrap_angles
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.dynamics import ArticulatedDynamics, KinematicJoints, wrap_angles
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots import KinematicCar, make_acrobot, make_passive_arm, make_pendulum, make_planar_arm
 
 G = 9.81

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots import make_acrobot, make_car, make_passive_arm, make_pendulum, make_planar_arm
 from ompl_taskspace.robots.chain import chain_dofs
 from ompl_taskspace.robots.planar_kinematics import PLANES, PlanarChain

@@ -99,10 +99,10 @@ def test_ci_runs_the_readme_commands() -> None:
 
 
 def test_readme_generated_tables_are_current() -> None:
-    from ompl_taskspace.docs import render
+    from ompl_taskspace.cli.docs import render
 
     text = (ROOT / "README.md").read_text()
-    assert render(text) == text, "README is stale: run python -m ompl_taskspace.docs"
+    assert render(text) == text, "README is stale: run python -m ompl_taskspace.cli.docs"
 
 
 def test_readme_links_and_pictures_point_at_files() -> None:

@@ -16,8 +16,8 @@ from ompl_taskspace.controllers.pfl import (
     TaskSpacePFL,
 )
 from ompl_taskspace.controllers.pfl_steering import PFLSteeringController, PFLSteeringOptions
-from ompl_taskspace.dynamics import ArticulatedDynamics
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError, RankConditionError
+from ompl_taskspace.core.dynamics import ArticulatedDynamics
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, RankConditionError
 from ompl_taskspace.robots import make_acrobot, make_passive_arm
 from ompl_taskspace.robots.acrobot import SPONG
 from ompl_taskspace.spaces.com_task_space import PolarCom

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ompl_taskspace.dynamics import ArticulatedDynamics
+from ompl_taskspace.core.dynamics import ArticulatedDynamics
 from ompl_taskspace.robots import make_acrobot, make_passive_arm, make_pendulum, make_planar_arm
 from ompl_taskspace.robots.planar_dynamics import PlanarChainDynamics
 
@@ -103,7 +103,7 @@ def test_non_finite_state_gives_nan_not_an_exception() -> None:
 
 
 def test_rejects_robots_that_are_not_planar_chains() -> None:
-    from ompl_taskspace.exceptions import InvalidValueError
+    from ompl_taskspace.core.exceptions import InvalidValueError
     from ompl_taskspace.robots import make_car
 
     with pytest.raises(InvalidValueError, match="planar chain"):

@@ -12,14 +12,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ompl_taskspace.block_terrain import BlockTerrain
 from ompl_taskspace.controllers.quadruped import (
     QuadrupedController,
     QuadrupedControllerOptions,
     TaskTargets,
     prioritized_solve,
 )
-from ompl_taskspace.crawl import (
+from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.locomotion.quadruped.block_terrain import BlockTerrain
+from ompl_taskspace.locomotion.quadruped.crawl import (
     CrawlOptions,
     choose_foothold,
     com_goal_height,
@@ -28,7 +29,7 @@ from ompl_taskspace.crawl import (
     swing_point,
     write_crawl_rrd,
 )
-from ompl_taskspace.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.locomotion.quadruped.zmp import compute_zmp, polygon_margin, support_polygon, zmp_from_wrench
 from ompl_taskspace.robots.floating_base import FloatingBaseRobot
 from ompl_taskspace.robots.littledog import (
     FOOT_FRAMES,
@@ -42,7 +43,6 @@ from ompl_taskspace.robots.littledog import (
     littledog_urdf,
     make_littledog,
 )
-from ompl_taskspace.zmp import compute_zmp, polygon_margin, support_polygon, zmp_from_wrench
 
 SEED = 20070410
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

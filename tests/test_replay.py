@@ -18,8 +18,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ompl_taskspace.exceptions import InvalidValueError, OmplTaskspaceError
-from ompl_taskspace.problem import Problem, TaskGoal, make_problem
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
+from ompl_taskspace.core.problem import Problem, TaskGoal
+from ompl_taskspace.problems import make_problem
 from ompl_taskspace.replay import TreeSnapshot, _split_wrapped_segments, open_viewer, write_rrd
 from ompl_taskspace.spaces.task_space import FunctionTaskSpace
 from ompl_taskspace.trajectory import Trajectory

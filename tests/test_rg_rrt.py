@@ -18,14 +18,14 @@ import pytest
 from control_setups import check_path, double_integrator, read_double_integrator
 from ompl import base as ob
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners import RGRRT, RGRRTOptions
-from ompl_taskspace.planners.kd_nearest import EmbeddedMetric, KDNearestNeighbors
+from ompl_taskspace.planners.nearest import EmbeddedMetric, KDNearestNeighbors
 from ompl_taskspace.planners.reachability import ControlSet
 from ompl_taskspace.planners.tree import StateMetric
-from ompl_taskspace.problem import make_problem
-from ompl_taskspace.simple_setup import make_setup, numpy_validity
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.setup import make_setup, numpy_validity
 
 SEED = 2009
 
@@ -346,7 +346,7 @@ def test_a_tree_without_valid_reachable_points_stops_with_a_warning(caplog):
 
 
 def test_a_new_goal_is_measured_on_the_existing_tree():
-    from ompl_taskspace.goals import StateRegionGoal
+    from ompl_taskspace.core.goals import StateRegionGoal
 
     ss = _pendulum_setup(3.0)
     planner = _rgrrt(ss, reachable_steps=4)

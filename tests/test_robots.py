@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ompl_taskspace.exceptions import InvalidValueError, OmplTaskspaceError, RobotModelError, UnknownNameError
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError, RobotModelError, UnknownNameError
 from ompl_taskspace.robots import (
     ROBOTS,
     load_urdf,

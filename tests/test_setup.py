@@ -17,9 +17,10 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from ompl import control as oc  # noqa: E402
 
-from ompl_taskspace.exceptions import InvalidProblemError, InvalidValueError  # noqa: E402
-from ompl_taskspace.problem import StateGoal, TaskGoal, make_problem  # noqa: E402
-from ompl_taskspace.simple_setup import TaskspaceSetup, make_setup  # noqa: E402
+from ompl_taskspace.core.exceptions import InvalidProblemError, InvalidValueError  # noqa: E402
+from ompl_taskspace.core.problem import StateGoal, TaskGoal  # noqa: E402
+from ompl_taskspace.problems import make_problem  # noqa: E402
+from ompl_taskspace.setup import TaskspaceSetup, make_setup  # noqa: E402
 from ompl_taskspace.trajectory import Trajectory  # noqa: E402
 
 SOLVE_CASES = [

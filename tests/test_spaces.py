@@ -16,10 +16,10 @@ from hypothesis import strategies as st
 from ompl import base as ob
 from ompl import control as oc
 
-from ompl_taskspace.exceptions import InvalidValueError, OmplTaskspaceError
-from ompl_taskspace.problem import make_problem
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
+from ompl_taskspace.problems import make_problem
 from ompl_taskspace.robots import make_acrobot, make_car, make_passive_arm, make_pendulum, make_planar_arm
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.setup import make_setup
 from ompl_taskspace.spaces.conversions import Buffer, from_numpy, to_numpy
 from ompl_taskspace.spaces.state_space import StateLayout, control_space
 from ompl_taskspace.spaces.task_space import FunctionTaskSpace, PlanarEndEffector, TaskSpaceProjection

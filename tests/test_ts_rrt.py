@@ -22,12 +22,12 @@ from control_setups import real_vector_setup
 from ompl import base as ob
 
 from ompl_taskspace.controllers import Command, KinematicControllerOptions, KinematicTaskController
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners import TSRRT, TSRRTOptions
-from ompl_taskspace.problem import make_problem
+from ompl_taskspace.problems import make_problem
 from ompl_taskspace.robots.planar_kinematics import PlanarChain
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.setup import make_setup
 from ompl_taskspace.spaces.conversions import Buffer
 from ompl_taskspace.spaces.task_space import FunctionTaskSpace, PlanarEndEffector
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from conftest import check_budget
 
-from ompl_taskspace.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners.ts_rrt_pfl import KinodynamicTSRRT, hip_joint
-from ompl_taskspace.problem import make_problem
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.setup import make_setup
 from ompl_taskspace.spaces.conversions import Buffer
 
 #: a 3-link passive arm at a 10 ms control step (the benchmark's physical settings), with a goal

@@ -12,8 +12,8 @@ import argparse
 import sys
 from typing import Any
 
-from ompl_taskspace.exceptions import OmplTaskspaceError
-from ompl_taskspace.exit_noise import silence_exit_noise
+from ompl_taskspace.core.exceptions import OmplTaskspaceError
+from ompl_taskspace.core.exit_noise import silence_exit_noise
 
 
 def _positive_float(text: str) -> float:

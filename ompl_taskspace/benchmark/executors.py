@@ -22,7 +22,7 @@ from typing import Any
 
 from ompl_taskspace.benchmark.isolation import STOP, execute_remote, failed_record, run_isolated
 from ompl_taskspace.benchmark.task import RunRecord, RunTask
-from ompl_taskspace.exceptions import OmplTaskspaceError
+from ompl_taskspace.core.exceptions import OmplTaskspaceError
 
 
 class ClusterError(OmplTaskspaceError):

@@ -17,7 +17,7 @@ import traceback
 from collections.abc import Iterable
 from pathlib import Path
 
-from ompl_taskspace.exceptions import OmplTaskspaceError
+from ompl_taskspace.core.exceptions import OmplTaskspaceError
 
 
 class PluginError(OmplTaskspaceError):

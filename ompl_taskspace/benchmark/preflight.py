@@ -3,7 +3,7 @@
 A problem that cannot be built (a start state in collision, a goal out of reach) or a planner
 that cannot run on it (``tsrrt`` on a problem without a task space) would fail every run of
 the benchmark the same way; :func:`preflight` finds it in a second and reports it as a
-:class:`~ompl_taskspace.exceptions.ConfigError` naming the file, the line and the key.
+:class:`~ompl_taskspace.core.exceptions.ConfigError` naming the file, the line and the key.
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ from typing import Any
 
 from ompl_taskspace.benchmark.spec import BenchmarkSpec
 from ompl_taskspace.config import read_config
-from ompl_taskspace.exceptions import ConfigError, OmplTaskspaceError
+from ompl_taskspace.core.exceptions import ConfigError, OmplTaskspaceError
 from ompl_taskspace.planner_registry import make_planner
-from ompl_taskspace.problem import problem_spec
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.problems import problem_spec
+from ompl_taskspace.setup import make_setup
 
 
 def _line_of(spec: BenchmarkSpec, section: str, key: str | None) -> int | None:

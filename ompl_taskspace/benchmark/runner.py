@@ -30,7 +30,7 @@ from ompl_taskspace.benchmark.spec import BenchmarkSpec, read_benchmark
 from ompl_taskspace.benchmark.stats import planner_stats
 from ompl_taskspace.benchmark.targets import evaluate_targets
 from ompl_taskspace.benchmark.task import RunRecord
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 
 #: show a progress bar when the benchmark may take longer than this [s]
 PROGRESS_AFTER = 5.0

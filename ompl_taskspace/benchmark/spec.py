@@ -10,7 +10,7 @@ A config has three sections (see ``benchmarks/README.md`` for every key):
   planner), the value an optional display name; ``NAME.PARAM = value`` sets a parameter of the
   last planner of that kind above it (OMPL.app's rule).
 
-Every malformed case is a :class:`~ompl_taskspace.exceptions.ConfigError` naming the file, the
+Every malformed case is a :class:`~ompl_taskspace.core.exceptions.ConfigError` naming the file, the
 line and the key; ``--set`` overrides name ``--set`` instead of a line.
 """
 
@@ -27,11 +27,14 @@ from ompl_taskspace.benchmark.sweep import split_sweep, sweep_points
 from ompl_taskspace.benchmark.targets import Target, TargetError, parse_target
 from ompl_taskspace.benchmark.task import RunTask
 from ompl_taskspace.config import Config, Entry, read_config
-from ompl_taskspace.exceptions import ConfigError, OmplTaskspaceError, UnknownNameError
-from ompl_taskspace.planner_registry import PLANNERS, planner_spec
-from ompl_taskspace.problem import Param, ProblemSpec, problem_spec
+from ompl_taskspace.core.exceptions import ConfigError, OmplTaskspaceError, UnknownNameError
+from ompl_taskspace.core.params import Param
 
 #: the ``[benchmark]`` keys besides ``target.*``
+from ompl_taskspace.core.problem import ProblemSpec
+from ompl_taskspace.planner_registry import PLANNERS, planner_spec
+from ompl_taskspace.problems import problem_spec
+
 BENCHMARK_PARAMS: tuple[Param, ...] = (
     Param("name", "str", None, "experiment name in the log and database (default: the config file's name)"),
     Param("time_limit", "float", 10.0, "time limit per run [s]", low=1e-3),

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ompl_taskspace.problem import Param
+from ompl_taskspace.core.params import Param
 
 #: parameter kinds whose sweep values may be separated by commas
 COMMA_SWEEPABLE = frozenset({"float", "int", "bool", "choice"})

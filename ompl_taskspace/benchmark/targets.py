@@ -34,8 +34,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from ompl_taskspace.benchmark.stats import PlannerStats
-from ompl_taskspace.exceptions import OmplTaskspaceError
-from ompl_taskspace.problem import Param, eval_number
+from ompl_taskspace.core.exceptions import OmplTaskspaceError
+from ompl_taskspace.core.params import Param, eval_number
 
 #: quantity -> (description, unit, higher is better)
 QUANTITIES: dict[str, tuple[str, str, bool]] = {

@@ -42,8 +42,8 @@ from ompl import util as ou
 from ompl_taskspace.benchmark.plugins import load_plugins
 from ompl_taskspace.benchmark.task import RunRecord, RunTask
 from ompl_taskspace.planner_registry import make_planner, planner_spec
-from ompl_taskspace.problem import problem_spec
-from ompl_taskspace.simple_setup import make_setup
+from ompl_taskspace.problems import problem_spec
+from ompl_taskspace.setup import make_setup
 
 #: extra run properties every row of the package's logs has
 SEED_PROPERTY = "seed INTEGER"

@@ -24,7 +24,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import ControllerError
+from ompl_taskspace.core.exceptions import ControllerError
 
 FloatArray = NDArray[np.float64]
 

@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_taskspace.controllers.base import Command
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError
 from ompl_taskspace.spaces.task_space import TaskSpace
 
 FloatArray = NDArray[np.float64]

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError
 
 FloatArray = NDArray[np.float64]
 

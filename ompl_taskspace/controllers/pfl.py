@@ -53,7 +53,7 @@ the posture objective); margins are then those of the weighted ``Hbar_i W^-1/2``
 **Rank failure.** Each task is *required* or *best effort* (:class:`PFLTask`). For a required
 task with margin ``sigma_min(A_i) < min_margin`` the controller, by ``rank_policy``,
 
-* ``"refuse"``: raises :class:`~ompl_taskspace.exceptions.RankConditionError` (task, margin,
+* ``"refuse"``: raises :class:`~ompl_taskspace.core.exceptions.RankConditionError` (task, margin,
   threshold), which TS-RRT counts as a controller refusal and stops that extension;
 * ``"damp"``: uses the damped inverse ``A^# = A^T (A A^T + lam^2 I)^-1`` with
   ``lam^2 = min_margin^2 - sigma_min^2`` (zero while the condition holds, so the exact PFL is
@@ -96,7 +96,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError, RankConditionError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, RankConditionError
 
 FloatArray = NDArray[np.float64]
 

@@ -43,7 +43,7 @@ growing error. With a lead the command is computed twice: first at ``x`` (its jo
 accelerations ``q''`` under the model), then at the state predicted ``t_l`` ahead,
 ``(q + q' t_l + q'' t_l^2 / 2, q' + q'' t_l)``, whose torques are returned (``t_l = dt / 2``: the
 midpoint of the hold). It doubles the cost of a command. A
-:class:`~ompl_taskspace.exceptions.RankConditionError` from the PFL propagates to TS-RRT, which
+:class:`~ompl_taskspace.core.exceptions.RankConditionError` from the PFL propagates to TS-RRT, which
 counts it as a refusal and ends the extension.
 """
 
@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 
 from ompl_taskspace.controllers.base import Command
 from ompl_taskspace.controllers.pfl import TaskSpacePFL
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError
 from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace, position_velocity
 
 FloatArray = NDArray[np.float64]

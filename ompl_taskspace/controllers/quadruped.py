@@ -66,7 +66,7 @@ Redundancy resolution: the lowest-priority reference ``x_ref`` built from a post
   stance legs against the fixed feet) and (3) lets the swing leg reach its target by itself
   instead of involving the whole body. Less body rotation means a smaller rate of change of
   the centroidal angular momentum, so the ZMP stays closer to the COM projection
-  (:mod:`ompl_taskspace.zmp`).
+  (:mod:`ompl_taskspace.locomotion.quadruped.zmp`).
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError, UnknownNameError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
 

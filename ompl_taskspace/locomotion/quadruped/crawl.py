@@ -30,7 +30,7 @@ is not).
 
 Execution: the acceleration-level :class:`~ompl_taskspace.controllers.quadruped.QuadrupedController`
 (default: the thesis's single-leg null-space strategy) integrated with semi-implicit Euler.
-Every sample records the ZMP (:mod:`ompl_taskspace.zmp`, on the plane of the stance feet's
+Every sample records the ZMP (:mod:`ompl_taskspace.locomotion.quadruped.zmp`, on the plane of the stance feet's
 contact points), the support polygon and the margin; every ``collision_every`` samples the
 robot's coal geometry is checked against the terrain height field (feet in stance, which touch
 the ground by design, are left out; a swing foot is checked in the middle 70 % of its swing).
@@ -49,10 +49,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ompl_taskspace.block_terrain import BlockTerrain
 from ompl_taskspace.controllers.quadruped import QuadrupedController, QuadrupedControllerOptions, TaskTargets
-from ompl_taskspace.exceptions import ControllerError, InvalidValueError
-from ompl_taskspace.zmp import compute_zmp, polygon_margin, support_polygon
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError
+from ompl_taskspace.locomotion.quadruped.block_terrain import BlockTerrain
+from ompl_taskspace.locomotion.quadruped.zmp import compute_zmp, polygon_margin, support_polygon
 
 FloatArray = NDArray[np.float64]
 

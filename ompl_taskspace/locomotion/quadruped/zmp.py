@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 
 FloatArray = NDArray[np.float64]
 

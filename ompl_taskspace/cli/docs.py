@@ -1,6 +1,6 @@
 """Generated documentation: the problem and planner parameter tables of the README.
 
-``python -m ompl_taskspace.docs`` rewrites the README's sections between
+``python -m ompl_taskspace.cli.docs`` rewrites the README's sections between
 ``<!-- generated:NAME -->`` and ``<!-- /generated:NAME -->`` markers from the registries, so the
 documented keys are always the keys the code accepts (a test fails when the README is stale).
 """
@@ -12,7 +12,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+README = Path(__file__).resolve().parents[2] / "README.md"
 
 
 def _fmt_default(value: object) -> str:
@@ -28,7 +28,7 @@ def _fmt_default(value: object) -> str:
 
 def problem_keys() -> str:
     """Markdown tables of every problem's parameters."""
-    from ompl_taskspace.problem import PROBLEMS, problem_spec
+    from ompl_taskspace.problems import PROBLEMS, problem_spec
 
     problem_spec("pendulum")
     lines: list[str] = []

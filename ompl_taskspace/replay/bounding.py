@@ -1,7 +1,7 @@
 """Rerun replays of bounding plans, with the contact phases marked.
 
 :func:`record_plan` re-simulates every edge of a plan (each a bound primitive of
-:class:`~ompl_taskspace.bounding_primitives.BoundingDynamics`) with the trajectory recorded; the
+:class:`~ompl_taskspace.locomotion.bounding.primitives.BoundingDynamics`) with the trajectory recorded; the
 replay is therefore the motion the plan's controls produce, re-propagated from its start.
 :func:`write_bounding_rrd` writes an ``.rrd`` for the Rerun viewer (its own
 ``rerun.RecordingStream``; no viewer needed):
@@ -25,7 +25,7 @@ Timeline ``time`` [s]. Rerun's 2D views have their y axis pointing down, so ever
 
 Mode colours: flight blue, back stance orange, front stance green, double stance purple.
 
-``python -m ompl_taskspace.bounding_replay --terrain steps --seed 1 --time 300`` plans (the full
+``python -m ompl_taskspace.replay.bounding --terrain steps --seed 1 --time 300`` plans (the full
 BoundingRRT) and writes ``bounding_<terrain>.rrd`` (``benchmarks/results/replays`` has the steps
 and the gaps). ``ompl-taskspace plan bounding --rrd FILE`` writes the same kind of replay
 (:func:`write_trajectory_rrd`, the bounding problem's ``write_replay``).
@@ -44,11 +44,11 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import OmplTaskspaceError
+from ompl_taskspace.core.exceptions import OmplTaskspaceError
 
 if TYPE_CHECKING:
-    from ompl_taskspace.bounding_primitives import BoundingDynamics, PrimitiveResult
-    from ompl_taskspace.problem import Problem
+    from ompl_taskspace.core.problem import Problem
+    from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics, PrimitiveResult
     from ompl_taskspace.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -259,8 +259,8 @@ def plan_and_write(
     from ompl import util as ou
 
     from ompl_taskspace.planner_registry import make_planner
-    from ompl_taskspace.problem import make_problem
-    from ompl_taskspace.simple_setup import make_setup
+    from ompl_taskspace.problems import make_problem
+    from ompl_taskspace.setup import make_setup
     from ompl_taskspace.trajectory import Trajectory
 
     ou.RNG.setSeed(seed)
@@ -282,10 +282,10 @@ def plan_and_write(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from ompl_taskspace.terrain import TERRAINS
+    from ompl_taskspace.locomotion.bounding.terrain import TERRAINS
 
     parser = argparse.ArgumentParser(
-        prog="python -m ompl_taskspace.bounding_replay",
+        prog="python -m ompl_taskspace.replay.bounding",
         description="Plan a bound with BoundingRRT and write a Rerun replay.",
     )
     parser.add_argument("--terrain", default="steps", choices=TERRAINS, help="terrain of the suite (default: steps)")
@@ -308,7 +308,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from ompl_taskspace.exit_noise import silence_exit_noise
+    from ompl_taskspace.core.exit_noise import silence_exit_noise
 
     silence_exit_noise()  # nanobind's leak report at exit is noise  # pragma: no cover
     raise SystemExit(main())

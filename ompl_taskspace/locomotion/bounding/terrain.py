@@ -29,7 +29,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
 

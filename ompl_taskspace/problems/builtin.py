@@ -1,7 +1,7 @@
 """The built-in planning problems and the "from parts" problem (any URDF).
 
 Every problem's parameters are listed by ``ompl-taskspace list --params`` and in the README
-(generated from this module by ``python -m ompl_taskspace.docs``). Problem names: ``pendulum``,
+(generated from this module by ``python -m ompl_taskspace.cli.docs``). Problem names: ``pendulum``,
 ``acrobot``, ``arm``, ``passive-arm``, ``car`` and ``urdf`` (a robot from a file or a built-in
 robot name, with a world, start, goal and task space given as parts).
 """
@@ -13,10 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from ompl_taskspace.collision import make_checker
-from ompl_taskspace.dynamics import ArticulatedDynamics, Dynamics, KinematicJoints
-from ompl_taskspace.exceptions import InvalidProblemError, InvalidValueError, UnknownNameError
-from ompl_taskspace.problem import Param, Problem, StateGoal, TaskGoal, register_problem
+from ompl_taskspace.core.collision import make_checker
+from ompl_taskspace.core.dynamics import ArticulatedDynamics, Dynamics, KinematicJoints
+from ompl_taskspace.core.exceptions import InvalidProblemError, InvalidValueError, UnknownNameError
+from ompl_taskspace.core.params import Param
+from ompl_taskspace.core.problem import Problem, StateGoal, TaskGoal, register_problem
+from ompl_taskspace.core.world import World
 from ompl_taskspace.robots import (
     KinematicCar,
     make_acrobot,
@@ -30,7 +32,6 @@ from ompl_taskspace.robots.robot import Robot
 from ompl_taskspace.spaces.com_task_space import com_phase_space
 from ompl_taskspace.spaces.state_space import StateLayout
 from ompl_taskspace.spaces.task_space import FramePosition, PlanarEndEffector, TaskSpace
-from ompl_taskspace.world import World
 
 POS = 0.0  # lower bound of positive quantities (exclusive checks happen in the builders)
 
@@ -560,7 +561,3 @@ def _from_parts(v: dict[str, Any]) -> Problem:
     else:
         raise InvalidValueError("goal", None, "a goal: goal = <state> or goal_position = <point> (with frame)")
     return _finish("urdf", robot, dyn, layout, v, start, goal, ts, f"robot {robot.name} from {robot.source}")
-
-
-# the bounding problems (planar LittleDog, issue 8) live in their own module
-import ompl_taskspace.problems_bounding  # noqa: E402, F401  (registers 'bounding')

@@ -5,12 +5,12 @@ The setup has
 * the problem's state space (:class:`~ompl_taskspace.spaces.state_space.StateLayout`) and a
   bounded ``RealVectorControlSpace`` from the dynamics' control bounds;
 * a state propagator: the single-state wrapper of the problem's
-  :class:`~ompl_taskspace.dynamics.Dynamics` (a Python callable, the only propagator form the
+  :class:`~ompl_taskspace.core.dynamics.Dynamics` (a Python callable, the only propagator form the
   ompl 2.0.1 bindings accept); it never raises: a failing or diverging integration produces a
   NaN state, which the validity checker rejects;
 * a state validity checker: finite, within bounds, collision-free (coal or the planar path);
 * the start state (checked before planning: an invalid start is an
-  :class:`~ompl_taskspace.exceptions.InvalidProblemError` that says why) and the goal region;
+  :class:`~ompl_taskspace.core.exceptions.InvalidProblemError` that says why) and the goal region;
 * a default projection for KPIECE1/EST: the task space when the problem has one, otherwise the
   first two state coordinates.
 
@@ -29,9 +29,9 @@ import numpy as np
 from numpy.typing import NDArray
 from ompl import control as oc
 
-from ompl_taskspace.exceptions import InvalidProblemError
-from ompl_taskspace.goals import StateRegionGoal, TaskRegionGoal
-from ompl_taskspace.problem import Problem, StateGoal, TaskGoal
+from ompl_taskspace.core.exceptions import InvalidProblemError
+from ompl_taskspace.core.goals import StateRegionGoal, TaskRegionGoal
+from ompl_taskspace.core.problem import Problem, StateGoal, TaskGoal
 from ompl_taskspace.spaces.state_space import StateLayout, control_space
 from ompl_taskspace.spaces.task_space import FunctionTaskSpace, TaskSpace, TaskSpaceProjection
 
@@ -237,7 +237,7 @@ def numpy_validity(setup: TaskspaceSetup) -> Any:
             return False
         return bool(free(x[:n]))
 
-    from ompl_taskspace.collision import NoCollision
+    from ompl_taskspace.core.collision import NoCollision
 
     empty = isinstance(problem.checker, NoCollision)
 

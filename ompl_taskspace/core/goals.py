@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from ompl import base as ob
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 
 if TYPE_CHECKING:
     from ompl_taskspace.spaces.state_space import StateLayout

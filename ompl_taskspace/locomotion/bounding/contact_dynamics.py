@@ -53,12 +53,12 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.robots.bounding_dog import FOOT_FRAMES, FOOT_RADIUS, HIP_FRAMES, LEGS
 
 if TYPE_CHECKING:
+    from ompl_taskspace.locomotion.bounding.terrain import Terrain
     from ompl_taskspace.robots.robot import Robot
-    from ompl_taskspace.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
 

@@ -1,9 +1,9 @@
 """Robot vs terrain collision with coal: a planar robot's URDF geometry against a :class:`Terrain`'s pieces.
 
 The robot's collision shapes (from its URDF, placed by Pinocchio) are tested with ``coal.collide``
-against the terrain's convex pieces (:meth:`~ompl_taskspace.terrain.Terrain.coal_pieces`). Shapes
+against the terrain's convex pieces (:meth:`~ompl_taskspace.locomotion.bounding.terrain.Terrain.coal_pieces`). Shapes
 listed in ``exclude`` are left out: the feet of a legged robot, whose ground contact is the hybrid
-dynamics' business (:mod:`ompl_taskspace.contact_dynamics`), not a collision.
+dynamics' business (:mod:`ompl_taskspace.locomotion.bounding.contact_dynamics`), not a collision.
 
 :meth:`TerrainChecker.is_free` skips the narrow phase for pairs that cannot touch: a shape whose
 bounding sphere lies above the highest point of every piece it overlaps along x. The test suite
@@ -20,8 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
+    from ompl_taskspace.locomotion.bounding.terrain import Terrain
     from ompl_taskspace.robots.robot import Robot
-    from ompl_taskspace.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
 

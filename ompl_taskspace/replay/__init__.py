@@ -63,17 +63,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.exceptions import InvalidValueError
-from ompl_taskspace.problem import StateGoal, TaskGoal
+from ompl_taskspace.core.exceptions import InvalidValueError
+from ompl_taskspace.core.problem import StateGoal, TaskGoal
 from ompl_taskspace.robots.planar_kinematics import PLANES
 
 if TYPE_CHECKING:
     import rerun as rr
 
-    from ompl_taskspace.problem import Problem
+    from ompl_taskspace.core.problem import Problem
+    from ompl_taskspace.core.world import Obstacle
     from ompl_taskspace.robots.robot import CollisionShape, Robot
     from ompl_taskspace.trajectory import Trajectory
-    from ompl_taskspace.world import Obstacle
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace")
@@ -546,7 +546,7 @@ class _Writer:
 
     def _shapes(self) -> tuple[list[CollisionShape], dict[str, int]]:
         """The drawable collision shapes and the Pinocchio frame of each link that has some."""
-        from ompl_taskspace.exceptions import UnknownNameError
+        from ompl_taskspace.core.exceptions import UnknownNameError
 
         shapes = self.robot.collision_shapes()
         frames: dict[str, int] = {}

@@ -23,9 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
+    from ompl_taskspace.core.world import World
     from ompl_taskspace.robots.planar_kinematics import PlanarChain
     from ompl_taskspace.robots.robot import Robot
-    from ompl_taskspace.world import World
 
 FloatArray = NDArray[np.float64]
 
@@ -242,7 +242,7 @@ class PlanarChainChecker:
     _HALF_NEIGHBOURS = ((1, 0), (-1, 1), (0, 1), (1, 1))
 
     def __init__(self, chain: PlanarChain, radius: float, world: World, self_collision: bool = False) -> None:
-        from ompl_taskspace.exceptions import InvalidValueError
+        from ompl_taskspace.core.exceptions import InvalidValueError
 
         if not world.all_planar:
             kinds = sorted({o.kind for o in world.obstacles if not o.planar})
@@ -378,7 +378,7 @@ def make_checker(robot: Robot, world: World, self_collision: bool = False, prefe
     at 50 links one coal check with self collision took about 1.6 ms against 0.3 ms planar,
     at 10 links 24 us against 85 us); coal otherwise; ``"coal"`` or ``"planar"`` force one.
     """
-    from ompl_taskspace.exceptions import InvalidValueError
+    from ompl_taskspace.core.exceptions import InvalidValueError
 
     if prefer not in ("auto", "coal", "planar"):
         raise InvalidValueError("collision_checker", prefer, "'auto', 'coal' or 'planar'")

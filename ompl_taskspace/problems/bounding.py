@@ -3,12 +3,12 @@
 ``bounding``: the planar five-link LittleDog (:mod:`ompl_taskspace.robots.bounding_dog`) stands at
 rest on flat ground at ``x = 0`` (both feet on the ground under the hips, legs 0.13 m hip to
 foot) and must bring its body past ``goal_x`` (the body's ``x`` in ``[goal_x, goal_x + 1]``),
-crossing a terrain of the suite (:func:`~ompl_taskspace.terrain.make_terrain`: ``flat``,
+crossing a terrain of the suite (:func:`~ompl_taskspace.locomotion.bounding.terrain.make_terrain`: ``flat``,
 ``steps`` up to 40 % of the leg length, ``gaps``, a ``slope``, random ``rough`` boards) that
 begins at ``course_start``. The default goal, 1.2 m, is five body lengths (0.23 m) ahead.
 
 Dynamics: the hybrid contact dynamics with bound motion primitives
-(:class:`~ompl_taskspace.bounding_primitives.BoundingDynamics`): one OMPL control = one primitive
+(:class:`~ompl_taskspace.locomotion.bounding.primitives.BoundingDynamics`): one OMPL control = one primitive
 = one propagation step of "1" (``propagation_step = 1``, one step per control). The state is the
 14-D ``(q, v)``; the contact mode is read from the state (touchdown states). The problem's task
 space is the body's ``(x, z, pitch)`` (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyTaskSpace`),
@@ -25,9 +25,9 @@ the task space, a goal state (the start, moved to the goal), the start state, an
 (the problem's task space) and ``body_feet``
 (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyFeetTaskSpace`: the body and each foot's
 ``x`` from it, within its hip's ``x`` plus or minus the leg's reach). Its ``write_replay`` is
-:func:`~ompl_taskspace.bounding_replay.write_trajectory_rrd` (``ompl-taskspace plan bounding
+:func:`~ompl_taskspace.replay.bounding.write_trajectory_rrd` (``ompl-taskspace plan bounding
 --rrd FILE``: the terrain and the contact phases); its ``motion_duration``,
-:func:`~ompl_taskspace.bounding_replay.motion_duration`, gives a plan's length in seconds (``plan``'s
+:func:`~ompl_taskspace.replay.bounding.motion_duration`, gives a plan's length in seconds (``plan``'s
 ``path_duration``: the primitives' simulated times, not one second per propagation step).
 """
 
@@ -37,15 +37,16 @@ from typing import Any
 
 import numpy as np
 
-from ompl_taskspace.bounding_primitives import BoundingDynamics, BoundOptions
-from ompl_taskspace.bounding_replay import motion_duration, write_trajectory_rrd
-from ompl_taskspace.problem import Param, Problem, TaskGoal, register_problem
+from ompl_taskspace.core.params import Param
+from ompl_taskspace.core.problem import Problem, TaskGoal, register_problem
+from ompl_taskspace.core.world import World
+from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics, BoundOptions
+from ompl_taskspace.locomotion.bounding.terrain import TERRAINS, make_terrain
+from ompl_taskspace.locomotion.bounding.terrain_collision import TerrainChecker, foot_sphere_filter
+from ompl_taskspace.replay.bounding import motion_duration, write_trajectory_rrd
 from ompl_taskspace.robots.bounding_dog import FOOT_RADIUS, LEGS, leg_geometry, make_bounding_dog
 from ompl_taskspace.spaces.bounding_task_space import BodyFeetTaskSpace, BodyTaskSpace, BodyXTaskSpace
 from ompl_taskspace.spaces.state_space import StateLayout
-from ompl_taskspace.terrain import TERRAINS, make_terrain
-from ompl_taskspace.terrain_collision import TerrainChecker, foot_sphere_filter
-from ompl_taskspace.world import World
 
 #: standing leg length (hip to foot centre) of the start state [m]
 STANCE_LEG = 0.13

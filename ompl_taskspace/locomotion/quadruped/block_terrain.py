@@ -4,7 +4,7 @@ LittleDog's terrain boards were rough surfaces of blocks and rocks with steps of
 40 % of the leg length (thesis ch. 6). :class:`BlockTerrain` is a grid of square blocks of
 side ``block_size`` with heights ``heights[j, i]`` (row ``j`` along y, column ``i`` along x)
 over the rectangle starting at ``origin``; outside it the ground is flat at height 0. (The
-planar bounding model's 1-D height profiles live in :mod:`ompl_taskspace.terrain`.)
+planar bounding model's 1-D height profiles live in :mod:`ompl_taskspace.locomotion.bounding.terrain`.)
 
 For collision checking the terrain becomes one coal ``HeightFieldOBBRSS`` sampled every
 ``resolution`` metres (each block's top is flat; an edge between blocks is a ramp one sample
@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError
 
 FloatArray = NDArray[np.float64]
 

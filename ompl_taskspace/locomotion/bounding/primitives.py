@@ -13,7 +13,7 @@ and every planning edge ends in the natural state to plan from. A primitive here
    cones. When a leg has extended (to ``r_lift``, or ``min_stroke`` beyond its start length)
    and the body rises, the push ends: each foot first lifts straight up (``lift_height``, fast
    tracking), then tucks; the ground would have to pull, and the unilateral check releases the
-   contacts (:mod:`ompl_taskspace.contact_dynamics`): the robot is in **flight**;
+   contacts (:mod:`ompl_taskspace.locomotion.bounding.contact_dynamics`): the robot is in **flight**;
 2. in flight the hind leg stays tucked; the front leg stays tucked at the touchdown angle
    ``u[2]`` while the body rises, and once it falls goes to a foothold chosen then (where the
    leg meets the ground at that angle after a ballistic fall), fixed in the world: its joint-rate
@@ -30,7 +30,7 @@ and every planning edge ends in the natural state to plan from. A primitive here
 
 From a single stance (a user's start state) the stance leg pushes with its length rate tracking
 ``u[0]``, the other leg swinging as above. Every touchdown is an impact (the impact map of
-:class:`~ompl_taskspace.contact_dynamics.ContactDynamics`); every contact change is reported in
+:class:`~ompl_taskspace.locomotion.bounding.contact_dynamics.ContactDynamics`); every contact change is reported in
 :attr:`PrimitiveResult.events`.
 
 The primitive is invalid (the propagated state is NaN, so every validity checker rejects it)
@@ -73,15 +73,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.contact_dynamics import IMPULSE_SLACK, Contact, ContactDynamics, mode_name
-from ompl_taskspace.dynamics import Dynamics
-from ompl_taskspace.exceptions import InvalidValueError
+from ompl_taskspace.core.dynamics import Dynamics
+from ompl_taskspace.core.exceptions import InvalidValueError
+from ompl_taskspace.locomotion.bounding.contact_dynamics import IMPULSE_SLACK, Contact, ContactDynamics, mode_name
 from ompl_taskspace.robots.bounding_dog import LEGS, PITCH, leg_geometry
 
 if TYPE_CHECKING:
+    from ompl_taskspace.locomotion.bounding.terrain import Terrain
+    from ompl_taskspace.locomotion.bounding.terrain_collision import TerrainChecker
     from ompl_taskspace.robots.robot import Robot
-    from ompl_taskspace.terrain import Terrain
-    from ompl_taskspace.terrain_collision import TerrainChecker
 
 FloatArray = NDArray[np.float64]
 

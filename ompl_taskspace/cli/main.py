@@ -14,8 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ompl_taskspace.exceptions import InvalidValueError, OmplTaskspaceError
-from ompl_taskspace.exit_noise import silence_exit_noise
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
+from ompl_taskspace.core.exit_noise import silence_exit_noise
 
 PROG = "ompl-taskspace"
 DEFAULT_DEMO_OUT = "ompl_taskspace_demo"
@@ -43,7 +43,7 @@ def _quiet_ompl(level: str) -> None:
 # ---------------------------------------------------------------------------- list
 def cmd_list(args: argparse.Namespace) -> int:
     from ompl_taskspace.planner_registry import PLANNERS, planner_spec
-    from ompl_taskspace.problem import PROBLEMS, problem_spec
+    from ompl_taskspace.problems import PROBLEMS, problem_spec
     from ompl_taskspace.robots import ROBOTS
 
     problem_spec("pendulum")  # loads the registry
