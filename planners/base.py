@@ -10,8 +10,8 @@ process (STACK_NOTES.md). :class:`PlannerBase` therefore keeps
   ``iterations``, ``propagations``, ``collision checks``, ``nearest-neighbour queries`` and any
   planner-specific ones), which the benchmark runner writes into the OMPL log,
 * its own seeded ``numpy.random.Generator`` (:meth:`PlannerBase.set_seed`; by default seeded
-  from OMPL's global seed, so ``ompl.util.RNG.setSeed(s)`` makes the Python planners repeatable
-  exactly like OMPL's own),
+  from OMPL's global seed alone, so ``ompl.util.RNG.setSeed(s)`` makes the Python planners
+  repeatable exactly like OMPL's own, whatever else the process built before),
 
 and turns any exception inside ``solve`` into ``PlannerStatus.CRASH`` (an exception escaping
 ``solve`` would abort a whole ``ompl.tools.Benchmark`` run), keeping the traceback in
@@ -29,7 +29,6 @@ edge of the tree re-propagates through OMPL to the stored state: a step is alway
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import logging
 import math
 import traceback
@@ -57,8 +56,6 @@ STANDARD_COUNTERS = (
     "collision checks",
     "nearest-neighbour queries",
 )
-
-_instances = itertools.count()
 
 
 class System:
@@ -198,6 +195,12 @@ class PlannerBase(ob.Planner):
 
     Subclasses implement :meth:`_setup`, :meth:`_clear` and :meth:`_solve`.
 
+    The random generator's seed is ``options.seed`` when given; otherwise it is derived from
+    OMPL's global seed ``s = ompl.util.RNG.getSeed()`` alone, as ``(1_000_003 s) mod 2**63``
+    (the same integer for every planner built while OMPL has that seed, so two planners built
+    after the same ``RNG.setSeed(s)`` draw the same stream; the factor keeps it apart from an
+    explicit ``seed = s``). :meth:`set_seed` replaces it.
+
     Args:
         si: The ``oc.SpaceInformation``.
         name: Planner name (OMPL's ``getName``).
@@ -224,7 +227,7 @@ class PlannerBase(ob.Planner):
         self.last_error: str | None = None
         seed = getattr(options, "seed", None)
         if seed is None:
-            seed = (int(ou.RNG.getSeed()) * 1_000_003 + next(_instances)) % 2**63
+            seed = (int(ou.RNG.getSeed()) * 1_000_003) % 2**63
         self._seed = int(seed)
         self.rng = np.random.default_rng(self._seed)
 
