@@ -60,7 +60,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -68,8 +68,6 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
-from ompl_taskspace.core.params import Param
-from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.base import PlannerBase
 from ompl_taskspace.planners.reachability import (
     ControlSet,
@@ -572,52 +570,3 @@ class RGRRT(PlannerBase):
             return ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION)
         log.info("%s: found a solution of %d motions", self.getName(), len(controls))
         return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
-
-
-# ---------------------------------------------------------------------------- registry
-_DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
-    "goal_bias": ("float", "probability of sampling the goal region", 0.0, 1.0),
-    "grid_points": ("int", "reachable-set controls: grid values per control axis besides the extremes", 0, 1000),
-    "sampled_controls": ("int", "reachable-set controls: random controls per node", 0, 1000),
-    "extremes": ("bool", "reachable-set controls: the 2^m corners of the control box", None, None),
-    "reachable_steps": ("int", "duration of the reachable-set controls [propagation steps]", 1, None),
-    "max_extension_steps": ("int", "longest extension [propagation steps] (default: max control duration)", 1, None),
-    "metric_weights": ("floats", "extra per-coordinate weights of the state distance", None, None),
-    "goal_check_reachable": ("bool", "make a reachable point inside the goal a node at once", None, None),
-    "batch_size": ("int", "samples tested per vectorised batch", 1, 4096),
-    "record_samples": ("bool", "record every sample and its fate (tests, replays)", None, None),
-    "seed": ("int", "seed of the planner's random generator (default: from OMPL's seed)", 0, None),
-}
-
-
-def _params() -> tuple[Param, ...]:
-    defaults = RGRRTOptions()
-    out = []
-    for f in fields(RGRRTOptions):
-        kind, doc, low, high = _DOCS[f.name]
-        out.append(Param(f.name, kind, getattr(defaults, f.name), doc, low=low, high=high))
-    return tuple(out)
-
-
-def _build(setup: Any, values: dict[str, Any]) -> RGRRT:
-    from ompl_taskspace.setup import TaskspaceSetup, numpy_validity
-
-    values = dict(values)
-    if values.get("metric_weights") is not None:
-        values["metric_weights"] = tuple(values["metric_weights"])
-    options = RGRRTOptions(**values)
-    si = setup.getSpaceInformation()
-    if isinstance(setup, TaskspaceSetup):
-        return RGRRT(si, options, dynamics=setup.problem.dynamics, validity=numpy_validity(setup))
-    return RGRRT(si, options)
-
-
-register_planner(
-    PlannerSpec(
-        "rgrrt",
-        "RG-RRT (Shkolnik, Walter & Tedrake 2009): reachability-guided sampling, any control setup (Python)",
-        _build,
-        _params(),
-        python=True,
-    )
-)

@@ -32,13 +32,14 @@ One iteration (``ptc`` is checked before every controller command):
    large task-space Voronoi region behind it, the usual trap of a task-space search.
 4. Extend from node ``i`` with up to ``max_extension_steps`` controller commands: each asks
    the controller for ``Command(u, steps) = controller(x, y_target)`` with
-   ``y_target = y + min(1, task_step / ||y_rand - y||) (y_rand - y)``, propagates ``u`` step by
-   step through the system (the SpaceInformation's propagator, or the problem's batch
-   dynamics computing the same), checks every step's state and keeps the valid prefix as a
-   new node (as OMPL's ``propagateWhileValid``). The extension stops at a blocked or
-   truncated command, at ``y_rand``, or at a command that brings the task value less than
-   ``min_progress`` of its step closer to ``y_rand`` (that state is not kept: at the arm's reach
-   limit it would duplicate its parent). Only collisions shrink a node's dynamic domain: a
+   ``y_target = y + min(1, task_step / ||y_rand - y||) (y_rand - y)`` (``y_rand`` itself
+   without a ``task_step``), propagates ``u`` step by step through the system (the
+   SpaceInformation's propagator, or the problem's batch dynamics computing the same), checks
+   every step's state and keeps the valid prefix as a new node (as OMPL's
+   ``propagateWhileValid``). The extension stops at a blocked or truncated command, at
+   ``y_rand`` (within ``arrival_tolerance``), or at a command that brings the task value less
+   than ``min_progress`` of its step closer to ``y_rand`` (that state is not kept: at the arm's
+   reach limit it would duplicate its parent). Only collisions shrink a node's dynamic domain: a
    stalled command often just meets the second-order drift of the null-space term, and the
    node stays useful for other directions (shrinking it there made the 1500-link arm up to 50x
    slower in our runs).
@@ -75,7 +76,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -84,14 +85,11 @@ from ompl import base as ob
 
 from ompl_taskspace.controllers.base import Command, as_command
 from ompl_taskspace.controllers.kinematic import (
-    NULL_SPACE_OBJECTIVES,
     KinematicControllerOptions,
     KinematicTaskController,
     state_bounds,
 )
 from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, PlannerError
-from ompl_taskspace.core.params import Param
-from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.base import PlannerBase
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
 from ompl_taskspace.spaces.task_space import TaskSpace
@@ -123,7 +121,10 @@ class TSRRTOptions:
     Attributes:
         goal_bias: Probability of sampling the goal region instead of the task space [-].
         task_step: Largest task-space displacement asked of one controller command
-            [task-space units, m for an end effector].
+            [task-space units, m for an end effector]; None: every command is asked for the
+            sample itself (for a steering controller whose own horizon sets how far it goes).
+        arrival_tolerance: Task-space distance to the sample at which an extension has reached
+            it and ends [task-space units]; None: ``1e-9 task_step`` (0 without a task step).
         max_extension_steps: Most controller commands per extension toward one sample.
         config_fraction: Probability of a configuration-space RRT iteration [-]; None: the
             ratio ``p / (n_q - p)`` of the task dimension to the null-space dimension, at most
@@ -146,7 +147,8 @@ class TSRRTOptions:
     """
 
     goal_bias: float = 0.05
-    task_step: float = 0.05
+    task_step: float | None = 0.05
+    arrival_tolerance: float | None = None
     max_extension_steps: int = 10
     config_fraction: float | None = None
     config_step: float = 0.5
@@ -160,8 +162,14 @@ class TSRRTOptions:
     def __post_init__(self) -> None:
         if not (0.0 <= self.goal_bias <= 1.0):
             raise InvalidValueError("goal_bias", self.goal_bias, "a probability in [0, 1]")
-        if not (self.task_step > 0 and math.isfinite(self.task_step)):
+        if self.task_step is not None and not (self.task_step > 0 and math.isfinite(self.task_step)):
             raise InvalidValueError("task_step", self.task_step, "a positive finite task-space distance")
+        if self.arrival_tolerance is not None and not (
+            self.arrival_tolerance >= 0 and math.isfinite(self.arrival_tolerance)
+        ):
+            raise InvalidValueError(
+                "arrival_tolerance", self.arrival_tolerance, "a finite task-space distance >= 0 or None"
+            )
         if not (isinstance(self.max_extension_steps, int) and self.max_extension_steps >= 1):
             raise InvalidValueError("max_extension_steps", self.max_extension_steps, "an integer >= 1")
         if self.config_fraction is not None and not (0.0 <= self.config_fraction <= 1.0):
@@ -179,6 +187,12 @@ class TSRRTOptions:
     def controller_options(self) -> KinematicControllerOptions:
         """The options of the default kinematic controller."""
         return KinematicControllerOptions(self.null_space, self.null_gain, self.damping)
+
+    def arrival_distance(self) -> float:
+        """The distance to its sample at which an extension ends (``arrival_tolerance``, resolved)."""
+        if self.arrival_tolerance is not None:
+            return self.arrival_tolerance
+        return 0.0 if self.task_step is None else 1e-9 * self.task_step
 
 
 class TSRRT(PlannerBase):
@@ -497,13 +511,14 @@ class TSRRT(PlannerBase):
         x = self.X[i_near].copy()
         y = self.nn.points[i_near].copy()
         node = i_near
-        step = opts.task_step
+        step = math.inf if opts.task_step is None else opts.task_step  # inf: toward y_rand itself
+        arrived = opts.arrival_distance()
         for c in range(opts.max_extension_steps):
             if c > 0 and ptc():
                 break
             delta = y_rand - y
             gap = math.sqrt(float(delta @ delta))
-            if gap <= 1e-9 * step:
+            if gap <= arrived:
                 break
             target = y + delta * min(1.0, step / gap) if gap > step else y_rand
             cmd = self._extension_command(node, x, target)
@@ -636,72 +651,3 @@ class _MemoTaskSpace(TaskSpace):
 
     def project_batch(self, X: FloatArray) -> FloatArray:
         return self.base.project_batch(X)
-
-
-# ---------------------------------------------------------------------------- registry
-_DOCS = {
-    "goal_bias": ("float", "probability of sampling the goal region", 0.0, 1.0),
-    "task_step": ("float", "largest task-space displacement per controller command [m]", 1e-9, None),
-    "max_extension_steps": ("int", "most controller commands per extension", 1, None),
-    "config_fraction": (
-        "float",
-        "probability of a configuration-space iteration (default p / (n_q - p), <= 0.9)",
-        0.0,
-        1.0,
-    ),
-    "config_step": ("float", "largest step toward a configuration-space sample (state distance) [rad]", 1e-9, None),
-    "domain_radius": ("float", "dynamic-domain radius of blocked nodes [m] (0: off)", 0.0, None),
-    "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
-    "null_space": ("choice", "null-space objective of the kinematic controller", None, None),
-    "null_gain": ("float", "null-space gain (fraction of the objective's error per command)", 0.0, 1.0),
-    "damping": ("float", "singularity damping eps (damping starts at condition number 1/eps)", 0.0, 0.999),
-    "seed": ("int", "seed of the planner's random generator (default: from OMPL's seed)", 0, None),
-}
-
-
-def _params() -> tuple[Param, ...]:
-    defaults = TSRRTOptions()
-    out = []
-    for f in fields(TSRRTOptions):
-        kind, doc, low, high = _DOCS[f.name]
-        choices = NULL_SPACE_OBJECTIVES if kind == "choice" else ()
-        out.append(Param(f.name, kind, getattr(defaults, f.name), doc, choices=choices, low=low, high=high))
-    return tuple(out)
-
-
-def _build(setup: Any, values: dict[str, Any]) -> TSRRT:
-    from ompl_taskspace.setup import numpy_validity
-
-    problem = getattr(setup, "problem", None)
-    task_space = getattr(problem, "task_space", None)
-    if problem is None or task_space is None:
-        what = f"the problem '{problem.name}' has none" if problem is not None else "this setup has no package problem"
-        raise PlannerError(
-            f"tsrrt needs a task space and {what}: use a problem with a task space (e.g. 'arm', or 'urdf' with "
-            "frame = <link>), or build TSRRT(si, task_space, controller) on your own SimpleSetup"
-        )
-    if not getattr(problem.dynamics, "kinematic", False):
-        raise PlannerError(
-            f"tsrrt's kinematic controller commands joint velocities, but the problem '{problem.name}' is dynamic "
-            f"({problem.dynamics.describe()}); use mode = kinematic, or pass a dynamic task-space controller "
-            "to TSRRT(si, task_space, controller)"
-        )
-    return TSRRT(
-        setup.getSpaceInformation(),
-        task_space,
-        None,
-        TSRRTOptions(**values),
-        dynamics=problem.dynamics,
-        validity=numpy_validity(setup),
-    )
-
-
-register_planner(
-    PlannerSpec(
-        "tsrrt",
-        "TS-RRT (Shkolnik & Tedrake 2009): task-space Voronoi bias, J+ controller extensions (Python)",
-        _build,
-        _params(),
-        python=True,
-    )
-)

@@ -68,16 +68,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.controllers.lqr import EquilibriumLQR
 from ompl_taskspace.controllers.pfl import (
-    RANK_POLICIES,
-    SATURATION_POLICIES,
     PFLOptions,
     PFLTask,
     PinocchioModel,
@@ -86,8 +83,6 @@ from ompl_taskspace.controllers.pfl import (
 )
 from ompl_taskspace.controllers.pfl_steering import PFLSteeringController, PFLSteeringOptions
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
-from ompl_taskspace.core.params import Param
-from ompl_taskspace.planner_registry import PlannerSpec, register_planner
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors
 from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
 from ompl_taskspace.spaces.com_task_space import PolarCom, nearest_actuated_joint
@@ -146,6 +141,7 @@ class KinodynamicTSRRT(TSRRT):
         self._margins = margins
         self.approach = approach
         self.approach_distance = float(approach_distance)
+        self._threshold = -math.inf  # the goal threshold: no node is in the goal until a solve sets it
         super().__init__(si, task_space, controller, options, dynamics=dynamics, validity=validity, name=name)
 
     def parameters(self) -> dict[str, str]:
@@ -179,7 +175,7 @@ class KinodynamicTSRRT(TSRRT):
 
     def _add_node(self, x: FloatArray, y: FloatArray, parent: int, u: FloatArray | None, k: int, d: float) -> int:
         since = 0 if parent < 0 else int(self._since[parent]) + int(k)
-        search = parent < 0 or since >= self.node_every or d <= getattr(self, "_threshold", -math.inf)
+        search = parent < 0 or since >= self.node_every or d <= self._threshold
         if search:
             since = 0
             self.stats["search nodes"] += 1
@@ -368,127 +364,3 @@ def plan_margins(pfl: TaskSpacePFL, task: int) -> Callable[[FloatArray], tuple[f
         return float(hier), float(s[-1]) if s.size else 0.0
 
     return margins
-
-
-# ---------------------------------------------------------------------------- registry
-#: planner parameters: TS-RRT's that apply, then the swing-up controller's
-_TSRRT_PARAMS = ("goal_bias", "max_extension_steps", "config_fraction", "seed")
-_PARAMS: tuple[Param, ...] = (
-    Param("goal_bias", "float", 0.1, "probability of sampling the goal", low=0.0, high=1.0),
-    Param("max_extension_steps", "int", 750, "most propagation steps per extension", low=1),
-    Param("node_every", "int", 10, "propagation steps between search nodes of an extension", low=1),
-    Param("config_fraction", "float", 0.0, "probability of a random-control state-space iteration", low=0.0, high=1.0),
-    Param("hip", "float", 0.5, "position of the free joint as a fraction of the chain", low=0.0, high=1.0),
-    Param("hold_kp", "float", 100.0, "stiffness of the shape task [1/s^2]", low=0.0),
-    Param("hold_kd", "float", 20.0, "damping of the shape task [1/s]", low=0.0),
-    Param("horizon", "float", 0.5, "steering horizon [s]", low=1e-6),
-    Param("max_task_deviation", "float", 2.0, "bound on |theta_com'' - drift| [rad/s^2]", low=1e-9),
-    Param("max_task_acceleration", "float", 30.0, "bound on |theta_com''| [rad/s^2]", low=1e-9),
-    Param(
-        "max_joint_rate",
-        "float",
-        math.inf,
-        "joint rate bound the steering keeps the joints it drives within [rad/s] (inf: none)",
-        low=1e-9,
-    ),
-    Param("rate_horizon", "float", 0.05, "look-ahead of max_joint_rate [s]", low=1e-6),
-    Param("rank_policy", "choice", "damp", "on a rank-condition failure: damp or refuse", choices=RANK_POLICIES),
-    Param("min_margin", "float", 0.01, "rank-condition threshold on sigma_min", low=1e-12),
-    Param("saturation", "choice", "scale", "torque saturation: scale or clip", choices=SATURATION_POLICIES),
-    Param("scale_shape", "bool", True, "under saturation scale the shape task (else the COM task)"),
-    Param(
-        "approach_distance",
-        "float",
-        0.0,
-        "goal distance within which extensions use the approach controller (0: off)",
-        low=0.0,
-    ),
-    Param(
-        "approach_lead",
-        "float",
-        0.5,
-        "the approach controller's lead, in propagation steps (0: the steering itself)",
-        low=0.0,
-    ),
-    Param(
-        "capture_cost",
-        "float",
-        0.0,
-        "LQR capture about the goal state where its cost-to-go is below this (0: off)",
-        low=0.0,
-    ),
-    Param("seed", "int", None, "seed of the planner's random generator (default: from OMPL's seed)", low=0),
-)
-
-
-def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
-    from ompl_taskspace.setup import numpy_validity
-
-    problem = getattr(setup, "problem", None)
-    phase = getattr(problem, "task_space", None)
-    if problem is None or not isinstance(phase, PhaseTaskSpace):
-        name = getattr(problem, "name", "this setup")
-        raise PlannerError(
-            f"tsrrt_pfl needs the phase of the polar centre of mass as the problem's task space, and {name} has "
-            f"{type(phase).__name__ if phase is not None else 'none'}: set task_space = com (passive-arm, acrobot), "
-            "or build KinodynamicTSRRT(si, phase, make_swingup_controller(...)[0]) on your own SimpleSetup"
-        )
-    if getattr(problem.dynamics, "kinematic", False):
-        raise PlannerError(f"tsrrt_pfl commands torques; the problem '{problem.name}' is kinematic")
-    names = {f.name for f in fields(SwingUpOptions)}
-    swing = SwingUpOptions(**{k: v for k, v in values.items() if k in names})
-    steer, pfl = make_swingup_controller(
-        problem.robot,
-        phase,
-        swing,
-        control_low=problem.dynamics.control_low,
-        control_high=problem.dynamics.control_high,
-    )
-    capture = float(values.get("capture_cost", 0.0))
-    if capture > 0:
-        center = getattr(problem.goal, "center", None)
-        if center is None or np.size(center) != problem.layout.dim:
-            raise PlannerError("capture_cost needs a state goal (the LQR is built about the goal state)")
-        steer.capture = EquilibriumLQR(
-            pfl.model,
-            problem.robot.actuated,
-            np.asarray(center, dtype=float),
-            problem.propagation_step,
-            problem.dynamics.control_low,
-            problem.dynamics.control_high,
-            angle_mask=[d.wraps for d in problem.robot.dofs],
-        )
-        steer.capture_cost = capture
-    approach_distance = float(values.get("approach_distance", 0.0))
-    approach = None
-    if approach_distance > 0:
-        approach = steer.with_options(lead_time=float(values.get("approach_lead", 0.5)) * problem.propagation_step)
-    tsrrt = TSRRTOptions(
-        task_step=1e9,  # the controller steers toward the sample itself (its horizon), not a task-space step
-        domain_radius=0.0,
-        min_progress=0.0,
-        **{k: values.get(k, p.default) for k, p in ((p.name, p) for p in _PARAMS) if k in _TSRRT_PARAMS},
-    )
-    return KinodynamicTSRRT(
-        setup.getSpaceInformation(),
-        phase,
-        steer,
-        tsrrt,
-        node_every=int(values.get("node_every", 10)),
-        margins=plan_margins(pfl, len(pfl.tasks) - 1),
-        dynamics=problem.dynamics,
-        validity=numpy_validity(setup),
-        approach=approach,
-        approach_distance=approach_distance,
-    )
-
-
-register_planner(
-    PlannerSpec(
-        "tsrrt_pfl",
-        "TS-RRT with task-space PFL extensions (Shkolnik & Tedrake 2008): swing-up of chains with a passive joint (Python)",
-        _build,
-        _PARAMS,
-        python=True,
-    )
-)

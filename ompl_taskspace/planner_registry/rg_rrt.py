@@ -1,0 +1,62 @@
+"""``rgrrt``: :class:`~ompl_taskspace.planners.rg_rrt.RGRRT` on any control setup.
+
+On a package setup (:class:`~ompl_taskspace.setup.TaskspaceSetup`) the planner also gets the
+problem's batch dynamics and numpy validity checker (its fast paths, computing exactly what the
+OMPL propagator and checker compute); on any other ``oc.SimpleSetup`` it goes through OMPL alone.
+The parameter schema is :class:`~ompl_taskspace.planners.rg_rrt.RGRRTOptions`'s fields.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any
+
+from ompl_taskspace.core.params import Param
+from ompl_taskspace.planner_registry.spec import PlannerSpec
+from ompl_taskspace.planners.rg_rrt import RGRRT, RGRRTOptions
+from ompl_taskspace.setup import TaskspaceSetup, numpy_validity
+
+#: every option: ``name -> (kind, doc, low, high)``
+_DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
+    "goal_bias": ("float", "probability of sampling the goal region", 0.0, 1.0),
+    "grid_points": ("int", "reachable-set controls: grid values per control axis besides the extremes", 0, 1000),
+    "sampled_controls": ("int", "reachable-set controls: random controls per node", 0, 1000),
+    "extremes": ("bool", "reachable-set controls: the 2^m corners of the control box", None, None),
+    "reachable_steps": ("int", "duration of the reachable-set controls [propagation steps]", 1, None),
+    "max_extension_steps": ("int", "longest extension [propagation steps] (default: max control duration)", 1, None),
+    "metric_weights": ("floats", "extra per-coordinate weights of the state distance", None, None),
+    "goal_check_reachable": ("bool", "make a reachable point inside the goal a node at once", None, None),
+    "batch_size": ("int", "samples tested per vectorised batch", 1, 4096),
+    "record_samples": ("bool", "record every sample and its fate (tests, replays)", None, None),
+    "seed": ("int", "seed of the planner's random generator (default: from OMPL's seed)", 0, None),
+}
+
+
+def _params() -> tuple[Param, ...]:
+    """One parameter per field of :class:`RGRRTOptions`, with the field's default."""
+    defaults = RGRRTOptions()
+    out = []
+    for f in fields(RGRRTOptions):
+        kind, doc, low, high = _DOCS[f.name]
+        out.append(Param(f.name, kind, getattr(defaults, f.name), doc, low=low, high=high))
+    return tuple(out)
+
+
+def _build(setup: Any, values: dict[str, Any]) -> RGRRT:
+    values = dict(values)
+    if values.get("metric_weights") is not None:
+        values["metric_weights"] = tuple(values["metric_weights"])
+    options = RGRRTOptions(**values)
+    si = setup.getSpaceInformation()
+    if isinstance(setup, TaskspaceSetup):
+        return RGRRT(si, options, dynamics=setup.problem.dynamics, validity=numpy_validity(setup))
+    return RGRRT(si, options)
+
+
+SPEC = PlannerSpec(
+    "rgrrt",
+    "RG-RRT (Shkolnik, Walter & Tedrake 2009): reachability-guided sampling, any control setup (Python)",
+    _build,
+    _params(),
+    python=True,
+)

@@ -1,0 +1,86 @@
+"""``tsrrt``: :class:`~ompl_taskspace.planners.ts_rrt.TSRRT` on a package problem with a task space.
+
+The builder reads the problem behind the setup: its task space (the search space), its dynamics
+(which must be kinematic: the default controller commands joint velocities, ``q' = u``) and its
+numpy validity checker (the planner's fast paths). The parameter schema is
+:class:`~ompl_taskspace.planners.ts_rrt.TSRRTOptions`'s fields, with the bounds below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any
+
+from ompl_taskspace.controllers.kinematic import NULL_SPACE_OBJECTIVES
+from ompl_taskspace.core.exceptions import PlannerError
+from ompl_taskspace.core.params import Param
+from ompl_taskspace.planner_registry.spec import PlannerSpec
+from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
+from ompl_taskspace.setup import numpy_validity
+
+#: the documented options: ``name -> (kind, doc, low, high)``
+_DOCS = {
+    "goal_bias": ("float", "probability of sampling the goal region", 0.0, 1.0),
+    "task_step": ("float", "largest task-space displacement per controller command [m]", 1e-9, None),
+    "max_extension_steps": ("int", "most controller commands per extension", 1, None),
+    "config_fraction": (
+        "float",
+        "probability of a configuration-space iteration (default p / (n_q - p), <= 0.9)",
+        0.0,
+        1.0,
+    ),
+    "config_step": ("float", "largest step toward a configuration-space sample (state distance) [rad]", 1e-9, None),
+    "domain_radius": ("float", "dynamic-domain radius of blocked nodes [m] (0: off)", 0.0, None),
+    "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
+    "null_space": ("choice", "null-space objective of the kinematic controller", None, None),
+    "null_gain": ("float", "null-space gain (fraction of the objective's error per command)", 0.0, 1.0),
+    "damping": ("float", "singularity damping eps (damping starts at condition number 1/eps)", 0.0, 0.999),
+    "seed": ("int", "seed of the planner's random generator (default: from OMPL's seed)", 0, None),
+}
+
+
+def _params() -> tuple[Param, ...]:
+    """One parameter per documented field of :class:`TSRRTOptions`, with the field's default."""
+    defaults = TSRRTOptions()
+    out = []
+    for f in fields(TSRRTOptions):
+        if f.name not in _DOCS:  # set by other builders only (e.g. tsrrt_pfl's arrival_tolerance)
+            continue
+        kind, doc, low, high = _DOCS[f.name]
+        choices = NULL_SPACE_OBJECTIVES if kind == "choice" else ()
+        out.append(Param(f.name, kind, getattr(defaults, f.name), doc, choices=choices, low=low, high=high))
+    return tuple(out)
+
+
+def _build(setup: Any, values: dict[str, Any]) -> TSRRT:
+    problem = getattr(setup, "problem", None)
+    task_space = getattr(problem, "task_space", None)
+    if problem is None or task_space is None:
+        what = f"the problem '{problem.name}' has none" if problem is not None else "this setup has no package problem"
+        raise PlannerError(
+            f"tsrrt needs a task space and {what}: use a problem with a task space (e.g. 'arm', or 'urdf' with "
+            "frame = <link>), or build TSRRT(si, task_space, controller) on your own SimpleSetup"
+        )
+    if not getattr(problem.dynamics, "kinematic", False):
+        raise PlannerError(
+            f"tsrrt's kinematic controller commands joint velocities, but the problem '{problem.name}' is dynamic "
+            f"({problem.dynamics.describe()}); use mode = kinematic, or pass a dynamic task-space controller "
+            "to TSRRT(si, task_space, controller)"
+        )
+    return TSRRT(
+        setup.getSpaceInformation(),
+        task_space,
+        None,
+        TSRRTOptions(**values),
+        dynamics=problem.dynamics,
+        validity=numpy_validity(setup),
+    )
+
+
+SPEC = PlannerSpec(
+    "tsrrt",
+    "TS-RRT (Shkolnik & Tedrake 2009): task-space Voronoi bias, J+ controller extensions (Python)",
+    _build,
+    _params(),
+    python=True,
+)

@@ -1,0 +1,123 @@
+"""The planner registry and the planners' public API.
+
+The registry is the only place that knows both problems and planners: importing it registers
+every package planner by name, while the planners import nothing of the application and no
+longer register themselves. ``ompl_taskspace.planners`` exports its planners and options in
+``__all__``. A planner built without a seed takes one from OMPL's seed alone, so the same OMPL
+seed gives the same stream however many planners the process built before.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from ompl import util as ou
+
+import ompl_taskspace.planners
+from ompl_taskspace.core.exceptions import UnknownNameError
+from ompl_taskspace.planner_registry import PLANNERS, make_planner, planner_spec
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.setup import make_setup
+
+PACKAGE_PLANNERS = ("tsrrt", "tsrrt_pfl", "rgrrt", "bounding_rrt")
+OMPL_PLANNERS = ("rrt", "kpiece", "est")
+PUBLIC_PLANNERS = (
+    "TSRRT",
+    "TSRRTOptions",
+    "RGRRT",
+    "RGRRTOptions",
+    "BoundingRRT",
+    "BoundingRRTOptions",
+    "KinodynamicTSRRT",
+)
+
+
+def _python(code: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=120, check=False
+    )
+
+
+def test_importing_the_registry_alone_registers_every_planner() -> None:
+    proc = _python(
+        f"""
+        import sys
+        import ompl_taskspace.planner_registry as registry
+        names = {PACKAGE_PLANNERS + OMPL_PLANNERS!r}
+        missing = [n for n in names if n not in registry.PLANNERS]
+        assert not missing, missing
+        assert all(registry.PLANNERS[n].python for n in {PACKAGE_PLANNERS!r})
+        assert "ompl_taskspace.planners.ts_rrt" in sys.modules
+        """
+    )
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_the_planners_do_not_register_themselves() -> None:
+    """Importing the planners loads neither the registry nor the problems."""
+    proc = _python(
+        """
+        import sys
+        import ompl_taskspace.planners
+        loaded = [m for m in ("ompl_taskspace.planner_registry", "ompl_taskspace.problems", "ompl_taskspace.setup")
+                  if m in sys.modules]
+        assert not loaded, loaded
+        """
+    )
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_registry_lists_the_package_planners_in_this_process() -> None:
+    for name in PACKAGE_PLANNERS + OMPL_PLANNERS:
+        assert planner_spec(name).name == name
+    assert list(PLANNERS)[:3] == list(OMPL_PLANNERS)
+    with pytest.raises(UnknownNameError, match="tsrrt"):
+        planner_spec("no-such-planner")
+
+
+def test_planners_all_exports_the_planners_and_their_options() -> None:
+    exported = ompl_taskspace.planners.__all__
+    for name in PUBLIC_PLANNERS:
+        assert name in exported
+        assert isinstance(getattr(ompl_taskspace.planners, name), type), name
+    for name in exported:
+        getattr(ompl_taskspace.planners, name)
+
+
+@pytest.mark.parametrize("name", ["rgrrt", "tsrrt"])
+def test_default_seed_depends_only_on_ompls_seed(name: str) -> None:
+    """Two planners built one after the other without a seed get the same seed and stream."""
+    problem = "arm" if name == "tsrrt" else "pendulum"
+    setup = make_setup(make_problem(problem, {}))
+    first = make_planner(name, setup)
+    second = make_planner(name, setup)
+    expected = (int(ou.RNG.getSeed()) * 1_000_003) % 2**63
+    assert first.seed == second.seed == expected
+    np.testing.assert_array_equal(first.rng.random(8), second.rng.random(8))
+    explicit = make_planner(name, setup, {"seed": "5"})
+    assert explicit.seed == 5
+
+
+def test_default_seed_follows_ompls_seed_across_processes() -> None:
+    """After ``RNG.setSeed(s)`` the default seed is a function of ``s``, the same every time."""
+    code = """
+        from ompl import util as ou
+        ou.RNG.setSeed({seed})
+        from ompl_taskspace.planner_registry import make_planner
+        from ompl_taskspace.problems import make_problem
+        from ompl_taskspace.setup import make_setup
+        setup = make_setup(make_problem("pendulum", {{}}))
+        make_planner("rgrrt", setup)  # an earlier planner must not shift the next one's seed
+        print(make_planner("rgrrt", setup).seed)
+        """
+    seeds = []
+    for seed in (11, 11, 12):
+        proc = _python(code.format(seed=seed))
+        assert proc.returncode == 0, proc.stderr
+        seeds.append(int(proc.stdout.split()[-1]))
+    assert seeds[0] == seeds[1] == (11 * 1_000_003) % 2**63
+    assert seeds[2] == (12 * 1_000_003) % 2**63
