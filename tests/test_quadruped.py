@@ -16,7 +16,6 @@ from ompl_taskspace.controllers.quadruped import (
     QuadrupedController,
     QuadrupedControllerOptions,
     TaskTargets,
-    prioritized_solve,
 )
 from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
 from ompl_taskspace.locomotion.quadruped.block_terrain import BlockTerrain
@@ -269,33 +268,6 @@ def test_tasks_met_in_priority_order(name: str):
     for strategy in ("centering", "single_leg"):
         assert np.abs(A @ (commands[strategy] - commands["pinv"])).max() < 1e-9
         assert np.linalg.norm(commands[strategy] - commands["pinv"]) > 1e-6  # the reference did act
-
-
-def test_prioritized_solve_conflicting_tasks():
-    """The higher task exactly; the lower one least-squares inside its null space; x_ref in the rest."""
-    rng = np.random.default_rng(SEED + 3)
-    n = 8
-    J1, b1 = rng.standard_normal((3, n)), rng.standard_normal(3)
-    J2, b2 = rng.standard_normal((7, n)), rng.standard_normal(7)  # 3 + 7 > 8: conflict
-    x, ranks, N = prioritized_solve([(J1, b1), (J2, b2)], np.zeros(n))
-    assert ranks == (3, 5)
-    np.testing.assert_allclose(J1 @ x, b1, atol=1e-10)
-    # reference: x = x1 + Z y with Z a basis of null(J1), y the least-squares solution
-    x1 = np.linalg.lstsq(J1, b1, rcond=None)[0]
-    Z = np.linalg.svd(J1)[2][3:].T
-    y = np.linalg.lstsq(J2 @ Z, b2 - J2 @ x1, rcond=None)[0]
-    np.testing.assert_allclose(x, x1 + Z @ y, atol=1e-9)
-    # nothing is left for the posture: 3 + 5 = 8 directions are used
-    x_ref = rng.standard_normal(n)
-    x2, _, _ = prioritized_solve([(J1, b1), (J2, b2)], x_ref)
-    np.testing.assert_allclose(x2, x, atol=1e-9)
-    # with a smaller second task the posture acts only in the common null space
-    x3, _, N3 = prioritized_solve([(J1, b1), (J2[:2], b2[:2])], x_ref)
-    x4, _, _ = prioritized_solve([(J1, b1), (J2[:2], b2[:2])], np.zeros(n))
-    np.testing.assert_allclose(J1 @ (x3 - x4), 0.0, atol=1e-10)
-    np.testing.assert_allclose(J2[:2] @ (x3 - x4), 0.0, atol=1e-10)
-    np.testing.assert_allclose(x3 - x4, N3 @ x_ref, atol=1e-10)
-    np.testing.assert_allclose(N3 @ N3, N3, atol=1e-10)
 
 
 def test_single_leg_strategy_rotates_the_body_less():

@@ -42,7 +42,8 @@ order, ``y_i'' = Hbar_i q2'' + c_i``, ``r_i = y''_d,i - c_i``:
 for ``j <= i``: a lower task never changes a higher task's acceleration (exactly, not only to
 first order; the test checks it). For one task and the exact pseudo-inverse this is the formula
 above. ``q2''_ref`` is the posture objective ``kp (q2* - q2) - kd q2'`` in the remaining null
-space (:class:`PFLOptions`).
+space (:class:`PFLOptions`). The recursion is :func:`~ompl_taskspace.controllers.priority.factorize`
+(shared with the quadruped's whole-body controller), with ``J_i = Hbar_i`` and ``b_i = r_i``.
 
 **Weighted resolution** (``joint_weights`` ``W``, diagonal, positive): the same recursion on
 ``xi = W^1/2 q2''`` with ``Hbar_i W^-1/2`` in place of ``Hbar_i`` and ``W^1/2 q2''_ref``, i.e. the
@@ -96,7 +97,9 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_taskspace.controllers.priority import Hierarchy, Level, factorize
 from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, RankConditionError
+from ompl_taskspace.spaces.joint_task_space import JointTaskSpace
 
 FloatArray = NDArray[np.float64]
 
@@ -411,14 +414,12 @@ class TaskSpacePFL:
         self._w_inv_sqrt = None if weights is None else 1.0 / np.sqrt(np.asarray(weights, dtype=float))
         self._wraps = np.array([d.wraps for d in robot.dofs], dtype=bool)[self.actuated]
         # a top task that selects actuated joints has Hbar = E (a row selection): constant factors,
-        # no SVD; they and the identity are kept read-only
-        self._identity = _frozen(np.eye(self.m))
+        # no SVD (U = I, gains 1, P_1 = I - E^T E); they are kept read-only
         self._top_selection: tuple[FloatArray, FloatArray, FloatArray] | None = None
         pos = {int(j): k for k, j in enumerate(self.actuated)}
         top = self.tasks[0].space if self.tasks else None
-        idx = getattr(top, "indices", None)
-        if idx is not None and type(top).__name__ == "JointTaskSpace" and all(int(j) in pos for j in idx):
-            sel = np.array([pos[int(j)] for j in idx], dtype=np.intp)
+        if isinstance(top, JointTaskSpace) and all(int(j) in pos for j in top.indices):
+            sel = np.array([pos[int(j)] for j in top.indices], dtype=np.intp)
             P0 = np.eye(self.m)
             P0[sel, sel] = 0.0
             self._top_selection = (_frozen(np.eye(sel.size)), _frozen(np.ones(sel.size)), _frozen(P0))
@@ -493,20 +494,20 @@ class TaskSpacePFL:
             rs.append(np.asarray(ydd, dtype=float).reshape(-1) - cs[i])
         self.stats.calls += 1
         ws = self._w_inv_sqrt
-        Hws, inverses, P, margins, damped = self._factors((Hbars, cs, terms))
+        hierarchy = self._factors((Hbars, cs, terms))
+        margins, damped = hierarchy.margins, hierarchy.damped
         self._refuse_on_rank_failure(margins)
         if qdd2_ref is None:
             qdd2_ref = self._posture_reference(x)
         ref = np.asarray(qdd2_ref, dtype=float)
+        P = hierarchy.projector
         null_term = P @ ref if ws is None else ws * (P @ (ref / ws))
         X = terms["X"]
         M, b = terms["M"], terms["b"]
         a_idx = self.actuated
 
         def joint_accelerations(residuals: list[FloatArray]) -> FloatArray:
-            z = np.zeros(m)
-            for (U, gain, Vt), Hb, r in zip(inverses, Hws, residuals, strict=True):
-                z = z + Vt.T @ (gain * (U.T @ (r - Hb @ z)))
+            z = hierarchy.solve(residuals)
             qdd = np.empty(n)
             qdd2 = (z if ws is None else ws * z) + null_term
             qdd[a_idx] = qdd2
@@ -545,7 +546,7 @@ class TaskSpacePFL:
         st.saturated += saturated
         if margins:
             st.min_margin = min(st.min_margin, margins[0])
-        self.last = PFLResult(u, u_raw, qdd, tuple(margins), tuple(damped), saturated, saturation, task_scale)
+        self.last = PFLResult(u, u_raw, qdd, margins, damped, saturated, saturation, task_scale)
         return self.last
 
     def acceleration_map(
@@ -567,11 +568,7 @@ class TaskSpacePFL:
             raise ControllerError(f"task {task} is not one of the {len(self.tasks)} PFL tasks")
         reduced = self.reduced(x) if reduced is None else reduced
         terms = reduced[2]
-        Hws, inverses, _, _, _ = self._factors(reduced)
-        U, gain, Vt = inverses[task]
-        D = Vt.T @ (gain[:, None] * U.T)  # dz/dr_task
-        for (Uj, gj, Vtj), Hb in zip(inverses[task + 1 :], Hws[task + 1 :], strict=True):
-            D = D - Vtj.T @ (gj[:, None] * (Uj.T @ (Hb @ D)))
+        D = self._factors(reduced).sensitivity(task)  # dz/dr_task
         ws = self._w_inv_sqrt
         D2 = D if ws is None else ws[:, None] * D
         G = np.empty((self.n, D.shape[1]))
@@ -579,7 +576,7 @@ class TaskSpacePFL:
         G[self.passive] = -terms["X"][:, : self.m] @ D2
         return G
 
-    def _factors(self, reduced: tuple[list[FloatArray], list[FloatArray], dict[str, Any]]) -> tuple[Any, ...]:
+    def _factors(self, reduced: tuple[list[FloatArray], list[FloatArray], dict[str, Any]]) -> Hierarchy:
         """:meth:`_hierarchy` of a :meth:`reduced` result, computed once per result (kept in it)."""
         terms = reduced[2]
         factors = terms.get("factors")
@@ -598,45 +595,24 @@ class TaskSpacePFL:
                 self.stats.min_margin = min(self.stats.min_margin, sig_min)
                 raise RankConditionError(t.name, sig_min, opts.min_margin, t.dimension, self.m)
 
-    def _hierarchy(self, Hbars: list[FloatArray]) -> tuple[Any, ...]:
-        """The recursion's factors: weighted ``Hbar_i``, ``(U, gain, V^T)`` of each ``A_i^#``, the
-        final projector ``P_k``, the margins and the damping flags (module docstring). Tasks below
-        ``min_margin`` are damped here; :meth:`_refuse_on_rank_failure` applies ``"refuse"``."""
+    def _hierarchy(self, Hbars: list[FloatArray]) -> Hierarchy:
+        """The recursion on the weighted ``Hbar_i W^-1/2`` (:func:`~ompl_taskspace.controllers.priority.factorize`:
+        the factors of each ``A_i^#``, the final projector ``P_k``, the margins and the damping
+        flags; module docstring). Tasks below ``min_margin`` are damped here;
+        :meth:`_refuse_on_rank_failure` applies ``"refuse"``."""
         opts = self.options
-        m = self.m
         ws = self._w_inv_sqrt
         Hws = Hbars if ws is None else [Hb * ws for Hb in Hbars]
-        P = self._identity
-        margins: list[float] = []
-        damped: list[bool] = []
-        inverses: list[tuple[FloatArray, FloatArray, FloatArray]] = []
-        for i, t in enumerate(self.tasks):
-            if i == 0 and self._top_selection is not None and ws is None:
-                # A = E (rows of the identity): U = I, singular values 1, V^T = E, P = I - E^T E
-                eye, ones, P = self._top_selection
-                margins.append(1.0)
-                damped.append(False)
-                inverses.append((eye, ones, Hws[i]))
-                continue
-            A = Hws[i] @ P
-            U, sv, Vt = _svd(A)
-            sig_min = float(sv[-1]) if sv.size and t.dimension <= m else 0.0
-            margins.append(sig_min)
-            lam2 = 0.0
-            if sig_min < opts.min_margin:
-                lam2 = opts.min_margin**2 - sig_min**2
-            damped.append(lam2 > 0)
-            # A^# e = V diag(s / (s^2 + lam^2)) U^T e  (the pseudo-inverse when lam = 0)
-            keep = sv > opts.rank_tol * max(float(sv[0]) if sv.size else 0.0, 1e-300)
-            gain = np.where(keep | (lam2 > 0), sv / np.maximum(sv * sv + lam2, 1e-300), 0.0)
-            inverses.append((U, gain, Vt))
-            Vk = Vt[keep]
-            P = P - Vk.T @ Vk
-        return Hws, inverses, P, margins, damped
+        top = None
+        if self._top_selection is not None and ws is None:
+            # A_1 = E (rows of the identity): U = I, singular values 1, V^T = E, P_1 = I - E^T E
+            eye, ones, P1 = self._top_selection
+            top = (Level(eye, ones, Hws[0], 1.0, int(ones.size), False), P1)
+        return factorize(Hws, self.m, opts.rank_tol, opts.min_margin, top=top)
 
     def margins(self, x: FloatArray) -> tuple[float, ...]:
         """The rank-condition margins ``sigma_min(A_i)`` of every task at ``x`` (no torques, never raises)."""
-        return tuple(self._factors(self.reduced(x))[3])
+        return self._factors(self.reduced(x)).margins
 
     def _posture_reference(self, x: FloatArray) -> FloatArray:
         opts = self.options
@@ -676,14 +652,6 @@ def _largest_step(u0: FloatArray, du: FloatArray, low: FloatArray, high: FloatAr
 def _frozen(a: FloatArray) -> FloatArray:
     a.setflags(write=False)
     return a
-
-
-def _svd(A: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Thin SVD; a single row (the common 1-D task) without LAPACK: ``A = 1 * |A| * (A / |A|)``."""
-    if A.shape[0] == 1:
-        norm = math.sqrt(float(A[0] @ A[0]))
-        return np.ones((1, 1)), np.array([norm]), A / norm if norm > 0 else np.zeros_like(A)
-    return np.linalg.svd(A, full_matrices=False)
 
 
 def _sigma_min(A: FloatArray) -> float:

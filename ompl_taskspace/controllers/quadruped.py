@@ -25,12 +25,16 @@ defined (the ICRA 2007 paper's observation). With three stance feet ``nv - 9 - 3
 degrees of freedom remain (four feet: ``nv - 12 - 3 = 3``): the body's rotation.
 
 Hierarchical priorities (stance > COM > swing foot > posture) by successive null-space
-projection (:func:`prioritized_solve`), for tasks ``(J_k, b_k)``::
+projection (:func:`~ompl_taskspace.controllers.priority.prioritized_solve`, the solver PFL uses
+too), for tasks ``(J_k, b_k)``::
 
     x_0 = 0,  N_0 = I
     x_k = x_{k-1} + (J_k N_{k-1})^+ (b_k - J_k x_{k-1})
     N_k = N_{k-1} - (J_k N_{k-1})^+ (J_k N_{k-1})
     x   = x_K + N_K x_ref
+
+(exact pseudo-inverses, singular values below ``rcond`` times the largest dropped;
+``N_k`` is the orthogonal projector onto the null space of tasks ``1..k``)
 
 so a task is met exactly if the higher ones leave it the freedom, and otherwise in the
 least-squares sense inside their null space. Velocity level: ``x = v``,
@@ -79,6 +83,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ompl_taskspace.controllers.priority import prioritized_solve
 from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
@@ -215,53 +220,9 @@ class Resolution(NamedTuple):
     posture: FloatArray
 
 
-def pinv(A: FloatArray, rcond: float) -> tuple[FloatArray, int]:
-    """Moore-Penrose pseudo-inverse by SVD, dropping singular values below ``rcond * s_max``.
-
-    Returns:
-        ``(A^+, rank)``.
-    """
-    if A.size == 0:
-        return np.zeros(A.T.shape), 0
-    U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    keep = s > rcond * (s[0] if s.size else 0.0)
-    inv = (Vt[keep].T / s[keep]) @ U[:, keep].T
-    return inv, int(keep.sum())
-
-
 def _dls(J: FloatArray, b: FloatArray, damping: float = 1e-6) -> FloatArray:
     """Damped least squares ``J^T (J J^T + damping I)^-1 b``."""
     return J.T @ np.linalg.solve(J @ J.T + damping * np.eye(J.shape[0]), b)
-
-
-def prioritized_solve(
-    tasks: Sequence[tuple[FloatArray, FloatArray]], x_ref: FloatArray, rcond: float = 1e-6
-) -> tuple[FloatArray, tuple[int, ...], FloatArray]:
-    """Strict task priorities by successive null-space projection.
-
-    ``x_k = x_{k-1} + (J_k N_{k-1})^+ (b_k - J_k x_{k-1})``, ``N_k = N_{k-1} - (J_k N_{k-1})^+ J_k N_{k-1}``,
-    ``x = x_K + N_K x_ref``: each task is met as well as possible without disturbing the ones
-    before it; ``x_ref`` only acts in the null space of all of them.
-
-    Args:
-        tasks: ``(J_k, b_k)`` in priority order (highest first); every ``J_k`` has ``n`` columns.
-        x_ref: Lowest-priority reference, shape ``(n,)``.
-        rcond: Relative singular-value cut-off of the pseudo-inverses.
-
-    Returns:
-        ``(x, ranks, N_K)``: the solution, the rank of every ``J_k N_{k-1}``, the final projector.
-    """
-    n = x_ref.size
-    x = np.zeros(n)
-    N = np.eye(n)
-    ranks = []
-    for J, b in tasks:
-        JN = J @ N
-        JN_pinv, rank = pinv(JN, rcond)
-        x = x + JN_pinv @ (b - J @ x)
-        N = N - JN_pinv @ JN
-        ranks.append(rank)
-    return x + N @ x_ref, tuple(ranks), N
 
 
 def find_legs(model: Any, foot_frames: Sequence[str], where: str = "quadruped") -> list[Leg]:
