@@ -1,4 +1,4 @@
-"""How a held torque changes the swing-up controller at the upright (EXPERIMENTS.md E3, issue 6).
+"""How a held torque changes the swing-up controller at the upright (docs/experiments.md E3, issue 6).
 
 TS-RRT+PFL recomputes the PFL torques once per propagation step and holds them over the step.
 This script linearises, about the upright at rest, the swing-up controller of

@@ -1,4 +1,4 @@
-"""Rerun replay of a TS-RRT+PFL swing-up with the centre-of-mass path (EXPERIMENTS.md E3).
+"""Rerun replay of a TS-RRT+PFL swing-up with the centre-of-mass path (docs/experiments.md E3).
 
 Plans one swing-up with ``tsrrt_pfl`` on the problem and planner settings of a benchmark config
 (default ``pfl_swingup_n10.cfg``: the 10-link arm), and writes into ``benchmarks/results/replays/``

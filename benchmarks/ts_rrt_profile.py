@@ -21,7 +21,7 @@ inside the callbacks), per iteration, counting iterations with a termination con
 in Python (``RRT::solve`` evaluates it once per iteration; its own cost is subtracted too). What
 remains for RRT is its C++ work (state sampling, GNAT nearest neighbour in the 20-D joint
 space, control sampling, tree insertion) plus the C++ -> Python crossing of each callback (about
-1 µs each, STACK_NOTES.md).
+1 µs each, docs/ompl_bindings.md, "The cost of crossing from C++ to Python").
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@ a parameter registry, counters, seeding, crash safety and solution paths.
 
 ompl 2.0.1's bindings let a Python class subclass ``ompl.base.Planner`` but expose neither
 ``declareParam`` nor planner progress properties, and overriding ``getPlannerData`` aborts the
-process (STACK_NOTES.md). :class:`PlannerBase` therefore keeps
+process (docs/ompl_bindings.md, "A planner written in Python" and the sections after it). :class:`PlannerBase`
+therefore keeps
 
 * its own parameter registry (:meth:`PlannerBase.parameters`: the options dataclass as text),
 * its own counters (:attr:`PlannerBase.stats`: ``graph states``, ``graph motions``,
@@ -97,7 +98,7 @@ class System:
         self.control_dim = self.ubuf.size
         self._s0 = self.space.allocState()
         self._s1 = self.space.allocState()
-        self._u = self.cspace.allocControl()  # reused: si.allocControl leaks (STACK_NOTES.md)
+        self._u = self.cspace.allocControl()  # reused: allocControl leaks (docs/ompl_bindings.md, controls)
         self.dynamics = dynamics
         self.validity = validity
         self.propagations = 0

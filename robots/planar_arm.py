@@ -19,7 +19,7 @@ recorded here):
 
 The horizontal plane means gravity (along -z) does no work: in dynamic mode the arm moves only
 under its torques. Long chains use the closed-form kinematics; Pinocchio data is built only for
-``N <= max_pinocchio_dofs`` (200 by default, see STACK_NOTES.md for the memory it needs).
+``N <= max_pinocchio_dofs`` (200 by default; docs/ompl_bindings.md, "Pinocchio on long chains", says why).
 """
 
 from __future__ import annotations

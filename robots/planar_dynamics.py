@@ -1,7 +1,7 @@
 """Closed-form, batch-vectorised dynamics of a planar serial chain (any N, many states at once).
 
 Pinocchio is the reference model, but its data does not fit in memory beyond a few hundred
-joints (STACK_NOTES.md) and it integrates one state per call. For a planar chain the equations of
+joints (docs/ompl_bindings.md, Pinocchio) and it integrates one state per call. For a planar chain the equations of
 motion have a compact closed form in the *absolute* link angles ``phi_k = phi0 + sum_{j<=k} q_j``.
 With link mass ``m_k``, length ``l_k``, COM distance ``c_k`` from its joint, inertia ``I_k`` about
 its COM and ``s_k = sum_{i>k} m_i`` (the mass beyond link k), the kinetic energy is

@@ -1,7 +1,7 @@
 """Closed-form, vectorised kinematics of a planar serial chain of revolute joints.
 
 Pinocchio is the reference model of every chain in this package, but its data structures grow
-steeply with the chain length (about 1.8 GB of memory at 300 joints, see STACK_NOTES.md), so a
+steeply with the chain length (about 1.8 GB of memory at 300 joints, see docs/ompl_bindings.md, Pinocchio), so a
 1500-link arm needs a closed form. For joint angles ``q`` (shape ``(N,)``), link lengths ``l``
 and a base angle ``phi0``, the absolute link angles are the prefix sums
 

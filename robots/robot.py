@@ -6,7 +6,7 @@ a planar joint is ``(x, y, theta)``. :meth:`Robot.q_from_x` and :meth:`Robot.x_f
 between these coordinates and Pinocchio's configuration vector.
 
 Pinocchio's ``Data`` grows steeply with the number of joints (1.8 GB at 300 joints, see
-STACK_NOTES.md), so the model is built lazily, and robots that are planar serial chains also
+docs/ompl_bindings.md, "Pinocchio on long chains"), so the model is built lazily, and planar serial chains also
 carry a closed-form :class:`~ompl_taskspace.robots.planar_kinematics.PlanarChain` that every
 long-chain code path uses instead.
 """

@@ -47,7 +47,7 @@ def benchmark_script(name: str) -> ModuleType:
 
 def _silence_nanobind_exit_report() -> None:
     # nanobind lists "leaked instances" on stderr when the interpreter exits (cosmetic, see
-    # STACK_NOTES.md); pytest's own report has been printed by then.
+    # docs/ompl_bindings.md, "The leak report at interpreter exit"); pytest's own report has been printed by then.
     sys.stderr.flush()
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 2)

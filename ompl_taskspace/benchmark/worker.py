@@ -5,7 +5,7 @@ OMPL RNG exists, one reason why every run gets its own process), then numpy's an
 generators and the Python planner (``set_seed``); builds the problem, the setup and the planner;
 runs ``Benchmark.benchmark(Request(time, mem, 1))`` and returns what the benchmark recorded as a
 :class:`~ompl_taskspace.benchmark.task.RunRecord`, after writing into it what ompl 2.0.1's
-bindings cannot report themselves (STACK_NOTES.md):
+bindings cannot report themselves (docs/ompl_bindings.md, "The post-run event sees a copy of the run properties"):
 
 * a Python planner's counters (``graph states``, ``graph motions``, ``iterations``,
   ``propagations``, ``collision checks``, ``nearest neighbour queries``, ...) read in the post-run
@@ -180,7 +180,7 @@ def run_task(
     baseline_mb = rss_bytes() / 2**20
     bm.benchmark(request)
 
-    # ---- the getRecordedExperimentData workaround (STACK_NOTES.md): edit, assign back
+    # ---- the getRecordedExperimentData workaround (docs/ompl_bindings.md, the post-run event): edit, assign back
     exp = bm.getRecordedExperimentData()
     planners = list(exp.planners)
     pe = planners[0]

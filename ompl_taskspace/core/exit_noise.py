@@ -1,7 +1,8 @@
 """Quiet interpreter exit for command-line tools and scripts.
 
 At interpreter exit nanobind lists the OMPL objects it considers "leaked" on stderr (a cosmetic
-report about Python wrappers still alive during finalisation; STACK_NOTES.md). Tools call
+report about Python wrappers still alive during finalisation; docs/ompl_bindings.md, "The leak report
+at interpreter exit"). Tools call
 :func:`silence_exit_noise` once: after every ``atexit`` handler registered before it (and the
 tool's own output) has run, stderr is pointed at the null device.
 """

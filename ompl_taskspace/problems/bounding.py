@@ -1,4 +1,4 @@
-"""The bounding problems (EXPERIMENTS.md E5; thesis ch. 6): the planar LittleDog across a terrain.
+"""The bounding problems (docs/experiments.md E5; thesis ch. 6): the planar LittleDog across a terrain.
 
 ``bounding``: the planar five-link LittleDog (:mod:`ompl_taskspace.robots.bounding_dog`) stands at
 rest on flat ground at ``x = 0`` (both feet on the ground under the hips, legs 0.13 m hip to
