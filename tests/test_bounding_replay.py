@@ -1,6 +1,6 @@
 """The bounding replay: a plan's primitives re-simulated with their contact phases, written for Rerun.
 
-``ompl-taskspace plan bounding --rrd`` writes it (the problem's ``write_replay``); the generic
+``ompl-taskspace plan bounding --rrd`` writes it (the problem's ``replay_scene``); the generic
 replay of the same problem draws no goal it cannot place and names the goal in its info document.
 """
 
@@ -14,11 +14,11 @@ import pytest
 
 from ompl_taskspace.cli import main as cli_main
 from ompl_taskspace.core.problem import Problem
+from ompl_taskspace.locomotion.bounding.plan_record import motion_duration, record_plan
 from ompl_taskspace.plan import plan
 from ompl_taskspace.problems import make_problem
-from ompl_taskspace.replay import write_rrd
+from ompl_taskspace.replay import write_problem_replay, write_rrd
 from ompl_taskspace.replay.bounding import main as replay_main
-from ompl_taskspace.replay.bounding import motion_duration, record_plan, write_trajectory_rrd
 from ompl_taskspace.trajectory import Trajectory
 
 pytest.importorskip("rerun")
@@ -89,8 +89,8 @@ def test_plan_reports_the_motions_seconds_on_the_bounding_problem() -> None:
 def test_the_problems_replay_has_the_terrain_and_the_contact_phases(
     problem: Problem, two_bounds: Trajectory, tmp_path: Path
 ) -> None:
-    assert problem.write_replay is write_trajectory_rrd
-    file = problem.write_replay(tmp_path / "sub" / "bound.rrd", problem, two_bounds)
+    assert problem.replay_scene == "bounding"
+    file = write_problem_replay(tmp_path / "sub" / "bound.rrd", problem, two_bounds)
     assert file.is_absolute() and file.is_file()
     c = read_rrd(file)
     for entity in ("world/terrain", "world/goal", "world/robot/body", "world/robot/feet", "mode", "info"):

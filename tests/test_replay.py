@@ -18,10 +18,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError, UnknownNameError
 from ompl_taskspace.core.problem import Problem, TaskGoal
 from ompl_taskspace.problems import make_problem
-from ompl_taskspace.replay import TreeSnapshot, _split_wrapped_segments, open_viewer, write_rrd
+from ompl_taskspace.replay import TreeSnapshot, open_viewer, write_problem_replay, write_rrd
+from ompl_taskspace.replay.geometry import split_wrapped_segments
 from ompl_taskspace.spaces.task_space import FunctionTaskSpace
 from ompl_taskspace.trajectory import Trajectory
 
@@ -127,7 +128,7 @@ def test_pendulum_motion_tree_and_wrapped_edges(tmp_path: Path) -> None:
 def test_split_wrapped_segments_cuts_at_the_boundary() -> None:
     a = np.array([[3.0, 0.0], [0.0, 0.0]])
     b = np.array([[-3.0, 1.0], [1.0, 1.0]])
-    segs = _split_wrapped_segments(a, b, np.array([True, False]))
+    segs = split_wrapped_segments(a, b, np.array([True, False]))
     assert segs.shape == (3, 2, 2)
     np.testing.assert_allclose(segs[0], [[0.0, 0.0], [1.0, 1.0]])
     # 3.0 -> pi, then -pi -> -3.0; the second coordinate is interpolated at the crossing
@@ -346,6 +347,20 @@ def test_two_files_in_one_process_do_not_mix(tmp_path: Path) -> None:
     # writing again replaces the file
     again = read_rrd(write_rrd(tmp_path / "a.rrd", car))
     assert again.entities == b.entities
+
+
+def test_a_problem_is_replayed_in_the_scene_it_names(tmp_path: Path) -> None:
+    """The replay layer picks the writer by the problem's ``replay_scene``; an unknown one is refused."""
+    problem = make_problem("car")
+    assert problem.replay_scene == "generic"
+    traj = constant_controls(problem, [[1.0, 0.3]], [3])
+    scene = read_rrd(write_problem_replay(tmp_path / "scene.rrd", problem, traj))
+    generic = read_rrd(write_rrd(tmp_path / "generic.rrd", problem, traj))
+    assert scene.entities == generic.entities
+    assert scene.static["info"] == generic.static["info"]
+    with pytest.raises(UnknownNameError, match="unknown replay scene 'moon' .*bounding, generic"):
+        write_problem_replay(tmp_path / "x.rrd", dataclasses.replace(problem, replay_scene="moon"), traj)
+    assert not (tmp_path / "x.rrd").exists()
 
 
 def test_bad_shapes_are_refused(tmp_path: Path) -> None:

@@ -75,10 +75,9 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- plan
 def _write_replay(result: Any, path: str) -> Path:
-    from ompl_taskspace.replay import write_rrd
+    from ompl_taskspace.replay import write_problem_replay
 
-    problem = result.setup.problem
-    return (problem.write_replay or write_rrd)(path, problem, result.trajectory)
+    return write_problem_replay(path, result.setup.problem, result.trajectory)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:

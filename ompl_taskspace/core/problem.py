@@ -24,8 +24,6 @@ from ompl_taskspace.core.params import Param
 from ompl_taskspace.core.world import World
 
 if TYPE_CHECKING:
-    from pathlib import Path
-
     from ompl_taskspace.core.collision import CollisionChecker
     from ompl_taskspace.core.dynamics import Dynamics
     from ompl_taskspace.robots.robot import Robot
@@ -76,9 +74,11 @@ class Problem:
         params: The resolved parameter values (logged with every run).
         description: One-line description.
         extras: What a problem's own planners and replays need besides the above.
-        write_replay: ``(path, problem, trajectory) -> Path``: the problem's own Rerun replay of a
-            planned motion (``ompl-taskspace plan --rrd``); None: the generic
-            :func:`~ompl_taskspace.replay.write_rrd`.
+        replay_scene: The scene a planned motion of this problem is replayed in (``ompl-taskspace
+            plan --rrd``): ``"generic"`` (robot, world, goal, path, controls) or ``"bounding"``
+            (the primitives over the terrain, with the contact phases). A name, not a writer: the
+            replay layer, above the problems, picks the writer by it
+            (:func:`~ompl_taskspace.replay.write_problem_replay`).
         motion_duration: ``(problem, trajectory) -> seconds``: how long a planned motion lasts,
             where a propagation step is not a time (the bounding problem's step is one motion
             primitive of its own length); None: the trajectory's duration.
@@ -99,7 +99,7 @@ class Problem:
     params: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
-    write_replay: Callable[[str | Path, Problem, Trajectory], Path] | None = None
+    replay_scene: str = "generic"
     motion_duration: Callable[[Problem, Trajectory], float] | None = None
 
     def summary(self) -> str:

@@ -24,11 +24,11 @@ the task space, a goal state (the start, moved to the goal), the start state, an
 ``bounding_rrt`` can sample in (its ``task_space`` parameter) with their goal points: ``body``
 (the problem's task space) and ``body_feet``
 (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyFeetTaskSpace`: the body and each foot's
-``x`` from it, within its hip's ``x`` plus or minus the leg's reach). Its ``write_replay`` is
-:func:`~ompl_taskspace.replay.bounding.write_trajectory_rrd` (``ompl-taskspace plan bounding
---rrd FILE``: the terrain and the contact phases); its ``motion_duration``,
-:func:`~ompl_taskspace.replay.bounding.motion_duration`, gives a plan's length in seconds (``plan``'s
-``path_duration``: the primitives' simulated times, not one second per propagation step).
+``x`` from it, within its hip's ``x`` plus or minus the leg's reach). Its ``replay_scene`` is
+``"bounding"`` (``ompl-taskspace plan bounding --rrd FILE`` draws the terrain and the contact
+phases); its ``motion_duration``, :func:`~ompl_taskspace.locomotion.bounding.plan_record.motion_duration`,
+gives a plan's length in seconds (``plan``'s ``path_duration``: the primitives' simulated times,
+not one second per propagation step).
 """
 
 from __future__ import annotations
@@ -40,10 +40,11 @@ import numpy as np
 from ompl_taskspace.core.params import Param
 from ompl_taskspace.core.problem import Problem, TaskGoal, register_problem
 from ompl_taskspace.core.world import World
-from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics, BoundOptions
+from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
+from ompl_taskspace.locomotion.bounding.plan_record import motion_duration
+from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
 from ompl_taskspace.locomotion.bounding.terrain import TERRAINS, make_terrain
 from ompl_taskspace.locomotion.bounding.terrain_collision import TerrainChecker, foot_sphere_filter
-from ompl_taskspace.replay.bounding import motion_duration, write_trajectory_rrd
 from ompl_taskspace.robots.bounding_dog import FOOT_RADIUS, LEGS, leg_geometry, make_bounding_dog
 from ompl_taskspace.spaces.bounding_task_space import BodyFeetTaskSpace, BodyTaskSpace, BodyXTaskSpace
 from ompl_taskspace.spaces.state_space import StateLayout
@@ -146,6 +147,6 @@ def _bounding(v: dict[str, Any]) -> Problem:
                 "start": start.copy(),
             }
         },
-        write_replay=write_trajectory_rrd,  # terrain, contact phases, ground forces
+        replay_scene="bounding",  # terrain, contact phases, ground forces
         motion_duration=motion_duration,  # one propagation step is one primitive, not one second
     )

@@ -1,10 +1,10 @@
 """Rerun replays of bounding plans, with the contact phases marked.
 
-:func:`record_plan` re-simulates every edge of a plan (each a bound primitive of
-:class:`~ompl_taskspace.locomotion.bounding.primitives.BoundingDynamics`) with the trajectory recorded; the
-replay is therefore the motion the plan's controls produce, re-propagated from its start.
-:func:`write_bounding_rrd` writes an ``.rrd`` for the Rerun viewer (its own
-``rerun.RecordingStream``; no viewer needed):
+:func:`~ompl_taskspace.locomotion.bounding.plan_record.record_plan` re-simulates every edge of a
+plan (each a bound primitive of :class:`~ompl_taskspace.locomotion.bounding.primitives.BoundingDynamics`)
+with the trajectory recorded; the replay is therefore the motion the plan's controls produce,
+re-propagated from its start. :func:`write_bounding_rrd` writes an ``.rrd`` for the Rerun viewer
+(its own ``rerun.RecordingStream``; no viewer needed):
 
 ==========================  =====================================================================
 ``world/terrain``           the terrain's surface (static)
@@ -21,14 +21,15 @@ replay is therefore the motion the plan's controls produce, re-propagated from i
 ==========================  =====================================================================
 
 Timeline ``time`` [s]. Rerun's 2D views have their y axis pointing down, so every point
-``(x, z)`` is logged as ``(x, -z)`` (the convention of :mod:`ompl_taskspace.replay`).
+``(x, z)`` is logged as ``(x, -z)`` (the convention of :mod:`ompl_taskspace.replay.geometry`).
 
 Mode colours: flight blue, back stance orange, front stance green, double stance purple.
 
 ``python -m ompl_taskspace.replay.bounding --terrain steps --seed 1 --time 300`` plans (the full
 BoundingRRT) and writes ``bounding_<terrain>.rrd`` (``benchmarks/results/replays`` has the steps
 and the gaps). ``ompl-taskspace plan bounding --rrd FILE`` writes the same kind of replay
-(:func:`write_trajectory_rrd`, the bounding problem's ``write_replay``).
+(:func:`write_trajectory_rrd`, the ``"bounding"`` scene of
+:func:`~ompl_taskspace.replay.write_problem_replay`: the bounding problem's ``replay_scene``).
 """
 
 from __future__ import annotations
@@ -39,16 +40,17 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ompl_taskspace.core.exceptions import OmplTaskspaceError
+from ompl_taskspace.locomotion.bounding.plan_record import record_plan
 
 if TYPE_CHECKING:
     from ompl_taskspace.core.problem import Problem
-    from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics, PrimitiveResult
+    from ompl_taskspace.locomotion.bounding.bound_simulation import PrimitiveResult
     from ompl_taskspace.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -68,25 +70,6 @@ def _flip(points: Any) -> FloatArray:
     p = np.asarray(points, dtype=float).reshape(-1, 2).copy()
     p[:, 1] = -p[:, 1]
     return p
-
-
-def record_plan(
-    problem: Problem, states: Sequence[FloatArray], controls: Sequence[FloatArray], record: bool = True
-) -> list[PrimitiveResult]:
-    """Re-simulate each edge ``states[k] --controls[k]--> states[k+1]`` (its trajectory recorded
-    unless ``record`` is False).
-
-    Raises:
-        ValueError: An edge does not re-propagate to its stored end state.
-    """
-    dyn = cast("BoundingDynamics", problem.dynamics)  # a bounding problem's dynamics
-    out = []
-    for k, u in enumerate(controls):
-        res = dyn.simulate(np.asarray(states[k], dtype=float), np.asarray(u, dtype=float), record=record)
-        if not np.array_equal(res.x, np.asarray(states[k + 1], dtype=float)):
-            raise ValueError(f"edge {k} does not re-propagate to its stored state ({res.status})")
-        out.append(res)
-    return out
 
 
 def _robot_lines(
@@ -124,12 +107,13 @@ def write_bounding_rrd(
     every: int = 2,
     title: str = "",
 ) -> Path:
-    """Write the replay of recorded primitives (:func:`record_plan`) to ``path``.
+    """Write the replay of recorded primitives to ``path``.
 
     Args:
         path: Output ``.rrd`` file.
         problem: The bounding problem.
-        results: The primitives, in order, each recorded.
+        results: The primitives, in order, each recorded
+            (:func:`~ompl_taskspace.locomotion.bounding.plan_record.record_plan`).
         tree: Optional tree states ``(n, 14)`` (their body positions are drawn).
         every: Log every ``every``-th integration sample (and every contact event).
         title: First line of the info document.
@@ -216,7 +200,7 @@ def write_bounding_rrd(
 def write_trajectory_rrd(
     path: str | Path, problem: Problem, trajectory: Trajectory, *, tree: FloatArray | None = None, title: str = ""
 ) -> Path:
-    """The bounding replay of a planned motion (the bounding problem's ``write_replay``).
+    """The bounding replay of a planned motion (the ``"bounding"`` scene of ``write_problem_replay``).
 
     What ``ompl-taskspace plan bounding --rrd FILE`` writes: each control of ``trajectory`` (one
     primitive) re-simulated from its start state with the contact phases recorded, then
@@ -234,17 +218,6 @@ def write_trajectory_rrd(
     motion = sum(r.duration for r in results)
     title = title or f"plan on '{terrain.name}' terrain: {len(results)} primitives, {motion:.2f} s of motion"
     return write_bounding_rrd(path, problem, results, tree, title=title).resolve()
-
-
-def motion_duration(problem: Problem, trajectory: Trajectory) -> float:
-    """How long a planned bound lasts [s]: its primitives' simulated times (the bounding problem's
-    ``motion_duration``; a trajectory counts one propagation step per primitive).
-
-    Raises:
-        ValueError: An edge does not re-propagate to its stored end state.
-    """
-    results = record_plan(problem, list(trajectory.states), list(trajectory.controls), record=False)
-    return float(sum(r.duration for r in results))
 
 
 def plan_and_write(
