@@ -72,16 +72,20 @@ Chosen (not from a source), with the reasoning:
   dynamics (:mod:`ompl_taskspace.locomotion.bounding.contact_dynamics`), so the terrain checker leaves them out.
 
 :func:`bounding_dog_urdf` generates the URDF text with yourdfpy; :func:`make_bounding_dog`
-returns the :class:`~ompl_taskspace.robots.robot.Robot`, with the leg geometry in ``metadata``.
+returns the :class:`~ompl_taskspace.robots.robot.Robot`, with the leg geometry in ``metadata``;
+:class:`LegIK` is the closed-form kinematics of one leg (hip and knee angles of a foot position,
+and the foot position of joint angles), used by the bound controllers and the task spaces.
 """
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
 import yourdfpy as yd
+from numpy.typing import NDArray
 
 from ompl_taskspace.robots.robot import Robot
 
@@ -91,6 +95,8 @@ LEGS = ("back", "front")
 JOINTS = ("x", "z", "pitch", "back_hip", "back_knee", "front_hip", "front_knee")
 #: Index of each named coordinate in the 7 positions.
 X, Z, PITCH, BACK_HIP, BACK_KNEE, FRONT_HIP, FRONT_KNEE = range(7)
+#: Indices ``(hip, knee)`` of each leg's joints in the 7 positions.
+LEG_JOINTS = {"back": (BACK_HIP, BACK_KNEE), "front": (FRONT_HIP, FRONT_KNEE)}
 #: Foot frames (sphere centres) and hip frames (the thigh links' origins).
 FOOT_FRAMES = {"back": "back_foot", "front": "front_foot"}
 HIP_FRAMES = {"back": "back_thigh", "front": "front_thigh"}
@@ -141,6 +147,57 @@ def leg_geometry(leg: str) -> LegGeometry:
     """The :class:`LegGeometry` of ``"back"`` or ``"front"``."""
     sx = 1.0 if leg == "front" else -1.0
     return LegGeometry(sx * HIP_X, THIGH_LENGTH, (-sx * SHANK_OFFSET[0], -SHANK_OFFSET[1]))
+
+
+class LegIK:
+    """Closed-form inverse kinematics of one planar leg (hip and knee about +y).
+
+    The thigh (length ``L1``) and the hip-to-foot part of the shank (length ``L2``, at the
+    fixed angle ``beta`` from the shank's axis) make a two-link chain whose link angles from the
+    downward vertical are ``hip`` and ``hip + knee + beta``; in the body frame the foot is at
+    ``-L1 (sin hip, cos hip) - L2 (sin(hip + knee + beta), cos(hip + knee + beta))``.
+
+    The inverse (:meth:`solve`): the foot at distance ``rho`` from the hip needs the angle
+    ``kappa = hip-to-foot link angle - thigh angle`` with ``cos kappa = (rho^2 - L1^2 - L2^2) / (2 L1 L2)``
+    (law of cosines; the front knee bends backwards, ``kappa < 0``, the hind knee forwards), and
+    the hip angle that turns this triangle onto the foot's direction ``psi`` (in the joints' sense,
+    positive with the foot behind the hip): ``hip = psi - atan2(L2 sin kappa, L1 + L2 cos kappa)``;
+    the knee is ``kappa - beta``.
+
+    Args:
+        leg: ``"back"`` or ``"front"``.
+    """
+
+    def __init__(self, leg: str) -> None:
+        g = leg_geometry(leg)
+        self.leg = leg
+        self.L1 = g.thigh
+        fx, fz = g.foot
+        self.L2 = math.hypot(fx, fz)
+        self.beta = math.atan2(-fx, -fz)
+        # front knees point backwards (kappa < 0), hind knees forwards (kappa > 0)
+        self.sign = -1.0 if leg == "front" else 1.0
+
+    def solve(self, phi: float, rho: float) -> tuple[float, float]:
+        """Joint angles ``(hip, knee)`` putting the foot at body-frame angle ``phi`` and distance ``rho``.
+
+        ``phi`` is the angle of the hip-to-foot vector from the body's downward axis, positive
+        with the foot ahead (+x); ``rho`` is clipped to the reachable ``(|L1 - L2|, L1 + L2)``.
+        """
+        L1, L2 = self.L1, self.L2
+        rho = min(max(rho, abs(L1 - L2) + 1e-4), L1 + L2 - 1e-4)
+        c = (rho * rho - L1 * L1 - L2 * L2) / (2 * L1 * L2)
+        kappa = self.sign * math.acos(min(1.0, max(-1.0, c)))
+        psi = -phi  # angle of the hip-to-foot vector from the downward vertical, positive backwards
+        hip = psi - math.atan2(L2 * math.sin(kappa), L1 + L2 * math.cos(kappa))
+        return hip, kappa - self.beta
+
+    def foot(
+        self, hip: NDArray[np.float64] | float, knee: NDArray[np.float64] | float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Body-frame foot position relative to the hip (of one angle pair, or of arrays of them)."""
+        a2 = np.add(hip, knee) + self.beta
+        return (-self.L1 * np.sin(hip) - self.L2 * np.sin(a2), -self.L1 * np.cos(hip) - self.L2 * np.cos(a2))
 
 
 def _T(xyz: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0), R: np.ndarray | None = None) -> np.ndarray:

@@ -68,7 +68,7 @@ class BodyFeetTaskSpace(TaskSpace):
     """Body position and pitch, and each foot's ``x`` relative to the body's [m] (back, front).
 
     The foot centres are those of the legs' closed-form kinematics
-    (:class:`~ompl_taskspace.locomotion.bounding.primitives.LegIK`), rotated by the pitch: ``y[3]`` and
+    (:class:`~ompl_taskspace.robots.bounding_dog.LegIK`), rotated by the pitch: ``y[3]`` and
     ``y[4]`` are the back and front foot's ``x`` minus the body's, so a touchdown state's feet
     count along with its body. ``J`` by central differences.
 
@@ -80,8 +80,7 @@ class BodyFeetTaskSpace(TaskSpace):
     name = "body (x, z, pitch) + feet x"
 
     def __init__(self, low: Sequence[float], high: Sequence[float], n_q: int = 7) -> None:
-        from ompl_taskspace.locomotion.bounding.primitives import LegIK
-        from ompl_taskspace.robots.bounding_dog import BACK_HIP, BACK_KNEE, FRONT_HIP, FRONT_KNEE, leg_geometry
+        from ompl_taskspace.robots.bounding_dog import BACK_HIP, BACK_KNEE, FRONT_HIP, FRONT_KNEE, LegIK, leg_geometry
 
         self.n_q = int(n_q)
         self._set_bounds(low, high)

@@ -20,7 +20,6 @@ from ompl_taskspace.locomotion.bounding.primitives import (
     GRAVITY,
     BoundingDynamics,
     BoundOptions,
-    LegIK,
     launch_force_bounds,
 )
 from ompl_taskspace.locomotion.bounding.terrain import flat
@@ -33,6 +32,7 @@ from ompl_taskspace.robots.bounding_dog import (
     LEGS,
     THIGH,
     TOTAL_MASS,
+    LegIK,
     make_bounding_dog,
 )
 

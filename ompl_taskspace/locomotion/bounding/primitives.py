@@ -44,7 +44,7 @@ bounds, a foot loses its footing while the body settles, or the bound does not e
 Controls ``u = (push speed [m/s], launch angle [rad], touchdown angle [rad])``. Angles of legs
 are world-frame angles of the hip-to-foot vector from the downward vertical, positive with the
 foot ahead (+x) of the hip; legs not in stance track joint targets from the closed-form leg IK
-(:class:`LegIK`) of their world foot targets.
+(:class:`~ompl_taskspace.robots.bounding_dog.LegIK`) of their world foot targets.
 
 Task-space control (:meth:`BoundingDynamics.torques`). With outputs ``y`` (Jacobian ``J_y``,
 drift ``J_y' v``), desired ``y''_d``, the stance feet's Jacobian ``J_c`` and a prescribed hip
@@ -76,7 +76,7 @@ from numpy.typing import NDArray
 from ompl_taskspace.core.dynamics import Dynamics
 from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.locomotion.bounding.contact_dynamics import IMPULSE_SLACK, Contact, ContactDynamics, mode_name
-from ompl_taskspace.robots.bounding_dog import LEGS, PITCH, leg_geometry
+from ompl_taskspace.robots.bounding_dog import LEG_JOINTS, LEGS, PITCH, LegIK
 
 if TYPE_CHECKING:
     from ompl_taskspace.locomotion.bounding.terrain import Terrain
@@ -86,7 +86,6 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 CONTROL_NAMES = ("push_speed", "launch_angle", "touchdown_angle")
-LEG_JOINTS = {"back": (3, 4), "front": (5, 6)}
 GRAVITY = 9.81
 #: a lifted foot can touch down again once it has been this high above the terrain [m]
 ARM_CLEARANCE = 1e-3
@@ -264,42 +263,6 @@ def _tracking(error: float, rate: float, omega: float, max_rate: float, feedforw
     """
     want = min(max(0.5 * omega * error + feedforward, -max_rate), max_rate)
     return 2.0 * omega * (want - rate)
-
-
-# ---------------------------------------------------------------------------- leg kinematics
-class LegIK:
-    """Closed-form inverse kinematics of one planar leg (hip and knee about +y).
-
-    The thigh (length ``L1``) and the hip-to-foot part of the shank (length ``L2``, at the
-    fixed angle ``beta`` from the shank's axis) make a two-link chain whose link angles from the
-    downward vertical are ``hip`` and ``hip + knee + beta``; in the body frame the foot is at
-    ``-L1 (sin hip, cos hip) - L2 (sin(hip + knee + beta), cos(hip + knee + beta))``.
-    """
-
-    def __init__(self, leg: str) -> None:
-        g = leg_geometry(leg)
-        self.leg = leg
-        self.L1 = g.thigh
-        fx, fz = g.foot
-        self.L2 = math.hypot(fx, fz)
-        self.beta = math.atan2(-fx, -fz)
-        # front knees point backwards (kappa < 0), hind knees forwards (kappa > 0)
-        self.sign = -1.0 if leg == "front" else 1.0
-
-    def solve(self, phi: float, rho: float) -> tuple[float, float]:
-        """Joint angles ``(hip, knee)`` putting the foot at body-frame angle ``phi`` and distance ``rho``."""
-        L1, L2 = self.L1, self.L2
-        rho = min(max(rho, abs(L1 - L2) + 1e-4), L1 + L2 - 1e-4)
-        c = (rho * rho - L1 * L1 - L2 * L2) / (2 * L1 * L2)
-        kappa = self.sign * math.acos(min(1.0, max(-1.0, c)))
-        psi = -phi  # angle of the hip-to-foot vector from the downward vertical, positive backwards
-        hip = psi - math.atan2(L2 * math.sin(kappa), L1 + L2 * math.cos(kappa))
-        return hip, kappa - self.beta
-
-    def foot(self, hip: FloatArray | float, knee: FloatArray | float) -> tuple[FloatArray, FloatArray]:
-        """Body-frame foot position relative to the hip (of one angle pair, or of arrays of them)."""
-        a2 = np.add(hip, knee) + self.beta
-        return (-self.L1 * np.sin(hip) - self.L2 * np.sin(a2), -self.L1 * np.cos(hip) - self.L2 * np.cos(a2))
 
 
 # ---------------------------------------------------------------------------- the primitive
