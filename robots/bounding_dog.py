@@ -56,7 +56,7 @@ Chosen (not from a source), with the reasoning:
 * **joint velocity bound 40 rad/s**: the 3D model's 12 rad/s is a placeholder for walking; a
   bound's push and swing move the light legs faster. The torque limit is the physical limit
   here; the velocity bound only closes the planning state space (the controllers command at
-  most 20 rad/s, :class:`~ompl_taskspace.locomotion.bounding.primitives.BoundOptions`).
+  most 20 rad/s, :class:`~ompl_taskspace.locomotion.bounding.bound_options.BoundOptions`).
 * **motor armature 5e-4 kg m^2 per leg joint** (``model.armature``): the reflected rotor inertia of
   geared motors, which LittleDog has but the sources do not quantify. Without it a leg's knee is
   nearly free under an impact, and a foot landing at 1 m/s would need a tangential impulse close

@@ -15,13 +15,10 @@ import math
 import numpy as np
 import pytest
 
+from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
 from ompl_taskspace.locomotion.bounding.contact_dynamics import Contact, ContactDynamics
-from ompl_taskspace.locomotion.bounding.primitives import (
-    GRAVITY,
-    BoundingDynamics,
-    BoundOptions,
-    launch_force_bounds,
-)
+from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
+from ompl_taskspace.locomotion.bounding.task_space_control import GRAVITY, launch_force_bounds
 from ompl_taskspace.locomotion.bounding.terrain import flat
 from ompl_taskspace.locomotion.bounding.terrain_collision import TerrainChecker, foot_sphere_filter
 from ompl_taskspace.problems.bounding import standing_state

@@ -1,0 +1,234 @@
+"""The phases of one bound and what each leg does in them: push, lift, tuck, swing, catch, settle.
+
+A bound runs from a quasi-static double stance to the next (:mod:`ompl_taskspace.locomotion.bounding.primitives`),
+with the parameters ``u = (push speed, launch angle, touchdown angle)``
+(:mod:`ompl_taskspace.locomotion.bounding.bound_options`). :class:`BoundPhases` keeps which leg is in
+which role and gives, every control step, the commands of the task-space controller
+(:class:`~ompl_taskspace.locomotion.bounding.task_space_control.TaskSpaceController`):
+
+1. **launch** (both feet on the ground, fully actuated): the body velocity is driven to ``u[0]``
+   along the direction ``u[1]`` from the vertical (forward positive) and the pitch to level, with
+   body accelerations bounded so that the net ground force stays inside the friction cone. When a
+   leg has extended (to ``r_lift``, or ``min_stroke`` beyond its start length) and the body rises,
+   or after ``max_push``, the push ends (:meth:`BoundPhases.end_push`): each foot first lifts
+   straight up (``lift_height``, fast tracking, high enough to clear what is ahead of it), then
+   tucks; the ground would have to pull, and the unilateral check of the contact dynamics releases
+   the contacts: the robot is in **flight**;
+2. in flight the hind leg stays tucked; the front leg stays tucked at the touchdown angle ``u[2]``
+   while the body rises, and once it falls goes to a foothold chosen then (where the leg meets the
+   ground at that angle after a ballistic fall,
+   :meth:`~ompl_taskspace.locomotion.bounding.foot_targets.FootTargets.foothold`), fixed in the
+   world: its joint-rate commands get the feedforward that holds the foot still along the ground,
+   so that it lands without skidding (swing-leg retraction);
+3. the first foot down (normally the front: **front stance**; the hind one if the body pitched
+   nose up: **back stance**) catches the body: its length yields at ``catch_speed`` while its hip
+   torque controls the pitch; the other foot comes straight down where it is;
+4. with both feet down (**double stance**) the body is brought to rest (:attr:`BoundPhases.settle`
+   is set; the simulation ends the bound once the body is still).
+
+From a single stance (a user's start state) the stance leg pushes with its length rate tracking
+``u[0]``, the other leg swinging as above; a foot that starts close to the terrain first lifts.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ompl_taskspace.robots.bounding_dog import LEGS, PITCH
+
+if TYPE_CHECKING:
+    from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
+    from ompl_taskspace.locomotion.bounding.contact_dynamics import Contact, ContactDynamics
+    from ompl_taskspace.locomotion.bounding.foot_targets import FootTargets
+
+FloatArray = NDArray[np.float64]
+
+
+class Command(NamedTuple):
+    """One control step's commands to the task-space controller.
+
+    Attributes:
+        stance: The contacts that push or carry the body (the controller's stance outputs).
+        targets: Joint targets ``leg -> (hip, knee)`` of the other legs.
+        push: Desired extension speed of each stance leg [m/s] (negative: a catching leg yields).
+        body: ``(speed [m/s], direction from the vertical [rad])`` of a double stance's body
+            velocity: the launch, or ``(0, 0)`` while the body settles.
+        fixed: Legs whose foot target is fixed in the world (landing and lifting feet).
+        fast: Legs tracked at ``lift_omega`` (lifting feet).
+    """
+
+    stance: tuple[Contact, ...]
+    targets: dict[str, tuple[float, float]]
+    push: dict[str, float]
+    body: tuple[float, float]
+    fixed: frozenset[str]
+    fast: frozenset[str]
+
+
+class BoundPhases:
+    """The legs' roles through one bound (module docstring).
+
+    Args:
+        options: Primitive options.
+        contact: The contact dynamics (kinematics of the feet and hips).
+        foot_targets: Foot and joint targets of the legs not in stance.
+        u: The primitive's parameters, already clipped to their box.
+        contacts: The contacts at the start (kinematics updated for the start state).
+        gaps: Each foot's clearance above the terrain at the start [m].
+
+    Attributes:
+        pushing: Legs pushing off (every foot on the ground at the start).
+        catching: Legs carrying the body after a touchdown.
+        lifting: Released legs lifting their foot straight up: ``leg -> (x, z)`` of where it lifted from.
+        lift_start: When each lifting leg began to lift [s].
+        footholds: ``x`` of the foothold a landing leg reaches for [m].
+        lift_length: Leg length at which the push ends [m] (set at the first control step).
+        settle: ``(time, forward speed)`` when both feet were down, or None before.
+    """
+
+    def __init__(
+        self,
+        options: BoundOptions,
+        contact: ContactDynamics,
+        foot_targets: FootTargets,
+        u: FloatArray,
+        contacts: tuple[Contact, ...],
+        gaps: dict[str, float],
+    ) -> None:
+        o = options
+        self.options = options
+        self.contact = contact
+        self.foot_targets = foot_targets
+        self.push_speed, self.launch_angle, front_angle = float(u[0]), float(u[1]), float(u[2])
+        self.angles = {"front": front_angle, "back": o.back_angle}
+        # legs pushing off (every foot on the ground at the start), legs catching the body after a
+        # touchdown (holding their length), legs lifting their foot after the push
+        self.pushing = {c.leg for c in contacts}
+        self.catching: set[str] = set()
+        self.lifting: dict[str, tuple[float, float]] = {}
+        self.lift_start: dict[str, float] = {}
+        self.footholds: dict[str, float] = {}
+        self.lift_length: float | None = None
+        self.settle: tuple[float, float] | None = None
+        in_contact = {c.leg for c in contacts}
+        for leg in LEGS:  # a foot that starts close to the terrain first lifts straight up
+            if leg not in in_contact and gaps[leg] < o.lift_height:
+                p = contact.foot_position(leg)
+                self.lifting[leg] = (float(p[0]), float(p[1]) - gaps[leg])
+                self.lift_start[leg] = 0.0
+
+    def command(self, q: FloatArray, v: FloatArray, contacts: tuple[Contact, ...], t: float) -> Command:
+        """The controller's commands at time ``t`` [s] of the bound, in state ``(q, v)`` with ``contacts``."""
+        o = self.options
+        cd = self.contact
+        ft = self.foot_targets
+        pushing, catching, lifting, footholds = self.pushing, self.catching, self.lifting, self.footholds
+        on_ground = {c.leg for c in contacts}
+        pushing &= on_ground  # a foot that left the ground pushes and catches no more
+        catching &= on_ground
+        stance = tuple(c for c in contacts if c.leg in pushing or c.leg in catching)
+        pitch = float(q[PITCH])
+        targets: dict[str, tuple[float, float]] = {}
+        feet: dict[str, tuple[float, float]] = {}  # hip-relative foot targets (tucks)
+        direct: dict[str, tuple[float, float]] = {}  # world-fixed foot targets
+        cd.update_kinematics(q, v)
+        hips = {leg: cd.hip_position(leg) for leg in LEGS}
+        landing = set()
+        for leg in LEGS:
+            if leg in pushing or leg in catching or leg in lifting:
+                continue
+            hip = hips[leg]
+            if pushing or (not catching and (v[1] >= 0.0 or leg != "front")):
+                # while a leg pushes and while the body rises, and the hind leg in flight:
+                # tucked at the touchdown angle (the front foot lands first)
+                feet[leg] = ft.tuck(hip, self.angles[leg])
+                continue
+            # once the body falls (or the other leg has landed): a foothold fixed in the world,
+            # chosen then (where the leg meets the ground at its touchdown angle after a
+            # ballistic fall; the second foot down: right below it); the foot holds still along
+            # the ground (swing-leg retraction), so that its impact does not skid
+            if leg not in footholds:
+                if catching:  # the second foot comes straight down where it is
+                    footholds[leg] = float(cd.foot_position(leg)[0])
+                else:
+                    footholds[leg] = ft.foothold(q, v, leg, self.angles[leg])[0]
+            z_cmd = ft.terrain.height(footholds[leg]) + cd.foot_radius - o.reach_down
+            direct[leg] = ft.reachable(hip, footholds[leg], z_cmd)
+            landing.add(leg)
+        for leg, (x_lift, z_lift) in list(lifting.items()):
+            # a released leg first lifts its foot straight up off the ground, high enough to
+            # clear what is ahead of it (a step's edge), then tucks
+            ahead = ft.terrain.max_height(x_lift - 0.01, x_lift + o.look_ahead) + cd.foot_radius
+            z_goal = max(z_lift + o.lift_height, ahead + 0.5 * o.clearance)
+            risen = float(cd.foot_position(leg)[1]) > z_lift + 0.8 * (z_goal - z_lift)
+            if t - self.lift_start[leg] > o.lift_time or risen:
+                del lifting[leg]
+                feet[leg] = ft.tuck(hips[leg], o.tuck_angle)
+                continue
+            direct[leg] = (x_lift, z_goal)
+        for goals in (feet, direct):  # world foot targets -> joint targets (closed-form IK)
+            for leg, (fx, fz) in goals.items():
+                dx, dz = fx - float(hips[leg][0]), fz - float(hips[leg][1])
+                rho = min(max(math.hypot(dx, dz), o.r_min), o.r_max)
+                targets[leg] = ft.joint_targets(leg, math.atan2(dx, -dz), rho, pitch)
+        push = {c.leg: (self.push_speed if c.leg in pushing else -o.catch_speed) for c in stance}
+        # a launch tracks the push speed along the launch direction; a settling double stance
+        # brings the body to rest
+        body = (self.push_speed, self.launch_angle) if self.settle is None else (0.0, 0.0)
+        return Command(stance, targets, push, body, frozenset(landing | set(lifting)), frozenset(lifting))
+
+    def end_push(self, lengths: dict[str, float], contacts: tuple[Contact, ...], v: FloatArray, t: float) -> None:
+        """End the push when a stance leg is extended and the body rises, or after ``max_push``.
+
+        A foot released while the body still falls would only scuff; every pushing leg is released
+        together and starts lifting from its anchor.
+
+        Args:
+            lengths: The stance legs' lengths this step [m].
+            contacts: The contacts this step.
+            v: Velocities.
+            t: Time of the bound [s].
+        """
+        o = self.options
+        pushed = [lengths[leg] for leg in self.pushing if leg in lengths]
+        if not pushed:
+            return
+        longest = max(pushed)
+        if self.lift_length is None:  # a leg that starts long still pushes over min_stroke
+            self.lift_length = min(max(o.r_lift, longest + o.min_stroke), o.r_max)
+        if (longest >= self.lift_length and v[1] > 0.0) or t >= o.max_push:
+            for leg in list(self.pushing):
+                self.pushing.discard(leg)
+                anchor = next((c.anchor for c in contacts if c.leg == leg), None)
+                if anchor is not None:
+                    self.lifting[leg] = anchor
+                    self.lift_start[leg] = t
+
+    def lifted_off(self, leg: str) -> None:
+        """A foot left the ground (its contact released): it pushes and catches no more."""
+        self.pushing.discard(leg)
+        self.catching.discard(leg)
+
+    def touched_down(
+        self, leg: str, released: tuple[str, ...], contacts: tuple[Contact, ...], t: float, v: FloatArray
+    ) -> None:
+        """A foot landed at ``t`` [s] (``released``: the feet its impact lifted off; ``contacts`` after it).
+
+        The first foot down holds the body until the other lands; with both feet down the body
+        settles in double stance (:attr:`settle`) before the bound ends.
+        """
+        for rel in released:
+            self.catching.discard(rel)
+        self.lifting.pop(leg, None)
+        self.footholds.pop(leg, None)
+        if len(contacts) == len(LEGS):
+            # both feet down: the body's fall is absorbed in double stance before the end
+            self.settle = (t, float(v[0]))
+            self.catching.update(LEGS)
+            self.pushing.clear()
+            return
+        self.catching.add(leg)  # the first foot down holds the body until the other lands

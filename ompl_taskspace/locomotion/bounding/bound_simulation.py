@@ -1,0 +1,378 @@
+"""The simulation of one bound through its contact phases, with touchdowns, impacts and validity checks.
+
+:meth:`BoundSimulator.run` integrates one primitive from a state with contacts
+(:mod:`ompl_taskspace.locomotion.bounding.primitives`): every integration step ``h`` the phases
+(:class:`~ompl_taskspace.locomotion.bounding.bound_phases.BoundPhases`) give the task-space
+controller's commands, the controller
+(:class:`~ompl_taskspace.locomotion.bounding.task_space_control.TaskSpaceController`) the torques,
+and the contact dynamics (:class:`~ompl_taskspace.locomotion.bounding.contact_dynamics.ContactDynamics`)
+one semi-implicit Euler step of the constrained dynamics
+
+    M v' + h = S^T tau + J_c^T lambda,    J_c v' + J_c' v = -K_d J_c v - K_p (p_c - p_a),
+
+in which a contact whose normal force would pull is released (a **liftoff**) and a force outside
+the friction cone is a slip. A free foot that ends a step inside the terrain while moving into it
+**touches down**: the touchdown time within the step is found by regula falsi on the foot's gap
+(four steps of the dynamics from the step's start over a fraction of ``h``), and at that instant the
+perfectly inelastic impact map
+
+    M (v+ - v-) = J_c^T Lambda,    J_c v+ = 0
+
+(with the feet already down kept in contact) stops the landing foot; its impulse ``Lambda`` must
+push (``Lambda . n > 0``) and lie in the friction cone, else the foot would skid. A foot must have
+been clear of the terrain (``ARM_CLEARANCE``, *armed*) to land: one just released that falls back
+scuffs.
+
+The primitive is invalid (:attr:`PrimitiveResult.x` NaN) when a foot slips (in stance or at an
+impact), lands on a face steeper than the contact model allows (a step's riser: a stumble),
+scuffs, sinks into the terrain (``PENETRATION``) without moving into it, when body or legs touch
+the terrain (coal, checked every ``collision_every`` integration steps and at the end), a joint
+leaves its limits or the state leaves the planning bounds, contacts change without time passing
+(chatter), a foot loses its footing while the body settles, a foot ends lower than
+``end_clearance``, or the bound does not end within ``max_duration``. It ends (``"ok"``) in
+double stance once the body is still (or after ``max_settle``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ompl_taskspace.locomotion.bounding.bound_phases import BoundPhases
+from ompl_taskspace.locomotion.bounding.contact_dynamics import IMPULSE_SLACK, Contact, mode_name
+from ompl_taskspace.robots.bounding_dog import LEGS
+
+if TYPE_CHECKING:
+    from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
+    from ompl_taskspace.locomotion.bounding.contact_dynamics import ContactDynamics, Impact
+    from ompl_taskspace.locomotion.bounding.foot_targets import FootTargets
+    from ompl_taskspace.locomotion.bounding.task_space_control import TaskSpaceController
+    from ompl_taskspace.locomotion.bounding.terrain_collision import TerrainChecker
+
+FloatArray = NDArray[np.float64]
+
+#: a lifted foot can touch down again once it has been this high above the terrain [m]
+ARM_CLEARANCE = 1e-3
+#: a free foot this deep in the terrain makes the motion invalid [m]
+PENETRATION = 5e-3
+
+
+@dataclass
+class PrimitiveResult:
+    """What one primitive did.
+
+    Attributes:
+        status: ``"ok"`` or why the primitive is invalid (``"slip"``, ``"collision"``, ...).
+        x: End state (14,), NaN when invalid.
+        duration: Simulated time [s].
+        stance: The contact mode it started from; ``landing``: the mode it ended in.
+        events: ``(time [s], kind, leg)``, kind in ``liftoff``, ``touchdown``.
+        times, states, modes, forces: The trajectory, when recorded: sample times, states
+            ``(k, 14)``, contact mode names and ground forces ``leg -> (f_x, f_z)`` per sample.
+    """
+
+    status: str
+    x: FloatArray
+    duration: float
+    stance: str = ""
+    landing: str = ""
+    events: list[tuple[float, str, str]] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    states: list[FloatArray] = field(default_factory=list)
+    modes: list[str] = field(default_factory=list)
+    forces: list[dict[str, tuple[float, float]]] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+class BoundSimulator:
+    """One bound primitive simulated through its contact phases (module docstring).
+
+    Args:
+        options: Primitive options.
+        contact: The contact dynamics.
+        controller: The task-space controller.
+        foot_targets: Foot and joint targets of the legs not in stance.
+        checker: Terrain collision checker (body and legs), or None.
+        state_low, state_high: Planning-state bounds (14,): a primitive passing outside is invalid.
+        control_low, control_high: The box the primitive parameters are clipped to.
+
+    Attributes:
+        debug: Print the coordinates that leave the state bounds.
+    """
+
+    def __init__(
+        self,
+        options: BoundOptions,
+        contact: ContactDynamics,
+        controller: TaskSpaceController,
+        foot_targets: FootTargets,
+        checker: TerrainChecker | None,
+        state_low: FloatArray,
+        state_high: FloatArray,
+        control_low: FloatArray,
+        control_high: FloatArray,
+    ) -> None:
+        self.options = options
+        self.contact = contact
+        self.controller = controller
+        self.foot_targets = foot_targets
+        self.checker = checker
+        self.state_low = state_low
+        self.state_high = state_high
+        self.control_low = control_low
+        self.control_high = control_high
+        self.nq = contact.nv
+        self.debug = False
+
+    def _state_ok(self, q: FloatArray, v: FloatArray) -> bool:
+        n = self.nq
+        lo, hi = self.state_low, self.state_high
+        ok = bool((q >= lo[:n]).all() and (q <= hi[:n]).all() and (v >= lo[n:]).all() and (v <= hi[n:]).all())
+        if not ok and self.debug:
+            x = np.concatenate([q, v])
+            bad = np.flatnonzero((x < lo) | (x > hi))
+            print("out of bounds", [(int(i), round(float(x[i]), 3)) for i in bad])
+        return ok
+
+    def _fail(self, res: PrimitiveResult, status: str, t: float) -> PrimitiveResult:
+        """Mark ``res`` invalid (NaN end state) for ``status`` after ``t`` [s] of simulated time."""
+        res.status = status
+        res.x = np.full(2 * self.nq, np.nan)
+        res.duration = t
+        return res
+
+    @staticmethod
+    def _sample(
+        res: PrimitiveResult,
+        t: float,
+        q: FloatArray,
+        v: FloatArray,
+        contacts: tuple[Contact, ...],
+        forces: dict[str, tuple[float, float]],
+    ) -> None:
+        res.times.append(t)
+        res.states.append(np.concatenate([q, v]))
+        res.modes.append(mode_name(contacts))
+        res.forces.append(dict(forces))
+
+    def run(self, x: FloatArray, u: FloatArray, record: bool = False) -> PrimitiveResult:
+        """Run one primitive from ``x`` with parameters ``u`` (clipped to their box); ``record``: keep the trajectory."""
+        o = self.options
+        n = self.nq
+        x = np.asarray(x, dtype=float)
+        u = np.clip(np.asarray(u, dtype=float), self.control_low, self.control_high)
+        nan = np.full(2 * n, np.nan)
+        q = x[:n].copy()
+        v = x[n:].copy()
+        cd = self.contact
+        if not np.all(np.isfinite(x)):
+            return PrimitiveResult("non-finite start", nan, 0.0)
+        contacts = cd.contacts_of(q, v)
+        if not contacts:
+            return PrimitiveResult("no stance foot", nan, 0.0)
+        res = PrimitiveResult("running", nan, 0.0, stance=mode_name(contacts))
+        h = o.integration_step
+        t = 0.0
+        steps = 0
+        events_now = 0  # touchdowns in a row that took no time (a guard against chattering)
+        gaps = {leg: cd.gap(leg)[0] for leg in LEGS}  # kinematics updated by contacts_of
+        in_contact = {c.leg for c in contacts}
+        armed = {leg: leg not in in_contact and gaps[leg] > ARM_CLEARANCE for leg in LEGS}
+        phases = BoundPhases(o, cd, self.foot_targets, u, contacts, gaps)
+        if record:
+            self._sample(res, t, q, v, contacts, {})
+        while True:
+            if t >= o.max_duration - 1e-12:
+                return self._fail(res, "timeout", t)
+            cmd = phases.command(q, v, contacts, t)
+            tau, lengths = self.controller.torques(
+                q, v, cmd.stance, cmd.targets, cmd.push, 0.0, cmd.fixed, cmd.body, cmd.fast
+            )
+            phases.end_push(lengths, contacts, v, t)
+            before = contacts
+            q1, v1, fw = cd.step(q, v, tau, before, h)
+            if fw.slipping is not None:
+                return self._fail(res, "slip", t + h)
+            for leg in fw.released:
+                res.events.append((t + h, "liftoff", leg))
+                phases.lifted_off(leg)
+            contacts = fw.contacts
+            hit, sunk = self._touchdown(q1, v1, contacts, armed, gaps)
+            if sunk:
+                return self._fail(res, "foot penetration", t + h)
+            if hit is None:
+                q, v = q1, v1
+                t += h
+                steps += 1
+                if not self._state_ok(q, v):
+                    return self._fail(res, "out of bounds", t)
+                if self.checker is not None and steps % o.collision_every == 0 and not self.checker.is_free(q):
+                    return self._fail(res, "collision", t)
+                if record:
+                    self._sample(res, t, q, v, contacts, fw.forces)
+                if phases.settle is not None:
+                    if len(contacts) < len(LEGS):
+                        return self._fail(res, "lost footing", t)
+                    still = abs(v[1]) < o.settle_speed and abs(v[0]) < 2 * o.settle_speed
+                    if (still and t - phases.settle[0] >= o.min_settle) or t - phases.settle[0] >= o.max_settle:
+                        return self._finish(res, q, v, t, contacts)
+                continue
+            leg, g_hi = hit
+            q_td, v_td, frac = self._touchdown_time(q, v, tau, before, leg, max(gaps[leg], 0.0), g_hi, q1, v1)
+            t += h * frac
+            if not armed[leg]:
+                return self._fail(res, "scuff", t)  # a lifted foot fell back before it cleared the terrain
+            status, imp = self._land(q_td, v_td, before, contacts, leg)
+            if imp is None:
+                return self._fail(res, status, t)
+            q, v = q_td, imp.v
+            contacts = imp.contacts
+            res.events.append((t, "touchdown", leg))
+            armed[leg] = False  # a foot must clear the terrain again before it can land again
+            for rel in imp.released:
+                res.events.append((t, "liftoff", rel))
+                armed[rel] = False
+            events_now = events_now + 1 if frac * h < 1e-9 else 0
+            if events_now > 4:
+                return self._fail(res, "contact chatter", t)  # contact events without time passing
+            if not self._state_ok(q, v):
+                return self._fail(res, "out of bounds", t)
+            if record:
+                self._sample(res, t, q, v, contacts, imp.impulses)
+            phases.touched_down(leg, imp.released, contacts, t, v)
+
+    def _touchdown(
+        self,
+        q1: FloatArray,
+        v1: FloatArray,
+        contacts: tuple[Contact, ...],
+        armed: dict[str, bool],
+        gaps: dict[str, float],
+    ) -> tuple[tuple[str, float] | None, bool]:
+        """The free foot that hit the terrain in the step to ``(q1, v1)``, if any, and whether one sank.
+
+        A free foot inside the terrain (gap < 0) moving into it (velocity . normal < 0) touches
+        down; one inside but moving out may be at most ``PENETRATION`` deep. A foot higher than
+        ``ARM_CLEARANCE`` is armed. ``gaps`` gets each free foot's gap (but the hitting one's).
+
+        Returns:
+            ``((leg, gap), False)`` for a touchdown, ``(None, True)`` when a foot sank, else ``(None, False)``.
+        """
+        cd = self.contact
+        cd.update_kinematics(q1, v1)
+        for leg in LEGS:
+            if any(c.leg == leg for c in contacts):
+                continue
+            g1, s1 = cd.gap(leg)
+            if g1 < 0.0:
+                fv = cd.foot_velocity(leg)
+                if fv[0] * s1.normal[0] + fv[1] * s1.normal[1] < 0.0:
+                    return (leg, g1), False
+                if g1 < -PENETRATION:
+                    return None, True
+            elif g1 > ARM_CLEARANCE:
+                armed[leg] = True
+            gaps[leg] = g1
+        return None, False
+
+    def _touchdown_time(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        tau: FloatArray,
+        before: tuple[Contact, ...],
+        leg: str,
+        g_lo: float,
+        g_hi: float,
+        q1: FloatArray,
+        v1: FloatArray,
+    ) -> tuple[FloatArray, FloatArray, float]:
+        """The state at touchdown within the step from ``(q, v)``: regula falsi on the foot's gap.
+
+        The gap is ``g_lo >= 0`` at the step's start and ``g_hi < 0`` at its end; four times the
+        fraction ``frac = lo + (hi - lo) g_lo / (g_lo - g_hi)`` of the step is simulated again from
+        the start and the bracket ``[lo, hi]`` narrowed to the side of the sign change (done early
+        once ``|gap| < 1e-8``).
+
+        Returns:
+            ``(q, v)`` at touchdown and the fraction of the step it took.
+        """
+        cd = self.contact
+        h = self.options.integration_step
+        lo, hi = 0.0, 1.0
+        q_td, v_td, frac = q1, v1, 1.0
+        for _ in range(4):  # regula falsi on the touchdown time within the step
+            frac = lo + (hi - lo) * g_lo / (g_lo - g_hi) if g_lo != g_hi else hi
+            q_td, v_td, _ = cd.step(q, v, tau, before, h * frac)
+            cd.update_kinematics(q_td, v_td)
+            g = cd.gap(leg)[0]
+            if abs(g) < 1e-8:
+                break
+            if g > 0.0:
+                lo, g_lo = frac, g
+            else:
+                hi, g_hi = frac, g
+        return q_td, v_td, frac
+
+    def _land(
+        self,
+        q_td: FloatArray,
+        v_td: FloatArray,
+        before: tuple[Contact, ...],
+        contacts: tuple[Contact, ...],
+        leg: str,
+    ) -> tuple[str, Impact | None]:
+        """The impact of ``leg`` touching down at ``(q_td, v_td)`` (module docstring), or why it fails.
+
+        The feet of ``before`` still in ``contacts`` stay down; the new contact is anchored where
+        the foot touched. A surface steeper than the contact model allows is a stumble; an impulse
+        that would pull, or lies outside the friction cone (beyond ``IMPULSE_SLACK``), a slip.
+
+        Returns:
+            ``("ok", impact)``, or the failure status and None.
+        """
+        cd = self.contact
+        cd.update_kinematics(q_td, v_td)
+        _, s_td = cd.gap(leg)
+        if not cd.touchdown_ok(s_td.normal):
+            return "stumble", None
+        p_td = cd.foot_position(leg)
+        new = Contact(leg, (float(p_td[0]), float(p_td[1])), s_td.normal)
+        kept = tuple(c for c in before if any(k.leg == c.leg for k in contacts))
+        imp = cd.impact(q_td, v_td, (*kept, new), leg)
+        pn = imp.impulses[leg][0] * new.normal[0] + imp.impulses[leg][1] * new.normal[1]
+        if imp.slipping is not None or (pn <= 0.0 and math.hypot(*imp.impulses[leg]) > IMPULSE_SLACK):
+            # sticking would need a pulling or out-of-cone impulse: the foot would skid
+            return "slip at touchdown", None
+        return "ok", imp
+
+    def _finish(
+        self, res: PrimitiveResult, q: FloatArray, v: FloatArray, t: float, contacts: tuple[Contact, ...]
+    ) -> PrimitiveResult:
+        """End a bound in ``(q, v)``: valid unless body or legs touch the terrain, or a free foot is too low."""
+        nan = np.full(2 * self.nq, np.nan)
+        res.duration = t
+        if self.checker is not None and not self.checker.is_free(q):
+            res.status = "collision"
+            res.x = nan
+            return res
+        # a foot in the air is swung forward by the next primitive: it must be clear of the terrain
+        self.contact.update_kinematics(q, v)
+        for other in LEGS:
+            if all(c.leg != other for c in contacts) and self.contact.gap(other)[0] < self.options.end_clearance:
+                res.status = "low swing foot"
+                res.x = nan
+                return res
+        leg = mode_name(contacts)
+        res.status = "ok"
+        res.x = np.concatenate([q, v])
+        res.duration = t
+        res.landing = leg
+        return res
