@@ -75,7 +75,6 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
-from ompl_taskspace.planners.base import PlannerBase
 from ompl_taskspace.planners.reachability import (
     CONTROL_SEQUENCES,
     ControlSet,
@@ -83,7 +82,7 @@ from ompl_taskspace.planners.reachability import (
     ReachabilityIndex,
     space_bounds,
 )
-from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
+from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric, Tree, TreePlanner
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace.planners")
@@ -185,7 +184,7 @@ class BoundingRRTOptions:
             raise InvalidValueError("seed", self.seed, "a non-negative integer or None")
 
 
-class BoundingRRT(PlannerBase):
+class BoundingRRT(TreePlanner):
     """Reachability-guided, task-space-biased RRT over motion primitives (module docstring).
 
     Args:
@@ -199,6 +198,9 @@ class BoundingRRT(PlannerBase):
         progress: ``x -> progress`` [m] recorded as the distance covered (default: ``x[0]``).
         name: The planner's name.
     """
+
+    solution_edges = "primitives"
+    counters = PLANNER_COUNTERS
 
     def __init__(
         self,
@@ -223,7 +225,6 @@ class BoundingRRT(PlannerBase):
         self.progress_of = progress or (lambda x: float(x[0]))
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self._make_streams()
-        self._ready = False
         self._reset_counters()
 
     # ----------------------------------------------------------------- lifecycle
@@ -242,17 +243,10 @@ class BoundingRRT(PlannerBase):
         opts = self.options
         if opts.task_space_bias:
             low, high = (np.asarray(b, dtype=float) for b in self.task_space.bounds)
-            space = ob.RealVectorStateSpace(len(low))
-            bounds = ob.RealVectorBounds(len(low))
-            for k in range(len(low)):
-                bounds.setLow(k, float(low[k]))
-                bounds.setHigh(k, float(high[k]))
-            space.setBounds(bounds)
-            self._metric_space = space  # kept alive: the metric reads its structure once
             weights = np.ones(len(low))
             if len(low) >= 3:
                 weights[2] = opts.pitch_weight
-            self.metric = StateMetric(space, weights)
+            self.metric = StateMetric.real_vector(len(low), weights)
             self.low, self.high = low, high
             if self.goal_task.size != len(low):
                 raise PlannerError(f"goal_task has {self.goal_task.size} values; the task space has {len(low)}")
@@ -272,10 +266,7 @@ class BoundingRRT(PlannerBase):
         assert sysm is not None
         self.index = ReachabilityIndex(self.metric, sysm.control_dim)
         self.nodes_nn = NearestNeighbors(self.metric.dim, self.metric)
-        self.X = GrowingArray(sysm.dim, 1024)
-        self.parent = GrowingArray((), 1024, dtype=np.int64)
-        self.U = GrowingArray(sysm.control_dim, 1024)
-        self.goal_dist = GrowingArray((), 1024)
+        self.tree = Tree(sysm.dim, sysm.control_dim, 1024)
         self.reach_states = GrowingArray(sysm.dim, 4096)
         self.node_controls.clear()
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
@@ -285,43 +276,8 @@ class BoundingRRT(PlannerBase):
         self._expanded: set[int] = set()  # the nodes whose reachable sets are simulated
         self._live: dict[int, int] = {}  # node -> its unused valid reachable points
         self._exhausted: dict[int, int] = {}  # node -> refills given because its set was used up
-        self._ready = True
 
-    def _clear(self) -> None:
-        if self.system is not None:
-            self._reset_tree()
-        self._reset_counters()
-
-    def _reset_counters(self) -> None:
-        for key in PLANNER_COUNTERS:
-            self.stats[key] = 0
-
-    # ----------------------------------------------------------------- tree access
-    @property
-    def tree_size(self) -> int:
-        return len(self.X)
-
-    def tree_states(self) -> FloatArray:
-        return self.X.view.copy()
-
-    def tree_parents(self) -> NDArray[np.int64]:
-        return self.parent.view.copy()
-
-    def tree_controls(self) -> FloatArray:
-        return self.U.view.copy()
-
-    def path_to(self, node: int) -> tuple[list[FloatArray], list[FloatArray], list[int]]:
-        """States, controls and durations [steps] from the root to ``node``."""
-        chain = []
-        i = node
-        while i >= 0:
-            chain.append(i)
-            i = int(self.parent[i])
-        chain.reverse()
-        states = [self.X[i].copy() for i in chain]
-        controls = [self.U[i].copy() for i in chain[1:]]
-        return states, controls, [1] * (len(chain) - 1)
-
+    # ----------------------------------------------------------------- registry
     def parameters(self) -> dict[str, str]:
         """The options, and the task space sampled in (written into benchmark logs)."""
         space = getattr(self.task_space, "name", type(self.task_space).__name__)
@@ -356,12 +312,8 @@ class BoundingRRT(PlannerBase):
         t_start = time.perf_counter()
         sysm = self.system
         assert sysm is not None
-        if not self._ready:
-            self._reset_tree()
-        pdef = self.getProblemDefinition()
-        goal = pdef.getGoal() if pdef is not None else None
+        goal = self._start_solve()
         if goal is None:
-            log.error("%s: the problem definition has no goal", self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         if not isinstance(goal, ob.GoalRegion):
             log.error("%s: the goal is a %s; BoundingRRT needs an ompl.base.GoalRegion", self.getName(), type(goal))
@@ -504,17 +456,12 @@ class BoundingRRT(PlannerBase):
         return states, valid
 
     def _add_node(self, x: FloatArray, parent: int, u: FloatArray | None) -> int:
-        node = self.X.append(x)
-        self.parent.append(parent)
-        self.U.append(0.0 if u is None else u)
+        """Add a node reached by primitive ``u`` (one propagation step) from ``parent``; index it."""
         gd = float(self._goal(x))
-        self.goal_dist.append(gd)
+        node = self._grow(x, parent, u, 0 if parent < 0 else 1, gd)
         point = self._point(x)
         self.nodes_nn.add(point)
         self.best_progress = max(self.best_progress, self.progress_of(x))
-        self.stats["graph states"] = len(self.X)
-        if parent >= 0:
-            self.stats["graph motions"] += 1
         if self.options.reachability:
             self.index.add_node(point)
             if gd > self._threshold and not self.options.lazy:
@@ -560,22 +507,3 @@ class BoundingRRT(PlannerBase):
         self.stats["reachable points"] = self.index.n_reachable
         start = self.progress_of(self.X[0]) if len(self.X) else 0.0
         self.stats["distance covered mm"] = int(round(1000.0 * max(self.best_progress - start, 0.0)))
-
-    def _finish(self, solution: int) -> Any:
-        approximate = solution < 0
-        node = solution
-        difference = 0.0
-        if approximate:
-            d = self.goal_dist.view
-            motions = np.flatnonzero(self.parent.view >= 0)
-            if motions.size == 0:
-                return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
-            node = int(motions[np.argmin(d[motions])])
-            difference = float(d[node])
-        states, controls, steps = self.path_to(node)
-        self.add_solution(states, controls, steps, approximate, difference)
-        if approximate:
-            log.info("%s: approximate solution, %.4g from the goal", self.getName(), difference)
-            return ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION)
-        log.info("%s: found a solution of %d primitives", self.getName(), len(controls))
-        return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)

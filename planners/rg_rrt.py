@@ -68,7 +68,6 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
-from ompl_taskspace.planners.base import PlannerBase
 from ompl_taskspace.planners.reachability import (
     ControlSet,
     PendingSamples,
@@ -77,7 +76,7 @@ from ompl_taskspace.planners.reachability import (
     propagate_reachable,
     space_bounds,
 )
-from ompl_taskspace.planners.tree import GrowingArray, StateMetric
+from ompl_taskspace.planners.tree import StateMetric, Tree, TreePlanner
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace.planners")
@@ -158,7 +157,7 @@ class RGRRTOptions:
             raise InvalidValueError("seed", self.seed, "a non-negative integer or None")
 
 
-class RGRRT(PlannerBase):
+class RGRRT(TreePlanner):
     """RG-RRT (Shkolnik, Walter & Tedrake, ICRA 2009): reachability-guided RRT.
 
     See the module docstring for the algorithm.
@@ -179,6 +178,9 @@ class RGRRT(PlannerBase):
             the index sizes when it was tested.
     """
 
+    solution_edges = "motions"
+    counters = PLANNER_COUNTERS
+
     def __init__(
         self,
         si: Any,
@@ -195,7 +197,6 @@ class RGRRT(PlannerBase):
         self._make_streams()
         self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
         self.samples: list[tuple[FloatArray, int, int, int]] = []
-        self._ready = False
         self._reset_counters()
 
     # ----------------------------------------------------------------- lifecycle
@@ -241,24 +242,10 @@ class RGRRT(PlannerBase):
         assert sysm is not None
         self.index = ReachabilityIndex(self.metric, sysm.control_dim)
         self.pending = PendingSamples(self.index)
-        self.X = GrowingArray(sysm.dim, 1024)
-        self.parent = GrowingArray((), 1024, dtype=np.int64)
-        self.U = GrowingArray(sysm.control_dim, 1024)
-        self.steps = GrowingArray((), 1024, dtype=np.int64)
-        self.goal_dist = GrowingArray((), 1024)
+        self.tree = Tree(sysm.dim, sysm.control_dim, 1024)
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self.samples = []
         self._goal_seen: Any = None
-        self._ready = True
-
-    def _clear(self) -> None:
-        if self.system is not None:
-            self._reset_tree()
-        self._reset_counters()
-
-    def _reset_counters(self) -> None:
-        for key in PLANNER_COUNTERS:
-            self.stats[key] = 0
 
     def profile(self) -> dict[str, float]:
         """:attr:`timing` plus ``"other"``: the planner's own time outside the categories [s]."""
@@ -267,18 +254,6 @@ class RGRRT(PlannerBase):
         return out
 
     # ----------------------------------------------------------------- tree access
-    @property
-    def tree_size(self) -> int:
-        return len(self.X) if self._ready else 0
-
-    def tree_states(self) -> FloatArray:
-        """Every node's state ``(n, dim)`` (a copy)."""
-        return self.X.view.copy()
-
-    def tree_parents(self) -> NDArray[np.int64]:
-        """Every node's parent (-1 for roots) (a copy)."""
-        return self.parent.view.copy()
-
     def reachable_points(self, active_only: bool = False) -> tuple[FloatArray, NDArray[np.int64]]:
         """The reachable points ``(k, dim)`` and their owner nodes (copies)."""
         idx = self.index
@@ -308,19 +283,6 @@ class RGRRT(PlannerBase):
             keep = slot < k
             out[owner[keep], slot[keep]] = idx.states.view[keep]
         return out[:n]
-
-    def path_to(self, node: int) -> tuple[list[FloatArray], list[FloatArray], list[int]]:
-        """States (root first), controls and step counts of the tree path ending at ``node``."""
-        chain = []
-        par = self.parent.view
-        while node >= 0:
-            chain.append(node)
-            node = int(par[node])
-        chain.reverse()
-        states = [self.X[i].copy() for i in chain]
-        controls = [self.U[i].copy() for i in chain[1:]]
-        steps = [int(self.steps[i]) for i in chain[1:]]
-        return states, controls, steps
 
     # ----------------------------------------------------------------- goal
     def _prepare_goal(self, goal: Any) -> None:
@@ -377,12 +339,8 @@ class RGRRT(PlannerBase):
         t_start = time.perf_counter()
         sysm = self.system
         assert sysm is not None
-        if not self._ready:
-            self._reset_tree()
-        pdef = self.getProblemDefinition()
-        goal = pdef.getGoal() if pdef is not None else None
+        goal = self._start_solve()
         if goal is None:
-            log.error("%s: the problem definition has no goal", self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         try:
             self._prepare_goal(goal)
@@ -479,16 +437,9 @@ class RGRRT(PlannerBase):
 
     # ----------------------------------------------------------------- growth
     def _add_node(self, x: FloatArray, parent: int, u: FloatArray | None, k: int, d: float) -> int:
-        self.X.append(x)
-        self.parent.append(parent)
-        self.U.append(0.0 if u is None else u)
-        self.steps.append(k)
-        self.goal_dist.append(d)
-        node = self.index.add_node(x)
-        self.stats["graph states"] = len(self.X)
-        if parent >= 0:
-            self.stats["graph motions"] += 1
-        return node
+        """Add a node to the tree and to the nearest-neighbour index (its reachable set comes later)."""
+        self._grow(x, parent, u, k, d)
+        return self.index.add_node(x)
 
     def _expand(self, node: int) -> int:
         """Compute node ``node``'s reachable set; return a goal node made from it, or -1."""
@@ -551,22 +502,3 @@ class RGRRT(PlannerBase):
         if gd <= self._threshold:
             return node
         return self._expand(node)
-
-    def _finish(self, solution: int) -> Any:
-        approximate = solution < 0
-        node = solution
-        difference = 0.0
-        if approximate:
-            d = self.goal_dist.view
-            motions = np.flatnonzero(self.parent.view >= 0)
-            if motions.size == 0:
-                return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
-            node = int(motions[np.argmin(d[motions])])
-            difference = float(d[node])
-        states, controls, steps = self.path_to(node)
-        self.add_solution(states, controls, steps, approximate, difference)
-        if approximate:
-            log.info("%s: approximate solution, %.4g from the goal", self.getName(), difference)
-            return ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION)
-        log.info("%s: found a solution of %d motions", self.getName(), len(controls))
-        return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)

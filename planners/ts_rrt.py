@@ -90,8 +90,7 @@ from ompl_taskspace.controllers.kinematic import (
     state_bounds,
 )
 from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, PlannerError
-from ompl_taskspace.planners.base import PlannerBase
-from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
+from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric, Tree, TreePlanner
 from ompl_taskspace.spaces.task_space import TaskSpace
 
 FloatArray = NDArray[np.float64]
@@ -195,7 +194,7 @@ class TSRRTOptions:
         return 0.0 if self.task_step is None else 1e-9 * self.task_step
 
 
-class TSRRT(PlannerBase):
+class TSRRT(TreePlanner):
     """TS-RRT (Shkolnik & Tedrake, ICRA 2009): an RRT searching in a task space.
 
     See the module docstring for the algorithm and its cost per iteration.
@@ -215,6 +214,8 @@ class TSRRT(PlannerBase):
     Attributes:
         timing: Seconds spent per category in the last ``solve`` calls (:data:`TIMING_KEYS`).
     """
+
+    counters = PLANNER_COUNTERS
 
     def __init__(
         self,
@@ -249,7 +250,6 @@ class TSRRT(PlannerBase):
         self.task_high = np.asarray(high, dtype=float).reshape(-1)
         self.task_dim = int(self.task_low.size)
         self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
-        self._tree_ready = False
         self._reset_counters()
 
     # ----------------------------------------------------------------- registry
@@ -304,52 +304,22 @@ class TSRRT(PlannerBase):
     def _reset_tree(self) -> None:
         sysm = self.system
         assert sysm is not None
-        self.X = GrowingArray(sysm.dim, 1024)
+        self.tree = Tree(sysm.dim, sysm.control_dim, 1024)
         self.nn = NearestNeighbors(self.task_dim, None, 1024)
-        self.parent = GrowingArray((), 1024, dtype=np.int64)
-        self.U = GrowingArray(sysm.control_dim, 1024)
-        self.steps = GrowingArray((), 1024, dtype=np.int64)
-        self.goal_dist = GrowingArray((), 1024)
         self.domain = GrowingArray((), 1024)
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
-        self._tree_ready = True
-
-    def _clear(self) -> None:
-        if self.system is not None:
-            self._reset_tree()
-        self._reset_counters()
-
-    def _reset_counters(self) -> None:
-        for key in PLANNER_COUNTERS:
-            self.stats[key] = 0
 
     # ----------------------------------------------------------------- tree
-    @property
-    def tree_size(self) -> int:
-        return len(self.X) if self._tree_ready else 0
-
     def tree_task_points(self) -> FloatArray:
         """The task values of every node ``(n, p)`` (a copy)."""
         return self.nn.points.view.copy()
 
-    def tree_edges(self) -> NDArray[np.int64]:
-        """``(parent, child)`` index pairs of every motion ``(n - roots, 2)``."""
-        par = self.parent.view
-        child = np.flatnonzero(par >= 0)
-        return np.stack((par[child], child), axis=1)
-
     def _add_node(self, x: FloatArray, y: FloatArray, parent: int, u: FloatArray | None, k: int, d: float) -> int:
-        self.X.append(x)
+        """Add a node with task value ``y`` (indexed for the task-space search) and an open dynamic domain."""
+        node = self._grow(x, parent, u, k, d)
         self.nn.add(y)
-        self.parent.append(parent)
-        self.U.append(0.0 if u is None else u)
-        self.steps.append(k)
-        self.goal_dist.append(d)
         self.domain.append(math.inf)
-        self.stats["graph states"] = len(self.X)
-        if parent >= 0:
-            self.stats["graph motions"] += 1
-        return len(self.X) - 1
+        return node
 
     def _nearest(self, y: FloatArray) -> tuple[int, float]:
         """The node nearest to the task value ``y`` and its distance."""
@@ -409,12 +379,8 @@ class TSRRT(PlannerBase):
         t_start = time.perf_counter()
         sysm = self.system
         assert sysm is not None
-        if not self._tree_ready:
-            self._reset_tree()
-        pdef = self.getProblemDefinition()
-        goal = pdef.getGoal() if pdef is not None else None
+        goal = self._start_solve()
         if goal is None:
-            log.error("%s: the problem definition has no goal", self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         self._scratch = sysm.space.allocState()
         dist, threshold = self._goal_functions(goal)
@@ -588,37 +554,6 @@ class TSRRT(PlannerBase):
         d = self._dist(x_new, y_new)
         node = self._add_node(x_new, y_new, i_near, cmd.control, k, d)
         return node if d <= self._threshold else -1
-
-    def _finish(self, solution: int) -> Any:
-        approximate = solution < 0
-        node = solution
-        difference = 0.0
-        if approximate:
-            d = self.goal_dist.view
-            motions = np.flatnonzero(self.parent.view >= 0)
-            if motions.size == 0:
-                return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
-            node = int(motions[np.argmin(d[motions])])
-            difference = float(d[node])
-        states, controls, steps = self.path_to(node)
-        self.add_solution(states, controls, steps, approximate, difference)
-        if approximate:
-            log.info("%s: approximate solution, %.4g from the goal", self.getName(), difference)
-            return ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION)
-        return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
-
-    def path_to(self, node: int) -> tuple[list[FloatArray], list[FloatArray], list[int]]:
-        """States (root first), controls and step counts of the tree path ending at ``node``."""
-        chain = []
-        par = self.parent.view
-        while node >= 0:
-            chain.append(node)
-            node = int(par[node])
-        chain.reverse()
-        states = [self.X[i].copy() for i in chain]
-        controls = [self.U[i].copy() for i in chain[1:]]
-        steps = [int(self.steps[i]) for i in chain[1:]]
-        return states, controls, steps
 
 
 class _MemoTaskSpace(TaskSpace):
