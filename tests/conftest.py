@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import atexit
 import importlib.util
-import os
 import sys
 from pathlib import Path
 from types import ModuleType
 
 from ompl import base as ob
 from ompl import util as ou
+
+from ompl_taskspace.core.exit_noise import silence_exit_noise
 
 # OMPL's informational messages would drown pytest's output; warnings and errors still show.
 ou.setLogLevel(ou.LOG_WARN)
@@ -45,13 +45,7 @@ def benchmark_script(name: str) -> ModuleType:
         sys.path.remove(str(BENCHMARKS))
 
 
-def _silence_nanobind_exit_report() -> None:
-    # nanobind lists "leaked instances" on stderr when the interpreter exits (cosmetic, see
-    # docs/ompl_bindings.md, "The leak report at interpreter exit"); pytest's own report has been printed by then.
-    sys.stderr.flush()
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 2)
-
-
 def pytest_unconfigure(config: object) -> None:
-    atexit.register(_silence_nanobind_exit_report)
+    # nanobind's leak report at exit (docs/ompl_bindings.md) would follow pytest's summary; the
+    # package's own filter drops it and keeps anything else written to stderr
+    silence_exit_noise()

@@ -28,11 +28,10 @@ def _fmt_default(value: object) -> str:
 
 def problem_keys() -> str:
     """Markdown tables of every problem's parameters."""
-    from ompl_taskspace.problems import PROBLEMS, problem_spec
+    from ompl_taskspace.problems import PROBLEMS
 
-    problem_spec("pendulum")
     lines: list[str] = []
-    # sorted: the registry's order depends on which modules a process imported first
+    # sorted by name: a user's own registered problems sit among the built-in ones
     for name, spec in sorted(PROBLEMS.items()):
         lines += [f"**`{name}`**: {spec.description}.", "", "| key | default | meaning |", "|---|---|---|"]
         for p in spec.params:
@@ -45,11 +44,10 @@ def problem_keys() -> str:
 
 def planner_keys() -> str:
     """Markdown table of every planner and its parameters."""
-    from ompl_taskspace.planner_registry import PLANNERS, planner_spec
+    from ompl_taskspace.planner_registry import PLANNERS
 
-    planner_spec("rrt")
     lines = ["| planner | what | parameters (default) |", "|---|---|---|"]
-    # OMPL's planners first, then the package's; sorted (registration order depends on imports)
+    # OMPL's planners first, then the package's, each sorted by name
     for name, spec in sorted(PLANNERS.items(), key=lambda item: (item[1].python, item[0])):
         params = (
             ", ".join(f"`{p.name}` ({_fmt_default(p.default)})" for p in spec.params) or "none exposed by the bindings"

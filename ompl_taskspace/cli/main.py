@@ -42,12 +42,10 @@ def _quiet_ompl(level: str) -> None:
 
 # ---------------------------------------------------------------------------- list
 def cmd_list(args: argparse.Namespace) -> int:
-    from ompl_taskspace.planner_registry import PLANNERS, planner_spec
-    from ompl_taskspace.problems import PROBLEMS, problem_spec
+    from ompl_taskspace.planner_registry import PLANNERS
+    from ompl_taskspace.problems import PROBLEMS
     from ompl_taskspace.robots import ROBOTS
 
-    problem_spec("pendulum")  # loads the registry
-    planner_spec("rrt")
     what = args.what
     if what in (None, "problems"):
         print("problems:")
@@ -109,15 +107,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------------- demo
 def cmd_demo(args: argparse.Namespace) -> int:
     from ompl_taskspace.plan import plan
-    from ompl_taskspace.planner_registry import PLANNERS, planner_spec
 
-    planner_spec("rrt")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if "tsrrt" in PLANNERS:
-        problem, overrides, planner = "arm", {"n_links": str(args.n_links)}, "tsrrt"
-    else:
-        problem, overrides, planner = "pendulum", {"torque_limit": "3"}, "rrt"
+    problem, overrides, planner = "arm", {"n_links": str(args.n_links)}, "tsrrt"
     print(f"demo: planning '{problem}' {overrides} with {planner} (limit {args.time:g} s, seed {args.seed})")
     result = plan(problem, overrides, planner=planner, time=args.time, seed=args.seed)
     print(result.summary())
