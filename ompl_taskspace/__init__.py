@@ -1,9 +1,22 @@
-"""ompl-taskspace: TS-RRT and RG-RRT as OMPL planners, with Pinocchio/coal robots and benchmarks.
+"""ompl-taskspace: TS-RRT, RG-RRT and BoundingRRT as OMPL planners, with Pinocchio/coal robots and benchmarks.
 
-Subpackages: :mod:`ompl_taskspace.planners` (TSRRT, RGRRT), :mod:`ompl_taskspace.spaces` (OMPL
-state spaces, task spaces, numpy conversions), :mod:`ompl_taskspace.robots` (robot models), and
-the core modules here (problems, ``make_setup``, dynamics, collision, goals, replay, benchmarks,
-the CLI).
+Where things are (``docs/architecture.md`` draws the layers and the data flow):
+
+* :mod:`~ompl_taskspace.core`: parameters, exceptions, goals, dynamics, collision, worlds, the
+  :class:`~ompl_taskspace.core.problem.Problem` type and its registry;
+* :mod:`~ompl_taskspace.spaces` (state and task spaces, numpy conversions) and
+  :mod:`~ompl_taskspace.robots` (robot models on Pinocchio and coal);
+* :mod:`~ompl_taskspace.controllers`: task-space controllers (J⁺ with null space, one prioritized
+  solver, PFL, the quadruped's whole-body control);
+* :mod:`~ompl_taskspace.planners`: the algorithms (TSRRT, KinodynamicTSRRT, RGRRT, BoundingRRT), on
+  any user's ``oc.SpaceInformation``;
+* :mod:`~ompl_taskspace.locomotion` (the quadruped crawl, LittleDog bounding) and
+  :mod:`~ompl_taskspace.problems` (the built-in problems: ``make_problem``);
+* :mod:`~ompl_taskspace.setup` (``make_setup``), :mod:`~ompl_taskspace.planner_registry`
+  (planners by name), :mod:`~ompl_taskspace.config` (``.cfg`` files), :mod:`~ompl_taskspace.plan`
+  (one query end to end), :mod:`~ompl_taskspace.trajectory` (``Trajectory``);
+* :mod:`~ompl_taskspace.replay` (Rerun), :mod:`~ompl_taskspace.benchmark` (OMPL's ``Benchmark``)
+  and :mod:`~ompl_taskspace.cli` (the ``ompl-taskspace`` command).
 """
 
 from __future__ import annotations

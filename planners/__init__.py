@@ -10,7 +10,7 @@ the CLI and the benchmark configs; on your own ``oc.SimpleSetup`` construct them
 from ompl_taskspace.planners.base import STANDARD_COUNTERS, PlannerBase, System
 from ompl_taskspace.planners.bounding_rrt import BoundingRRT, BoundingRRTOptions
 from ompl_taskspace.planners.rg_rrt import RGRRT, RGRRTOptions
-from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
+from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric, Tree, TreePlanner
 from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
 from ompl_taskspace.planners.ts_rrt_pfl import KinodynamicTSRRT
 
@@ -28,4 +28,6 @@ __all__ = [
     "StateMetric",
     "System",
     "TSRRTOptions",
+    "Tree",
+    "TreePlanner",
 ]
