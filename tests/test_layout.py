@@ -202,7 +202,7 @@ def test_every_module_has_a_layer() -> None:
 def test_the_public_api_is_where_the_docs_say() -> None:
     """One documented place each (README, docs/architecture.md): the imports a user writes."""
     import ompl_taskspace.planners as planners
-    from ompl_taskspace.planners import (  # noqa: F401
+    from ompl_taskspace.planners import (
         RGRRT,
         TSRRT,
         BoundingRRT,
@@ -216,15 +216,7 @@ def test_the_public_api_is_where_the_docs_say() -> None:
     from ompl_taskspace.spaces.task_space import FunctionTaskSpace
     from ompl_taskspace.trajectory import Trajectory
 
-    for name in (
-        "TSRRT",
-        "TSRRTOptions",
-        "RGRRT",
-        "RGRRTOptions",
-        "BoundingRRT",
-        "BoundingRRTOptions",
-        "KinodynamicTSRRT",
-    ):
-        assert name in planners.__all__, name
-        assert getattr(planners, name).__module__.startswith("ompl_taskspace.planners.")
+    exported = (TSRRT, TSRRTOptions, RGRRT, RGRRTOptions, BoundingRRT, BoundingRRTOptions, KinodynamicTSRRT)
+    assert {c.__name__ for c in exported} <= set(planners.__all__)  # (their names: test_planner_registry.py)
+    assert all(c.__module__.startswith("ompl_taskspace.planners.") for c in exported)
     assert all(callable(f) for f in (make_problem, problem_spec, make_setup, FunctionTaskSpace, Trajectory))
