@@ -142,7 +142,7 @@ def plan(
         path = setup.getSolutionPath()
         traj = Trajectory.from_path(path, setup)
         goal_distance = float(setup.goal.distance(traj.states[-1]))
-        duration = prob.motion_duration(prob, traj) if prob.motion_duration else traj.duration
+        duration = prob.motion_duration(prob, traj.states, traj.controls) if prob.motion_duration else traj.duration
         n_controls = len(traj)
     # the package's planners count their own (batch) propagations; OMPL's go through the setup
     propagations = int(planner_obj.progress().get("propagations", 0)) if spec.python else setup.counters.propagations

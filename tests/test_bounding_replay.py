@@ -71,7 +71,7 @@ def test_record_plan_re_simulates_each_edge_and_refuses_one_that_does_not_end_wh
 def test_a_plans_duration_is_its_primitives_simulated_time(problem: Problem, two_bounds: Trajectory) -> None:
     """One propagation step is one primitive: the motion lasts what the primitives simulate, not 1 s each."""
     recorded = record_plan(problem, list(two_bounds.states), list(two_bounds.controls))
-    seconds = motion_duration(problem, two_bounds)
+    seconds = motion_duration(problem, two_bounds.states, two_bounds.controls)
     assert seconds == pytest.approx(sum(r.times[-1] - r.times[0] for r in recorded), abs=1e-9)
     assert seconds == sum(r.duration for r in recorded) and 0 < seconds < two_bounds.duration
     assert problem.motion_duration is motion_duration
@@ -81,7 +81,7 @@ def test_plan_reports_the_motions_seconds_on_the_bounding_problem() -> None:
     problem = make_problem("bounding", {"terrain": "flat", "goal_x": 0.3})  # two or three bounds ahead
     result = plan(problem, planner="bounding_rrt", time=60.0, seed=1)
     assert result.solved and result.trajectory is not None
-    assert result.path_duration == motion_duration(problem, result.trajectory)
+    assert result.path_duration == motion_duration(problem, result.trajectory.states, result.trajectory.controls)
     assert result.path_duration < result.trajectory.duration == result.path_controls
     assert f"lasting {result.path_duration:.3f} s" in result.summary()
 

@@ -72,14 +72,14 @@ def _is_type_checking(node: ast.If) -> bool:
     )
 
 
-def _imports(name: str, path: Path) -> set[str]:
-    """The package modules ``name`` imports when it runs."""
+def _imports(name: str, path: Path, annotations: bool = False) -> set[str]:
+    """The package modules ``name`` imports when it runs (and, with ``annotations``, for its type hints)."""
     tree = ast.parse(path.read_text(), str(path))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found: set[str] = set()
 
     def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and _is_type_checking(node):
+        if isinstance(node, ast.If) and _is_type_checking(node) and not annotations:
             for child in node.orelse:
                 visit(child)
             return
@@ -167,6 +167,16 @@ def test_the_walker_finds_a_circle_and_an_upward_import(tmp_path: Path) -> None:
 def test_no_import_circle() -> None:
     cycles = _cycles(GRAPH)
     assert not cycles, "import circles:\n" + "\n".join(" -> ".join(c) for c in cycles)
+
+
+def test_no_import_circle_even_in_type_hints() -> None:
+    """Imports made only for type hints (``if TYPE_CHECKING:``) close no circle either.
+
+    They may name a type of a layer above (core's dynamics and collision checkers are typed with
+    the robot model they are given), but never one that imports them back."""
+    graph = {name: _imports(name, path, annotations=True) for name, path in MODULES.items()}
+    cycles = _cycles(graph)
+    assert not cycles, "import circles through type hints:\n" + "\n".join(" -> ".join(c) for c in cycles)
 
 
 def test_layers_point_one_way() -> None:

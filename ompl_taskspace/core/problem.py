@@ -29,7 +29,6 @@ if TYPE_CHECKING:
     from ompl_taskspace.robots.robot import Robot
     from ompl_taskspace.spaces.state_space import StateLayout
     from ompl_taskspace.spaces.task_space import TaskSpace
-    from ompl_taskspace.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 
@@ -79,7 +78,7 @@ class Problem:
             (the primitives over the terrain, with the contact phases). A name, not a writer: the
             replay layer, above the problems, picks the writer by it
             (:func:`~ompl_taskspace.replay.write_problem_replay`).
-        motion_duration: ``(problem, trajectory) -> seconds``: how long a planned motion lasts,
+        motion_duration: ``(problem, states, controls) -> seconds``: how long a planned motion lasts,
             where a propagation step is not a time (the bounding problem's step is one motion
             primitive of its own length); None: the trajectory's duration.
     """
@@ -100,7 +99,7 @@ class Problem:
     description: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
     replay_scene: str = "generic"
-    motion_duration: Callable[[Problem, Trajectory], float] | None = None
+    motion_duration: Callable[[Problem, FloatArray, FloatArray], float] | None = None
 
     def summary(self) -> str:
         """Short human-readable description (CLI ``list`` and logs)."""

@@ -22,7 +22,6 @@ if TYPE_CHECKING:
     from ompl_taskspace.core.problem import Problem
     from ompl_taskspace.locomotion.bounding.bound_simulation import PrimitiveResult
     from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
-    from ompl_taskspace.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 
@@ -56,12 +55,17 @@ def record_plan(
     return out
 
 
-def motion_duration(problem: Problem, trajectory: Trajectory) -> float:
+def motion_duration(problem: Problem, states: FloatArray, controls: FloatArray) -> float:
     """How long a planned bound lasts [s]: its primitives' simulated times (the bounding problem's
     ``motion_duration``; a trajectory counts one propagation step per primitive).
+
+    Args:
+        problem: The bounding problem the plan was made on.
+        states: The plan's states, (n + 1, 14).
+        controls: Its primitives' parameters, (n, 3).
 
     Raises:
         ValueError: An edge does not re-propagate to its stored end state.
     """
-    results = record_plan(problem, list(trajectory.states), list(trajectory.controls), record=False)
+    results = record_plan(problem, list(states), list(controls), record=False)
     return float(sum(r.duration for r in results))
