@@ -21,10 +21,13 @@ and turns any exception inside ``solve`` into ``PlannerStatus.CRASH`` (an except
 :class:`System` is the planner's numpy view of an ``oc.SpaceInformation``: states and controls
 as arrays (one memcpy each), one-step propagation and validity checks either through OMPL (any
 user's setup and propagator) or through the problem's numpy fast paths when given
-(``dynamics`` = a :class:`~ompl_taskspace.core.dynamics.Dynamics`, ``validity`` = ``x -> bool``).
-Fast paths must compute exactly what the OMPL propagator and checker compute, so that every
-edge of the tree re-propagates through OMPL to the stored state: a step is always one
-``dynamics.propagate(x, u, step)`` call, as OMPL's propagator wrapper does.
+(``dynamics`` = any object with ``propagate(x, u, duration)``, e.g. a
+:class:`~ompl_taskspace.core.dynamics.Dynamics`; ``validity`` = ``x -> bool``; what each must
+provide, and the optional batch forms, are the protocols of
+:mod:`~ompl_taskspace.planners.fast_paths`). Fast paths must compute exactly what the OMPL
+propagator and checker compute, so that every edge of the tree re-propagates through OMPL to the
+stored state: a step is always one ``dynamics.propagate(x, u, step)`` call, as OMPL's propagator
+wrapper does.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ from ompl import control as oc
 from ompl import util as ou
 
 from ompl_taskspace.core.exceptions import PlannerError
+from ompl_taskspace.planners.fast_paths import PlannerDynamics, PlannerValidity, check_dynamics, check_validity
 from ompl_taskspace.spaces.conversions import Buffer
 
 FloatArray = NDArray[np.float64]
@@ -64,15 +68,17 @@ class System:
 
     Args:
         si: The control space information (must be set up or have its propagation step set).
-        dynamics: Optional batch dynamics equal to the setup's propagator.
-        validity: Optional ``x -> bool`` equal to the setup's validity checker.
+        dynamics: Optional dynamics equal to the setup's propagator
+            (:class:`~ompl_taskspace.planners.fast_paths.PlannerDynamics`).
+        validity: Optional ``x -> bool`` equal to the setup's validity checker
+            (:class:`~ompl_taskspace.planners.fast_paths.PlannerValidity`).
     """
 
     def __init__(
         self,
         si: Any,
-        dynamics: Any | None = None,
-        validity: Callable[[FloatArray], bool] | None = None,
+        dynamics: PlannerDynamics | None = None,
+        validity: PlannerValidity | Callable[[FloatArray], bool] | None = None,
     ) -> None:
         self.si = si
         self.space = si.getStateSpace()
@@ -136,10 +142,16 @@ class System:
         """One step from every row of ``X`` (or from one state) under every row of ``U``."""
         U = np.atleast_2d(U)
         self.propagations += U.shape[0]
-        if self.dynamics is not None:
-            return np.asarray(self.dynamics.propagate_batch(X, U, self.step), dtype=float)
+        batch = getattr(self.dynamics, "propagate_batch", None)
+        if batch is not None:
+            return np.asarray(batch(X, U, self.step), dtype=float)
         X = np.asarray(X, dtype=float)
         Xb = np.broadcast_to(X, (U.shape[0], self.dim)) if X.ndim == 1 else X
+        if self.dynamics is not None:  # a dynamics without the batch form: row by row
+            step = self.step
+            return np.stack(
+                [np.asarray(self.dynamics.propagate(x, u, step), dtype=float) for x, u in zip(Xb, U, strict=True)]
+            )
         out = np.empty((U.shape[0], self.dim))
         for k in range(U.shape[0]):
             self.xbuf.write(Xb[k], self._s0)
@@ -206,8 +218,13 @@ class PlannerBase(ob.Planner):
         si: The ``oc.SpaceInformation``.
         name: Planner name (OMPL's ``getName``).
         options: A frozen dataclass of options (its fields are the parameter registry).
-        dynamics: Optional batch dynamics equal to the setup's propagator (see :class:`System`).
-        validity: Optional numpy validity function equal to the setup's checker.
+        dynamics: Optional dynamics equal to the setup's propagator
+            (:class:`~ompl_taskspace.planners.fast_paths.PlannerDynamics`, see :class:`System`).
+        validity: Optional numpy validity function equal to the setup's checker
+            (:class:`~ompl_taskspace.planners.fast_paths.PlannerValidity`).
+
+    Raises:
+        PlannerError: ``dynamics`` or ``validity`` lacks what its protocol requires.
     """
 
     def __init__(
@@ -215,9 +232,11 @@ class PlannerBase(ob.Planner):
         si: Any,
         name: str,
         options: Any,
-        dynamics: Any | None = None,
-        validity: Callable[[FloatArray], bool] | None = None,
+        dynamics: PlannerDynamics | None = None,
+        validity: PlannerValidity | Callable[[FloatArray], bool] | None = None,
     ) -> None:
+        check_dynamics(dynamics, name)
+        check_validity(validity, name)
         super().__init__(si, name)
         self.si = si
         self.options = options

@@ -272,6 +272,7 @@ class BoundingRRT(TreePlanner):
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self.best_progress = -math.inf
         self._goal_node = -1
+        self._goal_seen: Any = None  # the goal the tree's goal distances were measured against
         self._rejections = 0
         self._expanded: set[int] = set()  # the nodes whose reachable sets are simulated
         self._live: dict[int, int] = {}  # node -> its unused valid reachable points
@@ -320,7 +321,11 @@ class BoundingRRT(TreePlanner):
             return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
         self._threshold = float(goal.getThreshold())
         self._goal = self.goal_distance_fn()
-        solution = -1
+        if goal is not self._goal_seen:  # a new goal (ss.setGoal): the tree's distances are stale
+            self._goal_seen = goal
+            if self.tree_size:
+                self._remeasure()
+        solution = self._goal_node
         for x0 in self.new_start_states():
             if not sysm.is_valid(x0):
                 log.warning("%s: skipping an invalid start state %s", self.getName(), np.round(x0, 4).tolist())
@@ -467,6 +472,23 @@ class BoundingRRT(TreePlanner):
             if gd > self._threshold and not self.options.lazy:
                 self._expand(node)
         return node
+
+    def _remeasure(self) -> None:
+        """Every node's goal distance against the current goal; the goal node is one of the new goal.
+
+        A node that lay in the old goal was never expanded (a goal node ends the search); outside
+        the new goal it gets its reachable set now, as it would have when it was added.
+        """
+        d = np.array([float(self._goal(x)) for x in self.X.view], dtype=float)
+        self.goal_dist.view[:] = d
+        inside = np.flatnonzero(d <= self._threshold)
+        self._goal_node = int(inside[0]) if inside.size else -1
+        if self._goal_node < 0 and self.options.reachability and not self.options.lazy:
+            for node in range(len(d)):
+                if node not in self._expanded:
+                    self._expand(node)
+                    if self._goal_node >= 0:
+                        break
 
     def _expand(self, node: int, extra: int = 0) -> None:
         """Simulate node ``node``'s reachable set (or ``extra`` more random primitives) and index it."""

@@ -21,9 +21,8 @@ One iteration (``ptc`` is checked before every controller command):
    complete without relying on the task space alone, and it is what solves short arms, whose
    few redundant joints make the task value a poor guide (the 5-link arm must fold its links
    to pass the obstacle field of the benchmark).
-2. Otherwise sample ``y_rand``: with probability ``goal_bias`` uniformly in the goal region
-   (a task-space ball: :class:`~ompl_taskspace.core.goals.TaskRegionGoal`; for a sampleable state
-   goal, the task value of a goal sample), else uniformly in the task space's bounds.
+2. Otherwise sample ``y_rand``: with probability ``goal_bias`` a goal point (see "Goals"
+   below), else uniformly in the task space's bounds.
 3. ``i = argmin_k ||y_k - y_rand||`` over the tree's task values (vectorised, see below). With
    a dynamic domain (``domain_radius > 0``; Yershova, Jaillet, Simeon & LaValle, "Dynamic-domain
    RRTs", ICRA 2005), a node whose extension was blocked by a collision only accepts samples
@@ -45,6 +44,24 @@ One iteration (``ptc`` is checked before every controller command):
    slower in our runs).
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
+
+Goals. The goal is any ``ob.GoalRegion``: the search ends at a node with
+``goal.distanceGoal(x) <= goal.getThreshold()``. The goal bias needs a point of the task space,
+taken from the first of these that applies (and from nowhere else):
+
+a. ``TSRRTOptions.goal_point``: that point itself, for any goal;
+b. a :class:`~ompl_taskspace.core.goals.TaskRegionGoal` (e.g.
+   :class:`~ompl_taskspace.spaces.task_goal.TaskSpaceGoal`, which needs only the task space and
+   a point) whose task space is the planner's task space object: uniformly in its ball
+   (``center``, ``radius``);
+c. an ``ob.GoalSampleableRegion`` that can be sampled (``maxSampleCount() > 0``): the task value
+   ``h(x)`` of a goal sample ``x`` (``sampleGoal``, e.g. an IK goal sampler).
+
+When none applies (a plain ``ob.GoalRegion``) the goal bias is off: TSRRT says so once per goal in
+OMPL's log (a warning prefixed with the planner's name) and samples the task space only.
+``ss.setGoal(new)`` after a solve is noticed at the next ``solve``: the tree is re-measured
+against the new goal (every node's goal distance), so a node is reported in the goal only if it is
+in the goal that is set.
 
 Cost per controller command, for ``n`` tree nodes, task dimension ``p``, ``N`` joints:
 nearest neighbour ``O(n p)`` numpy arithmetic (one vectorised distance evaluation over the
@@ -82,6 +99,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from ompl import base as ob
+from ompl import util as ou
 
 from ompl_taskspace.controllers.base import Command, as_command
 from ompl_taskspace.controllers.kinematic import (
@@ -134,6 +152,8 @@ class TSRRTOptions:
             distance [rad for a joint-space arm].
         domain_radius: Dynamic-domain radius of nodes whose extension was blocked
             [task-space units]; 0 turns the dynamic domain off.
+        goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
+            the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
             this fraction of the requested step adds no node and ends the extension (it would
             duplicate its parent, as at the arm's reach limit) [-]; 0 keeps every valid command
@@ -152,6 +172,7 @@ class TSRRTOptions:
     config_fraction: float | None = None
     config_step: float = 0.5
     domain_radius: float = 0.1
+    goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
     null_space: str = "posture"
     null_gain: float = 0.1
@@ -177,6 +198,14 @@ class TSRRTOptions:
             raise InvalidValueError("config_step", self.config_step, "a positive finite state distance")
         if not (self.domain_radius >= 0 and math.isfinite(self.domain_radius)):
             raise InvalidValueError("domain_radius", self.domain_radius, "a finite radius >= 0 (0: off)")
+        if self.goal_point is not None:
+            try:
+                point = tuple(float(v) for v in self.goal_point)
+            except (TypeError, ValueError):
+                raise InvalidValueError("goal_point", self.goal_point, "a sequence of finite numbers") from None
+            if not point or not all(math.isfinite(v) for v in point):
+                raise InvalidValueError("goal_point", self.goal_point, "a non-empty sequence of finite numbers")
+            object.__setattr__(self, "goal_point", point)
         if not (0.0 <= self.min_progress < 1.0):
             raise InvalidValueError("min_progress", self.min_progress, "a fraction in [0, 1)")
         if self.seed is not None and not (isinstance(self.seed, int) and self.seed >= 0):
@@ -249,6 +278,14 @@ class TSRRT(TreePlanner):
         self.task_low = np.asarray(low, dtype=float).reshape(-1)
         self.task_high = np.asarray(high, dtype=float).reshape(-1)
         self.task_dim = int(self.task_low.size)
+        if options.goal_point is not None and len(options.goal_point) != self.task_dim:
+            raise PlannerError(
+                f"{name}: goal_point has {len(options.goal_point)} values; the task space "
+                f"'{getattr(task_space, 'name', 'task')}' has {self.task_dim}"
+            )
+        self._goal_seen: Any = None  # the goal the tree's goal distances were measured against
+        self._goal_warned: Any = None  # the last goal the "goal bias is off" warning was given for
+        self.goal_point_source = "none"  # where the goal bias's point comes from (option, goal region, ...)
         self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
         self._reset_counters()
 
@@ -308,6 +345,7 @@ class TSRRT(TreePlanner):
         self.nn = NearestNeighbors(self.task_dim, None, 1024)
         self.domain = GrowingArray((), 1024)
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
+        self._goal_seen = None
 
     # ----------------------------------------------------------------- tree
     def tree_task_points(self) -> FloatArray:
@@ -327,26 +365,50 @@ class TSRRT(TreePlanner):
 
     # ----------------------------------------------------------------- goal
     def _goal_functions(self, goal: Any) -> tuple[Callable[[FloatArray, FloatArray], float], float]:
-        """``dist(x, y)`` to the goal and its threshold; also prepares the goal sampler."""
+        """``dist(x, y)`` to the goal and its threshold; also chooses the goal point's source.
+
+        The source is the first of the module docstring's "Goals" (a) ``options.goal_point``, (b) a
+        ``TaskRegionGoal`` on the planner's task space, (c) a sampleable goal's samples projected
+        by the task space; with none of them (and ``goal_bias > 0``) a warning goes to OMPL's log,
+        once per goal.
+        """
+        from ompl_taskspace.core.goals import TaskRegionGoal
+
         if not isinstance(goal, ob.GoalRegion):
             raise PlannerError(
                 f"{self.getName()}: the goal is a {type(goal).__name__}; TSRRT needs an ompl.base.GoalRegion "
-                "(distanceGoal + threshold), e.g. ompl_taskspace.core.goals.TaskRegionGoal or StateRegionGoal"
+                "(distanceGoal + threshold), e.g. ompl_taskspace.spaces.task_goal.TaskSpaceGoal or "
+                "ompl_taskspace.core.goals.StateRegionGoal"
             )
         threshold = float(goal.getThreshold())
         self._goal_center: FloatArray | None = None
         self._goal_radius = 0.0
         self._goal_state_sampler: Any = None
-        center = getattr(goal, "center", None)
-        goal_ts = getattr(goal, "task_space", None)
-        if center is not None and goal_ts is not None and np.size(center) == self.task_dim:
-            self._goal_center = np.asarray(center, dtype=float).reshape(-1)
-            self._goal_radius = float(getattr(goal, "radius", threshold))
-        elif isinstance(goal, ob.GoalSampleableRegion):
+        same_space = isinstance(goal, TaskRegionGoal) and goal.task_space is self.task_space
+        self.goal_point_source = "none"
+        if self.options.goal_point is not None:
+            self._goal_center = np.asarray(self.options.goal_point, dtype=float)
+            self.goal_point_source = "option"
+        elif same_space:
+            self._goal_center = np.asarray(goal.center, dtype=float).reshape(-1)
+            self._goal_radius = float(goal.radius)
+            self.goal_point_source = "goal region"
+        elif isinstance(goal, ob.GoalSampleableRegion) and goal.maxSampleCount() > 0:
             self._goal_state_sampler = goal
-        from ompl_taskspace.core.goals import TaskRegionGoal
-
-        if isinstance(goal, TaskRegionGoal) and goal.task_space is self.task_space and goal.max_speed is None:
+            self.goal_point_source = "goal samples"
+        elif self.options.goal_bias > 0 and goal is not self._goal_warned:
+            self._goal_warned = goal
+            why = (
+                "its TaskRegionGoal is on another task space than the planner's"
+                if isinstance(goal, TaskRegionGoal)
+                else f"a {type(goal).__name__} gives no task-space point and cannot be sampled"
+            )
+            ou.OMPL_WARN(
+                f"{self.getName()}: the goal bias is off: {why}; give the goal point with "
+                "TSRRTOptions(goal_point=...), or use a TaskSpaceGoal on the planner's task space or a "
+                "sampleable goal (ob.GoalSampleableRegion)"
+            )
+        if same_space and goal.max_speed is None:
             center_y = goal.center
 
             def task_dist(x: FloatArray, y: FloatArray) -> float:
@@ -356,6 +418,12 @@ class TSRRT(TreePlanner):
             return task_dist, threshold
         by_state = self.goal_distance_fn()
         return (lambda x, y: by_state(x)), threshold
+
+    def _remeasure(self) -> None:
+        """Every node's goal distance against the current goal (after ``setGoal`` between solves)."""
+        dist = self._dist
+        X, Y = self.X.view, self.nn.points.view
+        self.goal_dist.view[:] = [dist(X[i], Y[i]) for i in range(len(X))]
 
     def _sample_task(self) -> FloatArray:
         rng = self.rng
@@ -385,6 +453,10 @@ class TSRRT(TreePlanner):
         self._scratch = sysm.space.allocState()
         dist, threshold = self._goal_functions(goal)
         self._dist, self._threshold = dist, threshold
+        if goal is not self._goal_seen:  # a new goal (ss.setGoal): the tree's distances are stale
+            self._goal_seen = goal
+            if self.tree_size:
+                self._remeasure()
         project = self._memo_task.project
         for x0 in self.new_start_states():
             y0 = np.asarray(project(x0), dtype=float)
@@ -434,7 +506,7 @@ class TSRRT(TreePlanner):
         self.stats["controller commands"] += 1
         try:
             given = self.controller if controller is None else controller
-            cmd = as_command(given(x, target), sysm.min_steps, sysm.control_dim)
+            cmd = self._as_command(given(x, target), given)
         except ControllerError as exc:  # the controller refuses (e.g. a rank condition fails)
             self.stats["controller refusals"] += 1
             if self.stats["controller refusals"] == 1:
@@ -445,6 +517,21 @@ class TSRRT(TreePlanner):
             self.stats["controller refusals"] += 1
             return None
         return cmd
+
+    def _as_command(self, result: Any, controller: Any) -> Command:
+        """What ``controller`` returned as a command clipped to the control bounds and durations."""
+        sysm = self.system
+        assert sysm is not None
+        return as_command(
+            result,
+            sysm.min_steps,
+            sysm.control_dim,
+            sysm.control_low,
+            sysm.control_high,
+            sysm.min_steps,
+            sysm.max_steps,
+            f"{self.getName()}'s controller {type(controller).__name__}",
+        )
 
     def _extension_command(self, node: int, x: FloatArray, target: FloatArray) -> Command | None:
         """The command an extension applies at its node ``node`` (state ``x``) toward ``target``."""
@@ -538,7 +625,7 @@ class TSRRT(TreePlanner):
             t0 = time.perf_counter()
             self.stats["controller commands"] += 1
             try:
-                cmd = as_command(self._configuration_command(x, x_rand), sysm.min_steps, sysm.control_dim)
+                cmd = self._as_command(self._configuration_command(x, x_rand), self.controller)
             except ControllerError:
                 self.stats["controller refusals"] += 1
                 return -1

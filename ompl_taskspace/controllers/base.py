@@ -14,11 +14,16 @@ propagates it step by step and checks every intermediate state.
 
 Anything callable with that signature works; :func:`as_command` also accepts a bare control
 array (applied for the setup's minimum control duration) or a ``(control, steps)`` pair, so
-that a plain function can be a controller.
+that a plain function can be a controller. What a controller returns is clipped to the control
+space's bounds and to the setup's control durations (``[min, max]`` steps) before it is applied
+(:func:`as_command`): a controller may ask for more than the actuators give, and the plan then
+holds the saturated control; a result that is not a command (wrong size, non-finite, a duration
+below one step) is refused with an error naming the controller.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -48,16 +53,37 @@ class TaskSpaceController(Protocol):
     def __call__(self, x: FloatArray, target: FloatArray) -> Command: ...
 
 
-def as_command(result: Any, default_steps: int, control_dim: int) -> Command:
-    """Normalise what a controller returned into a :class:`Command`.
+def as_command(
+    result: Any,
+    default_steps: int,
+    control_dim: int,
+    low: FloatArray | None = None,
+    high: FloatArray | None = None,
+    min_steps: int = 1,
+    max_steps: int | None = None,
+    source: str = "the controller",
+) -> Command:
+    """Normalise what a controller returned into a :class:`Command` the control space accepts.
+
+    A command outside the system's limits is clipped, never passed on: each control coordinate
+    to ``[low_i, high_i]`` (actuator saturation: the control space's bounds are the only controls
+    OMPL's path and propagator accept), and the duration to ``[min_steps, max_steps]`` (OMPL's
+    control durations). A result that cannot be a command at all (wrong size, a duration below
+    one step, a non-finite value) is refused with a :class:`ControllerError` naming ``source``.
 
     Args:
         result: A :class:`Command`, a ``(control, steps)`` pair or a control array.
         default_steps: Duration used for a bare control array [propagation steps].
         control_dim: Expected length of the control.
+        low: Lower control bounds (None: unbounded).
+        high: Upper control bounds (None: unbounded).
+        min_steps: Shortest control duration [propagation steps].
+        max_steps: Longest control duration [propagation steps] (None: unbounded).
+        source: Who returned ``result``, for the error message (e.g. the controller's class name).
 
     Raises:
-        ControllerError: The result has the wrong shape or a non-positive duration.
+        ControllerError: The result has the wrong size, a duration below one step, or a
+            non-finite control or duration.
     """
     if isinstance(result, Command):
         u, steps = result
@@ -65,12 +91,24 @@ def as_command(result: Any, default_steps: int, control_dim: int) -> Command:
         u, steps = result
     else:
         u, steps = result, default_steps
-    u = np.asarray(u, dtype=float).reshape(-1)
+    try:
+        u = np.asarray(u, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ControllerError(f"{source} returned {type(u).__name__}, not a control vector") from None
     if u.size != control_dim:
-        raise ControllerError(
-            f"the controller returned a control of {u.size} values; the control space has {control_dim}"
-        )
-    steps = int(steps)
-    if steps < 1:
-        raise ControllerError(f"the controller returned a duration of {steps} steps; durations are >= 1 step")
-    return Command(u, steps)
+        raise ControllerError(f"{source} returned a control of {u.size} values; the control space has {control_dim}")
+    if not np.all(np.isfinite(u)):
+        raise ControllerError(f"{source} returned a non-finite control {u.tolist()}")
+    try:
+        steps_f = float(steps)
+    except (TypeError, ValueError):
+        raise ControllerError(f"{source} returned a duration of {steps!r}; durations are whole steps >= 1") from None
+    if not (math.isfinite(steps_f) and steps_f >= 1):
+        raise ControllerError(f"{source} returned a duration of {steps} steps; durations are >= 1 step")
+    n = int(steps_f)
+    n = max(n, int(min_steps))
+    if max_steps is not None:
+        n = min(n, int(max_steps))
+    if low is not None or high is not None:
+        u = np.clip(u, low if low is not None else -np.inf, high if high is not None else np.inf)
+    return Command(u, n)

@@ -5,8 +5,12 @@
   sampled, so OMPL's ``control::RRT`` goal bias works with it.
 * :class:`TaskRegionGoal` (an OMPL ``GoalRegion``): ``||h(x) - y*|| <= r`` for a task space
   ``h``, optionally with a bound on the speed ``||x_v||`` of the velocity coordinates
-  (``max_speed``; for "upright and at rest" goals). TS-RRT reads ``center`` and ``radius`` for
-  its task-space goal bias.
+  (``max_speed``; for "upright and at rest" goals). TS-RRT samples its goal bias in this ball when
+  the goal's task space is the planner's (the second of TS-RRT's goal-point sources, see
+  :class:`~ompl_taskspace.planners.ts_rrt.TSRRT`). ``layout`` may be None when a ``reader`` (an
+  object with ``read(state) -> array``, e.g. :class:`~ompl_taskspace.spaces.conversions.Buffer`)
+  is given: :class:`~ompl_taskspace.spaces.task_goal.TaskSpaceGoal` is this goal built from the
+  task space and a point alone, for a user's own ``oc.SimpleSetup``.
 
 Both hold their own conversion buffer, so ``distanceGoal`` costs one memcpy plus numpy.
 """
@@ -102,24 +106,35 @@ class TaskRegionGoal(ob.GoalRegion):
 
     Args:
         si: The OMPL space information.
-        layout: The state layout.
+        layout: The state layout; None when ``reader`` is given (then ``max_speed`` is refused:
+            without a layout the velocity coordinates are unknown).
         task_space: The task space ``h``.
         center: Goal point ``y*`` in the task space.
         radius: Threshold ``r`` [task-space units].
         max_speed: When given, also require ``||x_v||_inf <= max_speed`` for the velocity
             coordinates (the state counts as "at rest"); the distance adds the excess speed.
+        reader: What turns an OMPL state into a numpy array (``read(state) -> array``); default
+            ``layout.buffer()``.
+
+    Raises:
+        InvalidValueError: A point of the wrong size, a radius that is not positive and finite,
+            a bad ``max_speed``, or neither a layout nor a reader.
     """
 
     def __init__(
         self,
         si: Any,
-        layout: StateLayout,
+        layout: StateLayout | None,
         task_space: TaskSpace,
         center: Sequence[float] | FloatArray,
         radius: float,
         max_speed: float | None = None,
+        *,
+        reader: Any = None,
     ) -> None:
         super().__init__(si)
+        if layout is None and reader is None:
+            raise InvalidValueError("layout", None, "a StateLayout, or a reader with read(state) -> array")
         self.layout = layout
         self.task_space = task_space
         self.center = np.asarray(center, dtype=float).reshape(-1)
@@ -131,12 +146,12 @@ class TaskRegionGoal(ob.GoalRegion):
             raise InvalidValueError("goal_radius", radius, "a positive finite radius")
         if max_speed is not None and not (max_speed > 0):
             raise InvalidValueError("goal_max_speed", max_speed, "a positive speed")
-        if max_speed is not None and not layout.has_velocities:
+        if max_speed is not None and (layout is None or not layout.has_velocities):
             raise InvalidValueError("goal_max_speed", max_speed, "no speed bound: the state has no velocities")
         self.radius = float(radius)
         self.max_speed = max_speed
         self.setThreshold(self.radius)
-        self._buf = layout.buffer()
+        self._buf = reader if reader is not None else layout.buffer()  # type: ignore[union-attr]
 
     def task_distance(self, y: FloatArray) -> FloatArray | float:
         """Distance of task-space point(s) ``y`` to the centre."""
@@ -145,7 +160,7 @@ class TaskRegionGoal(ob.GoalRegion):
     def distance(self, x: FloatArray) -> float:
         """Goal distance of the numpy state ``x``."""
         dist = float(self.task_distance(self.task_space.project(x)))
-        if self.max_speed is not None:
+        if self.max_speed is not None and self.layout is not None:
             n = self.layout.n_positions
             excess = float(np.max(np.abs(x[n:]))) - self.max_speed
             if excess > 0:
