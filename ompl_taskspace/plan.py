@@ -82,6 +82,27 @@ def load_problem(ref: str, overrides: Mapping[str, str] | None = None) -> Proble
     return problem_spec(ref).make(dict(overrides or {}), where="--set")
 
 
+def planner_tree(setup: TaskspaceSetup, planner: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The planner's tree as node states ``(M, n)`` and parent indices ``(M,)`` (-1: a root), or None.
+
+    A package planner gives its own arrays (``tree_states``, ``tree_parents``); OMPL's own planners
+    (``rrt``, ``kpiece``, ``est``) fill an ``ob.PlannerData``, read back by
+    :func:`~ompl_taskspace.planners.planner_data.tree_from_planner_data`. None when the planner
+    has no node.
+    """
+    from ompl_taskspace.planners.planner_data import tree_from_planner_data
+
+    if callable(getattr(planner, "tree_states", None)):
+        if getattr(planner, "tree", None) is None or planner.tree_size == 0:
+            return None
+        return planner.tree_states(), planner.tree_parents().astype(np.intp)
+    pd = ob.PlannerData(setup.getSpaceInformation())
+    planner.getPlannerData(pd)
+    if pd.numVertices() == 0:
+        return None
+    return tree_from_planner_data(pd)
+
+
 def tree_size(setup: TaskspaceSetup, planner: Any) -> int:
     """Number of tree states of the last solve (Python planners report their own count)."""
     progress = getattr(planner, "progress", None)

@@ -9,12 +9,30 @@ Pinocchio's ``Data`` grows steeply with the number of joints (1.8 GB at 300 join
 docs/ompl_bindings.md, "Pinocchio on long chains"), so the model is built lazily, and planar serial chains also
 carry a closed-form :class:`~ompl_taskspace.robots.planar_kinematics.PlanarChain` that every
 long-chain code path uses instead.
+
+Robots as users bring them (:func:`~ompl_taskspace.robots.urdf.load_urdf`):
+
+* **meshes**: every mesh URI (``package://``, ``file://``, relative) is resolved by one
+  :class:`~ompl_taskspace.robots.packages.MeshResolver`; the collision geometry handed to
+  Pinocchio has its meshes rewritten to the files found, and the replay draws from the same files;
+* **SRDF** (``srdf``): its ``disable_collisions`` pairs are removed from the self-collision pairs
+  (:meth:`Robot.remove_disabled_pairs`, Pinocchio's ``removeCollisionPairs``) and its
+  ``group_state`` configurations are named configurations (:meth:`Robot.reference_configurations`,
+  Pinocchio's ``loadReferenceConfigurations``);
+* **locked joints** (``locked_joints``): the model, and the collision geometry with it, is
+  Pinocchio's ``buildReducedModel`` of the full model with those joints fixed at their values;
+  they are no degree of freedom of the planning state;
+* **mimic joints** (URDF ``<mimic joint= multiplier= offset=>``): the model is built with
+  Pinocchio's mimic support, so a mimic joint is no coordinate of its own: its position is
+  ``multiplier * leader + offset`` in every kinematic quantity (frames, Jacobians, collision).
+  Pinocchio's ABA does not support mimic joints, so such a robot plans in kinematic mode, or with
+  its mimic joints locked (locking a leader locks its mimic joints too).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -69,7 +87,9 @@ class CollisionShape:
         kind: ``"box"``, ``"cylinder"``, ``"sphere"`` or ``"mesh"``.
         size: Box full extents (3), cylinder (radius, length), sphere (radius,), mesh scale (3).
         placement: 4x4 pose of the shape in the link frame.
-        mesh_path: File of a mesh shape.
+        mesh_path: The mesh URI of a mesh shape, as the URDF writes it (resolve it with
+            :attr:`Robot.mesh_resolver`).
+        color: RGBA colour in [0, 1] of a visual shape's material, when the URDF gives one.
     """
 
     link: str
@@ -77,6 +97,7 @@ class CollisionShape:
     size: tuple[float, ...]
     placement: FloatArray
     mesh_path: str | None = None
+    color: tuple[float, float, float, float] | None = None
 
 
 class Robot:
@@ -95,6 +116,11 @@ class Robot:
         passive_joints: Names of joints to treat as unactuated whatever their effort limit.
         max_pinocchio_dofs: Refuse to build Pinocchio ``Data`` above this size (memory).
         base_dir: Directory relative mesh paths are resolved from.
+        srdf: An SRDF file: its disabled collision pairs and named configurations.
+        locked_joints: Joints fixed at a value [rad or m] (None: at the ``lock_reference``
+            configuration's value, else 0 when within the joint's limits, else mid-range).
+        lock_reference: The SRDF configuration (``group_state``) locked joints take their
+            value from when they have none.
     """
 
     def __init__(
@@ -111,6 +137,9 @@ class Robot:
         max_pinocchio_dofs: int = DEFAULT_MAX_PINOCCHIO_DOFS,
         base_dir: str | None = None,
         metadata: dict[str, Any] | None = None,
+        srdf: str | Path | None = None,
+        locked_joints: Mapping[str, float | None] | None = None,
+        lock_reference: str | None = None,
     ) -> None:
         self.name = name
         self._urdf = urdf
@@ -122,6 +151,14 @@ class Robot:
         self.max_pinocchio_dofs = int(max_pinocchio_dofs)
         self.base_dir = base_dir
         self.metadata: dict[str, Any] = dict(metadata or {})
+        self.srdf = str(srdf) if srdf is not None else None
+        self.locked_joints: dict[str, float | None] = dict(locked_joints or {})
+        self.lock_reference = lock_reference
+        self._resolver: Any = None
+        self._mimic: dict[str, tuple[str, float, float]] | None = None
+        self._full_model: Any = None
+        self._lock_q: FloatArray | None = None
+        self._full_references: dict[str, FloatArray] | None = None
         self._model: Any = None
         self._collision_model: Any = None
         self._q_map: _QMap | None = None
@@ -162,19 +199,138 @@ class Robot:
 
     # ----------------------------------------------------------------- Pinocchio
     @property
-    def model(self) -> Any:
-        """The Pinocchio model (built on first use)."""
-        if self._model is None:
+    def full_model(self) -> Any:
+        """The Pinocchio model of every joint of the URDF, locked ones included (mimic joints follow their leader)."""
+        if self._full_model is None:
             import pinocchio as pin
 
             try:
-                self._model = pin.buildModelFromXML(self.urdf)
+                self._full_model = pin.buildModelFromXML(self.urdf, mimic=bool(self.mimic_joints))
             except ValueError as exc:  # validated before, so this is Pinocchio's own refusal
                 raise RobotModelError(f"Pinocchio cannot build the model: {exc}", self.source) from exc
             gravity = self.metadata.get("gravity")
             if gravity is not None:
-                self._model.gravity.linear = np.asarray(gravity, dtype=float)
+                self._full_model.gravity.linear = np.asarray(gravity, dtype=float)
+        return self._full_model
+
+    @property
+    def model(self) -> Any:
+        """The Pinocchio model (built on first use): :attr:`full_model` with the locked joints removed."""
+        if self._model is None:
+            if not self.locked_joints:
+                self._model = self.full_model
+            else:
+                import pinocchio as pin
+
+                ids, q_lock = self._lock()
+                self._model = pin.buildReducedModel(self.full_model, ids, q_lock)
         return self._model
+
+    @property
+    def mimic_joints(self) -> dict[str, tuple[str, float, float]]:
+        """Every URDF mimic joint: ``{name: (leader, multiplier, offset)}``."""
+        if self._mimic is None:
+            self._mimic = _mimic_joints(self.urdf)
+        return dict(self._mimic)
+
+    def _lock(self) -> tuple[list[int], FloatArray]:
+        """The full model's ids of the locked joints (mimic joints of locked leaders added) and ``q`` to lock at."""
+        full = self.full_model
+        names = list(full.names)
+        unknown = [j for j in self.locked_joints if j not in names[1:]]
+        if unknown:
+            raise UnknownNameError("joint", unknown[0], names[1:], where=f"locked_joints of {self.source}")
+        locked = dict(self.locked_joints)
+        for mimic, (leader, _, _) in self.mimic_joints.items():
+            if leader in locked and mimic not in locked and mimic in names:
+                locked[mimic] = None
+        if self._lock_q is None:
+            import pinocchio as pin
+
+            if self.lock_reference is not None:
+                refs = self._references()
+                if self.lock_reference not in refs:
+                    raise UnknownNameError(
+                        "named configuration", self.lock_reference, sorted(refs), where=f"srdf {self.srdf}"
+                    )
+                q = refs[self.lock_reference].copy()
+            else:
+                q = np.array(pin.neutral(full))
+                for joint in list(full.joints)[1:]:
+                    if joint.nq == 1 and _joint_kind(joint.shortname()) in ("revolute", "prismatic"):
+                        lo, hi = full.lowerPositionLimit[joint.idx_q], full.upperPositionLimit[joint.idx_q]
+                        if np.isfinite(lo) and np.isfinite(hi) and not lo <= 0.0 <= hi:
+                            q[joint.idx_q] = 0.5 * (lo + hi)
+            for jname, value in locked.items():
+                if value is None:
+                    continue
+                joint = full.joints[full.getJointId(jname)]
+                if joint.nq != 1:
+                    raise RobotModelError(
+                        f"locked_joints: joint '{jname}' has {joint.nq} coordinates; only one-coordinate joints "
+                        "take a value (lock it without one)",
+                        self.source,
+                    )
+                q[joint.idx_q] = float(value)
+            self._lock_q = q
+        ids = sorted(int(full.getJointId(j)) for j in locked)
+        return ids, self._lock_q
+
+    def _references(self) -> dict[str, FloatArray]:
+        """The SRDF's named configurations as full-model ``q`` vectors."""
+        if self._full_references is None:
+            if self.srdf is None:
+                self._full_references = {}
+            else:
+                import pinocchio as pin
+
+                full = self.full_model.copy() if hasattr(self.full_model, "copy") else self.full_model
+                _check_srdf(self.srdf)
+                try:
+                    pin.loadReferenceConfigurations(full, self.srdf, False)
+                except (ValueError, RuntimeError) as exc:
+                    raise RobotModelError(f"cannot read its named configurations: {exc}", self.srdf) from exc
+                self._full_references = {
+                    str(e.key()): np.array(e.data(), dtype=float) for e in full.referenceConfigurations
+                }
+        return self._full_references
+
+    def reference_configurations(self) -> dict[str, FloatArray]:
+        """The SRDF's named configurations (``group_state``) in this robot's minimal coordinates.
+
+        A joint the group state does not name keeps its neutral value (Pinocchio's rule); locked
+        joints are not coordinates, so their values are dropped.
+        """
+        out: dict[str, FloatArray] = {}
+        full = self.full_model
+        model = self.model
+        for name, q_full in self._references().items():
+            q = np.array(_neutral(model))
+            for jid, joint in enumerate(list(model.joints)[1:], start=1):
+                if joint.nq == 0:
+                    continue
+                fj = full.joints[full.getJointId(model.names[jid])]
+                q[joint.idx_q : joint.idx_q + joint.nq] = q_full[fj.idx_q : fj.idx_q + fj.nq]
+            out[name] = self.x_from_q(q)
+        return out
+
+    def remove_disabled_pairs(self, geometry_model: Any) -> int:
+        """Remove the SRDF's ``disable_collisions`` pairs from ``geometry_model``; return how many went.
+
+        ``geometry_model`` is a ``GeometryModel`` of this robot's :attr:`model` (the collision
+        model, possibly with obstacles added); without an SRDF nothing changes.
+        """
+        if self.srdf is None:
+            return 0
+        import pinocchio as pin
+
+        _check_srdf(self.srdf)
+        before = len(geometry_model.collisionPairs)
+        try:
+            pin.removeCollisionPairs(self.model, geometry_model, self.srdf, False)
+        except (ValueError, RuntimeError) as exc:
+            raise RobotModelError(f"cannot apply its disabled collision pairs: {exc}", self.srdf) from exc
+        return before - len(geometry_model.collisionPairs)
 
     def check_pinocchio_size(self) -> None:
         """Raise if Pinocchio ``Data`` for this robot would need too much memory."""
@@ -200,12 +356,29 @@ class Robot:
 
             self.check_pinocchio_size()
             try:
-                self._collision_model = pin.buildGeomFromUrdfString(
-                    self.model, self.urdf, pin.GeometryType.COLLISION, None, self._mesh_dirs()
+                urdf = _resolved_meshes(self.urdf, self.mesh_resolver, "collision")
+            except RobotModelError as exc:
+                raise RobotModelError(f"cannot load the collision geometry: {exc}", self.source) from None
+            try:
+                geometry = pin.buildGeomFromUrdfString(
+                    self.full_model, urdf, pin.GeometryType.COLLISION, None, self._mesh_dirs()
                 )
+                if self.locked_joints:
+                    ids, q_lock = self._lock()
+                    _, (geometry,) = pin.buildReducedModel(self.full_model, [geometry], ids, q_lock)
             except (ValueError, RuntimeError) as exc:
                 raise RobotModelError(f"cannot load the collision geometry: {exc}", self.source) from exc
+            self._collision_model = geometry
         return self._collision_model
+
+    @property
+    def mesh_resolver(self) -> Any:
+        """The :class:`~ompl_taskspace.robots.packages.MeshResolver` of this robot's mesh URIs."""
+        if self._resolver is None:
+            from ompl_taskspace.robots.packages import MeshResolver
+
+            self._resolver = MeshResolver(tuple(self.package_dirs), self.base_dir)
+        return self._resolver
 
     def _mesh_dirs(self) -> list[str]:
         dirs = list(self.package_dirs)
@@ -254,6 +427,10 @@ class Robot:
     def collision_shapes(self) -> list[CollisionShape]:
         """The collision primitives of every link, from the URDF (for drawing)."""
         return _shapes_from_urdf(self.urdf, self.base_dir)
+
+    def visual_shapes(self) -> list[CollisionShape]:
+        """The visual geometry of every link (``<visual>``), with material colours where given."""
+        return _shapes_from_urdf(self.urdf, self.base_dir, "visual")
 
     def __repr__(self) -> str:
         return f"Robot(name={self.name!r}, dofs={self.n_dofs}, source={self.source!r})"
@@ -346,6 +523,8 @@ def _dofs_from_model(model: Any, passive: Sequence[str], source: str) -> list[Do
         raise UnknownNameError("joint", unknown[0], names[1:], where=source)
     dofs: list[Dof] = []
     for jid, joint in enumerate(list(model.joints)[1:], start=1):
+        if joint.nq == 0 and joint.nv == 0:  # a mimic joint: its leader's coordinate moves it
+            continue
         kind = _joint_kind(joint.shortname())
         name = names[jid]
         iq, iv = joint.idx_q, joint.idx_v
@@ -386,15 +565,20 @@ def _dofs_from_model(model: Any, passive: Sequence[str], source: str) -> list[Do
     return dofs
 
 
-def _shapes_from_urdf(urdf: str, base_dir: str | None) -> list[CollisionShape]:
-    """Collision primitives per link, read from the URDF text with the standard library."""
+def _shapes_from_urdf(urdf: str, base_dir: str | None, tag: str = "collision") -> list[CollisionShape]:
+    """Collision (or, with ``tag = "visual"``, visual) primitives per link, read with the standard library."""
     import xml.etree.ElementTree as ET
 
     root = ET.fromstring(urdf)
+    materials = {m.get("name"): _rgba(m) for m in root.findall("material")}
     shapes: list[CollisionShape] = []
     for link in root.findall("link"):
         lname = link.get("name", "")
-        for col in link.findall("collision"):
+        for col in link.findall(tag):
+            color = None
+            mat = col.find("material")
+            if mat is not None:
+                color = _rgba(mat) or materials.get(mat.get("name"))
             placement = _origin(col.find("origin"))
             geom = col.find("geometry")
             if geom is None or len(geom) == 0:
@@ -402,13 +586,12 @@ def _shapes_from_urdf(urdf: str, base_dir: str | None) -> list[CollisionShape]:
             g = geom[0]
             if g.tag == "box":
                 size = tuple(float(v) for v in g.get("size", "0 0 0").split())
-                shapes.append(CollisionShape(lname, "box", size, placement))
+                shapes.append(CollisionShape(lname, "box", size, placement, color=color))
             elif g.tag == "cylinder":
-                shapes.append(
-                    CollisionShape(lname, "cylinder", (float(g.get("radius", 0)), float(g.get("length", 0))), placement)
-                )
+                size = (float(g.get("radius", 0)), float(g.get("length", 0)))
+                shapes.append(CollisionShape(lname, "cylinder", size, placement, color=color))
             elif g.tag == "sphere":
-                shapes.append(CollisionShape(lname, "sphere", (float(g.get("radius", 0)),), placement))
+                shapes.append(CollisionShape(lname, "sphere", (float(g.get("radius", 0)),), placement, color=color))
             elif g.tag == "mesh":
                 fname = g.get("filename", "")
                 if fname.startswith("file://"):
@@ -416,8 +599,81 @@ def _shapes_from_urdf(urdf: str, base_dir: str | None) -> list[CollisionShape]:
                 if base_dir and not fname.startswith(("/", "package://")):
                     fname = str(Path(base_dir) / fname)
                 scale = tuple(float(v) for v in g.get("scale", "1 1 1").split())
-                shapes.append(CollisionShape(lname, "mesh", scale, placement, fname))
+                if len(scale) == 1:
+                    scale = scale * 3
+                shapes.append(CollisionShape(lname, "mesh", scale, placement, fname, color))
     return shapes
+
+
+def _rgba(material: Any) -> tuple[float, float, float, float] | None:
+    el = material.find("color")
+    if el is None or not el.get("rgba"):
+        return None
+    try:
+        values = [float(v) for v in el.get("rgba").split()]
+    except ValueError:
+        return None
+    return (values[0], values[1], values[2], values[3]) if len(values) == 4 else None
+
+
+def _mimic_joints(urdf: str) -> dict[str, tuple[str, float, float]]:
+    """``{joint: (leader, multiplier, offset)}`` of every ``<mimic>`` of the URDF text."""
+    import xml.etree.ElementTree as ET
+
+    out: dict[str, tuple[str, float, float]] = {}
+    if "<mimic" not in urdf:
+        return out
+    for joint in ET.fromstring(urdf).findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name"):
+            out[str(joint.get("name"))] = (
+                str(mimic.get("joint", "")),
+                float(mimic.get("multiplier", 1.0)),
+                float(mimic.get("offset", 0.0)),
+            )
+    return out
+
+
+def _resolved_meshes(urdf: str, resolver: Any, tag: str) -> str:
+    """The URDF text with the mesh URIs under every ``<tag>`` replaced by the files ``resolver`` finds.
+
+    Raises:
+        RobotModelError: A mesh that cannot be found (naming its URI and every folder searched).
+    """
+    if "<mesh" not in urdf:
+        return urdf
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(urdf)
+    for link in root.findall("link"):
+        for el in link.findall(tag):
+            for mesh in el.iter("mesh"):
+                uri = mesh.get("filename")
+                if uri:
+                    mesh.set("filename", str(resolver.resolve(uri, f"{tag} mesh of link '{link.get('name')}':")))
+    return ET.tostring(root, encoding="unicode")
+
+
+def _check_srdf(path: str) -> None:
+    """Refuse an SRDF file that does not exist or is not XML (naming the file and line)."""
+    import xml.etree.ElementTree as ET
+
+    p = Path(path)
+    if not p.is_file():
+        raise RobotModelError("no such SRDF file", p)
+    try:
+        root = ET.parse(p).getroot()
+    except ET.ParseError as exc:
+        line, col = exc.position
+        raise RobotModelError(f"malformed XML at line {line}, column {col}: {exc}", p) from None
+    if root.tag != "robot":
+        raise RobotModelError(f"the root element is <{root.tag}>, an SRDF needs <robot>", p)
+
+
+def _neutral(model: Any) -> FloatArray:
+    import pinocchio as pin
+
+    return np.array(pin.neutral(model))
 
 
 def _origin(el: Any) -> FloatArray:

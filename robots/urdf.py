@@ -3,13 +3,17 @@
 Pinocchio's parser reports a malformed file as "does not contain a valid URDF model", so the
 file is checked first with the standard library's XML parser (which gives the line) and a few
 structural rules (unique link names, joints whose parent and child exist, one root link,
-supported joint types); only then is it handed to Pinocchio.
+supported joint types, mimic joints that name an existing leader); only then is it handed to
+Pinocchio. Mesh URIs are resolved by :class:`~ompl_taskspace.robots.packages.MeshResolver`
+(``package_dirs``, ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``, the installed Python packages'
+``share`` folders, the file's ancestors); an SRDF, locked joints and mimic joints are described in
+:mod:`~ompl_taskspace.robots.robot`.
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from ompl_taskspace.core.exceptions import RobotModelError
@@ -70,6 +74,22 @@ def validate_urdf(text: str, source: str) -> ET.Element:
             lim = joint.find("limit")
             if lim is None or lim.get("lower") is None or lim.get("upper") is None:
                 raise RobotModelError(f"{jtype} joint '{name}' needs <limit lower=... upper=...>", source)
+    joint_names = {j.get("name") for j in root.findall("joint")}
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            leader = mimic.get("joint")
+            if leader not in joint_names or leader == joint.get("name"):
+                raise RobotModelError(
+                    f"joint '{joint.get('name')}' mimics '{leader}', which is not another joint of the robot", source
+                )
+            for attr in ("multiplier", "offset"):
+                try:
+                    float(mimic.get(attr, "0"))
+                except ValueError:
+                    raise RobotModelError(
+                        f"joint '{joint.get('name')}': <mimic {attr}=\"{mimic.get(attr)}\"> is not a number", source
+                    ) from None
     roots = [n for n in links if n not in children]
     if len(roots) != 1:
         raise RobotModelError(
@@ -85,6 +105,9 @@ def load_urdf(
     passive_joints: Sequence[str] = (),
     package_dirs: Sequence[str] = (),
     max_pinocchio_dofs: int = DEFAULT_MAX_PINOCCHIO_DOFS,
+    srdf: str | Path | None = None,
+    locked_joints: Mapping[str, float | None] | Sequence[str] = (),
+    lock_reference: str | None = None,
 ) -> Robot:
     """Load a URDF file as a fixed-base :class:`Robot`.
 
@@ -92,8 +115,19 @@ def load_urdf(
         path: The ``.urdf`` file.
         name: Robot name (default: the URDF's ``<robot name>``).
         passive_joints: Joints without actuator (also: any joint with effort limit 0).
-        package_dirs: Where to resolve ``package://`` mesh paths (the file's folder is added).
+        package_dirs: Folders searched first for ``package://`` mesh URIs (then ``ROS_PACKAGE_PATH``,
+            ``AMENT_PREFIX_PATH``, the installed Python packages' ``share`` folders and the file's
+            ancestors: :mod:`~ompl_taskspace.robots.packages`).
         max_pinocchio_dofs: Size limit for building Pinocchio data.
+        srdf: An SRDF file: disabled collision pairs and named configurations.
+        locked_joints: Joints fixed out of the model (Pinocchio's ``buildReducedModel``), as
+            ``{joint: value or None}`` or a list of names (each at its default value, see
+            :class:`Robot`).
+        lock_reference: The SRDF named configuration the locked joints without a value take theirs from.
+
+    Raises:
+        RobotModelError: A missing or malformed file, an unsupported joint, a mesh that cannot be
+            found (naming its URI and the folders searched), an SRDF that cannot be applied.
     """
     p = Path(path)
     if not p.exists():
@@ -105,12 +139,20 @@ def load_urdf(
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotModelError(f"cannot read the file: {exc}", p) from None
     root = validate_urdf(text, str(p))
-    return Robot(
+    if srdf is not None and not Path(srdf).is_file():
+        raise RobotModelError("no such SRDF file", srdf)
+    locked = dict(locked_joints) if isinstance(locked_joints, Mapping) else dict.fromkeys(locked_joints)
+    robot = Robot(
         name or root.get("name") or p.stem,
         text,
         source=str(p),
-        package_dirs=[*package_dirs, str(p.parent.resolve())],
+        package_dirs=list(package_dirs),
         passive_joints=passive_joints,
         max_pinocchio_dofs=max_pinocchio_dofs,
         base_dir=str(p.parent.resolve()),
+        srdf=str(Path(srdf).resolve()) if srdf is not None else None,
+        locked_joints=locked,
+        lock_reference=lock_reference,
     )
+    robot.mesh_resolver  # noqa: B018 (refuses package_dirs that do not exist, before any planning)
+    return robot

@@ -72,10 +72,42 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- plan
-def _write_replay(result: Any, path: str) -> Path:
-    from ompl_taskspace.replay import write_problem_replay
+#: ``plan --rrd`` draws the planner's tree up to this many nodes unless told (``--tree``, ``--no-tree``)
+TREE_NODE_LIMIT = 20_000
 
-    return write_problem_replay(path, result.setup.problem, result.trajectory)
+
+def _write_replay(result: Any, path: str, tree: bool | None = None) -> Path:
+    """The replay of a plan: its motion (exact, approximate, or the start state alone) and the planner's tree.
+
+    Args:
+        result: The :class:`~ompl_taskspace.plan.PlanResult`.
+        path: The ``.rrd`` file.
+        tree: Draw the tree (True), not (False), or when it has at most :data:`TREE_NODE_LIMIT` nodes (None).
+    """
+    import logging
+
+    from ompl_taskspace.plan import planner_tree
+    from ompl_taskspace.replay import TreeSnapshot, write_problem_replay
+
+    snapshot = None
+    if tree is not False:
+        arrays = planner_tree(result.setup, result.planner_object)
+        if arrays is not None and (tree or len(arrays[0]) <= TREE_NODE_LIMIT):
+            snapshot = TreeSnapshot(*arrays)
+        elif arrays is not None:
+            logging.getLogger("ompl_taskspace").warning(
+                "replay: the tree has %d nodes, more than %d: not drawn (--tree draws it)",
+                len(arrays[0]),
+                TREE_NODE_LIMIT,
+            )
+    if result.exact:
+        solution = "exact: the motion reaches the goal"
+    elif result.solved:
+        solution = f"APPROXIMATE, not solved: the motion ends {result.goal_distance:.4g} from the goal"
+    else:
+        solution = "NONE: no motion was found, the robot is drawn at its start"
+    extra = {"solution": solution, "planner": result.planner, "seed": result.seed, "time [s]": round(result.time, 6)}
+    return write_problem_replay(path, result.setup.problem, result.trajectory, tree=snapshot, extra=extra)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -88,11 +120,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     result = plan(args.problem, overrides, planner=args.planner, planner_params=params, time=args.time, seed=args.seed)
     written: list[str] = []
     if args.rrd:
-        if result.trajectory is None:
-            raise OmplTaskspaceError(
-                f"no solution was found in {args.time:g} s, so there is nothing to replay in {args.rrd}"
-            )
-        written.append(str(_write_replay(result, args.rrd)))
+        written.append(str(_write_replay(result, args.rrd, args.tree)))
     if args.npz and result.trajectory is not None:
         written.append(str(result.trajectory.save(args.npz)))
     if args.json:
@@ -163,7 +191,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--param", action="append", metavar="KEY=VALUE", help="set a planner parameter (repeatable)")
     p.add_argument("--time", type=float, default=10.0, help="time limit in seconds (default 10)")
     p.add_argument("--seed", type=int, default=None, help="random seed (OMPL's RNG and the Python planners)")
-    p.add_argument("--rrd", metavar="FILE", help="write a Rerun replay of the solution")
+    p.add_argument(
+        "--rrd",
+        metavar="FILE",
+        help="write a Rerun replay: the motion (the best approximate one when unsolved, marked so), the tree",
+    )
+    p.add_argument(
+        "--tree",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help=f"draw the planner's tree in the replay (default: when it has at most {TREE_NODE_LIMIT} nodes)",
+    )
     p.add_argument("--npz", metavar="FILE", help="write the trajectory arrays")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--require-solution", action="store_true", help="exit 1 when no solution was found")

@@ -57,7 +57,8 @@ class CoalCollisionChecker:
     Args:
         robot: The robot (its Pinocchio model and URDF collision geometry are used).
         world: The obstacles.
-        self_collision: Also check pairs of links that are not parent and child.
+        self_collision: Also check pairs of links that are not parent and child, less the pairs
+            the robot's SRDF disables (``Robot.remove_disabled_pairs``).
     """
 
     def __init__(self, robot: Robot, world: World, self_collision: bool = False) -> None:
@@ -77,15 +78,17 @@ class CoalCollisionChecker:
                 gm.addCollisionPair(pin.CollisionPair(i, j))
         self.self_pairs = 0
         if self_collision:
-            parents = self.model.parents
-            objs = gm.geometryObjects
+            joint_of, parents = _full_model_joints(robot, gm, n_robot)
             for i in range(n_robot):
                 for j in range(i + 1, n_robot):
-                    ji, jj = objs[i].parentJoint, objs[j].parentJoint
+                    ji, jj = joint_of[i], joint_of[j]
                     if ji == jj or parents[ji] == jj or parents[jj] == ji:
                         continue
                     gm.addCollisionPair(pin.CollisionPair(i, j))
                     self.self_pairs += 1
+            remove = getattr(robot, "remove_disabled_pairs", None)  # the SRDF's disabled pairs
+            if remove is not None:
+                self.self_pairs -= remove(gm)
         self.geometry_model = gm
         self.geometry_data = pin.GeometryData(gm)
         _disable_cached_gjk_guess(self.geometry_data)
@@ -111,6 +114,24 @@ class CoalCollisionChecker:
             if self.geometry_data.collisionResults[k].isCollision():
                 out.append((objs[pair.first].name, objs[pair.second].name))
         return out
+
+
+def _full_model_joints(robot: Robot, gm: Any, n_robot: int) -> tuple[list[int], Any]:
+    """The joint of each robot geometry in the robot's full model (locked joints included), and its parents.
+
+    Self collision skips geometries on one joint or on a parent and a child joint *of the URDF's
+    own tree*: locking a joint (a reduced model) merges links onto one joint, but must not stop
+    checking a pair the full model checks. Without locked joints this is the model itself.
+    """
+    model = robot.model
+    full = getattr(robot, "full_model", model)
+    objs = gm.geometryObjects
+    joints = []
+    for i in range(n_robot):
+        obj = objs[i]
+        name = model.frames[obj.parentFrame].name
+        joints.append(int(full.frames[full.getFrameId(name)].parentJoint) if full.existFrame(name) else obj.parentJoint)
+    return joints, full.parents
 
 
 def _disable_cached_gjk_guess(geometry_data: Any) -> None:

@@ -6,6 +6,15 @@ velocities; in ``dynamic`` mode they are torques (Pinocchio's ABA). ``frame`` ma
 of that link's frame along ``task_axes`` the task space; the goal is either a task-space point
 (``goal_position``, optionally with a largest joint speed) or a state (``goal``). Without
 ``start``, every bounded joint starts at 0 when 0 is within its limits and at mid-range otherwise.
+
+Robots as users bring them: ``package_dirs`` are the folders searched first for ``package://``
+mesh URIs (then ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``, the installed Python packages'
+``share`` folders and the URDF's ancestors, :mod:`~ompl_taskspace.robots.packages`); ``srdf``
+disables its collision pairs for ``self_collision`` and names configurations, so that
+``start = <group_state>`` starts there; ``locked_joints = j1 j2=0.02`` removes joints from the
+model (Pinocchio's ``buildReducedModel``), each at its value, else at the named ``start``'s, else
+at 0 (or mid-range). URDF ``<mimic>`` joints follow their leader (no coordinate of their own);
+Pinocchio's ABA does not support them, so ``mode = dynamic`` needs them locked.
 """
 
 from __future__ import annotations
@@ -16,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from ompl_taskspace.core.dynamics import ArticulatedDynamics, Dynamics, KinematicJoints
-from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
-from ompl_taskspace.core.params import Param
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError, UnknownNameError
+from ompl_taskspace.core.params import Param, eval_number
 from ompl_taskspace.core.problem import Problem, StateGoal, TaskGoal, register_problem
 from ompl_taskspace.problems.common import common_params, dynamic_params, finish_problem, param_vector, timing_params
 from ompl_taskspace.robots import load_urdf, make_acrobot, make_passive_arm, make_pendulum, make_planar_arm
@@ -27,6 +36,62 @@ from ompl_taskspace.spaces.task_space import FramePosition, TaskSpace
 
 #: the built-in robots the ``robot`` parameter names (with their default parameters)
 BUILTIN_ROBOTS = ("pendulum", "acrobot", "planar_arm", "passive_arm")
+
+
+class StartParam(Param):
+    """``start``: a state (numbers, like every problem's), or the name of a configuration of the SRDF."""
+
+    def parse(self, value: Any, where: str = "") -> Any:
+        """The state's numbers, or the name (text that is no number and starts with a letter)."""
+        try:
+            return super().parse(value, where)
+        except InvalidValueError:
+            if isinstance(value, str) and value.strip()[:1].isalpha() and len(value.split()) == 1:
+                return value.strip()
+            raise
+
+
+def _common_params_with_named_start() -> list[Param]:
+    params = common_params(0.05)
+    return [
+        StartParam(
+            "start",
+            "floats",
+            None,
+            "start state (positions, then velocities) [rad, m, rad/s], or the name of an SRDF group_state",
+        )
+        if p.name == "start"
+        else p
+        for p in params
+    ]
+
+
+def parse_locked_joints(text: str) -> dict[str, float | None]:
+    """``"j1 j2=0.02 j3=pi/4"`` as ``{"j1": None, "j2": 0.02, "j3": 0.785...}`` [rad or m].
+
+    Raises:
+        InvalidValueError: An empty name, a value that is no number, or a joint named twice.
+    """
+    out: dict[str, float | None] = {}
+    for item in text.split():
+        name, eq, value = item.partition("=")
+        if not name:
+            raise InvalidValueError("locked_joints", item, "joint names, each optionally =value, e.g. j1 j2=0.02")
+        if name in out:
+            raise InvalidValueError("locked_joints", text, f"each joint once ('{name}' is named twice)")
+        if eq:
+            try:
+                out[name] = float(eval_number(value))
+            except (ValueError, TypeError, OmplTaskspaceError):
+                raise InvalidValueError("locked_joints", item, f"a number after '{name}='") from None
+        else:
+            out[name] = None
+    return out
+
+
+def _path(text: str, base_dir: str | None) -> Path:
+    path = Path(text).expanduser()
+    return path if path.is_absolute() or not base_dir else Path(base_dir) / path
 
 
 @register_problem(
@@ -42,6 +107,14 @@ BUILTIN_ROBOTS = ("pendulum", "acrobot", "planar_arm", "passive_arm")
             choices=("kinematic", "dynamic"),
         ),
         Param("passive_joints", "str", "", "space-separated joints without actuator"),
+        Param(
+            "package_dirs",
+            "str",
+            "",
+            "space-separated folders searched first for package:// meshes (relative to the .cfg file)",
+        ),
+        Param("srdf", "str", None, "SRDF file: disabled collision pairs, named configurations for start"),
+        Param("locked_joints", "str", "", "joints fixed out of the model, e.g. j1 j2=0.02 (default value: start's)"),
         Param("velocity_limit", "float", None, "joint velocity bound [rad/s] (default: the URDF's)", low=1e-9),
         Param("effort_limit", "float", None, "joint torque bound [N m] (default: the URDF's)", low=1e-9),
         Param("frame", "str", None, "task-space frame (its position is the task space)"),
@@ -49,7 +122,7 @@ BUILTIN_ROBOTS = ("pendulum", "acrobot", "planar_arm", "passive_arm")
         Param("goal", "floats", None, "goal state (positions, then velocities)"),
         Param("goal_position", "floats", None, "task-space goal point (needs frame)"),
         Param("goal_max_speed", "float", None, "with goal_position: largest joint speed at the goal [rad/s]", low=1e-9),
-        *common_params(0.05),
+        *_common_params_with_named_start(),
         *dynamic_params(),
         *timing_params(0.05, 1, 10),
     ],
@@ -66,6 +139,8 @@ def build(v: dict[str, Any]) -> Problem:
     if not spec:
         raise InvalidValueError("robot", spec, "a URDF file path or a built-in robot name")
     passive = tuple(v["passive_joints"].split())
+    base_dir = v.get("_base_dir")
+    named_start = v.get("start") if isinstance(v.get("start"), str) else None
     robot: Robot
     if spec in BUILTIN_ROBOTS:
         robot = {
@@ -74,14 +149,32 @@ def build(v: dict[str, Any]) -> Problem:
             "planar_arm": make_planar_arm,
             "passive_arm": make_passive_arm,
         }[spec]()
+        for key in ("package_dirs", "srdf", "locked_joints"):
+            if v.get(key):
+                raise InvalidValueError(key, v[key], f"a URDF robot ('{spec}' is built in and has none)")
     elif spec.endswith(".urdf") or "/" in spec:
-        path = Path(spec)
-        if not path.is_absolute() and v.get("_base_dir"):
-            path = Path(v["_base_dir"]) / path
-        robot = load_urdf(path, passive_joints=passive)
+        srdf = _path(v["srdf"], base_dir) if v.get("srdf") else None
+        if srdf is not None and not srdf.is_file():
+            raise InvalidValueError("srdf", v["srdf"], f"an SRDF file ({srdf} does not exist)")
+        robot = load_urdf(
+            _path(spec, base_dir),
+            passive_joints=passive,
+            package_dirs=[str(_path(d, base_dir)) for d in v["package_dirs"].split()],
+            srdf=srdf,
+            locked_joints=parse_locked_joints(v["locked_joints"]),
+            lock_reference=named_start,
+        )
     else:
         raise UnknownNameError("robot", spec, [*BUILTIN_ROBOTS, "<path>.urdf"])
     dynamic = v["mode"] == "dynamic"
+    mimic_left = [j for j in robot.mimic_joints if j in list(robot.model.names)] if dynamic else []
+    if mimic_left:
+        raise InvalidValueError(
+            "mode",
+            "dynamic",
+            f"kinematic mode, or the mimic joints {', '.join(mimic_left)} locked (locked_joints): Pinocchio's ABA "
+            "does not support mimic joints",
+        )
     dyn: Dynamics
     if dynamic:
         dyn = ArticulatedDynamics(robot, v["integrator"], v["integration_step"], v["effort_limit"])
@@ -94,6 +187,13 @@ def build(v: dict[str, Any]) -> Problem:
     for i, d in enumerate(robot.dofs):  # mid-range of bounded joints
         if not d.wraps:
             default_start[i] = 0.0 if d.lower <= 0.0 <= d.upper else 0.5 * (d.lower + d.upper)
+    if named_start is not None:
+        refs = robot.reference_configurations()
+        if named_start not in refs:
+            where = f"the SRDF {robot.srdf}" if robot.srdf else "no SRDF (set srdf = <file>)"
+            raise UnknownNameError("named start configuration", named_start, sorted(refs), where=where)
+        default_start[: robot.n_dofs] = refs[named_start]
+        v = {**v, "start": None}
     start = param_vector(v, "start", default_start, layout.dim, layout.names)
     ts: TaskSpace | None = None
     if v.get("frame"):

@@ -27,6 +27,7 @@ class Recording:
         problem: The problem drawn.
         robot: Its robot.
         planar: Whether the scene is drawn in 2D (a planar chain, or the car's footprint).
+        meshes: The robot's mesh files read for this file, by (file, scale) (each is read once).
     """
 
     def __init__(self, rec: rr.RecordingStream, problem: Problem) -> None:
@@ -37,6 +38,7 @@ class Recording:
         self.problem = problem
         self.robot = problem.robot
         self.planar = is_planar(problem.robot)
+        self.meshes: dict[tuple[str, tuple[float, ...]], Any] = {}
 
     def log(self, path: str, *archetypes: Any, static: bool = False) -> None:
         """Log archetypes at an entity path (at the current time, or static); Rerun checks them strictly."""

@@ -6,7 +6,10 @@
 * the car: its oriented footprint and heading ``world/robot/body``;
 * any other (URDF) robot in 3D: one entity per link ``world/robot/<link>`` animated by
   ``Transform3D`` (the link frame's world pose from Pinocchio's forward kinematics), with its
-  URDF collision shapes as static children placed in the link frame.
+  shapes as static children placed in the link frame: the link's URDF ``<visual>`` geometry (with
+  its material colour) when it has some and every piece of it can be read, else its
+  ``<collision>`` shapes. Mesh URIs are resolved by the robot's own resolver
+  (:func:`~ompl_taskspace.replay.meshes.resolve_mesh`), as for the collision geometry.
 """
 
 from __future__ import annotations
@@ -105,11 +108,49 @@ def _car(out: Recording, times: FloatArray, states: FloatArray) -> None:
 
 
 # ---------------------------------------------------------------------------- 3D robots
+def _mesh(out: Recording, shape: CollisionShape, quiet: bool = False) -> Any:
+    """The loaded mesh of a mesh shape (cached per file and scale for the file being written), or None."""
+    cache = out.meshes
+    mesh_file = resolve_mesh(out.robot, shape.mesh_path or "")
+    if mesh_file is None:
+        return None
+    key = (mesh_file, tuple(shape.size))
+    if key not in cache:
+        cache[key] = load_mesh(mesh_file, shape.size, quiet=quiet)
+    return cache[key]
+
+
+def _drawn_shapes(out: Recording) -> list[CollisionShape]:
+    """Per link, its visual shapes when it has some and all can be drawn, else its collision shapes."""
+    robot = out.robot
+    collision = robot.collision_shapes()
+    visual = robot.visual_shapes() if hasattr(robot, "visual_shapes") else []
+    links: dict[str, None] = dict.fromkeys(s.link for s in [*visual, *collision])
+    fallback: list[str] = []
+    shapes: list[CollisionShape] = []
+    for link in links:
+        vis = [s for s in visual if s.link == link]
+        if vis and all(s.kind != "mesh" or _mesh(out, s, quiet=True) is not None for s in vis):
+            shapes += vis
+            continue
+        if vis:
+            fallback.append(link)
+        shapes += [s for s in collision if s.link == link]
+    if fallback:
+        log.warning(
+            "replay: the visual meshes of %d links (%s) cannot be read; their collision shapes are drawn "
+            "(COLLADA .dae files need the pycollada package)",
+            len(fallback),
+            ", ".join(fallback),
+        )
+    return shapes
+
+
 def _shapes(out: Recording) -> tuple[list[CollisionShape], dict[str, int]]:
-    """The drawable collision shapes and the Pinocchio frame of each link that has some."""
+    """The shapes drawn (:func:`_drawn_shapes`) and the Pinocchio frame of each link that has some."""
     from ompl_taskspace.core.exceptions import UnknownNameError
 
-    shapes = out.robot.collision_shapes()
+    shapes = _drawn_shapes(out)
     frames: dict[str, int] = {}
     kept: list[CollisionShape] = []
     for s in shapes:
@@ -132,11 +173,7 @@ def _shape_archetype(out: Recording, shape: CollisionShape, color: tuple[int, in
         return rr.Cylinders3D(lengths=[shape.size[1]], radii=[shape.size[0]], colors=[color], fill_mode="Solid")
     if shape.kind == "sphere":
         return rr.Ellipsoids3D(half_sizes=[[shape.size[0]] * 3], colors=[color], fill_mode="Solid")
-    mesh_file = resolve_mesh(out.robot, shape.mesh_path or "")
-    if mesh_file is None:
-        log.warning("replay: mesh %s of link '%s' not found; not drawn", shape.mesh_path, shape.link)
-        return None
-    loaded = load_mesh(mesh_file, shape.size)
+    loaded = _mesh(out, shape)
     if loaded is None:
         return None
     return rr.Mesh3D(
@@ -144,11 +181,19 @@ def _shape_archetype(out: Recording, shape: CollisionShape, color: tuple[int, in
     )
 
 
-def _log_shapes(out: Recording, root: str, shapes: list[CollisionShape], color: tuple[int, int, int, int]) -> None:
-    """Each shape, static, at ``<root>/<link>/<kind><i>`` with its placement in the link frame."""
+def _log_shapes(
+    out: Recording, root: str, shapes: list[CollisionShape], color: tuple[int, int, int, int], own_colors: bool = False
+) -> None:
+    """Each shape, static, at ``<root>/<link>/<kind><i>`` with its placement in the link frame.
+
+    With ``own_colors``, a shape with a material colour (a visual shape) is drawn in it.
+    """
     rr = out.rr
     for i, s in enumerate(shapes):
-        archetype = _shape_archetype(out, s, color)
+        c = color
+        if own_colors and s.color is not None:
+            c = (*(int(round(255 * min(max(v, 0.0), 1.0))) for v in s.color[:3]), color[3])  # type: ignore[assignment]
+        archetype = _shape_archetype(out, s, c)
         if archetype is None:
             continue
         placement = rr.Transform3D(
@@ -181,7 +226,7 @@ def _poses(out: Recording, states: FloatArray, frames: dict[str, int]) -> tuple[
 def _robot_3d(out: Recording, times: FloatArray, states: FloatArray) -> None:
     rr = out.rr
     shapes, frames = _shapes(out)
-    _log_shapes(out, "world/robot", shapes, ROBOT_COLOR)
+    _log_shapes(out, "world/robot", shapes, ROBOT_COLOR, own_colors=True)
     trans, quats = _poses(out, states, frames)
     for j, link in enumerate(frames):
         path = f"world/robot/{rr.escape_entity_path_part(link)}"
