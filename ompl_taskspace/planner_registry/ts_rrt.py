@@ -35,6 +35,12 @@ _DOCS = {
     "null_space": ("choice", "null-space objective of the kinematic controller", None, None),
     "null_gain": ("float", "null-space gain (fraction of the objective's error per command)", 0.0, 1.0),
     "damping": ("float", "singularity damping eps (damping starts at condition number 1/eps)", 0.0, 0.999),
+    "goal_point": (
+        "floats",
+        "task-space point of the goal bias [m] (default: from the goal, e.g. the problem's task-space goal)",
+        None,
+        None,
+    ),
     "seed": ("int", "seed of the planner's random generator (default: from OMPL's seed)", 0, None),
 }
 

@@ -6,6 +6,10 @@ order of ``PROBLEMS`` and of ``ompl-taskspace list``):
 * ``pendulum`` (:mod:`~ompl_taskspace.problems.pendulum`): torque-limited pendulum swing-up;
 * ``acrobot`` (:mod:`~ompl_taskspace.problems.acrobot`): Spong's acrobot swing-up;
 * ``arm`` (:mod:`~ompl_taskspace.problems.arm`): N-link planar arm, end effector into a disc among obstacles;
+* ``arm-scene`` (:mod:`~ompl_taskspace.problems.arm_scene`): the arm in scene K of the seeded scene suite
+  (development scenes 0-99, evaluation scenes 1000-1099);
+* ``corridor`` and ``constricted`` (:mod:`~ompl_taskspace.problems.planar_manipulator`): OMPL's
+  PlanarManipulator demo problems, N a parameter;
 * ``passive-arm`` (:mod:`~ompl_taskspace.problems.passive_arm`): N-link arm with a passive base joint, swing-up;
 * ``car`` (:mod:`~ompl_taskspace.problems.car`): kinematic car through narrow doors in walls;
 * ``urdf`` (:mod:`~ompl_taskspace.problems.urdf`): any robot from parts (a URDF file or a built-in robot);
@@ -31,6 +35,8 @@ from ompl_taskspace.core.problem import PROBLEMS, Problem, ProblemSpec
 import ompl_taskspace.problems.pendulum  # noqa: F401
 import ompl_taskspace.problems.acrobot  # noqa: F401
 import ompl_taskspace.problems.arm  # noqa: F401
+import ompl_taskspace.problems.arm_scene  # noqa: F401
+import ompl_taskspace.problems.planar_manipulator  # noqa: F401
 import ompl_taskspace.problems.passive_arm  # noqa: F401
 import ompl_taskspace.problems.car  # noqa: F401
 import ompl_taskspace.problems.urdf  # noqa: F401

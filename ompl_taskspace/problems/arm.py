@@ -40,42 +40,69 @@ ARM_OBSTACLES = (
 )
 
 
-@register_problem(
-    "arm",
-    "N-link planar arm: bring the end effector into a disc among obstacles",
-    [
-        Param("n_links", "int", 10, "number of links N (fixed total length)", low=1, high=5000),
-        Param(
-            "mode",
-            "choice",
-            "kinematic",
-            "kinematic (controls: joint velocities) or dynamic (controls: torques)",
-            choices=("kinematic", "dynamic"),
-        ),
-        Param("total_length", "float", 1.0, "arm length L [m]", low=1e-9),
-        Param("total_mass", "float", 1.0, "arm mass [kg] (dynamic mode)", low=1e-9),
-        Param("joint_limit", "float", math.pi, "symmetric joint limit [rad]; inf for continuous joints", low=1e-9),
-        Param("velocity_limit", "float", 1.0, "joint velocity bound [rad/s]", low=1e-9),
-        Param("effort_limit", "float", 1.0, "joint torque bound [N m] (dynamic mode)", low=1e-9),
-        Param("damping", "float", 0.0, "joint damping [N m s/rad] (dynamic mode)", low=0.0),
-        Param("link_radius", "float", None, "capsule radius [m] (default min(0.01, L/(4N)))", low=1e-9),
-        Param(
-            "start_angle",
-            "float",
-            math.pi / 2,
-            "direction of the straight start posture [rad] (when start is not given)",
-        ),
-        Param("goal_position", "floats", [0.55, -0.45], "end-effector goal point (x, y) [m]", length=2),
-        Param("max_pinocchio_dofs", "int", 200, "largest N for which Pinocchio data is built", low=1),
-        *[p for p in common_params(0.05, ARM_OBSTACLES) if p.name != "self_collision"],
-        Param("self_collision", "bool", None, "check links against each other (default: on for N <= 200)"),
-        *dynamic_params(0.01, "rk4"),
-        *nlink_model_param(),
-        *timing_params(0.1, 1, 5),
-    ],
+#: the arm's parameters (the scene suite and OMPL's PlanarManipulator problems reuse them)
+ARM_PARAMS: tuple[Param, ...] = (
+    Param("n_links", "int", 10, "number of links N (fixed total length)", low=1, high=5000),
+    Param(
+        "mode",
+        "choice",
+        "kinematic",
+        "kinematic (controls: joint velocities) or dynamic (controls: torques)",
+        choices=("kinematic", "dynamic"),
+    ),
+    Param("total_length", "float", 1.0, "arm length L [m]", low=1e-9),
+    Param("total_mass", "float", 1.0, "arm mass [kg] (dynamic mode)", low=1e-9),
+    Param("joint_limit", "float", math.pi, "symmetric joint limit [rad]; inf for continuous joints", low=1e-9),
+    Param("velocity_limit", "float", 1.0, "joint velocity bound [rad/s]", low=1e-9),
+    Param("effort_limit", "float", 1.0, "joint torque bound [N m] (dynamic mode)", low=1e-9),
+    Param("damping", "float", 0.0, "joint damping [N m s/rad] (dynamic mode)", low=0.0),
+    Param("link_radius", "float", None, "capsule radius [m] (default min(0.01, L/(4N)))", low=1e-9),
+    Param(
+        "start_angle",
+        "float",
+        math.pi / 2,
+        "direction of the straight start posture [rad] (when start is not given)",
+    ),
+    Param("goal_position", "floats", [0.55, -0.45], "end-effector goal point (x, y) [m]", length=2),
+    Param("max_pinocchio_dofs", "int", 200, "largest N for which Pinocchio data is built", low=1),
+    *[p for p in common_params(0.05, ARM_OBSTACLES) if p.name != "self_collision"],
+    Param("self_collision", "bool", None, "check links against each other (default: on for N <= 200)"),
+    *dynamic_params(0.01, "rk4"),
+    *nlink_model_param(),
+    *timing_params(0.1, 1, 5),
 )
+
+
+@register_problem("arm", "N-link planar arm: bring the end effector into a disc among obstacles", ARM_PARAMS)
 def build(v: dict[str, Any]) -> Problem:
     """The planar arm problem from its parameter values (see the registered schema).
+
+    Raises:
+        InvalidProblemError: ``goal_position`` is farther from the base than the arm's length
+            plus ``goal_radius``.
+    """
+    return build_arm(v, "arm", f"{v['n_links']}-link planar arm, end-effector goal")
+
+
+def arm_params(drop: tuple[str, ...] = (), **defaults: Any) -> list[Param]:
+    """:data:`ARM_PARAMS` without the names in ``drop``, with some defaults replaced.
+
+    Args:
+        drop: Parameters the caller sets itself (e.g. ``obstacles``, ``start``).
+        **defaults: New defaults, by parameter name.
+    """
+    from dataclasses import replace
+
+    out = []
+    for p in ARM_PARAMS:
+        if p.name in drop:
+            continue
+        out.append(replace(p, default=defaults[p.name]) if p.name in defaults else p)
+    return out
+
+
+def build_arm(v: dict[str, Any], name: str, description: str) -> Problem:
+    """The planar arm from the values of :data:`ARM_PARAMS` (``v``), registered as ``name``.
 
     Raises:
         InvalidProblemError: ``goal_position`` is farther from the base than the arm's length
@@ -111,4 +138,4 @@ def build(v: dict[str, Any]) -> Problem:
             f"beyond the arm's reach of {reach:g} m (+ goal_radius): unreachable by construction"
         )
     goal = TaskGoal(ts, goal_point, v["goal_radius"])
-    return finish_problem("arm", robot, dyn, layout, v, start, goal, ts, f"{n}-link planar arm, end-effector goal")
+    return finish_problem(name, robot, dyn, layout, v, start, goal, ts, description)
