@@ -44,9 +44,11 @@ def test_same_scene_every_time_and_for_every_n():
     assert a == b
     p10 = make_problem("arm-scene", {"scene": 17, "n_links": 10})
     p50 = make_problem("arm-scene", {"scene": 17, "n_links": 50})
-    assert [o.spec() for o in p10.world.obstacles] == [o.spec() for o in p50.world.obstacles] == [
-        o.spec() for o in a.obstacles
-    ]
+    assert (
+        [o.spec() for o in p10.world.obstacles]
+        == [o.spec() for o in p50.world.obstacles]
+        == [o.spec() for o in a.obstacles]
+    )
     np.testing.assert_array_equal(p10.goal.center, a.goal)
     np.testing.assert_array_equal(p10.start, a.start_posture(10))
     assert make_scene(18).obstacles != a.obstacles

@@ -139,7 +139,7 @@ def _build(name: str, v: dict[str, Any], geometry: Any) -> Problem:
         if not (x1 > x0 and y1 > y0):
             raise InvalidProblemError(f"{name}: N = {n} links leaves an empty obstacle {(x0, x1, y0, y1)}")
     values = {**PROBLEMS["arm"].resolve({}), **v}
-    values["obstacles"] = [_box(*b, base_y) for b in boxes] + _walls(base_y, v["link_radius"])
+    values["obstacles"] = [_box(x0, x1, y0, y1, base_y) for x0, x1, y0, y1 in boxes] + _walls(base_y, v["link_radius"])
     values["mode"] = "kinematic"
     values["total_length"] = 1.0
     values["joint_limit"] = math.pi
