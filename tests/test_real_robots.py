@@ -414,3 +414,13 @@ def test_the_mesh_panda_plans_with_its_srdf_and_locked_fingers_in_one_cfg(
     contents = read_rrd(rrd)
     assert "world/task/tree" in contents.static
     assert sum(e.startswith("world/robot/panda_link") for e in contents.static) == 8  # links 0-7 drawn
+
+
+def test_make_problem_refuses_a_cfg_path_and_says_which_call_reads_it(tiny: dict[str, Path], tmp_path: Path) -> None:
+    from ompl_taskspace.plan import load_problem
+
+    cfg = _cfg(tiny, tmp_path, "0.3 0.2 0.5")
+    with pytest.raises(InvalidValueError, match=r"load_problem"):
+        make_problem(str(cfg))
+    problem = load_problem(str(cfg))
+    assert problem.name == "urdf" and problem.robot.srdf == str(tiny["srdf"].resolve())

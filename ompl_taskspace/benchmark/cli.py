@@ -119,7 +119,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         missed = result.missed_targets
         print(f"targets: {len(result.targets) - len(missed)} met" + (f", {len(missed)} MISSED" if missed else ""))
     print(f"report:   {result.report}")
-    print(f"database: {result.database}  (plannerarena {result.database})")
+    from ompl_taskspace.benchmark.arena import arena_hint
+
+    print(f"database: {result.database}  (open it in Planner Arena: {arena_hint(result.database)})")
     print(f"logs:     {', '.join(str(p) for p in result.logs)}")
     if result.plots:
         print(f"plots:    {result.plots[0].parent}/ ({len(result.plots)} PNG)")

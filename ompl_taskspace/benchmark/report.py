@@ -254,8 +254,10 @@ def write_report(result: BenchmarkResult, machine: dict[str, str]) -> Path:
     for log in result.logs:
         w(f"- OMPL log: [{_rel(log, out)}]({_rel(log, out)})")
     if result.database:
+        from ompl_taskspace.benchmark.arena import arena_hint
+
         db = _rel(result.database, out)
-        w(f"- Planner Arena database: [{db}]({db}) (`plannerarena {db}`, or upload it to plannerarena.org)")
+        w(f"- Planner Arena database: [{db}]({db}) (`{arena_hint(db)}`, or upload it to plannerarena.org)")
     w(f"- numbers for scripts: [{_rel(result.summary, out)}]({_rel(result.summary, out)})")
     w("")
     w("## Config")

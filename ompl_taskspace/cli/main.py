@@ -1,4 +1,4 @@
-"""The ``ompl-taskspace`` command line: list, plan, demo, replay, bench.
+"""The ``ompl-taskspace`` command line: list, plan, demo, replay, bench, arena.
 
 Every error a user can cause ends with one line ``ompl-taskspace: error: ...`` on stderr and
 exit code 2 (``--debug`` shows the traceback instead); nothing is ever half-written silently.
@@ -160,6 +160,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- arena
+def cmd_arena(args: argparse.Namespace) -> int:
+    from ompl_taskspace.benchmark.arena import open_arena
+
+    open_arena(args.database)
+    return 0
+
+
 # ---------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -217,6 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("replay", help="open a .rrd replay in the Rerun viewer (or say where it is)")
     p.add_argument("file", help="the .rrd file")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("arena", help="serve a benchmark database in Planner Arena (http://127.0.0.1:8888)")
+    p.add_argument("database", help="the NAME.db file 'bench' wrote")
+    p.set_defaults(func=cmd_arena)
 
     try:
         from ompl_taskspace.benchmark import add_bench_subparser

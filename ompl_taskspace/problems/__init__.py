@@ -25,9 +25,10 @@ overrides, :func:`problem_spec` returns its schema. A user's own problem registe
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
-from ompl_taskspace.core.exceptions import UnknownNameError
+from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
 from ompl_taskspace.core.problem import PROBLEMS, Problem, ProblemSpec
 
 # Each import registers its problem; the order is the catalogue's order (not alphabetical).
@@ -56,5 +57,21 @@ def problem_spec(name: str, where: str = "") -> ProblemSpec:
 def make_problem(
     name: str, overrides: Mapping[str, Any] | None = None, where: str = "", base_dir: str | None = None
 ) -> Problem:
-    """Build the named problem with parameter overrides (text or typed values)."""
+    """Build the named problem with parameter overrides (text or typed values).
+
+    A ``.cfg`` file is read a layer above the problems: ``ompl_taskspace.plan.load_problem(path,
+    overrides)`` builds the problem of its ``[problem]`` section; given here, a path is refused
+    with that hint.
+
+    Raises:
+        UnknownNameError: ``name`` is no registered problem (the message lists them).
+        InvalidValueError: ``name`` is a ``.cfg`` file (use ``load_problem``).
+    """
+    if name not in PROBLEMS and (name.endswith(".cfg") or Path(name).is_file()):
+        raise InvalidValueError(
+            "problem",
+            name,
+            "a problem name; a .cfg file is read by ompl_taskspace.plan.load_problem(path, overrides)",
+            where,
+        )
     return problem_spec(name, where).make(overrides or {}, where, base_dir)

@@ -7,9 +7,10 @@ of that link's frame along ``task_axes`` the task space; the goal is either a ta
 (``goal_position``, optionally with a largest joint speed) or a state (``goal``). Without
 ``start``, every bounded joint starts at 0 when 0 is within its limits and at mid-range otherwise.
 
-Robots as users bring them: ``package_dirs`` are the folders searched first for ``package://``
-mesh URIs (then ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``, the installed Python packages'
-``share`` folders and the URDF's ancestors, :mod:`~ompl_taskspace.robots.packages`); ``srdf``
+Robots as users bring them: ``robot`` and ``srdf`` may be ``package://`` URIs too, and
+``package_dirs`` are the folders searched first for ``package://`` URIs (then
+``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``, the installed Python packages' ``share`` folders and
+the URDF's ancestors, :mod:`~ompl_taskspace.robots.packages`); ``srdf``
 disables its collision pairs for ``self_collision`` and names configurations, so that
 ``start = <group_state>`` starts there; ``locked_joints = j1 j2=0.02`` removes joints from the
 model (Pinocchio's ``buildReducedModel``), each at its value, else at the named ``start``'s, else
@@ -19,6 +20,7 @@ Pinocchio's ABA does not support them, so ``mode = dynamic`` needs them locked.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -89,7 +91,12 @@ def parse_locked_joints(text: str) -> dict[str, float | None]:
     return out
 
 
-def _path(text: str, base_dir: str | None) -> Path:
+def _path(text: str, base_dir: str | None, packages: Sequence[str] = ()) -> Path:
+    """A file path relative to ``base_dir``, or a ``package://`` URI found by the mesh resolver's search."""
+    if text.startswith("package://"):
+        from ompl_taskspace.robots.packages import MeshResolver
+
+        return MeshResolver(tuple(packages), base_dir).resolve(text, "file")
     path = Path(text).expanduser()
     return path if path.is_absolute() or not base_dir else Path(base_dir) / path
 
@@ -98,7 +105,12 @@ def _path(text: str, base_dir: str | None) -> Path:
     "urdf",
     "any robot from parts: a URDF file (or built-in robot), world, start, goal, task space",
     [
-        Param("robot", "str", None, "URDF file path (relative to the .cfg file) or a built-in robot name"),
+        Param(
+            "robot",
+            "str",
+            None,
+            "URDF file path (relative to the .cfg file, or package://pkg/path) or a built-in robot name",
+        ),
         Param(
             "mode",
             "choice",
@@ -113,7 +125,12 @@ def _path(text: str, base_dir: str | None) -> Path:
             "",
             "space-separated folders searched first for package:// meshes (relative to the .cfg file)",
         ),
-        Param("srdf", "str", None, "SRDF file: disabled collision pairs, named configurations for start"),
+        Param(
+            "srdf",
+            "str",
+            None,
+            "SRDF file (or package://pkg/path): disabled collision pairs, named start configurations",
+        ),
         Param("locked_joints", "str", "", "joints fixed out of the model, e.g. j1 j2=0.02 (default value: start's)"),
         Param("velocity_limit", "float", None, "joint velocity bound [rad/s] (default: the URDF's)", low=1e-9),
         Param("effort_limit", "float", None, "joint torque bound [N m] (default: the URDF's)", low=1e-9),
@@ -153,13 +170,14 @@ def build(v: dict[str, Any]) -> Problem:
             if v.get(key):
                 raise InvalidValueError(key, v[key], f"a URDF robot ('{spec}' is built in and has none)")
     elif spec.endswith(".urdf") or "/" in spec:
-        srdf = _path(v["srdf"], base_dir) if v.get("srdf") else None
+        packages = [str(_path(d, base_dir)) for d in v["package_dirs"].split()]
+        srdf = _path(v["srdf"], base_dir, packages) if v.get("srdf") else None
         if srdf is not None and not srdf.is_file():
             raise InvalidValueError("srdf", v["srdf"], f"an SRDF file ({srdf} does not exist)")
         robot = load_urdf(
-            _path(spec, base_dir),
+            _path(spec, base_dir, packages),
             passive_joints=passive,
-            package_dirs=[str(_path(d, base_dir)) for d in v["package_dirs"].split()],
+            package_dirs=packages,
             srdf=srdf,
             locked_joints=parse_locked_joints(v["locked_joints"]),
             lock_reference=named_start,
