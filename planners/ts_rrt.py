@@ -75,12 +75,16 @@ round trips inside the loop when the problem's numpy fast paths are given; the
 Usage, on any ``oc.SimpleSetup`` with a task space (and, by default, joint-velocity controls)::
 
     from ompl_taskspace.planners import TSRRT, TSRRTOptions
+    from ompl_taskspace.spaces.task_goal import TaskSpaceGoal
     from ompl_taskspace.spaces.task_space import FunctionTaskSpace
 
     task = FunctionTaskSpace(fk, low=[-1, -1], high=[1, 1], n_q=3)   # fk(x) -> end-effector (x, y)
+    ss.setGoal(TaskSpaceGoal(ss.getSpaceInformation(), task, [0.4, 0.6], 0.01))  # the goal bias's point
     planner = TSRRT(ss.getSpaceInformation(), task, None, TSRRTOptions(seed=1))
     ss.setPlanner(planner)
     ss.solve(10.0)
+
+(with a goal of your own, give the point as ``TSRRTOptions(goal_point=...)``; see "Goals").
 
 ``controller=None`` builds the kinematic J⁺ controller from the SpaceInformation; any
 ``controller(x, target) -> Command(control, steps)`` works instead (e.g. a PFL controller for an
