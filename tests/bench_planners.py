@@ -6,7 +6,12 @@ misbehaves on request, for the run whose seed is given:
 
 * ``crash_seed``: raises inside ``solve`` (the base class turns it into status Crash);
 * ``abort_seed``: ``os.abort()`` (the process dies with SIGABRT);
-* ``hog_seed`` + ``hog_mb``: allocates ``hog_mb`` MB at once (over the memory limit).
+* ``hog_seed`` + ``hog_mb``: allocates ``hog_mb`` MB at once (over the memory limit);
+* ``spike_seed`` + ``spike_mb``: allocates ``spike_mb`` MB, waits until the termination condition
+  says stop (OMPL's benchmark stops a planner whose memory grew beyond the limit), frees it and
+  returns a timeout: a run over the memory limit that looks like a timeout when it returns;
+* ``hang_seed``: ignores its termination condition and never returns (the runner's ``kill_after``
+  watchdog, or the worker's own guards, must end it).
 
 It stops at its first exact solution, so with a fixed seed its tree is the same every time.
 """
@@ -14,6 +19,7 @@ It stops at its first exact solution, so with a fixed seed its tree is the same 
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,6 +38,9 @@ class TreeOptions:
     abort_seed: int = -1
     hog_seed: int = -1
     hog_mb: float = 0.0
+    spike_seed: int = -1
+    spike_mb: float = 0.0
+    hang_seed: int = -1
 
 
 class RandomTree(PlannerBase):
@@ -57,6 +66,15 @@ class RandomTree(PlannerBase):
             os.abort()
         if self.seed == o.hog_seed:
             self._hog = np.ones(int(o.hog_mb * 2**20 / 8))
+        if self.seed == o.hang_seed:
+            while True:
+                time.sleep(0.01)
+        if self.seed == o.spike_seed:
+            spike = np.ones(int(o.spike_mb * 2**20 / 8))
+            while not ptc():
+                spike[::512] += 1.0
+            del spike
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
         sysm = self.system
         assert sysm is not None
         for x in self.new_start_states():
@@ -121,6 +139,9 @@ SPEC = register_planner(
             Param("abort_seed", "int", -1, "os.abort() on the run with this seed"),
             Param("hog_seed", "int", -1, "allocate hog_mb MB on the run with this seed"),
             Param("hog_mb", "float", 0.0, "MB to allocate", low=0.0),
+            Param("spike_seed", "int", -1, "allocate spike_mb MB until told to stop, free it, time out"),
+            Param("spike_mb", "float", 0.0, "MB to allocate for the spike", low=0.0),
+            Param("hang_seed", "int", -1, "never return on the run with this seed"),
         ),
         python=True,
     )

@@ -3,7 +3,11 @@
 ::
 
     ompl-taskspace bench CONFIG.cfg [--runs N] [--time T] [--jobs K] [--scheduler ADDRESS]
-                                    [--out DIR] [--set KEY=VALUE ...] [--no-plots] [--dry-run]
+                                    [--out DIR] [--set KEY=VALUE ...] [--resume] [--no-plots] [--dry-run]
+
+Every finished run is in ``<out>/<name>.journal.jsonl`` the moment it finishes; ``--resume`` runs
+only the runs the journal lacks. Stopped by Ctrl-C, SIGTERM or SIGHUP, ``bench`` kills its workers,
+says on one line where the finished runs are, and exits with 128 + the signal's number.
 """
 
 from __future__ import annotations
@@ -69,6 +73,11 @@ def add_bench_subparser(subparsers: Any) -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a [problem] parameter (KEY or problem.KEY) or a [benchmark] key (benchmark.KEY); repeatable",
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the runs already in the output folder's journal (same config and seeds) and run the rest",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
@@ -81,7 +90,7 @@ def add_bench_subparser(subparsers: Any) -> argparse.ArgumentParser:
 def cmd_bench(args: argparse.Namespace) -> int:
     """Handler of ``bench``: run the benchmark, print where its outputs went."""
     from ompl_taskspace.benchmark.preflight import preflight
-    from ompl_taskspace.benchmark.runner import _pairs, run_benchmark
+    from ompl_taskspace.benchmark.runner import BenchmarkInterrupted, _pairs, pending_tasks, run_benchmark
     from ompl_taskspace.benchmark.spec import read_benchmark
 
     if args.dry_run:
@@ -97,18 +106,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(
                 f"  planner {p.label} ({p.kind}{', ' + ', '.join(f'{k}={v}' for k, v in p.params) if p.params else ''})"
             )
+        if getattr(args, "resume", False):
+            print(f"  --resume: {len(pending_tasks(spec))} of {spec.run_total} runs left to run")
         return 0
-    result = run_benchmark(
-        args.config,
-        runs=args.runs,
-        time=args.time,
-        jobs=args.jobs,
-        scheduler=args.scheduler,
-        out=args.out,
-        overrides=args.set,
-        progress=not args.no_progress,
-        plots=not args.no_plots,
-    )
+    try:
+        result = run_benchmark(
+            args.config,
+            runs=args.runs,
+            time=args.time,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            out=args.out,
+            overrides=args.set,
+            progress=not args.no_progress,
+            plots=not args.no_plots,
+            resume=getattr(args, "resume", False),
+        )
+    except BenchmarkInterrupted as exc:
+        print(f"ompl-taskspace bench: {exc}", file=sys.stderr)
+        return exc.exit_code
     n = len(result.records)
     failed = len(result.failures)
     print(f"{result.spec.name}: {n} runs in {result.elapsed:.1f} s" + (f", {failed} failed" if failed else ""))

@@ -12,16 +12,24 @@ import io
 from collections.abc import Sequence
 from pathlib import Path
 
+from ompl_taskspace.benchmark.outdir import atomic_replace
+
 
 def make_database(logs: Sequence[str | Path], database: str | Path) -> Path:
-    """(Re)create ``database`` from OMPL benchmark logs."""
+    """(Re)create ``database`` from OMPL benchmark logs.
+
+    The database is built under a temporary name in the same folder and renamed over
+    ``database`` once complete, so ``database`` is always either the old complete database or
+    the new one, never half-written (a benchmark killed while it builds leaves the old one).
+    """
     from ompl.tools import computeViews, readBenchmarkLog
 
     db = Path(database)
     db.parent.mkdir(parents=True, exist_ok=True)
-    if db.exists():
-        db.unlink()
-    with contextlib.redirect_stdout(io.StringIO()):  # it prints "Processing <file>" per log
-        readBenchmarkLog(str(db), [str(p) for p in logs], False)
-        computeViews(str(db), False)
-    return db
+
+    def build(tmp: Path) -> None:
+        with contextlib.redirect_stdout(io.StringIO()):  # it prints "Processing <file>" per log
+            readBenchmarkLog(str(tmp), [str(p) for p in logs], False)
+            computeViews(str(tmp), False)
+
+    return atomic_replace(db, build)

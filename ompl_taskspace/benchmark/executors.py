@@ -17,10 +17,10 @@ that order, so the logs do not depend on K or on which worker finished first.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from typing import Any
 
-from ompl_taskspace.benchmark.isolation import STOP, execute_remote, failed_record, run_isolated
+from ompl_taskspace.benchmark.isolation import INTERRUPTED, STOP, execute_remote, failed_record, run_isolated
 from ompl_taskspace.benchmark.task import RunRecord, RunTask
 from ompl_taskspace.core.exceptions import OmplTaskspaceError
 
@@ -40,21 +40,40 @@ def _run_guarded(task: RunTask) -> RunRecord:
 def run_local(
     tasks: Sequence[RunTask], jobs: int, on_record: Callable[[RunRecord], None] | None = None
 ) -> list[RunRecord]:
-    """Run every task in its own process, ``jobs`` at a time."""
+    """Run every task in its own process, ``jobs`` at a time.
+
+    ``on_record`` gets each record as its run finishes. When the runner is stopped (Ctrl-C, or
+    the benchmark's SIGTERM/SIGHUP handler raising in the main thread), the running children are
+    killed, and the runs that had finished but were not handed over yet are handed over before
+    the exception goes on (a run killed because of the stop is not: it did not finish).
+    """
     records: list[RunRecord] = []
+    delivered: set[Future[RunRecord]] = set()
+
+    def deliver(f: Future[RunRecord]) -> None:
+        delivered.add(f)
+        record = f.result()
+        records.append(record)
+        if on_record:
+            on_record(record)
+
     STOP.clear()
     pool = ThreadPoolExecutor(max_workers=max(1, jobs), thread_name_prefix="ompl-taskspace-run")
+    futures: list[Future[RunRecord]] = []
     try:
-        pending = {pool.submit(_run_guarded, t) for t in tasks}
+        futures = [pool.submit(_run_guarded, t) for t in tasks]
+        pending = set(futures)
         while pending:
             done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             for f in done:
-                record = f.result()
-                records.append(record)
-                if on_record:
-                    on_record(record)
+                deliver(f)
     except BaseException:  # Ctrl-C: stop the running children, keep what finished
         STOP.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+        for f in futures:
+            if f not in delivered and f.done() and not f.cancelled() and f.exception() is None:
+                if f.result().failure != INTERRUPTED:
+                    deliver(f)
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -90,7 +109,7 @@ def run_dask(
                 except Exception as exc:  # noqa: BLE001 - a lost worker (KilledWorker...) fails this run only
                     record = failed_record(futures[future], f"Dask: {type(exc).__name__}: {exc}", 0.0, 0.0, False)
                 records.append(record)
-                if on_record:
+                if on_record and record.failure != INTERRUPTED:
                     on_record(record)
         except BaseException:
             client.cancel(list(futures))

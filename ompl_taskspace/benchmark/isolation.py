@@ -12,7 +12,17 @@
 * a process still running ``kill_after`` seconds after its run started is killed (a planner
   that ignores its termination condition);
 * a process that dies (segmentation fault, abort, ``os._exit``) without a record is recorded
-  as a crash with its signal or exit code and the last lines it printed.
+  as a crash with its signal or exit code and the last lines it printed;
+* a run that finished but whose resident memory, as the watchdog sampled it, grew beyond
+  ``mem_limit`` is recorded as over the memory limit even if the worker's own peak was not
+  available (the worker reads the kernel's high-water mark, which sees every peak).
+
+No worker outlives the runner (:func:`ompl_taskspace.benchmark.guard.guard_worker`): each is
+its own process group, which the runner kills (and kills all that are left at exit); it dies
+with its parent (``PR_SET_PDEATHSIG``, and a thread that watches the runner's pid); and it ends
+itself by an alarm at its run's ``kill_after`` plus a grace. A worker's console (what it
+prints) goes to a temporary file without a name (``O_TMPFILE``, handed to the worker as an
+open descriptor), so no file is left behind however the runner ends.
 
 Two ways to start the process, same child code:
 
@@ -31,6 +41,7 @@ Two ways to start the process, same child code:
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import multiprocessing as mp
 import os
@@ -44,9 +55,9 @@ import time
 import types
 from collections.abc import Iterator
 from multiprocessing.connection import Connection
-from pathlib import Path
 from typing import Any
 
+from ompl_taskspace.benchmark.guard import SETUP_TIMEOUT
 from ompl_taskspace.benchmark.stats import CRASH
 from ompl_taskspace.benchmark.task import RunRecord, RunTask
 from ompl_taskspace.benchmark.worker import MEMORY_EXCEEDED_PROPERTY, SEED_PROPERTY, rss_bytes
@@ -57,15 +68,58 @@ from ompl_taskspace.benchmark.worker import MEMORY_EXCEEDED_PROPERTY, SEED_PROPE
 PRELOAD = ["ompl_taskspace.benchmark.worker", "ompl_taskspace.problems", "ompl_taskspace.planners", "pinocchio", "coal"]
 #: resident memory a process may reach while it builds its problem, beyond the run's limit [MB]
 SETUP_MEMORY_ALLOWANCE = 2048.0
-#: how long a process may take to build its problem and planner [s]
-SETUP_TIMEOUT = 600.0
 #: resident memory above the limit tolerated before the watchdog kills a run [MB]
 WATCHDOG_SLACK = 64.0
 
 _start_lock = threading.Lock()
 _preload_done = False
-#: set to stop every running isolated run (Ctrl-C)
+#: set to stop every running isolated run (Ctrl-C, SIGTERM, SIGHUP)
 STOP = threading.Event()
+#: the failure of a run stopped because the benchmark was interrupted (never journaled: it did not finish)
+INTERRUPTED = "interrupted"
+#: pids of the worker processes running now (each the leader of its own process group)
+_LIVE: set[int] = set()
+_live_lock = threading.Lock()
+
+
+def kill_group(pid: int) -> None:
+    """SIGKILL the process group of worker ``pid`` (the worker alone if it has no group yet)."""
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def kill_all_workers() -> list[int]:
+    """SIGKILL every worker still running (the runner calls it when it ends); the pids killed."""
+    with _live_lock:
+        pids = sorted(_LIVE)
+    for pid in pids:
+        kill_group(pid)
+    return pids
+
+
+atexit.register(kill_all_workers)
+
+
+class _InheritedFd:
+    """An open file descriptor handed to a fork-server child, the way ``multiprocessing`` hands pipes."""
+
+    def __init__(self, fd: int) -> None:
+        self.fd = fd
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        from multiprocessing import reduction
+
+        return (_detach_fd, (reduction.DupFd(self.fd),))
+
+
+def _detach_fd(dup: Any) -> int:
+    return int(dup.detach())
 
 
 def _forkserver_context() -> Any:
@@ -104,34 +158,39 @@ def default_method() -> str:
 class _Child:
     """A started worker process: its pid, its message pipe, how to kill and reap it."""
 
-    def __init__(self, task: RunTask, method: str, console: str, keep_log: str | None) -> None:
+    def __init__(self, task: RunTask, method: str, console: Any, keep_log: str | None) -> None:
         self.method = method
+        runner = os.getpid()
         if method == "forkserver":
             ctx = _forkserver_context()
             reader, writer = ctx.Pipe(duplex=False)
-            self.proc: Any = ctx.Process(target=_child_entry, args=(task, writer, console, keep_log), daemon=False)
+            args = (task, writer, _InheritedFd(console.fileno()), keep_log, runner)
+            self.proc: Any = ctx.Process(target=_child_entry, args=args, daemon=False)
             with _start_lock, _main_hidden():
                 self.proc.start()
+                self.pid = int(self.proc.pid)
+                with _live_lock:
+                    _LIVE.add(self.pid)
             writer.close()
             self.conn: Connection = reader
-            self.pid = int(self.proc.pid)
         elif method == "subprocess":
             rfd, wfd = os.pipe()
-            out = open(console, "ab")  # noqa: SIM115 - closed in reap()
             try:
-                self.proc = subprocess.Popen(
-                    [sys.executable, "-m", "ompl_taskspace.benchmark.worker", str(wfd)],
-                    stdin=subprocess.PIPE,
-                    stdout=out,
-                    stderr=subprocess.STDOUT,
-                    pass_fds=(wfd,),
-                    close_fds=True,
-                )
+                with _start_lock:
+                    self.proc = subprocess.Popen(
+                        [sys.executable, "-m", "ompl_taskspace.benchmark.worker", str(wfd), str(runner)],
+                        stdin=subprocess.PIPE,
+                        stdout=console,
+                        stderr=subprocess.STDOUT,
+                        pass_fds=(wfd,),
+                        close_fds=True,
+                    )
+                    self.pid = int(self.proc.pid)
+                    with _live_lock:
+                        _LIVE.add(self.pid)
             finally:
                 os.close(wfd)
-                out.close()
             self.conn = Connection(rfd, writable=False)
-            self.pid = int(self.proc.pid)
             assert self.proc.stdin is not None
             try:
                 pickle.dump((task, keep_log), self.proc.stdin)
@@ -147,10 +206,7 @@ class _Child:
         return self.proc.poll() is None
 
     def kill(self) -> None:
-        try:
-            os.kill(self.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        kill_group(self.pid)
 
     def reap(self, timeout: float = 10.0) -> int | None:
         """Wait for the process; its exit code (negative: the signal that ended it)."""
@@ -166,14 +222,28 @@ class _Child:
             except subprocess.TimeoutExpired:
                 self.kill()
                 code = self.proc.wait(timeout)
+        if code is None:  # could not be reaped: kill it again
+            kill_group(self.pid)
+        else:  # reaped; what it started in its process group goes with it
+            _kill_group_only(self.pid)
+        with _live_lock:
+            _LIVE.discard(self.pid)
         self.conn.close()
         return code
 
 
-def _child_entry(task: RunTask, conn: Any, console: str, keep_log: str | None) -> None:
+def _kill_group_only(pgid: int) -> None:
+    """SIGKILL what is left of a reaped worker's process group (processes its planner started)."""
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _child_entry(task: RunTask, conn: Any, console: int, keep_log: str | None, runner_pid: int) -> None:
     from ompl_taskspace.benchmark.worker import child_main
 
-    child_main(task, conn, console, keep_log)
+    child_main(task, conn, console, keep_log, runner_pid)
 
 
 def _describe_exit(code: int | None) -> str:
@@ -187,10 +257,11 @@ def _describe_exit(code: int | None) -> str:
     return f"exited with code {code} without a result"
 
 
-def _tail(path: str, lines: int = 15) -> str:
+def _tail(console: Any, lines: int = 15) -> str:
     try:
-        text = Path(path).read_text(encoding="utf-8", errors="replace")
-    except OSError:
+        console.seek(0)
+        text = console.read().decode("utf-8", errors="replace")
+    except (OSError, ValueError):
         return ""
     kept = [ln for ln in text.splitlines() if "leaked" not in ln and "nanobind" not in ln]
     return "\n".join(kept[-lines:])
@@ -227,10 +298,14 @@ def run_isolated(
         poll: Watchdog period [s].
     """
     method = method or default_method()
-    fd, console = tempfile.mkstemp(prefix="ompl_taskspace_run_", suffix=".txt")
-    os.close(fd)
+    # no name on disk (O_TMPFILE on Linux, unlinked at once elsewhere): nothing to leak
+    console = tempfile.TemporaryFile(prefix="ompl_taskspace_run_", suffix=".txt")  # noqa: SIM115 - closed below
     started = time.monotonic()
-    child = _Child(task, method, console, keep_log)
+    try:
+        child = _Child(task, method, console, keep_log)
+    except BaseException:
+        console.close()
+        raise
     ready_at: float | None = None
     baseline_mb = 0.0
     peak_mb = 0.0
@@ -242,7 +317,7 @@ def run_isolated(
         while True:
             if STOP.is_set():
                 child.kill()
-                reason = "interrupted"
+                reason = INTERRUPTED
                 break
             try:
                 has_message = child.conn.poll(poll)
@@ -306,15 +381,23 @@ def run_isolated(
             if not reason:
                 reason = f"the worker process {_describe_exit(code)}"
             record = failed_record(task, reason, elapsed, peak_mb, exceeded)
+        elif ready_at is not None and peak_mb - baseline_mb > task.mem_limit:
+            mark_memory_exceeded(record, peak_mb - baseline_mb)
         if record.failed:
             record.console = "\n".join(error_text.strip().splitlines()[-15:]) if error_text else _tail(console)
         record.wall_time = time.monotonic() - started
         return record
     finally:
-        try:
-            os.unlink(console)
-        except OSError:
-            pass
+        console.close()
+
+
+def mark_memory_exceeded(record: RunRecord, grown_mb: float) -> None:
+    """Record a finished run as over its memory limit (its resident memory grew by ``grown_mb`` [MB])."""
+    if record.run.get(MEMORY_EXCEEDED_PROPERTY) == "1":
+        return
+    record.run[MEMORY_EXCEEDED_PROPERTY] = "1"
+    note = f"memory limit exceeded (peak growth {grown_mb:.0f} MB > {record.task.mem_limit:g} MB)"
+    record.failure = f"{record.failure} ({note})" if record.failure else note
 
 
 def execute_remote(task: RunTask) -> RunRecord:

@@ -33,6 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ompl_taskspace.benchmark.outdir import atomic_write_text
 from ompl_taskspace.benchmark.task import RunRecord
 
 #: what ompl 2.0.1 writes when a worker could not report it (its process died first)
@@ -131,10 +132,10 @@ def format_log(exp: ExperimentLog) -> str:
 
 
 def write_log(exp: ExperimentLog, path: str | Path) -> Path:
+    """Write the log (under a temporary name, renamed once complete: never half a log at ``path``)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(format_log(exp), encoding="utf-8")
-    return p
+    return atomic_write_text(p, format_log(exp))
 
 
 def _split_setup(info: str) -> tuple[str, str]:

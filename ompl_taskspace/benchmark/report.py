@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ompl_taskspace.benchmark.outdir import atomic_write_text
 from ompl_taskspace.benchmark.results import BenchmarkResult, ExperimentResult
 from ompl_taskspace.benchmark.stats import PlannerStats
 from ompl_taskspace.benchmark.targets import QUANTITIES, TargetResult
@@ -259,6 +260,9 @@ def write_report(result: BenchmarkResult, machine: dict[str, str]) -> Path:
         db = _rel(result.database, out)
         w(f"- Planner Arena database: [{db}]({db}) (`{arena_hint(db)}`, or upload it to plannerarena.org)")
     w(f"- numbers for scripts: [{_rel(result.summary, out)}]({_rel(result.summary, out)})")
+    if result.journal is not None:
+        j = _rel(result.journal, out)
+        w(f"- journal of the finished runs (one JSON line per run; `bench --resume` continues it): [{j}]({j})")
     w("")
     w("## Config")
     w("")
@@ -267,9 +271,7 @@ def write_report(result: BenchmarkResult, machine: dict[str, str]) -> Path:
     w("```ini")
     lines.extend(spec.text.rstrip("\n").splitlines())
     w("```")
-    path = out / "RESULTS.md"
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
+    return atomic_write_text(result.report, "\n".join(lines) + "\n")
 
 
 def _stats_json(s: PlannerStats) -> dict[str, Any]:
@@ -300,6 +302,9 @@ def write_summary(result: BenchmarkResult, machine: dict[str, str], path: Path) 
         "machine": machine,
         "elapsed": result.elapsed,
         "interrupted": result.interrupted,
+        # every file the benchmark wrote, relative to the output folder: the next run of the same
+        # benchmark removes, by these exact names, those it does not write again
+        "files": result.files(),
         "experiments": [
             {
                 "label": e.experiment.label,
@@ -334,5 +339,4 @@ def write_summary(result: BenchmarkResult, machine: dict[str, str], path: Path) 
             for r in result.failures
         ],
     }
-    path.write_text(json.dumps(data, indent=2, default=str) + "\n", encoding="utf-8")
-    return path
+    return atomic_write_text(path, json.dumps(data, indent=2, default=str) + "\n")

@@ -53,6 +53,7 @@ class BenchmarkResult:
         jobs: Parallel runs used (local) or the scheduler address.
         elapsed: Wall time of the benchmark [s].
         interrupted: Whether it was stopped before every run finished.
+        journal: The journal the outputs were built from (``None``: built from records in memory).
     """
 
     spec: BenchmarkSpec
@@ -68,6 +69,20 @@ class BenchmarkResult:
     jobs: str
     elapsed: float
     interrupted: bool = False
+    journal: Path | None = None
+
+    def files(self) -> list[str]:
+        """Every file written, relative to :attr:`out_dir` (summary, report and journal included)."""
+        paths = [*self.logs, *([self.database] if self.database else []), *self.plots, self.report, self.summary]
+        if self.journal is not None:
+            paths.append(self.journal)
+        out = []
+        for p in paths:
+            try:
+                out.append(p.relative_to(self.out_dir).as_posix())
+            except ValueError:
+                continue
+        return out
 
     @property
     def records(self) -> list[RunRecord]:

@@ -1,35 +1,52 @@
 """``run_benchmark``: a config in, logs, a Planner Arena database, plots and ``RESULTS.md`` out.
 
-Steps: read the config (:mod:`~ompl_taskspace.benchmark.spec`), build every problem and planner
-once (:mod:`~ompl_taskspace.benchmark.preflight`), run every (experiment, planner, run) in its
-own process, locally or on Dask (:mod:`~ompl_taskspace.benchmark.executors`), merge each
-experiment's runs into one OMPL log (:mod:`~ompl_taskspace.benchmark.ompl_log`), make the
-database with OMPL's code (:mod:`~ompl_taskspace.benchmark.database`), then the statistics,
-targets, plots and report. Outputs are written even when runs failed, and when the benchmark is
-interrupted (Ctrl-C) for the runs that finished.
+Steps: read the config (:mod:`~ompl_taskspace.benchmark.spec`), check the output folder
+(:mod:`~ompl_taskspace.benchmark.outdir`: a folder, writable, with space, not another
+benchmark's), build every problem and planner once (:mod:`~ompl_taskspace.benchmark.preflight`),
+run every (experiment, planner, run) in its own process, locally or on Dask
+(:mod:`~ompl_taskspace.benchmark.executors`), appending each finished run to the journal
+(:mod:`~ompl_taskspace.benchmark.journal`, fsync'd) the moment it finishes; then, from the journal
+read back from disk, merge each experiment's runs into one OMPL log
+(:mod:`~ompl_taskspace.benchmark.ompl_log`), make the database with OMPL's code
+(:mod:`~ompl_taskspace.benchmark.database`), then the statistics, targets, plots and report.
+Every output is written under a temporary name and renamed once complete; files of an earlier run
+of the benchmark that are not written again are removed by the exact names its ``summary.json``
+lists, after the new outputs are complete.
+
+Outputs are written even when runs failed. When the benchmark is stopped (Ctrl-C, SIGTERM,
+SIGHUP) the running workers are killed, and the finished runs are in the journal; the outputs are
+built from them, unless the folder holds the complete results of an earlier run, which are then
+left as they were. ``resume=True`` (``bench --resume``) runs only what the journal lacks.
 """
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
 import shlex
+import signal
+import threading
 import time as _time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from ompl_taskspace.benchmark import plots as _plots
 from ompl_taskspace.benchmark.database import make_database
 from ompl_taskspace.benchmark.executors import run_dask, run_local
+from ompl_taskspace.benchmark.isolation import INTERRUPTED, kill_all_workers
+from ompl_taskspace.benchmark.journal import Journal, journal_path, latest, read_journal
 from ompl_taskspace.benchmark.machine import machine_info
 from ompl_taskspace.benchmark.ompl_log import merge_records, write_log
+from ompl_taskspace.benchmark.outdir import check_output_dir, owner_of, remove_exact
 from ompl_taskspace.benchmark.preflight import preflight
 from ompl_taskspace.benchmark.report import write_report, write_summary
 from ompl_taskspace.benchmark.results import BenchmarkResult, ExperimentResult
 from ompl_taskspace.benchmark.spec import BenchmarkSpec, read_benchmark
 from ompl_taskspace.benchmark.stats import planner_stats
 from ompl_taskspace.benchmark.targets import evaluate_targets
-from ompl_taskspace.benchmark.task import RunRecord
+from ompl_taskspace.benchmark.task import RunRecord, RunTask
 from ompl_taskspace.core.exceptions import InvalidValueError
 
 #: show a progress bar when the benchmark may take longer than this [s]
@@ -102,14 +119,111 @@ class _Progress:
             self.bar.close()
 
 
-def _clean(out_dir: Path, spec: BenchmarkSpec) -> None:
-    """Remove what an earlier benchmark of the same name generated here (logs, plots)."""
-    for p in out_dir.glob(f"{spec.name}*.log"):
-        p.unlink()
-    plots = out_dir / "plots"
-    if plots.is_dir():
-        for p in plots.glob("*.png"):
-            p.unlink()
+class BenchmarkInterrupted(KeyboardInterrupt):
+    """The benchmark was stopped (Ctrl-C, SIGTERM, SIGHUP) after its workers were killed.
+
+    Attributes:
+        signum: The signal (``SIGINT`` for Ctrl-C).
+        finished: Runs that finished and are in the journal.
+        remaining: Runs that did not.
+        journal: The journal.
+        report: The report built from the finished runs, or ``None`` when an earlier complete
+            report was left in place.
+    """
+
+    def __init__(
+        self, message: str, signum: int, finished: int, remaining: int, journal: Path, report: Path | None
+    ) -> None:
+        super().__init__(message)
+        self.signum = signum
+        self.finished = finished
+        self.remaining = remaining
+        self.journal = journal
+        self.report = report
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's code for a process ended by the signal (128 + its number)."""
+        return 128 + int(self.signum)
+
+
+class _Stopped(KeyboardInterrupt):
+    """Raised in the main thread by the SIGTERM/SIGHUP handler."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _SignalGuard:
+    """SIGTERM and SIGHUP stop the benchmark like Ctrl-C, but never inside a journal write.
+
+    The handler raises :class:`_Stopped` in the main thread, or, inside :meth:`critical` (a
+    record being written to the journal), when the critical part ends. A second signal while the
+    benchmark stops changes nothing (the workers are being killed; SIGKILL loses no finished run).
+    """
+
+    SIGNALS = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._depth = 0
+        self._pending = False
+        self._old: dict[int, Any] = {}
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        if self.signum is not None:
+            return
+        self.signum = signum
+        if self._depth:
+            self._pending = True
+            return
+        raise _Stopped(signum)
+
+    @contextlib.contextmanager
+    def critical(self) -> Iterator[None]:
+        self._depth += 1
+        try:
+            yield
+        finally:
+            self._depth -= 1
+        if not self._depth and self._pending:
+            self._pending = False
+            assert self.signum is not None
+            raise _Stopped(self.signum)
+
+    def __enter__(self) -> _SignalGuard:
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._old[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, old in self._old.items():
+            signal.signal(s, old)
+        self._old.clear()
+
+
+def _previous_files(out_dir: Path, spec: BenchmarkSpec) -> tuple[set[str], bool]:
+    """The files an earlier run of this benchmark wrote here (from its ``summary.json``), and
+    whether that run was complete."""
+    if owner_of(out_dir) != spec.name:
+        return set(), False
+    try:
+        data = json.loads((out_dir / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return set(), False
+    names: set[str] = set()
+    files = data.get("files")
+    if isinstance(files, list):
+        names = {f for f in files if isinstance(f, str)}
+    else:  # a summary written before the list existed: its logs and database
+        for e in data.get("experiments", []):
+            log = Path(str(e.get("log", "")))
+            if log.name and log.parent.resolve() == out_dir.resolve():
+                names.add(log.name)
+        names.add(f"{spec.name}.db")
+    return names, data.get("interrupted") is False
 
 
 def write_outputs(
@@ -123,10 +237,19 @@ def write_outputs(
     problem_params: Sequence[dict[str, Any]] = (),
     interrupted: bool = False,
     plots: bool = True,
+    journal: Path | None = None,
 ) -> BenchmarkResult:
-    """Merge the records into logs and write the database, plots, summary and report."""
+    """Merge the records into logs and write the database, plots, summary and report.
+
+    Each file is written under a temporary name and renamed once complete; then the files of an
+    earlier run of this benchmark in ``out_dir`` that were not written again are removed, by the
+    exact names its ``summary.json`` lists.
+
+    Args:
+        journal: The journal the records were read from (listed in the report).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
-    _clean(out_dir, spec)
+    previous, _ = _previous_files(out_dir, spec)
     labels = [p.label for p in spec.planners]
     experiments: list[ExperimentResult] = []
     logs: list[Path] = []
@@ -165,10 +288,12 @@ def write_outputs(
         jobs=jobs,
         elapsed=elapsed,
         interrupted=interrupted,
+        journal=journal,
     )
     machine = machine_info()
     write_summary(result, machine, result.summary)
     write_report(result, machine)
+    remove_exact(out_dir, sorted(previous - set(result.files())))
     return result
 
 
@@ -184,6 +309,8 @@ def run_benchmark(
     progress: bool = True,
     plots: bool = True,
     command: str | None = None,
+    resume: bool = False,
+    on_record: Callable[[RunRecord], None] | None = None,
 ) -> BenchmarkResult:
     """Run the benchmark of a config and write its outputs.
 
@@ -198,10 +325,16 @@ def run_benchmark(
         progress: Show a progress bar on benchmarks longer than a few seconds.
         plots: Write PNG plots (needs matplotlib).
         command: The command line to record (default: the equivalent ``ompl-taskspace bench`` line).
+        resume: Keep the runs of the output folder's journal that match this config and seeds,
+            and run only the others (a journal of a changed config is refused).
+        on_record: Called with each finished run once it is in the journal.
 
     Raises:
         ConfigError: A malformed config or override (file, line and key in the message).
+        OutputError: The output folder cannot take the outputs (checked before any run).
+        JournalError: ``resume`` with a journal of a changed config (the message says what changed).
         ClusterError: ``scheduler`` cannot be used.
+        BenchmarkInterrupted: Ctrl-C, SIGTERM or SIGHUP stopped it (the finished runs are on disk).
     """
     started = _time.monotonic()
     if jobs < 0:
@@ -209,43 +342,116 @@ def run_benchmark(
     jobs = jobs or os.cpu_count() or 1
     sets = _pairs(overrides)
     spec = read_benchmark(config_path, runs=runs, time=time, out=out, sets=sets)
+    out_dir = spec.output
+    longest = max((f"_{e.slug}.log" for e in spec.experiments if e.slug), key=len, default="")
+    check_output_dir(out_dir, spec.name, spec.run_total, longest)
     problem_params = preflight(spec)
     tasks = spec.tasks()
-    out_dir = spec.output
-    out_dir.mkdir(parents=True, exist_ok=True)
+    path = journal_path(spec)
+    if resume and path.exists():
+        journal, earlier = Journal.resume(path, spec)
+        done = list(latest(earlier, tasks))
+    else:
+        journal, done = Journal.create(path, spec), []
+    done_keys = {(*r.task.key, r.task.seed) for r in done}
+    todo = [t for t in tasks if (*t.key, t.seed) not in done_keys]
     command = command or equivalent_command(config_path, runs, time, jobs, scheduler, out, sets)
+    if resume:
+        command += " --resume"
     width = 1 if scheduler is not None else jobs
-    bar = _Progress(len(tasks), len(tasks) * spec.time_limit / width, progress, spec.name)
-    records: list[RunRecord] = []
+    bar = _Progress(len(todo), len(todo) * spec.time_limit / width, progress, spec.name)
+    guard = _SignalGuard()
+    finished = len(done)
 
     def collect(record: RunRecord) -> None:
-        records.append(record)
+        nonlocal finished
+        if record.failure == INTERRUPTED:  # stopped with the benchmark: it did not finish
+            return
+        with guard.critical():
+            journal.append(record)
+            finished += 1
         bar.update(record)
+        if on_record is not None:
+            on_record(record)
 
-    interrupted = False
+    stopped: int | None = None
+    where = ""
     try:
-        if scheduler is not None:
-            run_dask(tasks, scheduler, collect)
-            where = f"Dask scheduler {getattr(scheduler, 'scheduler_address', scheduler)}"
-        else:
-            run_local(tasks, jobs, collect)
-            where = f"{jobs} local job{'s' if jobs > 1 else ''} (forkserver processes)"
-    except KeyboardInterrupt:
-        interrupted = True
-        where = "interrupted"
+        with guard:
+            try:
+                if scheduler is not None:
+                    run_dask(todo, scheduler, collect)
+                    where = f"Dask scheduler {getattr(scheduler, 'scheduler_address', scheduler)}"
+                else:
+                    run_local(todo, jobs, collect)
+                    where = f"{jobs} local job{'s' if jobs > 1 else ''} (forkserver processes)"
+            except _Stopped as exc:
+                stopped = exc.signum
+            except KeyboardInterrupt:
+                stopped = int(signal.SIGINT)
     finally:
+        kill_all_workers()
+        journal.close()
         bar.close()
-    result = write_outputs(
+    # the outputs are built from what is on disk
+    records = list(latest(read_journal(path).records, tasks))
+    elapsed = _time.monotonic() - started
+    if stopped is not None:
+        _, complete = _previous_files(out_dir, spec)
+        report: Path | None = None
+        if not complete:
+            report = write_outputs(
+                spec,
+                records,
+                out_dir,
+                command=command,
+                jobs="interrupted",
+                elapsed=elapsed,
+                problem_params=problem_params,
+                interrupted=True,
+                plots=plots,
+                journal=path,
+            ).report
+        raise BenchmarkInterrupted(
+            _stopped_message(spec, stopped, len(records), len(tasks) - len(records), path, report),
+            stopped,
+            len(records),
+            len(tasks) - len(records),
+            path,
+            report,
+        )
+    return write_outputs(
         spec,
         records,
         out_dir,
         command=command,
         jobs=where,
-        elapsed=_time.monotonic() - started,
+        elapsed=elapsed,
         problem_params=problem_params,
-        interrupted=interrupted,
         plots=plots,
+        journal=path,
     )
-    if interrupted:
-        raise KeyboardInterrupt(f"benchmark interrupted; the finished runs are in {result.report}")
-    return result
+
+
+def _stopped_message(
+    spec: BenchmarkSpec, signum: int, finished: int, remaining: int, journal: Path, report: Path | None
+) -> str:
+    name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+    head = f"benchmark {spec.name} stopped by {name}: {finished} finished runs are in {journal}"
+    if report is not None:
+        head += f" (report: {report})"
+    else:
+        head += f"; the earlier complete results in {spec.output} were left as they were"
+    if remaining:
+        head += f"; --resume runs the other {remaining}"
+    return head
+
+
+def pending_tasks(spec: BenchmarkSpec) -> list[RunTask]:
+    """The runs of ``spec`` its journal lacks (all of them without a journal)."""
+    tasks = spec.tasks()
+    path = journal_path(spec)
+    if not path.exists():
+        return tasks
+    done = {(*r.task.key, r.task.seed) for r in latest(read_journal(path).records, tasks)}
+    return [t for t in tasks if (*t.key, t.seed) not in done]

@@ -191,6 +191,36 @@ class BenchmarkSpec:
         return out
 
 
+#: characters a benchmark name may have: it names the files of the output folder
+NAME_CHARACTERS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.")
+#: longest benchmark name [characters]: a file name (255 bytes) also holds a sweep point's part and a suffix
+NAME_MAX = 100
+
+
+def check_name(name: str) -> str:
+    """Why ``name`` cannot name a benchmark's files, or ``""`` when it can.
+
+    A benchmark name is the start of every file the benchmark writes in its output folder
+    (``NAME.log``, ``NAME.db``, ``NAME.journal.jsonl``), so it must be a plain file name: letters,
+    digits, ``-``, ``_`` and ``.``, not starting with ``.`` (no path separator, no glob character,
+    no hidden or relative name), at most :data:`NAME_MAX` characters.
+    """
+    if not name:
+        return "the benchmark name is empty"
+    bad = sorted({c for c in name if c not in NAME_CHARACTERS})
+    if bad:
+        shown = " ".join(repr(c) for c in bad[:8])
+        return (
+            f"the benchmark name {name[:60]!r} has characters a file name here may not have ({shown}): "
+            "use letters, digits, '-', '_' and '.'"
+        )
+    if name.startswith("."):
+        return f"the benchmark name {name[:60]!r} starts with '.': it would make hidden files"
+    if len(name) > NAME_MAX:
+        return f"the benchmark name is {len(name)} characters long, at most {NAME_MAX} are allowed"
+    return ""
+
+
 # ---------------------------------------------------------------------------- reading
 class _Reader:
     """Reads one config; every error names the file, line and key (or ``--set``)."""
@@ -429,6 +459,15 @@ def read_benchmark(
         output = output if output.is_absolute() else base_dir / output
     else:
         output = base_dir / "results" / cfg.path.stem
+    name = bench["name"] or cfg.path.stem
+    why_not = check_name(name)
+    if why_not:
+        if "name" in bench_where:
+            raise r.error(bench_where["name"], why_not)
+        raise ConfigError(
+            f"the benchmark is named after the config file, and {why_not}: set [benchmark] name = ...",
+            cfg.path,
+        )
     time_limit = float(bench["time_limit"])
     kill_after = bench["kill_after"] if bench["kill_after"] is not None else 2 * time_limit + 30.0
     if kill_after < time_limit:
@@ -438,7 +477,7 @@ def read_benchmark(
     return BenchmarkSpec(
         path=cfg.path,
         text=text,
-        name=bench["name"] or cfg.path.stem,
+        name=name,
         problem=spec.name,
         experiments=tuple(experiments),
         planners=tuple(planners),

@@ -39,6 +39,7 @@ import numpy as np
 from ompl import tools as ot
 from ompl import util as ou
 
+from ompl_taskspace.benchmark.guard import SETUP_TIMEOUT, WORKER_GRACE, guard_worker
 from ompl_taskspace.benchmark.plugins import load_plugins
 from ompl_taskspace.benchmark.task import RunRecord, RunTask
 from ompl_taskspace.planner_registry import make_planner, planner_spec
@@ -77,6 +78,36 @@ def rss_bytes(pid: int | str = "self") -> int:
     except OSError:
         pass
     return 0
+
+
+def peak_rss_bytes() -> int:
+    """Peak resident memory of this process since the last :func:`reset_peak_rss` [bytes] (0: unknown).
+
+    The kernel's high-water mark (``VmHWM``): every page the process ever had resident counts,
+    however briefly, which a sampling watcher cannot promise.
+    """
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0
+
+
+def reset_peak_rss() -> bool:
+    """Restart the high-water mark of :func:`peak_rss_bytes` at the current resident memory.
+
+    Linux resets ``VmHWM`` when ``5`` is written to ``/proc/self/clear_refs``. Returns whether it
+    did (elsewhere the peak includes the problem's setup and cannot be used for the run alone).
+    """
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        return False
+    return True
 
 
 def _vm_bytes() -> int:
@@ -178,7 +209,9 @@ def run_task(
     if on_ready is not None:
         on_ready()
     baseline_mb = rss_bytes() / 2**20
+    peak_known = reset_peak_rss()
     bm.benchmark(request)
+    peak_mb = peak_rss_bytes() / 2**20 if peak_known else 0.0
 
     # ---- the getRecordedExperimentData workaround (docs/ompl_bindings.md, the post-run event): edit, assign back
     exp = bm.getRecordedExperimentData()
@@ -191,7 +224,12 @@ def run_task(
     run[SEED_PROPERTY] = str(task.seed)
     error = seen.get("error", "")
     memory = float(run["memory REAL"]) if "memory REAL" in run.to_dict() else 0.0
-    exceeded = memory - baseline_mb > task.mem_limit or "MemoryError" in error
+    # the growth during the run, from its peak: OMPL's "memory REAL" is the resident memory when
+    # the planner returned, and OMPL's benchmark stops a planner once its resident memory is above
+    # the start's + mem_limit, so a planner that frees its memory before returning has a "memory
+    # REAL" below the limit and a timeout status; its peak (the kernel's high-water mark) is not
+    grown = max(memory, peak_mb) - baseline_mb
+    exceeded = grown > task.mem_limit or "MemoryError" in error
     run[MEMORY_EXCEEDED_PROPERTY] = "1" if exceeded else "0"
     pe.runs = runs
     if python and hasattr(planner, "parameters"):
@@ -215,7 +253,7 @@ def run_task(
         last = error.strip().splitlines()[-1] if error.strip() else "status Crash"
         failure = f"crash: {last}" + (" (memory limit exceeded)" if exceeded else "")
     elif exceeded:
-        failure = f"memory limit exceeded ({memory - baseline_mb:.0f} MB > {task.mem_limit:g} MB)"
+        failure = f"memory limit exceeded (peak growth {grown:.0f} MB > {task.mem_limit:g} MB)"
     return RunRecord(
         task=task,
         planner_name=pe.name,
@@ -235,15 +273,32 @@ def run_task(
 
 
 # ---------------------------------------------------------------------------- child processes
-def child_main(task: RunTask, conn: Any, console: str | None, keep_log: str | None = None) -> None:
+def child_main(
+    task: RunTask,
+    conn: Any,
+    console: int | str | None,
+    keep_log: str | None = None,
+    runner_pid: int | None = None,
+) -> None:
     """Entry point of a worker process: run ``task``, send messages through ``conn``, exit.
 
     Messages: ``("ready", rss_bytes)`` just before the run, then ``("result", RunRecord)`` or
     ``("error", traceback text)``. The process ends with ``os._exit`` (no interpreter teardown:
     it is faster, and nanobind's leak report at exit is noise).
+
+    Args:
+        task: The run.
+        conn: The message pipe to the runner.
+        console: Where stdout and stderr go: an open file descriptor (the runner's nameless
+            temporary file), a path, or ``None`` (unchanged).
+        keep_log: Keep the single-run OMPL log at this path.
+        runner_pid: The runner's pid (the worker ends itself when it is gone).
     """
-    if console:
-        fd = os.open(console, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    import signal
+
+    guard_worker(runner_pid, SETUP_TIMEOUT + WORKER_GRACE)
+    if console is not None:
+        fd = console if isinstance(console, int) else os.open(console, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
         sys.stdout.flush()
         sys.stderr.flush()
         os.dup2(fd, 1)
@@ -258,6 +313,7 @@ def child_main(task: RunTask, conn: Any, console: str | None, keep_log: str | No
         ou.setLogLevel(ou.LOG_WARN)
 
         def ready() -> None:
+            signal.alarm(max(1, int(np.ceil(task.kill_after + WORKER_GRACE))))
             limit_memory(task.mem_limit)
             conn.send(("ready", rss_bytes()))
 
@@ -284,7 +340,7 @@ def _subprocess_main(argv: list[str]) -> None:
 
     conn = Connection(int(argv[0]), readable=False)
     task, keep_log = pickle.load(sys.stdin.buffer)
-    child_main(task, conn, None, keep_log)
+    child_main(task, conn, None, keep_log, int(argv[1]) if len(argv) > 1 else os.getppid())
 
 
 if __name__ == "__main__":
