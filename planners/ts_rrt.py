@@ -26,9 +26,15 @@ One iteration (``ptc`` is checked before every controller command):
 3. ``i = argmin_k ||y_k - y_rand||`` over the tree's task values (vectorised, see below). With
    a dynamic domain (``domain_radius > 0``; Yershova, Jaillet, Simeon & LaValle, "Dynamic-domain
    RRTs", ICRA 2005), a node whose extension was blocked by a collision only accepts samples
-   within ``domain_radius`` of it; farther samples are rejected. This keeps a node stuck at an
-   obstacle (or in a posture that cannot follow the task-space direction) from claiming the
-   large task-space Voronoi region behind it, the usual trap of a task-space search.
+   within its domain: ``domain_radius`` after the first block, halved at every further block,
+   doubled at every extension from it that adds a node (open again above ``16 domain_radius``).
+   A sample outside its nearest node's domain goes to the nearest node whose domain holds it
+   (counter ``reassigned samples``); only a sample that no domain holds is rejected, and it
+   makes a posture move from its nearest node (step 4). So a node stuck at an obstacle (or in a
+   posture that cannot follow the task-space direction) neither claims the task-space Voronoi
+   region behind it, nor, by shrinking, takes that region out of the search: the node nearest
+   the goal that keeps failing toward it stops winning the goal samples after a few blocks and
+   other nodes and postures get them, and in a confined scene the tree keeps growing.
 4. Extend from node ``i`` with up to ``max_extension_steps`` controller commands: each asks
    the controller for ``Command(u, steps) = controller(x, y_target)`` with
    ``y_target = y + min(1, task_step / ||y_rand - y||) (y_rand - y)`` (``y_rand`` itself
@@ -41,7 +47,11 @@ One iteration (``ptc`` is checked before every controller command):
    reach limit it would duplicate its parent). Only collisions shrink a node's dynamic domain: a
    stalled command often just meets the second-order drift of the null-space term, and the
    node stays useful for other directions (shrinking it there made the 1500-link arm up to 50x
-   slower in our runs).
+   slower in our runs). A command blocked or stalled at the node the sample chose is followed by a
+   *posture move* from that node: a ``posture_step`` toward a random configuration projected
+   into the task's null space (the task value stays put to first order), kept as a new node with
+   an open domain (counter ``posture moves``). Blocked commands thus change posture in a share
+   of the iterations that does not vanish with the number of joints.
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
@@ -129,8 +139,14 @@ PLANNER_COUNTERS = (
     "blocked commands",
     "stalled commands",
     "rejected samples",
+    "reassigned samples",
+    "posture moves",
     "controller refusals",
 )
+#: a node's shrunk dynamic domain is divided by this at each further failed extension from it and
+#: multiplied by it at each extension from it that adds a node (open again above 16
+#: ``domain_radius``) [-]
+DOMAIN_FACTOR = 2.0
 #: the profile categories of :attr:`TSRRT.timing` [s]
 TIMING_KEYS = ("nearest neighbour", "controller", "propagation", "validity", "task projection", "goal", "total")
 
@@ -154,8 +170,12 @@ class TSRRTOptions:
             more the configuration-space search matters).
         config_step: Largest step toward a configuration-space sample, in OMPL's state
             distance [rad for a joint-space arm].
-        domain_radius: Dynamic-domain radius of nodes whose extension was blocked
-            [task-space units]; 0 turns the dynamic domain off.
+        domain_radius: Dynamic-domain radius a node gets at its first blocked extension
+            [task-space units]; halved at every further block, doubled at every extension from
+            it that adds a node; 0 turns the dynamic domain off.
+        posture_step: Length of the null-space posture move made from a node whose task-space
+            command was blocked (and from the node nearest a sample that no domain accepts),
+            in OMPL's state distance [rad for a joint-space arm]; 0 turns posture moves off.
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -163,7 +183,11 @@ class TSRRTOptions:
             duplicate its parent, as at the arm's reach limit) [-]; 0 keeps every valid command
             (for dynamic systems, whose state can change while the task value barely moves).
         null_space: Secondary objective of the default kinematic controller
-            (``"none"``, ``"posture"``, ``"joint_limits"``).
+            (``"none"``, ``"posture"``, ``"joint_limits"``). Default ``"none"``: on the
+            development scenes of the scene suite ``"posture"`` (pull toward the straight arm)
+            drove curled arms into second-order drift that stalled the hand next to the goal
+            (a node 0.058 m from the goal stalled at every goal sample at N = 1500), and
+            bent arms back into the obstacles they had to bend around.
         null_gain: Its gain: fraction of the objective's error removed per command [-].
         damping: Its singularity damping ``eps`` (damping starts at condition number ``1/eps``) [-].
         seed: Seed of the planner's random generator (None: from OMPL's seed).
@@ -176,9 +200,10 @@ class TSRRTOptions:
     config_fraction: float | None = None
     config_step: float = 0.5
     domain_radius: float = 0.1
+    posture_step: float = 0.5
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
-    null_space: str = "posture"
+    null_space: str = "none"
     null_gain: float = 0.1
     damping: float = 0.02
     seed: int | None = None
@@ -202,6 +227,8 @@ class TSRRTOptions:
             raise InvalidValueError("config_step", self.config_step, "a positive finite state distance")
         if not (self.domain_radius >= 0 and math.isfinite(self.domain_radius)):
             raise InvalidValueError("domain_radius", self.domain_radius, "a finite radius >= 0 (0: off)")
+        if not (self.posture_step >= 0 and math.isfinite(self.posture_step)):
+            raise InvalidValueError("posture_step", self.posture_step, "a finite state distance >= 0 (0: off)")
         if self.goal_point is not None:
             try:
                 point = tuple(float(v) for v in self.goal_point)
@@ -336,7 +363,7 @@ class TSRRT(TreePlanner):
         cf = self.options.config_fraction
         redundancy = max(1, self.task_space.n_q - self.task_dim)
         self.config_fraction = min(0.9, self.task_dim / redundancy) if cf is None else cf
-        if self.config_fraction > 0:
+        if self.config_fraction > 0 or self.options.posture_step > 0:
             self._metric = StateMetric(sysm.space)
             low, high, angle = state_bounds(sysm.space)
             self._state_low, self._state_high = low, np.where(angle, math.pi, high)
@@ -348,6 +375,7 @@ class TSRRT(TreePlanner):
         self.tree = Tree(sysm.dim, sysm.control_dim, 1024)
         self.nn = NearestNeighbors(self.task_dim, None, 1024)
         self.domain = GrowingArray((), 1024)
+        self.blocks = GrowingArray((), 1024, dtype=np.int64)  # blocked extensions per node
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self._goal_seen = None
 
@@ -361,11 +389,39 @@ class TSRRT(TreePlanner):
         node = self._grow(x, parent, u, k, d)
         self.nn.add(y)
         self.domain.append(math.inf)
+        self.blocks.append(0)
         return node
 
     def _nearest(self, y: FloatArray) -> tuple[int, float]:
         """The node nearest to the task value ``y`` and its distance."""
         return self.nn.nearest(y)
+
+    def _nearest_open(self, y: FloatArray) -> int:
+        """The nearest node whose dynamic domain holds ``y``; -1 if no domain does.
+
+        Asked only for a sample outside the domain of its nearest node (one more vectorised pass
+        over the task values): the sample goes to the nearest node that accepts it, so a blocked
+        node hands its Voronoi region on instead of taking it out of the search.
+        """
+        d = self.nn.distances(y)
+        d[d > self.domain.view] = math.inf
+        i = int(np.argmin(d))
+        return i if math.isfinite(d[i]) else -1
+
+    def _blocked(self, node: int) -> None:
+        """A failed extension from ``node``: an open domain becomes ``domain_radius``, a shrunk one halves."""
+        self.blocks.view[node] += 1
+        radius = self.options.domain_radius
+        if radius > 0:
+            r = float(self.domain.view[node])
+            self.domain.view[node] = radius if math.isinf(r) else r / DOMAIN_FACTOR
+
+    def _extended(self, node: int) -> None:
+        """An extension from ``node`` added a node: its shrunk domain doubles (open again above 16 radii)."""
+        r = float(self.domain.view[node])
+        if math.isfinite(r):
+            r *= DOMAIN_FACTOR
+            self.domain.view[node] = math.inf if r > 16 * self.options.domain_radius else r
 
     # ----------------------------------------------------------------- goal
     def _goal_functions(self, goal: Any) -> tuple[Callable[[FloatArray, FloatArray], float], float]:
@@ -483,8 +539,15 @@ class TSRRT(TreePlanner):
             timing["nearest neighbour"] += time.perf_counter() - t0
             self.stats["nearest-neighbour queries"] += 1
             if d_near > self.domain[i_near]:
-                self.stats["rejected samples"] += 1
-                continue
+                t0 = time.perf_counter()
+                i_open = self._nearest_open(y_rand)
+                timing["nearest neighbour"] += time.perf_counter() - t0
+                if i_open < 0:  # no domain holds the sample: another posture for the nearest node
+                    self.stats["rejected samples"] += 1
+                    solution = self._posture_move(i_near)
+                    continue
+                self.stats["reassigned samples"] += 1
+                i_near = i_open
             solution = self._extend(i_near, y_rand, ptc)
         status = self._finish(solution)
         timing["total"] += time.perf_counter() - t_start
@@ -584,8 +647,9 @@ class TSRRT(TreePlanner):
             x_new, k = self._propagate_while_valid(x, cmd.control, cmd.steps)
             if k < sysm.min_steps:
                 self.stats["blocked commands"] += 1
-                if opts.domain_radius > 0:
-                    self.domain.view[node] = opts.domain_radius
+                self._blocked(node)
+                if c == 0:  # blocked where the sample chose: try from another posture there
+                    return self._posture_move(node)
                 break
             t0 = time.perf_counter()
             y_new = np.asarray(project(x_new), dtype=float)
@@ -599,8 +663,13 @@ class TSRRT(TreePlanner):
                     # no progress toward the sample (a reach limit, a singular posture): a node
                     # here would duplicate its parent (the parent's domain is left alone)
                     self.stats["stalled commands"] += 1
+                    if c == 0:  # stalled where the sample chose: a failure there, try another posture
+                        self._blocked(node)
+                        return self._posture_move(node)
                     break
-            node = self._add_node(x_new, y_new, node, cmd.control, k, d)
+            parent, node = node, self._add_node(x_new, y_new, node, cmd.control, k, d)
+            if c == 0:
+                self._extended(parent)
             if d <= self._threshold:
                 return node
             if k < cmd.steps:
@@ -624,12 +693,21 @@ class TSRRT(TreePlanner):
         gap = float(d_all[i_near])
         if gap > self.options.config_step:  # step toward x_rand by config_step (angles the short way)
             x_rand = x + self._metric.difference(x_rand, x) * (self.options.config_step / gap)
+        return self._configuration_step(i_near, x, x_rand)
+
+    def _configuration_step(self, parent: int, x: FloatArray, x_target: FloatArray) -> int:
+        """A step from node ``parent`` (state ``x``) toward ``x_target`` by the controller's
+        ``configuration_command`` (a random control without one), kept as a node if its first
+        propagation step is valid; the index of a goal node or -1."""
+        sysm = self.system
+        assert sysm is not None
+        rng = self.rng
         cmd: Command
         if self._configuration_command is not None:
             t0 = time.perf_counter()
             self.stats["controller commands"] += 1
             try:
-                cmd = self._as_command(self._configuration_command(x, x_rand), self.controller)
+                cmd = self._as_command(self._configuration_command(x, x_target), self.controller)
             except ControllerError:
                 self.stats["controller refusals"] += 1
                 return -1
@@ -643,8 +721,41 @@ class TSRRT(TreePlanner):
             return -1
         y_new = np.asarray(self._memo_task.project(x_new), dtype=float)
         d = self._dist(x_new, y_new)
-        node = self._add_node(x_new, y_new, i_near, cmd.control, k, d)
+        node = self._add_node(x_new, y_new, parent, cmd.control, k, d)
         return node if d <= self._threshold else -1
+
+    def _posture_move(self, node: int) -> int:
+        """A step of ``posture_step`` from ``node`` toward a random posture, in the task's null space.
+
+        ``dq = P (q_rand - q)``, scaled to ``posture_step`` in the state metric, with the null-space
+        projector ``P = I - J^T (J J^T + lam^2 I)^-1 J`` (``lam^2 = 1e-6 trace(J J^T)``): to first
+        order the task value stays where it is and the configuration changes, so that the next
+        sample there is tried from another posture. Made after a blocked or stalled task-space command and
+        for a sample that no dynamic domain accepts: its share of the iterations is the share of
+        blocked ones, whatever the number of joints (``p/(n_q-p)`` of ``config_fraction`` is not).
+        Returns the index of a goal node or -1.
+        """
+        if self.options.posture_step <= 0 or self._metric is None:
+            return -1
+        self.stats["posture moves"] += 1
+        size = self.tree_size
+        x = self.X[node].copy()
+        n_q = self.task_space.n_q
+        dx = self._metric.difference(self.rng.uniform(self._state_low, self._state_high), x)
+        dx[n_q:] = 0.0
+        t0 = time.perf_counter()
+        J = np.asarray(self._memo_task.jacobian(x), dtype=float)
+        A = J @ J.T
+        dq = dx[:n_q]
+        dq -= J.T @ np.linalg.solve(A + (1e-6 * float(np.trace(A)) + 1e-300) * np.eye(len(A)), J @ dq)
+        self.timing["controller"] += time.perf_counter() - t0
+        norm = float(self._metric.distance(x + dx, x))
+        if not norm > 0:
+            return -1
+        new = self._configuration_step(node, x, x + dx * (self.options.posture_step / norm))
+        if new < 0 and self.tree_size == size:  # blocked too: a failure of the node
+            self._blocked(node)
+        return new
 
 
 class _MemoTaskSpace(TaskSpace):

@@ -299,7 +299,7 @@ def test_tsrrt_on_a_hand_built_simple_setup_with_a_function_task_space():
     assert planner.last_error is None
     assert ss.haveExactSolutionPath()
     check_plan(si, ss.getSolutionPath(), np.array([0.2, 0.0, 0.0]), lambda x: np.linalg.norm(fk(x) - goal.point), 0.05)
-    assert planner.parameters()["null_space"] == "posture"
+    assert planner.parameters()["null_space"] == "none"
 
 
 def test_tsrrt_accepts_a_plain_function_as_controller():

@@ -1,0 +1,152 @@
+"""TS-RRT's mechanisms against getting stuck (issue 33), tested by invariants with fixed seeds.
+
+* the dynamic domain: an open domain becomes ``domain_radius`` at a node's first failed
+  extension, halves at every further one and doubles back (open again above 16 radii) at every
+  extension from the node that adds a node;
+* a sample outside its nearest node's domain goes to the nearest node whose domain holds it
+  (the brute-force answer over the tree), and only a sample no domain holds is rejected;
+* a posture move keeps the task value to first order (its task-space displacement shrinks as the
+  square of its length) and adds a valid node whose edge re-propagates;
+* on a scene where the node nearest the goal used to stay stuck (a straight arm facing a wide box
+  with the goal just behind it: TSRRT before these mechanisms left seed 4 at 0.085 m from the
+  goal after 19 500 controller commands), the planner solves within a call budget, its plan
+  satisfies the invariants of ``test_ts_rrt.check_plan``, and the same seed grows the same tree.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import check_budget
+from test_ts_rrt import check_plan
+
+from ompl_taskspace.core.exceptions import InvalidValueError
+from ompl_taskspace.planner_registry import make_planner
+from ompl_taskspace.planners import TSRRTOptions
+from ompl_taskspace.planners.ts_rrt import DOMAIN_FACTOR
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.setup import make_setup
+
+#: the goal just behind a wide box that the straight arm's hand faces (tolerance 0.01 m)
+BEHIND = {
+    "start_angle": "0",
+    "obstacles": "rect(0.6, 0.3, 0.5, 0.06, 0); circle(-0.4, 0.4, 0.15)",
+    "goal_position": "0.6 0.4",
+    "goal_radius": "0.01",
+}
+
+
+def _solve(setup, params, budget):
+    planner = make_planner("tsrrt", setup, params)
+    setup.setPlanner(planner)
+    setup.clear()
+    setup.solve(check_budget(budget))
+    assert planner.last_error is None
+    return planner
+
+
+@pytest.fixture(scope="module")
+def behind20():
+    problem = make_problem("arm", {**BEHIND, "n_links": "20"})
+    return problem, make_setup(problem)
+
+
+def test_posture_step_is_validated():
+    with pytest.raises(InvalidValueError, match="posture_step"):
+        TSRRTOptions(posture_step=-0.1)
+    with pytest.raises(InvalidValueError, match="posture_step"):
+        TSRRTOptions(posture_step=math.inf)
+
+
+def test_domain_halves_at_each_failure_and_grows_back_at_each_success(behind20):
+    _, setup = behind20
+    planner = _solve(setup, {"seed": 1}, 50)
+    radius = planner.options.domain_radius
+    node = 0
+    planner.domain.view[node] = math.inf
+    planner._blocked(node)
+    assert planner.domain[node] == radius
+    planner._blocked(node)
+    planner._blocked(node)
+    assert planner.domain[node] == pytest.approx(radius / DOMAIN_FACTOR**2)
+    for k in range(1, 7):  # x2 per success: radius/4 -> radius/2 -> radius -> ... -> 16 radius -> open
+        planner._extended(node)
+        expected = radius * DOMAIN_FACTOR ** (k - 2)
+        assert planner.domain[node] == (pytest.approx(expected) if expected <= 16 * radius else math.inf)
+
+
+def test_a_sample_outside_its_nearest_domain_goes_to_the_nearest_node_that_holds_it(behind20):
+    _, setup = behind20
+    planner = _solve(setup, {"seed": 2}, 400)
+    n = planner.tree_size
+    assert n > 20
+    rng = np.random.default_rng(7)
+    planner.domain.view[:] = np.where(rng.random(n) < 0.7, rng.uniform(0.0, 0.2, n), math.inf)
+    Y = planner.tree_task_points()
+    for _ in range(50):
+        y = rng.uniform(planner.task_low, planner.task_high)
+        d = np.linalg.norm(Y - y, axis=1)
+        holds = d <= planner.domain.view
+        got = planner._nearest_open(y)
+        if not holds.any():
+            assert got == -1
+        else:
+            assert holds[got] and d[got] == d[holds].min()
+    planner.domain.view[:] = 0.0
+    assert planner._nearest_open(np.zeros(2) + 0.3) == -1  # no domain holds it: rejected
+
+
+def test_posture_move_keeps_the_task_value_to_first_order(behind20):
+    _, setup = behind20
+    si = setup.getSpaceInformation()
+    moved = []
+    for length in (0.02, 0.01):
+        planner = _solve(setup, {"seed": 3, "posture_step": length}, 30)
+        node = planner.tree_size - 1
+        size = planner.tree_size
+        planner.rng = np.random.default_rng(11)  # the same random posture for both lengths
+        planner._posture_move(node)
+        assert planner.tree_size == size + 1 and planner.parent[size] == node
+        x0, x1 = planner.X[node], planner.X[size]
+        assert planner._metric.distance(x1, x0) == pytest.approx(length, rel=1e-9)
+        # the edge re-propagates through OMPL to the stored state, and the state is valid
+        space, cspace = si.getStateSpace(), si.getControlSpace()
+        a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
+        planner.system.write(x0, a)
+        planner.system.write_control(planner.U[size], u)
+        si.propagate(a, u, int(planner.steps[size]), b)
+        np.testing.assert_allclose(planner.system.read(b), x1, atol=1e-12)
+        assert si.isValid(b)
+        moved.append(float(np.linalg.norm(planner.nn.points[size] - planner.nn.points[node])))
+    assert moved[1] < 0.35 * moved[0]  # second order: half the length, a quarter of the displacement
+
+
+def test_the_stuck_near_the_goal_scene_is_solved_within_a_call_budget(behind20):
+    problem, setup = behind20
+    si = setup.getSpaceInformation()
+    for seed in (3, 4):
+        planner = _solve(setup, {"seed": seed}, 5000)
+        assert setup.haveExactSolutionPath(), seed
+        check_plan(si, setup.getSolutionPath(), problem.start, setup.goal.distance, 0.01)
+        stats = planner.progress()
+        assert stats["posture moves"] > 0 and stats["reassigned samples"] > 0
+        assert stats["graph states"] == planner.tree_size
+
+
+def test_same_seed_grows_the_same_tree_with_posture_moves(behind20):
+    _, setup = behind20
+    trees = []
+    for _ in range(2):
+        planner = _solve(setup, {"seed": 5}, 600)
+        assert planner.stats["posture moves"] > 0
+        trees.append((planner.X.view.copy(), planner.parent.view.copy(), planner.domain.view.copy()))
+    for a, b in zip(trees[0], trees[1], strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_posture_step_zero_turns_posture_moves_off(behind20):
+    _, setup = behind20
+    planner = _solve(setup, {"seed": 5, "posture_step": 0.0}, 600)
+    assert planner.stats["posture moves"] == 0
