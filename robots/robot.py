@@ -250,9 +250,8 @@ class Robot:
             if self.lock_reference is not None:
                 refs = self._references()
                 if self.lock_reference not in refs:
-                    raise UnknownNameError(
-                        "named configuration", self.lock_reference, sorted(refs), where=f"srdf {self.srdf}"
-                    )
+                    where = f"the SRDF {self.srdf}" if self.srdf else "no SRDF (set srdf = <file>)"
+                    raise UnknownNameError("named configuration", self.lock_reference, sorted(refs), where=where)
                 q = refs[self.lock_reference].copy()
             else:
                 q = np.array(pin.neutral(full))

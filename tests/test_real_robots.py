@@ -186,6 +186,8 @@ def test_an_unknown_named_start_lists_the_names(tiny: dict[str, Path]) -> None:
         make_problem("urdf", {**base, "srdf": str(tiny["srdf"]), "start": "standing"})
     with pytest.raises(UnknownNameError, match="no SRDF"):
         make_problem("urdf", {**base, "start": "folded"})
+    with pytest.raises(UnknownNameError, match="no SRDF"):
+        make_problem("urdf", {**base, "start": "folded", "locked_joints": "grip"})
     with pytest.raises(InvalidValueError, match="srdf"):
         make_problem("urdf", {**base, "srdf": str(tiny["urdf"].parent / "nope.srdf")})
 
