@@ -54,8 +54,9 @@ class PlanarChain:
     base: tuple[float, float] = (0.0, 0.0)
     base_angle: float = 0.0
     plane: str = "xy"
-    #: the last single configuration given to :meth:`points` and its (read-only) result
-    _memo: list = field(default_factory=lambda: [None, None], init=False, repr=False, compare=False)
+    #: the last single configuration given to :meth:`points` or :meth:`end_effector`, the cosines
+    #: and sines of its absolute link angles, and (once asked for) its points and end effector
+    _memo: list = field(default_factory=lambda: [None, None, None, None], init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         lengths = np.asarray(self.lengths, dtype=float).reshape(-1)
@@ -78,37 +79,63 @@ class PlanarChain:
         """Absolute link angles ``phi`` for ``q`` of shape ``(..., N)``."""
         return self.base_angle + np.cumsum(q, axis=-1)
 
+    def _single(self, q: FloatArray) -> list:
+        """The memo of one configuration ``q`` (shape ``(N,)``): ``[q, (cos phi, sin phi), points, end effector]``.
+
+        One forward-kinematics evaluation per state, shared by everything that asks for that state
+        in a row: a planner's validity check (:meth:`points`), its task projection
+        (:meth:`end_effector`) and its controller's Jacobian (:meth:`jacobian`, from the points)
+        evaluate ``cos`` and ``sin`` of the ``N`` absolute angles once (the cost of FK: a
+        1500-link chain about 50 us) and compare ``q`` (about 2 us) for the others. The values are
+        those computed without the memo, bit for bit (the same expressions of the same cosines).
+        """
+        memo = self._memo
+        memo_q = memo[0]
+        if memo_q is None or memo_q.shape != q.shape or not np.array_equal(memo_q, q):
+            phi = self.absolute_angles(q)
+            memo[:] = [q.copy(), (np.cos(phi), np.sin(phi)), None, None]
+        return memo
+
     def points(self, q: FloatArray) -> FloatArray:
         """Joint positions ``(..., N + 1, 2)``: base first, end effector last.
 
-        For one configuration (``q`` of shape ``(N,)``) the result is remembered: a planner's
-        validity check, its controller's Jacobian and the replay often ask for the same ``q`` in
-        a row, and a repeated ``q`` (equal values) returns the same read-only array without
-        recomputing it (a 1500-link chain: about 2 us instead of 50 us).
+        For one configuration (``q`` of shape ``(N,)``) the result is remembered (read-only):
+        a repeated ``q`` (equal values) returns the same array without recomputing it, and the
+        cosines and sines of its angles are shared with :meth:`end_effector` (:meth:`_single`).
         """
         q = np.asarray(q, dtype=float)
         if q.ndim == 1:
-            memo_q, memo_p = self._memo
-            if memo_q is not None and memo_q.shape == q.shape and np.array_equal(memo_q, q):
-                return memo_p
+            memo = self._single(q)
+            if memo[2] is None:
+                memo[2] = self._points(*memo[1])
+                memo[2].setflags(write=False)
+            return memo[2]
         phi = self.absolute_angles(q)
-        steps = np.stack((np.cos(phi), np.sin(phi)), axis=-1) * self.lengths[:, None]
-        out = np.empty(q.shape[:-1] + (self.n_links + 1, 2))
+        return self._points(np.cos(phi), np.sin(phi))
+
+    def _points(self, cos: FloatArray, sin: FloatArray) -> FloatArray:
+        """Joint positions from the cosines and sines of the absolute link angles."""
+        steps = np.stack((cos, sin), axis=-1) * self.lengths[:, None]
+        out = np.empty(cos.shape[:-1] + (self.n_links + 1, 2))
         out[..., 0, :] = self.base
         np.cumsum(steps, axis=-2, out=out[..., 1:, :])
         out[..., 1:, :] += np.asarray(self.base)
-        if q.ndim == 1:
-            out.setflags(write=False)
-            self._memo[:] = [q.copy(), out]
         return out
 
     def end_effector(self, q: FloatArray) -> FloatArray:
-        """End-effector position ``(..., 2)``."""
+        """End-effector position ``(..., 2)`` (for one ``q``, from the shared memo of :meth:`_single`)."""
         q = np.asarray(q, dtype=float)
+        if q.ndim == 1:
+            memo = self._single(q)
+            if memo[3] is None:
+                memo[3] = self._end_effector(*memo[1])
+            return memo[3].copy()
         phi = self.absolute_angles(q)
-        return np.asarray(self.base) + np.stack(
-            ((self.lengths * np.cos(phi)).sum(-1), (self.lengths * np.sin(phi)).sum(-1)), axis=-1
-        )
+        return self._end_effector(np.cos(phi), np.sin(phi))
+
+    def _end_effector(self, cos: FloatArray, sin: FloatArray) -> FloatArray:
+        """``base + (sum l cos phi, sum l sin phi)`` from the cosines and sines of the absolute angles."""
+        return np.asarray(self.base) + np.stack(((self.lengths * cos).sum(-1), (self.lengths * sin).sum(-1)), axis=-1)
 
     def jacobian(self, q: FloatArray, points: FloatArray | None = None) -> FloatArray:
         """End-effector Jacobian ``(..., 2, N)``: ``J[:, i] = R90 (p_N - p_i)``.
