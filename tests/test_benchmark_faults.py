@@ -329,6 +329,27 @@ def test_one_folder_one_benchmark_and_exact_name_cleanup(tmp_path: Path) -> None
     assert not [p for p in out.iterdir() if ".tmp-" in p.name]
 
 
+def test_outputs_are_replaced_all_at_once_or_not_at_all(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Stopped while the new outputs are written (here: the report), the folder keeps the old ones
+    and no temporary file."""
+    import ompl_taskspace.benchmark.runner as runner
+
+    cfg = config(tmp_path, CONFIG.replace(f"run_count = {RUNS}", "run_count = 2"))
+    out = tmp_path / "out"
+    spec = read_benchmark(cfg, out=out)
+    died = [failed_record(t, "the worker process was killed by signal SIGSEGV", 0.1, 10.0, False) for t in spec.tasks()]
+    write_outputs(spec, died[:1], out, command="old", jobs="test", elapsed=0.1, plots=False)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def stopped(*_args: Any, **_kw: Any) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "write_report", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        write_outputs(spec, died, out, command="new", jobs="test", elapsed=0.1, plots=False)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
 def test_remove_exact_stays_inside_the_folder(tmp_path: Path) -> None:
     folder = tmp_path / "out"
     (folder / "plots").mkdir(parents=True)

@@ -107,8 +107,8 @@ def _experiment_title(name: str, e: ExperimentResult) -> str:
     return e.experiment.label or name
 
 
-def write_report(result: BenchmarkResult, machine: dict[str, str]) -> Path:
-    """Write ``RESULTS.md`` into the output folder."""
+def write_report(result: BenchmarkResult, machine: dict[str, str], path: Path | None = None) -> Path:
+    """Write ``RESULTS.md`` into the output folder (or its text to ``path``, e.g. a temporary name)."""
     spec = result.spec
     out = result.out_dir
     lines: list[str] = []
@@ -271,7 +271,7 @@ def write_report(result: BenchmarkResult, machine: dict[str, str]) -> Path:
     w("```ini")
     lines.extend(spec.text.rstrip("\n").splitlines())
     w("```")
-    return atomic_write_text(result.report, "\n".join(lines) + "\n")
+    return atomic_write_text(path or result.report, "\n".join(lines) + "\n")
 
 
 def _stats_json(s: PlannerStats) -> dict[str, Any]:

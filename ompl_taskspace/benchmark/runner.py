@@ -39,7 +39,7 @@ from ompl_taskspace.benchmark.isolation import INTERRUPTED, kill_all_workers
 from ompl_taskspace.benchmark.journal import Journal, journal_path, latest, read_journal
 from ompl_taskspace.benchmark.machine import machine_info
 from ompl_taskspace.benchmark.ompl_log import merge_records, write_log
-from ompl_taskspace.benchmark.outdir import check_output_dir, owner_of, remove_exact
+from ompl_taskspace.benchmark.outdir import check_output_dir, fsync_dir, owner_of, remove_exact, temporary_name
 from ompl_taskspace.benchmark.preflight import preflight
 from ompl_taskspace.benchmark.report import write_report, write_summary
 from ompl_taskspace.benchmark.results import BenchmarkResult, ExperimentResult
@@ -148,7 +148,7 @@ class BenchmarkInterrupted(KeyboardInterrupt):
 
 
 class _Stopped(KeyboardInterrupt):
-    """Raised in the main thread by the SIGTERM/SIGHUP handler."""
+    """Raised in the main thread by the SIGINT/SIGTERM/SIGHUP handler."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
@@ -156,14 +156,17 @@ class _Stopped(KeyboardInterrupt):
 
 
 class _SignalGuard:
-    """SIGTERM and SIGHUP stop the benchmark like Ctrl-C, but never inside a journal write.
+    """Ctrl-C (SIGINT), SIGTERM and SIGHUP stop the benchmark, but never inside a journal write or
+    while the outputs are renamed into place.
 
     The handler raises :class:`_Stopped` in the main thread, or, inside :meth:`critical` (a
     record being written to the journal), when the critical part ends. A second signal while the
     benchmark stops changes nothing (the workers are being killed; SIGKILL loses no finished run).
     """
 
-    SIGNALS = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None)
+    SIGNALS = tuple(
+        s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None
+    )
 
     def __init__(self) -> None:
         self.signum: int | None = None
@@ -181,13 +184,14 @@ class _SignalGuard:
         raise _Stopped(signum)
 
     @contextlib.contextmanager
-    def critical(self) -> Iterator[None]:
+    def critical(self, raise_pending: bool = True) -> Iterator[None]:
+        """Defer the signal to the end of the block (and then raise it, or only keep it in :attr:`signum`)."""
         self._depth += 1
         try:
             yield
         finally:
             self._depth -= 1
-        if not self._depth and self._pending:
+        if raise_pending and not self._depth and self._pending:
             self._pending = False
             assert self.signum is not None
             raise _Stopped(self.signum)
@@ -238,62 +242,99 @@ def write_outputs(
     interrupted: bool = False,
     plots: bool = True,
     journal: Path | None = None,
+    critical: Callable[[], contextlib.AbstractContextManager[Any]] = contextlib.nullcontext,
 ) -> BenchmarkResult:
     """Merge the records into logs and write the database, plots, summary and report.
 
-    Each file is written under a temporary name and renamed once complete; then the files of an
-    earlier run of this benchmark in ``out_dir`` that were not written again are removed, by the
-    exact names its ``summary.json`` lists.
+    Every file is first written complete under a temporary name (``NAME.tmp-PID``, the plots in
+    ``plots.tmp-PID/``); only then are they all renamed over the final names, one after the other
+    inside ``critical()`` (the runner defers SIGTERM/SIGHUP there), so the folder never mixes a new
+    log with an old database. Then the files of an earlier run of this benchmark in ``out_dir``
+    that were not written again are removed, by the exact names its ``summary.json`` lists. A
+    failure (or a stop) before the renames removes the temporary files and leaves the folder as
+    it was.
 
     Args:
         journal: The journal the records were read from (listed in the report).
+        critical: A context manager factory around the renames.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     previous, _ = _previous_files(out_dir, spec)
     labels = [p.label for p in spec.planners]
-    experiments: list[ExperimentResult] = []
-    logs: list[Path] = []
-    for e in spec.experiments:
-        mine = [r for r in records if r.task.experiment == e.index]
-        if not mine:
-            continue
-        exp_log = merge_records(mine, labels, spec.run_count, spec.seed)
-        path = write_log(exp_log, out_dir / (f"{spec.name}_{e.slug}.log" if e.slug else f"{spec.name}.log"))
-        logs.append(path)
-        stats = {label: planner_stats(label, p.runs) for label, p in zip(labels, exp_log.planners, strict=True)}
-        params = problem_params[e.index] if e.index < len(problem_params) else {}
-        experiments.append(ExperimentResult(e, path, stats, sorted(mine, key=lambda r: r.task.key), params))
-    database = make_database(logs, out_dir / f"{spec.name}.db") if logs else None
-    targets = evaluate_targets(
-        spec.targets, [(x.experiment.label, dict(x.experiment.resolved), x.stats) for x in experiments]
-    )
-    png: list[Path] = []
-    if plots and experiments and _plots.available():
-        folder = out_dir / "plots"
-        for x in experiments:
-            png += _plots.experiment_plots(spec.name, x, folder, spec.time_limit)
-        if spec.sweep and len(experiments) > 1:
-            png = _plots.sweep_plots(spec.name, experiments, spec.sweep, folder) + png
-    result = BenchmarkResult(
-        spec=spec,
-        out_dir=out_dir,
-        experiments=experiments,
-        targets=targets,
-        logs=logs,
-        database=database,
-        plots=png,
-        report=out_dir / "RESULTS.md",
-        summary=out_dir / "summary.json",
-        command=command,
-        jobs=jobs,
-        elapsed=elapsed,
-        interrupted=interrupted,
-        journal=journal,
-    )
-    machine = machine_info()
-    write_summary(result, machine, result.summary)
-    write_report(result, machine)
-    remove_exact(out_dir, sorted(previous - set(result.files())))
+    staged: list[tuple[Path, Path]] = []  # (temporary, final)
+    plot_tmp = out_dir / f"plots.tmp-{os.getpid()}"
+
+    def stage(final: Path) -> Path:
+        tmp = temporary_name(final)
+        staged.append((tmp, final))
+        return tmp
+
+    try:
+        experiments: list[ExperimentResult] = []
+        logs: list[Path] = []
+        for e in spec.experiments:
+            mine = [r for r in records if r.task.experiment == e.index]
+            if not mine:
+                continue
+            exp_log = merge_records(mine, labels, spec.run_count, spec.seed)
+            final = out_dir / (f"{spec.name}_{e.slug}.log" if e.slug else f"{spec.name}.log")
+            write_log(exp_log, stage(final))
+            logs.append(final)
+            stats = {label: planner_stats(label, p.runs) for label, p in zip(labels, exp_log.planners, strict=True)}
+            params = problem_params[e.index] if e.index < len(problem_params) else {}
+            experiments.append(ExperimentResult(e, final, stats, sorted(mine, key=lambda r: r.task.key), params))
+        database = None
+        if logs:
+            database = out_dir / f"{spec.name}.db"
+            make_database([tmp for tmp, final in staged if final in logs], stage(database))
+        targets = evaluate_targets(
+            spec.targets, [(x.experiment.label, dict(x.experiment.resolved), x.stats) for x in experiments]
+        )
+        png: list[Path] = []
+        if plots and experiments and _plots.available():
+            drawn: list[Path] = []
+            for x in experiments:
+                drawn += _plots.experiment_plots(spec.name, x, plot_tmp, spec.time_limit)
+            if spec.sweep and len(experiments) > 1:
+                drawn = _plots.sweep_plots(spec.name, experiments, spec.sweep, plot_tmp) + drawn
+            for p in drawn:
+                final = out_dir / "plots" / p.name
+                staged.append((p, final))
+                png.append(final)
+        result = BenchmarkResult(
+            spec=spec,
+            out_dir=out_dir,
+            experiments=experiments,
+            targets=targets,
+            logs=logs,
+            database=database,
+            plots=png,
+            report=out_dir / "RESULTS.md",
+            summary=out_dir / "summary.json",
+            command=command,
+            jobs=jobs,
+            elapsed=elapsed,
+            interrupted=interrupted,
+            journal=journal,
+        )
+        machine = machine_info()
+        write_summary(result, machine, stage(result.summary))
+        write_report(result, machine, stage(result.report))
+        with critical():
+            if png:
+                (out_dir / "plots").mkdir(exist_ok=True)
+            for tmp, final in staged:
+                os.replace(tmp, final)
+            for folder in {final.parent for _, final in staged}:
+                fsync_dir(folder)
+            staged.clear()
+            remove_exact(out_dir, sorted(previous - set(result.files())))
+    finally:
+        for tmp, _ in staged:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        with contextlib.suppress(OSError):
+            plot_tmp.rmdir()
     return result
 
 
@@ -396,47 +437,74 @@ def run_benchmark(
     # the outputs are built from what is on disk
     records = list(latest(read_journal(path).records, tasks))
     elapsed = _time.monotonic() - started
-    if stopped is not None:
-        _, complete = _previous_files(out_dir, spec)
-        report: Path | None = None
-        if not complete:
-            report = write_outputs(
-                spec,
-                records,
-                out_dir,
-                command=command,
-                jobs="interrupted",
-                elapsed=elapsed,
-                problem_params=problem_params,
-                interrupted=True,
-                plots=plots,
-                journal=path,
-            ).report
+    remaining = len(tasks) - len(records)
+    writing = _SignalGuard()
+    report: Path | None = None
+    result: BenchmarkResult | None = None
+    stopped_writing: int | None = None
+    try:
+        with writing:
+            complete = _previous_files(out_dir, spec)[1] if stopped is not None else False
+            if not complete:  # a stopped re-run leaves an earlier complete result as it was
+                result = write_outputs(
+                    spec,
+                    records,
+                    out_dir,
+                    command=command,
+                    jobs="interrupted" if stopped is not None else where,
+                    elapsed=elapsed,
+                    problem_params=problem_params,
+                    interrupted=stopped is not None,
+                    plots=plots,
+                    journal=path,
+                    critical=lambda: writing.critical(raise_pending=False),
+                )
+                report = result.report
+        if writing.signum is not None and stopped is None:  # it came while the outputs were renamed: all written
+            stopped = writing.signum
+    except _Stopped as exc:
+        stopped_writing = exc.signum
+    except KeyboardInterrupt:
+        stopped_writing = int(signal.SIGINT)
+    if stopped_writing is not None:
         raise BenchmarkInterrupted(
-            _stopped_message(spec, stopped, len(records), len(tasks) - len(records), path, report),
+            _stopped_message(spec, stopped_writing, len(records), remaining, path, None, writing=True),
+            stopped_writing,
+            len(records),
+            remaining,
+            path,
+            None,
+        )
+    if stopped is not None:
+        raise BenchmarkInterrupted(
+            _stopped_message(spec, stopped, len(records), remaining, path, report),
             stopped,
             len(records),
-            len(tasks) - len(records),
+            remaining,
             path,
             report,
         )
-    return write_outputs(
-        spec,
-        records,
-        out_dir,
-        command=command,
-        jobs=where,
-        elapsed=elapsed,
-        problem_params=problem_params,
-        plots=plots,
-        journal=path,
-    )
+    assert result is not None
+    return result
 
 
 def _stopped_message(
-    spec: BenchmarkSpec, signum: int, finished: int, remaining: int, journal: Path, report: Path | None
+    spec: BenchmarkSpec,
+    signum: int,
+    finished: int,
+    remaining: int,
+    journal: Path,
+    report: Path | None,
+    *,
+    writing: bool = False,
 ) -> str:
     name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+    if writing:
+        return (
+            f"benchmark {spec.name} stopped by {name} while writing its outputs (the folder {spec.output} is as it "
+            f"was before them): {finished} finished runs are in {journal}; --resume writes the outputs"
+            + (f" and runs the other {remaining}" if remaining else "")
+        )
     head = f"benchmark {spec.name} stopped by {name}: {finished} finished runs are in {journal}"
     if report is not None:
         head += f" (report: {report})"
