@@ -4,7 +4,8 @@ The format is OMPL.app's INI dialect (``key = value`` lines under ``[section]`` 
 ``#`` or ``;`` at the start of a line begins a comment; an indented line continues the previous
 value). Unlike Python's ``configparser`` this reader keeps every entry's line number, so every
 error names the file, the line and the key, and it allows repeated keys where OMPL.app does
-(``rrt =`` twice in ``[planner]`` adds two planners).
+(``rrt =`` twice in ``[planner]`` adds two planners). A UTF-8 byte-order mark at the start of
+the file is ignored.
 
 ``[problem]`` either names a built-in problem (``name = pendulum``), every other key overriding
 one of its parameters, or describes one from parts (``robot = path/to/robot.urdf`` plus world,
@@ -24,6 +25,8 @@ from ompl_taskspace.core.problem import Problem
 from ompl_taskspace.problems import problem_spec
 
 SECTIONS = ("problem", "benchmark", "planner")
+#: largest config file read [bytes]
+MAX_CONFIG_BYTES = 16 * 1024 * 1024
 _HEADER = re.compile(r"^\[\s*([^\]]*?)\s*\]\s*$")
 _ENTRY = re.compile(r"^([^=:]+?)\s*[=:]\s*(.*)$")
 
@@ -68,6 +71,9 @@ def read_config(path: str | Path, sections: tuple[str, ...] = SECTIONS) -> Confi
     if not p.is_file():
         raise ConfigError("not a file", p)
     try:
+        size = p.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"the file has {size} bytes, more than the {MAX_CONFIG_BYTES} a config may have", p)
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"cannot read the file: {exc}", p) from None
@@ -77,6 +83,8 @@ def read_config(path: str | Path, sections: tuple[str, ...] = SECTIONS) -> Confi
 def parse_config(text: str, path: str | Path = "<config>", sections: tuple[str, ...] = SECTIONS) -> Config:
     """Parse ``.cfg`` text (see :func:`read_config`)."""
     cfg = Config(Path(path))
+    # a byte-order mark (written by some Windows editors) is not part of the first line
+    text = text.removeprefix("\ufeff")
     current: str | None = None
     last: Entry | None = None
     for lineno, raw in enumerate(text.splitlines(), start=1):

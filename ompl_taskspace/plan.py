@@ -82,6 +82,27 @@ def load_problem(ref: str, overrides: Mapping[str, str] | None = None) -> Proble
     return problem_spec(ref).make(dict(overrides or {}), where="--set")
 
 
+#: longest time limit of one query [s] (a week)
+MAX_TIME = 7 * 24 * 3600.0
+#: the seeds OMPL's generator takes (its seed type is 64-bit; OMPL ignores 0, so seeds 0 and 1 would be the same run)
+SEED_RANGE = (1, 2**64 - 1)
+
+
+def check_seed(seed: object) -> int:
+    """``seed`` when OMPL uses it as given: an integer in :data:`SEED_RANGE`.
+
+    Raises:
+        InvalidValueError: Not an integer, or outside the range (0 included: OMPL would silently
+            keep its previous or default seed, so a result would not be the run its seed names).
+    """
+    low, high = SEED_RANGE
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not low <= int(seed) <= high:
+        raise InvalidValueError(
+            "seed", seed, f"an integer in [{low}, 2^64 - 1 = {high}] (OMPL's seed range; OMPL ignores a seed of 0)"
+        )
+    return int(seed)
+
+
 def planner_tree(setup: TaskspaceSetup, planner: Any) -> tuple[np.ndarray, np.ndarray] | None:
     """The planner's tree as node states ``(M, n)`` and parent indices ``(M,)`` (-1: a root), or None.
 
@@ -130,15 +151,18 @@ def plan(
         planner: Planner name (``rrt``, ``kpiece``, ``est``, ``tsrrt``, ``rgrrt``).
         planner_params: Planner parameters, text values.
         time: Time limit [s].
-        seed: Seed of OMPL's RNG and of the Python planners (None: OMPL's default).
+        seed: Seed of OMPL's RNG and of the Python planners, in :data:`SEED_RANGE` (None: OMPL's default).
+
+    Raises:
+        InvalidValueError: A time limit outside ``(0, MAX_TIME]``, or a seed outside :data:`SEED_RANGE`.
+        InvalidProblemError: The start is invalid or the goal cannot be reached (see :func:`make_setup`).
     """
     from ompl_taskspace.planner_registry import make_planner, planner_spec
 
-    if not (time > 0 and np.isfinite(time)):
-        raise InvalidValueError("time", time, "a positive time limit [s]")
+    if not 0 < time <= MAX_TIME:  # OMPL's clock overflows long before 1e308 s: it stopped at once
+        raise InvalidValueError("time", time, f"a positive time limit [s] of at most {MAX_TIME:g} s (a week)")
     if seed is not None:
-        if seed < 0:
-            raise InvalidValueError("seed", seed, "a non-negative integer")
+        check_seed(seed)
         ou.RNG.setSeed(int(seed))  # before any OMPL sampler or planner exists
     spec = planner_spec(planner)  # unknown planner names fail before any work
     prob = problem if isinstance(problem, Problem) else load_problem(problem, overrides)

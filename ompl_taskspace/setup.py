@@ -10,7 +10,9 @@ The setup has
   NaN state, which the validity checker rejects;
 * a state validity checker: finite, within bounds, collision-free (coal or the planar path);
 * the start state (checked before planning: an invalid start is an
-  :class:`~ompl_taskspace.core.exceptions.InvalidProblemError` that says why) and the goal region;
+  :class:`~ompl_taskspace.core.exceptions.InvalidProblemError` that says why) and the goal region
+  (a goal state must be valid, a task-space goal must not be provably out of reach:
+  :func:`unreachable_task_goal`);
 * a default projection for KPIECE1/EST: the task space when the problem has one, otherwise the
   first two state coordinates.
 
@@ -33,7 +35,13 @@ from ompl_taskspace.core.exceptions import InvalidProblemError
 from ompl_taskspace.core.goals import StateRegionGoal, TaskRegionGoal
 from ompl_taskspace.core.problem import Problem, StateGoal, TaskGoal
 from ompl_taskspace.spaces.state_space import StateLayout, control_space
-from ompl_taskspace.spaces.task_space import FunctionTaskSpace, TaskSpace, TaskSpaceProjection
+from ompl_taskspace.spaces.task_space import (
+    FramePosition,
+    FunctionTaskSpace,
+    PlanarEndEffector,
+    TaskSpace,
+    TaskSpaceProjection,
+)
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace")
@@ -113,6 +121,77 @@ def _explain_validity(problem: Problem, x: FloatArray) -> tuple[bool, str]:
     return True, ""
 
 
+def _check_control_bounds(problem: Problem) -> None:
+    """Refuse control bounds OMPL's sampler cannot use: each finite, low < high, ``high - low`` finite."""
+    low = np.asarray(problem.dynamics.control_low, dtype=float).reshape(-1)
+    high = np.asarray(problem.dynamics.control_high, dtype=float).reshape(-1)
+    names = list(getattr(problem.dynamics, "control_names", None) or [f"u{i}" for i in range(low.size)])
+    with np.errstate(over="ignore"):
+        span = high - low
+    for i in np.flatnonzero(~(np.isfinite(low) & np.isfinite(high) & np.isfinite(span) & (span > 0))):
+        name = names[i] if i < len(names) else f"u{i}"
+        raise InvalidProblemError(
+            f"{problem.name}: the control bound of {name} is [{low[i]:g}, {high[i]:g}]: a sampler needs finite "
+            "bounds low < high whose difference is finite (a torque, speed or rate limit near 1.8e308 overflows it)"
+        )
+
+
+def unreachable_task_goal(goal: TaskGoal) -> str:
+    """Why no configuration can reach the task-space ``goal``, or ``""`` when this cannot be ruled out.
+
+    Two sufficient conditions, both cheap and exact as bounds:
+
+    * the goal ball (centre ``c``, radius ``r``) misses the task space's bounds box
+      ``[low, high]``: its distance to the box, ``|max(low - c, 0, c - high)|``, exceeds ``r``;
+    * for a point of a chain: the point is never farther from the chain's base than its reach
+      ``R`` (the sum of the link lengths of a planar chain; for a frame of a revolute-only
+      URDF, the sum of every joint placement's and fixed frame's offset, an upper bound on
+      ``|p(q) - p_base|`` by the triangle inequality), and a selection of axes only shortens
+      that distance, so ``|c - base| - r > R`` rules the goal out.
+
+    Args:
+        goal: The goal.
+    """
+    ts = goal.task_space
+    c = np.asarray(goal.center, dtype=float).reshape(-1)
+    r = float(goal.radius)
+    low, high = (np.asarray(b, dtype=float).reshape(-1) for b in ts.bounds)
+    if c.shape != low.shape:
+        return f"has {c.size} coordinates, the task space ({ts.name}) has {low.size}"
+    if not np.all(np.isfinite(c)):
+        return "has non-finite coordinates"
+    gap = float(np.linalg.norm(np.maximum(np.maximum(low - c, 0.0), c - high)))
+    if gap > r:
+        return f"is {gap:.4g} from the task space's bounds {_short(low)} to {_short(high)}, farther than its radius"
+    reach = _point_reach(ts)
+    if reach is not None:
+        base, length = reach
+        dist = float(np.linalg.norm(c - base))
+        if dist - r > length:
+            return f"is {dist:.4g} from the robot's base, which its {ts.name} never leaves by more than {length:.4g}"
+    return ""
+
+
+def _point_reach(ts: TaskSpace) -> tuple[FloatArray, float] | None:
+    """``(base, R)``: the task-space point stays within ``R`` of ``base`` (None: no such bound known)."""
+    if isinstance(ts, PlanarEndEffector):
+        return np.asarray(ts.chain.base, dtype=float), float(ts.chain.total_length)
+    if isinstance(ts, FramePosition):
+        import pinocchio as pin
+
+        model = ts.model
+        if not all(j.shortname().startswith("JointModelR") for j in list(model.joints)[1:]):
+            return None  # prismatic, planar or free joints: the base moves or links stretch
+        total = sum(float(np.linalg.norm(p.translation)) for p in list(model.jointPlacements)[1:])
+        total += sum(
+            float(np.linalg.norm(f.placement.translation))
+            for f in model.frames
+            if f.type in (pin.FrameType.FIXED_JOINT, pin.FrameType.OP_FRAME)
+        )
+        return np.zeros(ts.axes.size), total
+    return None
+
+
 def make_propagator(problem: Problem, layout: StateLayout, cspace: Any, counters: Counters) -> Any:
     """The OMPL propagator callable ``fn(start, control, duration, result)`` of a problem."""
     xbuf = layout.buffer()
@@ -165,7 +244,7 @@ def make_setup(problem: Problem) -> TaskspaceSetup:
 
     Raises:
         InvalidProblemError: The start state (or a goal state) is invalid: outside the bounds,
-            in collision, or of the wrong size.
+            in collision, or of the wrong size; or a task-space goal no configuration can reach.
     """
     layout = problem.layout
     ok, why = _explain_validity(problem, problem.start)
@@ -177,7 +256,15 @@ def make_setup(problem: Problem) -> TaskspaceSetup:
             raise InvalidProblemError(
                 f"{problem.name}: the goal state {_short(problem.goal.center)} {why}: unreachable by construction"
             )
+    elif isinstance(problem.goal, TaskGoal):
+        why = unreachable_task_goal(problem.goal)
+        if why:
+            raise InvalidProblemError(
+                f"{problem.name}: the task-space goal {_short(problem.goal.center)} (radius {problem.goal.radius:g}) "
+                f"{why}: no configuration reaches it, so it is refused before planning"
+            )
     dyn = problem.dynamics
+    _check_control_bounds(problem)
     cspace = control_space(layout, dyn.control_low, dyn.control_high)
     ss = TaskspaceSetup(cspace, problem)
     si = ss.getSpaceInformation()

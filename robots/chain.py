@@ -76,6 +76,29 @@ def _T(xyz: Sequence[float] | np.ndarray = (0, 0, 0), R: np.ndarray | None = Non
     return T
 
 
+#: largest torque [N m] and velocity [rad/s] bound a generated chain may have: the URDF and the
+#: control sampler need finite numbers, and a bound near the largest double (1e308) overflows
+#: the sampled range ``high - low`` to infinity
+MAX_LIMIT = 1e9
+
+
+def _check_link(k: int, lk: ChainLink) -> None:
+    """Refuse a link the URDF writer would turn into an invalid file or a singular model."""
+    checks = (
+        ("length", lk.length, lk.length > 0, "a positive finite length [m]"),
+        ("mass", lk.mass, lk.mass >= 0, "a non-negative finite mass [kg]"),
+        ("com", lk.com, True, "a finite distance [m]"),
+        ("inertia", lk.inertia, lk.inertia >= 0, "a non-negative finite inertia [kg m^2]"),
+        ("effort", lk.effort, 0 <= lk.effort <= MAX_LIMIT, f"a finite torque bound in [0, {MAX_LIMIT:g}] [N m]"),
+        ("velocity", lk.velocity, 0 < lk.velocity <= MAX_LIMIT, f"a velocity bound in (0, {MAX_LIMIT:g}] [rad/s]"),
+        ("damping", lk.damping, lk.damping >= 0, "a non-negative finite damping [N m s/rad]"),
+        ("limit", lk.limit, lk.continuous or lk.limit > 0, "a positive finite joint limit [rad]"),
+    )
+    for key, value, ok, expected in checks:
+        if not (ok and math.isfinite(value)) and not (key == "limit" and lk.continuous):
+            raise InvalidValueError(f"link {k}.{key}", value, expected)
+
+
 def chain_urdf(name: str, links: Sequence[ChainLink], plane: str = "xy", radius: float = 0.02) -> str:
     """URDF text of a planar serial chain (see the module docstring for the conventions)."""
     if plane not in ("xy", "xz"):
@@ -95,8 +118,7 @@ def chain_urdf(name: str, links: Sequence[ChainLink], plane: str = "xy", radius:
     ulinks = [yd.Link(name="base")]
     ujoints = []
     for k, lk in enumerate(links):
-        if lk.length <= 0 or lk.mass < 0 or lk.inertia < 0:
-            raise InvalidValueError(f"link {k}", lk, "positive length, non-negative mass and inertia")
+        _check_link(k, lk)
         Ivec = np.full(3, lk.inertia)
         Ivec[np.argmax(np.abs(d))] = 0.0
         inertial = yd.Inertial(origin=_T(lk.com * d), mass=lk.mass, inertia=np.diag(Ivec))
@@ -184,6 +206,8 @@ def chain_robot(
     from ompl_taskspace.robots.robot import DEFAULT_MAX_PINOCCHIO_DOFS, Robot
 
     links = list(links)
+    for k, lk in enumerate(links):  # now, not when the lazy URDF is first written
+        _check_link(k, lk)
     chain = PlanarChain(
         np.array([lk.length for lk in links]),
         base_angle=0.0 if plane == "xy" else -math.pi / 2,

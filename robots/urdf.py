@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ompl_taskspace.core.exceptions import RobotModelError
 from ompl_taskspace.robots.robot import DEFAULT_MAX_PINOCCHIO_DOFS, Robot
+from ompl_taskspace.robots.urdf_checks import check_urdf_numbers
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "planar", "floating")
 PLANNABLE = ("revolute", "continuous", "prismatic", "fixed", "planar")
@@ -95,6 +96,7 @@ def validate_urdf(text: str, source: str) -> ET.Element:
         raise RobotModelError(
             f"a URDF needs exactly one root link, found {len(roots)}: {', '.join(map(str, roots))}", source
         )
+    check_urdf_numbers(root, source)  # finite limits, non-negative masses, no zero axis
     return root
 
 

@@ -90,7 +90,7 @@ def test_unknown_key_names_file_line_and_key(tmp_path):
     ("line", "key", "words"),
     [
         ("torque_limit = abc", "torque_limit", "expected a number"),
-        ("torque_limit = -1", "torque_limit", "in [1e-09, inf]"),
+        ("torque_limit = -1", "torque_limit", "in [1e-09, 1000000000.0]"),
         ("model = spring", "model", "one of point, rod"),
         ("self_collision = maybe", "self_collision", "true or false"),
         ("goal = 1 2 3", "goal", "2 numbers"),

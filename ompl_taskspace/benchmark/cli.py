@@ -13,6 +13,7 @@ says on one line where the finished runs are, and exits with 128 + the signal's 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from typing import Any
 
@@ -50,6 +51,22 @@ def _jobs(text: str) -> int:
     return v
 
 
+_ADDRESS = re.compile(
+    r"(?:(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[^\s/:\[\]]+):(?P<port>\d{1,5})"
+)
+
+
+def _scheduler(text: str) -> str:
+    """A Dask scheduler address ``[tcp://]host:port`` (other schemes with ``://`` are left to Dask)."""
+    m = _ADDRESS.fullmatch(text.strip())
+    scheme = text.split("://", 1)[0].lower() if "://" in text else None
+    if m is None and scheme in (None, "tcp", "tls", "ws", "wss", "ucx"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a scheduler address like tcp://host:8786 (host and port)")
+    if m is not None and not 1 <= int(m.group("port")) <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r}: the port must be in [1, 65535]")
+    return text.strip()
+
+
 def add_bench_subparser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``bench`` to an ``argparse`` subparsers object; its handler is ``args.func(args) -> int``."""
     p = subparsers.add_parser(
@@ -64,7 +81,9 @@ def add_bench_subparser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--jobs", type=_jobs, default=1, metavar="K", help="runs at a time on this machine (default 1; 0: one per core)"
     )
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (e.g. tcp://host:8786)")
+    p.add_argument(
+        "--scheduler", type=_scheduler, metavar="ADDRESS", help="run on an existing Dask cluster (e.g. tcp://host:8786)"
+    )
     p.add_argument("--out", metavar="DIR", help="output folder (default: [benchmark] output)")
     p.add_argument(
         "--set",

@@ -23,7 +23,7 @@ from typing import Any
 
 from ompl_taskspace.benchmark.plugins import PluginError, load_plugins, resolve_plugin
 from ompl_taskspace.benchmark.seeds import run_seed
-from ompl_taskspace.benchmark.sweep import split_sweep, sweep_points
+from ompl_taskspace.benchmark.sweep import MAX_EXPERIMENTS, split_sweep, sweep_points, sweep_size
 from ompl_taskspace.benchmark.targets import Target, TargetError, parse_target
 from ompl_taskspace.benchmark.task import RunTask
 from ompl_taskspace.config import Config, Entry, read_config
@@ -35,11 +35,20 @@ from ompl_taskspace.core.problem import ProblemSpec
 from ompl_taskspace.planner_registry import PLANNERS, planner_spec
 from ompl_taskspace.problems import problem_spec
 
+#: longest time limit of a run [s] (a week): a finite limit, so every run ends
+MAX_TIME_LIMIT = 7 * 24 * 3600.0
+#: most runs per planner and experiment
+MAX_RUN_COUNT = 100_000
+#: most runs of one benchmark (experiments x planners x runs), checked before any list of runs exists
+MAX_RUNS = 1_000_000
+
 BENCHMARK_PARAMS: tuple[Param, ...] = (
     Param("name", "str", None, "experiment name in the log and database (default: the config file's name)"),
-    Param("time_limit", "float", 10.0, "time limit per run [s]", low=1e-3),
-    Param("mem_limit", "float", 4096.0, "memory limit per run [MB]: growth during the run, as in OMPL", low=1.0),
-    Param("run_count", "int", 10, "runs per planner and experiment", low=1),
+    Param("time_limit", "float", 10.0, "time limit per run [s]", low=1e-3, high=MAX_TIME_LIMIT),
+    Param(
+        "mem_limit", "float", 4096.0, "memory limit per run [MB]: growth during the run, as in OMPL", low=1.0, high=1e9
+    ),
+    Param("run_count", "int", 10, "runs per planner and experiment", low=1, high=MAX_RUN_COUNT),
     Param("output", "path", None, "output folder, relative to the config file (default results/<config name>)"),
     Param("seed", "int", 1, "benchmark seed; every run's seed is derived from it", low=0, high=2**63 - 1),
     Param("baseline", "str", None, "planner the others are compared with (default: the first planner)"),
@@ -50,6 +59,7 @@ BENCHMARK_PARAMS: tuple[Param, ...] = (
         None,
         "wall time after a run started at which its process is killed [s] (default 2 x time_limit + 30)",
         low=1e-3,
+        high=2 * MAX_TIME_LIMIT + 30,
     ),
 )
 _BENCHMARK_KEYS = {p.name: p for p in BENCHMARK_PARAMS}
@@ -413,12 +423,12 @@ def read_benchmark(
     r = _Reader(cfg)
     bench, bench_where, target_entries = _benchmark_section(r)
     if runs is not None:
-        if runs < 1:
-            raise ConfigError(f"--runs must be at least 1, not {runs}", "--runs")
+        if not 1 <= runs <= MAX_RUN_COUNT:
+            raise ConfigError(f"--runs must be in [1, {MAX_RUN_COUNT}], not {runs}", "--runs")
         bench["run_count"] = runs
     if time is not None:
-        if not time > 0:
-            raise ConfigError(f"--time must be positive, not {time}", "--time")
+        if not 0 < time <= MAX_TIME_LIMIT:
+            raise ConfigError(f"--time must be positive and at most {MAX_TIME_LIMIT:g} s, not {time}", "--time")
         bench["time_limit"] = float(time)
     base_dir = cfg.path.parent.resolve()
     plugins = tuple(resolve_plugin(item, base_dir) for item in bench["plugins"].split())
@@ -447,6 +457,19 @@ def read_benchmark(
         except OmplTaskspaceError as exc:  # a bad value after '@'
             raise r.error(e, str(exc)) from None
     fixed = tuple((k, e.value) for k, e in problem_entries.items() if k != "name" and k not in swept_params)
+    n_experiments = sweep_size(swept)  # checked before any list of experiments or runs is built
+    if n_experiments > MAX_EXPERIMENTS:
+        sizes = " x ".join(f"{len(values)} ({param.name})" for param, values in swept)
+        raise ConfigError(
+            f"the sweep makes {sizes} = {n_experiments} experiments, more than the {MAX_EXPERIMENTS} allowed", cfg.path
+        )
+    if n_experiments * len(planners) * int(bench["run_count"]) > MAX_RUNS:
+        raise ConfigError(
+            f"{n_experiments} experiment(s) x {len(planners)} planner(s) x {bench['run_count']} run(s) = "
+            f"{n_experiments * len(planners) * int(bench['run_count'])} runs, more than the {MAX_RUNS} a benchmark "
+            "may have",
+            cfg.path,
+        )
     experiments = []
     for i, point in enumerate(sweep_points(swept)):
         overrides = fixed + point.overrides

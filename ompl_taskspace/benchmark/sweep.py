@@ -11,6 +11,7 @@ which Planner Arena shows as benchmark parameters.
 from __future__ import annotations
 
 import itertools
+import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,6 +19,8 @@ from typing import Any
 
 from ompl_taskspace.core.params import Param
 
+#: most experiments a sweep may make (the product of the swept parameters' numbers of values)
+MAX_EXPERIMENTS = 10_000
 #: parameter kinds whose sweep values may be separated by commas
 COMMA_SWEEPABLE = frozenset({"float", "int", "bool", "choice"})
 
@@ -83,8 +86,22 @@ class SweepPoint:
         return re.sub(r"[^A-Za-z0-9.+-]+", "_", "_".join(f"{n}_{v}" for n, _, v in self.parameters)).strip("_")
 
 
+def sweep_size(swept: Sequence[tuple[Param, Sequence[str]]]) -> int:
+    """The number of experiments of a sweep (the product of its numbers of values), nothing expanded."""
+    return math.prod(len(values) for _, values in swept)
+
+
 def sweep_points(swept: Sequence[tuple[Param, Sequence[str]]]) -> list[SweepPoint]:
-    """All combinations of the swept parameters' values (already validated), first slowest."""
+    """All combinations of the swept parameters' values (already validated), first slowest.
+
+    Raises:
+        ValueError: The sweep makes more than :data:`MAX_EXPERIMENTS` experiments (checked before
+            any combination is built).
+    """
+    size = sweep_size(swept)
+    if size > MAX_EXPERIMENTS:
+        sizes = " x ".join(f"{len(values)} ({param.name})" for param, values in swept)
+        raise ValueError(f"the sweep makes {sizes} = {size} experiments, more than the {MAX_EXPERIMENTS} allowed")
     if not swept:
         return [SweepPoint((), (), ())]
     points = []

@@ -177,6 +177,14 @@ def parse_target(
         raise TargetError(f"'{number_text}' is not a number (a target value is like 0.95, 95% or 10)") from None
     if math.isnan(value):
         raise TargetError("a target value cannot be NaN")
+    if not math.isfinite(value):
+        raise TargetError(f"'{number_text}': a target value must be finite (an infinite one is met or missed always)")
+    if quantity == "success" and not kind.startswith("ratio") and not 0.0 <= value <= 1.0:
+        raise TargetError(f"'{number_text}': a success rate is in [0, 1] (0% to 100%)")
+    if kind.startswith("ratio") and not value > 0:
+        raise TargetError(f"'{number_text}': a ratio target is positive")
+    if value < 0:
+        raise TargetError(f"'{number_text}': a {quantity.replace('_', ' ')} is not negative")
     versus: tuple[str, ...] = ()
     if vs:
         if not kind.startswith("ratio"):

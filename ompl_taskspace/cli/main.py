@@ -12,7 +12,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
 from ompl_taskspace.core.exit_noise import silence_exit_noise
@@ -32,6 +32,70 @@ def _key_values(items: Sequence[str] | None, what: str) -> dict[str, str]:
             raise InvalidValueError(what, item, "key=value with a non-empty key")
         out[key] = value.strip()
     return out
+
+
+def _first_existing(path: Path) -> Path:
+    """``path`` or its nearest ancestor that exists."""
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _probe_folder(option: str, given: str, folder: Path) -> None:
+    """Create and remove a file in ``folder``: the only test of writability that also holds on
+    read-only and pseudo filesystems, for any user (``os.access`` says yes to root on ``/proc``)."""
+    import tempfile
+
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".ompl_taskspace_probe_"):
+            pass
+    except OSError as exc:
+        raise OmplTaskspaceError(f"{option} {given}: cannot write in {folder}: {exc.strerror or exc}") from None
+
+
+def check_output_file(option: str, given: str) -> Path:
+    """Check, before any work, that the file ``given`` of ``option`` (``--rrd``, ``--npz``) can be written.
+
+    Raises:
+        OmplTaskspaceError: It is a folder, a path component is a file, or the folder is not writable.
+    """
+    path = Path(given)
+    if not given or given.endswith(("/", "\\")) or path.is_dir():
+        raise OmplTaskspaceError(f"{option} {given}: is a folder; {option} needs a file name")
+    anchor = _first_existing(path.parent)
+    if not anchor.is_dir():
+        raise OmplTaskspaceError(f"{option} {given}: {anchor} is a file, so nothing can be created under it")
+    _probe_folder(option, given, anchor)
+    return path
+
+
+def check_output_folder(option: str, given: str) -> Path:
+    """Create the folder ``given`` of ``option`` (``--out``) if needed and check it is writable, before any work.
+
+    Raises:
+        OmplTaskspaceError: It is a file, cannot be created, or is not writable.
+    """
+    path = Path(given)
+    if path.exists() and not path.is_dir():
+        raise OmplTaskspaceError(f"{option} {given}: is a file, not a folder")
+    anchor = _first_existing(path)
+    if not anchor.is_dir():
+        raise OmplTaskspaceError(f"{option} {given}: {anchor} is a file, so no folder can be created under it")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OmplTaskspaceError(f"{option} {given}: cannot create the folder: {exc.strerror or exc}") from None
+    _probe_folder(option, given, path)
+    return path
+
+
+def _write(option: str, given: str, write: Any) -> Path:
+    """``write()``, an ``OSError`` of it reported as the option's error."""
+    try:
+        return Path(write())
+    except OSError as exc:
+        raise OmplTaskspaceError(f"{option} {given}: cannot write the file: {exc.strerror or exc}") from None
 
 
 def _quiet_ompl(level: str) -> None:
@@ -117,12 +181,17 @@ def cmd_plan(args: argparse.Namespace) -> int:
         _quiet_ompl("none")
     overrides = _key_values(args.set, "--set")
     params = _key_values(args.param, "--param")
+    for option, given in (("--rrd", args.rrd), ("--npz", args.npz)):  # before planning, not after
+        if given is not None:
+            check_output_file(option, given)
     result = plan(args.problem, overrides, planner=args.planner, planner_params=params, time=args.time, seed=args.seed)
     written: list[str] = []
     if args.rrd:
-        written.append(str(_write_replay(result, args.rrd, args.tree)))
+        written.append(str(_write("--rrd", args.rrd, lambda: _write_replay(result, args.rrd, args.tree))))
     if args.npz and result.trajectory is not None:
-        written.append(str(result.trajectory.save(args.npz)))
+        traj = result.trajectory
+        Path(args.npz).parent.mkdir(parents=True, exist_ok=True)
+        written.append(str(_write("--npz", args.npz, lambda: traj.save(args.npz))))
     if args.json:
         print(json.dumps(result.as_json()))
     else:
@@ -136,16 +205,16 @@ def cmd_plan(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from ompl_taskspace.plan import plan
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_folder("--out", args.out)
     problem, overrides, planner = "arm", {"n_links": str(args.n_links)}, "tsrrt"
     print(f"demo: planning '{problem}' {overrides} with {planner} (limit {args.time:g} s, seed {args.seed})")
     result = plan(problem, overrides, planner=planner, time=args.time, seed=args.seed)
     print(result.summary())
     if result.trajectory is None:
         raise OmplTaskspaceError(f"the demo found no solution in {args.time:g} s; try --time {2 * args.time:g}")
-    rrd = _write_replay(result, str(out / f"{problem}_{planner}.rrd"))
-    npz = result.trajectory.save(out / f"{problem}_{planner}.npz")
+    traj = result.trajectory
+    rrd = _write("--out", args.out, lambda: _write_replay(result, str(out / f"{problem}_{planner}.rrd")))
+    npz = _write("--out", args.out, lambda: traj.save(out / f"{problem}_{planner}.npz"))
     print(f"wrote the replay to {rrd.resolve()}")
     print(f"wrote the trajectory to {npz.resolve()}")
     print(f"open the replay with: {PROG} replay {rrd}")
@@ -169,8 +238,15 @@ def cmd_arena(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- parser
+class _OneLineErrors(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose usage errors are one line (``argparse`` prints the usage first)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _OneLineErrors(
         prog=PROG,
         description="Task-space (TS-RRT) and reachability-guided (RG-RRT) planning on OMPL, with Pinocchio/coal robots.",
     )
@@ -179,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--log-level", choices=("debug", "info", "warn", "none"), default="warn", help="OMPL's log level (default warn)"
     )
     # the same two options after the subcommand (ompl-taskspace plan ... --debug)
-    common = argparse.ArgumentParser(add_help=False)
+    common = _OneLineErrors(add_help=False)
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks of errors")
     common.add_argument(
         "--log-level", choices=("debug", "info", "warn", "none"), default=argparse.SUPPRESS, help="OMPL's log level"
@@ -240,7 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _subparser_class(common: argparse.ArgumentParser) -> type[argparse.ArgumentParser]:
-    class _Sub(argparse.ArgumentParser):
+    class _Sub(_OneLineErrors):
         def __init__(self, *a: Any, **kw: Any) -> None:
             kw.setdefault("parents", [common])
             super().__init__(*a, **kw)

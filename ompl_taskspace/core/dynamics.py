@@ -177,8 +177,16 @@ class ArticulatedDynamics(Dynamics):
             emax = np.array([robot.dofs[i].effort for i in self.actuated_index])
         else:
             emax = np.broadcast_to(np.asarray(effort_limit, dtype=float), (self.actuated_index.size,)).copy()
-        if np.any(~np.isfinite(emax)) or np.any(emax <= 0):
-            raise InvalidValueError("effort_limit", effort_limit, "finite positive torque limits")
+        if np.any(~np.isfinite(emax)) or np.any(emax <= 0) or np.any(emax > 1e9):
+            if effort_limit is None:  # the robot's own limits: name the joint
+                i = int(np.flatnonzero(~(np.isfinite(emax) & (emax > 0) & (emax <= 1e9)))[0])
+                dof = robot.dofs[int(self.actuated_index[i])]
+                raise InvalidValueError(
+                    f"effort limit of joint {dof.name}",
+                    float(emax[i]),
+                    "a finite positive torque bound up to 1e9 N m (or set effort_limit)",
+                )
+            raise InvalidValueError("effort_limit", effort_limit, "finite positive torque limits up to 1e9 N m")
         self.state_dim = 2 * n
         self.control_low = -emax
         self.control_high = emax.copy()
@@ -186,6 +194,39 @@ class ArticulatedDynamics(Dynamics):
         self.damping = np.array([d.damping for d in robot.dofs])
         self.angle_mask = np.concatenate([[d.wraps for d in robot.dofs], np.zeros(n, dtype=bool)])
         self._tau = np.zeros(n)
+        self._check_mass_matrix()
+
+    def _check_mass_matrix(self) -> None:
+        """Refuse a model whose joint-space inertia matrix ``M(q)`` is singular.
+
+        ABA solves ``M(q) v' = tau - ...``: a joint whose moving subtree has no mass and no
+        inertia about its axis (zero-mass links) makes ``M`` singular and every propagation
+        NaN, a silent "no solution". ``M`` is positive definite exactly when its Cholesky
+        factorisation exists; it is tried at the neutral configuration and, if that fails (a
+        configuration can put a point mass on an axis), at a second fixed one.
+        """
+        pin = self._pin
+        model, data = self.model, self.data
+        q0 = pin.neutral(model)
+        probes = (q0, pin.integrate(model, q0, 0.37 + 0.11 * np.arange(model.nv)))
+        M = np.zeros((model.nv, model.nv))
+        for q in probes:
+            M = np.array(pin.crba(model, data, q))
+            M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+            try:
+                np.linalg.cholesky(M)
+                return
+            except np.linalg.LinAlgError:
+                continue
+        scale = max(1.0, float(np.max(np.abs(np.diag(M)), initial=0.0)))
+        light = [i for i in range(model.nv) if M[i, i] <= 1e-12 * scale]
+        names = [self.robot.dofs[i].name for i in light if i < len(self.robot.dofs)]
+        raise InvalidValueError(
+            "robot",
+            self.robot.name,
+            "a model whose joints all move some mass or inertia (links with positive mass) for the dynamics; "
+            + (f"joints {', '.join(names)} move none" if names else "its inertia matrix is singular"),
+        )
 
     def acceleration(self, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
         """``v'`` for Pinocchio configuration ``q``, velocity ``v`` and control ``u`` (a copy)."""

@@ -54,7 +54,16 @@ class InvalidValueError(OmplTaskspaceError, ValueError):
         self.value = value
         self.expected = expected
         prefix = f"{where}: " if where else ""
-        super().__init__(f"{prefix}invalid value {value!r} for '{key}': expected {expected}")
+        super().__init__(f"{prefix}invalid value {_clip(value)} for '{key}': expected {expected}")
+
+
+def _clip(value: object, limit: int = 120) -> str:
+    """``repr(value)``, its head and length when long (a message stays one readable line)."""
+    if isinstance(value, list | tuple) and len(value) > 16:  # no repr of a huge list just to cut it
+        head = ", ".join(repr(v) for v in value[:8])
+        return f"[{head}, ... ({len(value)} values)]"
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 class ConfigError(OmplTaskspaceError, ValueError):

@@ -13,7 +13,7 @@ values exist.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -163,14 +163,23 @@ PROBLEMS: dict[str, ProblemSpec] = {}
 def register_problem(
     name: str, description: str, params: Sequence[Param]
 ) -> Callable[[Callable[[dict[str, Any]], Problem]], Callable[[dict[str, Any]], Problem]]:
-    """Decorator registering a problem builder ``build(values) -> Problem`` under ``name``."""
+    """Decorator registering a problem builder ``build(values) -> Problem`` under ``name``.
+
+    A problem's numbers are physical quantities: every number or vector parameter that does not
+    say otherwise (``Param(finite=False)`` allows ``inf``) is made ``finite`` (finite and within
+    :data:`~ompl_taskspace.core.params.MAX_MAGNITUDE`), so ``torque_limit = inf`` or ``1e308`` is
+    refused with the key's name instead of failing in the URDF writer or the control sampler.
+    """
 
     def deco(fn: Callable[[dict[str, Any]], Problem]) -> Callable[[dict[str, Any]], Problem]:
         names = [p.name for p in params]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ValueError(f"problem '{name}' declares parameters twice: {dup}")
-        PROBLEMS[name] = ProblemSpec(name, description, tuple(params), fn)
+        checked = tuple(
+            replace(p, finite=True) if p.finite is None and p.kind in ("float", "int", "floats") else p for p in params
+        )
+        PROBLEMS[name] = ProblemSpec(name, description, checked, fn)
         return fn
 
     return deco

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.core.numbers import NumberError, eval_number
 
 FloatArray = NDArray[np.float64]
 
@@ -73,6 +74,8 @@ class Obstacle:
         for key, value in self.params.items():
             if key in _SIZES and not (isinstance(value, float) and value > 0 and math.isfinite(value)):
                 raise InvalidValueError(f"{self.kind}.{key}", value, "a positive finite size")
+            if key != "file" and not (isinstance(value, int | float) and math.isfinite(value)):
+                raise InvalidValueError(f"{self.kind}.{key}", value, "a finite number")
 
     @property
     def planar(self) -> bool:
@@ -196,14 +199,44 @@ def load_mesh(path: str, scale: float, base_dir: str | None) -> Any:
 
 
 _CALL = re.compile(r"^\s*([A-Za-z_]\w*)\s*\((.*)\)\s*$", re.S)
+#: most obstacles one ``obstacles`` value may list
+MAX_OBSTACLES = 10_000
+
+
+def _items(text: str, where: str) -> list[str]:
+    """The obstacle texts: ``;`` or newlines between them, one ``;`` may end a line; an empty one is an error."""
+    items: list[str] = []
+    for line in text.splitlines():
+        line = line.strip()
+        if not line:
+            continue
+        if line.endswith(";"):
+            line = line[:-1].strip()
+            if not line:  # a lone ';': no obstacle, like an empty value
+                continue
+        for item in line.split(";"):
+            if not item.strip():
+                raise InvalidValueError(
+                    where, text.strip(), "obstacles separated by one ';' (there is an empty one between two ';')"
+                )
+            items.append(item)
+            if len(items) > MAX_OBSTACLES:
+                raise InvalidValueError(where, text.strip(), f"at most {MAX_OBSTACLES} obstacles")
+    return items
 
 
 def parse_obstacles(text: str, where: str = "obstacles") -> list[Obstacle]:
-    """Parse ``kind(args); kind(args) ...`` (``;`` or newlines between obstacles)."""
+    """Parse ``kind(args); kind(args) ...`` (``;`` or newlines between obstacles).
+
+    Arguments are positional (in the order of :data:`KINDS`) or ``name=value``, positional ones
+    first, each parameter once; values are numbers as :func:`~ompl_taskspace.core.numbers.eval_number`
+    reads them (``pi/4``), finite. An empty obstacle (``;;``), an empty argument (``circle(0,,1)``),
+    a repeated parameter (``circle(r=0.1, u=0, w=2, r=5)``) and a non-finite value are refused.
+    """
     obstacles: list[Obstacle] = []
     if not text.strip() or text.strip().lower() == "none":
         return obstacles
-    for item in [s for s in re.split(r"[;\n]", text) if s.strip()]:
+    for item in _items(text, where):
         m = _CALL.match(item)
         if not m:
             raise InvalidValueError(
@@ -215,25 +248,41 @@ def parse_obstacles(text: str, where: str = "obstacles") -> list[Obstacle]:
         spec = KINDS[kind]
         names = [n for n, _ in spec]
         values: dict[str, Any] = {}
-        args = [a.strip() for a in argtext.split(",") if a.strip()]
+        args = [a.strip() for a in argtext.split(",")]
+        if args == [""]:
+            args = []
+        keyword_seen = False
         for pos, arg in enumerate(args):
+            if not arg:
+                raise InvalidValueError(where, item.strip(), f"{kind}(...): argument {pos + 1} is empty")
             if "=" in arg:
                 key, val = (s.strip() for s in arg.split("=", 1))
                 if key not in names:
                     raise UnknownNameError(f"{kind} parameter", key, names, where=where)
+                keyword_seen = True
             else:
+                if keyword_seen:
+                    raise InvalidValueError(
+                        where, item.strip(), f"{kind}(...): a positional argument ({arg}) after a name=value one"
+                    )
                 if pos >= len(names):
                     raise InvalidValueError(
                         where, item.strip(), f"at most {len(names)} arguments for {kind}({', '.join(names)})"
                     )
                 key, val = names[pos], arg
+            if key in values:
+                raise InvalidValueError(f"{kind}.{key}", item.strip(), f"each parameter once ('{key}' is given twice)")
             if key == "file":
                 values[key] = val.strip("'\"")
             else:
                 try:
-                    values[key] = float(val)
-                except ValueError:
-                    raise InvalidValueError(f"{kind}.{key}", val, "a number") from None
+                    number = eval_number(val)
+                except NumberError as exc:
+                    raise InvalidValueError(f"{kind}.{key}", val, f"a number ({exc.reason})") from None
+                if not math.isfinite(number):
+                    what = "a positive finite size" if key in _SIZES else "a finite number"
+                    raise InvalidValueError(f"{kind}.{key}", val, what)
+                values[key] = number
         for key, default in spec:
             if key not in values:
                 if default is None:
