@@ -300,7 +300,7 @@ def test_plan_rrd_writes_the_tree_and_the_visual_meshes(
     tiny: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     rrd = tmp_path / "out.rrd"
-    cfg = _cfg(tiny, tmp_path, "0.3 0.2 0.5")
+    cfg = _cfg(tiny, tmp_path, "0.51 0.53 0.9")  # finger_a at shoulder 0.8, elbow 1.0
     code = main(["plan", str(cfg), "--planner", "tsrrt", "--time", "5", "--seed", "2", "--rrd", str(rrd), "--json"])
     assert code == 0
     result = json.loads(capsys.readouterr().out)
