@@ -176,6 +176,8 @@ def test_too_few_links_are_refused():
         make_problem("corridor", {"n_links": 6})
     with pytest.raises(OmplTaskspaceError, match="n_links"):
         make_problem("constricted", {"n_links": 2})
+    with pytest.raises(OmplTaskspaceError, match="n_links"):
+        make_problem("arm-scene", {"n_links": 1})  # one link reaches only the unit circle, the goals lie inside
 
 
 def test_scene_and_corridor_from_a_cfg_file(tmp_path):

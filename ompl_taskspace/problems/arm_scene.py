@@ -322,7 +322,19 @@ _SET_BY_SCENE = ("obstacles", "start", "start_angle", "goal_position", "total_le
             low=0,
             high=10**9,
         ),
-        *arm_params(_SET_BY_SCENE, goal_radius=0.01),
+        *[
+            Param(
+                "n_links",
+                "int",
+                10,
+                "number of links N of the unit-length chain (N >= 2: one link reaches only the unit circle)",
+                low=2,
+                high=5000,
+            )
+            if p.name == "n_links"
+            else p
+            for p in arm_params(_SET_BY_SCENE, goal_radius=0.01)
+        ],
     ],
 )
 def build(v: dict[str, Any]) -> Problem:
