@@ -149,6 +149,23 @@ def _read_ompl_log(path: Path) -> tuple[str, tuple[str, ...]]:
     return version, enums
 
 
+def _save_and_read(bm: Any) -> tuple[str, tuple[str, ...]]:
+    """``saveResultsToFile`` into a file without a name (nothing to leave behind if the worker is
+    killed while it writes): a nameless temporary file reopened by OMPL through ``/proc/self/fd``
+    on Linux, a temporary folder elsewhere."""
+    with tempfile.TemporaryFile() as f:
+        via_proc = Path(f"/proc/self/fd/{f.fileno()}")
+        if via_proc.exists():
+            bm.saveResultsToFile(str(via_proc))
+            f.seek(0)
+            if f.read(1):
+                return _read_ompl_log(via_proc)
+    with tempfile.TemporaryDirectory() as tmp:
+        log_path = Path(tmp) / "run.log"
+        bm.saveResultsToFile(str(log_path))
+        return _read_ompl_log(log_path)
+
+
 def run_task(
     task: RunTask,
     *,
@@ -240,10 +257,11 @@ def run_task(
     planners[0] = pe
     exp.planners = planners
 
-    with tempfile.TemporaryDirectory() as tmp:
-        log_path = Path(keep_log) if keep_log else Path(tmp) / "run.log"
-        bm.saveResultsToFile(str(log_path))
-        version, enums = _read_ompl_log(log_path)
+    if keep_log:
+        bm.saveResultsToFile(str(keep_log))
+        version, enums = _read_ompl_log(Path(keep_log))
+    else:
+        version, enums = _save_and_read(bm)
 
     exp = bm.getRecordedExperimentData()
     pe = exp.planners[0]
