@@ -405,6 +405,28 @@ def test_memory_spike_freed_before_returning_is_a_memory_failure(tmp_path: Path)
     assert "memory limit exceeded" in record.failure
 
 
+def test_a_run_that_fails_while_the_benchmark_stops_is_not_a_finished_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A worker that cannot start, or dies, while the benchmark stops is marked interrupted (not
+    journaled, run again by --resume), not recorded as a crash."""
+    import ompl_taskspace.benchmark.executors as executors
+    from ompl_taskspace.benchmark.isolation import INTERRUPTED, STOP
+
+    task = read_benchmark(config(tmp_path), runs=1).tasks()[0]
+
+    def broken(_task: Any) -> Any:
+        raise EOFError("unexpected EOF")
+
+    monkeypatch.setattr(executors, "run_isolated", broken)
+    assert executors._run_guarded(task).failure == "runner error: EOFError: unexpected EOF"
+    STOP.set()
+    try:
+        assert executors._run_guarded(task).failure == INTERRUPTED
+    finally:
+        STOP.clear()
+
+
 def test_a_worker_ends_itself_and_dies_with_its_parent(tmp_path: Path) -> None:
     """The worker's own alarm ends it without the runner; a worker whose runner is gone ends too."""
     alarm = subprocess.run(

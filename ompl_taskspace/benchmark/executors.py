@@ -34,7 +34,9 @@ def _run_guarded(task: RunTask) -> RunRecord:
     try:
         return run_isolated(task)
     except Exception as exc:  # noqa: BLE001 - recorded, the other runs go on
-        return failed_record(task, f"runner error: {type(exc).__name__}: {exc}", 0.0, 0.0, False)
+        # while the benchmark stops, a process that cannot start is a consequence of the stop
+        reason = INTERRUPTED if STOP.is_set() else f"runner error: {type(exc).__name__}: {exc}"
+        return failed_record(task, reason, 0.0, 0.0, False)
 
 
 def run_local(

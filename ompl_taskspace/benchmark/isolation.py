@@ -377,6 +377,10 @@ def run_isolated(
                     break
         code = child.reap()
         elapsed = time.monotonic() - (ready_at if ready_at is not None else started)
+        if STOP.is_set() and (record is None or record.failed):
+            # ended while the benchmark stops (killed by it, or by the signal that stops it): not a
+            # finished run, so it is not journaled and --resume runs it again
+            record, reason = None, INTERRUPTED
         if record is None:
             if not reason:
                 reason = f"the worker process {_describe_exit(code)}"

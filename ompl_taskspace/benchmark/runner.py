@@ -39,7 +39,14 @@ from ompl_taskspace.benchmark.isolation import INTERRUPTED, kill_all_workers
 from ompl_taskspace.benchmark.journal import Journal, journal_path, latest, read_journal
 from ompl_taskspace.benchmark.machine import machine_info
 from ompl_taskspace.benchmark.ompl_log import merge_records, write_log
-from ompl_taskspace.benchmark.outdir import check_output_dir, fsync_dir, owner_of, remove_exact, temporary_name
+from ompl_taskspace.benchmark.outdir import (
+    JOURNAL_SUFFIX,
+    check_output_dir,
+    fsync_dir,
+    owner_of,
+    remove_exact,
+    temporary_name,
+)
 from ompl_taskspace.benchmark.preflight import preflight
 from ompl_taskspace.benchmark.report import write_report, write_summary
 from ompl_taskspace.benchmark.results import BenchmarkResult, ExperimentResult
@@ -328,7 +335,9 @@ def write_outputs(
             for folder in {final.parent for _, final in staged}:
                 fsync_dir(folder)
             staged.clear()
-            remove_exact(out_dir, sorted(previous - set(result.files())))
+            # a journal is data, not an output: never removed here, even by a caller that passes none
+            kept = {*result.files(), f"{spec.name}{JOURNAL_SUFFIX}"}
+            remove_exact(out_dir, sorted(previous - kept))
     finally:
         for tmp, _ in staged:
             with contextlib.suppress(OSError):
