@@ -745,9 +745,10 @@ class TSRRT(TreePlanner):
         dx[n_q:] = 0.0
         t0 = time.perf_counter()
         J = np.asarray(self._memo_task.jacobian(x), dtype=float)
-        A = J @ J.T
-        dq = dx[:n_q]
-        dq -= J.T @ np.linalg.solve(A + (1e-6 * float(np.trace(A)) + 1e-300) * np.eye(len(A)), J @ dq)
+        if J.ndim == 2 and J.shape[1] == n_q and np.all(np.isfinite(J)):  # else: the step unprojected
+            A = J @ J.T
+            dq = dx[:n_q]
+            dq -= J.T @ np.linalg.solve(A + (1e-6 * float(np.trace(A)) + 1e-300) * np.eye(len(A)), J @ dq)
         self.timing["controller"] += time.perf_counter() - t0
         norm = float(self._metric.distance(x + dx, x))
         if not norm > 0:

@@ -7,10 +7,11 @@ the LQR capture, its state goal. From them it makes the PFL steering controller
 (:func:`~ompl_taskspace.planners.ts_rrt_pfl.make_swingup_controller`), the optional approach
 controller and capture, and the plan-margin function.
 
-The extensions are TS-RRT's with three of its options fixed: no task-space step
+The extensions are TS-RRT's with four of its options fixed: no task-space step
 (``task_step = None``: the steering's horizon, not a step length, sets how far a command goes
-toward the sample), no dynamic domain and no progress test (a dynamic state changes while its
-task value barely moves). An extension ends within ``arrival_tolerance = 1`` of its sample, in the
+toward the sample), no dynamic domain, no progress test (a dynamic state changes while its
+task value barely moves) and no posture moves (``posture_step = 0``: a kinematic null-space step
+means nothing to a swinging chain). An extension ends within ``arrival_tolerance = 1`` of its sample, in the
 phase's units, or after ``max_extension_steps`` propagation steps.
 """
 
@@ -45,6 +46,7 @@ _EXTENSION_OPTIONS: dict[str, Any] = {
     "arrival_tolerance": 1.0,
     "domain_radius": 0.0,
     "min_progress": 0.0,
+    "posture_step": 0.0,
 }
 _PARAMS: tuple[Param, ...] = (
     Param("goal_bias", "float", 0.1, "probability of sampling the goal", low=0.0, high=1.0),
