@@ -261,6 +261,11 @@ def test_sigkill_loses_no_finished_run_and_resume_completes_it(tmp_path: Path) -
     assert again == []
     with pytest.raises(JournalError, match=r"time_limit: 0\.3 -> 0\.25"):
         run_benchmark(cfg, out=out, time=0.25, progress=False, plots=False, resume=True)
+    changed = tmp_path / "changed" / "faults.cfg"
+    changed.parent.mkdir()
+    changed.write_text(CONFIG.replace(f"hang_seed = {HANG}", "hang_seed = 5"))
+    with pytest.raises(JournalError, match=rf"planner TESTTREE parameters \(hang_seed {HANG} -> 5\)"):
+        run_benchmark(changed, out=out, progress=False, plots=False, resume=True)
     from ompl_taskspace.cli import main
 
     assert main(["bench", str(cfg), "--out", str(out), "--resume", "--set", "torque_limit=3", "--no-progress"]) == 2

@@ -105,6 +105,21 @@ def changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
                         else:
                             out.append(f"experiment {i + 1} {part}: {_short(x.get(part))} -> {_short(y.get(part))}")
             continue
+        if key == "planners" and isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+            for x, y in zip(a, b, strict=True):
+                for part in ("kind", "label", "params"):
+                    if x.get(part) != y.get(part):
+                        if part == "params":
+                            xa, ya = dict(map(tuple, x.get(part) or [])), dict(map(tuple, y.get(part) or []))
+                            diff = [
+                                f"{k} {xa.get(k)} -> {ya.get(k)}"
+                                for k in sorted(set(xa) | set(ya))
+                                if xa.get(k) != ya.get(k)
+                            ]
+                            out.append(f"planner {y.get('label')} parameters ({'; '.join(diff[:4])})")
+                        else:
+                            out.append(f"planner {part}: {_short(x.get(part))} -> {_short(y.get(part))}")
+            continue
         out.append(f"{key}: {_short(a)} -> {_short(b)}")
     return out
 
@@ -250,6 +265,6 @@ def latest(records: list[RunRecord], tasks: list[RunTask]) -> Iterator[RunRecord
     for r in records:
         by_key[(*r.task.key, r.task.seed)] = r
     for t in tasks:
-        r = by_key.get((*t.key, t.seed))
-        if r is not None:
-            yield r
+        found = by_key.get((*t.key, t.seed))
+        if found is not None:
+            yield found
