@@ -156,7 +156,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     print(f"report:   {result.report}")
     from ompl_taskspace.benchmark.arena import arena_hint
 
-    print(f"database: {result.database}  (open it in Planner Arena: {arena_hint(result.database)})")
+    if result.database is not None:
+        print(f"database: {result.database}  (open it in Planner Arena: {arena_hint(result.database)})")
+    else:
+        print("database: none (no experiment finished a run)")
     print(f"logs:     {', '.join(str(p) for p in result.logs)}")
     if result.plots:
         print(f"plots:    {result.plots[0].parent}/ ({len(result.plots)} PNG)")
