@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 
 def _text(results: Path) -> str | None:
@@ -29,3 +30,23 @@ def config_value(results: Path, key: str) -> str | None:
     block = re.search(r"^```ini\n(.*?)^```", text, re.M | re.S) if text else None
     found = re.search(rf"^{re.escape(key)}\s*=\s*(.+?)\s*$", block.group(1), re.M) if block else None
     return found.group(1) if found else None
+
+
+def fixed_values(summary: dict[str, Any]) -> dict[str, str]:
+    """Problem values that no experiment of a ``summary.json`` carries because they were not swept:
+    a single value in the config's ``[problem]`` or a ``--set key=value`` of the command (a
+    narrowed sweep), as text."""
+    fixed: dict[str, str] = {}
+    section = ""
+    for line in summary.get("config", "").splitlines():
+        line = line.strip()
+        if line.startswith("["):
+            section = line.strip("[]").strip()
+        elif section == "problem" and "=" in line and not line.startswith(("#", ";")):
+            key, value = (t.strip() for t in line.split("=", 1))
+            if "," not in value and "|" not in value:
+                fixed[key] = value
+    for m in re.finditer(r"--set\s+['\"]?(?:problem\.)?(\w+)=([^\s'\"]+)", summary.get("command", "")):
+        if "," not in m.group(2):
+            fixed[m.group(1)] = m.group(2)
+    return fixed

@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import time
 from pathlib import Path
 from typing import Any
+
+from results_md import fixed_values
 
 HERE = Path(__file__).resolve().parent
 CONFIGS = {
@@ -44,25 +45,6 @@ def load(results: Path) -> tuple[dict[str, Any], list[str]]:
     return found, missing
 
 
-def _fixed_values(summary: dict[str, Any]) -> dict[str, Any]:
-    """Problem values that no experiment carries because they were not swept: a single value in
-    the config's ``[problem]`` or a ``--set key=value`` of the command (a narrowed sweep)."""
-    fixed: dict[str, Any] = {}
-    section = ""
-    for line in summary.get("config", "").splitlines():
-        line = line.strip()
-        if line.startswith("["):
-            section = line.strip("[]").strip()
-        elif section == "problem" and "=" in line and not line.startswith(("#", ";")):
-            key, value = (t.strip() for t in line.split("=", 1))
-            if "," not in value and "|" not in value:
-                fixed[key] = value
-    for m in re.finditer(r"--set\s+['\"]?(?:problem\.)?(\w+)=([^\s'\"]+)", summary.get("command", "")):
-        if "," not in m.group(2):
-            fixed[m.group(1)] = m.group(2)
-    return fixed
-
-
 def _typed(v: Any) -> Any:
     if isinstance(v, str):
         low = v.lower()
@@ -77,7 +59,7 @@ def _typed(v: Any) -> Any:
 
 def by_n(summary: dict[str, Any], where: dict[str, Any] | None = None) -> dict[int, dict[str, Any]]:
     """``{N: {planner: stats}}`` of the experiments matching ``where`` (swept or fixed values)."""
-    fixed = {k: _typed(v) for k, v in _fixed_values(summary).items()}
+    fixed = {k: _typed(v) for k, v in fixed_values(summary).items()}
     out: dict[int, dict[str, Any]] = {}
     for e in summary["experiments"]:
         values = {**fixed, **(e.get("values") or {})}

@@ -35,6 +35,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from results_md import fixed_values
+
 HERE = Path(__file__).resolve().parent
 #: the benchmarks of issue 33, in report order
 SUITES = ("ts_rrt_scene_suite", "ts_rrt_scene_suite_baselines", "ts_rrt_corridor", "ts_rrt_constricted")
@@ -140,22 +142,6 @@ def load(results: Path, name: str) -> tuple[dict[str, Any], list[Run]] | None:
         for planner, rows in parse_log(log).items():
             runs.extend(Run(planner, values, row) for row in rows)
     return summary, runs
-
-
-def fixed_values(summary: dict[str, Any]) -> dict[str, Any]:
-    """The ``[problem]`` values of a config text that are not swept (one value), as text (for a summary
-    that holds the config's text; the experiments' ``problem_params`` give every resolved value)."""
-    fixed: dict[str, Any] = {}
-    section = ""
-    for line in summary.get("config", "").splitlines():
-        line = line.strip()
-        if line.startswith("["):
-            section = line.strip("[]").strip()
-        elif section == "problem" and "=" in line and not line.startswith(("#", ";")):
-            key, value = (t.strip() for t in line.split("=", 1))
-            if "," not in value and "|" not in value:
-                fixed[key] = value
-    return fixed
 
 
 def _key(values: dict[str, Any], name: str) -> float | None:

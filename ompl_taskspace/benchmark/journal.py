@@ -19,7 +19,7 @@ import datetime as _dt
 import hashlib
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -83,6 +83,14 @@ def _short(value: Any, width: int = 70) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
+def _pair_changes(old: Any, new: Any, form: str, show: Callable[[Any], str]) -> list[str]:
+    """The keys whose values differ between two lists of ``(key, value)`` pairs, one phrase each."""
+    a, b = dict(map(tuple, old or [])), dict(map(tuple, new or []))
+    return [
+        form.format(k=k, a=show(a.get(k)), b=show(b.get(k))) for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)
+    ]
+
+
 def changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
     """What differs between two fingerprints, one phrase per key (``time_limit: 3 -> 5``)."""
     out = []
@@ -95,12 +103,7 @@ def changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
                 for part in ("label", "overrides", "resolved"):
                     if x.get(part) != y.get(part):
                         if part == "resolved":
-                            xa, ya = dict(map(tuple, x.get(part) or [])), dict(map(tuple, y.get(part) or []))
-                            diff = [
-                                f"{k}: {_short(xa.get(k))} -> {_short(ya.get(k))}"
-                                for k in sorted(set(xa) | set(ya))
-                                if xa.get(k) != ya.get(k)
-                            ]
+                            diff = _pair_changes(x.get(part), y.get(part), "{k}: {a} -> {b}", _short)
                             out.append(f"experiment {i + 1} problem parameters ({'; '.join(diff[:4])})")
                         else:
                             out.append(f"experiment {i + 1} {part}: {_short(x.get(part))} -> {_short(y.get(part))}")
@@ -110,12 +113,7 @@ def changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
                 for part in ("kind", "label", "params"):
                     if x.get(part) != y.get(part):
                         if part == "params":
-                            xa, ya = dict(map(tuple, x.get(part) or [])), dict(map(tuple, y.get(part) or []))
-                            diff = [
-                                f"{k} {xa.get(k)} -> {ya.get(k)}"
-                                for k in sorted(set(xa) | set(ya))
-                                if xa.get(k) != ya.get(k)
-                            ]
+                            diff = _pair_changes(x.get(part), y.get(part), "{k} {a} -> {b}", str)
                             out.append(f"planner {y.get('label')} parameters ({'; '.join(diff[:4])})")
                         else:
                             out.append(f"planner {part}: {_short(x.get(part))} -> {_short(y.get(part))}")
