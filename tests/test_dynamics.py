@@ -163,7 +163,8 @@ def test_passive_arm_energy_rk4_tight():
 @pytest.mark.xfail(
     strict=True,
     reason="known: velocity-form semi-implicit Euler gains energy on multi-link chains; the undamped "
-    "5-link passive arm diverges within 10 s at a 5 ms sub-step, which is why rk4 is the multi-link problems' default",
+    "5-link passive arm diverges within 10 s at a 5 ms sub-step, which is why rk4 is the default of every "
+    "multi-link chain problem (acrobot, arm, passive-arm) and of the E3 benchmark configs",
 )
 def test_passive_arm_energy_semi_implicit_euler_bounded():
     """Undamped 5-link passive arm, zero torque, 10 s, default 5 ms sub-step: below 10 % (fails today)."""
@@ -171,6 +172,60 @@ def test_passive_arm_energy_semi_implicit_euler_bounded():
     x0 = np.r_[1.0, 0.3, -0.2, 0.1, 0.4, np.zeros(5)]
     errs = _energy_errors(robot, "semi_implicit_euler", x0)
     assert np.all(np.isfinite(errs)) and errs.max() < 0.10
+
+
+def _swing_drift(dyn, n: int, seconds: float = 5.0, angle: float = 1.0) -> float:
+    """Largest relative energy error of an undamped swing: the straight chain released at rest, base at ``angle``.
+
+    Relative to ``E(0) - E_rest`` (``E_rest`` hanging at rest), sampled every 0.05 s over ``seconds`` [s].
+    """
+    x0 = np.zeros(2 * n)
+    x0[0] = angle
+    e_rest = dyn.energy(np.zeros(2 * n))
+    e0 = dyn.energy(x0)
+    x = x0.copy()
+    u = np.zeros(dyn.control_dim)
+    worst = 0.0
+    for _ in range(round(seconds / 0.05)):
+        x = dyn.propagate(x, u, 0.05)
+        err = abs(dyn.energy(x) - e0) / (e0 - e_rest)
+        worst = max(worst, err) if math.isfinite(err) else math.inf
+    return worst
+
+
+def test_e3_integration_keeps_the_energy_of_an_undamped_n20_swing():
+    """Issue 34: the integration of the N = 20 swing-up benchmark, undamped, 5 s: energy error below 0.5 %.
+
+    The config's own [problem] section (RK4, 1 ms sub-steps) with damping 0 (measured 1.2e-6 relative,
+    benchmarks/results/energy/ENERGY_DRIFT.md); the same swing with the old setting, semi-implicit Euler
+    at 1 ms, gains more than 5 % (measured +7.2 %): the test tells the two apart.
+    """
+    from pathlib import Path
+
+    from ompl_taskspace.plan import load_problem
+
+    cfg = Path(__file__).resolve().parents[1] / "benchmarks" / "pfl_swingup_n20.cfg"
+    problem = load_problem(str(cfg), {"damping": "0"})
+    assert problem.dynamics.integrator == "rk4"
+    assert _swing_drift(problem.dynamics, 20) < 5e-3
+    old = load_problem(str(cfg), {"damping": "0", "integrator": "semi_implicit_euler", "integration_step": "0.001"})
+    assert _swing_drift(old.dynamics, 20) > 0.05
+
+
+@pytest.mark.parametrize(
+    ("name", "overrides", "n"),
+    [("passive-arm", {"n_links": "20", "damping": "0"}, 20), ("acrobot", {"damping": "0"}, 2)],
+)
+def test_chain_problem_defaults_keep_the_energy_of_an_undamped_swing(name, overrides, n):
+    """Every multi-link chain problem's default integration keeps a 5 s undamped swing within 0.5 % of its energy.
+
+    passive-arm at N = 20: RK4 at 10 ms (measured 0.10 %); acrobot: RK4 at 5 ms.
+    """
+    from ompl_taskspace.plan import load_problem
+
+    problem = load_problem(name, overrides)
+    assert problem.dynamics.integrator == "rk4"
+    assert _swing_drift(problem.dynamics, n) < 5e-3
 
 
 def test_damping_dissipates_energy():

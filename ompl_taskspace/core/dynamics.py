@@ -11,7 +11,7 @@ of crossing into OMPL once per control.
   ``v' = ABA(q, v, S^T u - b v)`` with viscous damping ``b`` and ``S`` the actuated rows.
   Integrator (stated, selectable):
 
-  - ``"semi_implicit_euler"`` (default): ``v_{k+1} = v_k + h a(q_k, v_k)``,
+  - ``"semi_implicit_euler"`` (the classes' default and the pendulum's): ``v_{k+1} = v_k + h a(q_k, v_k)``,
     ``q_{k+1} = q_k (+) h v_{k+1}``, one ABA per sub-step. For a constant inertia (the pendulum)
     it is symplectic: with zero torque and damping the energy error stays bounded (oscillates
     with amplitude O(h)) instead of drifting. When the inertia depends on the configuration
@@ -20,8 +20,13 @@ of crossing into OMPL once per control.
     diverges); damping or ``"rk4"`` is then the right choice.
   - ``"rk4"``: classical Runge-Kutta, four ABA per sub-step, local error O(h^5) (measured: the
     undamped 5-link arm keeps its energy within 0.1 % over 10 s at h = 10 ms, for the cost of
-    semi-implicit Euler at h = 2.5 ms, which drifts by 10 %). The default of the multi-link
-    problems (``passive-arm``, dynamic ``arm``).
+    semi-implicit Euler at h = 2.5 ms, which drifts by 10 %; a 5 s undamped swing of the 20-link
+    passive arm: 0.1 % at 10 ms, 1e-4 % at 1 ms, against +7 % for semi-implicit Euler at 1 ms).
+    The default of the multi-link chain problems (``acrobot``, ``passive-arm``, dynamic ``arm``).
+    Being explicit, both integrators are stable on the joint damping only for
+    ``h < c / lambda_max(M(q)^-1 B)`` (``c = 2`` for semi-implicit Euler, ``2.785`` for RK4, on the
+    real axis): the light tip links of a long chain make ``lambda_max`` large (about 1900 1/s for
+    the 20-link, 1 kg arm at ``b = 0.005`` N m s/rad, so RK4 needs ``h < 1.5`` ms there).
 
   ``(+)`` is Pinocchio's ``integrate`` (exact on SO2 joints). The sub-step is
   ``h = duration / ceil(duration / integration_step)``.

@@ -67,7 +67,7 @@ from ompl_taskspace.spaces.state_space import StateLayout
             "the elbow's whole turn: an energy-pumping swing-up whirls the elbow through it",
         ),
         *common_params(0.3),
-        *dynamic_params(),
+        *dynamic_params(0.005, "rk4"),
         *closed_form_param(),
         *timing_params(0.05, 1, 10),
     ],
