@@ -121,8 +121,14 @@ class BoundPhases:
                 self.lifting[leg] = (float(p[0]), float(p[1]) - gaps[leg])
                 self.lift_start[leg] = 0.0
 
-    def command(self, q: FloatArray, v: FloatArray, contacts: tuple[Contact, ...], t: float) -> Command:
-        """The controller's commands at time ``t`` [s] of the bound, in state ``(q, v)`` with ``contacts``."""
+    def command(
+        self, q: FloatArray, v: FloatArray, contacts: tuple[Contact, ...], t: float, current: bool = False
+    ) -> Command:
+        """The controller's commands at time ``t`` [s] of the bound, in state ``(q, v)`` with ``contacts``.
+
+        ``current``: the contact dynamics' kinematics are already those of ``(q, v)`` (the
+        simulation's last call updated them), so they are not computed again.
+        """
         o = self.options
         cd = self.contact
         ft = self.foot_targets
@@ -135,7 +141,8 @@ class BoundPhases:
         targets: dict[str, tuple[float, float]] = {}
         feet: dict[str, tuple[float, float]] = {}  # hip-relative foot targets (tucks)
         direct: dict[str, tuple[float, float]] = {}  # world-fixed foot targets
-        cd.update_kinematics(q, v)
+        if not current:
+            cd.update_kinematics(q, v)
         hips = {leg: cd.hip_position(leg) for leg in LEGS}
         landing = set()
         for leg in LEGS:

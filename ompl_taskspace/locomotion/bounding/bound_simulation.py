@@ -36,6 +36,7 @@ double stance once the body is still (or after ``max_settle``).
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -105,6 +106,7 @@ class BoundSimulator:
 
     Attributes:
         debug: Print the coordinates that leave the state bounds.
+        integration_steps: Integration steps taken so far, over every primitive (a counter).
     """
 
     def __init__(
@@ -130,12 +132,22 @@ class BoundSimulator:
         self.control_high = control_high
         self.nq = contact.nv
         self.debug = False
+        self.integration_steps = 0
+        n = self.nq
+        # the bounds as lists: a state is checked on its list of floats (NaN fails every comparison)
+        self._q_low, self._q_high = state_low[:n].tolist(), state_high[:n].tolist()
+        self._v_low, self._v_high = state_low[n:].tolist(), state_high[n:].tolist()
 
     def _state_ok(self, q: FloatArray, v: FloatArray) -> bool:
-        n = self.nq
-        lo, hi = self.state_low, self.state_high
-        ok = bool((q >= lo[:n]).all() and (q <= hi[:n]).all() and (v >= lo[n:]).all() and (v <= hi[n:]).all())
+        ql, vl = q.tolist(), v.tolist()
+        ok = (
+            all(map(operator.ge, ql, self._q_low))
+            and all(map(operator.le, ql, self._q_high))
+            and all(map(operator.ge, vl, self._v_low))
+            and all(map(operator.le, vl, self._v_high))
+        )
         if not ok and self.debug:
+            lo, hi = self.state_low, self.state_high
             x = np.concatenate([q, v])
             bad = np.flatnonzero((x < lo) | (x > hi))
             print("out of bounds", [(int(i), round(float(x[i]), 3)) for i in bad])
@@ -188,15 +200,17 @@ class BoundSimulator:
         phases = BoundPhases(o, cd, self.foot_targets, u, contacts, gaps)
         if record:
             self._sample(res, t, q, v, contacts, {})
+        current = True  # the contact dynamics' kinematics are at (q, v) (contacts_of, then _touchdown)
         while True:
             if t >= o.max_duration - 1e-12:
                 return self._fail(res, "timeout", t)
-            cmd = phases.command(q, v, contacts, t)
+            cmd = phases.command(q, v, contacts, t, current)
             tau, lengths = self.controller.torques(
                 q, v, cmd.stance, cmd.targets, cmd.push, 0.0, cmd.fixed, cmd.body, cmd.fast
             )
             phases.end_push(lengths, contacts, v, t)
             before = contacts
+            self.integration_steps += 1
             q1, v1, fw = cd.step(q, v, tau, before, h)
             if fw.slipping is not None:
                 return self._fail(res, "slip", t + h)
@@ -207,6 +221,7 @@ class BoundSimulator:
             hit, sunk = self._touchdown(q1, v1, contacts, armed, gaps)
             if sunk:
                 return self._fail(res, "foot penetration", t + h)
+            current = hit is None
             if hit is None:
                 q, v = q1, v1
                 t += h
@@ -267,8 +282,9 @@ class BoundSimulator:
         """
         cd = self.contact
         cd.update_kinematics(q1, v1)
+        down = [c.leg for c in contacts]
         for leg in LEGS:
-            if any(c.leg == leg for c in contacts):
+            if leg in down:
                 continue
             g1, s1 = cd.gap(leg)
             if g1 < 0.0:

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 from numpy.typing import NDArray
 
 from ompl_taskspace.core.exceptions import InvalidValueError
@@ -61,6 +62,9 @@ if TYPE_CHECKING:
     from ompl_taskspace.robots.robot import Robot
 
 FloatArray = NDArray[np.float64]
+
+_solve1 = _umath_linalg.solve1
+_solve2 = _umath_linalg.solve
 
 #: a contact is released once the ground would have to pull with more than this [N] (2 % of the
 #: robot's weight); a foot whose normal force hovers at zero rests on the ground instead of
@@ -74,6 +78,21 @@ RELEASE_FORCE = 0.5
 IMPULSE_SLACK = 0.01
 #: the contact modes, by their sets of feet in contact
 MODES = {(): "flight", ("back",): "back stance", ("front",): "front stance", ("back", "front"): "double stance"}
+
+
+def _singular(err: str, flag: int) -> None:
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def solve(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.linalg.solve(a, b)`` for float arrays without its wrapper's argument checks: the same bits.
+
+    The per-step solves of a primitive are 2 x 2 to 12 x 12, where ``np.linalg.solve``'s checks
+    cost more than the factorisation. The same LAPACK ``gesv`` gufunc runs under the same error
+    state: a singular ``a`` (LAPACK's invalid flag) raises ``np.linalg.LinAlgError``.
+    """
+    with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
+        return (_solve1 if b.ndim == 1 else _solve2)(a, b, signature="dd->d")
 
 
 class Contact(NamedTuple):
@@ -326,16 +345,19 @@ class ContactDynamics:
         q1 = q + h * v1
         pin.computeJointJacobians(self.model, self.data, q1)
         pin.updateFramePlacements(self.model, self.data)
-        J = np.vstack(
-            [
-                pin.getFrameJacobian(self.model, self.data, self.foot_id[c.leg], pin.LOCAL_WORLD_ALIGNED)[[0, 2]]
-                for c in fw.contacts
-            ]
-        )
-        e = np.concatenate(
-            [self.data.oMf[self.foot_id[c.leg]].translation[[0, 2]] - np.array(c.anchor) for c in fw.contacts]
-        )
-        q1 = q1 - J.T @ np.linalg.solve(J @ J.T, e)
+        nc = len(fw.contacts)
+        J = np.empty((2 * nc, self.nv))
+        e = np.empty(2 * nc)
+        oMf = self.data.oMf
+        for k, c in enumerate(fw.contacts):
+            fid = self.foot_id[c.leg]
+            Jk = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+            J[2 * k] = Jk[0]
+            J[2 * k + 1] = Jk[2]
+            p = oMf[fid].translation
+            e[2 * k] = p[0] - c.anchor[0]
+            e[2 * k + 1] = p[2] - c.anchor[1]
+        q1 = q1 - J.T @ solve(J @ J.T, e)
         models, datas, data = self._contact_set(fw.contacts)
         v1 = np.array(pin.impulseDynamics(self.model, data, q1, v1, models, datas, 0.0, self.prox))
         return q1, v1, fw

@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_taskspace.locomotion.bounding.contact_dynamics import solve
 from ompl_taskspace.robots.bounding_dog import LEG_JOINTS, PITCH
 
 if TYPE_CHECKING:
@@ -125,8 +126,9 @@ class TaskSpaceController:
         self.tau_max = np.array([robot.dofs[i].effort for i in range(3, n)])
         self._S = np.zeros((n, 4))
         self._S[3:, :] = np.eye(4)
-        self._E = np.eye(n)
         self._lower = np.tril_indices(n, -1)
+        self._zero = np.zeros(n)
+        self._free_cache: dict[tuple[int, ...], tuple[list[int], FloatArray]] = {}
 
     def torques(
         self,
@@ -166,41 +168,48 @@ class TaskSpaceController:
         model, data = self.model, self.data
         n = self.nq
         M = pin.crba(model, data, q)
-        M[self._lower] = M.T[self._lower]  # crba fills the upper triangle
         hvec = pin.nle(model, data, q, v)
-        rows: list[FloatArray] = []
-        rhs: list[float] = []
         if stance or fixed:
-            pin.forwardKinematics(model, data, q, v, np.zeros(n))
+            pin.forwardKinematics(model, data, q, v, self._zero)
             pin.computeJointJacobians(model, data, q)
             pin.updateFramePlacements(model, data)
-        self._joint_rows(q, v, targets, fixed, fast, rows, rhs)
-        tau = np.zeros(4)
-        lengths, prescribed, Jc_rows, c_rhs, pitch_acc = self._stance_rows(
-            q, v, stance, push, pitch_target, launch, tau, rows, rhs
+        ql, vl = q.tolist(), v.tolist()
+        # the outputs' rows of the system: a joint index (the row e_j, joint tracking) or a row vector
+        rows: list[int | FloatArray] = []
+        rhs: list[float] = []
+        self._joint_rows(ql, vl, targets, fixed, fast, rows, rhs)
+        lengths, prescribed, Jc, c_rhs, pitch_acc = self._stance_rows(
+            q, v, ql, vl, stance, push, pitch_target, launch, rows, rhs
         )
-        free = [k for k in range(4) if k not in prescribed]
+        free, minus_s = self._free_columns(prescribed)
         nf, nc = len(free), 2 * len(stance)
         size = n + nf + nc
         A = np.zeros((size, size))
         A[:n, :n] = M
-        A[:n, n : n + nf] = -self._S[:, free]
+        A[self._lower] = M.T[self._lower]  # crba fills the upper triangle
+        A[:n, n : n + nf] = minus_s
         b = np.zeros((size, 2))  # right-hand sides for servo torque 0 and for a unit servo torque
         b[:n, 0] = -hvec
-        b[:n, 1] = self._S @ tau
+        for k in prescribed:  # S^T e_s: the unit servo torque on each prescribed joint
+            b[3 + k, 1] = 1.0
         row = n
         if stance:
-            Jc = np.vstack(Jc_rows)
             A[:n, n + nf :] = -Jc.T
             A[row : row + nc, :n] = Jc
-            b[row : row + nc, 0] = np.concatenate(c_rhs)
+            b[row : row + nc, 0] = c_rhs
             row += nc
-        A[row:, :n] = np.array(rows)
-        b[row:, 0] = rhs
+        for r in rows:
+            if isinstance(r, int):
+                A[row, r] = 1.0
+            else:
+                A[row, :n] = r
+            row += 1
+        b[n + nc :, 0] = rhs
         try:
-            sol = np.linalg.solve(A, b)
+            sol = solve(A, b)
         except np.linalg.LinAlgError:
             sol = np.linalg.lstsq(A, b, rcond=None)[0]
+        tau = np.zeros(4)
         if not stance:
             tau[free] = sol[n : n + nf, 0]
             return np.clip(tau, -self.tau_max, self.tau_max), lengths
@@ -212,21 +221,31 @@ class TaskSpaceController:
         if len(stance) == 2:
             servo = 0.5 * (lo + hi)
         else:
-            gain = sol[PITCH, 1]
-            servo = (pitch_acc - sol[PITCH, 0]) / gain if abs(gain) > 1e-12 else 0.0
+            gain = float(sol[PITCH, 1])
+            servo = (pitch_acc - float(sol[PITCH, 0])) / gain if abs(gain) > 1e-12 else 0.0
             servo = min(max(servo, lo), hi) if lo <= hi else 0.5 * (lo + hi)
-        tau *= servo
+        for k in prescribed:
+            tau[k] = servo
         tau[free] = sol[n : n + nf, 0] + servo * sol[n : n + nf, 1]
         return np.clip(tau, -self.tau_max, self.tau_max), lengths
 
+    def _free_columns(self, prescribed: list[int]) -> tuple[list[int], FloatArray]:
+        """The torques not prescribed and the columns ``-S_f^T`` of the system (cached per choice)."""
+        key = tuple(prescribed)
+        cached = self._free_cache.get(key)
+        if cached is None:
+            free = [k for k in range(4) if k not in prescribed]
+            cached = self._free_cache[key] = (free, -self._S[:, free])
+        return cached
+
     def _joint_rows(
         self,
-        q: FloatArray,
-        v: FloatArray,
+        q: list[float],
+        v: list[float],
         targets: dict[str, tuple[float, float]],
         fixed: frozenset[str],
         fast: frozenset[str],
-        rows: list[FloatArray],
+        rows: list[int | FloatArray],
         rhs: list[float],
     ) -> None:
         """Append the joint-tracking outputs ``q_j'' = tracking(...)`` of the joint-tracked legs.
@@ -234,67 +253,66 @@ class TaskSpaceController:
         A leg whose foot target is fixed in the world gets the joint-rate feedforward that cancels
         the foot's velocity from the base motion: with the foot Jacobian's ``(x, z)`` rows split into
         base columns ``J_b`` and the leg's own 2 x 2 block ``J_l``, ``q_l'_ff = J_l^-1 (-J_b v_b)``
-        (skipped when ``J_l`` is near singular).
+        (skipped when ``J_l`` is near singular). ``q``, ``v`` as lists; each output's row is its
+        joint index.
         """
         pin = self._pin
         o = self.options
         wj = o.joint_omega
-        E = self._E
         rf = pin.LOCAL_WORLD_ALIGNED
         for leg, (th, tk) in targets.items():
-            ij = LEG_JOINTS[leg]
-            ff = (0.0, 0.0)
+            i, j = LEG_JOINTS[leg]
+            ff0 = ff1 = 0.0
             if leg in fixed:
                 J = pin.getFrameJacobian(self.model, self.data, self.contact.foot_id[leg], rf)
-                a, b_, c, d_ = J[0, ij[0]], J[0, ij[1]], J[2, ij[0]], J[2, ij[1]]
+                Jx, Jz = J[0].tolist(), J[2].tolist()
+                a, b_, c, d_ = Jx[i], Jx[j], Jz[i], Jz[j]
                 det = a * d_ - b_ * c
                 if abs(det) > 2e-3:
-                    wx = -(J[0, 0] * v[0] + J[0, 1] * v[1] + J[0, 2] * v[2])
-                    wz = -(J[2, 0] * v[0] + J[2, 1] * v[1] + J[2, 2] * v[2])
-                    ff = ((d_ * wx - b_ * wz) / det, (a * wz - c * wx) / det)
+                    wx = -(Jx[0] * v[0] + Jx[1] * v[1] + Jx[2] * v[2])
+                    wz = -(Jz[0] * v[0] + Jz[1] * v[1] + Jz[2] * v[2])
+                    ff0, ff1 = (d_ * wx - b_ * wz) / det, (a * wz - c * wx) / det
             w = o.lift_omega if leg in fast else wj
-            for idx, tgt, f in zip(ij, (th, tk), ff, strict=True):
-                rows.append(E[idx])
-                rhs.append(tracking(tgt - q[idx], v[idx], w, o.joint_speed, f))
+            rows.append(i)
+            rhs.append(tracking(th - q[i], v[i], w, o.joint_speed, ff0))
+            rows.append(j)
+            rhs.append(tracking(tk - q[j], v[j], w, o.joint_speed, ff1))
 
-    def _frame(self, fid: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _frame(self, fid: int) -> tuple[FloatArray, list[float], list[float]]:
         """``(x, z)`` rows of a frame's Jacobian, its acceleration at ``v' = 0`` and its position."""
         pin = self._pin
         rf = pin.LOCAL_WORLD_ALIGNED
-        J = pin.getFrameJacobian(self.model, self.data, fid, rf)[[0, 2]]
-        a0 = pin.getFrameClassicalAcceleration(self.model, self.data, fid, rf).linear[[0, 2]]
-        return J, a0, self.data.oMf[fid].translation[[0, 2]]
+        J = pin.getFrameJacobian(self.model, self.data, fid, rf)[0:3:2]
+        a0 = pin.getFrameClassicalAcceleration(self.model, self.data, fid, rf).linear
+        p = self.data.oMf[fid].translation
+        return J, [float(a0[0]), float(a0[2])], [float(p[0]), float(p[2])]
 
     def _stance_rows(
         self,
         q: FloatArray,
         v: FloatArray,
+        ql: list[float],
+        vl: list[float],
         stance: tuple[Contact, ...],
         push: dict[str, float],
         pitch_target: float,
         launch: tuple[float, float],
-        tau: FloatArray,
-        rows: list[FloatArray],
+        rows: list[int | FloatArray],
         rhs: list[float],
-    ) -> tuple[dict[str, float], list[int], list[FloatArray], list[FloatArray], float]:
+    ) -> tuple[dict[str, float], list[int], FloatArray | None, list[float], float]:
         """Append the stance outputs and build the contact rows (module docstring).
-
-        Marks the prescribed hip torque's joint with 1 in ``tau``.
 
         Returns:
             The stance legs' lengths, the prescribed joints (indices into the four torques), the
-            stance feet's Jacobian rows and constraint right-hand sides, and the desired pitch
-            acceleration.
+            stance feet's Jacobian rows ``(2 k, n)`` (None without stance) and constraint
+            right-hand sides, and the desired pitch acceleration.
         """
         o = self.options
-        E = self._E
         lengths: dict[str, float] = {}
         prescribed: list[int] = []
-        Jc_rows: list[FloatArray] = []
-        c_rhs: list[FloatArray] = []
-        pitch_acc = 0.0
+        c_rhs: list[float] = []
         if not stance:
-            return lengths, prescribed, Jc_rows, c_rhs, pitch_acc
+            return lengths, prescribed, None, c_rhs, 0.0
         kp, kd = self.contact.baumgarte
         double = len(stance) == 2
         # single stance: the stance hip torque s controls the body pitch: the pitch acceleration
@@ -305,50 +323,46 @@ class TaskSpaceController:
         # speed along the launch direction and its pitch the target; the hind hip torque (the
         # one free internal force) is set to the middle of the friction-safe interval.
         wp = o.pitch_omega
-        pitch_acc = wp * wp * (pitch_target - q[PITCH]) - 2 * wp * v[PITCH]
-        for c in stance:
+        pitch_acc = wp * wp * (pitch_target - ql[PITCH]) - 2 * wp * vl[PITCH]
+        Jc = np.empty((2 * len(stance), self.nq))
+        for k, c in enumerate(stance):
             Jf, af, pf = self._frame(self.contact.foot_id[c.leg])
             Jh, ah, ph = self._frame(self.contact.hip_id[c.leg])
             # leg length r = |p_f - p_h|: r'' = u^T (J_f - J_h) v' + u^T (a_f - a_h) + (|d'|^2 - (u^T d')^2) / r
-            d = pf - ph
-            length = float(np.hypot(d[0], d[1]))
+            d0, d1 = pf[0] - ph[0], pf[1] - ph[1]
+            length = float(np.hypot(d0, d1))
             lengths[c.leg] = length
-            Jc_rows.append(Jf)
-            c_rhs.append(-af - kd * (Jf @ v) - kp * (pf - np.array(c.anchor)))
+            Jc[2 * k : 2 * k + 2] = Jf
+            jv0, jv1 = (Jf @ v).tolist()
+            c_rhs.append(-af[0] - kd * jv0 - kp * (pf[0] - c.anchor[0]))
+            c_rhs.append(-af[1] - kd * jv1 - kp * (pf[1] - c.anchor[1]))
             if double:
                 continue
-            uvec = d / length
+            u0, u1 = d0 / length, d1 / length
             Jd = Jf - Jh
-            dd = Jd @ v
-            drift_r = float(uvec @ (af - ah) + (dd @ dd - (uvec @ dd) ** 2) / length)
-            rows.append(uvec @ Jd)
+            dd0, dd1 = (Jd @ v).tolist()
+            ud = u0 * dd0 + u1 * dd1
+            drift_r = u0 * (af[0] - ah[0]) + u1 * (af[1] - ah[1]) + (dd0 * dd0 + dd1 * dd1 - ud**2) / length
+            rows.append(np.array((u0, u1)) @ Jd)
             # the extension speed fades to zero over the last 2 cm before full extension (where the
             # knee would have to spin ever faster)
             want = push[c.leg] * min(max((o.r_max + 0.005 - length) / 0.02, 0.0), 1.0)
-            acc = min(max(o.push_gain * (want - float(uvec @ dd)), -o.push_accel), o.push_accel)
+            acc = min(max(o.push_gain * (want - ud), -o.push_accel), o.push_accel)
             rhs.append(acc - drift_r)
-            hip = LEG_JOINTS[c.leg][0] - 3
-            tau[hip] = 1.0
-            prescribed.append(hip)
+            prescribed.append(LEG_JOINTS[c.leg][0] - 3)
         if double:
             speed, beta = launch
             gain = o.launch_gain if abs(beta - 0.5 * math.pi) > 1e-9 else o.settle_gain
             # body accelerations of the launch, bounded so that the net ground force (about
             # m (a + g)) points inside the friction cone with margin, and never pulls down
             mu = o.friction_margin * self.contact.friction
-            az = min(max(gain * (speed * math.cos(beta) - v[1]), -0.8 * GRAVITY), o.launch_accel)
+            az = min(max(gain * (speed * math.cos(beta) - vl[1]), -0.8 * GRAVITY), o.launch_accel)
             ax_lo, ax_hi = launch_force_bounds(az, 0.8 * mu, [c.normal for c in stance])
-            ax = min(max(gain * (speed * math.sin(beta) - v[0]), ax_lo), ax_hi)
-            for idx, rate in (
-                (0, ax),
-                (1, az),
-                (PITCH, wp * wp * (pitch_target - q[PITCH]) - 2 * wp * v[PITCH]),
-            ):
-                rows.append(E[idx])
-                rhs.append(rate)
-            tau[0] = 1.0
+            ax = min(max(gain * (speed * math.sin(beta) - vl[0]), ax_lo), ax_hi)
+            rows.extend((0, 1, PITCH))
+            rhs.extend((ax, az, wp * wp * (pitch_target - ql[PITCH]) - 2 * wp * vl[PITCH]))
             prescribed.append(0)
-        return lengths, prescribed, Jc_rows, c_rhs, pitch_acc
+        return lengths, prescribed, Jc, c_rhs, pitch_acc
 
     def friction_interval(self, lam0: FloatArray, lam1: FloatArray, stance: tuple[Contact, ...]) -> tuple[float, float]:
         """The hip torques ``s`` (within the torque limit) keeping ``lambda_0 + s lambda_1`` in the cones.
@@ -361,6 +375,7 @@ class TaskSpaceController:
         o = self.options
         mu = o.friction_margin * self.contact.friction
         lo, hi = -float(self.tau_max[0]), float(self.tau_max[0])
+        lam0, lam1 = np.asarray(lam0).tolist(), np.asarray(lam1).tolist()
         for k, c in enumerate(stance):
             nx, nz = c.normal
             f0 = lam0[2 * k : 2 * k + 2]

@@ -81,6 +81,12 @@ class TerrainChecker:
         self.extents = terrain.piece_extents()
         self._request = coal.CollisionRequest()
         self._result = coal.CollisionResult()
+        # Pinocchio returns the placements' rotation and translation as views of geometry_data's
+        # storage, which updateGeometryPlacements rewrites in place: taken once, they read every
+        # check's placements without indexing the placement vector again
+        oMg = self.geometry_data.oMg
+        self._rotations = [oMg[i].rotation for i in self.checked]
+        self._translations = [oMg[i].translation for i in self.checked]
         self.checks = 0
         self.narrow_phase = 0
 
@@ -97,18 +103,16 @@ class TerrainChecker:
 
     def _free_at_placements(self) -> bool:
         coal = self._coal
-        oMg = self.geometry_data.oMg
         ext = self.extents
-        pos = np.array([oMg[i].translation for i in self.checked])  # (k, 3)
+        pos = np.array(self._translations)  # (k, 3)
         r = self.radius
         x, z = pos[:, 0:1], pos[:, 2:3]
         near = (ext[None, :, 0] <= x + r[:, None]) & (ext[None, :, 1] >= x - r[:, None])
         near &= ext[None, :, 2] >= z - r[:, None]
         for k, j in zip(*np.nonzero(near), strict=True):
-            M = oMg[self.checked[k]]
             self.narrow_phase += 1
             self._result.clear()
-            tf = coal.Transform3s(M.rotation, M.translation)
+            tf = coal.Transform3s(self._rotations[k], self._translations[k])
             if coal.collide(self.shapes[k], tf, self.pieces[j][1], self.piece_tf[j], self._request, self._result):
                 return False
         return True
