@@ -10,7 +10,7 @@ import pytest
 
 from ompl_taskspace.benchmark import read_benchmark, run_seed
 from ompl_taskspace.benchmark.preflight import preflight
-from ompl_taskspace.benchmark.stats import PlannerStats
+from ompl_taskspace.benchmark.stats import PlannerStats, format_rate, planner_stats, wilson_interval
 from ompl_taskspace.benchmark.targets import evaluate_targets
 from ompl_taskspace.core.exceptions import ConfigError
 
@@ -57,7 +57,11 @@ def test_experiments_planners_and_targets(tmp_path: Path) -> None:
         "torque_limit=2, goal=3.14159 0",
         "torque_limit=2, goal=3.1 0",
     ]
-    assert spec.experiments[2].parameters == (("torque_limit", "REAL", "2"), ("goal", "TEXT", "3.14159 0"))
+    assert spec.experiments[2].parameters == (
+        ("torque_limit", "REAL", "2"),
+        ("goal", "TEXT", "3.14159 0"),
+        ("seed_set", "TEXT", "development"),
+    )
     # OMPL.app semantics: NAME.PARAM applies to the last planner of that kind
     assert [(p.kind, p.label, p.params) for p in spec.planners] == [
         ("rrt", "RRT", (("goal_bias", "0.2"),)),
@@ -200,3 +204,60 @@ def test_shipped_configs_read() -> None:
     for cfg in sorted((ROOT / "benchmarks").glob("*.cfg")):
         spec = read_benchmark(cfg)
         assert spec.planners and spec.experiments, cfg
+
+
+# ---------------------------------------------------------------------------- seed sets, intervals
+@pytest.mark.parametrize("n", [1, 4, 20, 40, 1000])
+def test_wilson_interval_closed_forms(n: int) -> None:
+    """k = 0: [0, z^2 / (n + z^2)]; k = n: [n / (n + z^2), 1]; k = n / 2: 1/2 -+ z / (2 sqrt(n + z^2))."""
+    z2 = 1.959963984540054**2
+    assert wilson_interval(0, n) == (0.0, pytest.approx(z2 / (n + z2), rel=1e-12))
+    assert wilson_interval(n, n) == (pytest.approx(n / (n + z2), rel=1e-12), 1.0)
+    if n % 2 == 0:
+        half = math.sqrt(z2) / (2 * math.sqrt(n + z2))
+        low, high = wilson_interval(n // 2, n)
+        assert low == pytest.approx(0.5 - half, rel=1e-12) and high == pytest.approx(0.5 + half, rel=1e-12)
+
+
+def test_wilson_interval_properties() -> None:
+    """Inside [0, 1], contains the rate, narrows with more runs, mirrors k <-> n - k."""
+    for n in (1, 5, 20, 41):
+        for k in range(n + 1):
+            low, high = wilson_interval(k, n)
+            assert 0.0 <= low <= k / n <= high <= 1.0
+            mirror = wilson_interval(n - k, n)
+            assert mirror[0] == pytest.approx(1 - high, abs=1e-12) and mirror[1] == pytest.approx(1 - low, abs=1e-12)
+    assert (
+        wilson_interval(18, 20)[1] - wilson_interval(18, 20)[0]
+        > wilson_interval(180, 200)[1] - wilson_interval(180, 200)[0]
+    )
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+    assert format_rate(18, 20) == "90% [70%, 97%]"
+    with pytest.raises(ValueError):
+        wilson_interval(3, 2)
+
+
+def test_approximate_solutions_are_counted_as_ompl_logs_them() -> None:
+    """OMPL logs an approximate solution as approximate solution = 1, solved = 0 (status 5)."""
+    runs = [
+        {"status ENUM": "6", "solved BOOLEAN": "1", "approximate solution BOOLEAN": "0", "time REAL": "1"},
+        {"status ENUM": "5", "solved BOOLEAN": "0", "approximate solution BOOLEAN": "1", "time REAL": "2"},
+        {"status ENUM": "4", "solved BOOLEAN": "0", "approximate solution BOOLEAN": "0", "time REAL": "2"},
+    ]
+    s = planner_stats("P", runs)
+    assert (s.runs, s.solved, s.approximate, s.crashes) == (3, 1, 1, 0)
+    assert s.success_interval == wilson_interval(1, 3)
+
+
+def test_seed_set_is_read_recorded_and_checked(tmp_path: Path) -> None:
+    spec = read_benchmark(_write(tmp_path, GOOD))
+    assert spec.seed_set == "development" and not spec.targets_count
+    assert all(("seed_set", "TEXT", "development") in e.parameters for e in spec.experiments)
+    assert all(("seed_set", "TEXT", "development") in t.parameters for t in spec.tasks())
+    ev = read_benchmark(_write(tmp_path, GOOD.replace("seed = 7\n", "seed = 7\nseed_set = evaluation\n")))
+    assert ev.seed_set == "evaluation" and ev.targets_count
+    assert read_benchmark(_write(tmp_path, GOOD), sets=[("benchmark.seed_set", "evaluation")]).targets_count
+    path = _write(tmp_path, GOOD.replace("seed = 7\n", "seed = 7\nseed_set = test\n"))
+    with pytest.raises(ConfigError) as info:
+        read_benchmark(path)
+    assert info.value.key == "seed_set" and "development" in str(info.value) and "evaluation" in str(info.value)

@@ -19,6 +19,9 @@ import pytest
 from ompl_taskspace.benchmark import BenchmarkResult, read_benchmark, run_benchmark, run_seed
 from ompl_taskspace.benchmark.isolation import run_isolated
 from ompl_taskspace.benchmark.ompl_log import format_log, record_log
+from ompl_taskspace.benchmark.report import write_report
+from ompl_taskspace.benchmark.stats import format_rate, wilson_interval
+from ompl_taskspace.benchmark.targets import Target, TargetResult
 from ompl_taskspace.planner_registry import PLANNERS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -141,6 +144,8 @@ def smoke(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path]:
             "benchmark.target.rrt.success=0",
             "--set",
             "benchmark.target.kpiece.nodes_median_max=1",
+            "--set",
+            "benchmark.seed_set=evaluation",
         ]
     )
     return code, out
@@ -212,6 +217,20 @@ def test_smoke_outputs_exist_and_agree(smoke: tuple[int, Path]) -> None:
     assert "`target.rrt.success = 0` | – | RRT success rate ≥ 0 |" in text
     target_rows = [line for line in text.splitlines() if line.startswith("| `target.")]
     assert [row.rsplit("|", 2)[-2].strip() for row in target_rows] == ["met", "**MISSED**"]
+    # the seed set: in the report, summary.json and the log (an experiment property); targets count on it
+    assert "| seed set | evaluation " in text and "Evaluation set: 1 of 2 met; **1 MISSED**." in text
+    assert summary["seed_set"] == "evaluation" and [t["met"] for t in summary["targets"]] == [True, False]
+    assert parsed["properties"] == {"seed_set TEXT": "evaluation"}
+    # every success rate with its Wilson interval; crashes and unsolved runs listed apart
+    for name, row in table.items():
+        k, n = int(row["exact solutions"]), int(row["runs"])
+        assert row["success [95% interval]"] == format_rate(k, n)
+        assert summary["experiments"][0]["planners"][name]["success_interval"] == list(wilson_interval(k, n))
+    assert "## Crashed runs" in text and "None: no run crashed or exceeded the memory limit." in text
+    unsolved = sum(n - k for n, k in in_log.values())
+    section = text.split("## Unsolved runs", 1)[1].split("\n## ", 1)[0]
+    assert len([line for line in section.splitlines() if line.startswith("| smoke |")]) == unsolved
+    assert "also counts approximate" not in text and "`approximate solution = 1, solved = 0`" in text
 
 
 def test_database_opens_in_planner_arena(smoke: tuple[int, Path]) -> None:
@@ -239,7 +258,7 @@ def test_python_planner_counters_parameters_and_failures(py_serial: BenchmarkRes
     result = py_serial
     assert [e.experiment.label for e in result.experiments] == ["torque_limit=20", "torque_limit=10"]
     logs = [parse_log(p) for p in result.logs]
-    assert logs[1]["properties"] == {"torque_limit REAL": "10"}
+    assert logs[1]["properties"] == {"torque_limit REAL": "10", "seed_set TEXT": "development"}
     tree = [log["planners"]["control_TESTTREE"] for log in logs]
     # the parameter registry is in the planner's common properties
     assert tree[0]["common"]["crash_seed"] == str(CRASH) and tree[0]["common"]["hog_mb"] == "4000"
@@ -273,6 +292,31 @@ def test_python_planner_counters_parameters_and_failures(py_serial: BenchmarkRes
         (20.0,),
     ]
     con.close()
+
+
+def test_development_set_targets_are_not_counted_as_met(py_serial: BenchmarkResult, tmp_path: Path) -> None:
+    """On the development set (the default) a target that holds is reported as holding, not as met."""
+    import dataclasses
+
+    result = py_serial
+    assert result.spec.seed_set == "development"
+    target = Target("target.rrt.success", "RRT", "success", "min", 0.0, text="0")
+    e = result.experiments[0]
+    rows = [TargetResult(target, e.experiment.label, e.stats["RRT"].success_rate, None, True)]
+    redone = dataclasses.replace(result, spec=dataclasses.replace(result.spec, targets=(target,)), targets=rows)
+    machine = {k: "x" for k in ("host", "cores", "cpu", "memory", "os", "python", "ompl", "ompl-taskspace")}
+    machine.update({"numpy": "x", "pin": "x", "coal": "x"})
+    text = write_report(redone, machine, tmp_path / "RESULTS.md").read_text()
+    assert "Development set: targets not evaluated as met" in text and "1 of 1 hold on these seeds." in text
+    row = next(line for line in text.splitlines() if line.startswith("| `target.rrt.success"))
+    assert row.rsplit("|", 2)[-2].strip() == "holds (development set: not evaluated as met)"
+    s = e.stats["RRT"]
+    assert f"{s.solved}/{s.runs}: {format_rate(s.solved, s.runs)}" in row
+    # the crashes of the test planner are listed as crashes, not among the unsolved runs
+    crashed = text.split("## Crashed runs", 1)[1].split("\n## ", 1)[0]
+    assert str(CRASH) in crashed and str(HOG) in crashed
+    unsolved = text.split("## Unsolved runs", 1)[1].split("\n## ", 1)[0]
+    assert f"| {CRASH} |" not in unsolved
 
 
 def test_same_seed_same_runs_serial_and_two_jobs(py_serial: BenchmarkResult) -> None:

@@ -119,6 +119,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             f"{spec.name}: {len(spec.experiments)} experiment(s) x {len(spec.planners)} planner(s) x "
             f"{spec.run_count} run(s) = {spec.run_total} runs of at most {spec.time_limit:g} s; outputs in {spec.output}"
         )
+        print(f"  seed set: {spec.seed_set} (seed {spec.seed})")
         for e in spec.experiments:
             print(f"  experiment {e.index + 1}: {e.label or '(no sweep)'}")
         for p in spec.planners:
@@ -128,6 +129,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if getattr(args, "resume", False):
             print(f"  --resume: {len(pending_tasks(spec))} of {spec.run_total} runs left to run")
         return 0
+    # which seed set runs, before the first run (the runner reads the config again)
+    spec = read_benchmark(args.config, runs=args.runs, time=args.time, out=args.out, sets=_pairs(args.set))
+    print(
+        f"{spec.name}: {spec.seed_set} set (seed {spec.seed})"
+        + ("" if spec.targets_count else "; targets are evaluated as met on the evaluation set only")
+    )
     try:
         result = run_benchmark(
             args.config,
@@ -152,7 +159,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(head + ", ".join(f"{k} {s.solved}/{s.runs} solved" for k, s in x.stats.items()))
     if result.targets:
         missed = result.missed_targets
-        print(f"targets: {len(result.targets) - len(missed)} met" + (f", {len(missed)} MISSED" if missed else ""))
+        holds = len(result.targets) - len(missed)
+        if result.spec.targets_count:
+            print(f"targets: {holds} met" + (f", {len(missed)} MISSED" if missed else ""))
+        else:
+            print(
+                f"targets: development set, not evaluated as met ({holds} of {len(result.targets)} hold"
+                + (f", {len(missed)} MISSED)" if missed else ")")
+            )
     print(f"report:   {result.report}")
     from ompl_taskspace.benchmark.arena import arena_hint
 

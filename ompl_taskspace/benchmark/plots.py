@@ -1,8 +1,8 @@
 """PNG plots of a benchmark (matplotlib, the optional extra ``bench``).
 
 Per experiment: box plots of the time and of the tree size (graph states) of every planner,
-and bars of the success rate (exact solutions). For a sweep over a numeric parameter: success
-rate, median time and median tree size against the swept value, one line per planner (and per
+and bars of the success rate (exact solutions, with Wilson's 95 % interval). For a sweep over a
+numeric parameter: success rate (with the same intervals), median time and median tree size against the swept value, one line per planner (and per
 value of any other swept parameter), on logarithmic axes (the swept value's axis is linear when
 it has values <= 0). Times of unsolved runs are included (they used the time limit).
 """
@@ -99,12 +99,15 @@ def experiment_plots(name: str, result: ExperimentResult, folder: Path, time_lim
     ]
     fig, ax = plt.subplots(figsize=(max(4.0, 1.2 * len(labels) + 2), 3.6))
     rates = [100.0 * s.success_rate for s in stats]
-    bars = ax.bar(labels, rates, color="tab:green")
+    # Wilson's 95 % interval of each rate as the error bar
+    low = [r - 100.0 * s.success_interval[0] for r, s in zip(rates, stats, strict=True)]
+    high = [100.0 * s.success_interval[1] - r for r, s in zip(rates, stats, strict=True)]
+    bars = ax.bar(labels, rates, color="tab:green", yerr=[low, high], capsize=4, ecolor="0.3")
     for b, s in zip(bars, stats, strict=True):
         ax.text(b.get_x() + b.get_width() / 2, b.get_height() + 1, f"{s.solved}/{s.runs}", ha="center", fontsize=8)
     ax.set_ylim(0, 110)
     ax.set_ylabel(f"exact solutions within {time_limit:g} s [%]")
-    ax.set_title(f"{title}: success rate", fontsize=10)
+    ax.set_title(f"{title}: success rate (bars: Wilson 95 % interval)", fontsize=10)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     path = folder / f"success{suffix}.png"
@@ -144,7 +147,13 @@ def sweep_plots(name: str, results: Sequence[ExperimentResult], swept: Sequence[
                 py = [fn(r.stats[label]) for _, r, label in pts]
                 py = [float("nan") if v is None else v for v in py]
                 ys_all += [v for v in py if v == v]
-                ax.plot(px, py, marker="o", label=key)
+                if what == "success":  # Wilson's 95 % interval of each rate
+                    iv = [r.stats[label].success_interval for _, r, label in pts]
+                    err = [[y - 100.0 * lo for y, (lo, _) in zip(py, iv, strict=True)]]
+                    err.append([100.0 * hi - y for y, (_, hi) in zip(py, iv, strict=True)])
+                    ax.errorbar(px, py, yerr=err, marker="o", capsize=3, label=key)
+                else:
+                    ax.plot(px, py, marker="o", label=key)
             if logx:
                 ax.set_xscale("log")
                 _plain_ticks(ax.xaxis, [float(x) for x in xs])  # type: ignore[arg-type]
@@ -155,7 +164,10 @@ def sweep_plots(name: str, results: Sequence[ExperimentResult], swept: Sequence[
                 ax.set_ylim(-5, 105)
             ax.set_xlabel(param)
             ax.set_ylabel(ylabel)
-            ax.set_title(f"{name}: {ylabel} vs {param}", fontsize=10)
+            ax.set_title(
+                f"{name}: {ylabel} vs {param}" + (" (Wilson 95 % intervals)" if what == "success" else ""),
+                fontsize=10,
+            )
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=8)
             fig.tight_layout()

@@ -2,9 +2,11 @@
 
 The report says what ran (the exact command, the config text, the ``--set`` overrides, every
 problem parameter, the seeds), where (machine, versions), and what came out: per experiment a
-table of success rates, medians and ratios to the baseline planner; for sweeps a table per
-planner against the swept values; the targets, each met or MISSED; the plots; every failed run
-with what happened. ``summary.json`` has the same numbers for scripts.
+table of success rates (each with Wilson's 95 % interval), medians and ratios to the baseline
+planner; for sweeps a table per planner against the swept values; the seed set and the targets,
+each met or MISSED on the evaluation set (on the development set a target that holds is not
+counted as met); the plots; every crashed run with what happened, and every unsolved run with its
+status. ``summary.json`` has the same numbers for scripts.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from typing import Any
 
 from ompl_taskspace.benchmark.outdir import atomic_write_text
 from ompl_taskspace.benchmark.results import BenchmarkResult, ExperimentResult
-from ompl_taskspace.benchmark.stats import PlannerStats
+from ompl_taskspace.benchmark.stats import STATUS_NAMES, PlannerStats, format_rate, number
 from ompl_taskspace.benchmark.targets import QUANTITIES, TargetResult
 
 
@@ -53,13 +55,13 @@ def _rel(path: Path, base: Path) -> str:
 def _planner_rows(e: ExperimentResult, baseline: str) -> list[str]:
     base = e.stats.get(baseline)
     rows = [
-        f"| planner | runs | exact solutions | success | median time [s] | median time, solved [s] "
+        f"| planner | runs | exact solutions | success [95% interval] | median time [s] | median time, solved [s] "
         f"| median tree size | median propagations | crashes | time / {baseline} | tree size / {baseline} |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for label, s in e.stats.items():
         rows.append(
-            f"| {label} | {s.runs} | {s.solved} | {100 * s.success_rate:.0f}% | {_f(s.time_median)} "
+            f"| {label} | {s.runs} | {s.solved} | {format_rate(s.solved, s.runs)} | {_f(s.time_median)} "
             f"| {_f(s.time_solved_median)} | {_n(s.nodes_median)} | {_n(s.propagations_median)} | {s.crashes} "
             f"| {_ratio(s.time_median, base.time_median if base else None)} "
             f"| {_ratio(s.nodes_median, base.nodes_median if base else None)} |"
@@ -70,7 +72,7 @@ def _planner_rows(e: ExperimentResult, baseline: str) -> list[str]:
 def _sweep_rows(results: Sequence[ExperimentResult], sweep: Sequence[str], planner: str) -> list[str]:
     head = " | ".join(sweep)
     rows = [
-        f"| {head} | success | median time [s] | median tree size | median propagations |",
+        f"| {head} | success [95% interval] | median time [s] | median tree size | median propagations |",
         "|" + "---:|" * (len(sweep) + 4),
     ]
     for r in results:
@@ -79,7 +81,7 @@ def _sweep_rows(results: Sequence[ExperimentResult], sweep: Sequence[str], plann
             continue
         vals = " | ".join(str(r.values[p]) for p in sweep)
         rows.append(
-            f"| {vals} | {s.solved}/{s.runs} ({100 * s.success_rate:.0f}%) | {_f(s.time_median)} "
+            f"| {vals} | {s.solved}/{s.runs}: {format_rate(s.solved, s.runs)} | {_f(s.time_median)} "
             f"| {_n(s.nodes_median)} | {_n(s.propagations_median)} |"
         )
     return rows
@@ -95,12 +97,44 @@ def _quantity(quantity: str, value: float | None) -> str:
     return shown + (f" {unit}" if unit else "")
 
 
-def _target_value(t: TargetResult) -> str:
+def _target_value(t: TargetResult, result: BenchmarkResult) -> str:
     if t.actual is None:
         return t.note or "no data"
     if t.target.is_ratio:
         return f"{t.actual:.3g} (reference {_quantity(t.target.quantity, t.reference)})"
+    if t.target.quantity == "success":  # the rate with its Wilson interval, from the experiment's counts
+        for e in result.experiments:
+            s = e.stats.get(t.target.planner)
+            if e.experiment.label == t.experiment and s is not None:
+                return f"{s.solved}/{s.runs}: {format_rate(s.solved, s.runs)}"
     return _quantity(t.target.quantity, t.actual)
+
+
+def _seed_set_text(seed_set: str) -> str:
+    if seed_set == "evaluation":
+        return "evaluation (no default or setting was chosen on it: targets count)"
+    return "development (defaults and settings are chosen on it: targets are not evaluated as met)"
+
+
+def target_status(holds: bool, counts: bool) -> str:
+    """A target's status in a report: met / **MISSED** on the evaluation set; on the development set a bound
+    that holds is not counted as met."""
+    if not holds:
+        return "**MISSED**"
+    return "met" if counts else "holds (development set: not evaluated as met)"
+
+
+def _exact(run: dict[str, str]) -> bool:
+    return number(run.get("solved BOOLEAN")) == 1 and number(run.get("approximate solution BOOLEAN")) != 1
+
+
+def _status(run: dict[str, str]) -> str:
+    code = number(run.get("status ENUM"))
+    name = STATUS_NAMES[int(code)] if code is not None and 0 <= int(code) < len(STATUS_NAMES) else "no status"
+    if number(run.get("approximate solution BOOLEAN")) == 1:
+        diff = number(run.get("solution difference REAL"))
+        return name + (f" (goal distance {diff:.3g})" if diff is not None else "")
+    return name
 
 
 def _experiment_title(name: str, e: ExperimentResult) -> str:
@@ -138,6 +172,7 @@ def write_report(result: BenchmarkResult, machine: dict[str, str], path: Path | 
         f"{spec.time_limit:g} s and {spec.mem_limit:g} MB per run |"
     )
     w(f"| seed | {spec.seed} (every run's seed is derived from it: table below) |")
+    w(f"| seed set | {_seed_set_text(spec.seed_set)} |")
     w(f"| baseline | {spec.baseline} |")
     w(f"| isolation | one process per run; {result.jobs} |")
     w(f"| machine | {machine['host']}: {machine['cores']} cores, {machine['cpu']}, {machine['memory']} |")
@@ -151,8 +186,11 @@ def write_report(result: BenchmarkResult, machine: dict[str, str], path: Path | 
         w("| **interrupted** | the benchmark was stopped: only the finished runs are reported |")
     w("")
     w(
-        "*Success* is an exact solution within the time limit (OMPL's `solved` column also counts approximate "
-        "solutions). Median times are over all runs, a failed run counting with the time it used; "
+        "*Success* is an exact solution within the time limit (status *Exact solution*, logged as "
+        "`solved = 1, approximate solution = 0`; a run that ended with an approximate solution is logged as "
+        "`approximate solution = 1, solved = 0`, status *Approximate solution*, and is not a success), given "
+        "with Wilson's 95 % score interval in brackets. "
+        "Median times are over all runs, an unsolved run counting with the time it used; "
         "*time, solved* only over solved runs. Tree size is OMPL's `graph states`. Ratios are a planner's "
         f"median divided by {spec.baseline}'s."
     )
@@ -178,21 +216,28 @@ def write_report(result: BenchmarkResult, machine: dict[str, str], path: Path | 
 
     # ------------------------------------------------------------------ targets
     if spec.targets:
-        met = sum(t.met for t in result.targets)
+        holds = sum(t.met for t in result.targets)
         w("## Targets")
         w("")
-        w(
-            f"{met} of {len(result.targets)} met"
-            + (f"; **{len(result.targets) - met} MISSED**." if met < len(result.targets) else ".")
-        )
+        if spec.targets_count:
+            w(
+                f"Evaluation set: {holds} of {len(result.targets)} met"
+                + (f"; **{len(result.targets) - holds} MISSED**." if holds < len(result.targets) else ".")
+            )
+        else:
+            w(
+                f"Development set: targets not evaluated as met (a target counts as met only on the evaluation set); "
+                f"{holds} of {len(result.targets)} hold on these seeds"
+                + (f", **{len(result.targets) - holds} MISSED**." if holds < len(result.targets) else ".")
+            )
         w("")
         w("| target | experiment | required | measured | status |")
         w("|---|---|---|---|---|")
         for t in result.targets:
-            status = "met" if t.met else "**MISSED**"
+            status = target_status(t.met, spec.targets_count)
             w(
                 f"| `{t.target.key} = {t.target.text}` | {t.experiment or '–'} | {t.target.planner} "
-                f"{QUANTITIES[t.target.quantity][0]} {t.target.requirement()} | {_target_value(t)} | {status} |"
+                f"{QUANTITIES[t.target.quantity][0]} {t.target.requirement()} | {_target_value(t, result)} | {status} |"
             )
         evaluated = {id(t.target) for t in result.targets}
         for target in spec.targets:
@@ -213,10 +258,12 @@ def write_report(result: BenchmarkResult, machine: dict[str, str], path: Path | 
 
     # ------------------------------------------------------------------ failures
     failures = result.failures
-    w("## Failed runs")
+    w("## Crashed runs")
+    w("")
+    w("Runs that crashed (an exception, a killed or dead process) or exceeded the memory limit.")
     w("")
     if not failures:
-        w("None.")
+        w("None: no run crashed or exceeded the memory limit.")
     else:
         w("| experiment | planner | run | seed | what happened |")
         w("|---|---|---:|---:|---|")
@@ -224,6 +271,23 @@ def write_report(result: BenchmarkResult, machine: dict[str, str], path: Path | 
             label = spec.experiments[r.task.experiment].label or spec.name
             what = r.failure.replace("|", "\\|").replace("\n", " ")
             w(f"| {label} | {r.task.label} | {r.task.run + 1} | {r.task.seed} | {what} |")
+    w("")
+    unsolved = [r for r in result.records if not r.failed and not _exact(r.run)]
+    w("## Unsolved runs")
+    w("")
+    w("Runs that ended without an exact solution (and did not crash), with OMPL's status.")
+    w("")
+    if not unsolved:
+        w("None: every run that did not crash found an exact solution.")
+    else:
+        w("| experiment | planner | run | seed | status | time [s] |")
+        w("|---|---|---:|---:|---|---:|")
+        for r in sorted(unsolved, key=lambda r: r.task.key):
+            label = spec.experiments[r.task.experiment].label or spec.name
+            w(
+                f"| {label} | {r.task.label} | {r.task.run + 1} | {r.task.seed} | {_status(r.run)} "
+                f"| {_f(number(r.run.get('time REAL')))} |"
+            )
     w("")
 
     # ------------------------------------------------------------------ inputs
@@ -282,6 +346,8 @@ def _stats_json(s: PlannerStats) -> dict[str, Any]:
         "crashes": s.crashes,
         "memory_exceeded": s.memory_exceeded,
         "success_rate": s.success_rate,
+        # Wilson's 95 % score interval of the success rate
+        "success_interval": list(s.success_interval),
         "time_median": s.time_median,
         "time_solved_median": s.time_solved_median,
         "nodes_median": s.nodes_median,
@@ -298,6 +364,7 @@ def write_summary(result: BenchmarkResult, machine: dict[str, str], path: Path) 
         "command": result.command,
         "config": str(spec.path),
         "seed": spec.seed,
+        "seed_set": spec.seed_set,
         "baseline": spec.baseline,
         "machine": machine,
         "elapsed": result.elapsed,
@@ -323,7 +390,9 @@ def write_summary(result: BenchmarkResult, machine: dict[str, str], path: Path) 
                 "experiment": t.experiment,
                 "measured": t.actual,
                 "reference": t.reference,
-                "met": t.met,
+                # the bound holds on this run's seeds; it counts as met on the evaluation set only
+                "holds": t.met,
+                "met": t.met and spec.targets_count,
                 "note": t.note,
             }
             for t in result.targets

@@ -4,8 +4,8 @@ A config has three sections (see ``benchmarks/README.md`` for every key):
 
 * ``[problem]``: a problem and its parameters (:mod:`ompl_taskspace.config`); parameters with
   several values are swept (:mod:`ompl_taskspace.benchmark.sweep`), one experiment per value;
-* ``[benchmark]``: ``time_limit``, ``mem_limit``, ``run_count``, ``output``, ``seed``, ``name``,
-  ``baseline``, ``plugins``, ``kill_after`` and targets (:mod:`ompl_taskspace.benchmark.targets`);
+* ``[benchmark]``: ``time_limit``, ``mem_limit``, ``run_count``, ``output``, ``seed``, ``seed_set``,
+  ``name``, ``baseline``, ``plugins``, ``kill_after`` and targets (:mod:`ompl_taskspace.benchmark.targets`);
 * ``[planner]``: ``rrt =``, ``kpiece =``, ``est =``, ``tsrrt =``, ``rgrrt =`` (or any registered
   planner), the value an optional display name; ``NAME.PARAM = value`` sets a parameter of the
   last planner of that kind above it (OMPL.app's rule).
@@ -39,6 +39,8 @@ from ompl_taskspace.problems import problem_spec
 MAX_TIME_LIMIT = 7 * 24 * 3600.0
 #: most runs per planner and experiment
 MAX_RUN_COUNT = 100_000
+#: the seed sets a benchmark names (``[benchmark] seed_set``); targets count as met only on ``evaluation``
+SEED_SETS = ("development", "evaluation")
 #: most runs of one benchmark (experiments x planners x runs), checked before any list of runs exists
 MAX_RUNS = 1_000_000
 
@@ -51,6 +53,15 @@ BENCHMARK_PARAMS: tuple[Param, ...] = (
     Param("run_count", "int", 10, "runs per planner and experiment", low=1, high=MAX_RUN_COUNT),
     Param("output", "path", None, "output folder, relative to the config file (default results/<config name>)"),
     Param("seed", "int", 1, "benchmark seed; every run's seed is derived from it", low=0, high=2**63 - 1),
+    Param(
+        "seed_set",
+        "choice",
+        "development",
+        "which set the seed (and the problem's scene, terrain or family members) belongs to: development "
+        "(where defaults and settings are chosen; targets are not evaluated as met) or evaluation (no choice "
+        "was made on it; targets count)",
+        choices=SEED_SETS,
+    ),
     Param("baseline", "str", None, "planner the others are compared with (default: the first planner)"),
     Param("plugins", "str", "", "modules or .py files (space-separated) that register more planners"),
     Param(
@@ -130,6 +141,7 @@ class BenchmarkSpec:
         run_count: Runs per planner and experiment.
         seed: Benchmark seed.
         output: Output folder.
+        seed_set: The set the seed belongs to (:data:`SEED_SETS`); targets count as met on ``evaluation`` only.
         baseline: Display name of the baseline planner.
         targets: Declared targets.
         plugins: Resolved plugin modules / files.
@@ -154,6 +166,16 @@ class BenchmarkSpec:
     plugins: tuple[str, ...] = ()
     kill_after: float = 0.0
     sets: tuple[tuple[str, str], ...] = field(default_factory=tuple)
+    seed_set: str = "development"
+
+    def __post_init__(self) -> None:
+        if self.seed_set not in SEED_SETS:
+            raise UnknownNameError("seed set", self.seed_set, SEED_SETS)
+
+    @property
+    def targets_count(self) -> bool:
+        """Whether a target that holds counts as met: only on the evaluation set."""
+        return self.seed_set == "evaluation"
 
     @property
     def base_dir(self) -> Path:
@@ -474,7 +496,9 @@ def read_benchmark(
     for i, point in enumerate(sweep_points(swept)):
         overrides = fixed + point.overrides
         resolved = tuple(spec.resolve(dict(overrides)).items())
-        experiments.append(Experiment(i, point.label, point.slug, overrides, point.parameters, point.values, resolved))
+        # the seed set is an experiment parameter of every run: the OMPL log and the database record it
+        tags = (*point.parameters, ("seed_set", "TEXT", str(bench["seed_set"])))
+        experiments.append(Experiment(i, point.label, point.slug, overrides, tags, point.values, resolved))
     if out is not None:
         output = Path(out)
     elif bench["output"]:
@@ -515,4 +539,5 @@ def read_benchmark(
         plugins=plugins,
         kill_after=float(kill_after),
         sets=sets,
+        seed_set=str(bench["seed_set"]),
     )
