@@ -209,7 +209,35 @@ COLUMNS = [
 ]
 
 
+#: the goal: RG-RRT's own overhead at most this many times its propagation + validity time
+GOAL_RATIO = 1.0
+
+
+def goal_line(rg: dict[str, float]) -> str:
+    """The goal's verdict on one problem: met or MISSED, with the measured ratio."""
+    ratio = rg["overhead / (propagation + validity)"]
+    status = "met" if ratio <= GOAL_RATIO else "**MISSED**"
+    return f"Goal (RG-RRT's overhead <= {GOAL_RATIO:g} x its propagation + validity time): {status} ({ratio:.2f})."
+
+
+def solved_line(per_planner: dict[str, dict[str, float]]) -> str:
+    """Each planner's solved runs with Wilson's 95 % interval."""
+    from ompl_taskspace.benchmark.stats import format_rate
+
+    parts = [
+        f"{planner} {s['solved']:.0f}/{s['runs']:.0f}: {format_rate(round(s['solved']), round(s['runs']))}"
+        for planner, s in per_planner.items()
+    ]
+    return "Solved (exact solutions, Wilson 95 % interval): " + "; ".join(parts) + "."
+
+
 def report(results: dict[str, dict[str, dict[str, float]]], scenes: dict[str, Any], args: argparse.Namespace) -> str:
+    verdicts = {
+        name: per["rgrrt"]["overhead / (propagation + validity)"] <= GOAL_RATIO
+        for name, per in results.items()
+        if "rgrrt" in per
+    }
+    missed = [name for name, ok in verdicts.items() if not ok]
     lines = [
         "# RG-RRT's own cost per iteration next to OMPL's C++ control::RRT",
         "",
@@ -222,6 +250,9 @@ def report(results: dict[str, dict[str, dict[str, float]]], scenes: dict[str, An
         "included); RG-RRT's around its calls of the same dynamics object. Iterations: RG-RRT's tested",
         "samples (accepted or rejected), RRT's extensions (propagation sequences). Sums over all runs.",
         "The goal is overhead / (propagation + validity) <= 1 for RG-RRT.",
+        "",
+        f"Goal met on {len(verdicts) - len(missed)} of {len(verdicts)} problems"
+        + (f"; **MISSED** on {', '.join(missed)}." if missed else "."),
         "",
     ]
     for name, per_planner in results.items():
@@ -244,8 +275,10 @@ def report(results: dict[str, dict[str, dict[str, float]]], scenes: dict[str, An
                 f"RG-RRT's overhead: nearest neighbours {rg['nearest neighbour']:.2f} s, goal tests "
                 f"{rg['goal']:.2f} s, the rest {rg['overhead [s]'] - rg['nearest neighbour'] - rg['goal']:.2f} s; "
                 f"{rg['rejected']:.0f} of {rg['iterations']:.0f} samples rejected.",
+                "",
+                goal_line(rg),
             ]
-        lines.append("")
+        lines += ["", solved_line(per_planner), ""]
     load = os.getloadavg()
     lines += [
         "## Machine",

@@ -36,6 +36,26 @@ def test_overhead_report_runs(tmp_path):
     assert overhead.main(["--runs", "1", "--time", "0.3", "--problems", "car", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "OVERHEAD.md").read_text()
     assert "| rgrrt |" in text and "| rrt |" in text and "overhead per iteration" in text
+    assert "Goal met on 1 of 1 problems" in text or "Goal met on 0 of 1 problems; **MISSED** on car." in text
+    assert "Goal (RG-RRT's overhead <= 1 x its propagation + validity time): " in text
+    assert "Solved (exact solutions, Wilson 95 % interval): rgrrt " in text
+
+
+def test_overhead_goal_verdict_from_the_committed_measurement():
+    """The met/MISSED lines from the committed overhead.json: the pendulum's 1.89 misses the goal of <= 1."""
+    import argparse
+    import json
+
+    overhead = benchmark_script("rgrrt_overhead")
+    data = json.loads((BENCH / "results" / "overhead" / "overhead.json").read_text())
+    text = overhead.report(data["results"], data["scenes"], argparse.Namespace(runs=5, time=30.0, seed=1))
+    ratios = {name: per["rgrrt"]["overhead / (propagation + validity)"] for name, per in data["results"].items()}
+    missed = [name for name, r in ratios.items() if r > 1.0]
+    assert "pendulum" in missed
+    assert (
+        f"Goal met on {len(ratios) - len(missed)} of {len(ratios)} problems; **MISSED** on {', '.join(missed)}." in text
+    )
+    assert f"**MISSED** ({ratios['pendulum']:.2f})." in text
 
 
 def test_replay_script_writes_a_pendulum_replay(tmp_path):
