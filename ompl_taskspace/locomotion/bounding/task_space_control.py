@@ -193,7 +193,7 @@ class TaskSpaceController:
         for k in prescribed:  # S^T e_s: the unit servo torque on each prescribed joint
             b[3 + k, 1] = 1.0
         row = n
-        if stance:
+        if Jc is not None:  # stance
             A[:n, n + nf :] = -Jc.T
             A[row : row + nc, :n] = Jc
             b[row : row + nc, 0] = c_rhs
