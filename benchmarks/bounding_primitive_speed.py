@@ -1,0 +1,297 @@
+"""How long one bounding motion primitive takes to simulate, per terrain of the suite.
+
+For each terrain (``flat``, ``steps``, ``gaps``, ``slope``, ``rough``) this script builds the
+``bounding`` problem, draws ``--primitives`` primitives as the planner meets them (a random walk:
+from the standing start, parameters uniform in the control box; each valid primitive's end state
+is the next start with probability 0.8, else the walk restarts from the standing start; seeded by
+``--seed``), and times ``BoundingDynamics.simulate`` on each of them, one at a time
+(``time.perf_counter``, after ``--warmup`` untimed primitives). It reports per terrain: the
+primitives, their outcomes, the total time, the integration steps per primitive (the simulator's
+own counter), and the milliseconds per primitive: median with its distribution-free 95 % interval
+(order statistics of the binomial, :func:`median_interval`), and the mean; and a fixed reference
+workload timed before and after each terrain (:func:`reference_ms`), the machine's speed at the
+time. ``--baseline`` puts an earlier run's ``speed.json`` (of another version of the code) beside,
+with the speed-up per terrain as measured and corrected by the two runs' reference workloads. The walk of the
+timed primitives is the same for every version of the code (same seed, same control box), so runs
+of two versions time the same primitives as long as the primitives' results are the same.
+
+Seeds: the default ``--seed 1000`` is the evaluation walk; the primitives the simulation was
+optimised on came from other seeds.
+
+Writes ``SPEED.md`` and ``speed.json`` to ``--out`` (default
+``benchmarks/results/bounding_primitive_speed``); nothing in them is typed by hand.
+
+    python benchmarks/bounding_primitive_speed.py                     # 300 primitives per terrain
+    python benchmarks/bounding_primitive_speed.py --primitives 50 --terrains flat,rough --out /tmp/speed
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ompl_taskspace.locomotion.bounding.terrain import TERRAINS
+from ompl_taskspace.problems import make_problem
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_OUT = HERE / "results" / "bounding_primitive_speed"
+
+
+def median_interval(values: list[float], level: float = 0.95) -> tuple[float, float]:
+    """Distribution-free interval of the median: order statistics ``(x_(j), x_(k))`` of the sample.
+
+    ``j`` and ``k`` are the binomial ``Bin(n, 1/2)`` quantiles (normal approximation
+    ``n/2 -+ z sqrt(n)/2``, rounded outward), so the interval covers the population median with
+    probability about ``level`` for any continuous distribution.
+    """
+    xs = sorted(values)
+    n = len(xs)
+    if n == 0:
+        return math.nan, math.nan
+    z = {0.95: 1.959964}.get(level, 1.959964)
+    half = z * math.sqrt(n) / 2.0
+    j = max(int(math.floor(n / 2.0 - half)), 0)
+    k = min(int(math.ceil(n / 2.0 + half)), n - 1)
+    return xs[j], xs[k]
+
+
+def walk(dynamics: Any, start: np.ndarray, count: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``count`` primitive ``(start state, parameters)`` pairs of the seeded random walk (module docstring)."""
+    rng = np.random.default_rng(seed)
+    x = start.copy()
+    pairs: list[tuple[np.ndarray, np.ndarray]] = []
+    while len(pairs) < count:
+        u = rng.uniform(dynamics.control_low, dynamics.control_high)
+        pairs.append((x.copy(), u))
+        res = dynamics.simulate(x, u)
+        x = res.x if (res.ok and rng.random() < 0.8) else start.copy()
+    return pairs
+
+
+def reference_ms(robot: Any, repeats: int = 2000) -> float:
+    """Milliseconds of a fixed reference workload: ``repeats`` times a Pinocchio mass matrix, a
+    12 x 12 ``np.linalg.solve`` and a few small numpy operations, the kind of work a primitive's
+    step does. Timed beside each terrain, it tells how fast the (shared) machine was then: two runs'
+    times per primitive divided by their reference times compare the code, not the machine's load."""
+    import pinocchio as pin
+
+    model = robot.model
+    data = model.createData()
+    q = pin.neutral(model)
+    a = np.eye(12) + 0.01
+    b = np.ones((12, 2))
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        m = pin.crba(model, data, q)
+        x = np.linalg.solve(a, b)
+        np.clip(x[:4, 0] + m[0, 0], -1.0, 1.0)
+    return 1e3 * (time.perf_counter() - t0)
+
+
+def time_terrain(terrain: str, primitives: int, seed: int, warmup: int) -> dict[str, Any]:
+    """Time ``primitives`` primitives of the walk on ``terrain`` (module docstring)."""
+    problem = make_problem("bounding", {"terrain": terrain})
+    dyn: Any = problem.dynamics  # BoundingDynamics
+    pairs = walk(dyn, problem.start, primitives + warmup, seed)
+    for x, u in pairs[:warmup]:
+        dyn.simulate(x, u)
+    sim = dyn.simulator
+    steps0 = getattr(sim, "integration_steps", None)  # a counter older versions do not have
+    ms: list[float] = []
+    outcomes: Counter[str] = Counter()
+    clock = time.perf_counter
+    ref = [reference_ms(problem.robot)]
+    cpu0 = time.process_time()
+    for x, u in pairs[warmup:]:
+        t0 = clock()
+        res = dyn.simulate(x, u)
+        ms.append(1e3 * (clock() - t0))
+        outcomes[res.status] += 1
+    cpu = time.process_time() - cpu0
+    ref.append(reference_ms(problem.robot))
+    lo, hi = median_interval(ms)
+    steps = None if steps0 is None else (sim.integration_steps - steps0) / max(len(ms), 1)
+    return {
+        "terrain": terrain,
+        "primitives": len(ms),
+        "outcomes": dict(sorted(outcomes.items(), key=lambda kv: -kv[1])),
+        "total_s": sum(ms) / 1e3,
+        "cpu_s": cpu,
+        "steps_per_primitive": steps,
+        "ms_median": float(np.median(ms)),
+        "ms_median_ci95": [lo, hi],
+        "ms_mean": float(np.mean(ms)),
+        "ms_p90": float(np.percentile(ms, 90)),
+        "reference_ms": float(np.mean(ref)),
+        "ms": ms,
+    }
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    import pinocchio
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            names = [line.split(":", 1)[1].strip() for line in f if line.startswith("model name")]
+        if names:
+            cpu = names[0]
+    except OSError:
+        pass
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(HERE), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = bool(
+            subprocess.run(
+                ["git", "-C", str(HERE.parent), "status", "--porcelain", "--", "ompl_taskspace/locomotion/bounding"],
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout.strip()
+        )
+        commit += " (bounding package modified)" if dirty else ""
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown"
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": pinocchio.__version__,
+        "platform": platform.platform(),
+        "commit": commit,
+    }
+
+
+def write_report(
+    out: Path, results: list[dict[str, Any]], meta: dict[str, Any], baseline: dict[str, Any] | None = None
+) -> None:
+    """``speed.json`` (with every primitive's time) and ``SPEED.md`` (beside ``baseline``'s run, if given)."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "speed.json").write_text(json.dumps({"meta": meta, "terrains": results}, indent=1) + "\n")
+    m = meta["machine"]
+    lines = [
+        "# Bounding primitive simulation speed",
+        "",
+        f"Generated by `{meta['command']}`.",
+        "",
+        f"Machine: {m['cpu']}, {m['cores']} cores (load average {m['load_average']} at the end, shared), "
+        f"Python {m['python']}, numpy {m['numpy']}, Pinocchio {m['pinocchio']}; code at commit {m['commit']}.",
+        "",
+        f"Primitives: the seeded random walk of `bounding_primitive_speed.py` (seed {meta['seed']}, "
+        f"{meta['warmup']} untimed warm-up primitives), each timed alone with `time.perf_counter`. "
+        "Median with its distribution-free 95 % interval (order statistics).",
+        "",
+        "| terrain | primitives | total [s] (process CPU) | steps / primitive | ms / primitive: median [95 % interval] | mean | p90 |"
+        " reference workload [ms] | outcomes |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        lo, hi = r["ms_median_ci95"]
+        outcomes = ", ".join(f"{k} {v}" for k, v in r["outcomes"].items())
+        steps = "n/a" if r["steps_per_primitive"] is None else f"{r['steps_per_primitive']:.1f}"
+        lines.append(
+            f"| {r['terrain']} | {r['primitives']} | {r['total_s']:.2f} ({r['cpu_s']:.2f} CPU) | {steps} | "
+            f"{r['ms_median']:.2f} [{lo:.2f}, {hi:.2f}] | {r['ms_mean']:.2f} | {r['ms_p90']:.2f} | "
+            f"{r['reference_ms']:.1f} | {outcomes} |"
+        )
+    if baseline is not None:
+        bm = baseline["meta"]["machine"]
+        base = {r["terrain"]: r for r in baseline["terrains"]}
+        lines += [
+            "",
+            f"## Beside the baseline run `{meta['baseline']}`",
+            "",
+            f"Baseline: `{baseline['meta']['command']}` with the package at commit {bm['commit']} "
+            f"(load average {bm['load_average']} at its end); a separate run on the same machine, "
+            "same seed and so the same primitives. The speed-up is the ratio of medians, the baseline's over "
+            "this run's; its interval combines the two medians' 95 % intervals (the lowest and highest ratio "
+            "they allow). The machine is shared: the load-corrected speed-up divides each median by the "
+            "reference workload timed beside it (`reference_ms`), so a busier machine during one of the runs "
+            "cancels out.",
+            "",
+            "| terrain | baseline ms median [95 %] | this run ms median [95 %] | speed-up [interval] |"
+            " reference workload [ms] baseline / this run | load-corrected speed-up [interval] | same outcomes |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in results:
+            b = base.get(r["terrain"])
+            if b is None:
+                continue
+            blo, bhi = b["ms_median_ci95"]
+            lo, hi = r["ms_median_ci95"]
+            k = r["reference_ms"] / b["reference_ms"] if "reference_ms" in b else math.nan
+            lines.append(
+                f"| {r['terrain']} | {b['ms_median']:.2f} [{blo:.2f}, {bhi:.2f}] | {r['ms_median']:.2f} "
+                f"[{lo:.2f}, {hi:.2f}] | {b['ms_median'] / r['ms_median']:.2f} [{blo / hi:.2f}, {bhi / lo:.2f}] | "
+                f"{b.get('reference_ms', math.nan):.1f} / {r['reference_ms']:.1f} | "
+                f"{k * b['ms_median'] / r['ms_median']:.2f} [{k * blo / hi:.2f}, {k * bhi / lo:.2f}] | "
+                f"{'yes' if b['outcomes'] == r['outcomes'] else 'no'} |"
+            )
+    lines.append("")
+    (out / "SPEED.md").write_text("\n".join(lines))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--primitives", type=int, default=300, help="timed primitives per terrain")
+    parser.add_argument("--warmup", type=int, default=10, help="untimed primitives first")
+    parser.add_argument("--seed", type=int, default=1000, help="seed of the random walk")
+    parser.add_argument("--terrains", default=",".join(TERRAINS), help="comma-separated terrains")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
+    parser.add_argument("--baseline", type=Path, default=None, help="speed.json of an earlier run to put beside")
+    args = parser.parse_args(argv)
+    baseline = None
+    if args.baseline is not None:
+        try:
+            baseline = json.loads(args.baseline.read_text())
+            baseline["meta"]["machine"]["commit"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            print(f"error: --baseline {args.baseline}: not a speed.json of this script ({exc})", file=sys.stderr)
+            return 2
+    terrains = [t.strip() for t in args.terrains.split(",") if t.strip()]
+    unknown = [t for t in terrains if t not in TERRAINS]
+    if unknown or args.primitives < 1 or args.warmup < 0:
+        print(
+            f"error: unknown terrain {unknown} (choices: {', '.join(TERRAINS)})"
+            if unknown
+            else "error: --primitives must be >= 1 and --warmup >= 0",
+            file=sys.stderr,
+        )
+        return 2
+    results = []
+    for terrain in terrains:
+        r = time_terrain(terrain, args.primitives, args.seed, args.warmup)
+        lo, hi = r["ms_median_ci95"]
+        print(f"{terrain}: {r['primitives']} primitives, {r['ms_median']:.2f} ms median [{lo:.2f}, {hi:.2f}]")
+        results.append(r)
+    cmd = "python benchmarks/bounding_primitive_speed.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    meta = {
+        "command": cmd.strip(),
+        "seed": args.seed,
+        "warmup": args.warmup,
+        "machine": machine(),
+    }
+    if args.baseline is not None:
+        meta["baseline"] = str(args.baseline)
+    write_report(args.out, results, meta, baseline)
+    print(f"wrote {args.out / 'SPEED.md'} and {args.out / 'speed.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

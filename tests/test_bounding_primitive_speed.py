@@ -1,0 +1,111 @@
+"""The pieces of the faster primitive simulation, and the speed benchmark's script on a tiny run.
+
+The speed itself is measured by ``benchmarks/bounding_primitive_speed.py``, never here; these
+tests check what the speed-ups must keep: the solve helper gives ``np.linalg.solve``'s answer
+(and its error on a singular system), the terrain checker's cached placement views follow the
+robot, the simulator's step counter counts, and the script writes its report from what it measured.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import benchmark_script
+
+from ompl_taskspace.locomotion.bounding.contact_dynamics import solve
+from ompl_taskspace.problems import make_problem
+
+
+@pytest.mark.parametrize("n", [2, 4, 9, 12])
+def test_solve_is_numpys_solve(n: int) -> None:
+    rng = np.random.default_rng(n)
+    for _ in range(20):
+        a = rng.normal(size=(n, n)) + n * np.eye(n)
+        b1, b2 = rng.normal(size=n), rng.normal(size=(n, 2))
+        assert np.array_equal(solve(a, b1), np.linalg.solve(a, b1))
+        assert np.array_equal(solve(a, b2), np.linalg.solve(a, b2))
+
+
+def test_solve_refuses_a_singular_system() -> None:
+    a = np.array([[1.0, 2.0], [2.0, 4.0]])
+    with pytest.raises(np.linalg.LinAlgError):
+        solve(a, np.ones(2))
+
+
+def test_checker_views_follow_the_robot() -> None:
+    problem = make_problem("bounding", {"terrain": "steps"})
+    checker = problem.dynamics.checker
+    rng = np.random.default_rng(3)
+    lo, hi = problem.dynamics.q_low, problem.dynamics.q_high
+    start = problem.start[:7]
+    for _ in range(30):
+        q = start + rng.uniform(-1.0, 1.0, 7) * np.array([0.6, 0.12, 0.6, 1.0, 1.0, 1.0, 1.0])
+        q = np.clip(q, lo, hi)
+        free = checker.is_free(q)
+        oMg = checker.geometry_data.oMg
+        fresh = np.array([oMg[i].translation for i in checker.checked])
+        assert np.array_equal(np.array(checker._translations), fresh)
+        assert free == checker.is_free_reference(q)
+
+
+def test_step_counter_and_bound_primitive() -> None:
+    problem = make_problem("bounding", {})
+    dyn = problem.dynamics
+    res = dyn.simulate(problem.start, np.array([0.6, 0.3, 0.2]), record=True)
+    # every recorded sample after the first is one integration step or one touchdown
+    touchdowns = sum(1 for _, kind, _ in res.events if kind == "touchdown")
+    assert dyn.simulator.integration_steps >= len(res.times) - 1 - touchdowns
+    assert dyn.simulator.integration_steps > 0
+
+
+def test_median_interval_covers_the_median() -> None:
+    speed = benchmark_script("bounding_primitive_speed")
+    rng = np.random.default_rng(0)
+    for n in (1, 5, 40, 301):
+        xs = list(rng.exponential(size=n))
+        lo, hi = speed.median_interval(xs)
+        assert min(xs) <= lo <= float(np.median(xs)) <= hi <= max(xs)
+    assert all(math.isnan(v) for v in speed.median_interval([]))
+
+
+def test_speed_script_writes_its_report(tmp_path) -> None:
+    speed = benchmark_script("bounding_primitive_speed")
+    assert speed.main(["--primitives", "3", "--warmup", "0", "--terrains", "flat", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "speed.json").read_text())
+    (r,) = data["terrains"]
+    assert r["terrain"] == "flat" and r["primitives"] == 3 and len(r["ms"]) == 3
+    assert sum(r["outcomes"].values()) == 3 and r["steps_per_primitive"] > 0
+    assert r["ms_median_ci95"][0] <= r["ms_median"] <= r["ms_median_ci95"][1]
+    text = (tmp_path / "SPEED.md").read_text()
+    assert "| flat | 3 |" in text and data["meta"]["machine"]["cpu"] in text
+    # the same run beside itself as a baseline: a speed-up of 1 with the same outcomes
+    assert (
+        speed.main(
+            [
+                "--primitives",
+                "3",
+                "--warmup",
+                "0",
+                "--terrains",
+                "flat",
+                "--out",
+                str(tmp_path / "b"),
+                "--baseline",
+                str(tmp_path / "speed.json"),
+            ]
+        )
+        == 0
+    )
+    assert "| yes |" in (tmp_path / "b" / "SPEED.md").read_text()
+
+
+def test_speed_script_refuses_bad_input(tmp_path, capsys) -> None:
+    speed = benchmark_script("bounding_primitive_speed")
+    assert speed.main(["--terrains", "moon", "--out", str(tmp_path)]) == 2
+    assert "flat" in capsys.readouterr().err
+    (tmp_path / "x.json").write_text("{}")
+    assert speed.main(["--baseline", str(tmp_path / "x.json"), "--out", str(tmp_path)]) == 2
+    assert "x.json" in capsys.readouterr().err
