@@ -14,7 +14,8 @@ planners (motion primitives over hybrid dynamics, issue 8) reuse them with their
   sequence (or independently), for sets grown a primitive at a time.
 * :func:`propagate_reachable`: one node's reachable points, in one batch propagation per step
   (``System.propagate_batch``: the problem's vectorised dynamics, or ``si.propagate``), each
-  point valid only when every intermediate state is.
+  point valid only when every intermediate state is; :func:`propagate_reachable_path` keeps the
+  intermediate states too (reachable points at every duration, for the same propagations).
 * :class:`ReachabilityIndex`: nodes and reachable points of the whole tree in *one* searchable
   set (a :class:`~ompl_taskspace.planners.nearest.KDNearestNeighbors`), so the rule above is
   a single nearest-neighbour query: the nearest entry is a reachable point (use it) or a node
@@ -290,6 +291,65 @@ def propagate_reachable(
         timing["propagation"] += t_prop
         timing["validity"] += t_valid
     return states, valid
+
+
+def propagate_reachable_path(
+    system: Any,
+    x: FloatArray,
+    controls: FloatArray,
+    steps: int,
+    timing: dict[str, float] | None = None,
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Every intermediate state of each control held for ``1 .. steps`` propagation steps.
+
+    The states :func:`propagate_reachable` passes through on the way, kept: ``states[j - 1, i]``
+    is the state after ``j`` steps of control ``i`` and ``valid[j - 1, i]`` says whether it and
+    every state before it are valid (after the first invalid state of a control its later rows
+    are not computed and are False). Same propagation count as :func:`propagate_reachable`.
+
+    Returns:
+        ``(states (steps, k, n), valid (steps, k))``.
+    """
+    k = len(controls)
+    out = np.empty((steps, k, system.dim))
+    ok = np.zeros((steps, k), dtype=bool)
+    if getattr(getattr(system, "dynamics", None), "propagate_steps", None) is not None and hasattr(
+        system, "propagate_steps"
+    ):
+        t0 = time.perf_counter()
+        seq = np.asarray(system.propagate_steps(np.asarray(x, dtype=float), controls, steps), dtype=float)
+        t1 = time.perf_counter()
+        flat = seq.reshape(-1, system.dim)
+        v = system.is_valid_batch(flat) if hasattr(system, "is_valid_batch") else [system.is_valid(r) for r in flat]
+        ok = np.logical_and.accumulate(np.asarray(v, dtype=bool).reshape(steps, k), axis=0)
+        if timing is not None:
+            timing["propagation"] += t1 - t0
+            timing["validity"] += time.perf_counter() - t1
+        return seq, ok
+    current = np.broadcast_to(np.asarray(x, dtype=float), (k, system.dim))
+    U = controls
+    rows = np.arange(k)
+    batch_valid = getattr(system, "is_valid_batch", None)
+    t_prop = t_valid = 0.0
+    clock = time.perf_counter
+    for j in range(steps):
+        t0 = clock()
+        current = system.propagate_batch(current, U)
+        t1 = clock()
+        mask = batch_valid(current) if batch_valid is not None else np.array([system.is_valid(r) for r in current])
+        mask = np.asarray(mask, dtype=bool)
+        t_valid += clock() - t1
+        t_prop += t1 - t0
+        out[j, rows] = current
+        ok[j, rows[mask]] = True
+        if not mask.all():
+            rows, current, U = rows[mask], current[mask], U[mask]
+            if rows.size == 0:
+                break
+    if timing is not None:
+        timing["propagation"] += t_prop
+        timing["validity"] += t_valid
+    return out, ok
 
 
 # ---------------------------------------------------------------------------- index

@@ -12,7 +12,8 @@ set points elsewhere). RG-RRT measures closeness to what a node can *reach*:
 1. every node ``x`` keeps reachable points ``R(x) = {x(dt; x, u_i)}``: the states reached by a set
    of controls ``u_i`` (:class:`~ompl_taskspace.planners.reachability.ControlSet`: the extremes of
    the control box, optionally a grid and random controls) held for ``dt`` = ``reachable_steps``
-   propagation steps, computed as soon as the node is added, in one batch per step;
+   propagation steps (clamped to the setup's control durations), computed as soon as the node is
+   added, in one batch per step, and by default every state on the way (``path_points``);
 2. each iteration draws a sample ``s`` (the goal with probability ``goal_bias`` when the goal
    can be sampled), finds the nearest node ``x_near`` and the nearest reachable point ``r`` of any
    node; if ``d(s, r) >= d(s, x_near)`` the sample is **rejected** and a new one drawn;
@@ -25,8 +26,30 @@ set points elsewhere). RG-RRT measures closeness to what a node can *reach*:
    solution. Otherwise, when time runs out, the node nearest to the goal gives an approximate
    solution, as OMPL's ``control::RRT`` does.
 
-``d`` is OMPL's distance of the state space (SO2 the short way round, subspace weights), with
-optional extra per-coordinate weights (``metric_weights``).
+The metric. ``d`` is OMPL's distance of the state space (SO2 the short way round, subspace
+weights), with optional extra per-coordinate weights (``metric_weights``) and, optionally, each
+coordinate's difference divided by its sampling range (``normalize_metric``: 2 pi for an angle,
+``high - low`` for a bounded real coordinate), so that a coordinate's units alone (velocity
+bounds of +-8 and +-12 rad/s against angles of range 2 pi) do not decide the search. On the
+development members of the ``rg-family`` problems the division did not help (with path points:
+about the same on the pendulums, mixed on the acrobots, 1.2-1.3x the propagations on the cars),
+so it is off by default.
+
+Reachable sets along the path (``path_points``). The thesis's reachable set holds only the end
+points of the controls. Measured on an acrobot a user builds with plain OMPL (the tests'
+``hand_acrobot``: other masses and lengths than Spong's, velocity bounds +-8 and +-12 rad/s, own
+RK4 propagator, elbow torque <= 4 N m, OMPL's distance, 5-step sets), the end points lay a median 4.9 distance units from their node while a uniform sample's nearest
+entry was a median 1.5 away: the sets reach three times further than the tree is dense, so a
+sample near any node is nearer to the node than to its end points and is rejected (79-82 % of
+the samples), and an accepted one grows a 5-step edge past it (extension steps were 1-2 % of
+the nodes). The states a control passes through on the way are computed anyway; kept as
+reachable points (each with its own duration, from the setup's minimum control duration), they
+span the distances from the node to the end, a sample between a node and its end points is no
+longer rejected, and the edge it grows is as long as the sample asks for: on the same runs the
+rejected share fell to 51-53 % (29-44 % with ``normalize_metric`` too), for the same propagations
+per node. Using one of them deactivates every point of its control from that node (the earlier
+ones lie on the new edge, the later ones are the new node's own path points), so no state stands
+twice in the index.
 
 Implementation and cost. Nodes and reachable points live in one exact nearest-neighbour index
 (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`, a periodic k-d tree), so step
@@ -74,6 +97,7 @@ from ompl_taskspace.planners.reachability import (
     ReachabilityIndex,
     goal_batch_distance,
     propagate_reachable,
+    propagate_reachable_path,
     space_bounds,
 )
 from ompl_taskspace.planners.tree import StateMetric, Tree, TreePlanner
@@ -100,7 +124,9 @@ class RGRRTOptions:
             thesis's bang-bang set; for a large control dimension ``m`` use False and sampled
             controls: at most 2^20 fixed controls per node are accepted).
         reachable_steps: Duration ``dt`` of the reachable-set controls [propagation steps]
-            (raised to the setup's minimum control duration if below it). The default, 5, is the
+            (raised to the setup's minimum control duration if below it, lowered to its maximum
+            control duration if above it, so every edge's duration is within the setup's
+            bounds). The default, 5, is the
             mean duration of ``control::RRT``'s random controls with OMPL's usual 1..10 steps;
             longer makes the reachable sets spread further from their nodes (which helps most
             when the dynamics are slow, e.g. the pendulum at a tight torque limit).
@@ -109,7 +135,19 @@ class RGRRTOptions:
             this duration (None: the setup's maximum control duration; ``reachable_steps`` or
             less: exactly one reachable-set duration, the thesis's basic step).
         metric_weights: Extra per-coordinate weights of the distance (None: OMPL's metric).
+        normalize_metric: Divide each coordinate's difference by its sampling range (SO2: 2 pi;
+            a real-vector coordinate: high - low of its bounds) before OMPL's subspace norms, so
+            that no coordinate dominates the nearest-neighbour and rejection decisions by its
+            units alone (see "The metric" in the module docstring). False (the default, chosen on
+            the development members of the ``rg-family`` problems, where it did no better): OMPL's
+            distance.
         goal_check_reachable: Make a reachable point that lies in the goal a node at once.
+        path_points: Keep a reachable point at every step of each reachable-set control (from the
+            setup's minimum control duration up to ``reachable_steps``), not only at its end: the
+            same propagations, and a reachable set that spans the distances from its node up to
+            the full duration, so a sample between a node and its end points is not rejected
+            (see "Reachable sets along the path" in the module docstring). False: the thesis's
+            end points only.
         batch_size: Samples drawn and tested per vectorised batch (the decisions do not depend
             on it; only the random stream's chunking does).
         record_samples: Keep every sample and its fate in :attr:`RGRRT.samples` (for tests and
@@ -124,7 +162,9 @@ class RGRRTOptions:
     reachable_steps: int = 5
     max_extension_steps: int | None = None
     metric_weights: tuple[float, ...] | None = None
+    normalize_metric: bool = False
     goal_check_reachable: bool = True
+    path_points: bool = True
     batch_size: int = 64
     record_samples: bool = False
     seed: int | None = None
@@ -136,6 +176,10 @@ class RGRRTOptions:
             value = getattr(self, key)
             if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 1000):
                 raise InvalidValueError(key, value, "an integer in [0, 1000]")
+        if not isinstance(self.normalize_metric, bool):
+            raise InvalidValueError("normalize_metric", self.normalize_metric, "True or False")
+        if not isinstance(self.path_points, bool):
+            raise InvalidValueError("path_points", self.path_points, "True or False")
         if not isinstance(self.extremes, bool):
             raise InvalidValueError("extremes", self.extremes, "True or False")
         if not (isinstance(self.reachable_steps, int) and self.reachable_steps >= 1):
@@ -227,12 +271,17 @@ class RGRRT(TreePlanner):
                     f"metric_weights has {len(opts.metric_weights)} values; the state has {sysm.dim} coordinates"
                 )
             weights = np.asarray(opts.metric_weights)
-        self.metric = StateMetric(sysm.space, weights)
         self.low, self.high, _ = space_bounds(sysm.space)
+        if opts.normalize_metric:
+            span = self.high - self.low
+            scale = np.where(span > 0, 1.0 / np.where(span > 0, span, 1.0), 1.0)
+            weights = scale if weights is None else weights * scale
+        self.metric = StateMetric(sysm.space, weights)
         self.controls = ControlSet(
             sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes
         )
-        self.reach_steps = max(opts.reachable_steps, sysm.min_steps)
+        # within the setup's control durations: every stored edge is one control of min..max steps
+        self.reach_steps = min(max(opts.reachable_steps, sysm.min_steps), sysm.max_steps)
         longest = sysm.max_steps if opts.max_extension_steps is None else opts.max_extension_steps
         self.max_steps = max(self.reach_steps, min(longest, sysm.max_steps))
         self._reset_tree()
@@ -243,6 +292,9 @@ class RGRRT(TreePlanner):
         self.index = ReachabilityIndex(self.metric, sysm.control_dim)
         self.pending = PendingSamples(self.index)
         self.tree = Tree(sysm.dim, sysm.control_dim, 1024)
+        # path points: reachable id -> its control's slot in the owner's set; node -> its (steps, k) ids
+        self._slot: list[int] = []
+        self._paths: dict[int, NDArray[np.int64]] = {}
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self.samples = []
         self._goal_seen: Any = None
@@ -447,24 +499,60 @@ class RGRRT(TreePlanner):
         assert sysm is not None
         x = self.X[node]
         U = self.controls.draw(self.control_rng)
-        states, valid = propagate_reachable(sysm, x, U, self.reach_steps, self.timing)
+        K = self.reach_steps
+        if self.options.path_points:
+            seq, ok = propagate_reachable_path(sysm, x, U, K, self.timing)
+            first = min(max(sysm.min_steps, 1), K)  # shorter edges would break the setup's bounds
+            # the end points first (so the first k points of a node are its thesis set when valid)
+            order = [K, *range(first, K)]
+            states = np.concatenate([seq[j - 1] for j in order])
+            valid = np.concatenate([ok[j - 1] for j in order])
+            steps = np.repeat(np.asarray(order, dtype=np.int64), len(U))
+            slot = np.tile(np.arange(len(U)), len(order))
+            controls = np.tile(U, (len(order), 1))
+        else:
+            states, valid = propagate_reachable(sysm, x, U, K, self.timing)
+            steps = np.full(len(U), K, dtype=np.int64)
+            slot = np.arange(len(U))
+            controls = U
         # a point equal to its own node reaches nothing (and would tie with it): drop it
         moved = np.any(states != x, axis=1)
         keep = valid & moved
         if not keep.any():
             return -1
-        states, U = states[keep], U[keep]
+        states, controls, steps, slot = states[keep], controls[keep], steps[keep], slot[keep]
+        hit = -1
         if self.options.goal_check_reachable:
             t0 = time.perf_counter()
             gd = self._goal_batch(states)
             self.timing["goal"] += time.perf_counter() - t0
             i = int(np.argmin(gd))
-            if gd[i] <= self._threshold:
-                ids = self.index.add_reachable(node, states, U, self.reach_steps)
-                self.index.use(int(ids[i]))
-                return self._add_node(states[i], node, U[i], self.reach_steps, float(gd[i]))
-        self.index.add_reachable(node, states, U, self.reach_steps)
+            hit = i if gd[i] <= self._threshold else -1
+        ids = self.index.add_reachable(node, states, controls, steps)
+        self._slot.extend(slot.tolist())
+        if self.options.path_points:
+            table = np.full((K + 1, len(U)), -1, dtype=np.int64)
+            table[steps, slot] = ids
+            self._paths[node] = table
+        if hit >= 0:
+            self._use(int(ids[hit]))
+            return self._add_node(states[hit], node, controls[hit], int(steps[hit]), float(gd[hit]))
         return -1
+
+    def _use(self, reach: int) -> None:
+        """Deactivate reachable point ``reach`` and, with path points, every point of its control.
+
+        The owner's earlier points of the same control lie on the new edge, its later ones are
+        the new node's own path points (the propagation is deterministic): a node grown from
+        either would repeat states the tree has (a reachable point equal to a node, a tie the
+        rejection rule must never see), so all of them go.
+        """
+        self.index.use(reach)
+        table = self._paths.get(int(self.index.owner[reach]))
+        if table is not None:
+            for r in table[:, self._slot[reach]]:
+                if r >= 0:
+                    self.index.use(int(r))
 
     def _extend(self, reach: int, sample: FloatArray) -> int:
         """Grow from reachable point ``reach`` toward ``sample``; return a goal node or -1."""
@@ -475,7 +563,7 @@ class RGRRT(TreePlanner):
         u = idx.controls[reach].copy()
         k = int(idx.steps[reach])
         x = idx.states[reach].copy()
-        idx.use(reach)
+        self._use(reach)
         timing = self.timing
         gd = self._goal_distance(x)
         if k < self.max_steps and gd > self._threshold:

@@ -2,8 +2,10 @@
 
 ``double_integrator``: a 2-D double integrator built with ``oc.SimpleSetup`` alone (a Python
 propagator, a validity checker with a disc obstacle; no package robot or problem), to show a planner
-working on any user's setup; ``read_double_integrator`` reads its states. ``check_path``: the
-invariants of an ``oc.PathControl`` through the setup's own ``si.propagate`` and ``si.isValid``.
+working on any user's setup; ``read_double_integrator`` reads its states. ``hand_acrobot``: an
+acrobot of other masses and lengths than Spong's, built the same way (own RK4 propagator);
+``read_acrobot`` reads its states. ``check_path``: the invariants of an ``oc.PathControl`` through
+the setup's own ``si.propagate`` and ``si.isValid``.
 """
 
 from __future__ import annotations
@@ -101,3 +103,93 @@ def double_integrator(speed_limit=math.inf):
     ss.setGoal(goal)
     ss._keep = [propagate, valid, start, goal_state, goal, space, cspace]  # the bindings keep no references
     return ss, goal
+
+
+def hand_acrobot(m=(1.3, 0.7), lengths=(0.8, 1.3), torque=4.0, damping=0.05, step=0.05, substeps=5, durations=(1, 10)):
+    """An acrobot built with ``oc.SimpleSetup`` alone, as a user would: point masses at the link ends
+    (not Spong's masses and lengths), elbow torque ``<= torque`` [N m], viscous ``damping`` [N m s/rad],
+    an own RK4 propagator (``substeps`` per propagation step); state ``(q1, q2, v1, v2)`` on
+    SO2 x SO2 x R^2 with q = 0 hanging, goal upright at rest, OMPL's unweighted compound distance.
+
+    Returns ``(setup, goal)``; ``setup.propagator_calls[0]`` counts the propagator's calls (OMPL
+    propagates a control one step per call); ``read_acrobot`` reads its states.
+    """
+    g = 9.81
+    m1, m2 = m
+    l1, l2 = lengths
+    space = ob.CompoundStateSpace()
+    space.addSubspace(ob.SO2StateSpace(), 1.0)
+    space.addSubspace(ob.SO2StateSpace(), 1.0)
+    vel = ob.RealVectorStateSpace(2)
+    vb = ob.RealVectorBounds(2)
+    vb.setLow(0, -8.0)
+    vb.setHigh(0, 8.0)
+    vb.setLow(1, -12.0)
+    vb.setHigh(1, 12.0)
+    vel.setBounds(vb)
+    space.addSubspace(vel, 1.0)
+    cspace = oc.RealVectorControlSpace(space, 1)
+    cb = ob.RealVectorBounds(1)
+    cb.setLow(-torque)
+    cb.setHigh(torque)
+    cspace.setBounds(cb)
+    ss = oc.SimpleSetup(cspace)
+    si = ss.getSpaceInformation()
+
+    def accel(q1, q2, v1, v2, u):
+        c2, s2 = math.cos(q2), math.sin(q2)
+        a = m1 * l1 * l1 + m2 * (l1 * l1 + l2 * l2 + 2 * l1 * l2 * c2)
+        b = m2 * (l2 * l2 + l1 * l2 * c2)
+        d = m2 * l2 * l2
+        h = m2 * l1 * l2 * s2
+        g1 = (m1 + m2) * g * l1 * math.sin(q1) + m2 * g * l2 * math.sin(q1 + q2)
+        g2 = m2 * g * l2 * math.sin(q1 + q2)
+        r1 = h * (2 * v1 * v2 + v2 * v2) - g1 - damping * v1
+        r2 = -h * v1 * v1 - g2 - damping * v2 + u
+        det = a * d - b * b
+        return (d * r1 - b * r2) / det, (a * r2 - b * r1) / det
+
+    calls = [0]
+
+    def propagate(start, control, duration, result):
+        calls[0] += 1
+        x = [start[0].value, start[1].value, start[2][0], start[2][1]]
+        u = control[0]
+        n = max(1, round(duration / step * substeps))
+        h = duration / n
+        for _ in range(n):
+            k1 = (x[2], x[3], *accel(*x, u))
+            y = [x[i] + 0.5 * h * k1[i] for i in range(4)]
+            k2 = (y[2], y[3], *accel(*y, u))
+            y = [x[i] + 0.5 * h * k2[i] for i in range(4)]
+            k3 = (y[2], y[3], *accel(*y, u))
+            y = [x[i] + h * k3[i] for i in range(4)]
+            k4 = (y[2], y[3], *accel(*y, u))
+            x = [x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(4)]
+        result[0].value = (x[0] + math.pi) % (2 * math.pi) - math.pi
+        result[1].value = (x[1] + math.pi) % (2 * math.pi) - math.pi
+        result[2][0] = x[2]
+        result[2][1] = x[3]
+
+    ss.setStatePropagator(propagate)
+    ss.setStateValidityChecker(lambda state: si.satisfiesBounds(state))
+    si.setPropagationStepSize(step)
+    si.setMinMaxControlDuration(*durations)
+    start = space.allocState()
+    goal_state = space.allocState()
+    for s, values in ((start, (0.0, 0.0, 0.0, 0.0)), (goal_state, (math.pi, 0.0, 0.0, 0.0))):
+        s[0].value, s[1].value = values[0], values[1]
+        s[2][0], s[2][1] = values[2], values[3]
+    goal = ob.GoalState(si)
+    goal.setState(goal_state)
+    goal.setThreshold(0.5)
+    ss.setStartState(start)
+    ss.setGoal(goal)
+    ss._keep = [propagate, accel, start, goal_state, goal, space, cspace, vel]
+    ss.propagator_calls = calls  # [calls of the propagator] (one per propagation step)
+    return ss, goal
+
+
+def read_acrobot(state):
+    """The hand-built acrobot's state ``(q1, q2, v1, v2)`` as an array."""
+    return np.array([state[0].value, state[1].value, state[2][0], state[2][1]])

@@ -224,7 +224,7 @@ def test_rejection_rule_sample_by_sample():
     planner.index.nn.tail_factor = 1.0
     ss.solve(20.0)
     idx = planner.index
-    metric = StateMetric(ss.getSpaceInformation().getStateSpace())
+    metric = planner.metric  # the planner's own distance (OMPL's; with normalize_metric divided by the ranges)
     X = planner.X.view
     kinds, refs = idx.kind.view, idx.ref.view
     R = idx.states.view
@@ -249,7 +249,9 @@ def test_rejection_rule_sample_by_sample():
         node = n_roots + accepted
         assert planner.parent[node] == idx.owner[reach]
         assert np.array_equal(planner.U[node], idx.controls[reach])
-        used.add(int(entry_of_reach[reach]))
+        # a used path point takes its owner's other points of the same control with it
+        same = (idx.owner.view == idx.owner[reach]) & np.all(idx.controls.view == idx.controls[reach], axis=1)
+        used.update(int(e) for e in entry_of_reach[np.flatnonzero(same)])
         accepted += 1
     assert accepted > 10 and planner.stats["rejected samples"] > 10
     assert planner.index.nn.rebuilds >= 3
@@ -329,7 +331,8 @@ def test_hand_built_double_integrator_setup():
 
 def test_a_tree_without_valid_reachable_points_stops_with_a_warning(caplog):
     """Every corner control leaves the valid states: RG-RRT can never accept a sample, says so, stops."""
-    ss, _ = double_integrator(speed_limit=0.12)  # the corners reach |v| = 0.2 in reachable_steps = 2
+    # the corners reach |v| = 0.1 after one step (the first path point) and 0.2 after reachable_steps = 2
+    ss, _ = double_integrator(speed_limit=0.08)
     planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2"})
     t0 = time.perf_counter()
     with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
@@ -338,7 +341,7 @@ def test_a_tree_without_valid_reachable_points_stops_with_a_warning(caplog):
     assert status == ob.PlannerStatus.TIMEOUT and planner.tree_size == 1
     assert planner.stats["iterations"] == 0
     assert any("no tree node has an unused valid reachable point" in r.getMessage() for r in caplog.records)
-    # with controls small enough to stay valid (the grid of 5 values has +-0.5: |v| = 0.1), it plans again
+    # with controls small enough to stay valid for a step (the grid of 5 values has +-0.5: |v| = 0.05), it plans
     planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2", "grid_points": "5"})
     ss.clear()
     status = _solve(ss, planner, 5.0)
