@@ -9,6 +9,7 @@ seed gives the same stream however many planners the process built before.
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 import textwrap
@@ -18,7 +19,7 @@ import pytest
 from ompl import util as ou
 
 import ompl_taskspace.planners
-from ompl_taskspace.core.exceptions import UnknownNameError
+from ompl_taskspace.core.exceptions import OmplTaskspaceError, UnknownNameError
 from ompl_taskspace.planner_registry import PLANNERS, make_planner, planner_spec
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
@@ -121,3 +122,24 @@ def test_default_seed_follows_ompls_seed_across_processes() -> None:
         seeds.append(int(proc.stdout.split()[-1]))
     assert seeds[0] == seeds[1] == (11 * 1_000_003) % 2**63
     assert seeds[2] == (12 * 1_000_003) % 2**63
+
+
+@pytest.mark.parametrize(
+    ("planner", "key", "value"),
+    [
+        ("tsrrt", "max_extension_steps", "1e308"),
+        ("tsrrt", "task_step", "inf"),
+        ("rgrrt", "seed", "1e308"),
+        ("rgrrt", "seed", "-1"),
+        ("tsrrt_pfl", "horizon", "nan"),
+    ],
+)
+def test_planner_numbers_must_be_finite_and_in_range(planner: str, key: str, value: str) -> None:
+    """As a problem's, a planner's numbers are refused with the key's name when not finite or out of range."""
+    with pytest.raises(OmplTaskspaceError, match=rf"'{key}'"):
+        planner_spec(planner).parse({key: value}, "--param")
+
+
+def test_a_planner_number_whose_default_is_unbounded_keeps_inf() -> None:
+    assert planner_spec("tsrrt_pfl").parse({"max_joint_rate": "inf"}) == {"max_joint_rate": math.inf}
+    assert planner_spec("rgrrt").parse({"seed": str(2**53)}) == {"seed": 2**53}

@@ -20,10 +20,13 @@ All of them are registered when this module is imported; a plug-in adds its own 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 from ompl_taskspace.core.exceptions import UnknownNameError
+from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry import bounding_rrt, ompl, rg_rrt, ts_rrt, ts_rrt_pfl
 from ompl_taskspace.planner_registry.spec import PlannerSpec
 
@@ -31,10 +34,29 @@ __all__ = ["PLANNERS", "PlannerSpec", "make_planner", "planner_spec", "register_
 
 #: the registered planners by name, in the order they were registered
 PLANNERS: dict[str, PlannerSpec] = {}
+#: largest seed of a planner's ``seed`` parameter (numpy's generators take any non-negative integer;
+#: OMPL's and the benchmark's seeds are 64-bit)
+MAX_SEED = 2**64 - 1
+
+
+def _checked(p: Param) -> Param:
+    if p.name == "seed" and p.kind == "int":
+        return replace(p, low=0 if p.low is None else p.low, high=MAX_SEED if p.high is None else p.high)
+    if p.finite is not None or p.kind not in ("float", "int", "floats"):
+        return p
+    return replace(p, finite=not (isinstance(p.default, float) and math.isinf(p.default)))
 
 
 def register_planner(spec: PlannerSpec) -> PlannerSpec:
-    """Register ``spec`` under its name (a later registration of the name replaces it); returns it."""
+    """Register ``spec`` under its name (a later registration of the name replaces it); returns it.
+
+    As a problem's, a planner's number and vector parameters that do not say otherwise are made
+    ``finite`` (finite and within :data:`~ompl_taskspace.core.params.MAX_MAGNITUDE`), so
+    ``max_extension_steps = 1e308`` is refused with the key's name; a parameter whose default is
+    ``inf`` (no bound) keeps ``inf`` as a value, and ``seed`` is an integer in [0, 2^64 - 1].
+    """
+    checked = tuple(_checked(p) for p in spec.params)
+    spec = replace(spec, params=checked)
     PLANNERS[spec.name] = spec
     return spec
 
