@@ -57,8 +57,8 @@ _PARAMS: tuple[Param, ...] = (
     Param("hold_kp", "float", 100.0, "stiffness of the shape task [1/s^2]", low=0.0),
     Param("hold_kd", "float", 20.0, "damping of the shape task [1/s]", low=0.0),
     Param("horizon", "float", 0.5, "steering horizon [s]", low=1e-6),
-    Param("max_task_deviation", "float", 2.0, "bound on |theta_com'' - drift| [rad/s^2]", low=1e-9),
-    Param("max_task_acceleration", "float", 30.0, "bound on |theta_com''| [rad/s^2]", low=1e-9),
+    Param("max_task_deviation", "float", 2.0, "bound on |theta_com'' - drift| [rad/s^2]", low=1e-9, finite=False),
+    Param("max_task_acceleration", "float", 30.0, "bound on |theta_com''| [rad/s^2]", low=1e-9, finite=False),
     Param(
         "max_joint_rate",
         "float",
