@@ -94,7 +94,7 @@ def run_dask(
     own = not isinstance(scheduler, Client)
     try:
         client = Client(scheduler, timeout=30) if own else scheduler
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:  # unreachable, or an address Dask cannot parse
         raise ClusterError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
     records: list[RunRecord] = []
     try:
