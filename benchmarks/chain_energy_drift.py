@@ -55,7 +55,16 @@ def _dynamics(n: int, integrator: str, step: float, damping: float):
 
 def energy_run(n: int, integrator: str, step: float, damping: float, angle: float, seconds: float):
     """(max relative error, final relative change, wall time per simulated second [s])."""
-    dyn = _dynamics(n, integrator, step, damping)
+    return swing_drift(_dynamics(n, integrator, step, damping), n, seconds, angle)
+
+
+def swing_drift(dyn, n: int, seconds: float = 5.0, angle: float = 1.0):
+    """The energy error of a free swing: the straight ``n``-link chain released at rest, base at ``angle``.
+
+    Errors are relative to ``E(0) - E_rest`` (``E_rest``: hanging at rest), sampled every 0.05 s over
+    ``seconds`` [s]; returns (max relative error (inf once not finite), final relative change, wall
+    time per simulated second [s]).
+    """
     x0 = np.zeros(2 * n)
     x0[0] = angle
     e_rest = dyn.energy(np.zeros(2 * n))

@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import benchmark_script
 
 from ompl_taskspace.core.dynamics import ArticulatedDynamics, KinematicJoints, wrap_angles
 from ompl_taskspace.core.exceptions import InvalidValueError
@@ -175,22 +176,8 @@ def test_passive_arm_energy_semi_implicit_euler_bounded():
 
 
 def _swing_drift(dyn, n: int, seconds: float = 5.0, angle: float = 1.0) -> float:
-    """Largest relative energy error of an undamped swing: the straight chain released at rest, base at ``angle``.
-
-    Relative to ``E(0) - E_rest`` (``E_rest`` hanging at rest), sampled every 0.05 s over ``seconds`` [s].
-    """
-    x0 = np.zeros(2 * n)
-    x0[0] = angle
-    e_rest = dyn.energy(np.zeros(2 * n))
-    e0 = dyn.energy(x0)
-    x = x0.copy()
-    u = np.zeros(dyn.control_dim)
-    worst = 0.0
-    for _ in range(round(seconds / 0.05)):
-        x = dyn.propagate(x, u, 0.05)
-        err = abs(dyn.energy(x) - e0) / (e0 - e_rest)
-        worst = max(worst, err) if math.isfinite(err) else math.inf
-    return worst
+    """Largest relative energy error of an undamped swing (``benchmarks/chain_energy_drift.py``'s measure)."""
+    return benchmark_script("chain_energy_drift").swing_drift(dyn, n, seconds, angle)[0]
 
 
 def test_e3_integration_keeps_the_energy_of_an_undamped_n20_swing():
