@@ -15,7 +15,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 RESULTS = ROOT / "benchmarks" / "results"
-#: a markdown file named in any text: ``EXPERIMENTS.md``, ``../benchmarks/README.md``, ``flat/RESULTS.md``
+#: a markdown file named in any text: ``NOTES.md``, ``../benchmarks/README.md``, ``flat/RESULTS.md``
 MD_NAME = re.compile(r"[\w./-]+\.md\b")
 #: a test named as ``tests/test_x.py::test_name``
 TEST_REF = re.compile(r"(tests/[\w/]+\.py)::(\w+)")
@@ -70,7 +70,7 @@ def test_the_citation_check_catches_a_missing_file(tmp_path: Path) -> None:
     assert names_an_existing_file("docs/ompl_bindings.md", source)
     assert names_an_existing_file("benchmarks/results/bounding/BOUNDING_REPORT.md", source)
     assert names_an_existing_file("flat/RESULTS.md", source)  # a generated report's name
-    assert not names_an_existing_file("STACK_NOTES.md", source)
+    assert not names_an_existing_file("NO_SUCH_NOTES.md", source)
     assert not names_an_existing_file("docs/README.md", source)
 
 
