@@ -228,7 +228,7 @@ def propagate_reachable(
     propagation per step over the controls still valid (``system.propagate_batch``) and a
     validity check of every intermediate state (``system.is_valid_batch`` when the system has
     it, else ``system.is_valid`` per state). Either way the states are those of ``steps``
-    single OMPL propagation steps.
+    single OMPL propagation steps: the last states of :func:`propagate_reachable_path`.
 
     Args:
         system: A :class:`~ompl_taskspace.planners.base.System`.
@@ -238,59 +238,13 @@ def propagate_reachable(
         timing: Optional ``{"propagation": s, "validity": s}`` accumulators [s].
 
     Returns:
-        ``(k, n)`` end states and a ``(k,)`` mask of the ones whose every state was valid.
+        ``(k, n)`` end states (a control that left the valid states: its first invalid state)
+        and a ``(k,)`` mask of the ones whose every state was valid.
     """
-    k = len(controls)
-    if getattr(getattr(system, "dynamics", None), "propagate_steps", None) is not None and hasattr(
-        system, "propagate_steps"
-    ):
-        # one call for every step of every control, one validity batch for every state
-        t0 = time.perf_counter()
-        seq = system.propagate_steps(np.asarray(x, dtype=float), controls, steps)
-        t1 = time.perf_counter()
-        flat = seq.reshape(-1, system.dim)
-        ok = system.is_valid_batch(flat) if hasattr(system, "is_valid_batch") else [system.is_valid(r) for r in flat]
-        valid = np.asarray(np.asarray(ok, dtype=bool).reshape(steps, k).all(axis=0), dtype=bool)
-        if timing is not None:
-            timing["propagation"] += t1 - t0
-            timing["validity"] += time.perf_counter() - t1
-        return seq[-1].copy(), valid
-    valid = np.ones(k, dtype=bool)
-    current = np.broadcast_to(np.asarray(x, dtype=float), (k, system.dim))
-    U = controls
-    alive: IntArray | None = None  # None: all rows alive (the usual case, no bookkeeping)
-    states = np.empty((k, system.dim))
-    t_prop = t_valid = 0.0
-    batch_valid = getattr(system, "is_valid_batch", None)
-    is_valid = system.is_valid
-    clock = time.perf_counter
-    for _ in range(steps):
-        t0 = clock()
-        current = system.propagate_batch(current, U)
-        t1 = clock()
-        if batch_valid is not None:
-            mask = batch_valid(current)
-        else:
-            mask = np.array([is_valid(row) for row in current], dtype=bool)
-        t_valid += clock() - t1
-        t_prop += t1 - t0
-        if mask.all():
-            continue
-        rows = np.arange(k) if alive is None else alive
-        valid[rows[~mask]] = False
-        states[rows[~mask]] = current[~mask]
-        alive = rows[mask]
-        if alive.size == 0:
-            break
-        current, U = current[mask], U[mask]
-    if alive is None:
-        states = np.asarray(current, dtype=float).copy()
-    elif alive.size:
-        states[alive] = current
-    if timing is not None:
-        timing["propagation"] += t_prop
-        timing["validity"] += t_valid
-    return states, valid
+    seq, ok = propagate_reachable_path(system, x, controls, steps, timing)
+    # a control's last computed state: its end state, or its first invalid one
+    last = np.minimum(ok.sum(axis=0), steps - 1)
+    return seq[last, np.arange(len(controls))].copy(), ok[-1].copy()
 
 
 def propagate_reachable_path(
