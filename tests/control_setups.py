@@ -4,7 +4,9 @@
 propagator, a validity checker with a disc obstacle; no package robot or problem), to show a planner
 working on any user's setup; ``read_double_integrator`` reads its states. ``hand_acrobot``: an
 acrobot of other masses and lengths than Spong's, built the same way (own RK4 propagator);
-``read_acrobot`` reads its states. ``check_path``: the invariants of an ``oc.PathControl`` through
+``read_acrobot`` reads its states. ``three_link_arm``: a 3-link arm with joint-velocity controls, a disc
+obstacle and the hand as a ``FunctionTaskSpace`` (``arm_fk``), with ``EndEffectorDisc``, a user's own
+goal region on it. ``check_path``: the invariants of an ``oc.PathControl`` through
 the setup's own ``si.propagate`` and ``si.isValid``.
 """
 
@@ -15,6 +17,9 @@ import math
 import numpy as np
 from ompl import base as ob
 from ompl import control as oc
+
+from ompl_taskspace.spaces.conversions import Buffer
+from ompl_taskspace.spaces.task_space import FunctionTaskSpace
 
 
 def check_path(si, goal, path, read, exact_in_goal=True):
@@ -193,3 +198,62 @@ def hand_acrobot(m=(1.3, 0.7), lengths=(0.8, 1.3), torque=4.0, damping=0.05, ste
 def read_acrobot(state):
     """The hand-built acrobot's state ``(q1, q2, v1, v2)`` as an array."""
     return np.array([state[0].value, state[1].value, state[2][0], state[2][1]])
+
+
+# ---------------------------------------------------------------------------- a 3-link arm built by hand
+#: link lengths of :func:`three_link_arm` [m]
+ARM_LENGTHS = np.array([0.4, 0.3, 0.3])
+
+
+def arm_fk(x):
+    """The end effector of :func:`three_link_arm` in the plane [m]."""
+    phi = np.cumsum(x[:3])
+    return np.array([(ARM_LENGTHS * np.cos(phi)).sum(), (ARM_LENGTHS * np.sin(phi)).sum()])
+
+
+class EndEffectorDisc(ob.GoalRegion):
+    """A user's own goal: the end effector within ``radius`` of ``point``; no package goal class,
+    nothing a planner could read a goal point from."""
+
+    def __init__(self, si, fk, point, radius):
+        super().__init__(si)
+        self.fk, self.point = fk, np.asarray(point, dtype=float)
+        self.buf = Buffer(si.getStateSpace())
+        self.setThreshold(radius)
+
+    def distanceGoal(self, state):  # noqa: N802 (OMPL's name)
+        return float(np.linalg.norm(self.fk(self.buf.read(state)) - self.point))
+
+
+def three_link_arm():
+    """``(setup, si, task space)``: a 3-link arm built with plain OMPL as a user would (joint
+    velocities in [-1, 1], its own propagator, a disc obstacle at (0, 0.75) of radius 0.15, 0.1 s
+    steps, 1-4 steps per control, start (0.2, 0, 0)) and the hand as a ``FunctionTaskSpace``
+    (Jacobian by differences); no goal is set."""
+    ss, space, cspace = real_vector_setup([(-math.pi, math.pi)] * 3, 3)
+    sbuf, rbuf, cbuf, vbuf = Buffer(space), Buffer(space), Buffer(cspace), Buffer(space)
+    obstacle, obstacle_r = np.array([0.0, 0.75]), 0.15
+
+    def propagate(start, control, duration, result):
+        rbuf.write(sbuf.read(start) + duration * cbuf.read(control), result)
+
+    def is_valid(state):
+        if not space.satisfiesBounds(state):
+            return False
+        phi = np.cumsum(vbuf.read(state))
+        pts = np.cumsum(np.stack([ARM_LENGTHS * np.cos(phi), ARM_LENGTHS * np.sin(phi)], 1), 0)
+        joints = np.vstack([np.zeros(2), pts])
+        samples = np.concatenate([np.linspace(joints[i], joints[i + 1], 8) for i in range(3)])
+        return bool(np.min(np.linalg.norm(samples - obstacle, axis=1)) > obstacle_r)
+
+    ss.setStatePropagator(propagate)
+    ss.setStateValidityChecker(is_valid)
+    si = ss.getSpaceInformation()
+    si.setPropagationStepSize(0.1)
+    si.setMinMaxControlDuration(1, 4)
+    start = space.allocState()
+    sbuf.write(np.array([0.2, 0.0, 0.0]), start)
+    ss.setStartState(start)
+    task = FunctionTaskSpace(arm_fk, [-1.0, -1.0], [1.0, 1.0], n_q=3, name="hand")
+    ss._keep = [propagate, is_valid, start, space, cspace]  # the bindings keep no references
+    return ss, si, task

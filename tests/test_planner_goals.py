@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 from conftest import check_budget
-from control_setups import check_path, real_vector_setup
+from control_setups import EndEffectorDisc, arm_fk, check_path, real_vector_setup, three_link_arm
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
@@ -26,56 +26,20 @@ from ompl_taskspace.spaces.conversions import Buffer
 from ompl_taskspace.spaces.task_goal import TaskSpaceGoal
 from ompl_taskspace.spaces.task_space import FunctionTaskSpace
 
-LENGTHS = np.array([0.4, 0.3, 0.3])
 BUDGET = 40_000
 
 
-def fk(x):
-    phi = np.cumsum(x[:3])
-    return np.array([(LENGTHS * np.cos(phi)).sum(), (LENGTHS * np.sin(phi)).sum()])
+fk = arm_fk
 
 
-class PlainDisc(ob.GoalRegion):
+def PlainDisc(si, point, radius):  # noqa: N802 (reads as the goal class it makes)
     """A user's own goal: the end effector within ``radius`` of ``point``; nothing the planner could read."""
-
-    def __init__(self, si, point, radius):
-        super().__init__(si)
-        self._p = np.asarray(point, dtype=float)
-        self._buf = Buffer(si.getStateSpace())
-        self.setThreshold(radius)
-
-    def distanceGoal(self, state):  # noqa: N802 (OMPL's name)
-        return float(np.linalg.norm(fk(self._buf.read(state)) - self._p))
+    return EndEffectorDisc(si, arm_fk, point, radius)
 
 
 def arm_setup():
     """A 3-link arm built with plain OMPL (joint velocities in [-1, 1], 0.1 s steps, a disc obstacle)."""
-    ss, space, cspace = real_vector_setup([(-math.pi, math.pi)] * 3, 3)
-    sbuf, rbuf, cbuf, vbuf = Buffer(space), Buffer(space), Buffer(cspace), Buffer(space)
-
-    def propagate(start, control, duration, result):
-        rbuf.write(sbuf.read(start) + duration * cbuf.read(control), result)
-
-    def is_valid(state):
-        if not space.satisfiesBounds(state):
-            return False
-        phi = np.cumsum(vbuf.read(state))
-        pts = np.cumsum(np.stack([LENGTHS * np.cos(phi), LENGTHS * np.sin(phi)], 1), 0)
-        joints = np.vstack([np.zeros(2), pts])
-        samples = np.concatenate([np.linspace(joints[i], joints[i + 1], 8) for i in range(3)])
-        return bool(np.min(np.linalg.norm(samples - np.array([0.0, 0.75]), axis=1)) > 0.15)
-
-    ss.setStatePropagator(propagate)
-    ss.setStateValidityChecker(is_valid)
-    si = ss.getSpaceInformation()
-    si.setPropagationStepSize(0.1)
-    si.setMinMaxControlDuration(1, 4)
-    start = space.allocState()
-    sbuf.write(np.array([0.2, 0.0, 0.0]), start)
-    ss.setStartState(start)
-    task = FunctionTaskSpace(fk, [-1.0, -1.0], [1.0, 1.0], n_q=3, name="hand")
-    ss._keep = [propagate, is_valid, start, space, cspace]  # the bindings keep no references
-    return ss, si, task
+    return three_link_arm()
 
 
 def read3(state):

@@ -12,13 +12,12 @@
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 import pytest
 from conftest import check_budget
-from control_setups import real_vector_setup
+from control_setups import EndEffectorDisc, arm_fk, three_link_arm
 from ompl import base as ob
 
 from ompl_taskspace.controllers import Command, KinematicControllerOptions, KinematicTaskController
@@ -29,7 +28,7 @@ from ompl_taskspace.problems import make_problem
 from ompl_taskspace.robots.planar_kinematics import PlanarChain
 from ompl_taskspace.setup import make_setup
 from ompl_taskspace.spaces.conversions import Buffer
-from ompl_taskspace.spaces.task_space import FunctionTaskSpace, PlanarEndEffector
+from ompl_taskspace.spaces.task_space import PlanarEndEffector
 
 SEED = 20240611
 
@@ -236,59 +235,13 @@ def test_registry_says_what_tsrrt_needs():
 
 
 # ---------------------------------------------------------------------------- a setup built by hand
-class EndEffectorDisc(ob.GoalRegion):
-    """A user's own goal: the end effector within ``radius`` of ``point`` (no package goal class)."""
-
-    def __init__(self, si, fk, point, radius):
-        super().__init__(si)
-        self.fk, self.point = fk, np.asarray(point)
-        self.buf = Buffer(si.getStateSpace())
-        self.setThreshold(radius)
-
-    def distanceGoal(self, state):  # noqa: N802 (OMPL's name)
-        return float(np.linalg.norm(self.fk(self.buf.read(state)) - self.point))
-
-
 def hand_built_setup():
     """A 3-link arm (links 0.4, 0.3, 0.3 m) with its own propagator, checker and goal."""
-    lengths = np.array([0.4, 0.3, 0.3])
-
-    def fk(x):
-        phi = np.cumsum(x[:3])
-        return np.array([(lengths * np.cos(phi)).sum(), (lengths * np.sin(phi)).sum()])
-
-    ss, space, cspace = real_vector_setup([(-math.pi, math.pi)] * 3, 3)
-    sbuf, rbuf, cbuf = Buffer(space), Buffer(space), Buffer(cspace)
-
-    def propagate(start, control, duration, result):
-        rbuf.write(sbuf.read(start) + duration * cbuf.read(control), result)
-
-    obstacle, obstacle_r = np.array([0.0, 0.75]), 0.15
-    vbuf = Buffer(space)
-
-    def is_valid(state):
-        x = vbuf.read(state)
-        if not space.satisfiesBounds(state):
-            return False
-        phi = np.cumsum(x)
-        pts = np.cumsum(np.stack([lengths * np.cos(phi), lengths * np.sin(phi)], 1), 0)
-        mids = np.vstack([np.zeros(2), pts])
-        samples = np.concatenate([np.linspace(mids[i], mids[i + 1], 8) for i in range(3)])
-        return bool(np.min(np.linalg.norm(samples - obstacle, axis=1)) > obstacle_r)
-
-    ss.setStatePropagator(propagate)
-    ss.setStateValidityChecker(is_valid)
-    si = ss.getSpaceInformation()
-    si.setPropagationStepSize(0.1)
-    si.setMinMaxControlDuration(1, 4)
-    start = space.allocState()
-    sbuf.write(np.array([0.2, 0.0, 0.0]), start)
-    ss.setStartState(start)
-    goal = EndEffectorDisc(si, fk, [-0.3, 0.6], 0.05)
+    ss, si, task = three_link_arm()
+    goal = EndEffectorDisc(si, arm_fk, [-0.3, 0.6], 0.05)
     ss.setGoal(goal)
-    task = FunctionTaskSpace(fk, [-1.0, -1.0], [1.0, 1.0], n_q=3, name="hand")  # Jacobian by differences
-    keep = (propagate, is_valid, start, goal, space, cspace)
-    return ss, si, task, goal, fk, keep
+    keep = (*ss._keep, goal)
+    return ss, si, task, goal, arm_fk, keep
 
 
 def test_tsrrt_on_a_hand_built_simple_setup_with_a_function_task_space():
