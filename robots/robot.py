@@ -152,6 +152,8 @@ class Robot:
         self.base_dir = base_dir
         self.metadata: dict[str, Any] = dict(metadata or {})
         self.srdf = str(srdf) if srdf is not None else None
+        if self.srdf is not None:  # checked now: it is read only for self collision or a named start
+            _check_srdf(self.srdf)
         self.locked_joints: dict[str, float | None] = dict(locked_joints or {})
         self.lock_reference = lock_reference
         self._resolver: Any = None

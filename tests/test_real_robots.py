@@ -426,3 +426,15 @@ def test_make_problem_refuses_a_cfg_path_and_says_which_call_reads_it(tiny: dict
         make_problem(str(cfg))
     problem = load_problem(str(cfg))
     assert problem.name == "urdf" and problem.robot.srdf == str(tiny["srdf"].resolve())
+
+
+def test_a_malformed_srdf_is_refused_even_where_it_would_not_be_read(tmp_path: Path) -> None:
+    """Without self collision or a named start the SRDF is never applied; a file that is not one is
+    refused all the same, naming the file, instead of being accepted silently."""
+    bad = tmp_path / "notes.srdf"
+    bad.write_text("not xml at all\n")
+    urdf = Path(__file__).resolve().parents[1] / "benchmarks" / "problems" / "two_link.urdf"
+    keys = {"robot": str(urdf), "frame": "hand", "task_axes": "xy", "goal_position": "-0.2 0.7"}
+    with pytest.raises(RobotModelError, match="notes.srdf.*malformed XML|malformed XML.*notes.srdf"):
+        make_problem("urdf", {**keys, "srdf": str(bad)})
+    assert make_problem("urdf", keys).robot.srdf is None

@@ -123,7 +123,7 @@ def test_path_points_cut_the_rejections_on_a_hand_built_acrobot():
         ss.solve(check_budget(800))
         stats = planner.progress()
         shares[path_points] = stats["rejected samples"] / stats["iterations"]
-        # every stored point re-propagates from its owner with its control and duration
+        # every stored point was reached in 1 .. reach_steps steps of its control
         idx = planner.index
         assert idx.steps.view.min() >= 1 and idx.steps.view.max() <= planner.reach_steps
     assert shares[False] > 0.6 and shares[True] < 0.5, shares
