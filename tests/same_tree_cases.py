@@ -8,11 +8,13 @@ package was reorganised; ``test_same_tree.py`` asserts that they have not change
 
 Regenerate (only when a change of behaviour is intended)::
 
-    python tests/same_tree_cases.py tests/data/same_tree.json
+    python tests/same_tree_cases.py tests/data/same_tree.json              # every entry
+    python tests/same_tree_cases.py tests/data/same_tree.json '*/tsrrt'    # only the entries matching a pattern
 """
 
 from __future__ import annotations
 
+import fnmatch
 import json
 import math
 import sys
@@ -88,10 +90,16 @@ def run_case(case: str, planner: str) -> dict[str, Any]:
     }
 
 
-def all_cases() -> dict[str, dict[str, Any]]:
-    return {f"{case}/{planner}": run_case(case, planner) for case in CASES for planner in PACKAGE_PLANNERS}
+def all_cases(pattern: str = "*") -> dict[str, dict[str, Any]]:
+    """The entries whose ``case/planner`` name matches ``pattern`` (shell-style, :func:`fnmatch.fnmatch`)."""
+    names = [f"{case}/{planner}" for case in CASES for planner in PACKAGE_PLANNERS]
+    return {name: run_case(*name.split("/")) for name in names if fnmatch.fnmatch(name, pattern)}
 
 
 if __name__ == "__main__":
+    out = Path(sys.argv[1])
+    pattern = sys.argv[2] if len(sys.argv) > 2 else "*"
+    stored = json.loads(out.read_text()) if pattern != "*" and out.exists() else {}
+    stored.update(all_cases(pattern))  # the other entries stay as they were stored
     # a file, not stdout: OMPL's log handler writes to stdout
-    Path(sys.argv[1]).write_text(json.dumps(all_cases(), indent=1, sort_keys=True) + "\n")
+    out.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
