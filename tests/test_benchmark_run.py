@@ -203,6 +203,9 @@ def test_smoke_outputs_exist_and_agree(smoke: tuple[int, Path]) -> None:
     summary = json.loads((out / "summary.json").read_text())
     in_summary = {k: (v["runs"], v["solved"]) for k, v in summary["experiments"][0]["planners"].items()}
     assert in_log == in_db == in_report == in_summary
+    # the log is named relative to the summary's folder (no machine path in a committed result) and is that file
+    log_name = summary["experiments"][0]["log"]
+    assert not Path(log_name).is_absolute() and (out / log_name).is_file()
 
     text = report.read_text()
     # the problem's parameters, defaults included, in summary.json as in the report's table

@@ -356,6 +356,14 @@ def _stats_json(s: PlannerStats) -> dict[str, Any]:
     }
 
 
+def _relative_to(file: str | Path, folder: Path) -> str:
+    """``file`` relative to ``folder`` when it lies inside it, else as given."""
+    try:
+        return Path(file).resolve().relative_to(folder.resolve()).as_posix()
+    except ValueError:
+        return str(file)
+
+
 def write_summary(result: BenchmarkResult, machine: dict[str, str], path: Path) -> Path:
     """Write ``summary.json``: the report's numbers."""
     spec = result.spec
@@ -378,7 +386,8 @@ def write_summary(result: BenchmarkResult, machine: dict[str, str], path: Path) 
                 "values": {k: v for k, v in e.experiment.values},
                 # every value the problem was built with (defaults included), as in RESULTS.md
                 "problem_params": dict(e.problem_params),
-                "log": str(e.log),
+                # relative to the summary's folder when the log is inside it: no machine path in a result file
+                "log": _relative_to(e.log, path.parent),
                 "planners": {label: _stats_json(s) for label, s in e.stats.items()},
             }
             for e in result.experiments

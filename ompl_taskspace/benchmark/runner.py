@@ -231,7 +231,8 @@ def _previous_files(out_dir: Path, spec: BenchmarkSpec) -> tuple[set[str], bool]
     else:  # a summary written before the list existed: its logs and database
         for e in data.get("experiments", []):
             log = Path(str(e.get("log", "")))
-            if log.name and log.parent.resolve() == out_dir.resolve():
+            # named relative to the output folder (today's summaries) or as given (older ones)
+            if log.name and out_dir.resolve() in ((out_dir / log).parent.resolve(), log.parent.resolve()):
                 names.add(log.name)
         names.add(f"{spec.name}.db")
     return names, data.get("interrupted") is False
