@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.core.exceptions import RobotModelError, UnknownNameError
+from ompl_taskspace.core.exceptions import InvalidValueError, RobotModelError, UnknownNameError
 from ompl_taskspace.robots.planar_kinematics import PlanarChain
 
 FloatArray = NDArray[np.float64]
@@ -432,6 +432,69 @@ class Robot:
     def visual_shapes(self) -> list[CollisionShape]:
         """The visual geometry of every link (``<visual>``), with material colours where given."""
         return _shapes_from_urdf(self.urdf, self.base_dir, "visual")
+
+    def max_point_speed(self, joint_speeds: Sequence[float] | FloatArray) -> float:
+        """A bound on the speed [m/s] of every point of the collision geometry, whatever the configuration.
+
+        With joint ``j`` moving at ``w_j`` (angular) and ``l_j`` (linear), a point of geometry ``g``
+        moves at most ``sum_j l_j + w_j r_jg`` (the velocity of a point of a serial chain is the sum
+        of its joints' contributions), where ``r_jg`` bounds the distance from joint ``j``'s origin to
+        any point of ``g``: the lengths of the joint placements between them, the travel of the
+        prismatic joints between them, the offset of ``g``'s bounding-sphere centre in its joint's
+        frame and that sphere's radius (triangle inequality, so ``r_jg`` holds in every
+        configuration). ``step * max_point_speed`` then bounds how far any point of the robot moves
+        between two states checked ``step`` apart. Mimic joints move at their multiplier times
+        their leader's speed; a prismatic joint without limits makes the bound infinite.
+
+        Args:
+            joint_speeds: Speed bound of every degree of freedom [rad/s or m/s], in ``dofs`` order.
+
+        Raises:
+            InvalidValueError: Not one finite non-negative speed per degree of freedom.
+        """
+        speeds = np.abs(np.asarray(joint_speeds, dtype=float).reshape(-1))
+        if speeds.shape != (self.n_dofs,) or not np.all(np.isfinite(speeds)):
+            raise InvalidValueError("joint_speeds", joint_speeds, f"{self.n_dofs} finite speeds (one per dof)")
+        model, geometry = self.model, self.collision_model
+        names = list(model.names)
+        mimic = self.mimic_joints
+        linear = np.zeros(model.njoints)  # per joint: bound on its linear and angular speed
+        angular = np.zeros(model.njoints)
+        travel = np.zeros(model.njoints)  # how far a prismatic joint moves its child from the origin
+        for jid in range(1, model.njoints):
+            joint = model.joints[jid]
+            kind = joint.shortname()
+            if joint.nv == 0:  # a mimic joint: its leader's motion times the multiplier, counted as either kind
+                leader, multiplier, offset = mimic.get(names[jid], ("", 1.0, 0.0))
+                lid = names.index(leader) if leader in names else 0
+                w = abs(multiplier) * (max(linear[lid], angular[lid]) if lid else float(speeds.max()))
+                linear[jid] = angular[jid] = w
+                travel[jid] = abs(multiplier) * travel[lid] + abs(offset) if lid and travel[lid] else 0.0
+                continue
+            v = speeds[joint.idx_v : joint.idx_v + joint.nv]
+            if "Prismatic" in kind:
+                linear[jid] = float(v[0])
+                lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+                travel[jid] = max(abs(lo), abs(hi))
+            elif "Planar" in kind:
+                linear[jid], angular[jid] = math.hypot(v[0], v[1]), float(v[2])
+                lo = np.abs(model.lowerPositionLimit[joint.idx_q : joint.idx_q + 2])
+                hi = np.abs(model.upperPositionLimit[joint.idx_q : joint.idx_q + 2])
+                travel[jid] = float(np.hypot(*np.maximum(lo, hi)))
+            else:  # revolute, continuous
+                angular[jid] = float(v[0])
+        bound = 0.0
+        for g in geometry.geometryObjects:
+            g.geometry.computeLocalAABB()
+            centre = g.placement.act(np.asarray(g.geometry.aabb_center, dtype=float))
+            reach = float(np.linalg.norm(centre)) + float(g.geometry.aabb_radius)  # from the parent joint's origin
+            speed, jid = 0.0, int(g.parentJoint)
+            while jid > 0:
+                speed += linear[jid] + angular[jid] * reach
+                reach += float(np.linalg.norm(model.jointPlacements[jid].translation)) + travel[jid]
+                jid = int(model.parents[jid])
+            bound = max(bound, speed)
+        return bound if math.isfinite(bound) else math.inf
 
     def __repr__(self) -> str:
         return f"Robot(name={self.name!r}, dofs={self.n_dofs}, source={self.source!r})"

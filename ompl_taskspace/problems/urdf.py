@@ -20,6 +20,7 @@ Pinocchio's ABA does not support them, so ``mode = dynamic`` needs them locked.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -30,11 +31,15 @@ from ompl_taskspace.core.dynamics import ArticulatedDynamics, Dynamics, Kinemati
 from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError, UnknownNameError
 from ompl_taskspace.core.params import Param, eval_number
 from ompl_taskspace.core.problem import Problem, StateGoal, TaskGoal, register_problem
+from ompl_taskspace.core.world import World
 from ompl_taskspace.problems.common import common_params, dynamic_params, finish_problem, param_vector, timing_params
 from ompl_taskspace.robots import load_urdf, make_acrobot, make_passive_arm, make_pendulum, make_planar_arm
 from ompl_taskspace.robots.robot import Robot
 from ompl_taskspace.spaces.state_space import StateLayout
 from ompl_taskspace.spaces.task_space import FramePosition, TaskSpace
+
+log = logging.getLogger(__name__)
+_WARNED: set[tuple[str, str, float, float]] = set()
 
 #: the built-in robots the ``robot`` parameter names (with their default parameters)
 BUILTIN_ROBOTS = ("pendulum", "acrobot", "planar_arm", "passive_arm")
@@ -233,4 +238,54 @@ def build(v: dict[str, Any]) -> Problem:
         goal = StateGoal(param_vector(v, "goal", None, layout.dim, layout.names), v["goal_radius"])
     else:
         raise InvalidValueError("goal", None, "a goal: goal = <state> or goal_position = <point> (with frame)")
-    return finish_problem("urdf", robot, dyn, layout, v, start, goal, ts, f"robot {robot.name} from {robot.source}")
+    problem = finish_problem("urdf", robot, dyn, layout, v, start, goal, ts, f"robot {robot.name} from {robot.source}")
+    speeds = dyn.control_high if not dynamic else layout.high[robot.n_dofs :]
+    warn_if_step_skips_obstacles(robot, problem.world, speeds, problem.propagation_step)
+    return problem
+
+
+def thinnest_obstacle(world: World) -> tuple[str, float] | None:
+    """The obstacle with the smallest extent along its own axes (its local bounding box), and that extent [m]."""
+    thinnest: tuple[str, float] | None = None
+    for name, geometry, _ in world.coal_objects():
+        geometry.computeLocalAABB()
+        box = geometry.aabb_local
+        extent = float(np.min(np.asarray(box.max_) - np.asarray(box.min_)))
+        if thinnest is None or extent < thinnest[1]:
+            thinnest = (name, extent)
+    return thinnest
+
+
+def warn_if_step_skips_obstacles(robot: Robot, world: World, joint_speeds: Any, step: float) -> float | None:
+    """Warn when a point of the robot can move further than the thinnest obstacle between two checked states.
+
+    OMPL checks a control path's validity at its propagation steps only, so a link that moves
+    more than an obstacle's thickness in one step can pass through it unseen.
+    :meth:`~ompl_taskspace.robots.robot.Robot.max_point_speed` bounds every point's speed at the
+    joints' speed bounds; the warning names the step that keeps that motion within half the
+    thinnest obstacle.
+
+    Returns:
+        The largest motion of a point in one step [m], or None when there is no obstacle.
+    """
+    thinnest = thinnest_obstacle(world)
+    if thinnest is None:
+        return None
+    motion = step * robot.max_point_speed(joint_speeds)
+    name, extent = thinnest
+    key = (robot.source, name, round(step, 12), round(motion, 12))
+    if motion > extent and key not in _WARNED:  # once per robot, obstacle and step: a benchmark builds it per run
+        _WARNED.add(key)
+        safe = 0.5 * extent / (motion / step)
+        log.warning(
+            "propagation_step %.3g s lets a point of %s move up to %.3g m between checked states, more than "
+            "'%s' is thick (%.3g m): a link can pass through it unseen; propagation_step = %.2g keeps it "
+            "within half that (with max_control_steps scaled to keep the control durations)",
+            step,
+            robot.name,
+            motion,
+            name,
+            extent,
+            safe,
+        )
+    return motion
