@@ -16,7 +16,7 @@ the root joint is called ``root_joint``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -45,21 +45,41 @@ class FloatingBaseRobot:
         *,
         source: str = "",
         metadata: dict[str, Any] | None = None,
+        package_dirs: Sequence[str] = (),
+        base_dir: str | None = None,
+        srdf: str | Path | None = None,
     ) -> None:
         self.name = name
         self._urdf = urdf
         self.source = source or name
         self.metadata: dict[str, Any] = dict(metadata or {})
+        self.package_dirs = tuple(str(d) for d in package_dirs)
+        self.base_dir = base_dir
+        self.srdf = str(srdf) if srdf is not None else None
+        if self.srdf is not None:
+            from ompl_taskspace.robots.robot import _check_srdf
+
+            _check_srdf(self.srdf)
         self._model: Any = None
         self._collision_model: Any = None
+        self._references: dict[str, FloatArray] | None = None
 
     @classmethod
     def from_file(cls, path: str | Path, name: str | None = None, **kw: Any) -> FloatingBaseRobot:
-        """Load a URDF file (raises :class:`RobotModelError` if it does not exist)."""
+        """Load a URDF file (raises :class:`RobotModelError` if it does not exist).
+
+        Its mesh URIs are resolved by :class:`~ompl_taskspace.robots.packages.MeshResolver` from
+        the file's folder (and ``package_dirs``, the environment and the installed packages).
+        """
         p = Path(path)
         if not p.is_file():
             raise RobotModelError("no such URDF file", p)
-        return cls(name or p.stem, p.read_text(), source=str(p), **kw)
+        try:
+            text = p.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise RobotModelError(f"cannot read the file: {exc}", p) from None
+        kw.setdefault("base_dir", str(p.resolve().parent))
+        return cls(name or p.stem, text, source=str(p), **kw)
 
     @property
     def urdf(self) -> str:
@@ -86,11 +106,40 @@ class FloatingBaseRobot:
         if self._collision_model is None:
             import pinocchio as pin
 
+            from ompl_taskspace.robots.packages import MeshResolver
+            from ompl_taskspace.robots.robot import _resolved_meshes
+
             try:
-                self._collision_model = pin.buildGeomFromUrdfString(self.model, self.urdf, pin.GeometryType.COLLISION)
+                resolver = MeshResolver(self.package_dirs, self.base_dir)
+                urdf = _resolved_meshes(self.urdf, resolver, "collision")
+            except RobotModelError as exc:
+                raise RobotModelError(f"cannot load the collision geometry: {exc}", self.source) from None
+            try:
+                self._collision_model = pin.buildGeomFromUrdfString(self.model, urdf, pin.GeometryType.COLLISION)
             except (ValueError, RuntimeError) as exc:
                 raise RobotModelError(f"cannot load the collision geometry: {exc}", self.source) from exc
         return self._collision_model
+
+    def reference_configurations(self) -> dict[str, FloatArray]:
+        """The SRDF's named configurations (``group_state``), full ``q`` vectors (empty without an SRDF).
+
+        Read with ``pinocchio.loadReferenceConfigurations``; a joint a group state does not name
+        keeps its neutral value.
+        """
+        if self._references is None:
+            self._references = {}
+            if self.srdf is not None:
+                import pinocchio as pin
+
+                model = self.model.copy()
+                try:
+                    pin.loadReferenceConfigurations(model, self.srdf, False)
+                except (ValueError, RuntimeError) as exc:
+                    raise RobotModelError(f"cannot read its named configurations: {exc}", self.srdf) from exc
+                self._references = {
+                    str(e.key()): np.array(e.data(), dtype=float) for e in model.referenceConfigurations
+                }
+        return dict(self._references)
 
     def new_data(self) -> Any:
         """A fresh Pinocchio ``Data``."""

@@ -76,6 +76,8 @@ NOMINAL_BODY_HEIGHT = 0.13
 NOMINAL_FOOTHOLDS = np.array(
     [[sx * HIP_X, sy * (HIP_Y + HIP_PITCH_Y), FOOT_RADIUS] for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1))]
 )
+#: Chosen body height of the crawl [m] (1 cm below the nominal stance: more reach over rough ground).
+CRAWL_BODY_HEIGHT = 0.12
 #: Initial guess of (hip roll, hip pitch, knee) per leg for the leg IK: knees bent inwards.
 JOINT_GUESS = {
     "front_left": (0.0, 0.6, -1.2),

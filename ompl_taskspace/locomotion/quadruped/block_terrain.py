@@ -6,11 +6,16 @@ side ``block_size`` with heights ``heights[j, i]`` (row ``j`` along y, column ``
 over the rectangle starting at ``origin``; outside it the ground is flat at height 0. (The
 planar bounding model's 1-D height profiles live in :mod:`ompl_taskspace.locomotion.bounding.terrain`.)
 
-For collision checking the terrain becomes one coal ``HeightFieldOBBRSS`` sampled every
-``resolution`` metres (each block's top is flat; an edge between blocks is a ramp one sample
-wide). coal's height-field grid is centred on its frame, with x increasing along columns and
-y *decreasing* along rows; :meth:`BlockTerrain.coal_object` handles that. coal 3.0 implements
-collision (not distance) between a height field and shapes.
+For collision checking the terrain is a set of coal boxes (:meth:`BlockTerrain.coal_boxes`):
+the ground, a slab from ``z = -0.05`` to 0 over the blocks and ``margin`` around them, and one
+box per run of equal-height blocks along a row (neighbouring blocks of a row with the same
+height merged; flat ground is the slab alone), each from ``z = -0.05`` up to its top. coal tests
+boxes against every geometry a URDF gives (primitives and meshes); it does not implement mesh
+(``BV_OBBRSS``) against height field (``HF_OBB``) collision, so the height field of
+:meth:`BlockTerrain.coal_object` (sampled every ``resolution`` metres; coal's grid is centred on
+its frame, with x increasing along columns and y *decreasing* along rows) is kept only for
+primitive-geometry robots and the comparison in ``benchmarks/quadruped_redundancy.py``, which
+measures the time per robot-terrain check with both on LittleDog.
 """
 
 from __future__ import annotations
@@ -145,7 +150,7 @@ class BlockTerrain:
 
     def coal_object(self) -> tuple[Any, Any]:
         """``(coal.HeightFieldOBBRSS, coal.Transform3s)`` of the terrain (built once, cached)."""
-        if self._coal:
+        if self._coal and self._coal[0] is not None:
             return self._coal[0], self._coal[1]
         import coal
 
@@ -160,8 +165,55 @@ class BlockTerrain:
         hf = coal.HeightFieldOBBRSS(x_dim, y_dim, np.ascontiguousarray(H), -0.05)
         T = coal.Transform3s()
         T.setTranslation(np.array([x_min + x_dim / 2, y_min + y_dim / 2, 0.0]))
-        self._coal.extend([hf, T])
+        if self._coal:
+            self._coal[0], self._coal[1] = hf, T
+        else:
+            self._coal.extend([hf, T])
         return hf, T
+
+    def coal_boxes(self) -> tuple[list[Any], FloatArray, FloatArray]:
+        """The terrain as coal boxes (module docstring), built once and cached.
+
+        Returns:
+            ``(objects, lower, upper)``: ``(coal.Box, coal.Transform3s)`` pairs, and their
+            axis-aligned bounds ``(k, 3)`` [m] (for a broad phase).
+        """
+        if len(self._coal) > 2:
+            return self._coal[2], self._coal[3], self._coal[4]
+        if not self._coal:
+            self._coal.extend([None, None])
+        import coal
+
+        bottom = -0.05
+        x_min, x_max, y_min, y_max = self.extent
+        boxes = [
+            (
+                (x_min - self.margin, y_min - self.margin, bottom),
+                (x_max + self.margin, y_max + self.margin, 0.0),
+            )
+        ]
+        ny, nx = self.heights.shape
+        bs = self.block_size
+        for j in range(ny):
+            i = 0
+            while i < nx:
+                h = self.heights[j, i]
+                k = i + 1
+                while k < nx and self.heights[j, k] == h:
+                    k += 1
+                if h > 0:
+                    lo = (x_min + i * bs, y_min + j * bs, bottom)
+                    boxes.append((lo, (x_min + k * bs, y_min + (j + 1) * bs, float(h))))
+                i = k
+        lower = np.array([b[0] for b in boxes], dtype=float)
+        upper = np.array([b[1] for b in boxes], dtype=float)
+        objects = []
+        for lo, hi in zip(lower, upper, strict=True):
+            T = coal.Transform3s()
+            T.setTranslation((lo + hi) / 2)
+            objects.append((coal.Box(*(hi - lo)), T))
+        self._coal.extend([objects, lower, upper])
+        return objects, lower, upper
 
     def block_boxes(self) -> tuple[FloatArray, FloatArray]:
         """Centres and full sizes ``(k, 3)`` of the blocks taller than 1 mm (for drawing)."""

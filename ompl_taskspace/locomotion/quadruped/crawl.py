@@ -50,11 +50,17 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ompl_taskspace.controllers.quadruped import QuadrupedController, QuadrupedControllerOptions, TaskTargets
-from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, OmplTaskspaceError, UnknownNameError
 from ompl_taskspace.locomotion.quadruped.block_terrain import BlockTerrain
 from ompl_taskspace.locomotion.quadruped.zmp import compute_zmp, polygon_margin, support_polygon
+from ompl_taskspace.robots.littledog import LEG_LENGTH
 
 FloatArray = NDArray[np.float64]
+
+#: LittleDog's leg length and standing COM height in the crawl posture [m], the reference of
+#: :meth:`CrawlOptions.for_robot` (the defaults were set on LittleDog).
+LITTLEDOG_LEG_LENGTH = LEG_LENGTH
+LITTLEDOG_COM_HEIGHT = 0.1156
 
 
 @dataclass(frozen=True)
@@ -88,6 +94,12 @@ class CrawlOptions:
         planning_margin: Clearance a foothold's leg must keep from the terrain when planned [m].
         collision_every: Check collisions every this many samples.
         strategy: Redundancy-resolution strategy of the controller.
+        foot_zone: Radius around a foot frame whose terrain contacts are the foot's own [m]
+            (:class:`TerrainChecker`; twice LittleDog's foot radius).
+        terrain_collision: The terrain's coal representation, ``"boxes"`` (any geometry) or
+            ``"heightfield"`` (primitive geometry only).
+
+    The defaults are LittleDog's (leg length 0.187 m); :meth:`for_robot` scales them to another robot.
     """
 
     cycles: int = 2
@@ -113,6 +125,8 @@ class CrawlOptions:
     planning_margin: float = 0.005
     collision_every: int = 5
     strategy: str = "single_leg"
+    foot_zone: float = 0.0206
+    terrain_collision: str = "boxes"
 
     def __post_init__(self) -> None:
         for key in ("stride", "shift_time", "swing_time", "clearance", "dt", "search_radius", "edge_safe"):
@@ -123,6 +137,48 @@ class CrawlOptions:
             raise InvalidValueError("cycles/search_grid/collision_every", self, "positive integers")
         if sorted(self.order) != [0, 1, 2, 3]:
             raise InvalidValueError("order", self.order, "a permutation of the foot indices 0..3")
+        if self.terrain_collision not in ("boxes", "heightfield"):
+            raise UnknownNameError("terrain_collision", self.terrain_collision, ("boxes", "heightfield"))
+
+    @classmethod
+    def for_robot(cls, leg_length: float, com_height: float, **overrides: Any) -> CrawlOptions:
+        """The defaults scaled from LittleDog to a robot of leg length ``L`` and standing COM height ``h0``.
+
+        Geometric similarity with ``s = L / 0.187 m`` (LittleDog's leg): every length (stride,
+        clearance, foothold search and cost radii, stability and planning margins, the foot
+        zone, the smallest leg singular value [m/rad]) is multiplied by ``s``; every time
+        (shift, swing, control step) by ``sqrt(s)`` (Froude similarity: the same motion relative
+        to gravity, the same number of control steps per phase). The COM height bounds keep
+        LittleDog's distances from its standing COM height (0.1156 m) scaled by ``s``:
+        ``min_com_height = h0 - s (0.1156 - 0.09)``, ``max_com_height = h0 + s (0.14 - 0.1156)``.
+
+        Args:
+            leg_length: ``L`` [m] (hip-knee plus knee-foot plus the foot radius).
+            com_height: ``h0``, the standing COM height above the ground [m].
+            overrides: Fields set after scaling (e.g. ``cycles``).
+        """
+        if not (np.isfinite(leg_length) and leg_length > 0 and np.isfinite(com_height) and com_height > 0):
+            raise InvalidValueError("leg_length/com_height", (leg_length, com_height), "positive lengths [m]")
+        d = cls()
+        sc = leg_length / LITTLEDOG_LEG_LENGTH
+        st = math.sqrt(sc)
+        lengths = (
+            "stride",
+            "clearance",
+            "search_radius",
+            "edge_safe",
+            "pit_radius",
+            "stability_margin",
+            "min_leg_singular_value",
+            "planning_margin",
+            "foot_zone",
+        )
+        values: dict[str, Any] = {k: getattr(d, k) * sc for k in lengths}
+        values.update({k: getattr(d, k) * st for k in ("shift_time", "swing_time", "dt")})
+        values["min_com_height"] = com_height - sc * (LITTLEDOG_COM_HEIGHT - d.min_com_height)
+        values["max_com_height"] = com_height + sc * (d.max_com_height - LITTLEDOG_COM_HEIGHT)
+        values.update(overrides)
+        return cls(**values)
 
 
 @dataclass
@@ -134,7 +190,11 @@ class CrawlResult:
         stance: stance foot indices per sample; polygons: support polygon per sample;
         footholds: every foothold used, ``(k, 3)``; phases: ``(start_time, name)`` of each phase;
         collisions: number of checked samples with a robot-terrain contact; checks: samples checked;
-        min_swing_clearance: lowest swing-foot height above the terrain in mid-swing [m].
+        min_swing_clearance: lowest swing-foot height above the terrain in mid-swing [m];
+        max_tracking_error: largest COM or swing-foot tracking error [m];
+        failure: why the crawl stopped early (empty when it ran to the end);
+        collision_seconds, collision_calls: time spent in and calls of the terrain checker
+        (foothold planning included).
     """
 
     times: FloatArray
@@ -150,6 +210,9 @@ class CrawlResult:
     checks: int = 0
     min_swing_clearance: float = math.inf
     max_tracking_error: float = 0.0
+    failure: str = ""
+    collision_seconds: float = 0.0
+    collision_calls: int = 0
 
 
 def _min_jerk(s: float) -> tuple[float, float, float]:
@@ -321,40 +384,130 @@ def com_goal_height(
     return min(z, lowest + options.max_com_height)
 
 
-class _TerrainChecker:
-    """Robot geometry vs the terrain height field with coal (foot spheres handled separately)."""
+class TerrainChecker:
+    """The robot's coal geometry against the terrain, with the feet's own contacts left out.
 
-    def __init__(self, robot: Any, controller: QuadrupedController, terrain: BlockTerrain) -> None:
+    The terrain is the boxes of :meth:`BlockTerrain.coal_boxes` (any geometry, meshes included)
+    or, with ``representation="heightfield"``, the height field of :meth:`BlockTerrain.coal_object`
+    (primitives only: coal does not collide meshes with height fields). Broad phase: each robot
+    geometry's world AABB (its local AABB turned by the placement, ``|R| h``) against the boxes'
+    bounds (numpy); narrow phase: ``coal.collide`` on the overlapping pairs.
+
+    A foot touches the ground by design: on the link that carries a foot frame (its parent
+    joint), a contact within ``foot_zone`` of that foot frame is the foot's and does not count,
+    unless that foot is the one being checked in mid-swing. Every other contact counts. Any
+    error coal raises is re-raised as an :class:`~ompl_taskspace.core.exceptions.OmplTaskspaceError`
+    naming the geometry pair.
+
+    Args:
+        robot: The robot (``.collision_model``).
+        controller: Its controller (the model and the foot frames).
+        terrain: The terrain.
+        foot_zone: Radius around a foot frame whose contacts are the foot's [m].
+        representation: ``"boxes"`` or ``"heightfield"``.
+    """
+
+    MAX_CONTACTS = 64
+
+    def __init__(
+        self,
+        robot: Any,
+        controller: QuadrupedController,
+        terrain: BlockTerrain,
+        foot_zone: float,
+        representation: str = "boxes",
+    ) -> None:
         import coal
 
+        if representation not in ("boxes", "heightfield"):
+            raise UnknownNameError("terrain representation", representation, ("boxes", "heightfield"))
         self.coal = coal
         self.model = controller.model
         self.gmodel = robot.collision_model
         self.gdata = pin.GeometryData(self.gmodel)
         self.data = self.model.createData()
-        self.hf, self.hf_T = terrain.coal_object()
-        self.foot_geom: dict[int, int] = {}
-        for gi, g in enumerate(self.gmodel.geometryObjects):
-            for k, leg in enumerate(controller.legs):
-                frame = self.model.frames[leg.frame_id]
-                if g.parentJoint == frame.parentJoint and np.allclose(
-                    g.placement.translation, frame.placement.translation, atol=1e-6
-                ):
-                    self.foot_geom[gi] = k
+        self.foot_zone = float(foot_zone)
+        self.representation = representation
+        if representation == "boxes":
+            objects, self.lower, self.upper = terrain.coal_boxes()
+        else:
+            hf, T = terrain.coal_object()
+            objects = [(hf, T)]
+            x0, x1, y0, y1 = terrain.extent
+            m = terrain.margin
+            self.lower = np.array([[x0 - m, y0 - m, -0.05]])
+            self.upper = np.array([[x1 + m, y1 + m, float(terrain.heights.max())]])
+        self.objects = objects
+        self.leg_of_joint: dict[int, list[int]] = {}
+        for k, leg in enumerate(controller.legs):
+            self.leg_of_joint.setdefault(int(self.model.frames[leg.frame_id].parentJoint), []).append(k)
+        self.foot_ids = [leg.frame_id for leg in controller.legs]
+        self.local_aabb = []
+        for g in self.gmodel.geometryObjects:
+            g.geometry.computeLocalAABB()
+            box = g.geometry.aabb_local
+            lo, hi = np.array(box.min_), np.array(box.max_)
+            self.local_aabb.append(((lo + hi) / 2, (hi - lo) / 2))
+        self.checks = 0
+        self.seconds = 0.0
 
     def collides(self, q: FloatArray, swing_checked: int | None, margin: float = 0.0) -> bool:
-        """Whether any geometry (stance feet excluded) is within ``margin`` of the terrain."""
-        pin.updateGeometryPlacements(self.model, self.data, self.gmodel, self.gdata, q)
-        req = self.coal.CollisionRequest()
-        req.security_margin = margin
+        """Whether any geometry is within ``margin`` of the terrain (the feet's own contacts excluded).
+
+        Args:
+            q: Configuration.
+            swing_checked: The foot (0..3) whose contacts all count (a foot in mid-swing), or None.
+            margin: Security margin [m].
+        """
+        import time
+
+        t0 = time.perf_counter()
+        try:
+            return self._collides(q, swing_checked, margin)
+        finally:
+            self.checks += 1
+            self.seconds += time.perf_counter() - t0
+
+    def _collides(self, q: FloatArray, swing_checked: int | None, margin: float) -> bool:
+        coal = self.coal
+        pin.framesForwardKinematics(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.gmodel, self.gdata)
+        feet = [np.array(self.data.oMf[f].translation) for f in self.foot_ids]
         for gi, g in enumerate(self.gmodel.geometryObjects):
-            foot = self.foot_geom.get(gi)
-            if foot is not None and foot != swing_checked:
-                continue
             M = self.gdata.oMg[gi]
-            T = self.coal.Transform3s(M.rotation, M.translation)
-            if self.coal.collide(g.geometry, T, self.hf, self.hf_T, req, self.coal.CollisionResult()):
-                return True
+            R, t = np.asarray(M.rotation), np.asarray(M.translation)
+            c_loc, h_loc = self.local_aabb[gi]
+            center = R @ c_loc + t
+            half = np.abs(R) @ h_loc + margin
+            near = np.flatnonzero(
+                np.all(self.lower <= center + half, axis=1) & np.all(self.upper >= center - half, axis=1)
+            )
+            if not len(near):
+                continue
+            own = [k for k in self.leg_of_joint.get(int(g.parentJoint), []) if k != swing_checked]
+            req = coal.CollisionRequest()
+            req.security_margin = margin
+            if own:
+                req.num_max_contacts = self.MAX_CONTACTS
+            T = coal.Transform3s(R, t)
+            for i in near:
+                obj, T_obj = self.objects[int(i)]
+                res = coal.CollisionResult()
+                try:
+                    hit = coal.collide(g.geometry, T, obj, T_obj, req, res)
+                except Exception as exc:  # coal raises bare exceptions; the pair must be named
+                    raise OmplTaskspaceError(
+                        f"coal cannot test the robot geometry '{g.name}' ({type(g.geometry).__name__}) against the "
+                        f"terrain {self.representation} ({type(obj).__name__}): {exc}"
+                    ) from None
+                if not hit:
+                    continue
+                if not own:
+                    return True
+                for c in res.getContacts():
+                    p = np.asarray(c.pos)
+                    if all(np.linalg.norm(p - feet[k]) > self.foot_zone for k in own):
+                        return True
         return False
 
 
@@ -368,6 +521,7 @@ def execute_crawl(
     foot_radius: float = 0.0,
     joint_guess: dict[str, Sequence[float]] | None = None,
     controller_options: QuadrupedControllerOptions | None = None,
+    stop_on_loss: bool = False,
 ) -> CrawlResult:
     """Plan footholds and execute a crawl with the whole-body controller.
 
@@ -381,15 +535,20 @@ def execute_crawl(
         foot_radius: Distance from the foot frame down to the contact point [m].
         joint_guess: Initial guesses for the leg IK per foot frame.
         controller_options: Controller gains (the strategy is taken from ``options``).
+        stop_on_loss: When the controller loses track, return what was executed so far with
+            :attr:`CrawlResult.failure` saying where, instead of raising.
 
     Raises:
-        ControllerError: The controller lost track (COM or foot error above 2 cm).
+        ControllerError: The controller lost track (COM or foot error above 2 cm times
+            ``stride / 0.06 m``, the scale of the gait; a diverged state), unless ``stop_on_loss``.
+        OmplTaskspaceError: coal cannot test a pair of geometries (the pair named).
     """
     o = options or CrawlOptions()
     copts = controller_options or QuadrupedControllerOptions()
     copts = QuadrupedControllerOptions(**{**copts.__dict__, "strategy": o.strategy})
     ctl = QuadrupedController(robot, foot_frames, copts, center=q0, joint_guess=joint_guess)
-    checker = _TerrainChecker(robot, ctl, terrain)
+    checker = TerrainChecker(robot, ctl, terrain, o.foot_zone, o.terrain_collision)
+    lost_at = 0.02 * o.stride / CrawlOptions.stride
     model = ctl.model
     zdata = model.createData()
     q = np.asarray(q0, dtype=float).copy()
@@ -436,7 +595,7 @@ def execute_crawl(
                     clear = p_sw[2] - foot_radius - float(terrain.height(p_sw[0], p_sw[1]))
                     min_clear = min(min_clear, clear)
             max_err = max(max_err, err)
-            if err > 0.02:
+            if err > lost_at:
                 raise ControllerError(f"crawl: the controller lost track in phase '{name}' (error {err:.3f} m)")
             if sample % o.collision_every == 0:
                 checks += 1
@@ -448,84 +607,94 @@ def execute_crawl(
             q = pin.integrate(model, q, v * o.dt)
             t += o.dt
 
-    for cycle in range(o.cycles):
-        body_x += o.stride
-        for leg in o.order:
-            others = [i for i in range(4) if i != leg]
-            # foothold for this leg: nominal place relative to the body after this cycle
-            nominal = np.array([body_x + nominal_offsets[leg, 0], nominal_offsets[leg, 1]])
-            h_ref = float(np.mean(feet[others, 2]) - foot_radius)
-            c_now = ctl.com(q)
-            shift_xy = np.r_[shift_target(feet[others], c_now, o.stability_margin) - c_now[:2], 0.0]
+    def walk() -> None:
+        nonlocal body_x
+        for cycle in range(o.cycles):
+            body_x += o.stride
+            for leg in o.order:
+                others = [i for i in range(4) if i != leg]
+                # foothold for this leg: nominal place relative to the body after this cycle
+                nominal = np.array([body_x + nominal_offsets[leg, 0], nominal_offsets[leg, 1]])
+                h_ref = float(np.mean(feet[others, 2]) - foot_radius)
+                c_now = ctl.com(q)
+                shift_xy = np.r_[shift_target(feet[others], c_now, o.stability_margin) - c_now[:2], 0.0]
 
-            def feasible(
-                p: FloatArray,
-                clear: bool = True,
-                leg: int = leg,
-                shift_xy: FloatArray = shift_xy,
-                c_now: FloatArray = c_now,
-            ) -> bool:
-                # p sets the body pose of this step (its height and orientation), so every leg in
-                # it must be within reach, away from its singular (stretched) configurations, and
-                # collision-free: all four at the end of the COM shift, the swing leg still on its
-                # old foothold, and at the touchdown on p; then the leg on p with the body half a
-                # stride and a stride further (the foot stays there for a whole cycle); with
-                # clear=False the terrain clearance is not checked (the fallback when no foothold
-                # nearby has it: reach is a hard limit, the clearance margin is not)
-                targets = feet.copy()
-                targets[leg] = p
-                R = fit_rotation(targets, o.tilt)
-                dz = com_goal_height(feet, targets, com_height, o, foot_radius) - c_now[2]
-                poses = [(feet, 0.0, list(range(4))), (targets, 0.0, list(range(4)))]
-                poses += [(targets, ahead, [leg]) for ahead in (0.5 * o.stride, o.stride)]
-                for stand, ahead, legs in poses:
-                    base = q[:3] + shift_xy + np.array([ahead, 0.0, dz])
-                    q_try = ctl.leg_ik(base, R, stand, q)
-                    if np.abs(ctl.foot_positions(q_try)[legs] - stand[legs]).max() > 1e-3:
-                        return False
-                    if leg_singular_values(ctl, q_try)[legs].min() < o.min_leg_singular_value:
-                        return False
-                    if clear and checker.collides(q_try, None, o.planning_margin):
-                        return False
-                return True
+                def feasible(
+                    p: FloatArray,
+                    clear: bool = True,
+                    leg: int = leg,
+                    shift_xy: FloatArray = shift_xy,
+                    c_now: FloatArray = c_now,
+                ) -> bool:
+                    # p sets the body pose of this step (its height and orientation), so every leg in
+                    # it must be within reach, away from its singular (stretched) configurations, and
+                    # collision-free: all four at the end of the COM shift, the swing leg still on its
+                    # old foothold, and at the touchdown on p; then the leg on p with the body half a
+                    # stride and a stride further (the foot stays there for a whole cycle); with
+                    # clear=False the terrain clearance is not checked (the fallback when no foothold
+                    # nearby has it: reach is a hard limit, the clearance margin is not)
+                    targets = feet.copy()
+                    targets[leg] = p
+                    R = fit_rotation(targets, o.tilt)
+                    dz = com_goal_height(feet, targets, com_height, o, foot_radius) - c_now[2]
+                    poses = [(feet, 0.0, list(range(4))), (targets, 0.0, list(range(4)))]
+                    poses += [(targets, ahead, [leg]) for ahead in (0.5 * o.stride, o.stride)]
+                    for stand, ahead, legs in poses:
+                        base = q[:3] + shift_xy + np.array([ahead, 0.0, dz])
+                        q_try = ctl.leg_ik(base, R, stand, q)
+                        if np.abs(ctl.foot_positions(q_try)[legs] - stand[legs]).max() > 1e-3:
+                            return False
+                        if leg_singular_values(ctl, q_try)[legs].min() < o.min_leg_singular_value:
+                            return False
+                        if clear and checker.collides(q_try, None, o.planning_margin):
+                            return False
+                    return True
 
-            tests = (feasible, lambda p, feasible=feasible: feasible(p, clear=False))
-            new_foot, _ = choose_foothold(terrain, nominal, h_ref, o, foot_radius, tests)
-            # 1. COM shift on four feet to the incentre of the remaining triangle
-            c_start = ctl.com(q)
-            c_goal = np.empty(3)
-            c_goal[:2] = shift_target(feet[others], c_start, o.stability_margin)
-            future = feet.copy()
-            future[leg] = new_foot
-            c_goal[2] = com_goal_height(feet, future, com_height, o, foot_radius)
-            R_ref = fit_rotation(future, o.tilt)
-            ctl.set_contacts(q, [ctl.foot_frames[i] for i in range(4)], feet, reference_rotation=R_ref)
+                tests = (feasible, lambda p, feasible=feasible: feasible(p, clear=False))
+                new_foot, _ = choose_foothold(terrain, nominal, h_ref, o, foot_radius, tests)
+                # 1. COM shift on four feet to the incentre of the remaining triangle
+                c_start = ctl.com(q)
+                c_goal = np.empty(3)
+                c_goal[:2] = shift_target(feet[others], c_start, o.stability_margin)
+                future = feet.copy()
+                future[leg] = new_foot
+                c_goal[2] = com_goal_height(feet, future, com_height, o, foot_radius)
+                R_ref = fit_rotation(future, o.tilt)
+                ctl.set_contacts(q, [ctl.foot_frames[i] for i in range(4)], feet, reference_rotation=R_ref)
 
-            def shift(tau: float, c_start: FloatArray = c_start, c_goal: FloatArray = c_goal) -> TaskTargets:
-                p, dp, ddp = _piece(tau, 0.0, o.shift_time)
-                d = c_goal - c_start
-                return TaskTargets(com=c_start + p * d, com_velocity=dp * d, com_acceleration=ddp * d)
+                def shift(tau: float, c_start: FloatArray = c_start, c_goal: FloatArray = c_goal) -> TaskTargets:
+                    p, dp, ddp = _piece(tau, 0.0, o.shift_time)
+                    d = c_goal - c_start
+                    return TaskTargets(com=c_start + p * d, com_velocity=dp * d, com_acceleration=ddp * d)
 
-            run_phase(o.shift_time, f"cycle {cycle} shift for {ctl.foot_frames[leg]}", shift, None)
-            # 2. swing
-            ctl.set_contacts(q, [ctl.foot_frames[i] for i in others], feet)
-            start = feet[leg].copy()
-            apex = max(terrain.max_height_along(start, new_foot), start[2] - foot_radius, new_foot[2] - foot_radius)
-            apex += foot_radius + o.clearance
+                run_phase(o.shift_time, f"cycle {cycle} shift for {ctl.foot_frames[leg]}", shift, None)
+                # 2. swing
+                ctl.set_contacts(q, [ctl.foot_frames[i] for i in others], feet)
+                start = feet[leg].copy()
+                apex = max(terrain.max_height_along(start, new_foot), start[2] - foot_radius, new_foot[2] - foot_radius)
+                apex += foot_radius + o.clearance
 
-            def swing(
-                tau: float,
-                start: FloatArray = start,
-                end: FloatArray = new_foot,
-                apex: float = apex,
-                c_goal: FloatArray = c_goal,
-            ) -> TaskTargets:
-                p, dp, ddp = swing_point(tau, o.swing_time, start, end, apex)
-                return TaskTargets(com=c_goal, swing=p, swing_velocity=dp, swing_acceleration=ddp)
+                def swing(
+                    tau: float,
+                    start: FloatArray = start,
+                    end: FloatArray = new_foot,
+                    apex: float = apex,
+                    c_goal: FloatArray = c_goal,
+                ) -> TaskTargets:
+                    p, dp, ddp = swing_point(tau, o.swing_time, start, end, apex)
+                    return TaskTargets(com=c_goal, swing=p, swing_velocity=dp, swing_acceleration=ddp)
 
-            run_phase(o.swing_time + o.dt, f"cycle {cycle} swing {ctl.foot_frames[leg]}", swing, leg)
-            feet[leg] = new_foot
-            footholds.append(new_foot.copy())
+                run_phase(o.swing_time + o.dt, f"cycle {cycle} swing {ctl.foot_frames[leg]}", swing, leg)
+                feet[leg] = new_foot
+                footholds.append(new_foot.copy())
+
+    failure = ""
+    try:
+        walk()
+    except (ControllerError, np.linalg.LinAlgError) as exc:
+        if not stop_on_loss:
+            raise
+        failure = str(exc) if isinstance(exc, ControllerError) else f"crawl: the controller failed ({exc})"
     return CrawlResult(
         times=np.array(rows["t"]),
         q=np.array(rows["q"]),
@@ -540,6 +709,9 @@ def execute_crawl(
         checks=checks,
         min_swing_clearance=min_clear,
         max_tracking_error=max_err,
+        failure=failure,
+        collision_seconds=checker.seconds,
+        collision_calls=checker.checks,
     )
 
 
