@@ -11,6 +11,8 @@ order of ``PROBLEMS`` and of ``ompl-taskspace list``):
 * ``corridor`` and ``constricted`` (:mod:`~ompl_taskspace.problems.planar_manipulator`): OMPL's
   PlanarManipulator demo problems, N a parameter;
 * ``passive-arm`` (:mod:`~ompl_taskspace.problems.passive_arm`): N-link arm with a passive base joint, swing-up;
+* ``passive-arm-family`` (:mod:`~ompl_taskspace.problems.passive_arm_family`): seeded passive-base arms
+  around the uniform chain (development members 0-99, evaluation members 1000-1099);
 * ``car`` (:mod:`~ompl_taskspace.problems.car`): kinematic car through narrow doors in walls;
 * ``urdf`` (:mod:`~ompl_taskspace.problems.urdf`): any robot from parts (a URDF file or a built-in robot);
 * ``bounding`` (:mod:`~ompl_taskspace.problems.bounding`): planar LittleDog bounding across a terrain;
@@ -41,6 +43,7 @@ import ompl_taskspace.problems.arm  # noqa: F401
 import ompl_taskspace.problems.arm_scene  # noqa: F401
 import ompl_taskspace.problems.planar_manipulator  # noqa: F401
 import ompl_taskspace.problems.passive_arm  # noqa: F401
+import ompl_taskspace.problems.passive_arm_family  # noqa: F401
 import ompl_taskspace.problems.car  # noqa: F401
 import ompl_taskspace.problems.urdf  # noqa: F401
 import ompl_taskspace.problems.bounding  # noqa: F401
