@@ -106,11 +106,10 @@ class FloatingBaseRobot:
         if self._collision_model is None:
             import pinocchio as pin
 
-            from ompl_taskspace.robots.packages import MeshResolver
             from ompl_taskspace.robots.robot import _resolved_meshes
 
             try:
-                resolver = MeshResolver(self.package_dirs, self.base_dir)
+                resolver = self.mesh_resolver
                 urdf = _resolved_meshes(self.urdf, resolver, "collision")
             except RobotModelError as exc:
                 raise RobotModelError(f"cannot load the collision geometry: {exc}", self.source) from None
@@ -119,6 +118,19 @@ class FloatingBaseRobot:
             except (ValueError, RuntimeError) as exc:
                 raise RobotModelError(f"cannot load the collision geometry: {exc}", self.source) from exc
         return self._collision_model
+
+    @property
+    def mesh_resolver(self) -> Any:
+        """The :class:`~ompl_taskspace.robots.packages.MeshResolver` of this robot's mesh URIs."""
+        from ompl_taskspace.robots.packages import MeshResolver
+
+        return MeshResolver(self.package_dirs, self.base_dir)
+
+    def visual_shapes(self) -> list[Any]:
+        """The URDF's visual shapes per link (:class:`~ompl_taskspace.robots.robot.CollisionShape`)."""
+        from ompl_taskspace.robots.robot import _shapes_from_urdf
+
+        return _shapes_from_urdf(self.urdf, self.base_dir, "visual")
 
     def reference_configurations(self) -> dict[str, FloatArray]:
         """The SRDF's named configurations (``group_state``), full ``q`` vectors (empty without an SRDF).

@@ -1,4 +1,4 @@
-"""The ``ompl-taskspace`` command line: list, plan, demo, replay, bench, arena.
+"""The ``ompl-taskspace`` command line: list, plan, demo, replay, crawl, bench, arena.
 
 Every error a user can cause ends with one line ``ompl-taskspace: error: ...`` on stderr and
 exit code 2 (``--debug`` shows the traceback instead); nothing is ever half-written silently.
@@ -237,6 +237,45 @@ def cmd_arena(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- crawl
+def cmd_crawl(args: argparse.Namespace) -> int:
+    """The crawl of a quadruped over flat or rough blocks (:mod:`ompl_taskspace.locomotion.quadruped.crawl_robot`)."""
+    from ompl_taskspace.locomotion.quadruped.crawl_robot import crawl_terrain, run_crawl
+    from ompl_taskspace.locomotion.quadruped.quadrupeds import load_quadruped
+
+    if args.cycles < 1:
+        raise InvalidValueError("--cycles", args.cycles, "a positive integer")
+    if args.rrd is not None:
+        check_output_file("--rrd", args.rrd)
+    feet = None
+    if args.feet is not None:
+        feet = [f.strip() for f in args.feet.split(",") if f.strip()]
+        if len(feet) != 4:
+            raise InvalidValueError("--feet", args.feet, "four foot frame names separated by commas")
+    quadruped = load_quadruped(args.robot, srdf=args.srdf, feet=feet, package_dirs=args.package_dir or ())
+    terrain = crawl_terrain(quadruped, args.terrain, args.seed)
+    summary, result = run_crawl(quadruped, terrain, kind=args.terrain, seed=args.seed, cycles=args.cycles)
+    written = None
+    if args.rrd:
+        from ompl_taskspace.replay.crawl import write_crawl_replay
+
+        written = _write(
+            "--rrd", args.rrd, lambda: write_crawl_replay(args.rrd, quadruped.robot, terrain, result, every=10)
+        )
+    if args.json:
+        out = summary.as_dict()
+        out.update(foot_frames=list(quadruped.foot_frames), posture=quadruped.posture_source)
+        if written is not None:
+            out["rrd"] = str(written)
+        print(json.dumps(out))
+    else:
+        print(f"feet: {', '.join(quadruped.foot_frames)}   standing posture: {quadruped.posture_source}")
+        print(summary.text())
+        if written is not None:
+            print(f"wrote {written}")
+    return 0
+
+
 # ---------------------------------------------------------------------------- parser
 class _OneLineErrors(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose usage errors are one line (``argparse`` prints the usage first)."""
@@ -301,6 +340,20 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("replay", help="open a .rrd replay in the Rerun viewer (or say where it is)")
     p.add_argument("file", help="the .rrd file")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("crawl", help="a quadruped crawls over flat or rough blocks (thesis ch. 3), with a replay")
+    p.add_argument(
+        "--robot", default="littledog", help="littledog, an example-robot-data quadruped (solo12, go1, ...) or a URDF"
+    )
+    p.add_argument("--srdf", metavar="FILE", help="SRDF whose 'standing' configuration is the start posture")
+    p.add_argument("--feet", metavar="FL,FR,HL,HR", help="the four foot frames (default: the four leaf links)")
+    p.add_argument("--package-dir", action="append", metavar="DIR", help="folder of package:// meshes (repeatable)")
+    p.add_argument("--terrain", choices=("flat", "rough"), default="flat", help="block terrain (default flat)")
+    p.add_argument("--seed", type=int, default=1000, help="seed of the rough terrain (default 1000)")
+    p.add_argument("--cycles", type=int, default=2, help="gait cycles, each moving all four legs (default 2)")
+    p.add_argument("--rrd", metavar="FILE", help="write a Rerun replay with the robot's visual meshes")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.set_defaults(func=cmd_crawl)
 
     p = sub.add_parser("arena", help="serve a benchmark database in Planner Arena (http://127.0.0.1:8888)")
     p.add_argument("database", help="the NAME.db file 'bench' wrote")

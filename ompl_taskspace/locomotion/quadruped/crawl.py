@@ -395,7 +395,10 @@ class TerrainChecker:
 
     A foot touches the ground by design: on the link that carries a foot frame (its parent
     joint), a contact within ``foot_zone`` of that foot frame is the foot's and does not count,
-    unless that foot is the one being checked in mid-swing. Every other contact counts. Any
+    unless that foot is the one being checked in mid-swing. Every other contact counts. (With the
+    height field, coal 3.0 gives contact points in the height field's frame, turned into world
+    axes here, and some of them far from both geometries, up to 0.2 m on LittleDog: the foot
+    filter is reliable on the boxes only, the default.) Any
     error coal raises is re-raised as an :class:`~ompl_taskspace.core.exceptions.OmplTaskspaceError`
     naming the geometry pair.
 
@@ -506,6 +509,8 @@ class TerrainChecker:
                     return True
                 for c in res.getContacts():
                     p = np.asarray(c.pos)
+                    if self.representation == "heightfield":  # coal 3.0 gives these in the height field's frame
+                        p = np.asarray(T_obj.getRotation()) @ p + np.asarray(T_obj.getTranslation())
                     if all(np.linalg.norm(p - feet[k]) > self.foot_zone for k in own):
                         return True
         return False
@@ -723,13 +728,16 @@ def write_crawl_rrd(
     *,
     every: int = 5,
     application_id: str = "ompl_taskspace_crawl",
+    robot_drawer: Callable[[Any, FloatArray, FloatArray], None] | None = None,
 ) -> Path:
     """A 3D Rerun recording of a crawl: terrain, robot geometry, COM, ZMP and support polygon.
 
     Entities: ``world/terrain`` (static boxes), ``world/robot/{spheres,cylinders,boxes}`` (the
-    robot's collision geometry), ``world/com`` and ``world/com_ground`` (COM and its projection),
+    robot's primitive collision geometry), ``world/com`` and ``world/com_ground`` (COM and its projection),
     ``world/zmp``, ``world/support_polygon``, ``world/footholds``, and the scalar
     ``plots/zmp_margin``; timeline ``time`` [s]. Written with a ``RecordingStream`` and no viewer.
+    ``robot_drawer(rec, times, q)``, when given, draws the robot instead of the primitives (the
+    replay layer's visual meshes: ``ompl_taskspace.replay.crawl``).
     """
     import rerun as rr
 
@@ -759,8 +767,11 @@ def write_crawl_rrd(
     kinds: dict[str, list[int]] = {"sphere": [], "cylinder": [], "box": []}
     for gi, g in enumerate(gmodel.geometryObjects):
         name = type(g.geometry).__name__.lower()
-        if name in kinds:
+        if name in kinds and robot_drawer is None:
             kinds[name].append(gi)
+    if robot_drawer is not None:
+        picked = np.arange(0, len(result.times), max(1, every))
+        robot_drawer(rec, result.times[picked], result.q[picked])
     for k in range(0, len(result.times), max(1, every)):
         rec.set_time("time", duration=float(result.times[k]))
         q = result.q[k]

@@ -23,7 +23,7 @@ the same way as the known ones:
   and the hip the one before (the two links that carry the weight; for LittleDog 0.187 m).
 * **Standing posture**: the SRDF's ``standing`` configuration (``pinocchio.loadReferenceConfigurations``)
   when an SRDF with one is given; otherwise the neutral configuration with every knee bent by
-  0.6 rad (to the side its limits allow, positive first) and its hip by -0.3 rad (the foot back
+  1.2 rad (to the side its limits allow, positive first) and its hip by -0.6 rad (the foot back
   under the hip). Then the base is moved vertically so that the mean contact point is at
   ``z = 0``, and each leg's inverse kinematics puts its foot exactly on its foothold
   ``(x, y, r)`` (the posture's foot ``x, y``), so all four feet touch flat ground.
@@ -55,7 +55,7 @@ KNOWN_QUADRUPEDS: dict[str, tuple[str, str]] = {
 #: The built-in LittleDog (robots/littledog.py), always available.
 BUILTIN = "littledog"
 #: Knee bend [rad] of the standing rule without an SRDF (the hip takes minus half of it).
-KNEE_BEND = 0.6
+KNEE_BEND = 1.2
 #: Links within this distance [m] of each other's distance from the base are a tie.
 TIE = 1e-4
 

@@ -1,0 +1,119 @@
+"""The crawl replay with the robot's visual meshes (``ompl-taskspace crawl --rrd``).
+
+:func:`~ompl_taskspace.locomotion.quadruped.crawl.write_crawl_rrd` draws the terrain, the COM,
+the ZMP and the support polygon; this module gives it the robot: every link's URDF visual shapes
+(meshes resolved by the robot's own :class:`~ompl_taskspace.robots.packages.MeshResolver` and
+read by :func:`~ompl_taskspace.replay.meshes.load_mesh`, boxes, cylinders, spheres), logged once
+at ``world/robot/<link>/<kind><i>`` in the link frame, and one ``Transform3D`` per link and
+sample. A link whose visual shapes cannot all be read is drawn with its collision shapes (with
+a warning); a link that has neither is not drawn.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ompl_taskspace.locomotion.quadruped.block_terrain import BlockTerrain
+from ompl_taskspace.locomotion.quadruped.crawl import CrawlResult, write_crawl_rrd
+from ompl_taskspace.replay.geometry import quaternion
+from ompl_taskspace.replay.meshes import load_mesh
+
+FloatArray = NDArray[np.float64]
+log = logging.getLogger("ompl_taskspace")
+COLOR = (90, 90, 105, 255)
+
+
+def _archetype(rr: Any, robot: Any, shape: Any, cache: dict[Any, Any]) -> Any:
+    color = COLOR
+    if shape.color is not None:
+        color = (*(int(round(255 * min(max(v, 0.0), 1.0))) for v in shape.color[:3]), 255)
+    if shape.kind == "box":
+        return rr.Boxes3D(half_sizes=[np.asarray(shape.size) / 2], colors=[color], fill_mode="Solid")
+    if shape.kind == "cylinder":
+        return rr.Cylinders3D(lengths=[shape.size[1]], radii=[shape.size[0]], colors=[color], fill_mode="Solid")
+    if shape.kind == "sphere":
+        return rr.Ellipsoids3D(half_sizes=[[shape.size[0]] * 3], colors=[color], fill_mode="Solid")
+    path = robot.mesh_resolver.find(shape.mesh_path or "")
+    if path is None:
+        return None
+    key = (str(path), tuple(shape.size))
+    if key not in cache:
+        cache[key] = load_mesh(str(path), shape.size, quiet=True)
+    loaded = cache[key]
+    if loaded is None:
+        return None
+    return rr.Mesh3D(
+        vertex_positions=loaded[0], triangle_indices=loaded[1], vertex_normals=loaded[2], albedo_factor=color
+    )
+
+
+def robot_drawer(robot: Any) -> Any:
+    """``draw(rec, times, q)`` for :func:`write_crawl_rrd`: the robot's visual shapes per link (module docstring)."""
+    import pinocchio as pin
+    import rerun as rr
+
+    from ompl_taskspace.robots.robot import _shapes_from_urdf
+
+    visual = robot.visual_shapes()
+    collision = _shapes_from_urdf(robot.urdf, robot.base_dir, "collision")
+    model = robot.model
+    cache: dict[Any, Any] = {}
+    links = list(dict.fromkeys(s.link for s in [*visual, *collision]))
+    drawn: dict[str, list[tuple[Any, Any]]] = {}
+    fallback = []
+    for link in links:
+        if not model.existFrame(link):
+            continue
+        vis = [(s, _archetype(rr, robot, s, cache)) for s in visual if s.link == link]
+        if vis and all(a is not None for _, a in vis):
+            drawn[link] = vis
+            continue
+        if vis:
+            fallback.append(link)
+        col = [(s, _archetype(rr, robot, s, cache)) for s in collision if s.link == link]
+        drawn[link] = [(s, a) for s, a in col if a is not None]
+    if fallback:
+        log.warning(
+            "replay: the visual meshes of %d links (%s) cannot be read; their collision shapes are drawn "
+            "(COLLADA .dae files need the pycollada package)",
+            len(fallback),
+            ", ".join(fallback),
+        )
+
+    def draw(rec: Any, times: FloatArray, qs: FloatArray) -> None:
+        frames = {link: int(model.getFrameId(link)) for link in drawn}
+        for link, shapes in drawn.items():
+            base = f"world/robot/{rr.escape_entity_path_part(link)}"
+            for i, (s, archetype) in enumerate(shapes):
+                placement = rr.Transform3D(
+                    translation=s.placement[:3, 3], quaternion=rr.Quaternion(xyzw=quaternion(s.placement[:3, :3]))
+                )
+                rec.log(f"{base}/{rr.escape_entity_path_part(f'{s.kind}{i}')}", placement, archetype, static=True)
+        data = model.createData()
+        trans = np.zeros((len(qs), len(frames), 3))
+        quats = np.zeros((len(qs), len(frames), 4))
+        for k, q in enumerate(qs):
+            pin.framesForwardKinematics(model, data, q)
+            for j, fid in enumerate(frames.values()):
+                trans[k, j] = data.oMf[fid].translation
+                quats[k, j] = quaternion(data.oMf[fid].rotation)
+        for j, link in enumerate(frames):
+            rec.send_columns(
+                f"world/robot/{rr.escape_entity_path_part(link)}",
+                indexes=[rr.TimeColumn("time", duration=np.asarray(times, dtype=float))],
+                columns=rr.Transform3D.columns(translation=trans[:, j], quaternion=quats[:, j]),
+            )
+
+    return draw
+
+
+def write_crawl_replay(
+    path: str | Path, robot: Any, terrain: BlockTerrain, result: CrawlResult, *, every: int = 5
+) -> Path:
+    """:func:`write_crawl_rrd` with the robot drawn by its visual shapes (module docstring)."""
+    return write_crawl_rrd(path, robot, terrain, result, every=every, robot_drawer=robot_drawer(robot))
