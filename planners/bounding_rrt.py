@@ -59,6 +59,15 @@ The goal is an ``ompl.base.GoalRegion`` (the bounding problems: body ``x`` past 
 a node inside it ends the search. Otherwise the node nearest to the goal is returned as an
 approximate solution, and ``distance covered mm`` (the largest body progress along x in the
 tree, [mm]) goes into the run's counters.
+
+The nodes are full states with velocities: with primitives that chain (a bound starting from the
+moving state the last one left), the reachable set of each node is simulated from its own state,
+so nodes at the same place but moving differently reach different places. Given the plan's
+``motion_time`` and a ``speed`` of a state, the counters also measure an exact solution's plan
+(in :meth:`BoundingRRT.progress`, after the search, outside its time): ``plan motion ms``, its
+length in time; ``plan speed mm per s``, its progress along x per second of motion; and
+``plan slow nodes pct``, the share of its nodes after the start slower than ``SLOW_SPEED``
+(0 without an exact solution).
 """
 
 from __future__ import annotations
@@ -97,7 +106,12 @@ PLANNER_COUNTERS = (
     "invalid primitives",
     "distance covered mm",
     "refills",
+    "plan motion ms",
+    "plan speed mm per s",
+    "plan slow nodes pct",
 )
+#: a plan's node slower than this counts in ``plan slow nodes pct`` [m/s]
+SLOW_SPEED = 0.05
 TIMING_KEYS = ("nearest neighbour", "propagation", "validity", "total")
 
 
@@ -196,6 +210,9 @@ class BoundingRRT(TreePlanner):
         dynamics: The problem's dynamics (equal to the setup's propagator).
         validity: ``x -> bool`` equal to the setup's validity checker.
         progress: ``x -> progress`` [m] recorded as the distance covered (default: ``x[0]``).
+        motion_time: ``(states (K + 1, n), controls (K, m)) -> seconds`` a plan's motion lasts
+            (None: the plan counters stay 0).
+        speed: ``x -> speed`` [m/s] of a state, for ``plan slow nodes pct`` (None: that counter stays 0).
         name: The planner's name.
     """
 
@@ -213,6 +230,8 @@ class BoundingRRT(TreePlanner):
         dynamics: Any | None = None,
         validity: Callable[[FloatArray], bool] | None = None,
         progress: Callable[[FloatArray], float] | None = None,
+        motion_time: Callable[[FloatArray, FloatArray], float] | None = None,
+        speed: Callable[[FloatArray], float] | None = None,
         name: str = "BoundingRRT",
     ) -> None:
         options = BoundingRRTOptions() if options is None else options
@@ -223,6 +242,9 @@ class BoundingRRT(TreePlanner):
         self.goal_task = np.asarray(goal_task, dtype=float).reshape(-1)
         self.goal_state = np.asarray(goal_state, dtype=float).reshape(-1)
         self.progress_of = progress or (lambda x: float(x[0]))
+        self.motion_time = motion_time
+        self.speed_of = speed
+        self._measured: tuple[int, int] | None = None  # (goal node, tree size) the plan counters are of
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self._make_streams()
         self._reset_counters()
@@ -272,6 +294,7 @@ class BoundingRRT(TreePlanner):
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self.best_progress = -math.inf
         self._goal_node = -1
+        self._measured = None
         self._goal_seen: Any = None  # the goal the tree's goal distances were measured against
         self._rejections = 0
         self._expanded: set[int] = set()  # the nodes whose reachable sets are simulated
@@ -289,6 +312,28 @@ class BoundingRRT(TreePlanner):
 
     def profile(self) -> dict[str, float]:
         return dict(self.timing)
+
+    def progress(self) -> dict[str, float]:
+        """The counters; with an exact solution also its plan's (module docstring), measured once per solution."""
+        goal = getattr(self, "_goal_node", -1)  # -1 before the first setup
+        if goal >= 0 and self.tree_size and self._measured != (goal, self.tree_size):
+            self._measured = (goal, self.tree_size)
+            self._measure_plan(goal)
+        return super().progress()
+
+    def _measure_plan(self, node: int) -> None:
+        """``plan motion ms``, ``plan speed mm per s`` and ``plan slow nodes pct`` of the path to ``node``."""
+        states, controls, _ = self.tree.path_to(node)
+        S, U = np.asarray(states, dtype=float), np.asarray(controls, dtype=float)
+        if self.motion_time is not None and len(U):
+            seconds = float(self.motion_time(S, U))
+            self.stats["plan motion ms"] = int(round(1000.0 * seconds))
+            if seconds > 0:
+                mm = 1000.0 * (self.progress_of(S[-1]) - self.progress_of(S[0]))
+                self.stats["plan speed mm per s"] = int(round(mm / seconds))
+        if self.speed_of is not None and len(S) > 1:
+            slow = sum(float(self.speed_of(x)) < SLOW_SPEED for x in S[1:])
+            self.stats["plan slow nodes pct"] = int(round(100.0 * slow / (len(S) - 1)))
 
     # ----------------------------------------------------------------- geometry
     def _point(self, x: FloatArray) -> FloatArray:

@@ -48,7 +48,10 @@ CASES: dict[str, tuple[str, dict[str, str], int | dict[str, int]]] = {
         },
         300,
     ),
-    "bounding": ("bounding", {}, {"rgrrt": 12, "bounding_rrt": 60}),
+    # the hop-and-settle primitive (settle = true): the trees stored before bounds could chain
+    "bounding": ("bounding", {"settle": "true"}, {"rgrrt": 12, "bounding_rrt": 60}),
+    # the default primitive, bounds that chain without settling
+    "bounding-chain": ("bounding", {}, {"rgrrt": 12, "bounding_rrt": 60}),
 }
 
 SEED = 7

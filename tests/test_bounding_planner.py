@@ -463,3 +463,25 @@ def test_halton_primitives_are_each_nodes_own_sequence(problem, reachability):
         BoundingRRTOptions(control_sequence="sobol")
     planner = make_planner("bounding_rrt", make_setup(problem), {"control_sequence": "halton"})
     assert planner.options.control_sequence == "halton"
+
+
+def test_plan_counters_measure_the_plan_they_name(problem):
+    """``plan motion ms``, ``plan speed mm per s``, ``plan slow nodes pct``: the plan's, re-simulated."""
+    from conftest import check_budget
+
+    from ompl_taskspace.locomotion.bounding.plan_record import record_plan
+    from ompl_taskspace.planners.bounding_rrt import SLOW_SPEED
+
+    ss = make_setup(problem)
+    planner = make_planner("bounding_rrt", ss, {"seed": "3"})
+    ss.setPlanner(planner)
+    assert planner.progress()["plan motion ms"] == 0  # no plan yet
+    assert ss.solve(check_budget(300)) == ob.PlannerStatus.EXACT_SOLUTION
+    counters = planner.progress()
+    states, controls, _ = _path(ss, problem)
+    seconds = sum(r.duration for r in record_plan(problem, states, controls, record=False))
+    assert counters["plan motion ms"] == round(1000 * seconds)
+    assert counters["plan speed mm per s"] == round(1000 * (states[-1][0] - states[0][0]) / seconds)
+    speeds = [np.hypot(x[7], x[8]) for x in states[1:]]
+    assert counters["plan slow nodes pct"] == round(100 * sum(s < SLOW_SPEED for s in speeds) / len(speeds))
+    assert planner.progress() == counters  # measured once per solution

@@ -5,6 +5,7 @@ the goal state, and the task spaces to sample in with the goal's task value in e
 (``task_spaces``: ``name -> (task space, goal task value)``; a problem without that entry offers
 ``body`` alone, its own task space with ``goal_task``). The ``task_space`` parameter picks one;
 the other parameters are :class:`~ompl_taskspace.planners.bounding_rrt.BoundingRRTOptions`'s fields.
+The planner measures its plans with the problem's ``motion_duration`` and ``extras["bounding"]["body_speed"]``.
 """
 
 from __future__ import annotations
@@ -97,6 +98,9 @@ def _build(setup: Any, values: dict[str, Any]) -> BoundingRRT:
         BoundingRRTOptions(**values),
         dynamics=problem.dynamics,
         validity=numpy_validity(setup),
+        # the plan counters: a plan's length in seconds (its primitives' simulated times) and the body's speed
+        motion_time=(lambda S, U: problem.motion_duration(problem, S, U)) if problem.motion_duration else None,
+        speed=info.get("body_speed"),
     )
 
 

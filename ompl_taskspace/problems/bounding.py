@@ -10,7 +10,10 @@ begins at ``course_start``. The default goal, 1.2 m, is five body lengths (0.23 
 Dynamics: the hybrid contact dynamics with bound motion primitives
 (:class:`~ompl_taskspace.locomotion.bounding.primitives.BoundingDynamics`): one OMPL control = one primitive
 = one propagation step of "1" (``propagation_step = 1``, one step per control). The state is the
-14-D ``(q, v)``; the contact mode is read from the state (touchdown states). The problem's task
+14-D ``(q, v)``; the contact mode is read from the state (touchdown states). By default bounds
+chain: each ends in double stance with the body moving on, the state the next one launches from;
+``settle = true`` brings the body to rest at the end of every bound (the hop-and-settle primitive,
+an ablation). The problem's task
 space is the body's ``(x, z, pitch)`` (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyTaskSpace`),
 what ``bounding_rrt`` samples in; the goal is a region of the body's ``x``.
 
@@ -20,7 +23,8 @@ velocity bounds (3 m/s, 15 rad/s, 40 rad/s), which close the planning space but 
 standing leg length 0.13 m (the 3D model's nominal stance height).
 
 ``extras["bounding"]`` holds what the planner and the replay need: the terrain, the goal point in
-the task space, a goal state (the start, moved to the goal), the start state, and the task spaces
+the task space, a goal state (the start, moved to the goal), the start state, the body's speed of a
+state (:func:`body_speed`, for the planner's plan counters), and the task spaces
 ``bounding_rrt`` can sample in (its ``task_space`` parameter) with their goal points: ``body``
 (the problem's task space) and ``body_feet``
 (:class:`~ompl_taskspace.spaces.bounding_task_space.BodyFeetTaskSpace`: the body and each foot's
@@ -55,6 +59,11 @@ STANCE_LEG = 0.13
 GOAL_HALF_LENGTH = 0.5
 
 
+def body_speed(x: np.ndarray) -> float:
+    """The body's speed ``|(x', z')|`` of a state [m/s] (the state is ``(q, v)``, ``q`` and ``v`` 7 values each)."""
+    return float(np.hypot(x[7], x[8]))
+
+
 def standing_state(robot: Any, dynamics: BoundingDynamics, x: float = 0.0, ground: float = 0.0) -> np.ndarray:
     """The robot at rest on both feet, legs vertical and ``STANCE_LEG`` long, body level at ``x``."""
     q = np.zeros(robot.n_dofs)
@@ -78,6 +87,12 @@ def standing_state(robot: Any, dynamics: BoundingDynamics, x: float = 0.0, groun
         Param("torque_limit", "float", 6.0, "torque bound of each leg joint [N m]", low=1e-3),
         Param("integration_step", "float", 0.004, "integration and control step of the primitives [s]", low=1e-5),
         Param("max_duration", "float", 0.6, "longest primitive [s]", low=0.01),
+        Param(
+            "settle",
+            "bool",
+            False,
+            "end each bound at rest (the hop-and-settle primitive); default: bounds chain, the body moving on",
+        ),
         Param("body_speed", "float", 3.0, "bound on the body's x and z speeds in the state space [m/s]", low=1e-3),
         Param("pitch_rate", "float", 15.0, "bound on the pitch rate [rad/s]", low=1e-3),
         Param("joint_speed", "float", 40.0, "bound on the leg joint rates [rad/s]", low=1e-3),
@@ -102,7 +117,9 @@ def _bounding(v: dict[str, Any]) -> Problem:
         velocity_weight=v["velocity_weight"],
         position_bounds={"x": (-0.5, goal_x + 2 * GOAL_HALF_LENGTH + 0.5), "z": (low_ground - 0.1, top + 0.6)},
     )
-    options = BoundOptions(integration_step=v["integration_step"], max_duration=v["max_duration"])
+    options = BoundOptions(
+        integration_step=v["integration_step"], max_duration=v["max_duration"], settle=bool(v["settle"])
+    )
     dynamics = BoundingDynamics(
         robot, terrain, checker, options, v["friction"], state_low=layout.low, state_high=layout.high
     )
@@ -145,6 +162,7 @@ def _bounding(v: dict[str, Any]) -> Problem:
                 "task_spaces": {"body": (task_space, goal_task), "body_feet": (feet_space, goal_feet)},
                 "goal_state": goal_state,
                 "start": start.copy(),
+                "body_speed": body_speed,  # the planner's plan counters (slow nodes)
             }
         },
         replay_scene="bounding",  # terrain, contact phases, ground forces

@@ -60,11 +60,16 @@ class BoundOptions:
             allows [m]; ``look_ahead``: how far ahead of the foot the terrain is looked at [m].
         r_min, r_max: Shortest and longest leg (hip to foot) a swing-foot target may ask for [m].
         reach_down: A landing foot reaches for this far below the terrain surface [m].
-        settle_speed, min_settle, max_settle: After both feet are down the body is brought to rest
-            in double stance until its vertical speed is below ``settle_speed`` [m/s] and its
-            forward speed below twice that (at least ``min_settle``, at most ``max_settle`` [s]):
-            primitives end in a quasi-static double stance, the state the next launch starts from.
-            ``settle_gain``: the velocity gain then [1/s].
+        settle: How a bound ends once both feet are down. False (the default): the body's fall is
+            absorbed, its velocity driven to the launch's forward speed ``u[0] sin u[1]`` and no
+            vertical speed, and the bound ends with the body moving on: the next bound launches
+            from the state this one left, so bounds chain without stopping. True: the body is
+            brought to rest, every bound ends in a quasi-static double stance (the hop-and-settle
+            primitive, kept as an option and an ablation).
+        settle_speed, min_settle, max_settle: After both feet are down the bound ends once the
+            body's vertical speed is below ``settle_speed`` [m/s] (with ``settle`` also its forward
+            speed below twice that), at least ``min_settle``, at most ``max_settle`` [s] after the
+            second touchdown. ``settle_gain``: the velocity gain then [1/s].
         end_clearance: A primitive that ends with a foot in the air (from a user's single-stance
             start) needs it this high above the terrain [m] (the next primitive swings it).
         lift_height, lift_time, lift_omega: A released stance foot first rises straight up, to this
@@ -102,6 +107,7 @@ class BoundOptions:
     r_max: float = 0.165
     lift_height: float = 0.03
     end_clearance: float = 0.002
+    settle: bool = False
     settle_speed: float = 0.08
     min_settle: float = 0.01
     max_settle: float = 0.15
@@ -119,6 +125,8 @@ class BoundOptions:
         for key in ("integration_step", "max_duration", "r_lift", "r_retract", "r_touchdown", "max_push"):
             if not getattr(self, key) > 0:
                 raise InvalidValueError(key, getattr(self, key), "a positive number")
+        if not isinstance(self.settle, bool):
+            raise InvalidValueError("settle", self.settle, "true or false")
         if self.collision_every < 1:
             raise InvalidValueError("collision_every", self.collision_every, "a positive number of steps")
         for key in ("push_speed", "launch", "angle"):

@@ -1,4 +1,4 @@
-"""The phases of one bound and what each leg does in them: push, lift, tuck, swing, catch, settle.
+"""The phases of one bound and what each leg does in them: push, lift, tuck, swing, catch, absorb or settle.
 
 A bound runs from a quasi-static double stance to the next (:mod:`ompl_taskspace.locomotion.bounding.primitives`),
 with the parameters ``u = (push speed, launch angle, touchdown angle)``
@@ -23,8 +23,13 @@ which role and gives, every control step, the commands of the task-space control
 3. the first foot down (normally the front: **front stance**; the hind one if the body pitched
    nose up: **back stance**) catches the body: its length yields at ``catch_speed`` while its hip
    torque controls the pitch; the other foot comes straight down where it is;
-4. with both feet down (**double stance**) the body is brought to rest (:attr:`BoundPhases.settle`
-   is set; the simulation ends the bound once the body is still).
+4. with both feet down (**double stance**, :attr:`BoundPhases.settle` is set) the body's fall is
+   absorbed: its velocity is driven to ``(u[0] sin u[1], 0)``, the launch's forward speed and no
+   vertical speed, and the simulation ends the bound once the vertical speed is small. The body
+   moves on and the next bound launches from there (its step 1 from a moving double stance), so
+   bounds chain without stopping. With the option ``settle`` the body is brought to rest instead
+   (velocity ``(0, 0)``; the bound ends once the body is still): every bound then starts and ends
+   in a quasi-static double stance.
 
 From a single stance (a user's start state) the stance leg pushes with its length rate tracking
 ``u[0]``, the other leg swinging as above; a foot that starts close to the terrain first lifts.
@@ -56,7 +61,8 @@ class Command(NamedTuple):
         targets: Joint targets ``leg -> (hip, knee)`` of the other legs.
         push: Desired extension speed of each stance leg [m/s] (negative: a catching leg yields).
         body: ``(speed [m/s], direction from the vertical [rad])`` of a double stance's body
-            velocity: the launch, or ``(0, 0)`` while the body settles.
+            velocity: the launch, then the absorption's ``(u[0] sin u[1], pi / 2)`` (forward at
+            the launch's forward speed), or ``(0, 0)`` while the body settles (option ``settle``).
         fixed: Legs whose foot target is fixed in the world (landing and lifting feet).
         fast: Legs tracked at ``lift_omega`` (lifting feet).
     """
@@ -184,8 +190,13 @@ class BoundPhases:
                 targets[leg] = ft.joint_targets(leg, math.atan2(dx, -dz), rho, pitch)
         push = {c.leg: (self.push_speed if c.leg in pushing else -o.catch_speed) for c in stance}
         # a launch tracks the push speed along the launch direction; a settling double stance
-        # brings the body to rest
-        body = (self.push_speed, self.launch_angle) if self.settle is None else (0.0, 0.0)
+        # brings the body to rest, an absorbing one to the launch's forward speed
+        if self.settle is None:
+            body = (self.push_speed, self.launch_angle)
+        elif o.settle:
+            body = (0.0, 0.0)
+        else:
+            body = (self.push_speed * math.sin(self.launch_angle), 0.5 * math.pi)
         return Command(stance, targets, push, body, frozenset(landing | set(lifting)), frozenset(lifting))
 
     def end_push(self, lengths: dict[str, float], contacts: tuple[Contact, ...], v: FloatArray, t: float) -> None:
@@ -225,8 +236,9 @@ class BoundPhases:
     ) -> None:
         """A foot landed at ``t`` [s] (``released``: the feet its impact lifted off; ``contacts`` after it).
 
-        The first foot down holds the body until the other lands; with both feet down the body
-        settles in double stance (:attr:`settle`) before the bound ends.
+        The first foot down holds the body until the other lands; with both feet down the body's
+        fall is absorbed (or, with ``options.settle``, the body settles) in double stance
+        (:attr:`settle`) before the bound ends.
         """
         for rel in released:
             self.catching.discard(rel)

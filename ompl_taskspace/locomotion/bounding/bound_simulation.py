@@ -30,7 +30,10 @@ the terrain (coal, checked every ``collision_every`` integration steps and at th
 leaves its limits or the state leaves the planning bounds, contacts change without time passing
 (chatter), a foot loses its footing while the body settles, a foot ends lower than
 ``end_clearance``, or the bound does not end within ``max_duration``. It ends (``"ok"``) in
-double stance once the body is still (or after ``max_settle``).
+double stance once the body's fall is absorbed (vertical speed below ``settle_speed``; the body
+moving on at the launch's forward speed: the state the next bound launches from, so bounds
+chain), or with the option ``settle`` once the body is still; at the latest ``max_settle`` after
+the second foot landed.
 """
 
 from __future__ import annotations
@@ -235,7 +238,8 @@ class BoundSimulator:
                 if phases.settle is not None:
                     if len(contacts) < len(LEGS):
                         return self._fail(res, "lost footing", t)
-                    still = abs(v[1]) < o.settle_speed and abs(v[0]) < 2 * o.settle_speed
+                    # settled: at rest; absorbed (chaining bounds): no vertical speed, moving on
+                    still = abs(v[1]) < o.settle_speed and (not o.settle or abs(v[0]) < 2 * o.settle_speed)
                     if (still and t - phases.settle[0] >= o.min_settle) or t - phases.settle[0] >= o.max_settle:
                         return self._finish(res, q, v, t, contacts)
                 continue

@@ -3,9 +3,14 @@
 Following Shkolnik et al. (IJRR 2011, sec. 4) the planner does not search over torque signals
 but over a few parameters of a motion primitive: three numbers instead of a torque trajectory,
 and every planning edge ends in the natural state to plan from. A primitive here is one
-*bound* of LittleDog's sagittal model, from a quasi-static double stance to the next: a launch
-in double stance, flight, a catch on the first foot down (front or back stance), and the body
-brought to rest in double stance. Controls ``u = (push speed [m/s], launch angle [rad],
+*bound* of LittleDog's sagittal model, from one double stance to the next: a launch in double
+stance, flight, a catch on the first foot down (front or back stance), and, with both feet down,
+the body's fall absorbed while it moves on at the launch's forward speed. That end state (both
+feet at rest on the ground, the body moving, its vertical speed small) is the boundary the next
+bound starts from, so bounds chain without stopping and the tree's nodes carry the full state
+with velocities. The option ``settle`` (:class:`~ompl_taskspace.locomotion.bounding.bound_options.BoundOptions`)
+brings the body to rest instead, so that every bound starts and ends in a quasi-static double
+stance (the hop-and-settle primitive, kept as an ablation). Controls ``u = (push speed [m/s], launch angle [rad],
 touchdown angle [rad])``. Every touchdown is an impact, every contact change is reported in
 :attr:`~ompl_taskspace.locomotion.bounding.bound_simulation.PrimitiveResult.events`, and a
 primitive that slips, stumbles, scuffs, collides or leaves the bounds gives a NaN state (which

@@ -1,0 +1,149 @@
+"""Bounds that chain (issue 35): each primitive starts from the moving state the last one left.
+
+Properties tested: a chaining bound (the default, ``settle = false``) started from its boundary
+state (double stance, both feet at rest on the ground, the body's fall absorbed) ends at a
+boundary state of the same kind, with the body still moving; its flight is ballistic (the
+centre of mass's horizontal velocity constant, its vertical acceleration ``-g``; without torques
+the energy is constant up to the integrator's bounded first-order error); chaining ``k``
+primitives in one ``propagate`` call equals simulating them one by one; a primitive is a pure
+function of its start state and parameters; ``settle = true`` still ends every bound at rest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ompl_taskspace.core.exceptions import InvalidValueError
+from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
+from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
+from ompl_taskspace.locomotion.bounding.task_space_control import GRAVITY
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.robots.bounding_dog import LEGS
+
+#: bounds tried from each boundary state before the chain is given up (the tests' call budget)
+TRIES = 12
+#: bounds in the chain
+CHAIN = 3
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return make_problem("bounding", {"terrain": "flat"})
+
+
+@pytest.fixture(scope="module")
+def chain(problem):
+    """A chain of ``CHAIN`` valid bounds from the standing start: ``[(x_start, u, result), ...]``.
+
+    Each bound's parameters are the first valid ones of a fixed random sequence (same seed, same chain).
+    """
+    dyn = problem.dynamics
+    rng = np.random.default_rng(35)
+    x = problem.start.copy()
+    out = []
+    for _ in range(CHAIN):
+        for _ in range(TRIES):
+            u = rng.uniform(dyn.control_low, dyn.control_high)
+            res = dyn.simulate(x, u, record=True)
+            if res.ok:
+                break
+        assert res.ok, f"no valid bound in {TRIES} tries from {np.round(x, 3).tolist()}"
+        out.append((x, u, res))
+        x = res.x
+    return out
+
+
+def _boundary_kind(dyn: BoundingDynamics, x: np.ndarray) -> tuple[str, ...]:
+    """The feet a state has on the ground at rest (the contact mode read from the state)."""
+    return tuple(c.leg for c in dyn.contact.contacts_of(x[:7], x[7:]))
+
+
+def test_the_default_primitive_chains_and_settle_is_an_option(problem):
+    assert problem.dynamics.options.settle is False
+    assert make_problem("bounding", {"settle": "true"}).dynamics.options.settle is True
+    with pytest.raises(InvalidValueError, match="settle"):
+        BoundOptions(settle=1)  # type: ignore[arg-type]
+
+
+def test_a_bound_from_a_boundary_state_ends_at_a_boundary_state_of_the_same_kind(problem, chain):
+    dyn = problem.dynamics
+    o = dyn.options
+    assert _boundary_kind(dyn, problem.start) == LEGS
+    for x0, _, res in chain:
+        assert _boundary_kind(dyn, x0) == LEGS and res.stance == "double stance"
+        assert res.landing == "double stance" and _boundary_kind(dyn, res.x) == LEGS
+        touchdowns = [t for t, kind, _ in res.events if kind == "touchdown"]
+        assert len(touchdowns) >= 2 and "flight" in res.modes  # a bound: launch, flight, landing
+        # the bound ended once the fall was absorbed (or at the latest max_settle after the last touchdown)
+        absorbed = abs(res.x[8]) < o.settle_speed
+        assert absorbed or res.duration >= touchdowns[-1] + o.max_settle - 1e-9
+    # not every bound ends at rest (the settling primitive's end condition): the body moves on
+    assert max(abs(res.x[7]) for _, _, res in chain) > 2 * o.settle_speed
+
+
+def test_flight_in_a_chaining_bound_is_ballistic(problem, chain):
+    """In flight the leg torques are internal: the centre of mass moves as a thrown point mass."""
+    import pinocchio as pin
+
+    model = problem.robot.model
+    data = model.createData()
+    for _, _, res in chain:
+        times, vcom = [], []
+        for t, s, mode in zip(res.times, res.states, res.modes, strict=True):
+            if mode == "flight":
+                pin.centerOfMass(model, data, s[:7], s[7:])
+                times.append(t)
+                vcom.append(data.vcom[0][[0, 2]].copy())
+        assert len(times) >= 5
+        vcom = np.array(vcom)
+        dt = times[-1] - times[0]
+        # horizontal momentum constant, vertical velocity falling at g (semi-implicit Euler: O(h) error)
+        assert np.ptp(vcom[:, 0]) < 0.02 * max(1.0, abs(vcom[0, 0]))
+        assert abs((vcom[-1, 1] - vcom[0, 1]) / dt + GRAVITY) < 0.05 * GRAVITY
+
+
+def test_passive_flight_from_a_chaining_bound_keeps_its_energy(problem, chain):
+    """From a moving mid-flight state, without torques the energy stays within 1 % for 0.1 s."""
+    cd = problem.dynamics.contact
+    _, _, res = chain[-1]
+    k = res.modes.index("flight") + 2
+    q, v = res.states[k][:7].copy(), res.states[k][7:].copy()
+    e0 = cd.energy(q, v)
+    for _ in range(50):
+        q, v, fw = cd.step(q, v, np.zeros(4), (), 2e-3)
+        if fw.contacts:
+            break
+        assert abs(cd.energy(q, v) - e0) < 0.01 * abs(e0)
+
+
+def test_chaining_k_bounds_in_one_call_equals_simulating_them_one_by_one(problem, chain):
+    dyn = problem.dynamics
+    x0, u, res = chain[1]
+    one_by_one = [res.x]
+    for _ in range(2):
+        one_by_one.append(dyn.simulate(one_by_one[-1], u).x)
+    for k in (1, 2, 3):
+        assert np.array_equal(dyn.propagate(x0, u, float(k)), one_by_one[k - 1], equal_nan=True)
+
+
+def test_a_chaining_bound_is_a_pure_function_of_its_start_and_parameters(problem, chain):
+    dyn = problem.dynamics
+    fresh = make_problem("bounding", {"terrain": "flat"}).dynamics
+    for x0, u, res in chain:
+        assert np.array_equal(dyn.simulate(x0.copy(), u.copy()).x, res.x)
+        assert np.array_equal(fresh.simulate(x0, u).x, res.x)  # another instance, same numbers
+
+
+def test_settle_true_ends_every_bound_at_rest(problem, chain):
+    o = dataclasses.replace(problem.dynamics.options, settle=True)
+    d = problem.dynamics
+    settling = BoundingDynamics(d.robot, d.terrain, d.checker, o, d.contact.friction, d.state_low, d.state_high)
+    x0, u, _ = chain[0]
+    res = settling.simulate(x0, u)
+    assert res.ok
+    touchdown = max(t for t, kind, _ in res.events if kind == "touchdown")
+    at_rest = abs(res.x[8]) < o.settle_speed and abs(res.x[7]) < 2 * o.settle_speed
+    assert at_rest or res.duration >= touchdown + o.max_settle - 1e-9
