@@ -187,3 +187,39 @@ def test_p_slower_counts_the_pairs() -> None:
     assert report.p_slower(times, base) == pytest.approx(sum(pairs) / len(pairs))
     assert report.p_slower(base, base) == 0.5
     assert report.p_slower([9.0], base) == 1.0 and report.p_slower([0.5], base) == 0.0
+
+
+def test_bounding_configs_declare_their_seed_set() -> None:
+    """Issue 35: the configs on seed 2011 (where the defaults were chosen) are development sets;
+    the evaluation configs have other seeds, and the rough boards of terrain seeds no other config has."""
+    from ompl_taskspace.benchmark.spec import read_benchmark
+
+    evaluation = {"bounding_eval", "bounding_eval_settle", "bounding_eval_rough"}
+    dev_terrain_seeds = set()
+    for path in sorted(BENCH.glob("bounding*.cfg")):
+        spec = read_benchmark(path)
+        assert f"seed_set = {spec.seed_set}" in path.read_text(), path.name  # declared, not defaulted
+        seeds = {dict(e.resolved)["terrain_seed"] for e in spec.experiments}
+        if path.stem in evaluation:
+            assert spec.seed_set == "evaluation" and spec.seed != 2011, path.name
+        else:
+            assert spec.seed_set == "development" and spec.seed == 2011, path.name
+            dev_terrain_seeds |= seeds
+    rough = read_benchmark(BENCH / "bounding_eval_rough.cfg")
+    assert not {dict(e.resolved)["terrain_seed"] for e in rough.experiments} & dev_terrain_seeds
+    # the runs measured before bounds chained keep their primitive; the new ones chain
+    assert all(dict(e.resolved)["settle"] for e in read_benchmark(BENCH / "bounding.cfg").experiments)
+    assert not any(dict(e.resolved)["settle"] for e in read_benchmark(BENCH / "bounding_eval.cfg").experiments)
+
+
+def test_chain_report_regenerates_from_the_committed_logs(tmp_path: Path) -> None:
+    report = benchmark_script("bounding_chain_report")
+    committed = BENCH / "results" / "bounding_chain_dev"
+    copy = tmp_path / "dev"
+    shutil.copytree(committed, copy)
+    assert report.main([str(copy)]) == 0
+    text = (copy / "CHAIN_REPORT.md").read_text()
+    stored = (committed / "CHAIN_REPORT.md").read_text()
+    assert text.replace(copy.as_posix(), "benchmarks/results/bounding_chain_dev") == stored
+    assert "| terrain = flat | false | BoundingRRT | 3 |" in text and "MISSED" in text
+    assert report.main([str(tmp_path / "missing")]) == 2

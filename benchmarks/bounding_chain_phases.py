@@ -1,0 +1,93 @@
+"""Where a bound's forward speed goes: the body's forward velocity and the ground forces per contact phase.
+
+A chain of bounds from the bounding problem's standing start, each bound's parameters the first
+valid draw of a seeded uniform sequence over the primitive box (development seed 35, the flat
+board unless ``--terrain``), simulated with the chaining primitive (``settle = false``) and with
+the hop-and-settle one (``settle = true``) from the same draws. For every bound and each of its
+contact phases (double stance, flight, front or back stance): how long it lasts, the body's
+forward velocity ``x'`` when it begins and ends, and the mean ground force of each foot in
+stance. Written to ``PHASES.md`` in the output folder:
+
+    python benchmarks/bounding_chain_phases.py --out benchmarks/results/bounding_chain_dev
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ompl_taskspace.problems import make_problem
+
+
+def chain_rows(terrain: str, settle: bool, bounds: int, seed: int, tries: int = 20) -> list[str]:
+    """Table rows, one per contact phase of each bound of the chain."""
+    problem = make_problem("bounding", {"terrain": terrain, "settle": "true" if settle else "false"})
+    dyn = problem.dynamics
+    rng = np.random.default_rng(seed)
+    x = problem.start.copy()
+    rows = []
+    for k in range(bounds):
+        for _ in range(tries):
+            u = rng.uniform(dyn.control_low, dyn.control_high)
+            res = dyn.simulate(x, u, record=True)
+            if res.ok:
+                break
+        else:
+            rows.append(f"| {settle} | {k} | no valid bound in {tries} draws | | | | |")
+            break
+        i = 0
+        for mode, group in itertools.groupby(res.modes):
+            n = len(list(group))
+            a, b = res.states[i], res.states[i + n - 1]
+            forces = {}
+            for leg in ("back", "front"):
+                f = [res.forces[j][leg] for j in range(i, i + n) if leg in res.forces[j]]
+                if f:
+                    fx, fz = np.mean(np.array(f), axis=0)
+                    forces[leg] = f"{leg} ({fx:+.1f}, {fz:+.1f})"
+            rows.append(
+                f"| {settle} | {k} | {', '.join(f'{v:.2f}' for v in u)} | {mode} | {res.times[i + n - 1] - res.times[i]:.3f} "
+                f"| {a[7]:+.2f} -> {b[7]:+.2f} | {'; '.join(forces.values()) or '-'} |"
+            )
+            i += n
+        rows.append(
+            f"| {settle} | {k} | bound: {res.x[0] - x[0]:+.3f} m in {res.duration:.3f} s, "
+            f"ends x' = {res.x[7]:+.2f} m/s, z' = {res.x[8]:+.2f} m/s | | | | |"
+        )
+        x = res.x
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--terrain", default="flat")
+    parser.add_argument("--bounds", type=int, default=4, help="bounds in the chain")
+    parser.add_argument("--seed", type=int, default=35, help="seed of the parameter draws (development)")
+    parser.add_argument("--out", type=Path, required=True, help="folder for PHASES.md")
+    args = parser.parse_args(argv)
+    lines = [
+        "# Forward speed and ground forces per contact phase of a chain of bounds",
+        "",
+        f"Made by `python benchmarks/bounding_chain_phases.py --terrain {args.terrain} --bounds {args.bounds} "
+        f"--seed {args.seed} --out {args.out.as_posix()}`.",
+        "Each bound's parameters u = (push speed [m/s], launch angle [rad], touchdown angle [rad]) are the first",
+        "valid draw of the seeded sequence; forces: the mean ground force on the robot (f_x, f_z) [N] of",
+        "each foot in stance during the phase (impulses at touchdown samples included).",
+        "",
+        "| settle | bound | u | phase | duration [s] | x' [m/s] | ground forces [N] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for settle in (False, True):
+        lines += chain_rows(args.terrain, settle, args.bounds, args.seed)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "PHASES.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
