@@ -335,8 +335,10 @@ class ReachabilityIndex:
         self.steps = GrowingArray((), capacity, dtype=np.int64)
         self.entry = GrowingArray((), capacity, dtype=np.int64)  # reachable id -> entry
         self.node_entry = GrowingArray((), capacity, dtype=np.int64)  # node id -> entry
+        self.expanded = GrowingArray((), capacity, dtype=np.bool_)  # node id -> its reachable set is built
         self.deactivated: list[int] = []  # entries deactivated since the last PendingSamples sync
         self.active_reachable = 0  # reachable points not used yet (0: every sample is rejected)
+        self.unexpanded = 0  # nodes whose reachable set is not built yet (lazy sets)
 
     def __len__(self) -> int:
         return len(self.nn)
@@ -349,13 +351,28 @@ class ReachabilityIndex:
     def n_reachable(self) -> int:
         return len(self.states)
 
-    def add_node(self, x: FloatArray) -> int:
-        """Add a node's state; return the node id."""
+    def add_node(self, x: FloatArray, expanded: bool = True) -> int:
+        """Add a node's state; return the node id.
+
+        Args:
+            x: The node's state.
+            expanded: False for a node whose reachable set is built later (:meth:`mark_expanded`):
+                until then a sample whose nearest entry is this node is not rejected but stops
+                :meth:`PendingSamples.next_decision` (the caller builds the set and decides again).
+        """
         e = self.nn.add(x)
         self.kind.append(self.NODE)
         node = self.node_entry.append(e)
         self.ref.append(node)
+        self.expanded.append(bool(expanded))
+        self.unexpanded += 0 if expanded else 1
         return node
+
+    def mark_expanded(self, node: int) -> None:
+        """Record that node ``node``'s reachable set has been built (whatever it holds)."""
+        if not self.expanded[node]:
+            self.expanded.view[node] = True
+            self.unexpanded -= 1
 
     def add_reachable(self, owner: int, states: FloatArray, controls: FloatArray, steps: IntArray | int) -> IntArray:
         """Add reachable points of node ``owner``; return their reachable ids."""
@@ -390,11 +407,22 @@ class ReachabilityIndex:
         return self.nn.nearest_many(samples)
 
     def clear(self) -> None:
-        for g in (self.kind, self.ref, self.states, self.owner, self.controls, self.steps, self.entry, self.node_entry):
+        for g in (
+            self.kind,
+            self.ref,
+            self.states,
+            self.owner,
+            self.controls,
+            self.steps,
+            self.entry,
+            self.node_entry,
+            self.expanded,
+        ):
             g.clear()
         self.nn.clear()
         self.deactivated.clear()
         self.active_reachable = 0
+        self.unexpanded = 0
 
 
 class PendingSamples:
@@ -413,6 +441,7 @@ class PendingSamples:
         self._w = np.zeros((0, index.nn.dim))
         self.best = np.zeros(0, dtype=np.intp)
         self.dist = np.zeros(0)
+        self.retry = np.zeros(0, dtype=bool)
         self.pos = 0
         self._seen = 0
         self.queries = 0
@@ -420,9 +449,17 @@ class PendingSamples:
     def __len__(self) -> int:
         return len(self.samples) - self.pos
 
-    def fill(self, samples: FloatArray) -> None:
-        """Replace the pending samples by ``samples`` and find their nearest entries."""
+    def fill(self, samples: FloatArray, retry: NDArray[np.bool_] | None = None) -> None:
+        """Replace the pending samples by ``samples`` and find their nearest entries.
+
+        Args:
+            samples: ``(k, n)`` samples.
+            retry: Optional ``(k,)`` mask of samples that a node does not reject at once:
+                :meth:`next_decision` stops at them (e.g. goal samples, for which the planner
+                gives the node new controls; the mask entry is cleared when it does).
+        """
         self.samples = np.asarray(samples, dtype=float)
+        self.retry = np.zeros(len(self.samples), dtype=bool) if retry is None else np.asarray(retry, dtype=bool).copy()
         self._w = self.index.embedding.embed(self.samples)
         self.best, self.dist = self.index.nn.nearest_many(self._w, embedded=True)
         self.queries += len(self.samples)
@@ -437,20 +474,43 @@ class PendingSamples:
             ``(sample position, reachable id)``, or ``(-1, -1)`` when every pending sample is
             rejected. The samples skipped are consumed (:attr:`rejected_last` counts them).
         """
+        j, reach, _ = self.next_decision()
+        return j, reach
+
+    def next_decision(self) -> tuple[int, int, int]:
+        """The next pending sample that is not rejected by a node with a built reachable set.
+
+        Returns:
+            ``(sample position, reachable id, -1)`` for a sample whose nearest entry is a reachable
+            point (consumed); ``(sample position, -1, node)`` for one whose nearest entry is a node
+            whose reachable set is not built yet, or a node and the sample is marked in
+            :attr:`retry` (not consumed: build the set or add to it, :meth:`sync`, and call again
+            to decide it); ``(-1, -1, -1)`` when every pending sample is rejected. The samples
+            skipped are consumed (:attr:`rejected_last` counts them).
+        """
         idx = self.index
         best = self.best[self.pos :]
         ok = best >= 0
         kinds = np.full(best.shape, ReachabilityIndex.NODE, dtype=np.int8)
         kinds[ok] = idx.kind.view[best[ok]]
-        hits = np.flatnonzero(kinds == ReachabilityIndex.REACHABLE)
+        stop = kinds == ReachabilityIndex.REACHABLE
+        if idx.unexpanded:
+            nodes = np.flatnonzero(ok & ~stop)
+            stop[nodes] = ~idx.expanded.view[idx.ref.view[best[nodes]]]
+        stop |= ok & self.retry[self.pos :]
+        hits = np.flatnonzero(stop)
         if hits.size == 0:
             self.rejected_last = len(best)
             self.pos = len(self.samples)
-            return -1, -1
+            return -1, -1, -1
         j = self.pos + int(hits[0])
         self.rejected_last = int(hits[0])
-        self.pos = j + 1
-        return j, int(idx.ref.view[self.best[j]])
+        ref = int(idx.ref.view[self.best[j]])
+        if kinds[hits[0]] == ReachabilityIndex.REACHABLE:
+            self.pos = j + 1
+            return j, ref, -1
+        self.pos = j
+        return j, -1, ref
 
     def sync(self) -> None:
         """Bring the pending samples' nearest entries up to date after the index changed.

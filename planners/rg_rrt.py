@@ -16,7 +16,9 @@ set points elsewhere). RG-RRT measures closeness to what a node can *reach*:
    added, in one batch per step, and by default every state on the way (``path_points``);
 2. each iteration draws a sample ``s`` (the goal with probability ``goal_bias`` when the goal
    can be sampled), finds the nearest node ``x_near`` and the nearest reachable point ``r`` of any
-   node; if ``d(s, r) >= d(s, x_near)`` the sample is **rejected** and a new one drawn;
+   node; if ``d(s, r) >= d(s, x_near)`` the sample is **rejected** and a new one drawn (a goal
+   sample is first given a second chance: ``x_near`` gets ``goal_refill`` new random controls,
+   see "Goal samples" below);
 3. otherwise the tree grows from ``r``'s owner with ``r``'s control: the new state is ``r``
    itself (already propagated and checked), extended further with the same control, one
    propagation step at a time, while the distance to ``s`` decreases, the states stay valid and
@@ -50,6 +52,29 @@ rejected share fell to 51-53 % (29-44 % with ``normalize_metric`` too), for the 
 per node. Using one of them deactivates every point of its control from that node (the earlier
 ones lie on the new edge, the later ones are the new node's own path points), so no state stands
 twice in the index.
+
+Goal samples (``goal_refill``). A uniform sample that is rejected is replaced by another; a goal
+sample (``ob.GoalState``: always the same state) meets the same nearest node every time, and that
+node is typically the tree's closest state to the goal, reached by the reachable point that was
+closest: its own reachable points (the same few controls) lead away from the goal. So the rule
+rejects the goal samples again and again and the goal bias does nothing. On the tests'
+``hand_acrobot`` (an exploratory run, seed 2, 15 s; the test
+``test_goal_samples_are_refilled_instead_of_rejected_on_a_hand_built_acrobot`` pins the same
+effect under a call budget): 3 of 1625 goal samples were accepted, while the best node stayed
+at goal distance 0.70 against the goal's 0.5. OMPL's ``control::RRT`` tries a new random control
+from the nearest node at every goal sample, a local random search that ends up in the goal. RG-RRT
+now does the same within its rule: a goal sample whose nearest entry is a node gives that node
+``goal_refill`` random controls (uniform in the control box, their points along the path added to
+the node's reachable set, the same propagations as a node's own control) and is decided again;
+it is rejected only if the node is still nearer. Uniform samples are not refilled (they are the
+rule's saving).
+
+Lazy reachable sets (``lazy_reachable``, off by default). A node's set can instead be built only
+when a sample first has the node as its nearest entry (the nodes no sample comes near never pay
+for one). In exploratory runs 64 % of the hand-built acrobot's nodes got a set, but the rule, blind
+to the points of the nodes without one, let more samples through, and on the ``rg-family``
+double integrators (development members 0-2, ``ompl-taskspace plan ... --seed 3``) the trees
+grew 2.3-13 times larger with 1.3-6.6 times the propagations, so it is off.
 
 Implementation and cost. Nodes and reachable points live in one exact nearest-neighbour index
 (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`, a periodic k-d tree), so step
@@ -106,7 +131,14 @@ FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace.planners")
 
 #: RGRRT's own counters in :attr:`RGRRT.stats` (next to the standard ones)
-PLANNER_COUNTERS = ("rejected samples", "goal samples", "reachable points", "extension steps")
+PLANNER_COUNTERS = (
+    "rejected samples",
+    "goal samples",
+    "reachable points",
+    "extension steps",
+    "expanded nodes",
+    "goal refills",
+)
 #: the profile categories of :attr:`RGRRT.timing` [s]
 TIMING_KEYS = ("nearest neighbour", "propagation", "validity", "goal", "total")
 
@@ -148,6 +180,13 @@ class RGRRTOptions:
             the full duration, so a sample between a node and its end points is not rejected
             (see "Reachable sets along the path" in the module docstring). False: the thesis's
             end points only.
+        lazy_reachable: Build a node's reachable set only when a sample first has the node as its
+            nearest entry (the sample is then decided against the new points), instead of when the
+            node is added. False (the default): see "Lazy reachable sets" in the module docstring.
+        goal_refill: Random controls a node gets when a goal sample would be rejected by it
+            (their reachable points are added to the node's set and the sample is decided again;
+            once per goal sample). 0: goal samples are rejected like any other (the thesis's rule;
+            the default before). See "Goal samples" in the module docstring.
         batch_size: Samples drawn and tested per vectorised batch (the decisions do not depend
             on it; only the random stream's chunking does).
         record_samples: Keep every sample and its fate in :attr:`RGRRT.samples` (for tests and
@@ -165,6 +204,8 @@ class RGRRTOptions:
     normalize_metric: bool = False
     goal_check_reachable: bool = True
     path_points: bool = True
+    lazy_reachable: bool = False
+    goal_refill: int = 1
     batch_size: int = 64
     record_samples: bool = False
     seed: int | None = None
@@ -172,7 +213,7 @@ class RGRRTOptions:
     def __post_init__(self) -> None:
         if not (isinstance(self.goal_bias, int | float) and 0.0 <= self.goal_bias <= 1.0):
             raise InvalidValueError("goal_bias", self.goal_bias, "a probability in [0, 1]")
-        for key in ("grid_points", "sampled_controls"):
+        for key in ("grid_points", "sampled_controls", "goal_refill"):
             value = getattr(self, key)
             if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 1000):
                 raise InvalidValueError(key, value, "an integer in [0, 1000]")
@@ -180,6 +221,8 @@ class RGRRTOptions:
             raise InvalidValueError("normalize_metric", self.normalize_metric, "True or False")
         if not isinstance(self.path_points, bool):
             raise InvalidValueError("path_points", self.path_points, "True or False")
+        if not isinstance(self.lazy_reachable, bool):
+            raise InvalidValueError("lazy_reachable", self.lazy_reachable, "True or False")
         if not isinstance(self.extremes, bool):
             raise InvalidValueError("extremes", self.extremes, "True or False")
         if not (isinstance(self.reachable_steps, int) and self.reachable_steps >= 1):
@@ -410,7 +453,10 @@ class RGRRT(TreePlanner):
                 log.warning("%s: skipping an invalid start state %s", self.getName(), np.round(x0, 4).tolist())
                 continue
             node = self._add_node(x0, -1, None, 0, self._goal_distance(x0))
-            found = node if self.goal_dist[node] <= self._threshold else self._expand(node)
+            if self.goal_dist[node] <= self._threshold:
+                found = node
+            else:
+                found = -1 if self.options.lazy_reachable else self._expand(node)
             solution = found if solution < 0 else solution
         if self.tree_size == 0:
             log.error("%s: there are no valid initial states", self.getName())
@@ -424,7 +470,7 @@ class RGRRT(TreePlanner):
         timing = self.timing
         record = self.options.record_samples
         while solution < 0 and not ptc():
-            if self.index.active_reachable == 0:
+            if self.index.active_reachable == 0 and self.index.unexpanded == 0:
                 # the nearest entry of any sample is a node: every sample would be rejected until ptc
                 log.warning(
                     "%s: no tree node has an unused valid reachable point (every reachable-set control "
@@ -434,24 +480,36 @@ class RGRRT(TreePlanner):
                 )
                 break
             if len(pending) == 0:
-                batch = self._draw(self.options.batch_size)
+                batch, goal_picks = self._draw(self.options.batch_size)
                 t0 = time.perf_counter()
-                pending.fill(batch)
+                pending.fill(batch, goal_picks if self.options.goal_refill > 0 else None)
                 timing["nearest neighbour"] += time.perf_counter() - t0
             start = pending.pos
-            j, reach = pending.next_accepted()
+            j, reach, lazy = pending.next_decision()
             rejected = pending.rejected_last
             stats["rejected samples"] += rejected
-            stats["iterations"] += rejected + (1 if j >= 0 else 0)
+            stats["iterations"] += rejected + (1 if reach >= 0 else 0)
             if record:
                 n_nodes, n_entries = self.index.n_nodes, len(self.index)
                 for i in range(start, start + rejected):
                     self.samples.append((pending.samples[i].copy(), -1, n_nodes, n_entries))
-                if j >= 0:
+                if reach >= 0:
                     self.samples.append((pending.samples[j].copy(), reach, n_nodes, n_entries))
             if j < 0:
                 continue
-            solution = self._extend(reach, pending.samples[j])
+            if lazy >= 0 and not self.index.expanded[lazy]:
+                # the sample's nearest entry is a node without its set: build it, decide again
+                solution = self._expand(lazy)
+            elif lazy >= 0:
+                # a goal sample the node would reject: new random controls for the node, decide again
+                pending.retry[j] = False
+                stats["goal refills"] += 1
+                U = self.control_rng.uniform(
+                    sysm.control_low, sysm.control_high, size=(self.options.goal_refill, sysm.control_dim)
+                )
+                solution = self._expand(lazy, U)
+            else:
+                solution = self._extend(reach, pending.samples[j])
             t0 = time.perf_counter()
             pending.sync()
             timing["nearest neighbour"] += time.perf_counter() - t0
@@ -467,17 +525,20 @@ class RGRRT(TreePlanner):
         )
         return status
 
-    def _draw(self, count: int) -> FloatArray:
-        """``count`` samples: uniform in the state bounds, goal samples with probability goal_bias."""
+    def _draw(self, count: int) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """``count`` samples: uniform in the state bounds, goal samples with probability goal_bias;
+        and the mask of the goal samples."""
         n = len(self.low)
         R = self.rng.random((count, n + 1))  # row i: sample i's coordinates and its goal-bias coin
         S = self.low + R[:, :n] * (self.high - self.low)
+        mask = np.zeros(count, dtype=bool)
         if self._goal_sampler is not None:
             picks = np.flatnonzero(R[:, n] < self.options.goal_bias)
             for i in picks:
                 S[i] = self._goal_sampler()
+            mask[picks] = True
             self.stats["goal samples"] += int(picks.size)
-        return S
+        return S, mask
 
     def _sync_counters(self) -> None:
         sysm = self.system
@@ -489,17 +550,24 @@ class RGRRT(TreePlanner):
 
     # ----------------------------------------------------------------- growth
     def _add_node(self, x: FloatArray, parent: int, u: FloatArray | None, k: int, d: float) -> int:
-        """Add a node to the tree and to the nearest-neighbour index (its reachable set comes later)."""
+        """Add a node to the tree and to the nearest-neighbour index (its reachable set comes later:
+        at once, or with ``lazy_reachable`` when a sample first has the node as its nearest entry)."""
         self._grow(x, parent, u, k, d)
-        return self.index.add_node(x)
+        return self.index.add_node(x, expanded=False)
 
-    def _expand(self, node: int) -> int:
-        """Compute node ``node``'s reachable set; return a goal node made from it, or -1."""
+    def _expand(self, node: int, U: FloatArray | None = None) -> int:
+        """Compute node ``node``'s reachable set (or, with controls ``U``, add their points to it);
+        return a goal node made from it, or -1."""
         sysm = self.system
         assert sysm is not None
+        if U is None:
+            self.index.mark_expanded(node)
+            self.stats["expanded nodes"] += 1
+            U = self.controls.draw(self.control_rng)
         x = self.X[node]
-        U = self.controls.draw(self.control_rng)
         K = self.reach_steps
+        old = self._paths.get(node)
+        offset = 0 if old is None else old.shape[1]
         if self.options.path_points:
             seq, ok = propagate_reachable_path(sysm, x, U, K, self.timing)
             first = min(max(sysm.min_steps, 1), K)  # shorter edges would break the setup's bounds
@@ -508,12 +576,12 @@ class RGRRT(TreePlanner):
             states = np.concatenate([seq[j - 1] for j in order])
             valid = np.concatenate([ok[j - 1] for j in order])
             steps = np.repeat(np.asarray(order, dtype=np.int64), len(U))
-            slot = np.tile(np.arange(len(U)), len(order))
+            slot = np.tile(np.arange(offset, offset + len(U)), len(order))
             controls = np.tile(U, (len(order), 1))
         else:
             states, valid = propagate_reachable(sysm, x, U, K, self.timing)
             steps = np.full(len(U), K, dtype=np.int64)
-            slot = np.arange(len(U))
+            slot = np.arange(offset, offset + len(U))
             controls = U
         # a point equal to its own node reaches nothing (and would tie with it): drop it
         moved = np.any(states != x, axis=1)
@@ -531,7 +599,9 @@ class RGRRT(TreePlanner):
         ids = self.index.add_reachable(node, states, controls, steps)
         self._slot.extend(slot.tolist())
         if self.options.path_points:
-            table = np.full((K + 1, len(U)), -1, dtype=np.int64)
+            table = np.full((K + 1, offset + len(U)), -1, dtype=np.int64)
+            if old is not None:
+                table[:, :offset] = old
             table[steps, slot] = ids
             self._paths[node] = table
         if hit >= 0:
@@ -589,4 +659,4 @@ class RGRRT(TreePlanner):
         node = self._add_node(x, owner, u, k, gd)
         if gd <= self._threshold:
             return node
-        return self._expand(node)
+        return -1 if self.options.lazy_reachable else self._expand(node)

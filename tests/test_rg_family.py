@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 from conftest import check_budget
-from control_setups import check_path, double_integrator, hand_acrobot, read_double_integrator
+from control_setups import check_path, double_integrator, hand_acrobot, read_acrobot, read_double_integrator
 
 from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.planners import RGRRT, RGRRTOptions
@@ -136,3 +136,40 @@ def test_normalize_metric_divides_each_coordinate_by_its_range():
     ss.setup()
     expected = np.array([2.0 / (2 * math.pi), 1.0 / (2 * math.pi), 1.0 / 16.0, 1.0 / 24.0])
     assert np.allclose(planner.metric.weights, expected)
+
+
+def test_goal_samples_are_refilled_instead_of_rejected_on_a_hand_built_acrobot():
+    """The goal-bias mechanism on a user's acrobot: the node nearest to the goal has reachable
+    points that all lead away from it, so without refills almost every goal sample is rejected
+    (the goal bias does nothing); with ``goal_refill`` (the default) each such goal sample gives
+    that node a new random control and is decided again, and more goal samples grow the tree."""
+    accepted, refills = {}, {}
+    for refill in (0, 1):
+        ss, goal = hand_acrobot()
+        planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=3, goal_refill=refill, record_samples=True))
+        ss.setPlanner(planner)
+        ss.setup()
+        ss.solve(check_budget(800))
+        g = read_acrobot(goal.getState())
+        fates = [reach >= 0 for sample, reach, _, _ in planner.samples if np.array_equal(sample, g)]
+        assert len(fates) > 30
+        accepted[refill] = sum(fates) / len(fates)
+        refills[refill] = planner.progress()["goal refills"]
+        refills[f"{refill} share"] = refills[refill] / len(fates)
+    assert accepted[0] < 0.1 and refills[0] == 0, (accepted, refills)
+    assert refills["1 share"] > 0.8 and accepted[1] > accepted[0], (accepted, refills)
+
+
+def test_lazy_reachable_sets_keep_the_invariants():
+    """``lazy_reachable``: a node's set is built only when a sample first has it nearest; fewer sets
+    than nodes, and the path still re-propagates through si.propagate."""
+    ss, goal = double_integrator()
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=5, lazy_reachable=True))
+    ss.setPlanner(planner)
+    ss.setup()
+    ss.solve(check_budget(6000))
+    stats = planner.progress()
+    assert 0 < stats["expanded nodes"] < stats["graph states"]
+    assert ss.haveSolutionPath()
+    si = ss.getSpaceInformation()
+    check_path(si, goal, ss.getSolutionPath(), read_double_integrator, exact_in_goal=ss.haveExactSolutionPath())
