@@ -6,7 +6,10 @@ board unless ``--terrain``), simulated with the chaining primitive (``settle = f
 the hop-and-settle one (``settle = true``) from the same draws. For every bound and each of its
 contact phases (double stance, flight, front or back stance): how long it lasts, the body's
 forward velocity ``x'`` when it begins and ends, and the mean ground force of each foot in
-stance. Written to ``PHASES.md`` in the output folder:
+stance; for every touchdown, the landing foot's velocity one integration step before it. Then
+how often a bound from a boundary state is valid, for boundary states whose body moves forward
+slower and faster than ``--fast`` (the ends of valid bounds from the standing start), with why
+the others fail. Written to ``PHASES.md`` in the output folder:
 
     python benchmarks/bounding_chain_phases.py --out benchmarks/results/bounding_chain_dev
 """
@@ -54,6 +57,14 @@ def chain_rows(terrain: str, settle: bool, bounds: int, seed: int, tries: int = 
                 f"| {a[7]:+.2f} -> {b[7]:+.2f} | {'; '.join(forces.values()) or '-'} |"
             )
             i += n
+        for t, kind, leg in res.events:
+            if kind == "touchdown":
+                j = max(i for i, tj in enumerate(res.times) if tj < t - 1e-12)  # the last sample before it
+                dyn.contact.update_kinematics(res.states[j][:7], res.states[j][7:])
+                fv = dyn.contact.foot_velocity(leg)
+                rows.append(
+                    f"| {settle} | {k} | {leg} touchdown at {t:.3f} s, foot velocity ({fv[0]:+.2f}, {fv[1]:+.2f}) m/s | | | | |"
+                )
         rows.append(
             f"| {settle} | {k} | bound: {res.x[0] - x[0]:+.3f} m in {res.duration:.3f} s, "
             f"ends x' = {res.x[7]:+.2f} m/s, z' = {res.x[8]:+.2f} m/s | | | | |"
@@ -62,18 +73,44 @@ def chain_rows(terrain: str, settle: bool, bounds: int, seed: int, tries: int = 
     return rows
 
 
+def survival_rows(terrain: str, fast: float, starts: int, draws: int, seed: int) -> list[str]:
+    """Valid share of bounds from slow and fast boundary states (chaining primitive), and the failures."""
+    from collections import Counter
+
+    problem = make_problem("bounding", {"terrain": terrain})
+    dyn = problem.dynamics
+    rng = np.random.default_rng(seed)
+    ends = [dyn.simulate(problem.start, rng.uniform(dyn.control_low, dyn.control_high)) for _ in range(starts)]
+    groups = {
+        f"x' <= {fast:g} m/s": [r.x for r in ends if r.ok and r.x[7] <= fast],
+        f"x' > {fast:g} m/s": [r.x for r in ends if r.ok and r.x[7] > fast],
+    }
+    rows = []
+    for name, xs in groups.items():
+        xs = xs[:8]
+        results = [dyn.simulate(x, rng.uniform(dyn.control_low, dyn.control_high)) for x in xs for _ in range(draws)]
+        valid = sum(r.ok for r in results)
+        why = Counter(r.status for r in results if not r.ok)
+        rows.append(
+            f"| {name} | {len(xs)} | {len(results)} | {valid} ({100 * valid / max(len(results), 1):.0f} %) "
+            f"| {', '.join(f'{k} {n}' for k, n in why.most_common()) or '-'} |"
+        )
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--terrain", default="flat")
     parser.add_argument("--bounds", type=int, default=4, help="bounds in the chain")
     parser.add_argument("--seed", type=int, default=35, help="seed of the parameter draws (development)")
+    parser.add_argument("--fast", type=float, default=0.3, help="forward speed splitting the boundary states [m/s]")
     parser.add_argument("--out", type=Path, required=True, help="folder for PHASES.md")
     args = parser.parse_args(argv)
     lines = [
         "# Forward speed and ground forces per contact phase of a chain of bounds",
         "",
         f"Made by `python benchmarks/bounding_chain_phases.py --terrain {args.terrain} --bounds {args.bounds} "
-        f"--seed {args.seed} --out {args.out.as_posix()}`.",
+        f"--seed {args.seed} --fast {args.fast:g} --out {args.out.as_posix()}`.",
         "Each bound's parameters u = (push speed [m/s], launch angle [rad], touchdown angle [rad]) are the first",
         "valid draw of the seeded sequence; forces: the mean ground force on the robot (f_x, f_z) [N] of",
         "each foot in stance during the phase (impulses at touchdown samples included).",
@@ -83,6 +120,15 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for settle in (False, True):
         lines += chain_rows(args.terrain, settle, args.bounds, args.seed)
+    lines += [
+        "",
+        "Bounds from boundary states (the ends of valid chaining bounds from the standing start, at most 8",
+        "per group), 6 random parameter draws each, chaining primitive:",
+        "",
+        "| boundary states | states | bounds | valid | invalid: why |",
+        "|---|---|---|---|---|",
+        *survival_rows(args.terrain, args.fast, 60, 6, args.seed),
+    ]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "PHASES.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print("\n".join(lines))
