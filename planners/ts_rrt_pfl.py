@@ -52,6 +52,13 @@ they are what selects the coordinates the controller does not steer (the swing-u
 chain the held torque of a step otherwise excites the chain's fast modes, which the search, away
 from the upright, does not need to pay for. The planner reports ``approach commands``.
 
+**Rate bound** (``max_state_rate < inf``, off by default): an extension ends before a state whose
+largest joint rate (the state's second half, the velocities of the package's state layouts)
+exceeds ``max_state_rate``, as if the state were invalid. The planner's own pruning, apart from the
+problem's velocity bound: a swing-up whose PFL holds the chain's shape has no use for states in
+which the light tip links whirl, and a problem whose velocity bound is loose enough for random
+controls (the E3 evaluation's) would otherwise let extensions run on through them.
+
 **Capture** (``capture_cost > 0``, off by default): an LQR about the goal state
 (:class:`~ompl_taskspace.controllers.lqr.EquilibriumLQR`) replaces the steering wherever its
 cost-to-go is below ``capture_cost``, the thesis's "swing up, then balance".
@@ -67,6 +74,7 @@ path controls at a torque limit).
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -116,6 +124,8 @@ class KinodynamicTSRRT(TSRRT):
         approach: The goal-approach controller ``(x, target) -> Command`` (None: ``controller``).
         approach_distance: Goal distance within which extensions use ``approach`` (0: no
             approach phase; module docstring).
+        max_state_rate: Largest joint rate of a state an extension may reach [rad/s] (inf: no
+            bound but the problem's; module docstring).
     """
 
     def __init__(
@@ -131,13 +141,17 @@ class KinodynamicTSRRT(TSRRT):
         validity: Callable[[FloatArray], bool] | None = None,
         approach: Callable[[FloatArray, FloatArray], Any] | None = None,
         approach_distance: float = 0.0,
+        max_state_rate: float = math.inf,
         name: str = "TSRRT+PFL",
     ) -> None:
         if not (isinstance(node_every, int) and node_every >= 1):
             raise InvalidValueError("node_every", node_every, "an integer >= 1")
         if not (approach_distance >= 0 and math.isfinite(approach_distance)):
             raise InvalidValueError("approach_distance", approach_distance, "a non-negative goal distance (0: off)")
+        if not max_state_rate > 0:
+            raise InvalidValueError("max_state_rate", max_state_rate, "a positive rate [rad/s] (inf: none)")
         self.node_every = node_every
+        self.max_state_rate = float(max_state_rate)
         self._margins = margins
         self.approach = approach
         self.approach_distance = float(approach_distance)
@@ -148,6 +162,7 @@ class KinodynamicTSRRT(TSRRT):
         out = super().parameters()
         out["node_every"] = str(self.node_every)
         out["approach_distance"] = str(self.approach_distance)
+        out["max_state_rate"] = str(self.max_state_rate)
         lead = getattr(getattr(self.approach, "options", None), "lead_time", None)
         if lead is not None:
             out["approach lead_time"] = str(lead)
@@ -190,6 +205,26 @@ class KinodynamicTSRRT(TSRRT):
         # the states between search nodes are invisible to queries; ties go to the earliest node
         i, d = self._search_nn.nearest(y)
         return int(self._search[i]), d
+
+    # ----------------------------------------------------------------- rate bound
+    def _propagate_while_valid(self, x: FloatArray, u: FloatArray, steps: int) -> tuple[FloatArray, int]:
+        if not math.isfinite(self.max_state_rate):
+            return super()._propagate_while_valid(x, u, steps)
+        sysm = self.system
+        assert sysm is not None
+        timing = self.timing
+        half = sysm.dim // 2
+        for k in range(steps):
+            t0 = time.perf_counter()
+            x1 = sysm.propagate(x, u)
+            t1 = time.perf_counter()
+            ok = bool(np.all(np.abs(x1[half:]) <= self.max_state_rate)) and sysm.is_valid(x1)
+            timing["propagation"] += t1 - t0
+            timing["validity"] += time.perf_counter() - t1
+            if not ok:
+                return x, k
+            x = x1
+        return x, steps
 
     # ----------------------------------------------------------------- goal approach
     def _extension_command(self, node: int, x: FloatArray, target: FloatArray) -> Any:

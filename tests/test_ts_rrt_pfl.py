@@ -4,6 +4,8 @@ and within the torque bounds; the same seed grows the same tree; search nodes, p
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from conftest import check_budget
@@ -254,3 +256,19 @@ def test_com_phase_sampling_bounds_are_problem_parameters():
     for bad in (-1.0, 4.0):  # an angle's sampling bound lies in (0, pi]
         with pytest.raises(InvalidValueError, match="task_hip_range"):
             make_problem("acrobot", {"task_space": "com_hip", "task_hip_range": bad})
+
+
+def test_state_rate_bound_keeps_every_tree_state_within_it_and_inf_changes_nothing(arm3):
+    """``max_state_rate``: no tree state has a joint rate above it; inf (the default) grows the default's tree."""
+    _, setup = arm3
+    params = {"seed": 4, "max_extension_steps": 60}
+    plain = _solve(setup, params, 120)[0].X.view.copy()  # a copy: the next solve clears the setup's planner
+    n = plain.shape[1] // 2
+    assert np.max(np.abs(plain[:, n:])) > 3.0  # without the bound the tree goes faster than 3 rad/s
+    bounded, _ = _solve(setup, {**params, "max_state_rate": 3.0}, 120)
+    assert bounded.last_error is None, bounded.last_error
+    assert bounded.tree_size > 1
+    assert np.max(np.abs(bounded.X.view[:, n:])) <= 3.0
+    assert bounded.parameters()["max_state_rate"] == "3.0"
+    same = _solve(setup, {**params, "max_state_rate": math.inf}, 120)[0].X.view.copy()
+    np.testing.assert_array_equal(same, plain)

@@ -67,6 +67,13 @@ _PARAMS: tuple[Param, ...] = (
         low=1e-9,
     ),
     Param("rate_horizon", "float", 0.05, "look-ahead of max_joint_rate [s]", low=1e-6),
+    Param(
+        "max_state_rate",
+        "float",
+        math.inf,
+        "an extension ends before a state with a joint rate above this [rad/s] (inf: only the problem's bound)",
+        low=1e-9,
+    ),
     Param("rank_policy", "choice", "damp", "on a rank-condition failure: damp or refuse", choices=RANK_POLICIES),
     Param("min_margin", "float", 0.01, "rank-condition threshold on sigma_min", low=1e-12),
     Param("saturation", "choice", "scale", "torque saturation: scale or clip", choices=SATURATION_POLICIES),
@@ -151,6 +158,7 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
         validity=numpy_validity(setup),
         approach=approach,
         approach_distance=approach_distance,
+        max_state_rate=float(values.get("max_state_rate", math.inf)),
     )
 
 
