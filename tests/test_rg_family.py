@@ -138,6 +138,47 @@ def test_normalize_metric_divides_each_coordinate_by_its_range():
     assert np.allclose(planner.metric.weights, expected)
 
 
+@pytest.mark.parametrize("member", [0, 1, 1000])
+def test_double_integrator_members_brake_between_gapped_walls(member):
+    """A point mass at rest between 2-3 gapped walls; the goal (at rest, behind the walls) is valid;
+    its limits are in the drawn ranges; the exact integration composes (t1 then t2 = t1 + t2) and
+    OMPL's propagator computes it."""
+    problem = make_problem("rg-family", {"class": "double_integrator", "member": str(member)})
+    p = family_member("double_integrator", member).values
+    assert 0.5 <= p["accel_limit"] <= 1.5 and 1.0 <= p["velocity_limit"] <= 2.0
+    assert len(problem.world.obstacles) in (4, 6)
+    assert problem.start[0] == 1.0 and np.all(problem.start[2:] == 0.0)
+    assert problem.goal.center[0] == 9.0 and np.all(problem.goal.center[2:] == 0.0)
+    setup = make_setup(problem)
+    valid = numpy_validity(setup)
+    assert valid(problem.goal.center) and valid(problem.start)
+    dyn = problem.dynamics
+    x, u = np.array([2.0, 3.0, 0.4, -0.2]), np.array([p["accel_limit"], -0.3])
+    assert np.allclose(dyn.propagate(dyn.propagate(x, u, 0.3), u, 0.5), dyn.propagate(x, u, 0.8))
+    assert np.allclose(dyn.control_high, p["accel_limit"])
+    # the walls block the straight line: a state inside a wall away from its gap is invalid
+    gap, wall_x = p["wall0_gap"], p["wall0_x"]
+    blocked_y = gap + 0.5 * p["wall0_width"] + 0.5 if gap < 5.0 else gap - 0.5 * p["wall0_width"] - 0.5
+    assert not valid(np.array([wall_x, blocked_y, 0.0, 0.0]))
+    assert valid(np.array([wall_x, gap, 0.0, 0.0]))
+
+
+def test_rgrrt_solves_a_family_double_integrator_with_its_invariants():
+    setup = make_setup(make_problem("rg-family", {"class": "double_integrator", "member": 1}))
+    planner = RGRRT(
+        setup.getSpaceInformation(),
+        RGRRTOptions(seed=2),
+        dynamics=setup.problem.dynamics,
+        validity=numpy_validity(setup),
+    )
+    setup.setPlanner(planner)
+    setup.setup()
+    setup.solve(check_budget(20000))
+    assert setup.haveExactSolutionPath()
+    si, layout = setup.getSpaceInformation(), setup.problem.layout
+    check_path(si, setup.getProblemDefinition().getGoal(), setup.getSolutionPath(), lambda s: layout.to_numpy(s).copy())
+
+
 def test_goal_samples_are_refilled_instead_of_rejected_on_a_hand_built_acrobot():
     """The goal-bias mechanism on a user's acrobot: the node nearest to the goal has reachable
     points that all lead away from it, so without refills almost every goal sample is rejected

@@ -22,6 +22,12 @@ depends on another. The classes:
 * ``car``: the kinematic car of the ``car`` problem (0.4 m x 0.2 m) in a 10 m x 10 m world
   with 2 or 3 walls (0.3 m thick) across it at about even spacing, each with one gap 0.5-0.9 m
   wide at a random height; start ``(1, y0, theta0)``, goal position ``(9, y1)`` within 0.3 m.
+* ``double_integrator``: a point mass (a disc of radius 0.1 m) with bounded acceleration in the
+  plane, state ``(x, y, vx, vy)`` (:mod:`~ompl_taskspace.robots.point_mass`), in a walled world
+  drawn as the car's (2 or 3 walls, one gap 0.5-0.9 m wide each); acceleration bound 0.5-1.5
+  m/s^2 and speed bound 1-2 m/s per axis; start ``(1, y0)`` at rest, goal ``(9, y1)`` at rest
+  within 0.3 in the distance ``sqrt(dx^2 + dy^2 + 0.04 (dvx^2 + dvy^2))`` (so it must brake: at
+  the goal point the speed is below 1.5 m/s, and below 0.3 m/s from 0.25 m away).
 
 **The two sets.** :data:`DEVELOPMENT` (members 0-99) is where a planner's defaults are chosen;
 :data:`EVALUATION` (members 1000-1099) is where reported figures are measured, and no default is
@@ -50,7 +56,7 @@ from ompl_taskspace.spaces.state_space import StateLayout
 #: the family's fixed entropy: member K of class c is drawn from default_rng((FAMILY_SEED, c, K))
 FAMILY_SEED = 34_2009
 #: the classes, in the order of their stream index
-CLASSES = ("pendulum", "acrobot", "car")
+CLASSES = ("pendulum", "acrobot", "car", "double_integrator")
 #: the development members: defaults are chosen here
 DEVELOPMENT = range(0, 100)
 #: the evaluation members: reported figures are measured here (disjoint from DEVELOPMENT)
@@ -120,7 +126,21 @@ def family_member(kind: str, member: int) -> Member:
             "velocity_limit_2": 15.0 * scale,
         }
         return Member(kind, member, v, "", (0.0, 0.0, 0.0, 0.0))
-    # car: walls across x at about even spacing, one gap each
+    # car and double integrator: walls across x at about even spacing, one gap each
+    values, rects = _walls(rng)
+    if kind == "double_integrator":
+        y0, y1 = rng.uniform(1.0, 9.0), rng.uniform(1.0, 9.0)
+        values["goal_y"] = y1
+        values["accel_limit"] = rng.uniform(0.5, 1.5)
+        values["velocity_limit"] = rng.uniform(1.0, 2.0)
+        return Member(kind, member, values, "; ".join(rects), (1.0, y0, 0.0, 0.0))
+    y0, theta0, y1 = rng.uniform(1.0, 9.0), rng.uniform(-math.pi, math.pi), rng.uniform(1.0, 9.0)
+    values["goal_y"] = y1
+    return Member(kind, member, values, "; ".join(rects), (1.0, y0, theta0))
+
+
+def _walls(rng: np.random.Generator) -> tuple[dict[str, float], list[str]]:
+    """2 or 3 walls (0.3 m thick) across a 10 m x 10 m world, one gap each: the drawn values and the rects."""
     n_walls = int(rng.integers(2, 4))
     rects = []
     values: dict[str, float] = {"walls": float(n_walls)}
@@ -132,14 +152,12 @@ def family_member(kind: str, member: int) -> Member:
         values[f"wall{i}_x"], values[f"wall{i}_gap"], values[f"wall{i}_width"] = x, centre, width
         rects.append(f"rect({x:.6g}, {lo / 2:.6g}, 0.3, {lo:.6g})")
         rects.append(f"rect({x:.6g}, {(hi + 10.0) / 2:.6g}, 0.3, {10.0 - hi:.6g})")
-    y0, theta0, y1 = rng.uniform(1.0, 9.0), rng.uniform(-math.pi, math.pi), rng.uniform(1.0, 9.0)
-    values["goal_y"] = y1
-    return Member(kind, member, values, "; ".join(rects), (1.0, y0, theta0))
+    return values, rects
 
 
 @register_problem(
     "rg-family",
-    "seeded swing-up/steering family: random pendulums, acrobots, cars in walled worlds "
+    "seeded swing-up/steering family: random pendulums, acrobots, cars and double integrators in walled worlds "
     "(development members 0-99, evaluation 1000-1099)",
     [
         Param("class", "choice", "acrobot", "the system class", choices=CLASSES),
@@ -162,7 +180,7 @@ def build(v: dict[str, Any]) -> Problem:
     member = family_member(v["class"], v["member"])
     p = member.values
     timing = {
-        "propagation_step": v["propagation_step"] or (0.1 if member.kind == "car" else 0.05),
+        "propagation_step": v["propagation_step"] or (0.05 if member.kind in ("pendulum", "acrobot") else 0.1),
         "min_control_steps": v["min_control_steps"],
         "max_control_steps": v["max_control_steps"] or (20 if member.kind == "car" else 10),
     }
@@ -179,6 +197,8 @@ def build(v: dict[str, Any]) -> Problem:
         )
         car.name, car.description = "rg-family", f"{where}: kinematic car through {int(p['walls'])} gapped walls"
         return car
+    if member.kind == "double_integrator":
+        return _double_integrator(member, timing, v, where)
     values = {
         **timing,
         "dynamics_model": "closed_form",
@@ -199,4 +219,34 @@ def build(v: dict[str, Any]) -> Problem:
     layout = StateLayout(robot.dofs, velocities=True, velocity_weight=0.5)
     return finish_problem(
         "rg-family", robot, chain_dynamics(robot, values), layout, values, np.array(member.start), goal, None, where
+    )
+
+
+def _double_integrator(member: Member, timing: dict[str, Any], v: dict[str, Any], where: str) -> Problem:
+    """The double-integrator member: a point mass through the member's walls, from rest to rest."""
+    from ompl_taskspace.core.world import parse_obstacles
+    from ompl_taskspace.robots.point_mass import DoubleIntegrator, make_point_mass
+
+    p = member.values
+    robot = make_point_mass((0.0, 10.0, 0.0, 10.0), 0.1, p["velocity_limit"], p["accel_limit"])
+    values = {
+        **timing,
+        "obstacles": parse_obstacles(member.obstacles),
+        "self_collision": False,
+        "collision_checker": "auto",
+        "_base_dir": v.get("_base_dir"),
+    }
+    layout = StateLayout(robot.dofs, velocities=True, velocity_weight=0.5)
+    goal = StateGoal(np.array([9.0, p["goal_y"], 0.0, 0.0]), 0.3, np.array([1.0, 1.0, 0.2, 0.2]))
+    description = f"{where}: point mass through {int(p['walls'])} gapped walls, rest to rest"
+    return finish_problem(
+        "rg-family",
+        robot,
+        DoubleIntegrator(p["accel_limit"]),
+        layout,
+        values,
+        np.array(member.start),
+        goal,
+        None,
+        description,
     )
