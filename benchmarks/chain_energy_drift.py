@@ -6,7 +6,10 @@ integrates it with zero torque for ``--seconds`` s, sampled every 0.05 s, with
 
 * semi-implicit Euler at 1 ms (the E3 configs' setting before issue 34),
 * RK4 at the E3 configs' sub-step (:data:`E3_STEP`, chosen below the damping's stability bound),
-* RK4 at the problem's default sub-step (0.01 s),
+* RK4 at the E3 evaluation configs' sub-step where it differs (``pfl_swingup_eval_n20.cfg``: 0.5 ms,
+  below the stability bound of every ``passive-arm-family`` member),
+* RK4 at the problem's default sub-step (10 ms or half the damping's stability bound, whichever is
+  smaller: the sub-step the problem picks at the benchmarks' damping),
 
 and writes ``benchmarks/results/energy/ENERGY_DRIFT.md`` (never edit it by hand)::
 
@@ -40,17 +43,19 @@ HERE = Path(__file__).resolve().parent
 
 #: the E3 configs' RK4 sub-step per N [s] (benchmarks/pfl_swingup_n*.cfg)
 E3_STEP = {2: 0.01, 5: 0.01, 10: 0.005, 20: 0.001}
+#: the E3 evaluation configs' sub-step where it differs from E3_STEP [s] (benchmarks/pfl_swingup_eval_n*.cfg)
+EVAL_STEP = {20: 0.0005}
 OLD = ("semi_implicit_euler", 0.001)
 REFERENCE = ("rk4", 0.000125)
 BENCH_DAMPING = 0.005
 
 
-def _dynamics(n: int, integrator: str, step: float, damping: float):
-    problem = make_problem(
-        "passive-arm",
-        {"n_links": n, "damping": damping, "effort_limit": 3.0, "integrator": integrator, "integration_step": step},
-    )
-    return problem.dynamics
+def _dynamics(n: int, integrator: str, step: float | None, damping: float):
+    """The passive arm's dynamics; ``step`` None: the problem's default sub-step."""
+    values = {"n_links": n, "damping": damping, "effort_limit": 3.0, "integrator": integrator}
+    if step is not None:
+        values["integration_step"] = step
+    return make_problem("passive-arm", values).dynamics
 
 
 def energy_run(n: int, integrator: str, step: float, damping: float, angle: float, seconds: float):
@@ -87,7 +92,7 @@ def damping_rate(n: int, damping: float, samples: int = 200) -> float:
     """Largest real eigenvalue of ``M(q)^-1 B`` [1/s] over random configurations (and hanging)."""
     import pinocchio as pin
 
-    dyn = _dynamics(n, "rk4", 0.01, damping)
+    dyn = _dynamics(n, "rk4", None, damping)
     robot = dyn.robot
     data = robot.new_data()
     rng = np.random.default_rng(34)
@@ -110,11 +115,12 @@ def main() -> None:
     for n in (5, 10, 20):
         lam = damping_rate(n, BENCH_DAMPING)
         ref = energy_run(n, *REFERENCE, BENCH_DAMPING, args.angle, args.seconds)[1]
-        for label, (integ, step) in (
-            ("old E3", OLD),
-            ("E3", ("rk4", E3_STEP[n])),
-            ("default", ("rk4", 0.01)),
-        ):
+        default = _dynamics(n, "rk4", None, BENCH_DAMPING).integration_step
+        settings = [("old E3", OLD), ("E3", ("rk4", E3_STEP[n]))]
+        if n in EVAL_STEP:
+            settings.append(("E3 evaluation", ("rk4", EVAL_STEP[n])))
+        settings.append(("default", ("rk4", default)))
+        for label, (integ, step) in settings:
             drift, _, _ = energy_run(n, integ, step, 0.0, args.angle, args.seconds)
             _, loss, cost = energy_run(n, integ, step, BENCH_DAMPING, args.angle, args.seconds)
             rows.append((n, label, integ, step, drift, loss, ref, cost, lam))
@@ -133,7 +139,7 @@ def main() -> None:
     ]
     for n, label, integ, step, drift, loss, ref, cost, lam in rows:
         target = ""
-        if n == 20 and label == "E3":
+        if n == 20 and label in ("E3", "E3 evaluation"):
             target = "met" if drift < 0.005 else "MISSED"
         lines.append(
             f"| {n} | {label} | {integ} | {step:g} | {100 * drift:.3g} | {100 * loss:+.3g} | {100 * ref:+.3g} | "
