@@ -136,3 +136,20 @@ def test_replay_script_refuses_bad_input_in_one_line(
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert f"python -m ompl_taskspace.replay.bounding: error: {message}" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("flag", "settle"), [([], False), (["--settle"], True)])
+def test_replay_script_plans_chaining_bounds_unless_settle_is_asked(
+    flag: list[str], settle: bool, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import ompl_taskspace.replay.bounding as replay
+
+    seen = {}
+
+    def fake(terrain, seed, time_limit, out, options=None, settle=False):
+        seen["settle"] = settle
+        return Path(out), True, 3
+
+    monkeypatch.setattr(replay, "plan_and_write", fake)
+    assert replay_main(["--terrain", "flat", "--out", "x.rrd", *flag]) == 0
+    assert seen["settle"] is settle and "wrote x.rrd" in capsys.readouterr().out

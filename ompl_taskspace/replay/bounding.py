@@ -221,9 +221,16 @@ def write_trajectory_rrd(
 
 
 def plan_and_write(
-    terrain: str, seed: int, time_limit: float, out: str | Path, options: dict[str, str] | None = None
+    terrain: str,
+    seed: int,
+    time_limit: float,
+    out: str | Path,
+    options: dict[str, str] | None = None,
+    settle: bool = False,
 ) -> tuple[Path, bool, int]:
     """Plan on ``terrain`` with the full BoundingRRT and write the replay (the best plan found).
+
+    ``settle``: the hop-and-settle primitive (every bound ends at rest) instead of bounds that chain.
 
     Returns:
         The file, whether the plan reaches the goal, and the number of primitives.
@@ -237,7 +244,7 @@ def plan_and_write(
     from ompl_taskspace.trajectory import Trajectory
 
     ou.RNG.setSeed(seed)
-    problem = make_problem("bounding", {"terrain": terrain})
+    problem = make_problem("bounding", {"terrain": terrain, "settle": "true" if settle else "false"})
     ss = make_setup(problem)
     planner = make_planner("bounding_rrt", ss, {"seed": str(seed), **(options or {})})
     ss.setPlanner(planner)
@@ -247,7 +254,8 @@ def plan_and_write(
     traj = Trajectory.from_path(ss.getSolutionPath(), ss)
     exact = status == ob.PlannerStatus.EXACT_SOLUTION
     title = (
-        f"BoundingRRT on '{terrain}' (seed {seed}): {'reaches the goal' if exact else 'approximate'}, "
+        f"BoundingRRT on '{terrain}' (seed {seed}, {'settling' if settle else 'chaining'} bounds): "
+        f"{'reaches the goal' if exact else 'approximate'}, "
         f"{len(traj)} primitives, planned in {planner.timing['total']:.1f} s, {planner.tree_size} nodes"
     )
     file = write_trajectory_rrd(out, problem, traj, tree=planner.tree_states(), title=title)
@@ -265,6 +273,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--time", type=float, default=300.0, help="planning time limit [s]")
     parser.add_argument("--out", default=None, help="output .rrd (default: bounding_<terrain>.rrd)")
+    parser.add_argument(
+        "--settle",
+        action="store_true",
+        help="the hop-and-settle primitive (every bound ends at rest); default: chaining",
+    )
     args = parser.parse_args(argv)
     if not (args.time > 0 and math.isfinite(args.time)):
         parser.error(f"argument --time: expected a positive time limit [s], got {args.time:g}")
@@ -272,7 +285,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"argument --seed: expected a non-negative integer, got {args.seed}")
     out = args.out or f"bounding_{args.terrain}.rrd"
     try:
-        file, exact, n = plan_and_write(args.terrain, args.seed, args.time, out)
+        file, exact, n = plan_and_write(args.terrain, args.seed, args.time, out, settle=args.settle)
     except (OmplTaskspaceError, OSError) as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return 2
