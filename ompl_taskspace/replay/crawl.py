@@ -6,7 +6,10 @@ the ZMP and the support polygon; this module gives it the robot: every link's UR
 read by :func:`~ompl_taskspace.replay.meshes.load_mesh`, boxes, cylinders, spheres), logged once
 at ``world/robot/<link>/<kind><i>`` in the link frame, and one ``Transform3D`` per link and
 sample. A link whose visual shapes cannot all be read is drawn with its collision shapes (with
-a warning); a link that has neither is not drawn.
+a warning); a link that has neither is not drawn. With ``max_triangles``, visual meshes of more
+triangles than that in all are not drawn and every link is drawn with its collision shapes
+instead (a file of a size one can share: Go1's visual meshes have 678 000 triangles, about 28 MB
+per replay).
 """
 
 from __future__ import annotations
@@ -52,8 +55,13 @@ def _archetype(rr: Any, robot: Any, shape: Any, cache: dict[Any, Any]) -> Any:
     )
 
 
-def robot_drawer(robot: Any) -> Any:
-    """``draw(rec, times, q)`` for :func:`write_crawl_rrd`: the robot's visual shapes per link (module docstring)."""
+def robot_drawer(robot: Any, max_triangles: int | None = None) -> Any:
+    """``draw(rec, times, q)`` for :func:`write_crawl_rrd`: the robot's visual shapes per link (module docstring).
+
+    Args:
+        robot: The robot (``visual_shapes()``, ``mesh_resolver``, ``model``).
+        max_triangles: Largest total of visual-mesh triangles drawn (None: no limit).
+    """
     import pinocchio as pin
     import rerun as rr
 
@@ -77,6 +85,16 @@ def robot_drawer(robot: Any) -> Any:
             fallback.append(link)
         col = [(s, _archetype(rr, robot, s, cache)) for s in collision if s.link == link]
         drawn[link] = [(s, a) for s, a in col if a is not None]
+    if max_triangles is not None:
+        total = sum(len(cache[k][1]) for k in cache if cache[k] is not None)
+        if total > max_triangles:
+            log.info("replay: %d visual mesh triangles, more than %d: collision shapes drawn", total, max_triangles)
+            drawn = {}
+            for link in links:
+                if model.existFrame(link):
+                    col = [(s, _archetype(rr, robot, s, cache)) for s in collision if s.link == link]
+                    drawn[link] = [(s, a) for s, a in col if a is not None]
+            fallback = []
     if fallback:
         log.warning(
             "replay: the visual meshes of %d links (%s) cannot be read; their collision shapes are drawn "
@@ -113,7 +131,14 @@ def robot_drawer(robot: Any) -> Any:
 
 
 def write_crawl_replay(
-    path: str | Path, robot: Any, terrain: BlockTerrain, result: CrawlResult, *, every: int = 5
+    path: str | Path,
+    robot: Any,
+    terrain: BlockTerrain,
+    result: CrawlResult,
+    *,
+    every: int = 5,
+    max_triangles: int | None = None,
 ) -> Path:
     """:func:`write_crawl_rrd` with the robot drawn by its visual shapes (module docstring)."""
-    return write_crawl_rrd(path, robot, terrain, result, every=every, robot_drawer=robot_drawer(robot))
+    drawer = robot_drawer(robot, max_triangles)
+    return write_crawl_rrd(path, robot, terrain, result, every=every, robot_drawer=drawer)

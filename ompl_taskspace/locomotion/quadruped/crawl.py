@@ -32,9 +32,10 @@ Execution: the acceleration-level :class:`~ompl_taskspace.controllers.quadruped.
 (default: the thesis's single-leg null-space strategy) integrated with semi-implicit Euler.
 Every sample records the ZMP (:mod:`ompl_taskspace.locomotion.quadruped.zmp`, on the plane of the stance feet's
 contact points), the support polygon and the margin; every ``collision_every`` samples the
-robot's coal geometry is checked against the terrain height field (feet in stance, which touch
-the ground by design, are left out; a swing foot is checked in the middle 70 % of its swing).
-:func:`write_crawl_rrd` writes a 3D Rerun replay.
+robot's coal geometry is checked against the terrain's coal boxes (:class:`TerrainChecker`; the
+contacts of feet in stance, which touch the ground by design, are left out; a swing foot's
+count in the middle 70 % of its swing). :func:`write_crawl_rrd` writes a 3D Rerun replay.
+:meth:`CrawlOptions.for_robot` scales the gait from LittleDog to another robot.
 """
 
 from __future__ import annotations
