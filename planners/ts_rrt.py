@@ -52,6 +52,19 @@ One iteration (``ptc`` is checked before every controller command):
    into the task's null space (the task value stays put to first order), kept as a new node with
    an open domain (counter ``posture moves``). Blocked commands thus change posture in a share
    of the iterations that does not vanish with the number of joints.
+
+   *Joint windows.* The controller's J⁺ step is the minimum-norm joint motion: every joint
+   turns a little, so the whole chain sweeps sideways, and in a corridor barely wider than a
+   link (OMPL's PlanarManipulator ``corridor`` and ``constricted`` problems) nearly every such
+   command collides (at N = 20: 58 % of the commands blocked, the best node stuck 0.19-0.33 m
+   from the goal after 20 s). So an extension, with probability ``window_fraction``, moves only
+   a random window of the last ``L`` joints (``L`` uniform in ``p + 1 .. n_q``, the other joints
+   held, counter ``window extensions``): ``dq_w = J_w^T (J_w J_w^T + lam^2 I)^-1 dy`` with the
+   Jacobian's window columns ``J_w``; and every posture move changes only such a window, in
+   the window's null space. For a chain ordered from its base, the last joints are those
+   nearest the end effector: the chain is reshaped near the task point (it can coil, or turn
+   into a slot) while the rest of it stays where it is. ``L = n_q`` is the all-joint step, and
+   the share of windowed extensions does not depend on the number of joints.
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
@@ -141,6 +154,7 @@ PLANNER_COUNTERS = (
     "rejected samples",
     "reassigned samples",
     "posture moves",
+    "window extensions",
     "controller refusals",
 )
 #: a node's shrunk dynamic domain is divided by this at each further failed extension from it and
@@ -176,6 +190,15 @@ class TSRRTOptions:
         posture_step: Length of the null-space posture move made from a node whose task-space
             command was blocked (and from the node nearest a sample that no domain accepts),
             in OMPL's state distance [rad for a joint-space arm]; 0 turns posture moves off.
+            Each move changes only a random window of the last joints (see ``window_fraction``).
+        window_fraction: Probability that an extension moves only a random *joint window*, the
+            last ``L`` of the ``n_q`` joint coordinates with ``L`` uniform in ``p + 1 .. n_q``
+            (the others held), instead of the controller's all-joint command [-]; needs a
+            controller with ``configuration_command`` (the default kinematic one), else 0.
+            For a chain ordered from its base the last joints are those nearest the end
+            effector: a window reshapes the chain near the task point and leaves the rest where
+            it is, which is how a chain passes a corridor its all-joint (minimum-norm) motion
+            sweeps into (module docstring, step 4).
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -201,6 +224,7 @@ class TSRRTOptions:
     config_step: float = 0.5
     domain_radius: float = 0.1
     posture_step: float = 0.5
+    window_fraction: float = 0.5
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
     null_space: str = "none"
@@ -229,6 +253,8 @@ class TSRRTOptions:
             raise InvalidValueError("domain_radius", self.domain_radius, "a finite radius >= 0 (0: off)")
         if not (self.posture_step >= 0 and math.isfinite(self.posture_step)):
             raise InvalidValueError("posture_step", self.posture_step, "a finite state distance >= 0 (0: off)")
+        if not (0.0 <= self.window_fraction <= 1.0):
+            raise InvalidValueError("window_fraction", self.window_fraction, "a probability in [0, 1]")
         if self.goal_point is not None:
             try:
                 point = tuple(float(v) for v in self.goal_point)
@@ -604,6 +630,54 @@ class TSRRT(TreePlanner):
         """The command an extension applies at its node ``node`` (state ``x``) toward ``target``."""
         return self._command(x, target)
 
+    def _window_start(self) -> int:
+        """The first joint of a random joint window: the last ``L`` joints, ``L`` uniform in ``p+1 .. n_q``."""
+        n_q = self.task_space.n_q
+        if n_q <= self.task_dim + 1:
+            return 0
+        return n_q - int(self.rng.integers(self.task_dim + 1, n_q + 1))
+
+    def _extension_window(self) -> int | None:
+        """The first joint of an extension's joint window, or None (the controller's commands)."""
+        if self._configuration_command is None or self.options.window_fraction <= 0:
+            return None
+        if self.rng.random() >= self.options.window_fraction:
+            return None
+        self.stats["window extensions"] += 1
+        return self._window_start()
+
+    def _window_command(self, x: FloatArray, target: FloatArray, first: int) -> Command | None:
+        """A command moving only the joints ``first ..`` so that the task value goes to ``target``.
+
+        ``dq_w = J_w^T (J_w J_w^T + lam^2 I)^-1 (target - h(x))`` with ``J_w`` the task Jacobian's
+        columns ``first ..`` (the other joints held), damped as the kinematic controller damps
+        (``lam^2 = max(0, (eps s_max)^2 - s_min^2)``, ``eps = damping``), executed by the
+        controller's ``configuration_command`` (its velocity bounds and durations); None if the
+        controller refuses.
+        """
+        assert self._configuration_command is not None
+        t0 = time.perf_counter()
+        self.stats["controller commands"] += 1
+        try:
+            n_q = self.task_space.n_q
+            J = np.asarray(self._memo_task.jacobian(x), dtype=float)[:, first:n_q]
+            dy = np.asarray(target, dtype=float) - self._memo_task.project(x)
+            A = J @ J.T
+            w = np.linalg.eigvalsh(A)
+            eps = self.options.damping
+            lam2 = max(0.0, eps * eps * float(w[-1]) - float(w[0]))
+            x_target = np.array(x, dtype=float)
+            x_target[first:n_q] += J.T @ np.linalg.solve(A + (lam2 + 1e-300) * np.eye(len(A)), dy)
+            cmd: Command | None = None
+            if np.all(np.isfinite(x_target)):
+                cmd = self._as_command(self._configuration_command(x, x_target), self.controller)
+        except ControllerError:
+            cmd = None
+        if cmd is None:
+            self.stats["controller refusals"] += 1
+        self.timing["controller"] += time.perf_counter() - t0
+        return cmd
+
     def _propagate_while_valid(self, x: FloatArray, u: FloatArray, steps: int) -> tuple[FloatArray, int]:
         """The last valid state of ``steps`` propagation steps under ``u`` and how many were valid."""
         sysm = self.system
@@ -633,6 +707,7 @@ class TSRRT(TreePlanner):
         node = i_near
         step = math.inf if opts.task_step is None else opts.task_step  # inf: toward y_rand itself
         arrived = opts.arrival_distance()
+        first = self._extension_window()  # None: the controller's own (all-joint) commands
         for c in range(opts.max_extension_steps):
             if c > 0 and ptc():
                 break
@@ -641,7 +716,10 @@ class TSRRT(TreePlanner):
             if gap <= arrived:
                 break
             target = y + delta * min(1.0, step / gap) if gap > step else y_rand
-            cmd = self._extension_command(node, x, target)
+            if first is None:
+                cmd = self._extension_command(node, x, target)
+            else:
+                cmd = self._window_command(x, target, first)
             if cmd is None:
                 break
             x_new, k = self._propagate_while_valid(x, cmd.control, cmd.steps)
@@ -727,8 +805,10 @@ class TSRRT(TreePlanner):
     def _posture_move(self, node: int) -> int:
         """A step of ``posture_step`` from ``node`` toward a random posture, in the task's null space.
 
-        ``dq = P (q_rand - q)``, scaled to ``posture_step`` in the state metric, with the null-space
-        projector ``P = I - J^T (J J^T + lam^2 I)^-1 J`` (``lam^2 = 1e-6 trace(J J^T)``): to first
+        ``dq = P (q_rand - q)`` over a random joint window (the last ``L`` joints, ``L`` uniform in
+        ``p + 1 .. n_q``; the other joints held), scaled to ``posture_step`` in the state metric,
+        with the window's null-space projector ``P = I - J_w^T (J_w J_w^T + lam^2 I)^-1 J_w``
+        (``J_w`` the task Jacobian's window columns, ``lam^2 = 1e-6 trace(J_w J_w^T)``): to first
         order the task value stays where it is and the configuration changes, so that the next
         sample there is tried from another posture. Made after a blocked or stalled task-space command and
         for a sample that no dynamic domain accepts: its share of the iterations is the share of
@@ -742,12 +822,15 @@ class TSRRT(TreePlanner):
         x = self.X[node].copy()
         n_q = self.task_space.n_q
         dx = self._metric.difference(self.rng.uniform(self._state_low, self._state_high), x)
+        first = self._window_start()
+        dx[:first] = 0.0
         dx[n_q:] = 0.0
         t0 = time.perf_counter()
         J = np.asarray(self._memo_task.jacobian(x), dtype=float)
         if J.ndim == 2 and J.shape[1] == n_q and np.all(np.isfinite(J)):  # else: the step unprojected
+            J = J[:, first:n_q]
             A = J @ J.T
-            dq = dx[:n_q]
+            dq = dx[first:n_q]
             dq -= J.T @ np.linalg.solve(A + (1e-6 * float(np.trace(A)) + 1e-300) * np.eye(len(A)), J @ dq)
         self.timing["controller"] += time.perf_counter() - t0
         norm = float(self._metric.distance(x + dx, x))

@@ -7,6 +7,12 @@
   (the brute-force answer over the tree), and only a sample no domain holds is rejected;
 * a posture move keeps the task value to first order (its task-space displacement shrinks as the
   square of its length) and adds a valid node whose edge re-propagates;
+* a joint-window command moves only the window's joints and takes the task value toward its
+  target to first order; a posture move changes only a window of the last joints;
+* on OMPL's corridor at N = 20, which TSRRT with all-joint extensions only (before the joint
+  windows) left unsolved after 2000 termination checks on seed 6 (1694 iterations, 1168 nodes),
+  the planner solves within that budget, its plan satisfies the invariants, and the same seed
+  grows the same tree;
 * on a scene where the node nearest the goal used to stay stuck (a straight arm facing a wide box
   with the goal just behind it: TSRRT before these mechanisms left seed 4 at 0.085 m from the
   goal after 19 500 controller commands), the planner solves within a call budget, its plan
@@ -150,3 +156,75 @@ def test_posture_step_zero_turns_posture_moves_off(behind20):
     _, setup = behind20
     planner = _solve(setup, {"seed": 5, "posture_step": 0.0}, 600)
     assert planner.stats["posture moves"] == 0
+
+
+@pytest.fixture(scope="module")
+def corridor20():
+    problem = make_problem("corridor", {"n_links": "20"})
+    return problem, make_setup(problem)
+
+
+def test_window_fraction_is_validated():
+    for bad in (-0.1, 1.5, math.nan):
+        with pytest.raises(InvalidValueError, match="window_fraction"):
+            TSRRTOptions(window_fraction=bad)
+
+
+def test_a_window_command_moves_only_the_window_toward_the_target(behind20):
+    _, setup = behind20
+    planner = _solve(setup, {"seed": 3}, 30)
+    node = planner.tree_size - 1
+    x = planner.X[node].copy()
+    y = planner.nn.points[node].copy()
+    n_q = planner.task_space.n_q
+    for first in (0, n_q - 6, n_q - 3):
+        moved = []
+        for size in (0.004, 0.002):
+            target = y + np.array([0.6, -0.8]) * size
+            cmd = planner._window_command(x, target, first)
+            assert cmd is not None
+            assert np.all(cmd.control[:first] == 0.0)
+            x1 = x.copy()
+            for _ in range(cmd.steps):
+                x1 = planner.system.propagate(x1, cmd.control)
+            moved.append(float(np.linalg.norm(planner.task_space.project(x1) - target)))
+        # to first order the task value lands on the target: half the step, a quarter of the miss
+        assert moved[1] < 0.35 * moved[0] + 1e-12, first
+
+
+def test_a_posture_move_changes_only_a_window_of_the_last_joints(behind20):
+    _, setup = behind20
+    planner = _solve(setup, {"seed": 3}, 30)
+    node = planner.tree_size - 1
+    firsts = []
+    for rng_seed in range(8):
+        size = planner.tree_size
+        planner.rng = np.random.default_rng(rng_seed)
+        planner._posture_move(node)
+        if planner.tree_size == size + 1:
+            changed = np.flatnonzero(planner.X[size] - planner.X[node])
+            assert changed.size >= planner.task_dim + 1  # a window has at least p + 1 joints
+            # the joints it changes are a window of the last ones: the joints before it are held
+            assert changed[-1] == planner.task_space.n_q - 1
+            firsts.append(int(changed[0]))
+    assert firsts and max(firsts) > 0  # windows of several lengths: some moves held the first joints
+
+
+def test_the_corridor_all_joint_extensions_failed_is_solved_within_a_call_budget(corridor20):
+    problem, setup = corridor20
+    planner = _solve(setup, {"seed": 6}, 2000)
+    assert setup.haveExactSolutionPath()
+    check_plan(setup.getSpaceInformation(), setup.getSolutionPath(), problem.start, setup.goal.distance, 1e-3)
+    stats = planner.progress()
+    assert stats["window extensions"] > 0 and stats["posture moves"] > 0
+
+
+def test_same_seed_grows_the_same_tree_with_joint_windows(corridor20):
+    _, setup = corridor20
+    trees = []
+    for _ in range(2):
+        planner = _solve(setup, {"seed": 6}, 150)
+        assert planner.stats["window extensions"] > 0
+        trees.append((planner.X.view.copy(), planner.parent.view.copy(), planner.U.view.copy()))
+    for a, b in zip(trees[0], trees[1], strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -42,6 +42,12 @@ _DOCS = {
         0.0,
         None,
     ),
+    "window_fraction": (
+        "float",
+        "probability that an extension moves only a random window of the last joints (others held)",
+        0.0,
+        1.0,
+    ),
     "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
     "null_space": ("choice", "null-space objective of the kinematic controller", None, None),
     "null_gain": ("float", "null-space gain (fraction of the objective's error per command)", 0.0, 1.0),
