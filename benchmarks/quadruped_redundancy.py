@@ -1,43 +1,56 @@
-"""E4: whole-body task-space control of LittleDog, redundancy resolution compared by the ZMP.
+"""E4: whole-body task-space control of quadrupeds, redundancy resolution compared by the ZMP.
 
 Shkolnik's thesis ch. 3 (Shkolnik & Tedrake, ICRA 2007): "The ZMP is shown to more closely
 follow the COM projection when minimizing body rotations through the null space, allowing the
 robot to execute COM and swing-leg movements more precisely and more quickly without falling
 over." This script measures that claim on the LittleDog model of
-:mod:`ompl_taskspace.robots.littledog` with the three strategies of
+:mod:`ompl_taskspace.robots.littledog` and on quadrupeds of ``example-robot-data`` (Solo12 and
+Go1 by default; any name of :func:`~ompl_taskspace.locomotion.quadruped.quadrupeds.known_names`
+with ``--robots``), each loaded by the rules of
+:mod:`~ompl_taskspace.locomotion.quadruped.quadrupeds` (feet, leg length ``L``, the SRDF's
+standing posture), with the three strategies of
 :class:`~ompl_taskspace.controllers.quadruped.QuadrupedController`:
 
-* ``pinv`` (minimum norm), ``centering`` (workspace-centering PD toward the nominal posture, the
+* ``pinv`` (minimum norm), ``centering`` (workspace-centering PD toward the standing posture, the
   centre of each leg's workspace), ``single_leg`` (null-space projection of single-leg IK
   solutions, the thesis's method).
 
 Motions (flat ground, acceleration-level control integrated with semi-implicit Euler at
-``DT``; each motion of duration ``T`` is followed by ``HOLD`` seconds of holding still):
+``DT``; each motion of duration ``T`` is followed by ``HOLD`` seconds of holding still), scaled
+to the robot by ``s = L / 0.187 m`` (LittleDog: ``s = 1``): lengths times ``s``, durations
+times ``sqrt(s)`` (the same motion relative to gravity):
 
 * ``com_shift``: four feet down, the COM moves from the standing position to the incentre of
-  the triangle (front left, front right, back left) with a minimum-jerk profile;
-* ``swing_hind``: three feet down (the COM at that triangle's incentre), the back-right foot
-  steps ``STEP`` forward with ``APEX`` of lift (vertical lift-off and touch-down);
-* ``swing_fore``: the same for the front-left foot, COM at the incentre of (FR, BL, BR).
+  the triangle (front left, front right, hind left) with a minimum-jerk profile;
+* ``swing_hind``: three feet down (the COM at that triangle's incentre), the hind-right foot
+  steps ``STEP s`` forward with ``APEX s`` of lift (vertical lift-off and touch-down);
+* ``swing_fore``: the same for the front-left foot, COM at the incentre of (FR, HL, HR).
 
 Per trial: largest body rotation, largest and RMS |ZMP - COM projection|, the largest part of
 that offset due to the angular-momentum rate (``|L_dot_xy| / f_z``), the smallest ZMP margin in
 the support polygon, and the largest task tracking error. A trial is *stable* when the ZMP stays
 inside the support polygon throughout (margin > 0) and the tasks are tracked within
-``TRACK_TOL``. The fastest stable motion is found by bisection on ``T`` (log scale).
+``TRACK_TOL s``. The fastest stable motion is found by bisection on ``T`` (log scale).
 
-A statically stable crawl (:mod:`ompl_taskspace.locomotion.quadruped.crawl`) is executed with the ``single_leg``
-strategy on flat ground and on rough block terrain (heights up to 40 % of the leg length) and
-replayed in 3D (``.rrd``, open with ``rerun FILE``).
+A statically stable crawl (:mod:`ompl_taskspace.locomotion.quadruped.crawl`, scaled by
+:mod:`ompl_taskspace.locomotion.quadruped.crawl_robot`) is executed with the ``single_leg``
+strategy on flat ground and on rough block terrain (heights up to 40 % of the leg length) per
+robot and replayed in 3D (``.rrd``, open with ``rerun FILE``). Rough terrains: the development
+seeds ``DEV_SEEDS`` are where the gait settings were chosen (LittleDog's defaults, and the
+scaling rule checked on Solo12); the report's figures are measured on the disjoint evaluation
+seeds ``EVAL_SEEDS`` (success with Wilson's 95 % interval). The terrain's coal representation is
+measured on LittleDog: the time per robot-terrain check with the height field and with the
+boxes on the configurations of a rough crawl, and whether the two agree.
 
 Run::
 
-    python benchmarks/quadruped_redundancy.py            # a few minutes on 2 cores
-    python benchmarks/quadruped_redundancy.py --quick    # smoke run (CI), about a minute
+    python benchmarks/quadruped_redundancy.py            # all robots, tens of minutes on 2 busy cores
+    python benchmarks/quadruped_redundancy.py --quick    # smoke run, fewer speeds, one terrain
+    python benchmarks/quadruped_redundancy.py --dev      # the crawls on the development terrains only
 
 Outputs (generated, never hand-edited) go to ``benchmarks/results/quadruped/``: ``README.md``
-(tables), ``results.json``, ``speed_sweep.png``, ``zmp_traces.png``, ``crawl.png``,
-``crawl_flat.rrd``, ``crawl_rough.rrd``.
+(tables), ``results.json``, ``speed_sweep_<robot>.png``, ``zmp_traces.png`` (LittleDog),
+``crawl_<robot>.png``, ``crawl_<robot>_flat.rrd``, ``crawl_<robot>_rough.rrd``.
 """
 
 from __future__ import annotations
@@ -55,6 +68,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ompl_taskspace.benchmark.machine import machine_info
+from ompl_taskspace.benchmark.stats import wilson_interval
 from ompl_taskspace.controllers.quadruped import (
     STRATEGIES,
     QuadrupedController,
@@ -62,46 +77,47 @@ from ompl_taskspace.controllers.quadruped import (
     TaskTargets,
 )
 from ompl_taskspace.core.exceptions import ControllerError
-from ompl_taskspace.locomotion.quadruped.block_terrain import BlockTerrain
 from ompl_taskspace.locomotion.quadruped.crawl import (
     CrawlOptions,
-    execute_crawl,
+    TerrainChecker,
     incenter,
+    leg_singular_values,
     swing_point,
     write_crawl_rrd,
 )
+from ompl_taskspace.locomotion.quadruped.crawl_robot import ROUGH_HEIGHT, SMOOTHING, crawl_terrain, run_crawl, scale
+from ompl_taskspace.locomotion.quadruped.quadrupeds import Quadruped, littledog_quadruped, load_quadruped
 from ompl_taskspace.locomotion.quadruped.zmp import compute_zmp, polygon_margin, support_polygon
-from ompl_taskspace.robots.littledog import (
-    FOOT_FRAMES,
-    FOOT_RADIUS,
-    JOINT_GUESS,
-    LEG_LENGTH,
-    LEGS,
-    NOMINAL_BODY_HEIGHT,
-    NOMINAL_FOOTHOLDS,
-    make_littledog,
-)
+from ompl_taskspace.replay.crawl import robot_drawer
+from ompl_taskspace.robots.littledog import NOMINAL_BODY_HEIGHT
 
 #: Control and integration step [s].
 DT = 0.002
 #: Holding time after each motion [s].
 HOLD = 0.3
-#: Swing step length and lift [m].
+#: Swing step length and lift for LittleDog [m] (times s).
 STEP, APEX = 0.05, 0.04
-#: Tracking error above which a trial counts as not executed [m].
+#: Tracking error above which a trial counts as not executed [m] (times s).
 TRACK_TOL = 0.005
-#: Durations of the speed sweep [s].
+#: Durations of the speed sweep for LittleDog [s] (times sqrt(s)).
 DURATIONS = (1.0, 0.6, 0.4, 0.3, 0.25, 0.2, 0.16, 0.13, 0.1, 0.08, 0.06)
 QUICK_DURATIONS = (0.6, 0.3, 0.2, 0.13, 0.08)
-#: Bisection bounds [s] and iterations for the fastest stable duration.
+#: Bisection bounds [s] (times sqrt(s)) and iterations for the fastest stable duration.
 T_MIN, T_MAX, BISECTIONS = 0.03, 2.0, 7
 MOTIONS = ("com_shift", "swing_hind", "swing_fore")
-#: Rough terrain: block size [m], tallest block (40 % of the leg length) [m], smoothing passes.
-BLOCK, MAX_BLOCK, SMOOTHING = 0.05, 0.4 * LEG_LENGTH, 2
-CRAWL_BODY_HEIGHT = 0.12
+#: The robots by default (LittleDog and two example-robot-data quadrupeds).
+ROBOTS = ("littledog", "solo12", "go1")
+#: Rough terrains: where the gait settings were chosen, and where the report's figures are measured.
+DEV_SEEDS = (7, 8, 9, 10, 11)
+EVAL_SEEDS = (1000, 1001, 1002, 1003, 1004)
+#: Cycles of the flat and rough crawls.
+FLAT_CYCLES, ROUGH_CYCLES = 2, 4
+#: Configurations of the LittleDog rough crawl timed per terrain representation, and repetitions.
+TIMING_SAMPLES, TIMING_REPEATS = 300, 3
+#: Replays draw visual meshes up to this many triangles in all, else the collision shapes (file size).
+MAX_TRIANGLES = 200_000
 OUT = Path(__file__).resolve().parent / "results" / "quadruped"
 
-GUESS = {f"{leg}_foot": JOINT_GUESS[leg] for leg in LEGS}
 SWING_FOOT = {"swing_hind": 3, "swing_fore": 0}
 
 
@@ -109,6 +125,7 @@ SWING_FOOT = {"swing_hind": 3, "swing_fore": 0}
 class Trial:
     """Metrics of one motion with one strategy (lengths [mm], angles [deg], time [s])."""
 
+    robot: str
     motion: str
     strategy: str
     duration: float
@@ -118,36 +135,42 @@ class Trial:
     angular_part_max_mm: float
     margin_min_mm: float
     tracking_error_mm: float
+    min_leg_sv_mm: float
     stable: bool
 
 
 class Scene:
-    """The robot, its standing posture, and the start posture of every motion."""
+    """A robot, its standing posture, and the start posture of every motion (scaled by ``s``)."""
 
-    def __init__(self) -> None:
-        self.robot = make_littledog()
-        ctl = QuadrupedController(self.robot, FOOT_FRAMES, joint_guess=GUESS)
-        self.q_stand = ctl.standing_configuration(
-            np.array([0.0, 0.0, NOMINAL_BODY_HEIGHT]), np.eye(3), NOMINAL_FOOTHOLDS
-        )
+    def __init__(self, quadruped: Quadruped) -> None:
+        self.quadruped = quadruped
+        self.name = quadruped.name
+        self.robot = quadruped.robot
+        self.feet = quadruped.foot_frames
+        self.guess = quadruped.joint_guess
+        self.s = scale(quadruped)
+        ctl = QuadrupedController(self.robot, self.feet, joint_guess=self.guess)
+        self.q_stand = quadruped.standing
+        self.footholds = ctl.foot_positions(self.q_stand)
+        R = ctl.base_rotation(self.q_stand)
         self.starts = {"com_shift": self.q_stand}
         for motion, swing in SWING_FOOT.items():
             stance = [i for i in range(4) if i != swing]
-            goal = incenter(NOMINAL_FOOTHOLDS[stance])
-            base = np.array([0.0, 0.0, NOMINAL_BODY_HEIGHT])
+            goal = incenter(self.footholds[stance])
+            base = np.array(self.q_stand[:3], dtype=float)
             q = self.q_stand
             for _ in range(20):  # move the body until the COM is over the incentre
                 base[:2] += goal - ctl.com(q)[:2]
-                q = ctl.standing_configuration(base, np.eye(3), NOMINAL_FOOTHOLDS)
+                q = ctl.standing_configuration(base, R, self.footholds)
             self.starts[motion] = q
 
     def controller(self, strategy: str, motion: str) -> QuadrupedController:
         return QuadrupedController(
             self.robot,
-            FOOT_FRAMES,
+            self.feet,
             QuadrupedControllerOptions(strategy=strategy),
             center=self.starts[motion],
-            joint_guess=GUESS,
+            joint_guess=self.guess,
         )
 
 
@@ -160,45 +183,49 @@ def run_trial(scene: Scene, motion: str, strategy: str, T: float, trace: bool = 
     v = np.zeros(ctl.nv)
     swing = SWING_FOOT.get(motion)
     stance = [i for i in range(4) if i != swing]
-    ctl.set_contacts(q, [FOOT_FRAMES[i] for i in stance])
+    ctl.set_contacts(q, [scene.feet[i] for i in stance])
     poly = support_polygon(ctl.anchors[stance])
+    ground = float(np.mean(ctl.anchors[stance, 2])) - scene.quadruped.foot_radius
     c0 = ctl.com(q)
     p0 = ctl.foot_positions(q)[swing] if swing is not None else None
     if motion == "com_shift":
-        d = np.r_[incenter(NOMINAL_FOOTHOLDS[[0, 1, 2]]) - c0[:2], 0.0]
+        d = np.r_[incenter(scene.footholds[[0, 1, 2]]) - c0[:2], 0.0]
     R0 = ctl.base_rotation(q)
     rows = []
     diverged = False
-    n = int(round((T + HOLD) / DT))
+    min_sv = math.inf
+    n = int(round((T + HOLD * math.sqrt(scene.s)) / DT))
     for k in range(n):
         t = k * DT
         if motion == "com_shift":
-            s = min(t / T, 1.0)
+            sig = min(t / T, 1.0)
             inside = t < T
-            p = 10 * s**3 - 15 * s**4 + 6 * s**5
-            dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T if inside else 0.0
-            ddp = (60 * s - 180 * s**2 + 120 * s**3) / T**2 if inside else 0.0
+            p = 10 * sig**3 - 15 * sig**4 + 6 * sig**5
+            dp = (30 * sig**2 - 60 * sig**3 + 30 * sig**4) / T if inside else 0.0
+            ddp = (60 * sig - 180 * sig**2 + 120 * sig**3) / T**2 if inside else 0.0
             targets = TaskTargets(com=c0 + p * d, com_velocity=dp * d, com_acceleration=ddp * d)
         else:
             assert p0 is not None  # a swing motion has a swing foot
-            end = p0 + np.array([STEP, 0.0, 0.0])
-            pos, vel, acc = swing_point(t, T, p0, end, p0[2] + APEX)
+            end = p0 + np.array([STEP * scene.s, 0.0, 0.0])
+            pos, vel, acc = swing_point(t, T, p0, end, p0[2] + APEX * scene.s)
             targets = TaskTargets(com=c0, swing=pos, swing_velocity=vel, swing_acceleration=acc)
         try:
             a = ctl.resolve_acceleration(q, v, targets).command
         except (ControllerError, np.linalg.LinAlgError):
             diverged = True
             break
-        z = compute_zmp(model, data, q, v, a, ground_height=0.0)
+        z = compute_zmp(model, data, q, v, a, ground_height=ground)
         err = float(np.linalg.norm(z.com - targets.com))
         if swing is not None:
             err = max(err, float(np.linalg.norm(ctl.foot_positions(q)[swing] - targets.swing)))
         rot = float(np.linalg.norm(pin.log3(R0.T @ ctl.base_rotation(q))))
         angular = float(np.linalg.norm(z.moment[:2]) / z.force[2]) if z.force[2] > 0 else math.inf
         rows.append((t, *z.point, *z.com[:2], polygon_margin(poly, z.point), rot, angular, err))
+        if k % 10 == 0:
+            min_sv = min(min_sv, float(leg_singular_values(ctl, q).min()))
         v = v + a * DT
         q = pin.integrate(model, q, v * DT)
-        if err > 0.05:  # lost: the legs went through a singularity; stop before the state diverges
+        if err > 0.05 * scene.s:  # lost: the legs went through a singularity; stop before the state diverges
             diverged = True
             break
     if diverged:
@@ -207,6 +234,7 @@ def run_trial(scene: Scene, motion: str, strategy: str, T: float, trace: bool = 
     offset = np.hypot(R[:, 1] - R[:, 3], R[:, 2] - R[:, 4])
     margin = R[:, 5]
     trial = Trial(
+        robot=scene.name,
         motion=motion,
         strategy=strategy,
         duration=T,
@@ -216,7 +244,8 @@ def run_trial(scene: Scene, motion: str, strategy: str, T: float, trace: bool = 
         angular_part_max_mm=float(1e3 * R[:, 7].max()),
         margin_min_mm=float(1e3 * margin.min()),
         tracking_error_mm=float(1e3 * R[:, 8].max()),
-        stable=bool(not diverged and margin.min() > 0 and R[:, 8].max() < TRACK_TOL),
+        min_leg_sv_mm=1e3 * min_sv,
+        stable=bool(not diverged and margin.min() > 0 and R[:, 8].max() < TRACK_TOL * scene.s),
     )
     extra = {"rows": R, "polygon": poly} if trace else {}
     return trial, extra
@@ -236,7 +265,7 @@ def fastest_stable(scene: Scene, motion: str, strategy: str, sweep: list[Trial])
     if lo_stable is None:
         return math.nan
     if hi is None:
-        hi = T_MIN
+        hi = T_MIN * math.sqrt(scene.s)
         if run_trial(scene, motion, strategy, hi)[0].stable:
             return hi
     good, bad = lo_stable, hi
@@ -250,79 +279,98 @@ def fastest_stable(scene: Scene, motion: str, strategy: str, sweep: list[Trial])
 
 
 # ----------------------------------------------------------------------------- crawl
-def run_crawls(out: Path, seeds: list[int], cycles_rough: int) -> list[dict[str, Any]]:
-    robot = make_littledog()
-    ctl = QuadrupedController(robot, FOOT_FRAMES, joint_guess=GUESS)
+def crawl_quadruped(name: str) -> Quadruped:
+    """The robot of the crawls (LittleDog at its crawl body height)."""
+    return littledog_quadruped() if name == "littledog" else load_quadruped(name)
+
+
+def run_crawls(out: Path, quad: Quadruped, seeds: list[int], cycles_rough: int, draw: bool) -> list[dict[str, Any]]:
+    """The flat crawl and one rough crawl per seed; the replays of the flat and the first successful rough one."""
     results = []
-    cases: list[tuple[str, BlockTerrain, int]] = [("flat", BlockTerrain.flat(), 2)]
-    for seed in seeds:
-        terrain = BlockTerrain.random(
-            np.random.default_rng(seed),
-            block_size=BLOCK,
-            max_height=MAX_BLOCK,
-            smoothing=SMOOTHING,
-            flat_until=0.15,
-        )
-        cases.append((f"rough (seed {seed})", terrain, cycles_rough))
+    cases: list[tuple[str, int, int]] = [("flat", 0, FLAT_CYCLES)] + [("rough", seed, cycles_rough) for seed in seeds]
     written_rough = False
-    for name, terrain, cycles in cases:
-        options = CrawlOptions(cycles=cycles)
-        q0 = ctl.standing_configuration(np.array([0.0, 0.0, CRAWL_BODY_HEIGHT]), np.eye(3), NOMINAL_FOOTHOLDS)
-        t0 = time.perf_counter()
-        entry: dict[str, Any] = {"terrain": name, "cycles": cycles, "max_block_mm": 1e3 * float(terrain.heights.max())}
-        try:
-            res = execute_crawl(robot, FOOT_FRAMES, terrain, q0, options, foot_radius=FOOT_RADIUS, joint_guess=GUESS)
-        except ControllerError as exc:
-            entry.update(ok=False, error=str(exc), seconds=time.perf_counter() - t0)
-            results.append(entry)
-            continue
+    drawer = robot_drawer(quad.robot, MAX_TRIANGLES) if draw else None
+    for kind, seed, cycles in cases:
+        terrain = crawl_terrain(quad, kind, seed)
+        summary, res = run_crawl(quad, terrain, kind=kind, seed=seed, cycles=cycles)
+        entry: dict[str, Any] = summary.as_dict()
         entry.update(
-            ok=bool(res.margin.min() > 0 and res.collisions == 0),
-            error="",
-            seconds=time.perf_counter() - t0,
-            duration_s=float(res.times[-1]),
-            advance_mm=1e3 * float(res.com[-1, 0] - res.com[0, 0]),
-            margin_min_mm=1e3 * float(res.margin.min()),
-            zmp_offset_max_mm=1e3 * float(np.nanmax(np.linalg.norm(res.zmp - res.com[:, :2], axis=1))),
-            collisions=res.collisions,
-            checks=res.checks,
+            zmp_offset_max_mm=1e3 * float(np.nanmax(np.linalg.norm(res.zmp - res.com[:, :2], axis=1)))
+            if len(res.zmp)
+            else math.nan,
             swing_clearance_min_mm=1e3 * res.min_swing_clearance,
-            tracking_error_mm=1e3 * res.max_tracking_error,
             footholds=res.footholds.round(4).tolist(),
         )
-        kind = "flat" if name == "flat" else "rough"
-        if kind == "flat" or (not written_rough and entry["ok"]):
-            path = write_crawl_rrd(out / f"crawl_{kind}.rrd", robot, terrain, res, every=10)
+        if kind == "flat" or (not written_rough and summary.success):
+            path = write_crawl_rrd(
+                out / f"crawl_{quad.name}_{kind}.rrd", quad.robot, terrain, res, every=10, robot_drawer=drawer
+            )
             entry["rrd"] = path.name
             entry["_result"] = res
             entry["_terrain"] = terrain
             written_rough = written_rough or kind == "rough"
         results.append(entry)
+        print(f"  crawl {quad.name} {kind} {seed}: {'ok' if summary.success else summary.failure}", flush=True)
     return results
 
 
+def terrain_timing(quad: Quadruped, seed: int) -> dict[str, Any]:
+    """Time per robot-terrain check, height field vs boxes, on the configurations of a rough crawl (LittleDog)."""
+    terrain = crawl_terrain(quad, "rough", seed)
+    _, res = run_crawl(quad, terrain, kind="rough", seed=seed, cycles=2)
+    ctl = QuadrupedController(quad.robot, quad.foot_frames, joint_guess=quad.joint_guess)
+    picks = np.linspace(0, len(res.q) - 1, TIMING_SAMPLES).astype(int)
+    qs = res.q[picks]
+    zone = CrawlOptions.for_robot(quad.leg_length, float(ctl.com(quad.standing)[2])).foot_zone
+    out: dict[str, Any] = {"robot": quad.name, "seed": seed, "samples": len(qs)}
+    answers = {}
+    reps = ("heightfield", "boxes")
+    checkers = {rep: TerrainChecker(quad.robot, ctl, terrain, zone, rep) for rep in reps}
+    best = dict.fromkeys(reps, math.inf)
+    for rep in reps:
+        checkers[rep].collides(qs[0], None)  # build the coal objects before timing
+        raw = TerrainChecker(quad.robot, ctl, terrain, 0.0, rep)
+        answers[rep] = [raw.collides(q, None) for q in qs]
+    for _ in range(TIMING_REPEATS):  # interleaved, so that a change of load hits both
+        for rep in reps:
+            t0 = time.perf_counter()
+            for q in qs:
+                checkers[rep].collides(q, None)
+            best[rep] = min(best[rep], time.perf_counter() - t0)
+    for rep in reps:
+        out[f"{rep}_ms"] = 1e3 * best[rep] / len(qs)
+    out["raw_contacts"] = {rep: int(sum(a)) for rep, a in answers.items()}
+    out["disagree"] = int(sum(a != b for a, b in zip(answers["heightfield"], answers["boxes"], strict=True)))
+    nboxes = len(terrain.coal_boxes()[0])
+    out["boxes"] = nboxes
+    out["blocks"] = int(terrain.heights.size)
+    return out
+
+
 # ----------------------------------------------------------------------------- report
-def _fmt(x: float, nd: int = 1) -> str:
+def _fmt(x: float | None, nd: int = 1) -> str:
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{nd}f}"
 
 
-def plots(out: Path, sweep: list[Trial], traces: dict, crawls: list[dict]) -> list[str]:
+COLORS = {"pinv": "tab:gray", "centering": "tab:orange", "single_leg": "tab:blue"}
+
+
+def plots(out: Path, robot: str, sweep: list[Trial], traces: dict, crawls: list[dict]) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     files = []
-    colors = {"pinv": "tab:gray", "centering": "tab:orange", "single_leg": "tab:blue"}
     fig, axes = plt.subplots(3, len(MOTIONS), figsize=(4.2 * len(MOTIONS), 9), sharex=True)
     for j, motion in enumerate(MOTIONS):
         for strategy in STRATEGIES:
             ts = sorted((t for t in sweep if t.motion == motion and t.strategy == strategy), key=lambda t: t.duration)
             x = [1 / t.duration for t in ts]
-            axes[0, j].plot(x, [t.zmp_offset_max_mm for t in ts], "o-", color=colors[strategy], label=strategy)
-            axes[1, j].plot(x, [t.margin_min_mm for t in ts], "o-", color=colors[strategy])
-            axes[2, j].plot(x, [t.rotation_deg for t in ts], "o-", color=colors[strategy])
-        axes[0, j].set_title(motion)
+            axes[0, j].plot(x, [t.zmp_offset_max_mm for t in ts], "o-", color=COLORS[strategy], label=strategy)
+            axes[1, j].plot(x, [t.margin_min_mm for t in ts], "o-", color=COLORS[strategy])
+            axes[2, j].plot(x, [t.rotation_deg for t in ts], "o-", color=COLORS[strategy])
+        axes[0, j].set_title(f"{robot}: {motion}")
         axes[1, j].axhline(0.0, color="k", lw=0.8)
         axes[2, j].set_xlabel("speed 1/T [1/s]")
     axes[0, 0].set_ylabel("max |ZMP − COM proj.| [mm]")
@@ -332,9 +380,9 @@ def plots(out: Path, sweep: list[Trial], traces: dict, crawls: list[dict]) -> li
         ax.set_yscale("log")
     axes[0, 0].legend()
     fig.tight_layout()
-    fig.savefig(out / "speed_sweep.png", dpi=110)
+    fig.savefig(out / f"speed_sweep_{robot}.png", dpi=100)
     plt.close(fig)
-    files.append("speed_sweep.png")
+    files.append(f"speed_sweep_{robot}.png")
 
     if traces:
         fig, axes = plt.subplots(1, len(traces), figsize=(4.5 * len(traces), 4.2))
@@ -343,7 +391,7 @@ def plots(out: Path, sweep: list[Trial], traces: dict, crawls: list[dict]) -> li
             poly = next(iter(per_strategy.values()))["polygon"]
             for strategy, extra in per_strategy.items():
                 R = extra["rows"]
-                ax.plot(1e3 * R[:, 1], 1e3 * R[:, 2], "-", color=colors[strategy], lw=1.2, label=f"ZMP {strategy}")
+                ax.plot(1e3 * R[:, 1], 1e3 * R[:, 2], "-", color=COLORS[strategy], lw=1.2, label=f"ZMP {strategy}")
             ax.plot(1e3 * R[:, 3], 1e3 * R[:, 4], "k--", lw=1.0, label="COM projection")
             loop = np.vstack([poly, poly[:1]])
             ax.plot(1e3 * loop[:, 0], 1e3 * loop[:, 1], "g-", lw=1.5, label="support polygon")
@@ -353,7 +401,7 @@ def plots(out: Path, sweep: list[Trial], traces: dict, crawls: list[dict]) -> li
         axes[0].set_ylabel("y [mm]")
         axes[0].legend(fontsize=7, loc="lower left")
         fig.tight_layout()
-        fig.savefig(out / "zmp_traces.png", dpi=110)
+        fig.savefig(out / "zmp_traces.png", dpi=100)
         plt.close(fig)
         files.append("zmp_traces.png")
 
@@ -364,80 +412,26 @@ def plots(out: Path, sweep: list[Trial], traces: dict, crawls: list[dict]) -> li
             res, terrain = c["_result"], c["_terrain"]
             ax = axes[0, j]
             x0, x1, y0, y1 = terrain.extent
-            ax.imshow(
-                1e3 * terrain.heights,
-                origin="lower",
-                extent=(x0, x1, y0, y1),
-                cmap="copper",
-                vmin=0,
-                vmax=1e3 * MAX_BLOCK,
-            )
+            ax.imshow(1e3 * terrain.heights, origin="lower", extent=(x0, x1, y0, y1), cmap="copper", vmin=0)
             ax.plot(res.com[:, 0], res.com[:, 1], "r-", lw=1, label="COM")
             ax.plot(res.zmp[:, 0], res.zmp[:, 1], "b-", lw=0.6, alpha=0.7, label="ZMP")
             ax.plot(res.footholds[:, 0], res.footholds[:, 1], "g^", ms=5, label="footholds")
-            ax.set_xlim(-0.2, 0.45)
-            ax.set_ylim(-0.15, 0.15)
-            ax.set_title(f"crawl, {c['terrain']} (block heights in mm)")
+            ax.set_title(f"{robot}: crawl, {c['terrain']} {c['seed'] if c['terrain'] == 'rough' else ''} (mm)")
             ax.legend(fontsize=7)
             axes[1, j].plot(res.times, 1e3 * res.margin, "b-", lw=0.8)
             axes[1, j].axhline(0, color="k", lw=0.8)
             axes[1, j].set_xlabel("time [s]")
             axes[1, j].set_ylabel("ZMP margin [mm]")
         fig.tight_layout()
-        fig.savefig(out / "crawl.png", dpi=110)
+        fig.savefig(out / f"crawl_{robot}.png", dpi=100)
         plt.close(fig)
-        files.append("crawl.png")
+        files.append(f"crawl_{robot}.png")
     return files
 
 
-def report(
-    out: Path,
-    sweep: list[Trial],
-    fastest: dict,
-    crawls: list[dict],
-    files: list[str],
-    args: argparse.Namespace,
-    secs: float,
-) -> str:
-    lines = [
-        "# E4: LittleDog whole-body control — redundancy resolution and the ZMP",
-        "",
-        "Generated by `python benchmarks/quadruped_redundancy.py"
-        + (" --quick" if args.quick else "")
-        + f"` in {secs:.0f} s (Python {platform.python_version()}, pinocchio {pin.__version__}). Do not edit.",
-        "",
-        f"Settings: control step {DT * 1e3:.0f} ms (acceleration level, semi-implicit Euler), {HOLD} s hold after each "
-        f"motion, swing step {STEP * 1e3:.0f} mm with {APEX * 1e3:.0f} mm lift, stable = ZMP inside the support "
-        f"polygon throughout and tracking error < {TRACK_TOL * 1e3:.0f} mm; gains "
-        f"{json.dumps({k: v for k, v in asdict(QuadrupedControllerOptions()).items() if k != 'strategy'})}.",
-        "",
-        "## Fastest stable motion (shortest duration T [s], by bisection)",
-        "",
-        "| motion | " + " | ".join(STRATEGIES) + " |",
-        "|---|" + "---|" * len(STRATEGIES),
-    ]
-    for motion in MOTIONS:
-        lines.append(f"| {motion} | " + " | ".join(_fmt(fastest[motion][s], 3) for s in STRATEGIES) + " |")
-    lines += [
-        "",
-        "## Speed sweep",
-        "",
-        "rot = largest body rotation [deg]; ZMP off = largest / RMS |ZMP − COM projection| [mm]; "
-        "L part = largest part of that offset due to the angular-momentum rate [mm]; margin = smallest ZMP margin in "
-        "the support polygon [mm] (negative: outside, the robot tips); err = largest task tracking error [mm]; — = the motion diverged "
-        "(a leg was driven through a singular, stretched configuration).",
-        "",
-        "| motion | T [s] | strategy | rot | ZMP off max | ZMP off RMS | L part | margin | err | stable |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for t in sorted(sweep, key=lambda t: (MOTIONS.index(t.motion), -t.duration, STRATEGIES.index(t.strategy))):
-        lines.append(
-            f"| {t.motion} | {t.duration:.2f} | {t.strategy} | {_fmt(t.rotation_deg, 2)} | {_fmt(t.zmp_offset_max_mm)} | "
-            f"{_fmt(t.zmp_offset_rms_mm)} | {_fmt(t.angular_part_max_mm)} | {_fmt(t.margin_min_mm)} | "
-            f"{_fmt(t.tracking_error_mm, 2)} | {'yes' if t.stable else 'no'} |"
-        )
-    # the thesis's claim, checked on the swing motions and on the COM shift separately
-    verdicts = []
+def verdicts(sweep: list[Trial], fastest: dict, s: float) -> list[tuple]:
+    """The thesis's claim per motion: single_leg's ZMP closer than centering's, and its fastest stable T shorter."""
+    out = []
     for motion in MOTIONS:
         pairs = [
             (a, b)
@@ -447,7 +441,7 @@ def report(
             and a.duration == b.duration
             and a.strategy == "single_leg"
             and b.strategy == "centering"
-            and a.tracking_error_mm < TRACK_TOL * 1e3
+            and a.tracking_error_mm < TRACK_TOL * s * 1e3
         ]
         closer = sum(a.zmp_offset_max_mm < b.zmp_offset_max_mm for a, b in pairs)
         f_s, f_c = fastest[motion]["single_leg"], fastest[motion]["centering"]
@@ -459,53 +453,175 @@ def report(
             holds = "marginal (within 5 %)"
         else:
             holds = "no"
-        verdicts.append((motion, closer, len(pairs), f_s, f_c, ratio, holds))
-    lines += ["", "## The thesis's claim", ""]
-    lines.append(
-        "Claim (thesis ch. 3): with the single-leg null-space method the ZMP follows the COM projection more "
-        "closely than with workspace centering, and faster motions stay stable."
-    )
-    lines.append("")
-    lines.append(
-        "| motion | single_leg ZMP closer at | fastest single_leg [s] | fastest centering [s] | speed-up | holds |"
-    )
-    lines.append("|---|---|---|---|---|---|")
-    for motion, closer, n, f_s, f_c, ratio, holds in verdicts:
+        out.append((motion, closer, len(pairs), f_s, f_c, ratio, holds))
+    return out
+
+
+def report(out: Path, per_robot: dict[str, dict], timing: dict | None, files: list[str], args: Any, secs: float) -> str:
+    machine = machine_info()
+    cmd = "python benchmarks/quadruped_redundancy.py" + (" --quick" if args.quick else "")
+    if args.robots != list(ROBOTS):
+        cmd += " --robots " + " ".join(args.robots)
+    if args.dev:
+        cmd += " --dev"
+    lines = [
+        "# E4: quadruped whole-body control — redundancy resolution and the ZMP, per robot",
+        "",
+        f"Generated by `{cmd}` in {secs:.0f} s on {machine['host']} ({machine['cpu']}, {machine['cores']} cores, "
+        f"{machine['memory']}; {machine['os']}; Python {platform.python_version()}, pin {machine['pin']}, "
+        f"coal {machine['coal']}). Do not edit.",
+        "",
+        "Robots (loaded by the rules of `ompl_taskspace.locomotion.quadruped.quadrupeds`; s = L / 0.187 m scales "
+        "every length of the motions and the gait, sqrt(s) every duration):",
+        "",
+        "| robot | feet | foot radius [mm] | leg length L [mm] | s | mass [kg] | standing posture |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in per_robot.items():
+        q = r["quadruped"]
         lines.append(
-            f"| {motion} | {closer}/{n} speeds | {_fmt(f_s, 3)} | {_fmt(f_c, 3)} | {_fmt(ratio, 2)}x | {holds} |"
+            f"| {name} | {', '.join(q.foot_frames)} | {1e3 * q.foot_radius:.1f} | {1e3 * q.leg_length:.0f} | "
+            f"{r['s']:.2f} | {r['mass']:.2f} | {q.posture_source} |"
         )
-    swing_holds = all(v[-1] == "yes" for v in verdicts if v[0] != "com_shift")
     lines += [
         "",
-        f"**Swing-leg motions: the claim {'holds' if swing_holds else 'does not hold'}.** "
-        + f"COM shift (four feet down): {verdicts[0][-1]}. There the ZMP offset is dominated by the COM's own "
-        "acceleration, `(z_c / g) c_ddot`, which is the same for every strategy because the COM task has priority; "
-        "the strategies differ only in the small angular-momentum part (the L part column), so the advantage of the "
-        "single-leg method shows in the swing-leg motions, where the other strategies rotate the body to help the "
-        "swing foot (whole-body involvement) and that rotation's angular-momentum rate moves the ZMP.",
+        f"Settings: control step {DT * 1e3:.0f} ms (acceleration level, semi-implicit Euler), {HOLD}·sqrt(s) s hold "
+        f"after each motion, swing step {STEP * 1e3:.0f}·s mm with {APEX * 1e3:.0f}·s mm lift, stable = ZMP inside the "
+        f"support polygon throughout and tracking error < {TRACK_TOL * 1e3:.0f}·s mm; gains "
+        f"{json.dumps({k: v for k, v in asdict(QuadrupedControllerOptions()).items() if k != 'strategy'})} "
+        "(the same for every robot).",
         "",
-        "## Crawl gait (single_leg strategy)",
+        "## Fastest stable motion per robot (shortest duration T [s], by bisection; T / sqrt(s) in brackets)",
         "",
-        f"Statically stable crawl ({CrawlOptions().stride * 1e3:.0f} mm stride per cycle, "
-        f"{CrawlOptions().shift_time} s COM shifts, {CrawlOptions().swing_time} s swings, body height "
-        f"{CRAWL_BODY_HEIGHT * 1e3:.0f} mm); rough terrain: {BLOCK * 1e3:.0f} mm blocks up to "
-        f"{MAX_BLOCK * 1e3:.0f} mm (40 % of the {LEG_LENGTH * 1e3:.0f} mm leg), {SMOOTHING} smoothing passes, flat "
-        "before x = 0.15 m; footholds by the terrain cost of `ompl_taskspace.locomotion.quadruped.crawl`; coal collision checks of the "
-        "robot against the terrain height field every 5 control steps.",
-        "",
-        "| terrain | cycles | ok | advance [mm] | min ZMP margin [mm] | max ZMP−COM [mm] | collisions / checks | "
-        "min swing clearance [mm] | track err [mm] | replay |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| robot | motion | " + " | ".join(STRATEGIES) + " |",
+        "|---|---|" + "---|" * len(STRATEGIES),
     ]
-    for c in crawls:
-        if c.get("error"):
-            lines.append(f"| {c['terrain']} | {c['cycles']} | no: {c['error']} | | | | | | | |")
-            continue
-        lines.append(
-            f"| {c['terrain']} | {c['cycles']} | {'yes' if c['ok'] else 'no'} | {c['advance_mm']:.0f} | "
-            f"{c['margin_min_mm']:.1f} | {c['zmp_offset_max_mm']:.1f} | {c['collisions']} / {c['checks']} | "
-            f"{c['swing_clearance_min_mm']:.1f} | {c['tracking_error_mm']:.2f} | {c.get('rrd', '')} |"
-        )
+    for name, r in per_robot.items():
+        for motion in MOTIONS:
+            cells = [
+                f"{_fmt(r['fastest'][motion][st], 3)} ({_fmt(r['fastest'][motion][st] / math.sqrt(r['s']), 3)})"
+                for st in STRATEGIES
+            ]
+            lines.append(f"| {name} | {motion} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## The thesis's claim, per robot",
+        "",
+        "Claim (thesis ch. 3): with the single-leg null-space method the ZMP follows the COM projection more "
+        "closely than with workspace centering, and faster motions stay stable. 'closer at' counts the sweep "
+        "speeds where single_leg's largest ZMP offset is below centering's (single_leg tracked); speed-up = "
+        "fastest centering T / fastest single_leg T.",
+        "",
+        "| robot | motion | single_leg ZMP closer at | fastest single_leg [s] | fastest centering [s] | speed-up | holds |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in per_robot.items():
+        for motion, closer, n, f_s, f_c, ratio, holds in r["verdicts"]:
+            lines.append(
+                f"| {name} | {motion} | {closer}/{n} speeds | {_fmt(f_s, 3)} | {_fmt(f_c, 3)} | {_fmt(ratio, 2)}x | "
+                f"{holds} |"
+            )
+    lines += [
+        "",
+        "Where a strategy has no stable motion (—), the speed sweep below shows why: 'leg sv' is the smallest "
+        "singular value of any leg's foot Jacobian during the motion (near 0: a leg stretched straight, where the "
+        "leg cannot move its foot further and the motion diverges).",
+        "",
+        "COM shift (four feet down): the ZMP offset is dominated by the COM's own acceleration, "
+        "`(z_c / g) c_ddot`, the same for every strategy because the COM task has priority; the strategies differ "
+        "only in the small angular-momentum part (the L part column of the sweep), so the single-leg method's "
+        "advantage, where there is one, shows in the swing-leg motions, where the other strategies rotate the body "
+        "to help the swing foot.",
+        "",
+        "## Crawl gait per robot (single_leg strategy)",
+        "",
+        f"Statically stable crawl, gait of `CrawlOptions.for_robot` (LittleDog: "
+        f"{CrawlOptions().stride * 1e3:.0f} mm stride per cycle, {CrawlOptions().shift_time} s COM shifts, "
+        f"{CrawlOptions().swing_time} s swings; lengths times s, times times sqrt(s)); terrain of `crawl_terrain`: "
+        f"50·s mm blocks, rough ones up to {ROUGH_HEIGHT:.0%} of the leg length, {SMOOTHING} smoothing passes, flat "
+        "until 0.15·s m ahead of the COM; coal collision checks of the robot against the terrain boxes every 5 "
+        f"control steps; the replays draw the robot's visual meshes (its collision shapes when the visual "
+        f"meshes have more than {MAX_TRIANGLES} triangles in all, for the file's size). Flat: {FLAT_CYCLES} cycles; rough: {args.rough_cycles} cycles on the "
+        + ("**development**" if args.dev else "evaluation")
+        + f" terrains, seeds {', '.join(map(str, args.seeds))} "
+        + (
+            "(the terrains where the gait settings were chosen: not the reported figures)."
+            if args.dev
+            else f"(disjoint from the development seeds {', '.join(map(str, DEV_SEEDS))}, where LittleDog's gait "
+            "settings were chosen and the scaling rule was checked on Solo12)."
+        ),
+        "",
+        "| robot | terrain | success on rough [95 % interval] |",
+        "|---|---|---|",
+    ]
+    for name, r in per_robot.items():
+        rough = [c for c in r["crawls"] if c["terrain"] == "rough"]
+        k = sum(c["success"] for c in rough)
+        lo, hi = wilson_interval(k, len(rough)) if rough else (math.nan, math.nan)
+        flat = next((c for c in r["crawls"] if c["terrain"] == "flat"), None)
+        lines.append(f"| {name} | flat | {'yes' if flat and flat['success'] else 'no'} |")
+        if rough:
+            lines.append(f"| {name} | rough | {k}/{len(rough)} [{lo:.2f}, {hi:.2f}] |")
+    lines += [
+        "",
+        "| robot | terrain | seed | cycles | success | distance [mm] | min ZMP margin [mm] | max ZMP−COM [mm] | "
+        "collisions / checks | min swing clearance [mm] | track err [mm] | check [ms] | time [s] | replay |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in per_robot.items():
+        for c in r["crawls"]:
+            ok = "yes" if c["success"] else f"no: {c['failure']}"
+            lines.append(
+                f"| {name} | {c['terrain']} | {c['seed'] if c['terrain'] == 'rough' else ''} | {c['cycles']} | {ok} | "
+                f"{1e3 * c['distance']:.0f} | {_fmt(1e3 * c['min_zmp_margin'])} | {_fmt(c['zmp_offset_max_mm'])} | "
+                f"{c['collisions']} / {c['checks']} | {_fmt(c['swing_clearance_min_mm'])} | "
+                f"{1e3 * c['max_tracking_error']:.2f} | {c['collision_ms']:.2f} | {c['seconds']:.1f} | "
+                f"{c.get('rrd', '')} |"
+            )
+    lines += [
+        "",
+        "## Speed sweep per robot",
+        "",
+        "rot = largest body rotation [deg]; ZMP off = largest / RMS |ZMP − COM projection| [mm]; L part = largest "
+        "part of that offset due to the angular-momentum rate [mm]; margin = smallest ZMP margin in the support "
+        "polygon [mm] (negative: outside, the robot tips); err = largest task tracking error [mm]; leg sv = smallest "
+        "leg singular value [mm/rad]; — = the motion diverged.",
+        "",
+        "| robot | motion | T [s] | strategy | rot | ZMP off max | ZMP off RMS | L part | margin | err | leg sv | stable |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in per_robot.items():
+        for t in sorted(r["sweep"], key=lambda t: (MOTIONS.index(t.motion), -t.duration, STRATEGIES.index(t.strategy))):
+            lines.append(
+                f"| {name} | {t.motion} | {t.duration:.3f} | {t.strategy} | {_fmt(t.rotation_deg, 2)} | "
+                f"{_fmt(t.zmp_offset_max_mm)} | {_fmt(t.zmp_offset_rms_mm)} | {_fmt(t.angular_part_max_mm)} | "
+                f"{_fmt(t.margin_min_mm)} | {_fmt(t.tracking_error_mm, 2)} | {_fmt(t.min_leg_sv_mm)} | "
+                f"{'yes' if t.stable else 'no'} |"
+            )
+    if timing:
+        ratio = timing["heightfield_ms"] / timing["boxes_ms"]
+        lines += [
+            "",
+            "## Terrain representation: height field vs boxes (LittleDog)",
+            "",
+            "coal does not collide meshes (`BV_OBBRSS`) with height fields (`HF_OBB`), so the terrain is given to coal "
+            "as boxes (a ground slab and one box per run of equal blocks along a row, with an AABB broad phase); "
+            f"LittleDog (primitive geometry) can use both. Time per robot-terrain check (best of {TIMING_REPEATS} "
+            f"passes over {timing['samples']} configurations of a 2-cycle rough crawl, seed {timing['seed']}, feet "
+            "filtered as in the crawl), both measured in this run:",
+            "",
+            "| representation | coal objects | time per check [ms] |",
+            "|---|---|---|",
+            f"| height field (2.5 mm samples) | 1 | {timing['heightfield_ms']:.3f} |",
+            f"| boxes | {timing['boxes']} (for {timing['blocks']} blocks) | {timing['boxes_ms']:.3f} |",
+            "",
+            f"Height field / boxes: {ratio:.2f}x. Configurations in contact with the terrain when every contact counts "
+            f"(no foot filter): height field {timing['raw_contacts']['heightfield']}, boxes "
+            f"{timing['raw_contacts']['boxes']}; they disagree on {timing['disagree']} of {timing['samples']} (the "
+            "height field's block edges are ramps one sample wide). coal 3.0 reports the height field's contact "
+            "points in the height field's frame, some far from both geometries, so the crawl's foot filter is "
+            "reliable on the boxes only.",
+        ]
     lines += ["", "Figures: " + ", ".join(f"[{f}]({f})" for f in files), ""]
     text = "\n".join(lines)
     (out / "README.md").write_text(text)
@@ -515,40 +631,78 @@ def report(
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer speeds, one rough terrain, short crawls")
-    parser.add_argument("--out", type=Path, default=OUT, help="output directory")
-    parser.add_argument("--seeds", type=int, nargs="*", default=None, help="rough-terrain seeds")
+    parser.add_argument("--out", type=Path, default=OUT, help="output directory (--dev: its development/ folder)")
+    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), help=f"robots (default {' '.join(ROBOTS)})")
+    parser.add_argument("--seeds", type=int, nargs="*", default=None, help="rough-terrain seeds (default EVAL_SEEDS)")
+    parser.add_argument("--dev", action="store_true", help="crawl on the development terrains DEV_SEEDS")
     parser.add_argument("--no-crawl", action="store_true", help="skip the crawl gait")
     args = parser.parse_args(argv)
-    out: Path = args.out
+    if args.seeds is None:
+        chosen = DEV_SEEDS if args.dev else EVAL_SEEDS
+        args.seeds = list(chosen[:1] if args.quick else chosen)
+    args.rough_cycles = 2 if args.quick else ROUGH_CYCLES
+    out: Path = args.out if args.out != OUT or not args.dev else OUT / "development"
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    scene = Scene()
-    durations = QUICK_DURATIONS if args.quick else DURATIONS
-    sweep = [run_trial(scene, m, s, T)[0] for m in MOTIONS for s in STRATEGIES for T in durations]
-    print(f"speed sweep: {len(sweep)} trials in {time.perf_counter() - t0:.0f} s", flush=True)
-    fastest = {m: {s: fastest_stable(scene, m, s, sweep) for s in STRATEGIES} for m in MOTIONS}
-    print(f"fastest stable motions found after {time.perf_counter() - t0:.0f} s", flush=True)
-    traces = {}
-    for motion in ("swing_hind", "com_shift"):
-        T = 0.13 if motion != "com_shift" else 0.25
-        traces[f"{motion}, T = {T} s"] = {s: run_trial(scene, motion, s, T, trace=True)[1] for s in STRATEGIES}
-    crawls: list[dict[str, Any]] = []
-    if not args.no_crawl:
-        seeds = args.seeds if args.seeds is not None else ([7] if args.quick else [7, 8, 9, 10, 11])
-        crawls = run_crawls(out, seeds, cycles_rough=2 if args.quick else 4)
-        print(f"crawls done after {time.perf_counter() - t0:.0f} s", flush=True)
-    files = plots(out, sweep, traces, crawls)
+    per_robot: dict[str, dict] = {}
+    files: list[str] = []
+    timing = None
+    for name in args.robots:
+        quad = littledog_quadruped(NOMINAL_BODY_HEIGHT) if name == "littledog" else load_quadruped(name)
+        scene = Scene(quad)
+        durations = [T * math.sqrt(scene.s) for T in (QUICK_DURATIONS if args.quick else DURATIONS)]
+        sweep = [run_trial(scene, m, st, T)[0] for m in MOTIONS for st in STRATEGIES for T in durations]
+        print(f"{name}: speed sweep, {len(sweep)} trials, after {time.perf_counter() - t0:.0f} s", flush=True)
+        fastest = {m: {st: fastest_stable(scene, m, st, sweep) for st in STRATEGIES} for m in MOTIONS}
+        print(f"{name}: fastest stable motions after {time.perf_counter() - t0:.0f} s", flush=True)
+        traces = {}
+        if name == "littledog":
+            for motion in ("swing_hind", "com_shift"):
+                T = 0.13 if motion != "com_shift" else 0.25
+                traces[f"{motion}, T = {T} s"] = {
+                    st: run_trial(scene, motion, st, T, trace=True)[1] for st in STRATEGIES
+                }
+        crawls: list[dict[str, Any]] = []
+        if not args.no_crawl:
+            cq = crawl_quadruped(name)
+            crawls = run_crawls(out, cq, args.seeds, args.rough_cycles, draw=name != "littledog")
+            if name == "littledog" and not args.dev:
+                timing = terrain_timing(cq, DEV_SEEDS[0])
+            print(f"{name}: crawls done after {time.perf_counter() - t0:.0f} s", flush=True)
+        files += plots(out, name, sweep, traces, crawls)
+        mass = float(pin.computeTotalMass(quad.robot.model))
+        per_robot[name] = {
+            "quadruped": quad,
+            "s": scene.s,
+            "mass": mass,
+            "sweep": sweep,
+            "fastest": fastest,
+            "crawls": crawls,
+            "verdicts": verdicts(sweep, fastest, scene.s),
+        }
     secs = time.perf_counter() - t0
-    text = report(out, sweep, fastest, crawls, files, args, secs)
+    text = report(out, per_robot, timing, files, args, secs)
     raw = {
         "settings": {"dt": DT, "hold": HOLD, "step": STEP, "apex": APEX, "track_tol": TRACK_TOL, "quick": args.quick},
-        "sweep": [asdict(t) for t in sweep],
-        "fastest": fastest,
-        "crawls": [{k: v for k, v in c.items() if not k.startswith("_")} for c in crawls],
+        "machine": machine_info(),
+        "seeds": {"rough": args.seeds, "development": list(DEV_SEEDS), "evaluation": list(EVAL_SEEDS)},
+        "robots": {
+            name: {
+                "foot_frames": list(r["quadruped"].foot_frames),
+                "foot_radius": r["quadruped"].foot_radius,
+                "leg_length": r["quadruped"].leg_length,
+                "scale": r["s"],
+                "posture": r["quadruped"].posture_source,
+                "sweep": [asdict(t) for t in r["sweep"]],
+                "fastest": r["fastest"],
+                "crawls": [{k: v for k, v in c.items() if not k.startswith("_")} for c in r["crawls"]],
+            }
+            for name, r in per_robot.items()
+        },
+        "terrain_timing": timing,
     }
     (out / "results.json").write_text(json.dumps(raw, indent=1))
-    print(text.split("## Speed sweep")[0])
-    print(text[text.index("## The thesis's claim") :])
+    print(text[: text.index("## Crawl gait")] if "## Crawl gait" in text else text)
     print(f"wrote {out / 'README.md'}, {out / 'results.json'} and {', '.join(files)} in {out}")
     return 0
 
