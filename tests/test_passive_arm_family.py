@@ -108,3 +108,11 @@ def test_a_member_replays_with_its_own_links(tmp_path):
     assert len(points) == 5
     # hanging straight down: the tip at the member's own total length below the pivot (w logged as -w)
     np.testing.assert_allclose(points[-1], [0.0, sum(family_arm(4, 1001).lengths)], atol=1e-6)
+
+
+def test_torque_scale_multiplies_the_drawn_bound():
+    arm = family_arm(2, 4)
+    problem = make_problem("passive-arm-family", {"member": "4", "n_links": "2", "torque_scale": "2.5"})
+    assert problem.dynamics.control_high.tolist() == pytest.approx([2.5 * arm.effort_limit])
+    with pytest.raises(InvalidValueError, match="torque_scale"):
+        make_problem("passive-arm-family", {"torque_scale": "0"})

@@ -214,3 +214,28 @@ def test_lazy_reachable_sets_keep_the_invariants():
     assert ss.haveSolutionPath()
     si = ss.getSpaceInformation()
     check_path(si, goal, ss.getSolutionPath(), read_double_integrator, exact_in_goal=ss.haveExactSolutionPath())
+
+
+def test_a_child_takes_over_its_parents_later_path_states_exactly():
+    """A node grown from step k of its parent's control u starts where that path was: the parent's
+    states at steps k + 1 .. K are the node's first K - k states of u, so they are reused, not
+    propagated again. On a user's own setup (si.propagate only): every reachable point is still
+    si.propagate of its owner with its control and duration, and the reused states are counted."""
+    ss, _ = double_integrator()
+    si = ss.getSpaceInformation()
+    planner = RGRRT(si, RGRRTOptions(seed=6))
+    ss.setPlanner(planner)
+    ss.setup()
+    ss.solve(check_budget(300))
+    stats = planner.progress()
+    assert stats["reused path states"] > 0
+    states, owner = planner.reachable_points()
+    idx = planner.index
+    control = si.getControlSpace().allocControl()
+    start, result = si.allocState(), si.allocState()
+    for r in range(len(states)):
+        for i, v in enumerate(planner.X[int(owner[r])]):
+            start[i] = float(v)
+        control[0], control[1] = (float(v) for v in idx.controls[r])
+        si.propagate(start, control, int(idx.steps[r]), result)
+        assert np.array_equal(read_double_integrator(result), states[r]), r

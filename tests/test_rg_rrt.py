@@ -195,6 +195,7 @@ def test_pendulum_invariants_and_reachable_points_equal_si_propagate():
     st = planner.progress()
     assert st["graph states"] == planner.tree_size and st["propagations"] > 0 and st["rejected samples"] > 0
     assert st["iterations"] >= st["graph motions"]
+    assert st["reused path states"] > 0  # points taken over from a parent's path are checked above too
 
 
 def test_same_seed_same_tree_whatever_the_batch_size():

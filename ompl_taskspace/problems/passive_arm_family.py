@@ -16,6 +16,10 @@ N, K))``, so it is the same on every machine and no member depends on another:
   up (``3 N m / 4.43 N m = 0.68`` at N = 20, ``benchmarks/pfl_swingup_n20.cfg``; 0.96 at N = 5);
   the test suite checks the ratio of every member of both sets at N = 2, 5, 10 and 20 against
   Pinocchio's gravity torques;
+* ``torque_scale`` (default 1) multiplies the drawn bound: a config that reproduces a uniform arm's
+  torque authority at small N sets it (the uniform 2-link E3 arm runs at 3 N m, 2.4 times its
+  holding torque, where the PFL has the authority to steer the COM through the elbow;
+  ``benchmarks/pfl_swingup_eval_n2.cfg`` sets 2.5);
 * everything else is the ``passive-arm`` problem's (parameters of the same names: velocity
   bound, damping, goal, task space, integration with its stable default step, timing).
 
@@ -124,7 +128,15 @@ def _params() -> list[Param]:
         f"{EVALUATION.start}-{EVALUATION.stop - 1})",
         low=0,
     )
-    return [member, *base]
+    scale = Param(
+        "torque_scale",
+        "float",
+        1.0,
+        "factor on the drawn torque bound (1: 0.8-1.2 of the holding torque of joint 2)",
+        low=1e-3,
+        high=1e3,
+    )
+    return [member, scale, *base]
 
 
 @register_problem(
@@ -137,14 +149,15 @@ def build(v: dict[str, Any]) -> Problem:
     """Member ``v["member"]`` of the ``v["n_links"]``-link family (see the registered schema)."""
     n, k = v["n_links"], v["member"]
     arm = family_arm(n, k, v["total_length"], v["total_mass"])
+    effort = arm.effort_limit * v["torque_scale"]
     robot = make_passive_chain(
-        f"passive_arm_family_{n}_{k}", arm.masses, arm.lengths, arm.effort_limit, v["velocity_limit"], v["damping"]
+        f"passive_arm_family_{n}_{k}", arm.masses, arm.lengths, effort, v["velocity_limit"], v["damping"]
     )
     where = f"passive-arm-family member {k} ({member_set(k)} set)"
     return build_passive_chain(
         "passive-arm-family",
         robot,
         v,
-        f"{where}: {n}-link passive-base arm swing-up, torque bound {arm.effort_limit:.3g} N m",
+        f"{where}: {n}-link passive-base arm swing-up, torque bound {effort:.3g} N m",
         family_member=k,
     )
