@@ -163,8 +163,8 @@ def damping_rate(links: Sequence[ChainLink], q: Sequence[float] | None = None) -
     The generalised eigenvalues of ``B x = lambda M x`` are those of ``L^-1 B L^-T`` with ``M =
     L L^T`` (symmetric, so ``eigvalsh``). ``q`` defaults to the straight chain (all joints 0), the
     configuration where the rate is largest: the light tip links are then least loaded by the
-    rest of the chain (measured: over 2000 random configurations of chains of 3, 10 and 20 links
-    with link masses, lengths and dampings varied by 30 %, none exceeded the straight chain's rate).
+    rest of the chain (``tests/test_passive_arm_stability.py`` checks 300 random configurations each of
+    chains of 3, 10 and 20 links with link masses and lengths varied by 30 %: none exceeds it).
     """
     n = len(links)
     qv = np.zeros(n) if q is None else np.asarray(q, dtype=float).reshape(n)

@@ -112,3 +112,15 @@ def test_holding_torques_are_the_gravity_forces_of_the_horizontal_chain():
     q[0] = np.pi / 2  # the whole chain straight out horizontally
     g = np.array(pin.computeGeneralizedGravity(robot.model, robot.new_data(), robot.q_from_x(q)))
     np.testing.assert_allclose(np.abs(g), holding_torques(robot.metadata["links"]), rtol=1e-9)
+
+
+@pytest.mark.parametrize("n", [3, 10, 20])
+def test_the_straight_chain_has_the_fastest_damped_mode(n):
+    """The default step's bound is taken at the straight chain: no configuration tried has a faster damped mode."""
+    rng = np.random.default_rng(SEED + 7 * n)
+    masses, lengths = rng.uniform(0.7, 1.3, (2, n)) / n
+    links = make_passive_chain("chain", masses, lengths, 1.0, damping=0.01).metadata["links"]
+    straight = damping_rate(links)
+    for scale in (0.05, 0.5, np.pi):
+        for q in rng.uniform(-scale, scale, (100, n)):
+            assert damping_rate(links, q) <= straight * (1 + 1e-9)
