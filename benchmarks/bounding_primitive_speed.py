@@ -15,6 +15,11 @@ with the speed-up per terrain as measured and corrected by the two runs' referen
 timed primitives is the same for every version of the code (same seed, same control box), so runs
 of two versions time the same primitives as long as the primitives' results are the same.
 
+The primitive is the bounding problem's default, bounds that chain; ``--settle`` times the
+hop-and-settle primitive (every bound ends at rest), the only one before issue 35: runs made
+before it (the committed ``SPEED.md`` among them) timed that one, so compare with them with
+``--settle``.
+
 Seeds: the default ``--seed 1000`` is the evaluation walk; the primitives the simulation was
 optimised on came from other seeds.
 
@@ -99,9 +104,9 @@ def reference_ms(robot: Any, repeats: int = 2000) -> float:
     return 1e3 * (time.perf_counter() - t0)
 
 
-def time_terrain(terrain: str, primitives: int, seed: int, warmup: int) -> dict[str, Any]:
-    """Time ``primitives`` primitives of the walk on ``terrain`` (module docstring)."""
-    problem = make_problem("bounding", {"terrain": terrain})
+def time_terrain(terrain: str, primitives: int, seed: int, warmup: int, settle: bool = False) -> dict[str, Any]:
+    """Time ``primitives`` primitives of the walk on ``terrain`` (module docstring; ``settle``: hop-and-settle)."""
+    problem = make_problem("bounding", {"terrain": terrain, "settle": "true" if settle else "false"})
     dyn: Any = problem.dynamics  # BoundingDynamics
     pairs = walk(dyn, problem.start, primitives + warmup, seed)
     for x, u in pairs[:warmup]:
@@ -193,7 +198,8 @@ def write_report(
         f"Python {m['python']}, numpy {m['numpy']}, Pinocchio {m['pinocchio']}; code at commit {m['commit']}.",
         "",
         f"Primitives: the seeded random walk of `bounding_primitive_speed.py` (seed {meta['seed']}, "
-        f"{meta['warmup']} untimed warm-up primitives), each timed alone with `time.perf_counter`. "
+        f"{meta['warmup']} untimed warm-up primitives; "
+        f"{'hop-and-settle' if meta.get('settle') else 'chaining'} bounds), each timed alone with `time.perf_counter`. "
         "Median with its distribution-free 95 % interval (order statistics).",
         "",
         "| terrain | primitives | total [s] (process CPU) | steps / primitive | ms / primitive: median [95 % interval] | mean | p90 |"
@@ -254,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--terrains", default=",".join(TERRAINS), help="comma-separated terrains")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
     parser.add_argument("--baseline", type=Path, default=None, help="speed.json of an earlier run to put beside")
+    parser.add_argument("--settle", action="store_true", help="the hop-and-settle primitive (default: chaining)")
     args = parser.parse_args(argv)
     baseline = None
     if args.baseline is not None:
@@ -275,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     results = []
     for terrain in terrains:
-        r = time_terrain(terrain, args.primitives, args.seed, args.warmup)
+        r = time_terrain(terrain, args.primitives, args.seed, args.warmup, args.settle)
         lo, hi = r["ms_median_ci95"]
         print(f"{terrain}: {r['primitives']} primitives, {r['ms_median']:.2f} ms median [{lo:.2f}, {hi:.2f}]")
         results.append(r)
@@ -284,6 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         "command": cmd.strip(),
         "seed": args.seed,
         "warmup": args.warmup,
+        "settle": args.settle,
         "machine": machine(),
     }
     if args.baseline is not None:

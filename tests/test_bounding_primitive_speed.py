@@ -109,3 +109,14 @@ def test_speed_script_refuses_bad_input(tmp_path, capsys) -> None:
     (tmp_path / "x.json").write_text("{}")
     assert speed.main(["--baseline", str(tmp_path / "x.json"), "--out", str(tmp_path)]) == 2
     assert "x.json" in capsys.readouterr().err
+
+
+def test_settle_times_the_hop_and_settle_primitive(tmp_path) -> None:
+    """--settle times the primitive the runs before issue 35 timed; the default, chaining bounds."""
+    speed = benchmark_script("bounding_primitive_speed")
+    for flag, name in (([], "chaining"), (["--settle"], "hop-and-settle")):
+        out = tmp_path / name
+        args = ["--primitives", "2", "--warmup", "0", "--terrains", "flat", "--out", str(out), *flag]
+        assert speed.main(args) == 0
+        assert json.loads((out / "speed.json").read_text())["meta"]["settle"] is bool(flag)
+        assert f"; {name} bounds)" in (out / "SPEED.md").read_text()
