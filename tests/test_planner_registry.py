@@ -143,3 +143,47 @@ def test_planner_numbers_must_be_finite_and_in_range(planner: str, key: str, val
 def test_a_planner_number_whose_default_is_unbounded_keeps_inf() -> None:
     assert planner_spec("tsrrt_pfl").parse({"max_joint_rate": "inf"}) == {"max_joint_rate": math.inf}
     assert planner_spec("rgrrt").parse({"seed": str(2**53)}) == {"seed": 2**53}
+
+
+# ---------------------------------------------------------------------------- EST's range
+@pytest.fixture(scope="module")
+def scene20():
+    problem = make_problem("arm-scene", {"scene": "0", "n_links": "20", "goal_radius": "0.01"})
+    return problem, make_setup(problem)
+
+
+def test_est_range_bounds_the_states_it_grows_toward(scene20):
+    from ompl_taskspace.planner_registry.ompl import NearValidStateSampler
+    from ompl_taskspace.spaces.conversions import Buffer
+
+    problem, setup = scene20
+    make_planner("est", setup, {"range": "0.3"})
+    si = setup.getSpaceInformation()
+    sampler = si.allocValidStateSampler()
+    assert isinstance(sampler, NearValidStateSampler) and sampler.radius == 0.3
+    space = si.getStateSpace()
+    buf, near, state = Buffer(space), space.allocState(), space.allocState()
+    buf.write(problem.start, near)
+    found = 0
+    for _ in range(20):
+        if sampler.sampleNear(state, near, 10.0):  # OMPL's range would be a fifth of the extent
+            found += 1
+            assert si.isValid(state)
+            assert np.linalg.norm(buf.read(state) - problem.start) <= 0.3 + 1e-12
+    assert found > 0
+
+
+def test_est_with_its_range_grows_a_tree_on_a_20_link_scene(scene20):
+    """With OMPL's own range (a fifth of the extent) EST made 51 nodes in 10 s here; with its
+    range nearly every iteration's near state is valid and the tree grows."""
+    from conftest import check_budget
+    from ompl import base as ob
+
+    _, setup = scene20
+    planner = make_planner("est", setup, {})
+    setup.setPlanner(planner)
+    setup.clear()
+    setup.solve(check_budget(200))
+    data = ob.PlannerData(setup.getSpaceInformation())
+    planner.getPlannerData(data)
+    assert data.numVertices() > 100 or setup.haveExactSolutionPath()
