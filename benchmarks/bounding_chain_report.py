@@ -6,8 +6,9 @@ and writes ``CHAIN_REPORT.md`` next to them: per experiment (its swept values, e
 settle) and planner the runs, the exact solutions with Wilson's 95 % interval, the median time,
 and over the exact solutions the plans' forward speed (BoundingRRT's ``plan speed mm per s``
 counter: body progress along x per second of the plan's motion, the primitives' simulated times),
-their motion time (``plan motion ms``) and their share of nodes slower than 0.05 m/s
-(``plan slow nodes pct``, the start excluded), then per terrain the ratio of the chaining plans'
+their motion time (``plan motion ms``), their share of nodes slower than 0.05 m/s
+(``plan slow nodes pct``, the start excluded) and those nodes' median body speed
+(``plan node speed mm per s``), then per terrain the ratio of the chaining plans'
 median speed to the settling plans' with issue 35's targets (met on an evaluation set, else
 *holds*). Several folders (runs of the chaining and the settling primitive made apart on the same
 seeds) are read together; the report goes into the first.
@@ -79,6 +80,7 @@ def experiment_rows(folders: list[Path]) -> tuple[list[str], dict[tuple[str, str
                 speed = [v for v in (_num(r.get("plan speed mm per s")) for r in exact) if v is not None]
                 motion = [v for v in (_num(r.get("plan motion ms")) for r in exact) if v is not None]
                 slow = [v for v in (_num(r.get("plan slow nodes pct")) for r in exact) if v is not None]
+                node = [v for v in (_num(r.get("plan node speed mm per s")) for r in exact) if v is not None]
                 if speed and name == BASELINE:
                     speeds[(course, settle)] = statistics.median(speed) / 1000.0
                 if settle == "false" and name == BASELINE:
@@ -88,7 +90,9 @@ def experiment_rows(folders: list[Path]) -> tuple[list[str], dict[tuple[str, str
                     f"| {_median(times, '.1f')} | {_median([v / 1000 for v in speed], '.3f')} "
                     f"({', '.join(f'{v / 1000:.3f}' for v in speed) or '-'}) "
                     f"| {_median([v / 1000 for v in motion], '.2f')} | {_median(slow)} "
-                    f"({', '.join(f'{v:.0f}' for v in slow) or '-'}) |"
+                    f"({', '.join(f'{v:.0f}' for v in slow) or '-'}) "
+                    f"| {_median([v / 1000 for v in node], '.3f')} "
+                    f"({', '.join(f'{v / 1000:.3f}' for v in node) or '-'}) |"
                 )
     seed_set = "evaluation" if seed_sets == {"evaluation"} else "development"
     return rows, speeds, slow_chain, seed_set
@@ -114,11 +118,12 @@ def main(argv: list[str] | None = None) -> int:
         "Success: exact solutions of all runs, Wilson 95 % interval. Time: median over all runs [s].",
         "Plan speed: body progress along x per second of the plan's motion [m/s], median (each plan);",
         "motion: the plan's length in time [s], median; slow nodes: share of the plan's nodes after the",
-        "start with body speed below 0.05 m/s [%], median (each plan). Plan figures over exact solutions.",
+        "start with body speed below 0.05 m/s [%], median (each plan); node speed: the median body speed",
+        "of those nodes [m/s], median (each plan). Plan figures over exact solutions.",
         "",
         "| course | settle | planner | runs | exact [95 %] | time [s] | plan speed [m/s] | motion [s] "
-        "| slow nodes [%] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| slow nodes [%] | node speed [m/s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
         *rows,
         "",
         f"Targets ({BASELINE}; issue 35): median plan speed >= {MIN_SPEED} m/s and >= {MIN_RATIO} x the"

@@ -66,8 +66,8 @@ so nodes at the same place but moving differently reach different places. Given 
 ``motion_time`` and a ``speed`` of a state, the counters also measure an exact solution's plan
 (in :meth:`BoundingRRT.progress`, after the search, outside its time): ``plan motion ms``, its
 length in time; ``plan speed mm per s``, its progress along x per second of motion; and
-``plan slow nodes pct``, the share of its nodes after the start slower than ``SLOW_SPEED``
-(0 without an exact solution).
+``plan slow nodes pct``, the share of its nodes after the start slower than ``SLOW_SPEED``;
+``plan node speed mm per s``, the median speed of those nodes (each 0 without an exact solution).
 """
 
 from __future__ import annotations
@@ -109,6 +109,7 @@ PLANNER_COUNTERS = (
     "plan motion ms",
     "plan speed mm per s",
     "plan slow nodes pct",
+    "plan node speed mm per s",
 )
 #: a plan's node slower than this counts in ``plan slow nodes pct`` [m/s]
 SLOW_SPEED = 0.05
@@ -322,7 +323,7 @@ class BoundingRRT(TreePlanner):
         return super().progress()
 
     def _measure_plan(self, node: int) -> None:
-        """``plan motion ms``, ``plan speed mm per s`` and ``plan slow nodes pct`` of the path to ``node``."""
+        """The plan counters (module docstring) of the path to ``node``."""
         states, controls, _ = self.tree.path_to(node)
         S, U = np.asarray(states, dtype=float), np.asarray(controls, dtype=float)
         if self.motion_time is not None and len(U):
@@ -332,8 +333,10 @@ class BoundingRRT(TreePlanner):
                 mm = 1000.0 * (self.progress_of(S[-1]) - self.progress_of(S[0]))
                 self.stats["plan speed mm per s"] = int(round(mm / seconds))
         if self.speed_of is not None and len(S) > 1:
-            slow = sum(float(self.speed_of(x)) < SLOW_SPEED for x in S[1:])
-            self.stats["plan slow nodes pct"] = int(round(100.0 * slow / (len(S) - 1)))
+            speeds = [float(self.speed_of(x)) for x in S[1:]]
+            slow = sum(v < SLOW_SPEED for v in speeds)
+            self.stats["plan slow nodes pct"] = int(round(100.0 * slow / len(speeds)))
+            self.stats["plan node speed mm per s"] = int(round(1000.0 * float(np.median(speeds))))
 
     # ----------------------------------------------------------------- geometry
     def _point(self, x: FloatArray) -> FloatArray:

@@ -484,4 +484,5 @@ def test_plan_counters_measure_the_plan_they_name(problem):
     assert counters["plan speed mm per s"] == round(1000 * (states[-1][0] - states[0][0]) / seconds)
     speeds = [np.hypot(x[7], x[8]) for x in states[1:]]
     assert counters["plan slow nodes pct"] == round(100 * sum(s < SLOW_SPEED for s in speeds) / len(speeds))
+    assert counters["plan node speed mm per s"] == round(1000 * float(np.median(speeds)))
     assert planner.progress() == counters  # measured once per solution
