@@ -60,7 +60,7 @@ def test_report_puts_evaluation_beside_development_with_intervals(tmp_path):
     """The report from the committed development runs (no evaluation runs yet): it says which sets it read,
     gives each success with its Wilson interval, the energy drift of the setting, and no target as met."""
     report = benchmark_script("pfl_swingup_report")
-    out = tmp_path / "REPORT.md"
+    out = tmp_path / "PFL_SWINGUP_REPORT.md"
     assert report.main(["--eval", str(tmp_path / "none"), "--out", str(out)]) == 0
     text = out.read_text()
     assert "No evaluation results" in text
