@@ -25,6 +25,7 @@ from ompl_taskspace.locomotion.quadruped.block_terrain import BlockTerrain
 from ompl_taskspace.locomotion.quadruped.crawl import CrawlResult, write_crawl_rrd
 from ompl_taskspace.replay.geometry import quaternion
 from ompl_taskspace.replay.meshes import load_mesh
+from ompl_taskspace.replay.robot import material_color, shape_archetype
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace")
@@ -32,27 +33,18 @@ COLOR = (90, 90, 105, 255)
 
 
 def _archetype(rr: Any, robot: Any, shape: Any, cache: dict[Any, Any]) -> Any:
-    color = COLOR
-    if shape.color is not None:
-        color = (*(int(round(255 * min(max(v, 0.0), 1.0))) for v in shape.color[:3]), 255)
-    if shape.kind == "box":
-        return rr.Boxes3D(half_sizes=[np.asarray(shape.size) / 2], colors=[color], fill_mode="Solid")
-    if shape.kind == "cylinder":
-        return rr.Cylinders3D(lengths=[shape.size[1]], radii=[shape.size[0]], colors=[color], fill_mode="Solid")
-    if shape.kind == "sphere":
-        return rr.Ellipsoids3D(half_sizes=[[shape.size[0]] * 3], colors=[color], fill_mode="Solid")
-    path = robot.mesh_resolver.find(shape.mesh_path or "")
-    if path is None:
-        return None
-    key = (str(path), tuple(shape.size))
-    if key not in cache:
-        cache[key] = load_mesh(str(path), shape.size, quiet=True)
-    loaded = cache[key]
-    if loaded is None:
-        return None
-    return rr.Mesh3D(
-        vertex_positions=loaded[0], triangle_indices=loaded[1], vertex_normals=loaded[2], albedo_factor=color
-    )
+    color = COLOR if shape.color is None else material_color(shape.color, 255)
+
+    def mesh(s: Any) -> Any:
+        path = robot.mesh_resolver.find(s.mesh_path or "")
+        if path is None:
+            return None
+        key = (str(path), tuple(s.size))
+        if key not in cache:
+            cache[key] = load_mesh(str(path), s.size, quiet=True)
+        return cache[key]
+
+    return shape_archetype(rr, shape, color, mesh)
 
 
 def robot_drawer(robot: Any, max_triangles: int | None = None) -> Any:

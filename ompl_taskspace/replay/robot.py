@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -164,16 +165,33 @@ def _shapes(out: Recording) -> tuple[list[CollisionShape], dict[str, int]]:
     return kept, frames
 
 
-def _shape_archetype(out: Recording, shape: CollisionShape, color: tuple[int, int, int, int]) -> Any:
-    """The Rerun archetype of one collision shape (None when its mesh cannot be drawn)."""
-    rr = out.rr
+def material_color(rgba: Sequence[float], alpha: int) -> tuple[int, int, int, int]:
+    """A URDF material colour (components in [0, 1]) as 8-bit RGB with the given alpha."""
+    r, g, b = (int(round(255 * min(max(v, 0.0), 1.0))) for v in rgba[:3])
+    return (r, g, b, alpha)
+
+
+def shape_archetype(
+    rr: Any,
+    shape: CollisionShape,
+    color: tuple[int, int, int, int],
+    mesh: Callable[[CollisionShape], tuple[Any, Any, Any] | None],
+) -> Any:
+    """The Rerun archetype of one shape, or None when its mesh cannot be drawn.
+
+    Args:
+        rr: The ``rerun`` module.
+        shape: A collision or visual shape.
+        color: Its colour (RGBA, 8 bit).
+        mesh: Loads a mesh shape's vertex positions, triangle indices and normals (None: not found).
+    """
     if shape.kind == "box":
         return rr.Boxes3D(half_sizes=[np.asarray(shape.size) / 2], colors=[color], fill_mode="Solid")
     if shape.kind == "cylinder":
         return rr.Cylinders3D(lengths=[shape.size[1]], radii=[shape.size[0]], colors=[color], fill_mode="Solid")
     if shape.kind == "sphere":
         return rr.Ellipsoids3D(half_sizes=[[shape.size[0]] * 3], colors=[color], fill_mode="Solid")
-    loaded = _mesh(out, shape)
+    loaded = mesh(shape)
     if loaded is None:
         return None
     return rr.Mesh3D(
@@ -190,10 +208,8 @@ def _log_shapes(
     """
     rr = out.rr
     for i, s in enumerate(shapes):
-        c = color
-        if own_colors and s.color is not None:
-            c = (*(int(round(255 * min(max(v, 0.0), 1.0))) for v in s.color[:3]), color[3])  # type: ignore[assignment]
-        archetype = _shape_archetype(out, s, c)
+        c = material_color(s.color, color[3]) if own_colors and s.color is not None else color
+        archetype = shape_archetype(rr, s, c, lambda shape: _mesh(out, shape))
         if archetype is None:
             continue
         placement = rr.Transform3D(
