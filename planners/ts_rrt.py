@@ -678,6 +678,10 @@ class TSRRT(TreePlanner):
         self.timing["controller"] += time.perf_counter() - t0
         return cmd
 
+    def _state_ok(self, x: FloatArray) -> bool:
+        """Whether a propagated state may join the tree: the system's validity (subclasses add their own bounds)."""
+        return bool(self.system.is_valid(x))  # type: ignore[union-attr]
+
     def _propagate_while_valid(self, x: FloatArray, u: FloatArray, steps: int) -> tuple[FloatArray, int]:
         """The last valid state of ``steps`` propagation steps under ``u`` and how many were valid."""
         sysm = self.system
@@ -687,7 +691,7 @@ class TSRRT(TreePlanner):
             t0 = time.perf_counter()
             x1 = sysm.propagate(x, u)
             t1 = time.perf_counter()
-            ok = sysm.is_valid(x1)
+            ok = self._state_ok(x1)
             timing["propagation"] += t1 - t0
             timing["validity"] += time.perf_counter() - t1
             if not ok:

@@ -74,7 +74,6 @@ path controls at a torque limit).
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -207,24 +206,13 @@ class KinodynamicTSRRT(TSRRT):
         return int(self._search[i]), d
 
     # ----------------------------------------------------------------- rate bound
-    def _propagate_while_valid(self, x: FloatArray, u: FloatArray, steps: int) -> tuple[FloatArray, int]:
-        if not math.isfinite(self.max_state_rate):
-            return super()._propagate_while_valid(x, u, steps)
-        sysm = self.system
-        assert sysm is not None
-        timing = self.timing
-        half = sysm.dim // 2
-        for k in range(steps):
-            t0 = time.perf_counter()
-            x1 = sysm.propagate(x, u)
-            t1 = time.perf_counter()
-            ok = bool(np.all(np.abs(x1[half:]) <= self.max_state_rate)) and sysm.is_valid(x1)
-            timing["propagation"] += t1 - t0
-            timing["validity"] += time.perf_counter() - t1
-            if not ok:
-                return x, k
-            x = x1
-        return x, steps
+    def _state_ok(self, x: FloatArray) -> bool:
+        # the rate bound first: a state above it is not checked for validity
+        if math.isfinite(self.max_state_rate):
+            half = self.system.dim // 2  # type: ignore[union-attr]
+            if not np.all(np.abs(x[half:]) <= self.max_state_rate):
+                return False
+        return super()._state_ok(x)
 
     # ----------------------------------------------------------------- goal approach
     def _extension_command(self, node: int, x: FloatArray, target: FloatArray) -> Any:
