@@ -21,6 +21,7 @@ from ompl_taskspace.core.collision import (
     make_checker,
     point_segment_distance,
     segment_rect_distance,
+    segment_rect_pair_distance,
     segment_segment_distance,
 )
 from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
@@ -288,6 +289,10 @@ def test_segment_rect_distance_vs_brute_force():
             assert brute - D[i, j] <= tol, (i, j, D[i, j], brute)
             hits += D[i, j] == 0.0
     assert hits >= 3
+    # the pairwise form (the checker's narrow phase) is the same numbers, element by element
+    i, j = np.meshgrid(np.arange(15), np.arange(6), indexing="ij")
+    pairs = segment_rect_pair_distance(A[i.ravel()], B[i.ravel()], rects[j.ravel()])
+    assert np.array_equal(pairs, D.ravel())
 
 
 # ---------------------------------------------------------------------------- broad phase

@@ -194,21 +194,39 @@ def segment_rect_distance(a: FloatArray, b: FloatArray, rects: FloatArray) -> Fl
     segment and a convex polygon that do not intersect).
     """
     centre = rects[:, :2]
-    half = rects[:, 2:4]
     c, s = np.cos(rects[:, 4]), np.sin(rects[:, 4])
 
     def local(p: FloatArray) -> FloatArray:
         d = p[:, None, :] - centre[None, :, :]
         return np.stack((c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]), axis=-1)
 
-    la, lb = local(a), local(b)  # (N, M, 2)
+    return _segment_box_distance(local(a), local(b), rects[None, :, 2:4])
+
+
+def segment_rect_pair_distance(a: FloatArray, b: FloatArray, rects: FloatArray) -> FloatArray:
+    """Distance from each segment ``a[i], b[i]`` ``(P, 2)`` to its own rectangle ``rects[i]`` ``(P, 5)``.
+
+    The same computation as :func:`segment_rect_distance`, element by element (``(P,)``), for
+    the few (link, rectangle) pairs a broad phase keeps.
+    """
+    c, s = np.cos(rects[:, 4]), np.sin(rects[:, 4])
+
+    def local(p: FloatArray) -> FloatArray:
+        d = p - rects[:, :2]
+        return np.stack((c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]), axis=-1)
+
+    return _segment_box_distance(local(a), local(b), rects[:, 2:4])
+
+
+def _segment_box_distance(la: FloatArray, lb: FloatArray, half: FloatArray) -> FloatArray:
+    """Distance from segments ``[la, lb]`` to the boxes ``|x| <= half`` in the boxes' frames (broadcasting, last axis 2)."""
     # intersection: parametric clip of a + t (b - a) against |x| <= hu, |y| <= hw
     d = lb - la
-    t0 = np.zeros(la.shape[:2])
-    t1 = np.ones(la.shape[:2])
+    t0 = np.zeros(la.shape[:-1])
+    t1 = np.ones(la.shape[:-1])
     with np.errstate(divide="ignore", invalid="ignore"):
         for k in range(2):
-            h = half[None, :, k]
+            h = half[..., k]
             dk = d[..., k]
             ak = la[..., k]
             inv = 1.0 / dk
@@ -221,15 +239,17 @@ def segment_rect_distance(a: FloatArray, b: FloatArray, rects: FloatArray) -> Fl
     hit = t0 <= t1
 
     def point_box(p: FloatArray) -> FloatArray:
-        q = np.maximum(np.abs(p) - half[None, :, :], 0.0)
+        q = np.maximum(np.abs(p) - half, 0.0)
         return np.sqrt((q * q).sum(-1))
 
     dist = np.minimum(point_box(la), point_box(lb))
-    signs = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
-    for sgn in signs:
-        corner = np.broadcast_to(sgn * half[None, :, :], la.shape)
+    for sgn in _CORNER_SIGNS:
+        corner = np.broadcast_to(sgn * half, la.shape)
         dist = np.minimum(dist, point_segment_distance(corner, la, lb))
     return np.where(hit, 0.0, dist)
+
+
+_CORNER_SIGNS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
 
 
 class PlanarChainChecker:
@@ -314,14 +334,10 @@ class PlanarChainChecker:
             near = (np.abs(lu) <= self._rect_reach[:, 0]) & (np.abs(lw) <= self._rect_reach[:, 1])
             seg = near[:-1] | near[1:]
             if seg.any():
-                found: tuple[int, int] | None = None
-                for jr in np.flatnonzero(seg.any(axis=0)):
-                    kr = np.flatnonzero(seg[:, jr])
-                    hits = np.flatnonzero(segment_rect_distance(a[kr], b[kr], self.rects[jr : jr + 1])[:, 0] <= r)
-                    if hits.size and (found is None or kr[hits[0]] < found[0]):
-                        found = (int(kr[hits[0]]), int(jr))
-                if found is not None:
-                    return f"link{found[0]} and rect {found[1]}"
+                k, j = np.nonzero(seg)  # row-major: lowest link first, then lowest rectangle
+                hit = np.flatnonzero(segment_rect_pair_distance(a[k], b[k], self.rects[j]) <= r)
+                if hit.size:
+                    return f"link{k[hit[0]]} and rect {j[hit[0]]}"
         if self.self_collision and len(a) > 2:
             pair = self._self_contact(a, b)
             if pair is not None:
