@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.planners.base import System
 from ompl_taskspace.planners.nearest import EmbeddedMetric, KDNearestNeighbors
 from ompl_taskspace.planners.tree import GrowingArray, StateMetric
 
@@ -280,6 +281,8 @@ def propagate_reachable_path(
             timing["propagation"] += t1 - t0
             timing["validity"] += time.perf_counter() - t1
         return seq, ok
+    if _through_ompl(system):
+        return _path_through_ompl(system, x, controls, steps, out, ok, timing)
     current = np.broadcast_to(np.asarray(x, dtype=float), (k, system.dim))
     U = controls
     rows = np.arange(k)
@@ -300,6 +303,84 @@ def propagate_reachable_path(
             rows, current, U = rows[mask], current[mask], U[mask]
             if rows.size == 0:
                 break
+    if timing is not None:
+        timing["propagation"] += t_prop
+        timing["validity"] += t_valid
+    return out, ok
+
+
+def _through_ompl(system: Any) -> bool:
+    """Whether ``system`` is a plain :class:`~ompl_taskspace.planners.base.System` that
+    propagates through the user's ``si.propagate`` (no numpy dynamics) with its methods not
+    overridden: then :func:`_path_through_ompl` computes exactly what its batch calls would."""
+    cls = type(system)
+    return (
+        isinstance(system, System)
+        and system.dynamics is None
+        and cls.propagate_batch is System.propagate_batch
+        and cls.is_valid_batch is System.is_valid_batch
+        and cls.is_valid is System.is_valid
+    )
+
+
+def _path_through_ompl(
+    system: System,
+    x: FloatArray,
+    controls: FloatArray,
+    steps: int,
+    out: FloatArray,
+    ok: NDArray[np.bool_],
+    timing: dict[str, float] | None,
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """:func:`propagate_reachable_path` through OMPL's propagator, one control at a time.
+
+    The batch form (``System.propagate_batch`` then ``System.is_valid_batch`` per step) writes
+    every state and control from numpy into an OMPL state before each call and every state
+    again before its validity check. Here each control is written once, each step propagates
+    from the OMPL state the previous step wrote (two scratch states used in turn), and, when the
+    setup's own checker decides validity, ``si.isValid`` checks that same OMPL state (after the
+    finiteness test :meth:`System.is_valid` makes). Writing a read state back is exact
+    (serialisation copies the doubles), so the states, the validity answers and the counts of
+    propagations and checks equal the batch form's; only the order of the propagator's calls
+    differs (control by control instead of step by step).
+    """
+    scratch = system.__dict__.get("_path_scratch")
+    if scratch is None:
+        scratch = (system.space.allocState(), system.space.allocState(), system.cspace.allocControl())
+        system.__dict__["_path_scratch"] = scratch  # one allocation per system (allocControl leaks)
+    s_a, s_b, u_state = scratch
+    si = system.si
+    propagate, is_valid = si.propagate, si.isValid
+    read, write_u = system.rbuf.read, system.ubuf.write
+    own_check = system.validity is None
+    x = np.asarray(x, dtype=float)
+    clock = time.perf_counter
+    t_prop = t_valid = 0.0
+    n_prop = n_check = 0
+    for i in range(len(controls)):
+        write_u(controls[i], u_state)
+        system.xbuf.write(x, s_a)
+        src, dst = s_a, s_b
+        for j in range(steps):
+            t0 = clock()
+            propagate(src, u_state, 1, dst)
+            y = read(dst)
+            out[j, i] = y
+            t1 = clock()
+            n_prop += 1
+            if own_check:
+                n_check += 1
+                valid = bool(np.isfinite(y).all()) and bool(is_valid(dst))
+            else:
+                valid = system.is_valid(out[j, i])
+            t_valid += clock() - t1
+            t_prop += t1 - t0
+            if not valid:
+                break
+            ok[j, i] = True
+            src, dst = dst, src
+    system.propagations += n_prop
+    system.validity_checks += n_check
     if timing is not None:
         timing["propagation"] += t_prop
         timing["validity"] += t_valid

@@ -1,0 +1,84 @@
+"""RG-RRT's own cost per propagation: the reachable sets through OMPL's propagator give the same
+answers as the batch form they replace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from control_setups import double_integrator, hand_acrobot
+
+from ompl_taskspace.planners import reachability
+from ompl_taskspace.planners.base import System
+from ompl_taskspace.planners.reachability import propagate_reachable, propagate_reachable_path
+
+SEED = 34
+
+
+def _both_forms(make_system, x, U, K, monkeypatch):
+    """``propagate_reachable_path`` through OMPL state by state and in the batch form, with the counters."""
+    out = []
+    for chain in (True, False):
+        system = make_system()
+        with monkeypatch.context() as m:
+            if not chain:
+                m.setattr(reachability, "_through_ompl", lambda s: False)
+            else:
+                assert reachability._through_ompl(system)
+            timing = {"propagation": 0.0, "validity": 0.0}
+            seq, ok = propagate_reachable_path(system, x, U, K, timing)
+            end, end_ok = propagate_reachable(system, x, U, K)
+        out.append((seq, ok, end, end_ok, system.propagations, system.validity_checks))
+    return out
+
+
+@pytest.mark.parametrize("user_validity", [False, True], ids=["si-isValid", "numpy-validity"])
+def test_reachable_paths_through_ompl_equal_the_batch_form(user_validity, monkeypatch):
+    """Same states (every valid one and each control's first invalid one), validity and counts."""
+    ss, _ = double_integrator(speed_limit=0.35)  # fast controls leave the speed bound on the way
+    si = ss.getSpaceInformation()
+    ss.setup()
+    valid_fn = None
+    if user_validity:
+
+        def valid_fn(x):
+            return bool(abs(x[2]) <= 0.35 and abs(x[3]) <= 0.35 and (x[0] - 0.5) ** 2 + (x[1] - 0.5) ** 2 > 0.04)
+
+    rng = np.random.default_rng(SEED)
+    for _ in range(20):
+        x = np.array([*rng.uniform(0.05, 0.95, 2), *rng.uniform(-0.3, 0.3, 2)])
+        U = rng.uniform(-1.0, 1.0, (6, 2))
+        a, b = _both_forms(lambda: System(si, validity=valid_fn), x, U, 5, monkeypatch)
+        seq_a, ok_a, end_a, end_ok_a, props_a, checks_a = a
+        seq_b, ok_b, end_b, end_ok_b, props_b, checks_b = b
+        np.testing.assert_array_equal(ok_a, ok_b)
+        computed = np.vstack([np.ones((1, len(U)), bool), ok_b[:-1]])  # a row is computed when the one before was valid
+        np.testing.assert_array_equal(seq_a[computed], seq_b[computed])
+        np.testing.assert_array_equal(end_a, end_b)
+        np.testing.assert_array_equal(end_ok_a, end_ok_b)
+        assert (props_a, checks_a) == (props_b, checks_b)
+
+
+def test_some_reachable_paths_leave_the_valid_states():
+    """The comparison above covers invalid states: with speed limit 0.35 some controls leave it."""
+    ss, _ = double_integrator(speed_limit=0.35)
+    si = ss.getSpaceInformation()
+    ss.setup()
+    system = System(si)
+    _, ok = propagate_reachable_path(system, np.array([0.2, 0.2, 0.3, 0.3]), np.array([[1.0, 1.0], [-1.0, -1.0]]), 5)
+    assert ok[:, 1].all() and not ok[:, 0].all()
+
+
+def test_hand_acrobot_counts_its_propagator_calls_alike(monkeypatch):
+    """On the hand-built acrobot the user's propagator is called as often in both forms."""
+    counts = []
+    for chain in (True, False):
+        ss, _ = hand_acrobot()
+        ss.setup()
+        with monkeypatch.context() as m:
+            if not chain:
+                m.setattr(reachability, "_through_ompl", lambda s: False)
+            seq, ok = propagate_reachable_path(
+                System(ss.getSpaceInformation()), np.array([0.3, -0.2, 1.0, 0.0]), np.array([[4.0], [-4.0]]), 5
+            )
+        counts.append((ss.propagator_calls[0], seq.tolist(), ok.tolist()))
+    assert counts[0] == counts[1] and counts[0][0] == 10
