@@ -147,3 +147,56 @@ def test_settle_true_ends_every_bound_at_rest(problem, chain):
     touchdown = max(t for t, kind, _ in res.events if kind == "touchdown")
     at_rest = abs(res.x[8]) < o.settle_speed and abs(res.x[7]) < 2 * o.settle_speed
     assert at_rest or res.duration >= touchdown + o.max_settle - 1e-9
+
+
+def _phase_speed_change(res, mode: str) -> float:
+    """Change of the body's forward velocity over the first ``mode`` phase of a recorded bound [m/s]."""
+    k = [i for i, m in enumerate(res.modes) if m == mode]
+    assert k, f"no {mode} in {sorted(set(res.modes))}"
+    end = k[0]
+    while end + 1 < len(res.modes) and res.modes[end + 1] == mode:
+        end += 1
+    return float(res.states[end][7] - res.states[k[0]][7])
+
+
+def test_the_catch_of_a_chaining_bound_keeps_more_forward_speed_than_a_level_catch(problem, chain):
+    """The catch trades pitch for forward speed: a catch that holds the pitch level brakes the body more."""
+    d = problem.dynamics
+    o = dataclasses.replace(d.options, catch_pitch_weight=1e3)  # practically the pitch alone
+    level = BoundingDynamics(d.robot, d.terrain, d.checker, o, d.contact.friction, d.state_low, d.state_high)
+    for x0, u, res in chain:
+        other = level.simulate(x0, u, record=True)
+        if "front stance" not in res.modes or "front stance" not in other.modes:
+            continue
+        assert _phase_speed_change(res, "front stance") > _phase_speed_change(other, "front stance")
+
+
+def test_the_catch_servo_is_the_least_squares_compromise_of_forward_speed_and_pitch(problem):
+    """``s`` minimises ``(x''(s) - x''_d)^2 + w^2 (pitch''(s) - pitch''_d)^2`` (accelerations affine in ``s``)."""
+    from ompl_taskspace.locomotion.bounding.task_space_control import TaskSpaceController
+    from ompl_taskspace.robots.bounding_dog import PITCH
+
+    d = problem.dynamics
+    rng = np.random.default_rng(3)
+    for w in (0.0, 0.25, 2.0):
+        o = dataclasses.replace(d.options, catch_pitch_weight=w)
+        ctl = TaskSpaceController(d.robot, d.contact, o)
+        for _ in range(5):
+            sol = rng.normal(size=(20, 2))
+            forward, vx, pitch_acc = rng.normal(size=3)
+            s = ctl._catch_servo(sol, forward, vx, pitch_acc)
+            ax = o.launch_gain * (forward - vx)
+
+            def cost(t: float, sol=sol, ax=ax, pitch_acc=pitch_acc, w=w) -> float:
+                x_acc = sol[0, 0] + t * sol[0, 1]
+                p_acc = sol[PITCH, 0] + t * sol[PITCH, 1]
+                return (x_acc - ax) ** 2 + w * w * (p_acc - pitch_acc) ** 2
+
+            assert cost(s) <= min(cost(s - 1e-3), cost(s + 1e-3)) + 1e-12
+            if w == 0.0:  # forward speed only: the desired forward acceleration exactly
+                assert sol[0, 0] + s * sol[0, 1] == pytest.approx(ax)
+
+
+def test_catch_pitch_weight_is_validated():
+    with pytest.raises(InvalidValueError, match="catch_pitch_weight"):
+        BoundOptions(catch_pitch_weight=-1.0)

@@ -66,6 +66,12 @@ class BoundOptions:
             from the state this one left, so bounds chain without stopping. True: the body is
             brought to rest, every bound ends in a quasi-static double stance (the hop-and-settle
             primitive, kept as an option and an ablation).
+        catch_pitch_weight: Chaining bounds (``settle`` false): in a single-stance catch the hip
+            torque ``s`` minimises ``(x''(s) - x''_d)^2 + w^2 (pitch''(s) - pitch''_d)^2`` with
+            ``x''_d = launch_gain (u[0] sin u[1] - x')`` (keep the launch's forward speed) and
+            ``pitch''_d`` the pitch control's; ``w`` is this weight [m] (a pitch acceleration
+            counts as the acceleration of a point this far from the pitch axis). Large: the
+            catch holds the pitch level (and brakes the body); 0: forward speed only.
         settle_speed, min_settle, max_settle: After both feet are down the bound ends once the
             body's vertical speed is below ``settle_speed`` [m/s] (with ``settle`` also its forward
             speed below twice that), at least ``min_settle``, at most ``max_settle`` [s] after the
@@ -108,6 +114,7 @@ class BoundOptions:
     lift_height: float = 0.03
     end_clearance: float = 0.002
     settle: bool = False
+    catch_pitch_weight: float = 0.25
     settle_speed: float = 0.08
     min_settle: float = 0.01
     max_settle: float = 0.15
@@ -125,6 +132,8 @@ class BoundOptions:
         for key in ("integration_step", "max_duration", "r_lift", "r_retract", "r_touchdown", "max_push"):
             if not getattr(self, key) > 0:
                 raise InvalidValueError(key, getattr(self, key), "a positive number")
+        if not self.catch_pitch_weight >= 0:
+            raise InvalidValueError("catch_pitch_weight", self.catch_pitch_weight, "a number >= 0")
         if not isinstance(self.settle, bool):
             raise InvalidValueError("settle", self.settle, "true or false")
         if self.collision_every < 1:

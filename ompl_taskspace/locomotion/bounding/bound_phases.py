@@ -22,7 +22,13 @@ which role and gives, every control step, the commands of the task-space control
    so that it lands without skidding (swing-leg retraction);
 3. the first foot down (normally the front: **front stance**; the hind one if the body pitched
    nose up: **back stance**) catches the body: its length yields at ``catch_speed`` while its hip
-   torque controls the pitch; the other foot comes straight down where it is;
+   torque controls the pitch (option ``settle``) or, for chaining bounds, the body's forward speed
+   ``u[0] sin u[1]`` (the launch's) traded against the pitch by ``catch_pitch_weight``: the body
+   rotates over the stance leg instead of being braked by it; the other foot comes straight
+   down where it is. For chaining bounds a landing foot is tracked at ``lift_omega`` (as a
+   lifting one): it reaches the ground sooner (a shorter flight). It does not land with less
+   ground speed: a foot landing with no horizontal speed needs an impulse with a tangential
+   part, ``Lambda = -(J M^-1 J^T)^-1 v``, and slips;
 4. with both feet down (**double stance**, :attr:`BoundPhases.settle` is set) the body's fall is
    absorbed: its velocity is driven to ``(u[0] sin u[1], 0)``, the launch's forward speed and no
    vertical speed, and the simulation ends the bound once the vertical speed is small. The body
@@ -64,7 +70,9 @@ class Command(NamedTuple):
             velocity: the launch, then the absorption's ``(u[0] sin u[1], pi / 2)`` (forward at
             the launch's forward speed), or ``(0, 0)`` while the body settles (option ``settle``).
         fixed: Legs whose foot target is fixed in the world (landing and lifting feet).
-        fast: Legs tracked at ``lift_omega`` (lifting feet).
+        fast: Legs tracked at ``lift_omega`` (lifting feet; landing feet of chaining bounds).
+        forward: Forward body speed [m/s] a single-stance catch regulates (chaining bounds), or
+            None: the catch's hip torque controls the pitch alone.
     """
 
     stance: tuple[Contact, ...]
@@ -73,6 +81,7 @@ class Command(NamedTuple):
     body: tuple[float, float]
     fixed: frozenset[str]
     fast: frozenset[str]
+    forward: float | None = None
 
 
 class BoundPhases:
@@ -197,7 +206,12 @@ class BoundPhases:
             body = (0.0, 0.0)
         else:
             body = (self.push_speed * math.sin(self.launch_angle), 0.5 * math.pi)
-        return Command(stance, targets, push, body, frozenset(landing | set(lifting)), frozenset(lifting))
+        forward = None
+        if not o.settle and catching and not pushing and len(stance) == 1:
+            forward = self.push_speed * math.sin(self.launch_angle)
+        # chaining bounds: a landing foot tracks its foothold at lift_omega: it lands sooner
+        fast = set(lifting) | (landing if not o.settle else set())
+        return Command(stance, targets, push, body, frozenset(landing | set(lifting)), frozenset(fast), forward)
 
     def end_push(self, lengths: dict[str, float], contacts: tuple[Contact, ...], v: FloatArray, t: float) -> None:
         """End the push when a stance leg is extended and the body rises, or after ``max_push``.

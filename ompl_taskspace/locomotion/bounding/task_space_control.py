@@ -25,7 +25,9 @@ and contact forces are affine in ``s``, ``sol(s) = sol_0 + s sol_1``. Then ``s``
 * **single stance**: the outputs are the stance leg's length ``r = |p_foot - p_hip|`` and the
   other leg's joints; the rotation of the whole robot about its stance foot is left to ``s``,
   which is chosen for the pitch acceleration ``pitch'' = w^2 (pitch* - pitch) - 2 w pitch'``
-  (partial feedback linearisation of the pitch). The leg length's acceleration is
+  (partial feedback linearisation of the pitch), or, in the catch of a chaining bound, for the
+  least-squares compromise between that and a forward acceleration that keeps the launch's
+  forward speed (:meth:`TaskSpaceController._catch_servo`). The leg length's acceleration is
   ``r'' = e^T (J_f - J_h) v' + e^T (a_f - a_h) + (|d'|^2 - (e^T d')^2) / r`` with ``d = p_f - p_h``,
   ``e = d / r`` and ``a_f, a_h`` the feet's and hips' accelerations at ``v' = 0``;
 * **double stance** (a launch, or the settling at the end of a bound): the body is fully
@@ -141,6 +143,7 @@ class TaskSpaceController:
         fixed: frozenset[str] = frozenset(),
         launch: tuple[float, float] = (0.0, 0.0),
         fast: frozenset[str] = frozenset(),
+        forward: float | None = None,
     ) -> tuple[FloatArray, dict[str, float]]:
         """Leg torques of the task-space controller (module docstring).
 
@@ -157,6 +160,8 @@ class TaskSpaceController:
             pitch_target: Desired body pitch [rad].
             launch: ``(speed [m/s], direction from the vertical [rad])`` of a double-stance launch.
             fast: Joint-tracked legs tracked at ``lift_omega`` instead of ``joint_omega`` (lifting feet).
+            forward: In a single stance, the forward body speed [m/s] the hip torque regulates
+                (with the pitch, weighted by ``catch_pitch_weight``); None: the pitch alone.
             fixed: Joint-tracked legs whose foot target is fixed in the world: their joint-rate
                 command gets the feedforward ``J_leg^-1 (-J_base v_base)`` that holds the foot still
                 in the world while the body moves (so a landing foot has no ground speed).
@@ -220,6 +225,9 @@ class TaskSpaceController:
         lo, hi = self.friction_interval(sol[n + nf :, 0], sol[n + nf :, 1], stance)
         if len(stance) == 2:
             servo = 0.5 * (lo + hi)
+        elif forward is not None:
+            servo = self._catch_servo(sol, forward, float(v[0]), pitch_acc)
+            servo = min(max(servo, lo), hi) if lo <= hi else 0.5 * (lo + hi)
         else:
             gain = float(sol[PITCH, 1])
             servo = (pitch_acc - float(sol[PITCH, 0])) / gain if abs(gain) > 1e-12 else 0.0
@@ -228,6 +236,25 @@ class TaskSpaceController:
             tau[k] = servo
         tau[free] = sol[n : n + nf, 0] + servo * sol[n : n + nf, 1]
         return np.clip(tau, -self.tau_max, self.tau_max), lengths
+
+    def _catch_servo(self, sol: FloatArray, forward: float, vx: float, pitch_acc: float) -> float:
+        """Hip torque [N m] of a single-stance catch that keeps the forward speed ``forward`` [m/s].
+
+        The base's forward and pitch accelerations are affine in ``s``: ``x''(s) = a_0 + a_1 s``,
+        ``pitch''(s) = p_0 + p_1 s``; the least-squares ``s`` of the two wishes
+        ``x''_d = launch_gain (forward - x')`` and ``pitch''_d`` with weight ``w`` on the pitch
+        (``catch_pitch_weight`` [m]) is ``s = (a_1 (x''_d - a_0) + w^2 p_1 (pitch''_d - p_0)) /
+        (a_1^2 + w^2 p_1^2)``. (The caller clips it to the friction-safe interval.)
+        """
+        o = self.options
+        ax = o.launch_gain * (forward - vx)
+        a0, a1 = float(sol[0, 0]), float(sol[0, 1])
+        p0, p1 = float(sol[PITCH, 0]), float(sol[PITCH, 1])
+        w2 = o.catch_pitch_weight**2
+        den = a1 * a1 + w2 * p1 * p1
+        if den < 1e-24:
+            return 0.0
+        return (a1 * (ax - a0) + w2 * p1 * (pitch_acc - p0)) / den
 
     def _free_columns(self, prescribed: list[int]) -> tuple[list[int], FloatArray]:
         """The torques not prescribed and the columns ``-S_f^T`` of the system (cached per choice)."""
