@@ -27,8 +27,19 @@ certified when the ``k``-th L1 distance exceeds ``c d*`` (nothing farther in L1 
 in ``d``). Uncertified queries are repeated with ``4 k`` neighbours, and the few still
 uncertified search the L1 ball of radius ``c d*``. Points added since the last build sit in a
 tail searched by vectorised brute force; points deactivated by then are left out of the tree.
-The tree is rebuilt when the tail outgrows ``max(min_tail, tail_factor sqrt(n))`` (amortised
-``O(sqrt(n) log n)`` per point). Without scipy everything is brute force (same answers).
+When the tree is rebuilt (``rebuild_rule``): ``"work"`` (the default) rebuilds once the brute-force
+work spent on the tail since the last build (query-point distance pairs) reaches the cost of a
+build, counted as ``n log2 n`` pairs (a build of ``n`` points costs about ``log2 n`` pair distances
+per point: 325 ns against 15 ns at 20 000 points, 441 ns against 28 ns at 100 000, the acrobot's
+metric), and the tail holds at least ``min_tail`` points. This is the rent-or-buy rule: the
+total cost is at most twice that of the best rebuild schedule for the queries that came, whether
+a planner queries many times per point (TS-RRT) or a fraction of a time (RG-RRT: about 0.2
+queries per stored point, most of its entries are reachable points). ``"sqrt"`` (the rule before)
+rebuilds when the tail outgrows ``max(min_tail, tail_factor sqrt(n))`` whatever the queries
+cost: on RG-RRT's hand-built acrobot (seeds 1 and 2 of ``benchmarks/rg_propagation_cost.py``,
+up to 137 000 stored points) 285 and 307 rebuilds, against 71 and 74 with ``"work"``. Either rule
+gives the same answers (ties included, see :class:`KDNearestNeighbors`). Without scipy everything is brute
+force (same answers).
 """
 
 from __future__ import annotations
@@ -39,6 +50,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.planners.tree import GrowingArray, StateMetric
 
 try:  # scipy comes with the `fast` extra (and `bench`, `test`); without it the index is brute force
@@ -58,6 +70,8 @@ _OCTAGON = np.array([[math.cos(k * math.pi / 4) for k in range(4)], [math.sin(k 
 _OCTAGON_RATIO = 2.0 * (math.cos(math.pi / 8) + math.cos(3 * math.pi / 8)) / (1.0 + math.sqrt(2.0))  # 1.0824
 _COLUMNWISE_DIM = 16  # up to this dimension distances are evaluated one coordinate at a time
 _REL = 1e-9  # slack of the L1 certificate against rounding
+#: when :class:`KDNearestNeighbors` rebuilds its tree (see the module docstring)
+REBUILD_RULES = ("work", "sqrt")
 
 
 def _runs(mask: NDArray[np.bool_]) -> list[slice]:
@@ -216,6 +230,11 @@ class EmbeddedMetric:
 class KDNearestNeighbors:
     """Exact nearest active point for batches of queries (see the module docstring).
 
+    Ties: of the active points at the least distance the one with the lowest index is the
+    answer, so an answer depends on the stored points alone, not on when the tree was rebuilt
+    (the tree's candidates come in L1 order, the tail's in index order; equal states are
+    common, e.g. a car's reachable points where different paths meet).
+
     Args:
         metric: The state metric of the stored points.
         capacity: Initial capacity.
@@ -223,6 +242,7 @@ class KDNearestNeighbors:
         min_tail: Smallest tail size that triggers a rebuild.
         tail_factor: The tail may grow to ``tail_factor * sqrt(n)`` points before a rebuild.
         use_tree: Use the k-d tree (False: brute force only).
+        rebuild_rule: One of :data:`REBUILD_RULES` (see the module docstring).
     """
 
     def __init__(
@@ -233,7 +253,12 @@ class KDNearestNeighbors:
         min_tail: int = 256,
         tail_factor: float = 1.5,
         use_tree: bool = True,
+        rebuild_rule: str = "work",
     ) -> None:
+        if rebuild_rule not in REBUILD_RULES:
+            raise InvalidValueError("rebuild_rule", rebuild_rule, f"one of {', '.join(REBUILD_RULES)}")
+        self.rebuild_rule = rebuild_rule
+        self._tail_work = 0  # brute-force query-point pairs on the tail since the last build
         self.embedding = metric if isinstance(metric, EmbeddedMetric) else EmbeddedMetric(metric)
         self.dim = self.embedding.dim
         self._w = GrowingArray(self.dim, capacity)
@@ -288,15 +313,23 @@ class KDNearestNeighbors:
         self._tree = None
         self._built = 0
         self._tree_ids = np.zeros(0, dtype=np.intp)
+        self._tail_work = 0
         self.queries = 0
         self.inactive = 0
 
     def _maybe_rebuild(self) -> None:
         n = len(self._w)
-        if not self.use_tree or n - self._built <= max(self.min_tail, self.tail_factor * math.sqrt(n)):
+        tail = n - self._built
+        if not self.use_tree or tail <= self.min_tail:
+            return
+        if self.rebuild_rule == "work":
+            if self._tail_work < (n - self.inactive) * math.log2(n):
+                return
+        elif tail <= self.tail_factor * math.sqrt(n):
             return
         ids = np.flatnonzero(self._active.view)  # deactivated points stay out of the new tree
         self._built = n
+        self._tail_work = 0
         if ids.size == 0:
             self._tree, self._tree_ids = None, ids
             return
@@ -340,6 +373,7 @@ class KDNearestNeighbors:
         if self._tree is not None:
             best_i, best_d = self._tree_part(Wq, W, active)
         if m < n:
+            self._tail_work += B * (n - m)
             tail = W[m:n]
             dead = ~active[m:n]
             chunk = max(1, _BRUTE_ELEMENTS // ((n - m) * self.dim))
@@ -373,10 +407,10 @@ class KDNearestNeighbors:
             ii = ids[np.asarray(ii, dtype=np.intp).reshape(rows.size, k)]
             exact = between(W[ii], Wq[rows, None, :])
             exact[~active[ii]] = np.inf
-            j = np.argmin(exact, axis=1)
-            r = np.arange(rows.size)
-            bd[rows] = exact[r, j]
-            bi[rows] = ii[r, j]
+            # the candidates come in L1 order: of those at the least exact distance take the lowest index
+            dmin = exact.min(axis=1)
+            bd[rows] = dmin
+            bi[rows] = np.where(exact == dmin[:, None], ii, np.iinfo(np.intp).max).min(axis=1)
             if k == m:
                 break
             # certified: nothing beyond the k-th L1 neighbour can be nearer in the exact metric
@@ -398,7 +432,7 @@ class KDNearestNeighbors:
                 continue
             d = between(W[cand], Wq[q])
             d[~active[cand]] = np.inf
-            t = int(np.argmin(d))
-            if d[t] < bd[q]:
+            t = int(np.argmin(d))  # cand is in index order: the lowest index of the least distance
+            if d[t] < bd[q] or (d[t] == bd[q] and cand[t] < bi[q]):
                 bd[q], bi[q] = d[t], cand[t]
         return bi, bd

@@ -1,15 +1,21 @@
-"""RG-RRT's own cost per propagation: the reachable sets through OMPL's propagator give the same
-answers as the batch form they replace."""
+"""RG-RRT's own cost per propagation: the reachable sets through OMPL's propagator and the
+nearest-neighbour index's rebuild rule give the same answers as the forms they replace."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 from control_setups import double_integrator, hand_acrobot
+from ompl import base as ob
 
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.planners import reachability
 from ompl_taskspace.planners.base import System
+from ompl_taskspace.planners.nearest import EmbeddedMetric, KDNearestNeighbors
 from ompl_taskspace.planners.reachability import propagate_reachable, propagate_reachable_path
+from ompl_taskspace.planners.tree import StateMetric
 
 SEED = 34
 
@@ -82,3 +88,65 @@ def test_hand_acrobot_counts_its_propagator_calls_alike(monkeypatch):
             )
         counts.append((ss.propagator_calls[0], seq.tolist(), ok.tolist()))
     assert counts[0] == counts[1] and counts[0][0] == 10
+
+
+# ---------------------------------------------------------------------------- the index
+def _acrobot_metric():
+    acro = ob.CompoundStateSpace()
+    acro.addSubspace(ob.SO2StateSpace(), 1.0)
+    acro.addSubspace(ob.SO2StateSpace(), 1.0)
+    v = ob.RealVectorStateSpace(2)
+    b = ob.RealVectorBounds(2)
+    b.setLow(-10)
+    b.setHigh(10)
+    v.setBounds(b)
+    acro.addSubspace(v, 0.5)
+    return EmbeddedMetric(StateMetric(acro)), [-math.pi, -math.pi, -10, -10], [math.pi, math.pi, 10, 10]
+
+
+@pytest.mark.parametrize("rule", ["work", "sqrt"])
+def test_ties_go_to_the_lowest_index_whatever_the_rebuild_rule(rule):
+    """Points stored two and three times: the answer is the lowest active index at the least distance."""
+    pytest.importorskip("scipy")
+    em, lo, hi = _acrobot_metric()
+    kd = KDNearestNeighbors(em, min_tail=32, tail_factor=1.0, rebuild_rule=rule)
+    rng = np.random.default_rng(SEED)
+    pts = np.zeros((0, 4))
+    for _ in range(10):
+        new = np.clip(rng.uniform(lo, hi) + rng.normal(scale=0.4, size=(60, 4)), lo, hi)
+        again = pts[rng.integers(0, len(pts), 40)] if len(pts) else new[:20]  # duplicates of older points
+        batch = np.vstack((new, again, new[:10]))
+        kd.extend(batch)
+        pts = np.vstack((pts, batch))
+        for i in rng.integers(0, len(kd), 15):
+            kd.deactivate(int(i))
+        Q = np.vstack((rng.uniform(lo, hi, (30, 4)), pts[rng.integers(0, len(pts), 10)]))
+        idx, dist = kd.nearest_many(Q)
+        D = em.distance(pts[None], Q[:, None])
+        D[:, ~kd.active] = np.inf
+        np.testing.assert_array_equal(idx, np.argmin(D, axis=1))  # argmin: the first of equal minima
+        np.testing.assert_allclose(dist, D.min(axis=1), rtol=1e-12)
+    assert kd.rebuilds >= 1
+
+
+def test_work_rule_rebuilds_by_the_queries_it_pays_for():
+    """Few queries per stored point: fewer rebuilds than the sqrt rule; many: it still rebuilds."""
+    pytest.importorskip("scipy")
+    em, lo, hi = _acrobot_metric()
+    rebuilds = {}
+    for rule in ("work", "sqrt"):
+        for queries in (2, 400):
+            kd = KDNearestNeighbors(em, min_tail=64, rebuild_rule=rule)
+            rng = np.random.default_rng(SEED)
+            for _ in range(40):
+                kd.extend(np.clip(rng.uniform(lo, hi) + rng.normal(scale=0.4, size=(200, 4)), lo, hi))
+                kd.nearest_many(rng.uniform(lo, hi, (queries, 4)))
+            rebuilds[rule, queries] = kd.rebuilds
+    assert rebuilds["work", 2] < rebuilds["sqrt", 2]
+    assert rebuilds["work", 400] >= rebuilds["work", 2] and rebuilds["work", 400] >= 5
+
+
+def test_unknown_rebuild_rule_lists_the_rules():
+    em, _, _ = _acrobot_metric()
+    with pytest.raises(InvalidValueError, match="work, sqrt"):
+        KDNearestNeighbors(em, rebuild_rule="never")
