@@ -31,8 +31,10 @@ from ompl_taskspace.setup import make_setup, numpy_validity
 HERE = Path(__file__).resolve().parent
 #: N -> (propagation step, integration sub-step) [s], as the E3 configs
 SETTINGS = {2: (0.01, 0.01), 5: (0.01, 0.01), 10: (0.005, 0.005), 20: (0.002, 0.001)}
-#: N -> the family's torque_scale in the E3 evaluation configs (1 where unset)
-TORQUE_SCALE = {2: 2.5}
+#: N -> the family's torque_scale in the E3 evaluation configs (1 where unset; none since the family draws
+#: the 2-link arms' torque around the uniform arm's, 2.45 x, issue 34: the committed results were made at
+#: torque_scale 2.5 on the earlier 0.8-1.2 draw)
+TORQUE_SCALE: dict[int, float] = {}
 DAMPING = 0.005
 MEMBERS = (0, 1, 2)
 CONTROLS = 1000

@@ -57,7 +57,10 @@ largest joint rate (the state's second half, the velocities of the package's sta
 exceeds ``max_state_rate``, as if the state were invalid. The planner's own pruning, apart from the
 problem's velocity bound: a swing-up whose PFL holds the chain's shape has no use for states in
 which the light tip links whirl, and a problem whose velocity bound is loose enough for random
-controls (the E3 evaluation's) would otherwise let extensions run on through them.
+controls (the E3 evaluation's) would otherwise let extensions run on through them. ``rate_joints``
+names the joints it bounds (default every joint; ``tsrrt_pfl`` bounds all but the hip, whose rate is
+what the COM-angle steering asks of it). The planner counts the states it stopped at as
+``rate-bound stops``.
 
 **Capture** (``capture_cost > 0``, off by default): an LQR about the goal state
 (:class:`~ompl_taskspace.controllers.lqr.EquilibriumLQR`) replaces the steering wherever its
@@ -74,7 +77,7 @@ path controls at a torque limit).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -99,7 +102,8 @@ from ompl_taskspace.spaces.stacked_task_space import StackedTaskSpace
 
 FloatArray = NDArray[np.float64]
 
-#: run properties :class:`KinodynamicTSRRT` adds for each returned plan
+#: run properties :class:`KinodynamicTSRRT` adds: per run (search nodes, approach commands, rate-bound
+#: stops) and for each returned plan (margins, saturation, plan states)
 PLAN_COUNTERS = (
     "search nodes",
     "plan rank margin min",
@@ -108,7 +112,11 @@ PLAN_COUNTERS = (
     "plan saturated fraction",
     "plan states",
     "approach commands",
+    "rate-bound stops",
 )
+
+#: the counts among them (the others are margins and fractions: floats in the logs)
+_INT_COUNTERS = ("search nodes", "plan states", "approach commands", "rate-bound stops")
 
 
 class KinodynamicTSRRT(TSRRT):
@@ -125,6 +133,8 @@ class KinodynamicTSRRT(TSRRT):
             approach phase; module docstring).
         max_state_rate: Largest joint rate of a state an extension may reach [rad/s] (inf: no
             bound but the problem's; module docstring).
+        rate_joints: The joints (indices into the state's velocity half) whose rates
+            ``max_state_rate`` bounds (None: every joint).
     """
 
     def __init__(
@@ -141,6 +151,7 @@ class KinodynamicTSRRT(TSRRT):
         approach: Callable[[FloatArray, FloatArray], Any] | None = None,
         approach_distance: float = 0.0,
         max_state_rate: float = math.inf,
+        rate_joints: Sequence[int] | None = None,
         name: str = "TSRRT+PFL",
     ) -> None:
         if not (isinstance(node_every, int) and node_every >= 1):
@@ -151,10 +162,13 @@ class KinodynamicTSRRT(TSRRT):
             raise InvalidValueError("max_state_rate", max_state_rate, "a positive rate [rad/s] (inf: none)")
         self.node_every = node_every
         self.max_state_rate = float(max_state_rate)
+        self.rate_joints = None if rate_joints is None else np.asarray(rate_joints, dtype=np.int64).reshape(-1)
         self._margins = margins
         self.approach = approach
         self.approach_distance = float(approach_distance)
         self._threshold = -math.inf  # the goal threshold: no node is in the goal until a solve sets it
+        if self.rate_joints is not None and np.any(self.rate_joints < 0):
+            raise InvalidValueError("rate_joints", self.rate_joints.tolist(), "non-negative joint indices")
         super().__init__(si, task_space, controller, options, dynamics=dynamics, validity=validity, name=name)
 
     def parameters(self) -> dict[str, str]:
@@ -162,6 +176,7 @@ class KinodynamicTSRRT(TSRRT):
         out["node_every"] = str(self.node_every)
         out["approach_distance"] = str(self.approach_distance)
         out["max_state_rate"] = str(self.max_state_rate)
+        out["rate_joints"] = "all" if self.rate_joints is None else " ".join(str(int(j)) for j in self.rate_joints)
         lead = getattr(getattr(self.approach, "options", None), "lead_time", None)
         if lead is not None:
             out["approach lead_time"] = str(lead)
@@ -174,6 +189,11 @@ class KinodynamicTSRRT(TSRRT):
     def _reset_tree(self) -> None:
         super()._reset_tree()
         assert self.system is not None
+        half = self.system.dim // 2
+        if self.rate_joints is not None and np.any(self.rate_joints >= half):
+            raise PlannerError(
+                f"rate_joints {self.rate_joints.tolist()}: the state has {half} joint rates (indices 0-{half - 1})"
+            )
         # the base class's `nn` keeps the task value of every node (read when an extension starts,
         # and by tree_task_points); queries go to the search nodes alone, in the order they were
         # added (their node indices in `_search`): node_every times fewer rows than the tree
@@ -185,7 +205,7 @@ class KinodynamicTSRRT(TSRRT):
     def _reset_counters(self) -> None:
         super()._reset_counters()
         for key in PLAN_COUNTERS:  # counts are ints, margins and fractions floats (the log's column types)
-            self.stats[key] = 0 if key in ("search nodes", "plan states", "approach commands") else 0.0
+            self.stats[key] = 0 if key in _INT_COUNTERS else 0.0
 
     def _add_node(self, x: FloatArray, y: FloatArray, parent: int, u: FloatArray | None, k: int, d: float) -> int:
         since = 0 if parent < 0 else int(self._since[parent]) + int(k)
@@ -210,7 +230,9 @@ class KinodynamicTSRRT(TSRRT):
         # the rate bound first: a state above it is not checked for validity
         if math.isfinite(self.max_state_rate):
             half = self.system.dim // 2  # type: ignore[union-attr]
-            if not np.all(np.abs(x[half:]) <= self.max_state_rate):
+            rates = x[half:] if self.rate_joints is None else x[half + self.rate_joints]
+            if not np.all(np.abs(rates) <= self.max_state_rate):
+                self.stats["rate-bound stops"] += 1
                 return False
         return super()._state_ok(x)
 

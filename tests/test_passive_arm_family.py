@@ -15,6 +15,7 @@ from ompl_taskspace.problems.passive_arm_family import (
     TORQUE_RATIO,
     family_arm,
     member_set,
+    torque_floor,
 )
 from ompl_taskspace.robots.chain import rod
 from ompl_taskspace.robots.passive_arm import holding_torques
@@ -72,17 +73,29 @@ def test_starts_are_valid_and_the_step_is_stable(n, member):
 @pytest.mark.parametrize("n", [2, 5, 10, 20])
 def test_every_member_has_the_torque_to_hold_its_outboard_chain_as_the_solved_uniform_arms(n):
     """Feasibility bound: every member's torque is 0.8-1.2 of the torque holding the links beyond joint 2
-    horizontal, above the 0.68 at which the uniform 20-link arm is swung up (3 N m against 4.43 N m)."""
+    horizontal (times the uniform E3 arm's ratio where above 1: N = 2), above the 0.68 at which the uniform
+    20-link arm is swung up (3 N m against 4.43 N m)."""
+    floor = torque_floor(n)
     for k in (*DEVELOPMENT, *EVALUATION):
         arm = family_arm(n, k)
         links = [rod(length, mass) for mass, length in zip(arm.masses, arm.lengths, strict=True)]
         ratio = arm.effort_limit / holding_torques(links)[1]
-        assert TORQUE_RATIO[0] <= ratio <= TORQUE_RATIO[1]
+        assert TORQUE_RATIO[0] * floor <= ratio <= TORQUE_RATIO[1] * floor
         assert ratio == pytest.approx(arm.torque_ratio)
     uniform = [rod(0.05, 0.05)] * 20
     solved = 3.0 / holding_torques(uniform)[1]
     assert solved == pytest.approx(0.678, abs=1e-3)
     assert solved < TORQUE_RATIO[0]
+
+
+def test_the_torque_floor_is_the_uniform_e3_arms_ratio_where_above_one():
+    """rho_N: the uniform arm's 3 N m per kg m over its holding torque of joint 2, at least 1 (module docstring)."""
+    for n in (2, 3, 4, 5, 10, 20):
+        uniform = [rod(1.0 / n, 1.0 / n)] * n
+        assert torque_floor(n) == pytest.approx(max(1.0, 3.0 / holding_torques(uniform)[1]))
+    assert torque_floor(2) == pytest.approx(2.446, abs=1e-3)  # 3 N m / (g 0.5 kg 0.25 m)
+    assert torque_floor(5) == torque_floor(20) == 1.0  # from N = 5 on the draw is 0.8-1.2 itself
+    assert torque_floor(2, total_length=2.0, total_mass=3.0) == pytest.approx(torque_floor(2))  # scale-free
 
 
 def test_the_holding_torque_is_pinocchios_gravity_torque_of_a_member():

@@ -265,10 +265,75 @@ def test_state_rate_bound_keeps_every_tree_state_within_it_and_inf_changes_nothi
     plain = _solve(setup, params, 120)[0].X.view.copy()  # a copy: the next solve clears the setup's planner
     n = plain.shape[1] // 2
     assert np.max(np.abs(plain[:, n:])) > 3.0  # without the bound the tree goes faster than 3 rad/s
-    bounded, _ = _solve(setup, {**params, "max_state_rate": 3.0}, 120)
+    bounded, _ = _solve(setup, {**params, "max_state_rate": 3.0, "rate_joints": "all"}, 120)
     assert bounded.last_error is None, bounded.last_error
     assert bounded.tree_size > 1
     assert np.max(np.abs(bounded.X.view[:, n:])) <= 3.0
     assert bounded.parameters()["max_state_rate"] == "3.0"
-    same = _solve(setup, {**params, "max_state_rate": math.inf}, 120)[0].X.view.copy()
-    np.testing.assert_array_equal(same, plain)
+    assert bounded.parameters()["rate_joints"] == "all"
+    assert bounded.progress()["rate-bound stops"] > 0
+    same, _ = _solve(setup, {**params, "max_state_rate": math.inf}, 120)
+    np.testing.assert_array_equal(same.X.view, plain)
+    assert same.progress()["rate-bound stops"] == 0
+
+
+@pytest.mark.parametrize(("which", "bounded"), [("unsteered", [0, 2]), ("held", [2])])
+def test_state_rate_bound_leaves_the_hip_free_by_default(arm3, which, bounded):
+    """``rate_joints``: the bound holds on the joints it names (default every joint but the hip, joint 1
+    of the 3-link arm), and the hip, whose rate the COM-angle steering sets, passes it."""
+    _, setup = arm3
+    params = {"seed": 4, "max_extension_steps": 60, "max_state_rate": 3.0}
+    planner, _ = _solve(setup, params if which == "unsteered" else {**params, "rate_joints": which}, 240)
+    assert planner.last_error is None, planner.last_error
+    assert planner.parameters()["rate_joints"] == " ".join(map(str, bounded))
+    rates = np.abs(planner.X.view[:, 3:])
+    assert np.max(rates[:, bounded]) <= 3.0
+    assert np.max(rates[:, 1]) > 3.0  # the hip is not bounded
+
+
+def test_state_rate_bound_joints_are_checked():
+    problem = make_problem("passive-arm", {**PROBLEM, "task_space": "com_hip"})
+    setup = make_setup(problem)
+    planner = make_planner("tsrrt_pfl", setup, {"seed": 1})
+    with pytest.raises(InvalidValueError, match="rate_joints"):
+        KinodynamicTSRRT(setup.getSpaceInformation(), problem.task_space, planner.controller, rate_joints=[-1])
+    bad = KinodynamicTSRRT(setup.getSpaceInformation(), problem.task_space, planner.controller, rate_joints=[3])
+    setup.setPlanner(bad)
+    bad.setProblemDefinition(setup.getProblemDefinition())
+    with pytest.raises(PlannerError, match=r"rate_joints \[3\]: the state has 3 joint rates"):
+        bad.setup()
+
+
+def test_a_development_family_member_the_bound_on_every_joint_stopped_now_swings_up():
+    """passive-arm-family development member 0 at N = 5, pfl_family_dev_n5.cfg's problem and TSRRT+PFL
+    settings, seed 5: with the 12 rad/s bound on every joint it was unsolved after 30000 planner calls
+    (solved after 49154); with the hip free (rate_joints = unsteered, the default) it solves within 8000,
+    and the plan's hip passes the bound the other joints keep (docs/experiments.md E3)."""
+    problem = make_problem(
+        "passive-arm-family",
+        {
+            "member": 0,
+            "n_links": 5,
+            "damping": 0.005,
+            "velocity_limit": 70,
+            "integrator": "rk4",
+            "integration_step": 0.01,
+            "propagation_step": 0.01,
+            "min_control_steps": 1,
+            "max_control_steps": 10,
+            "task_space": "com_hip",
+        },
+    )
+    setup = make_setup(problem)
+    params = {"seed": 5, "max_extension_steps": 150, "node_every": 2, "max_state_rate": 12.0}
+    planner, status = _solve(setup, params, 8000)
+    assert planner.last_error is None, planner.last_error
+    assert setup.getProblemDefinition().hasExactSolution(), planner.progress()
+    rates = np.abs(planner.X.view[:, 5:])
+    assert np.max(rates[:, [0, 1, 3, 4]]) <= 12.0
+    assert np.max(rates[:, 2]) > 12.0  # the hip (joint 2 of 5) used the freedom
+    states, controls, steps = _path_arrays(setup.getSpaceInformation(), setup.getProblemDefinition().getSolutionPath())
+    _assert_re_propagates(setup.getSpaceInformation(), states, controls, steps)
+    every, _ = _solve(setup, {**params, "rate_joints": "all"}, 8000)  # the bound on every joint: no plan
+    assert not setup.getProblemDefinition().hasExactSolution()
+    assert every.progress()["rate-bound stops"] > 0

@@ -13,6 +13,15 @@ toward the sample), no dynamic domain, no progress test (a dynamic state changes
 task value barely moves) and no posture moves (``posture_step = 0``: a kinematic null-space step
 means nothing to a swinging chain). An extension ends within ``arrival_tolerance = 1`` of its sample, in the
 phase's units, or after ``max_extension_steps`` propagation steps.
+
+**Rate bound** (``max_state_rate``, off by default): by default (``rate_joints = unsteered``) it
+bounds every joint but the hip, the joint through which the PFL steers the COM angle: the hip's
+rate is what the steering asks of it, about the COM rate over ``Hbar``, which follows from each
+arm's masses and lengths and not from the bound a setting was chosen at. On
+``passive-arm-family`` development member 1 at N = 5 (docs/experiments.md E3) a bound of 12 rad/s
+on every joint held the hip at the bound in 1178 of the 1244 tree states within 1 rad/s of it, and
+the COM angle never left +-0.56 rad. ``held`` bounds the held joints alone (not the passive base),
+``all`` every joint.
 """
 
 from __future__ import annotations
@@ -38,6 +47,8 @@ from ompl_taskspace.planners.ts_rrt_pfl import (
 from ompl_taskspace.setup import numpy_validity
 from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace
 
+#: which joints ``max_state_rate`` bounds (module docstring)
+RATE_JOINTS = ("unsteered", "held", "all")
 #: planner parameters: TS-RRT's that apply, then the swing-up controller's
 _TSRRT_PARAMS = ("goal_bias", "max_extension_steps", "config_fraction", "seed")
 #: the fixed TS-RRT options of the extensions (module docstring)
@@ -73,6 +84,14 @@ _PARAMS: tuple[Param, ...] = (
         math.inf,
         "an extension ends before a state with a joint rate above this [rad/s] (inf: only the problem's bound)",
         low=1e-9,
+    ),
+    Param(
+        "rate_joints",
+        "choice",
+        "unsteered",
+        "the joints max_state_rate bounds: unsteered (every joint but the hip, through which the COM angle is "
+        "steered), held (the joints the shape task holds straight) or all",
+        choices=RATE_JOINTS,
     ),
     Param("rank_policy", "choice", "damp", "on a rank-condition failure: damp or refuse", choices=RANK_POLICIES),
     Param("min_margin", "float", 0.01, "rank-condition threshold on sigma_min", low=1e-12),
@@ -159,7 +178,24 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
         approach=approach,
         approach_distance=approach_distance,
         max_state_rate=float(values.get("max_state_rate", math.inf)),
+        rate_joints=rate_joints(pfl, problem.robot.actuated, str(values.get("rate_joints", "unsteered"))),
     )
+
+
+def rate_joints(pfl: Any, actuated: Any, which: str) -> list[int] | None:
+    """The joints ``max_state_rate`` bounds (a :data:`RATE_JOINTS` choice; None: all).
+
+    ``held``: the joints the swing-up controller's shape task holds straight (none when the hip is
+    the only actuated joint); ``unsteered``: those and the passive joints, i.e. all but the hip.
+    """
+    if which == "all":
+        return None
+    first = pfl.tasks[0]
+    held = [int(j) for j in first.space.indices] if first.name == "shape" else []
+    if which == "held":
+        return held
+    passive = [int(j) for j in np.flatnonzero(~np.asarray(actuated, dtype=bool))]
+    return sorted({*passive, *held})
 
 
 SPEC = PlannerSpec(

@@ -9,17 +9,23 @@ N, K))``, so it is the same on every machine and no member depends on another:
   ``m_k = (total_mass / N) U(0.7, 1.3)`` and length ``l_k = (total_length / N) U(0.7, 1.3)``:
   each link within 30 % of the uniform chain's;
 * the torque bound of the actuated joints (one for all, as the uniform arm's) is
-  ``r tau_hold`` with ``r = U(0.8, 1.2)`` and ``tau_hold = g sum_{k >= 2} m_k d_k`` the torque that
-  holds the links beyond joint 2 straight out horizontally
-  (:func:`~ompl_taskspace.robots.passive_arm.holding_torques`). **Feasibility bound**: ``r >= 0.8``
-  keeps every member above the smallest holding-torque ratio at which the uniform E3 arm is swung
-  up (``3 N m / 4.43 N m = 0.68`` at N = 20, ``benchmarks/pfl_swingup_n20.cfg``; 0.96 at N = 5);
-  the test suite checks the ratio of every member of both sets at N = 2, 5, 10 and 20 against
-  Pinocchio's gravity torques;
-* ``torque_scale`` (default 1) multiplies the drawn bound: a config that reproduces a uniform arm's
-  torque authority at small N sets it (the uniform 2-link E3 arm runs at 3 N m, 2.4 times its
-  holding torque, where the PFL has the authority to steer the COM through the elbow;
-  ``benchmarks/pfl_swingup_eval_n2.cfg`` sets 2.5);
+  ``r tau_hold`` with ``r = rho_N U(0.8, 1.2)`` and ``tau_hold = g sum_{k >= 2} m_k d_k`` the
+  torque that holds the links beyond joint 2 straight out horizontally
+  (:func:`~ompl_taskspace.robots.passive_arm.holding_torques`), where ``rho_N`` is 1 or, if larger,
+  the ratio of the uniform E3 arm of N links (:data:`E3_TORQUE` = 3 N m per kg m of the arm's mass
+  times its length, against its own ``tau_hold``): :func:`torque_floor`. **Feasibility bound**:
+  ``r >= 0.8`` keeps every member above the smallest holding-torque ratio at which the uniform E3
+  arm is swung up (``3 N m / 4.43 N m = 0.68`` at N = 20, ``benchmarks/pfl_swingup_n20.cfg``; 0.76
+  at N = 10, 0.96 at N = 5: ``rho_N = 1`` there). A static hold is not the swing-up's need at small
+  N: with N = 2 no link is held, the elbow alone pumps the swing through the COM-angle PFL, and the
+  uniform 2-link E3 arm runs at 2.45 times its holding torque. At ``r`` in 0.8-1.2 (before
+  ``rho_N``) development member 0 of N = 2 never left the start (best goal distance 2.94 of the
+  start's 3.14 in 30000 planner calls, seed 5, ``pfl_swingup_n2.cfg``'s settings); at 2.5 times
+  it the same run solved (16168 tree states). ``rho_2 = 2.45`` (N = 3: 1.38, N = 4: 1.09) draws
+  the small arms around the torque authority of the uniform arm their settings were chosen on, as
+  the masses and lengths are drawn around its links. The test suite checks the ratio of every member of
+  both sets at N = 2, 5, 10 and 20 against Pinocchio's gravity torques;
+* ``torque_scale`` (default 1) multiplies the drawn bound (probes of torque authority);
 * everything else is the ``passive-arm`` problem's (parameters of the same names: velocity
   bound, damping, goal, task space, integration with its stable default step, timing).
 
@@ -55,7 +61,11 @@ EVALUATION = range(1000, 1100)
 #: each link's mass and length: the uniform chain's times U(1 - SPREAD, 1 + SPREAD)
 SPREAD = 0.3
 #: the torque bound's range, as a multiple of the torque holding the links beyond joint 2 horizontal
+#: (times :func:`torque_floor` where that is above 1)
 TORQUE_RATIO = (0.8, 1.2)
+#: the uniform E3 arms' torque bound per kg m of the arm's mass times its length [N m / (kg m)]
+#: (``benchmarks/pfl_swingup_n<2|5|10|20>.cfg``: 3 N m on the 1 kg, 1 m arm)
+E3_TORQUE = 3.0
 
 
 @dataclass(frozen=True)
@@ -67,7 +77,8 @@ class FamilyArm:
         masses: Link masses [kg], base link first.
         lengths: Link lengths [m].
         effort_limit: Torque bound of the actuated joints [N m].
-        torque_ratio: ``effort_limit`` over the holding torque of joint 2 (in :data:`TORQUE_RATIO`).
+        torque_ratio: ``effort_limit`` over the holding torque of joint 2 (in :data:`TORQUE_RATIO`
+            times :func:`torque_floor`).
     """
 
     member: int
@@ -108,10 +119,23 @@ def family_arm(n_links: int, member: int, total_length: float = 1.0, total_mass:
     rng = np.random.default_rng((FAMILY_SEED, n_links, int(member)))
     masses = total_mass / n_links * rng.uniform(1 - SPREAD, 1 + SPREAD, n_links)
     lengths = total_length / n_links * rng.uniform(1 - SPREAD, 1 + SPREAD, n_links)
-    ratio = float(rng.uniform(*TORQUE_RATIO))
+    ratio = float(rng.uniform(*TORQUE_RATIO)) * torque_floor(n_links, total_length, total_mass)
     robot = make_passive_chain("probe", masses, lengths, 1.0)
     hold = float(holding_torques(robot.metadata["links"])[1])
     return FamilyArm(int(member), tuple(masses.tolist()), tuple(lengths.tolist()), ratio * hold, ratio)
+
+
+def torque_floor(n_links: int, total_length: float = 1.0, total_mass: float = 1.0) -> float:
+    """``rho_N``: 1, or the uniform E3 arm's torque over its holding torque of joint 2 where that is larger.
+
+    The uniform ``n_links``-link arm of the same mass and length with the E3 torque bound
+    ``E3_TORQUE total_mass total_length`` (the holding torque scales with mass times length):
+    2.45 at N = 2, 1.38 at N = 3, 1.09 at N = 4, below 1 from N = 5 on (module docstring).
+    """
+    n = int(n_links)
+    uniform = make_passive_chain("uniform", [total_mass / n] * n, [total_length / n] * n, 1.0)
+    hold = float(holding_torques(uniform.metadata["links"])[1])
+    return max(1.0, E3_TORQUE * total_mass * total_length / hold)
 
 
 #: passive-arm parameters the family draws itself
@@ -132,7 +156,8 @@ def _params() -> list[Param]:
         "torque_scale",
         "float",
         1.0,
-        "factor on the drawn torque bound (1: 0.8-1.2 of the holding torque of joint 2)",
+        "factor on the drawn torque bound (1: 0.8-1.2 of the holding torque of joint 2, times the uniform E3 "
+        "arm's ratio where above 1)",
         low=1e-3,
         high=1e3,
     )
