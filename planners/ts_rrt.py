@@ -65,6 +65,20 @@ One iteration (``ptc`` is checked before every controller command):
    nearest the end effector: the chain is reshaped near the task point (it can coil, or turn
    into a slot) while the rest of it stays where it is. ``L = n_q`` is the all-joint step, and
    the share of windowed extensions does not depend on the number of joints.
+
+   *Window retries.* A command blocked on its first step is (up to ``window_retries`` times per
+   extension, default once) tried again from the same state with the last half of the joints it
+   moved (the window ``first + (n_q - first) // 2 .. n_q``, ``first = 0`` for an all-joint
+   command; only while more than ``p + 1`` joints move; counter ``window retries``). Holding the
+   front half keeps the links it carries where they were (valid), so a chain blocked by its own
+   base links sweeping along a wall still moves its hand. In OMPL's corridor at N = 50 the links
+   that collided were spread along the whole chain (the floor and the boxes' lower faces), so a
+   window of the last joints, drawn without regard to them, was blocked as often as the
+   all-joint step. Only a block at the node the sample chose that the retries do not remove
+   counts as the node's failure (its domain shrinks, a posture move follows). More retries
+   (``None``: until the window cannot halve) pushed the corridor's best nodes closer to the goal
+   on development runs but made the default 1500-link arm slower, whose blocks are mostly at the
+   hand, where holding the base joints does not help (docs/experiments.md E1).
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
@@ -155,6 +169,7 @@ PLANNER_COUNTERS = (
     "reassigned samples",
     "posture moves",
     "window extensions",
+    "window retries",
     "controller refusals",
 )
 #: a node's shrunk dynamic domain is divided by this at each further failed extension from it and
@@ -199,6 +214,10 @@ class TSRRTOptions:
             effector: a window reshapes the chain near the task point and leaves the rest where
             it is, which is how a chain passes a corridor its all-joint (minimum-norm) motion
             sweeps into (module docstring, step 4).
+        window_retries: Most retries, per extension, of a command blocked on its first step,
+            each moving only the last half of the joints the blocked command moved (module
+            docstring, "Window retries"); needs a controller with ``configuration_command``;
+            0 turns them off; None: until the window cannot halve (about ``log2(n_q)`` retries).
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -225,6 +244,7 @@ class TSRRTOptions:
     domain_radius: float = 0.1
     posture_step: float = 0.5
     window_fraction: float = 0.5
+    window_retries: int | None = 1
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
     null_space: str = "none"
@@ -255,6 +275,14 @@ class TSRRTOptions:
             raise InvalidValueError("posture_step", self.posture_step, "a finite state distance >= 0 (0: off)")
         if not (0.0 <= self.window_fraction <= 1.0):
             raise InvalidValueError("window_fraction", self.window_fraction, "a probability in [0, 1]")
+        if self.window_retries is not None and not (
+            isinstance(self.window_retries, int)
+            and not isinstance(self.window_retries, bool)
+            and self.window_retries >= 0
+        ):
+            raise InvalidValueError(
+                "window_retries", self.window_retries, "an integer >= 0 (0: off) or None (until p + 2 joints are left)"
+            )
         if self.goal_point is not None:
             try:
                 point = tuple(float(v) for v in self.goal_point)
@@ -646,6 +674,20 @@ class TSRRT(TreePlanner):
         self.stats["window extensions"] += 1
         return self._window_start()
 
+    def _narrower_window(self, first: int | None) -> int | None:
+        """The window a blocked command is retried with: the last half of the joints it moved; None: none.
+
+        A command of the window ``first .. n_q`` (``None``: every joint) is retried with the window
+        ``first + (n_q - first) // 2 .. n_q`` while that keeps more than ``p + 1`` joints (and only
+        with a controller that has ``configuration_command``).
+        """
+        if self._configuration_command is None:
+            return None
+        n_q = self.task_space.n_q
+        start = 0 if first is None else first
+        narrower = start + (n_q - start) // 2
+        return narrower if n_q - narrower > self.task_dim + 1 else None
+
     def _window_command(self, x: FloatArray, target: FloatArray, first: int) -> Command | None:
         """A command moving only the joints ``first ..`` so that the task value goes to ``target``.
 
@@ -712,6 +754,7 @@ class TSRRT(TreePlanner):
         step = math.inf if opts.task_step is None else opts.task_step  # inf: toward y_rand itself
         arrived = opts.arrival_distance()
         first = self._extension_window()  # None: the controller's own (all-joint) commands
+        retries = 0
         for c in range(opts.max_extension_steps):
             if c > 0 and ptc():
                 break
@@ -729,8 +772,15 @@ class TSRRT(TreePlanner):
             x_new, k = self._propagate_while_valid(x, cmd.control, cmd.steps)
             if k < sysm.min_steps:
                 self.stats["blocked commands"] += 1
+                limit = opts.window_retries
+                narrower = self._narrower_window(first) if limit is None or retries < limit else None
+                if narrower is not None:  # hold the front half of the moved joints, try again
+                    self.stats["window retries"] += 1
+                    retries += 1
+                    first = narrower
+                    continue
                 self._blocked(node)
-                if c == 0:  # blocked where the sample chose: try from another posture there
+                if node == i_near:  # blocked where the sample chose: try from another posture there
                     return self._posture_move(node)
                 break
             t0 = time.perf_counter()
@@ -745,12 +795,12 @@ class TSRRT(TreePlanner):
                     # no progress toward the sample (a reach limit, a singular posture): a node
                     # here would duplicate its parent (the parent's domain is left alone)
                     self.stats["stalled commands"] += 1
-                    if c == 0:  # stalled where the sample chose: a failure there, try another posture
+                    if node == i_near:  # stalled where the sample chose: a failure there, try another posture
                         self._blocked(node)
                         return self._posture_move(node)
                     break
             parent, node = node, self._add_node(x_new, y_new, node, cmd.control, k, d)
-            if c == 0:
+            if parent == i_near:
                 self._extended(parent)
             if d <= self._threshold:
                 return node

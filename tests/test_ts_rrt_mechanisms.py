@@ -8,7 +8,9 @@
 * a posture move keeps the task value to first order (its task-space displacement shrinks as the
   square of its length) and adds a valid node whose edge re-propagates;
 * a joint-window command moves only the window's joints and takes the task value toward its
-  target to first order; a posture move changes only a window of the last joints;
+  target to first order; a posture move changes only a window of the last joints; a blocked
+  command is retried on the last half of the joints it moved (never fewer than p + 2, at most
+  ``window_retries`` times), and the tree the retries grow is valid and re-propagates;
 * on OMPL's corridor at N = 20, which TSRRT with all-joint extensions only (before the joint
   windows) left unsolved after 2000 termination checks on seed 6 (1694 iterations, 1168 nodes),
   the planner solves within that budget, its plan satisfies the invariants, and the same seed
@@ -164,6 +166,12 @@ def corridor20():
     return problem, make_setup(problem)
 
 
+def test_window_retries_is_validated():
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(InvalidValueError, match="window_retries"):
+            TSRRTOptions(window_retries=bad)
+
+
 def test_window_fraction_is_validated():
     for bad in (-0.1, 1.5, math.nan):
         with pytest.raises(InvalidValueError, match="window_fraction"):
@@ -212,11 +220,39 @@ def test_a_posture_move_changes_only_a_window_of_the_last_joints(behind20):
 
 def test_the_corridor_all_joint_extensions_failed_is_solved_within_a_call_budget(corridor20):
     problem, setup = corridor20
-    planner = _solve(setup, {"seed": 6}, 2000)
+    planner = _solve(setup, {"seed": 6, "window_retries": "0"}, 2000)  # the windows alone
     assert setup.haveExactSolutionPath()
     check_plan(setup.getSpaceInformation(), setup.getSolutionPath(), problem.start, setup.goal.distance, 1e-3)
     stats = planner.progress()
     assert stats["window extensions"] > 0 and stats["posture moves"] > 0
+
+
+def test_a_blocked_command_is_retried_on_the_last_half_of_the_joints_it_moved(corridor20):
+    _, setup = corridor20
+    planner = _solve(setup, {"seed": 6}, 5)
+    n_q, p = planner.task_space.n_q, planner.task_dim
+    first, windows = None, []
+    while (first := planner._narrower_window(first)) is not None:
+        windows.append(first)
+    # all joints (None) -> the last half -> its last half ..., while more than p + 1 joints move
+    assert windows == [10, 15] and n_q == 20
+    for a, b in zip([0, *windows], windows, strict=False):
+        assert b == a + (n_q - a) // 2 and n_q - b > p + 1
+    off = _solve(setup, {"seed": 6, "window_retries": "0"}, 300)
+    assert off.stats["window retries"] == 0 and off.stats["blocked commands"] > 0
+    once = _solve(setup, {"seed": 6, "window_retries": "1"}, 300)
+    assert 0 < once.stats["window retries"] <= once.stats["blocked commands"]
+    # in the corridor the retries happen, and the tree they grow is valid and re-propagates
+    planner = _solve(setup, {"seed": 6}, 300)
+    assert planner.stats["window retries"] > 0
+    sysm = planner.system
+    X, parent = planner.X.view, planner.parent.view
+    for i in range(1, planner.tree_size):
+        assert sysm.is_valid(X[i])
+        x = X[parent[i]].copy()
+        for _ in range(int(planner.steps.view[i])):
+            x = sysm.propagate(x, planner.U.view[i])
+        np.testing.assert_allclose(x, X[i], atol=1e-12)
 
 
 def test_same_seed_grows_the_same_tree_with_joint_windows(corridor20):

@@ -48,6 +48,12 @@ _DOCS = {
         0.0,
         1.0,
     ),
+    "window_retries": (
+        "int",
+        "most retries of an extension's blocked command, each with the last half of the joints it moved (0: off)",
+        0,
+        None,
+    ),
     "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
     "null_space": ("choice", "null-space objective of the kinematic controller", None, None),
     "null_gain": ("float", "null-space gain (fraction of the objective's error per command)", 0.0, 1.0),
