@@ -19,8 +19,9 @@ bounds every joint but the hip, the joint through which the PFL steers the COM a
 rate is what the steering asks of it, about the COM rate over ``Hbar``, which follows from each
 arm's masses and lengths and not from the bound a setting was chosen at. On
 ``passive-arm-family`` development member 1 at N = 5 (docs/experiments.md E3) a bound of 12 rad/s
-on every joint held the hip at the bound in 1178 of the 1244 tree states within 1 rad/s of it, and
-the COM angle never left +-0.56 rad. ``held`` bounds the held joints alone (not the passive base),
+on every joint held the hip at the bound: of the 2551 tree states with a joint above 11 rad/s, 2430
+had the hip's as their largest rate, and the best goal distance after 30000 planner calls was 2.874
+(``benchmarks/pfl_family_rate_joints.py``). ``held`` bounds the held joints alone (not the passive base),
 ``all`` every joint.
 """
 
