@@ -8,6 +8,7 @@ hand-built acrobot (plain OMPL, as a user builds one).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -91,11 +92,12 @@ def test_reachable_steps_are_clamped_to_the_longest_control_duration():
     check_path(si, goal, ss.getSolutionPath(), read_double_integrator, exact_in_goal=ss.haveExactSolutionPath())
 
 
-def test_rgrrt_solves_a_family_pendulum_with_its_invariants():
-    setup = make_setup(make_problem("rg-family", {"class": "pendulum", "member": 0}))
+def _solved_member(cls: str, member: int, seed: int) -> Any:
+    """The setup of a family member after RG-RRT (default options, numpy fast paths) solved it exactly."""
+    setup = make_setup(make_problem("rg-family", {"class": cls, "member": member}))
     planner = RGRRT(
         setup.getSpaceInformation(),
-        RGRRTOptions(seed=1),
+        RGRRTOptions(seed=seed),
         dynamics=setup.problem.dynamics,
         validity=numpy_validity(setup),
     )
@@ -103,6 +105,11 @@ def test_rgrrt_solves_a_family_pendulum_with_its_invariants():
     setup.setup()
     setup.solve(check_budget(20000))
     assert setup.haveExactSolutionPath()
+    return setup
+
+
+def test_rgrrt_solves_a_family_pendulum_with_its_invariants():
+    setup = _solved_member("pendulum", 0, seed=1)
     si = setup.getSpaceInformation()
     path = setup.getSolutionPath()
     for i in range(path.getControlCount()):
@@ -164,17 +171,7 @@ def test_double_integrator_members_brake_between_gapped_walls(member):
 
 
 def test_rgrrt_solves_a_family_double_integrator_with_its_invariants():
-    setup = make_setup(make_problem("rg-family", {"class": "double_integrator", "member": 1}))
-    planner = RGRRT(
-        setup.getSpaceInformation(),
-        RGRRTOptions(seed=2),
-        dynamics=setup.problem.dynamics,
-        validity=numpy_validity(setup),
-    )
-    setup.setPlanner(planner)
-    setup.setup()
-    setup.solve(check_budget(20000))
-    assert setup.haveExactSolutionPath()
+    setup = _solved_member("double_integrator", 1, seed=2)
     si, layout = setup.getSpaceInformation(), setup.problem.layout
     check_path(si, setup.getProblemDefinition().getGoal(), setup.getSolutionPath(), lambda s: layout.to_numpy(s).copy())
 
