@@ -29,7 +29,7 @@ import yourdfpy as yd
 
 from ompl_taskspace.core.dynamics import Dynamics, FloatArray, wrap_angles
 from ompl_taskspace.core.exceptions import InvalidValueError
-from ompl_taskspace.robots.robot import Dof, Robot
+from ompl_taskspace.robots.robot import Dof, Robot, workspace_bounds
 
 
 def car_urdf(length: float, width: float, height: float) -> str:
@@ -59,9 +59,7 @@ def make_car(
     height: float = 0.1,
 ) -> Robot:
     """Build the car robot with workspace ``bounds = (xmin, xmax, ymin, ymax)`` [m]."""
-    xmin, xmax, ymin, ymax = (float(b) for b in bounds)
-    if not (xmin < xmax and ymin < ymax):
-        raise InvalidValueError("bounds", bounds, "(xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax")
+    xmin, xmax, ymin, ymax = workspace_bounds(bounds)
     for key, value in (("length", length), ("width", width), ("height", height)):
         if not value > 0:
             raise InvalidValueError(key, value, "a positive size [m]")

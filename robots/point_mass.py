@@ -18,7 +18,7 @@ import yourdfpy as yd
 
 from ompl_taskspace.core.dynamics import Dynamics, FloatArray
 from ompl_taskspace.core.exceptions import InvalidValueError
-from ompl_taskspace.robots.robot import Robot
+from ompl_taskspace.robots.robot import Robot, workspace_bounds
 
 
 def point_mass_urdf(
@@ -65,9 +65,7 @@ def make_point_mass(
     Raises:
         InvalidValueError: Empty bounds or a non-positive size or limit.
     """
-    xmin, xmax, ymin, ymax = (float(b) for b in bounds)
-    if not (xmin < xmax and ymin < ymax):
-        raise InvalidValueError("bounds", bounds, "(xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax")
+    xmin, xmax, ymin, ymax = workspace_bounds(bounds)
     for key, value in (("radius", radius), ("velocity_limit", velocity_limit), ("accel_limit", accel_limit)):
         if not (np.isfinite(value) and value > 0):
             raise InvalidValueError(key, value, "a positive finite number")

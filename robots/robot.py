@@ -562,6 +562,21 @@ class _QMap:
 _SUPPORTED = "revolute, continuous, prismatic, planar"
 
 
+def workspace_bounds(bounds: Sequence[float]) -> tuple[float, float, float, float]:
+    """A planar robot's workspace ``(xmin, xmax, ymin, ymax)`` [m] as floats.
+
+    Raises:
+        InvalidValueError: Not four numbers with ``xmin < xmax`` and ``ymin < ymax``.
+    """
+    try:
+        xmin, xmax, ymin, ymax = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise InvalidValueError("bounds", bounds, "four numbers (xmin, xmax, ymin, ymax)") from None
+    if not (xmin < xmax and ymin < ymax):
+        raise InvalidValueError("bounds", bounds, "(xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax")
+    return xmin, xmax, ymin, ymax
+
+
 def _joint_kind(shortname: str) -> str:
     s = shortname.removeprefix("JointModel")
     if s.startswith("RUB") or s.startswith("RevoluteUnbounded"):
