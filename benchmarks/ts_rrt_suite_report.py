@@ -37,31 +37,15 @@ from typing import Any
 
 from results_md import fixed_values
 
+from ompl_taskspace.benchmark.stats import wilson_interval as wilson
+
 HERE = Path(__file__).resolve().parent
 #: the benchmarks of issue 33, in report order
 SUITES = ("ts_rrt_scene_suite", "ts_rrt_scene_suite_baselines", "ts_rrt_corridor", "ts_rrt_constricted")
 #: OMPL's status enum index of an exact solution (the log's ``status|...`` line)
 EXACT_STATUS = 6
-#: the z value of a two-sided 95 % interval
-Z95 = 1.959963984540054
 #: a failed run with more than this share of rejected samples is "confined" (mode 2 of the issue)
 CONFINED_SHARE = 0.5
-
-
-def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """The Wilson score interval of ``k`` successes in ``n`` trials (``(0, 1)`` for ``n = 0``).
-
-    ``(p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)`` with ``p = k/n``: unlike the
-    normal approximation it stays inside [0, 1] and is not empty at ``k = n`` (30 of 30 gives
-    [0.886, 1]).
-    """
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 class Run:
