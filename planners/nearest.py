@@ -206,7 +206,10 @@ class EmbeddedMetric:
 
     def pair(self, a: FloatArray, b: FloatArray) -> float:
         """OMPL's distance between two single states, in plain Python (a few us for small spaces)."""
-        la, lb = a.tolist(), b.tolist()
+        return self.pair_lists(a.tolist(), b.tolist())
+
+    def pair_lists(self, la: list[float], lb: list[float]) -> float:
+        """:meth:`pair` of two states given as lists of floats."""
         total = 0.0
         for part in self._parts:
             sq = 0.0

@@ -336,8 +336,9 @@ def _path_through_ompl(
 
     The batch form (``System.propagate_batch`` then ``System.is_valid_batch`` per step) writes
     every state and control from numpy into an OMPL state before each call and every state
-    again before its validity check. Here each control is written once, each step propagates
-    from the OMPL state the previous step wrote (two scratch states used in turn), and, when the
+    again before its validity check. Here the start state and each control are written once, each
+    step propagates from the OMPL state the previous step wrote (two scratch states used in turn
+    beside the start's), and, when the
     setup's own checker decides validity, ``si.isValid`` checks that same OMPL state (after the
     finiteness test :meth:`System.is_valid` makes). Writing a read state back is exact
     (serialisation copies the doubles), so the states, the validity answers and the counts of
@@ -346,22 +347,26 @@ def _path_through_ompl(
     """
     scratch = system.__dict__.get("_path_scratch")
     if scratch is None:
-        scratch = (system.space.allocState(), system.space.allocState(), system.cspace.allocControl())
+        space = system.space
+        scratch = (space.allocState(), space.allocState(), space.allocState(), system.cspace.allocControl())
         system.__dict__["_path_scratch"] = scratch  # one allocation per system (allocControl leaks)
-    s_a, s_b, u_state = scratch
+    s_x, s_a, s_b, u_state = scratch
     si = system.si
     propagate, is_valid = si.propagate, si.isValid
     read, write_u = system.rbuf.read, system.ubuf.write
     own_check = system.validity is None
-    x = np.asarray(x, dtype=float)
+    small = system.dim <= 32  # a short state is tested for finiteness in plain Python (0.5 us, numpy: 2 us)
+    isfinite = math.isfinite
+    system.xbuf.write(np.asarray(x, dtype=float), s_x)  # the start, once for all the controls
+    # step j propagates from the state step j - 1 wrote: s_x -> s_a -> s_b -> s_a ...
+    chain = [(s_x, s_a)] + [(s_a, s_b) if j % 2 else (s_b, s_a) for j in range(1, steps)]
     clock = time.perf_counter
     t_prop = t_valid = 0.0
     n_prop = n_check = 0
     for i in range(len(controls)):
         write_u(controls[i], u_state)
-        system.xbuf.write(x, s_a)
-        src, dst = s_a, s_b
         for j in range(steps):
+            src, dst = chain[j]
             t0 = clock()
             propagate(src, u_state, 1, dst)
             y = read(dst)
@@ -370,7 +375,8 @@ def _path_through_ompl(
             n_prop += 1
             if own_check:
                 n_check += 1
-                valid = bool(np.isfinite(y).all()) and bool(is_valid(dst))
+                finite = all(map(isfinite, y.tolist())) if small else bool(np.isfinite(y).all())
+                valid = finite and bool(is_valid(dst))
             else:
                 valid = system.is_valid(out[j, i])
             t_valid += clock() - t1
@@ -378,7 +384,6 @@ def _path_through_ompl(
             if not valid:
                 break
             ok[j, i] = True
-            src, dst = dst, src
     system.propagations += n_prop
     system.validity_checks += n_check
     if timing is not None:
@@ -464,7 +469,7 @@ class ReachabilityIndex:
         ids = self.states.extend(states)
         self.owner.extend(np.full(k, owner))
         self.controls.extend(controls)
-        self.steps.extend(np.broadcast_to(np.asarray(steps, dtype=np.int64), (k,)))
+        self.steps.extend(np.full(k, steps, dtype=np.int64) if np.ndim(steps) == 0 else steps)
         entries = self.nn.extend(states)
         self.entry.extend(entries)
         self.kind.extend(np.full(k, self.REACHABLE, dtype=np.int8))
@@ -606,14 +611,19 @@ class PendingSamples:
         lo = self.pos
         if lo < len(self.samples):
             best, dist = self.best[lo:], self.dist[lo:]  # views
-            gone = idx.deactivated
-            stale = np.isin(best, gone) if len(gone) > 1 else (best == gone[0] if gone else None)
+            active = idx.nn.active
+            # a pending sample's entry was active when it was found, so it is stale iff it is inactive now
+            stale = ~active[best] if idx.deactivated else None
+            if stale is not None and best.min() < 0:
+                stale &= best >= 0  # -1: no entry at all (nothing to be stale)
             if n > self._seen:
                 new = idx.nn.embedded[self._seen : n]
                 D = idx.embedding.between(new[None, :, :], self._w[lo:, None, :])  # (pending, new)
-                D[:, ~idx.nn.active[self._seen : n]] = np.inf
-                j = np.argmin(D, axis=1)
-                dj = D[np.arange(D.shape[0]), j]
+                fresh = active[self._seen : n]
+                if not fresh.all():
+                    D[:, ~fresh] = np.inf
+                j = D.argmin(axis=1)
+                dj = D.min(axis=1)  # = D[row, j]
                 better = dj < dist
                 if stale is not None:
                     take = stale & (dj <= dist)  # everything else is at least dist away

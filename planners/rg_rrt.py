@@ -120,6 +120,7 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.planners.nearest import EmbeddedMetric
 from ompl_taskspace.planners.reachability import (
     ControlSet,
     PendingSamples,
@@ -346,6 +347,7 @@ class RGRRT(TreePlanner):
         # node -> (parent, the slot of the parent's control it was grown with, its duration) while its
         # set is not built: that control's later path points are the node's own (see _reuse_path)
         self._origin: dict[int, tuple[int, int, int]] = {}
+        self._layouts: dict[int, tuple[NDArray[np.intp], NDArray[np.int64], NDArray[np.intp]]] = {}
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self.samples = []
         self._goal_seen: Any = None
@@ -416,6 +418,7 @@ class RGRRT(TreePlanner):
 
         self._goal_scalar = scalar
         self._goal_batch = goal_batch_distance(goal, scalar)
+        self._goal_screen = self._screen_for(goal)
         self._goal_sampler: Callable[[], FloatArray] | None = None
         if self.options.goal_bias > 0 and isinstance(goal, ob.GoalSampleableRegion) and goal.maxSampleCount() > 0:
             if isinstance(goal, StateRegionGoal):
@@ -430,6 +433,63 @@ class RGRRT(TreePlanner):
                     return sysm.read(scratch)
 
                 self._goal_sampler = sample_goal
+
+    def _screen_for(self, goal: Any) -> Callable[[FloatArray], FloatArray] | None:
+        """For a plain ``ob.GoalState``: ``X (k, n) -> (k,)`` its distance in numpy, equal to OMPL's to rounding.
+
+        ``ob.GoalState.distanceGoal(s)`` is ``si.distance(s, goal state)``: OMPL's distance of the
+        state space, which :class:`~ompl_taskspace.planners.nearest.EmbeddedMetric` (without the
+        planner's own metric options) computes on numpy states. :meth:`_goal_hit` uses it only to
+        leave out the states that are certainly outside the goal; every distance it keeps is OMPL's.
+        None for any other goal (a subclass may define its own distance).
+        """
+        from ompl_taskspace.core.goals import StateRegionGoal
+
+        sysm = self.system
+        assert sysm is not None
+        if isinstance(goal, StateRegionGoal) or type(goal) is not ob.GoalState:
+            return None
+        embedding = EmbeddedMetric(StateMetric(sysm.space))
+        center = sysm.read(goal.getState())
+        angles = embedding.metric.angle_mask
+        if np.any(np.abs(center[angles]) > math.pi):
+            return None
+        pair = embedding.pair_lists
+        c = center.tolist()
+
+        def screen(X: FloatArray) -> FloatArray:
+            if angles.any() and np.any(np.abs(X[:, angles]) > math.pi):
+                return np.full(len(X), -math.inf)  # OMPL's SO2 distance assumes angles in [-pi, pi]: no screening
+            return np.array([pair(x, c) for x in X.tolist()])  # plain Python: a few rows of a few numbers
+
+        return screen
+
+    def _goal_hit(self, states: FloatArray) -> tuple[int, float]:
+        """The row of ``states`` nearest to the goal and its goal distance, if it is within the threshold.
+
+        Returns ``(row, distance)`` or ``(-1, inf)``: ties go to the lowest row, as ``argmin`` of
+        every row's goal distance would. With a screen (:meth:`_screen_for`), only the rows whose
+        numpy distance is within the threshold plus a rounding slack are measured by OMPL's goal,
+        and the others are certainly farther than the threshold (so they cannot be the answer):
+        on a plain ``ob.GoalState`` a reachable set costs one numpy call instead of one OMPL goal
+        call per state.
+        """
+        t0 = time.perf_counter()
+        screen = self._goal_screen
+        if screen is None:
+            gd = self._goal_batch(states)
+            rows = None
+        else:
+            approx = screen(states)
+            rows = np.flatnonzero(approx <= self._threshold + 1e-9 * (1.0 + self._threshold))
+            gd = np.array([self._goal_scalar(states[r]) for r in rows.tolist()])
+        hit, d = -1, math.inf
+        if gd.size:
+            i = int(np.argmin(gd))
+            if gd[i] <= self._threshold:
+                hit, d = (i if rows is None else int(rows[i])), float(gd[i])
+        self.timing["goal"] += time.perf_counter() - t0
+        return hit, d
 
     def _goal_distance(self, x: FloatArray) -> float:
         t0 = time.perf_counter()
@@ -572,51 +632,66 @@ class RGRRT(TreePlanner):
             self.index.mark_expanded(node)
             self.stats["expanded nodes"] += 1
             U = self.controls.draw(self.control_rng)
-        x = self.X[node]
+        x = self.tree.X.view[node]
         K = self.reach_steps
+        n_u = len(U)
         old = self._paths.get(node)
         offset = 0 if old is None else old.shape[1]
         origin = self._origin.pop(node, None) if offset == 0 else None
         if self.options.path_points:
             seq, ok = self._reuse_path(x, U, K, origin)
-            first = min(max(sysm.min_steps, 1), K)  # shorter edges would break the setup's bounds
-            # the end points first (so the first k points of a node are its thesis set when valid)
-            order = [K, *range(first, K)]
-            states = np.concatenate([seq[j - 1] for j in order])
-            valid = np.concatenate([ok[j - 1] for j in order])
-            steps = np.repeat(np.asarray(order, dtype=np.int64), len(U))
-            slot = np.tile(np.arange(offset, offset + len(U)), len(order))
-            controls = np.tile(U, (len(order), 1))
+            rows, steps, slot = self._path_layout(n_u)
+            states = seq[rows].reshape(-1, sysm.dim)
+            valid = ok[rows].reshape(-1)
+            controls = U[slot]
+            if offset:
+                slot = slot + offset
         else:
             states, valid = propagate_reachable(sysm, x, U, K, self.timing)
-            steps = np.full(len(U), K, dtype=np.int64)
-            slot = np.arange(offset, offset + len(U))
+            steps = np.full(n_u, K, dtype=np.int64)
+            slot = np.arange(offset, offset + n_u)
             controls = U
         # a point equal to its own node reaches nothing (and would tie with it): drop it
-        moved = np.any(states != x, axis=1)
-        keep = valid & moved
-        if not keep.any():
-            return -1
-        states, controls, steps, slot = states[keep], controls[keep], steps[keep], slot[keep]
-        hit = -1
-        if self.options.goal_check_reachable:
-            t0 = time.perf_counter()
-            gd = self._goal_batch(states)
-            self.timing["goal"] += time.perf_counter() - t0
-            i = int(np.argmin(gd))
-            hit = i if gd[i] <= self._threshold else -1
+        keep = valid & (states != x).any(axis=1)
+        if not keep.all():
+            if not keep.any():
+                return -1
+            states, controls, steps, slot = states[keep], controls[keep], steps[keep], slot[keep]
+        hit, hit_d = self._goal_hit(states) if self.options.goal_check_reachable else (-1, math.inf)
         ids = self.index.add_reachable(node, states, controls, steps)
         self._slot.extend(slot.tolist())
         if self.options.path_points:
-            table = np.full((K + 1, offset + len(U)), -1, dtype=np.int64)
+            table = np.full((K + 1, offset + n_u), -1, dtype=np.int64)
             if old is not None:
                 table[:, :offset] = old
             table[steps, slot] = ids
             self._paths[node] = table
         if hit >= 0:
             self._use(int(ids[hit]))
-            return self._add_node(states[hit], node, controls[hit], int(steps[hit]), float(gd[hit]))
+            return self._add_node(states[hit], node, controls[hit], int(steps[hit]), hit_d)
         return -1
+
+    def _path_layout(self, n_u: int) -> tuple[NDArray[np.intp], NDArray[np.int64], NDArray[np.intp]]:
+        """Where a node's path points come from, for ``n_u`` controls (cached per ``n_u``).
+
+        The points are the states after ``K`` steps of every control first (so the first points
+        of a node are its thesis set when valid), then after ``first .. K - 1`` steps (``first``:
+        the setup's minimum control duration; shorter edges would break its bounds). Returns the
+        rows of :func:`propagate_reachable_path`'s ``(steps, controls)`` output in that order, each
+        point's duration [steps] and its control's slot ``0 .. n_u - 1``.
+        """
+        layout = self._layouts.get(n_u)
+        if layout is None:
+            sysm = self.system
+            assert sysm is not None
+            K = self.reach_steps
+            first = min(max(sysm.min_steps, 1), K)
+            order = np.array([K, *range(first, K)], dtype=np.int64)
+            layout = (order - 1, np.repeat(order, n_u), np.tile(np.arange(n_u), len(order)))
+            for a in layout:
+                a.flags.writeable = False  # shared by every node with n_u controls
+            self._layouts[n_u] = layout
+        return layout
 
     def _reuse_path(
         self, x: FloatArray, U: FloatArray, K: int, origin: tuple[int, int, int] | None
@@ -636,15 +711,15 @@ class RGRRT(TreePlanner):
             table = self._paths.get(parent)
             if table is not None and k < K and slot < table.shape[1]:
                 ids = table[k + 1 : K + 1, slot]
-                if np.all(ids >= 0):  # every later state of that control was valid and stored
-                    u = self.index.controls[int(ids[0])]
-                    match = np.flatnonzero(np.all(U == u, axis=1))
+                if ids.min() >= 0:  # every later state of that control was valid and stored
+                    u = self.index.controls.view[ids[0]]
+                    match = np.flatnonzero((U == u).all(axis=1))
                     if match.size:
                         i = int(match[0])
-                        rest = np.delete(np.arange(len(U)), i)
+                        rest = [r for r in range(len(U)) if r != i]
                         seq = np.empty((K, len(U), sysm.dim))
                         ok = np.zeros((K, len(U)), dtype=bool)
-                        if rest.size:
+                        if rest:
                             seq[:, rest], ok[:, rest] = propagate_reachable_path(sysm, x, U[rest], K, self.timing)
                         prefix = self.index.states.view[ids]
                         seq[: K - k, i], ok[: K - k, i] = prefix, True
