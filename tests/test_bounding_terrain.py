@@ -56,6 +56,39 @@ def test_height_and_signed_distance():
     assert s.normal == pytest.approx((-math.sin(0.3), math.cos(0.3)))
 
 
+@pytest.mark.parametrize("kind", TERRAINS)
+def test_closest_is_the_nearest_point_of_the_whole_surface(kind):
+    """Within ``reach`` of the surface, closest() is the nearest point of every segment and both
+    continuations (brute force over all of them), on the surface, with a unit normal pointing
+    from it to the query point (into the solid for a point inside)."""
+    t = make_terrain(kind, seed=5)
+    out = t.outline()
+    a, b = out[:-1], out[1:]
+    rng = np.random.default_rng(11)
+    xs = np.concatenate([rng.uniform(-2.6, 5.0, 300), t.vertices[:, 0] + rng.uniform(-0.02, 0.02, len(t.vertices))])
+    for x in xs.tolist():
+        z = t.height(x) + float(rng.uniform(-0.04, 0.08))
+        s = t.closest(x, z)
+        u = b - a
+        tt = np.clip(((x - a[:, 0]) * u[:, 0] + (z - a[:, 1]) * u[:, 1]) / np.maximum((u * u).sum(1), 1e-300), 0, 1)
+        near = a + tt[:, None] * u
+        brute = float(np.min(np.hypot(near[:, 0] - x, near[:, 1] - z)))
+        if brute > 0.09:  # beyond the segments examined (reach 0.1 along x)
+            continue
+        assert abs(s.distance) == pytest.approx(brute, abs=1e-12)
+        assert (s.distance < 0) == (z < t.height(x))
+        px, pz = s.point
+        tp = np.clip(((px - a[:, 0]) * u[:, 0] + (pz - a[:, 1]) * u[:, 1]) / np.maximum((u * u).sum(1), 1e-300), 0, 1)
+        on = a + tp[:, None] * u
+        assert float(np.min(np.hypot(on[:, 0] - px, on[:, 1] - pz))) < 1e-12  # on the surface
+        assert math.hypot(*s.normal) == pytest.approx(1.0)
+        if abs(s.distance) > 1e-9:
+            sign = 1.0 if s.distance > 0 else -1.0
+            assert (x - px, z - pz) == pytest.approx(
+                (sign * s.normal[0] * abs(s.distance), sign * s.normal[1] * abs(s.distance))
+            )
+
+
 def test_bad_profiles_are_refused():
     with pytest.raises(InvalidValueError):
         Terrain(np.array([[0.0, 0.0], [-1.0, 0.0]]))  # x decreasing

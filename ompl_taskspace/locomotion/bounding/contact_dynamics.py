@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -84,15 +85,32 @@ def _singular(err: str, flag: int) -> None:
     raise np.linalg.LinAlgError("Singular matrix")
 
 
+def _linalg_error_state() -> tuple[ContextVar[Any], Any]:
+    """numpy's error-state context variable and its value under ``np.linalg.solve``'s error state."""
+    from numpy._core import umath
+
+    var: ContextVar[Any] = umath._extobj_contextvar
+    with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
+        return var, var.get()
+
+
+_ERRSTATE, _LINALG_ERRSTATE = _linalg_error_state()
+
+
 def solve(a: FloatArray, b: FloatArray) -> FloatArray:
     """``np.linalg.solve(a, b)`` for float arrays without its wrapper's argument checks: the same bits.
 
     The per-step solves of a primitive are 2 x 2 to 12 x 12, where ``np.linalg.solve``'s checks
     cost more than the factorisation. The same LAPACK ``gesv`` gufunc runs under the same error
-    state: a singular ``a`` (LAPACK's invalid flag) raises ``np.linalg.LinAlgError``.
+    state: a singular ``a`` (LAPACK's invalid flag) raises ``np.linalg.LinAlgError``. The error
+    state is numpy's context variable, set to the value ``np.errstate`` gives it (built once: an
+    ``np.errstate`` per call costs more than a small solve) and reset after the solve.
     """
-    with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
+    token = _ERRSTATE.set(_LINALG_ERRSTATE)
+    try:
         return (_solve1 if b.ndim == 1 else _solve2)(a, b, signature="dd->d")
+    finally:
+        _ERRSTATE.reset(token)
 
 
 class Contact(NamedTuple):
@@ -197,6 +215,12 @@ class ContactDynamics:
         self._sets: dict[tuple[str, ...], tuple[Any, Any, Any]] = {}
         self._anchors: dict[tuple[str, ...], tuple[tuple[float, float], ...]] = {}
         self._eye3 = np.eye(3)
+        # Pinocchio returns a frame placement's translation as a view of the data's storage, which
+        # updateFramePlacements rewrites in place: taken once, they read every step's positions
+        oMf = self.data.oMf
+        self._foot_p = {leg: oMf[self.foot_id[leg]].translation for leg in LEGS}
+        self._hip_p = {leg: oMf[self.hip_id[leg]].translation for leg in LEGS}
+        self._lwa = pin.LOCAL_WORLD_ALIGNED
         for legs in (("back",), ("front",), ("back", "front")):
             models = pin.StdVec_RigidConstraintModel()
             datas = pin.StdVec_RigidConstraintData()
@@ -230,12 +254,11 @@ class ContactDynamics:
 
     def foot_position(self, leg: str) -> FloatArray:
         """``(x, z)`` of a foot centre after :meth:`update_kinematics` [m]."""
-        p = self.data.oMf[self.foot_id[leg]].translation
-        return np.array((p[0], p[2]))
+        return self._foot_p[leg][0::2].copy()
 
     def hip_position(self, leg: str) -> FloatArray:
-        p = self.data.oMf[self.hip_id[leg]].translation
-        return np.array((p[0], p[2]))
+        """``(x, z)`` of a hip after :meth:`update_kinematics` [m]."""
+        return self._hip_p[leg][0::2].copy()
 
     def foot_velocity(self, leg: str) -> FloatArray:
         """``(x', z')`` of a foot centre after :meth:`update_kinematics` [m/s]."""
@@ -250,8 +273,8 @@ class ContactDynamics:
 
     def gap(self, leg: str) -> tuple[float, Any]:
         """Signed clearance of a foot sphere above the terrain [m] and the nearest surface point."""
-        p = self.data.oMf[self.foot_id[leg]].translation
-        s = self.terrain.closest(float(p[0]), float(p[2]))
+        x, _, z = self._foot_p[leg].tolist()
+        s = self.terrain.closest(x, z)
         return s.distance - self.foot_radius, s
 
     def contacts_of(
@@ -278,9 +301,15 @@ class ContactDynamics:
 
     # ----------------------------------------------------------------- dynamics
     def _contact_set(self, contacts: Sequence[Contact]) -> tuple[Any, Any, Any]:
-        legs = tuple(c.leg for c in contacts)
+        """The constraint models and datas of these contacts (in leg order), anchored at their anchors."""
+        if len(contacts) == 1:
+            c = contacts[0]
+            legs: tuple[str, ...] = (c.leg,)
+            anchors: tuple[tuple[float, float], ...] = (c.anchor,)
+        else:
+            legs = tuple(c.leg for c in contacts)
+            anchors = tuple(c.anchor for c in contacts)
         models, datas, data = self._sets[legs]
-        anchors = tuple(c.anchor for c in contacts)
         if self._anchors.get(legs) != anchors:  # the world anchors of the constraints
             for k, c in enumerate(contacts):
                 models[k].joint2_placement = self._pin.SE3(self._eye3, np.array((c.anchor[0], 0.0, c.anchor[1])))
@@ -303,21 +332,22 @@ class ContactDynamics:
         """
         pin = self._pin
         full = self._tau
-        full[:3] = 0.0
-        full[3:] = tau
-        active = sorted(contacts, key=_leg_order)
+        full[3:] = tau  # full[:3], the passive base joints, stay zero
+        # Pinocchio's aba and constraintDynamics return a new array (not a view of the data)
+        if not contacts:
+            return Forward(pin.aba(self.model, self.data, q, v, full), (), {}, {}, None)
+        active = list(contacts) if len(contacts) == 1 else sorted(contacts, key=_leg_order)
         released: dict[str, float] = {}
         while True:
             if not active:
-                a = np.array(pin.aba(self.model, self.data, q, v, full))
-                return Forward(a, (), {}, released, None)
+                return Forward(pin.aba(self.model, self.data, q, v, full), (), {}, released, None)
             models, datas, data = self._contact_set(active)
-            a = np.array(pin.constraintDynamics(self.model, data, q, v, full, models, datas, self.prox))
-            lam = np.asarray(data.lambda_c)
+            a = pin.constraintDynamics(self.model, data, q, v, full, models, datas, self.prox)
+            lam = data.lambda_c.tolist()
             forces = {}
             worst, worst_fn = -1, -RELEASE_FORCE
             for k, c in enumerate(active):
-                f = (float(lam[3 * k]), float(lam[3 * k + 2]))
+                f = (lam[3 * k], lam[3 * k + 2])
                 forces[c.leg] = f
                 fn = f[0] * c.normal[0] + f[1] * c.normal[1]
                 if fn < worst_fn:
@@ -326,7 +356,11 @@ class ContactDynamics:
                 break
             released[active[worst].leg] = worst_fn
             del active[worst]
-        slipping = next((c.leg for c in active if not self.friction_ok(forces[c.leg], c.normal, RELEASE_FORCE)), None)
+        slipping = None
+        for c in active:
+            if not self.friction_ok(forces[c.leg], c.normal, RELEASE_FORCE):
+                slipping = c.leg
+                break
         return Forward(a, tuple(active), forces, released, slipping)
 
     def step(
@@ -342,24 +376,30 @@ class ContactDynamics:
         # made exactly zero, the least-kinetic-energy correction: a zero-restitution "impact" of
         # size O(h))
         pin = self._pin
+        model, kin = self.model, self.data
         q1 = q + h * v1
-        pin.computeJointJacobians(self.model, self.data, q1)
-        pin.updateFramePlacements(self.model, self.data)
-        nc = len(fw.contacts)
-        J = np.empty((2 * nc, self.nv))
-        e = np.empty(2 * nc)
-        oMf = self.data.oMf
-        for k, c in enumerate(fw.contacts):
-            fid = self.foot_id[c.leg]
-            Jk = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
-            J[2 * k] = Jk[0]
-            J[2 * k + 1] = Jk[2]
-            p = oMf[fid].translation
-            e[2 * k] = p[0] - c.anchor[0]
-            e[2 * k + 1] = p[2] - c.anchor[1]
+        pin.computeJointJacobians(model, kin, q1)
+        pin.updateFramePlacements(model, kin)
+        contacts = fw.contacts
+        if len(contacts) == 1:
+            c = contacts[0]
+            # the (x, z) rows, contiguous like the (2 k, n) matrix below: the products' BLAS calls and bits
+            J = pin.getFrameJacobian(model, kin, self.foot_id[c.leg], self._lwa)[0:3:2].copy()
+            x, _, z = self._foot_p[c.leg].tolist()
+            e = np.array((x - c.anchor[0], z - c.anchor[1]))
+        else:
+            nc = len(contacts)
+            J = np.empty((2 * nc, self.nv))
+            el: list[float] = []
+            for k, c in enumerate(contacts):
+                J[2 * k : 2 * k + 2] = pin.getFrameJacobian(model, kin, self.foot_id[c.leg], self._lwa)[0:3:2]
+                x, _, z = self._foot_p[c.leg].tolist()
+                el += (x - c.anchor[0], z - c.anchor[1])
+            e = np.array(el)
         q1 = q1 - J.T @ solve(J @ J.T, e)
-        models, datas, data = self._contact_set(fw.contacts)
-        v1 = np.array(pin.impulseDynamics(self.model, data, q1, v1, models, datas, 0.0, self.prox))
+        models, datas, data = self._contact_set(contacts)
+        # impulseDynamics returns a new array (not a view of the data)
+        v1 = pin.impulseDynamics(model, data, q1, v1, models, datas, 0.0, self.prox)
         return q1, v1, fw
 
     def impact(self, q: FloatArray, v: FloatArray, contacts: Sequence[Contact], new: str) -> Impact:

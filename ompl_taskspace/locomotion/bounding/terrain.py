@@ -69,6 +69,8 @@ class Terrain:
     margin: float = 2.0
     _xs: list[float] = field(init=False, repr=False, compare=False)
     _zs: list[float] = field(init=False, repr=False, compare=False)
+    _segments: list[tuple[float, float, float, float, float]] = field(init=False, repr=False, compare=False)
+    _ends: tuple[tuple[float, float, float, float, float], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
@@ -86,8 +88,24 @@ class Terrain:
                 raise InvalidValueError(key, getattr(self, key), "a positive length [m]")
         v.setflags(write=False)
         object.__setattr__(self, "vertices", v)
-        object.__setattr__(self, "_xs", v[:, 0].tolist())
-        object.__setattr__(self, "_zs", v[:, 1].tolist())
+        xs, zs = v[:, 0].tolist(), v[:, 1].tolist()
+        object.__setattr__(self, "_xs", xs)
+        object.__setattr__(self, "_zs", zs)
+        # the segments of closest(), each (a_x, a_z, u_x, u_z, |u|^2) from its start a along u,
+        # then the flat continuations before and after the polyline
+        segments = [(xs[k], zs[k], *self._direction(xs[k], zs[k], xs[k + 1], zs[k + 1])) for k in range(len(xs) - 1)]
+        x0, x1 = xs[0] - self.margin, xs[-1] + self.margin
+        ends = (
+            (x0, zs[0], *self._direction(x0, zs[0], xs[0], zs[0])),
+            (xs[-1], zs[-1], *self._direction(xs[-1], zs[-1], x1, zs[-1])),
+        )
+        object.__setattr__(self, "_segments", segments)
+        object.__setattr__(self, "_ends", ends)
+
+    @staticmethod
+    def _direction(ax: float, az: float, cx: float, cz: float) -> tuple[float, float, float]:
+        ux, uz = cx - ax, cz - az
+        return ux, uz, ux * ux + uz * uz
 
     # ----------------------------------------------------------------- geometry
     @property
@@ -135,23 +153,20 @@ class Terrain:
         closer than ``reach`` to the surface); a point farther away gets its vertical distance
         to the surface at ``px``.
         """
-        xs, zs = self._xs, self._zs
+        xs = self._xs
         n = len(xs)
         lo = max(bisect.bisect_left(xs, px - reach) - 1, 0)
         hi = min(bisect.bisect_right(xs, px + reach) + 1, n)
         best = math.inf
         bx = bz = 0.0
-        # flat continuations
-        candidates: list[tuple[float, float, float, float]] = []
-        if px - reach < xs[0]:
-            candidates.append((xs[0] - self.margin, zs[0], xs[0], zs[0]))
+        # the flat continuations, then the segments lo .. hi - 2 (the nearest point of each
+        # segment a + t u, t in [0, 1]; the first of equally near ones is kept)
+        candidates = self._segments[lo : hi - 1]
         if px + reach > xs[-1]:
-            candidates.append((xs[-1], zs[-1], xs[-1] + self.margin, zs[-1]))
-        for k in range(lo, hi - 1):
-            candidates.append((xs[k], zs[k], xs[k + 1], zs[k + 1]))
-        for ax, az, cx, cz in candidates:
-            ux, uz = cx - ax, cz - az
-            L2 = ux * ux + uz * uz
+            candidates.insert(0, self._ends[1])
+        if px - reach < xs[0]:
+            candidates.insert(0, self._ends[0])
+        for ax, az, ux, uz, L2 in candidates:
             t = 0.0 if L2 == 0.0 else min(1.0, max(0.0, ((px - ax) * ux + (pz - az) * uz) / L2))
             qx, qz = ax + t * ux, az + t * uz
             d2 = (px - qx) ** 2 + (pz - qz) ** 2

@@ -6,7 +6,9 @@ listed in ``exclude`` are left out: the feet of a legged robot, whose ground con
 dynamics' business (:mod:`ompl_taskspace.locomotion.bounding.contact_dynamics`), not a collision.
 
 :meth:`TerrainChecker.is_free` skips the narrow phase for pairs that cannot touch: a shape whose
-bounding sphere lies above the highest point of every piece it overlaps along x. The test suite
+bounding sphere lies above the highest point of every piece it overlaps along x. When every
+shape's sphere is above the terrain's highest point (a robot standing or in flight on flat
+ground), that is decided with one comparison, before the pairs are formed. The test suite
 checks it against :meth:`TerrainChecker.is_free_reference`, which runs Pinocchio's
 ``computeCollisions`` over every pair.
 """
@@ -79,6 +81,7 @@ class TerrainChecker:
         self.pieces = terrain.coal_pieces()
         self.piece_tf = [coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy()) for _, _, T in self.pieces]
         self.extents = terrain.piece_extents()
+        self._top = float(self.extents[:, 2].max())  # the highest point of every piece [m]
         self._request = coal.CollisionRequest()
         self._result = coal.CollisionResult()
         # Pinocchio returns the placements' rotation and translation as views of geometry_data's
@@ -103,9 +106,13 @@ class TerrainChecker:
 
     def _free_at_placements(self) -> bool:
         coal = self._coal
+        if not self.shapes:
+            return True
         ext = self.extents
         pos = np.array(self._translations)  # (k, 3)
         r = self.radius
+        if (pos[:, 2] - r).min() > self._top:  # every shape above the whole terrain: no pair is near
+            return True
         x, z = pos[:, 0:1], pos[:, 2:3]
         near = (ext[None, :, 0] <= x + r[:, None]) & (ext[None, :, 1] >= x - r[:, None])
         near &= ext[None, :, 2] >= z - r[:, None]
