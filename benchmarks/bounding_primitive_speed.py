@@ -4,16 +4,21 @@ For each terrain (``flat``, ``steps``, ``gaps``, ``slope``, ``rough``) this scri
 ``bounding`` problem, draws ``--primitives`` primitives as the planner meets them (a random walk:
 from the standing start, parameters uniform in the control box; each valid primitive's end state
 is the next start with probability 0.8, else the walk restarts from the standing start; seeded by
-``--seed``), and times ``BoundingDynamics.simulate`` on each of them, one at a time
-(``time.perf_counter``, after ``--warmup`` untimed primitives). It reports per terrain: the
-primitives, their outcomes, the total time, the integration steps per primitive (the simulator's
-own counter), and the milliseconds per primitive: median with its distribution-free 95 % interval
+``--seed``), and times ``BoundingDynamics.simulate`` on each of them, one at a time, after
+``--warmup`` untimed primitives: the elapsed time (``time.perf_counter``) and the CPU time of the
+thread (``time.thread_time``; on a shared machine the elapsed time also counts the time other
+processes had the core, the CPU time does not). It reports per terrain: the primitives, their
+outcomes, the total time, the integration steps per primitive (the simulator's own counter), and
+the milliseconds per primitive, elapsed and CPU: median with its distribution-free 95 % interval
 (order statistics of the binomial, :func:`median_interval`), and the mean; and a fixed reference
 workload timed before and after each terrain (:func:`reference_ms`), the machine's speed at the
 time. ``--baseline`` puts an earlier run's ``speed.json`` (of another version of the code) beside,
-with the speed-up per terrain as measured and corrected by the two runs' reference workloads. The walk of the
-timed primitives is the same for every version of the code (same seed, same control box), so runs
-of two versions time the same primitives as long as the primitives' results are the same.
+with the speed-up per terrain as measured, corrected by the two runs' reference workloads, and in
+CPU time (when both runs have it). The walk of the timed primitives is the same for every version
+of the code (same seed, same control box), so runs of two versions time the same primitives as long
+as the primitives' results are the same. Run both with the same ``PYTHONHASHSEED`` (the report
+gives it): where the primitive code iterates a set of leg names, the order, and with it the bits
+of the results, can follow Python's string hashes.
 
 The primitive is the bounding problem's default, bounds that chain; ``--settle`` times the
 hop-and-settle primitive (every bound ends at rest), the only one before issue 35: runs made
@@ -114,18 +119,24 @@ def time_terrain(terrain: str, primitives: int, seed: int, warmup: int, settle: 
     sim = dyn.simulator
     steps0 = getattr(sim, "integration_steps", None)  # a counter older versions do not have
     ms: list[float] = []
+    cpu_ms: list[float] = []
     outcomes: Counter[str] = Counter()
-    clock = time.perf_counter
+    clock, cpu_clock = time.perf_counter, time.thread_time
     ref = [reference_ms(problem.robot)]
     cpu0 = time.process_time()
     for x, u in pairs[warmup:]:
+        c0 = cpu_clock()
         t0 = clock()
         res = dyn.simulate(x, u)
-        ms.append(1e3 * (clock() - t0))
+        t1 = clock()
+        c1 = cpu_clock()
+        ms.append(1e3 * (t1 - t0))
+        cpu_ms.append(1e3 * (c1 - c0))
         outcomes[res.status] += 1
     cpu = time.process_time() - cpu0
     ref.append(reference_ms(problem.robot))
     lo, hi = median_interval(ms)
+    clo, chi = median_interval(cpu_ms)
     steps = None if steps0 is None else (sim.integration_steps - steps0) / max(len(ms), 1)
     return {
         "terrain": terrain,
@@ -138,8 +149,12 @@ def time_terrain(terrain: str, primitives: int, seed: int, warmup: int, settle: 
         "ms_median_ci95": [lo, hi],
         "ms_mean": float(np.mean(ms)),
         "ms_p90": float(np.percentile(ms, 90)),
+        "cpu_ms_median": float(np.median(cpu_ms)),
+        "cpu_ms_median_ci95": [clo, chi],
+        "cpu_ms_mean": float(np.mean(cpu_ms)),
         "reference_ms": float(np.mean(ref)),
         "ms": ms,
+        "cpu_ms": cpu_ms,
     }
 
 
@@ -179,7 +194,26 @@ def machine() -> dict[str, Any]:
         "pinocchio": pinocchio.__version__,
         "platform": platform.platform(),
         "commit": commit,
+        "hash_seed": os.environ.get("PYTHONHASHSEED", "random"),
     }
+
+
+def _cpu_median(r: dict[str, Any]) -> str:
+    """``median [lo, hi]`` of a terrain's CPU ms per primitive (``n/a`` for runs that did not measure it)."""
+    if "cpu_ms_median" not in r:
+        return "n/a"
+    lo, hi = r["cpu_ms_median_ci95"]
+    return f"{r['cpu_ms_median']:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def _cpu_speedup(b: dict[str, Any], r: dict[str, Any]) -> str:
+    """The baseline's and this run's CPU medians and their ratio with its interval (``n/a`` without both)."""
+    if "cpu_ms_median" not in b or "cpu_ms_median" not in r:
+        return "n/a | n/a"
+    blo, bhi = b["cpu_ms_median_ci95"]
+    lo, hi = r["cpu_ms_median_ci95"]
+    ratio = b["cpu_ms_median"] / r["cpu_ms_median"]
+    return f"{b['cpu_ms_median']:.2f} / {r['cpu_ms_median']:.2f} | {ratio:.2f} [{blo / hi:.2f}, {bhi / lo:.2f}]"
 
 
 def write_report(
@@ -195,16 +229,18 @@ def write_report(
         f"Generated by `{meta['command']}`.",
         "",
         f"Machine: {m['cpu']}, {m['cores']} cores (load average {m['load_average']} at the end, shared), "
-        f"Python {m['python']}, numpy {m['numpy']}, Pinocchio {m['pinocchio']}; code at commit {m['commit']}.",
+        f"Python {m['python']}, numpy {m['numpy']}, Pinocchio {m['pinocchio']}; code at commit {m['commit']}; "
+        f"PYTHONHASHSEED {m.get('hash_seed', 'not recorded')}.",
         "",
         f"Primitives: the seeded random walk of `bounding_primitive_speed.py` (seed {meta['seed']}, "
         f"{meta['warmup']} untimed warm-up primitives; "
-        f"{'hop-and-settle' if meta.get('settle') else 'chaining'} bounds), each timed alone with `time.perf_counter`. "
+        f"{'hop-and-settle' if meta.get('settle') else 'chaining'} bounds), each timed alone: elapsed "
+        "(`time.perf_counter`) and CPU time of the thread (`time.thread_time`). "
         "Median with its distribution-free 95 % interval (order statistics).",
         "",
         "| terrain | primitives | total [s] (process CPU) | steps / primitive | ms / primitive: median [95 % interval] | mean | p90 |"
-        " reference workload [ms] | outcomes |",
-        "|---|---|---|---|---|---|---|---|---|",
+        " CPU ms / primitive: median [95 % interval] | reference workload [ms] | outcomes |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         lo, hi = r["ms_median_ci95"]
@@ -213,7 +249,7 @@ def write_report(
         lines.append(
             f"| {r['terrain']} | {r['primitives']} | {r['total_s']:.2f} ({r['cpu_s']:.2f} CPU) | {steps} | "
             f"{r['ms_median']:.2f} [{lo:.2f}, {hi:.2f}] | {r['ms_mean']:.2f} | {r['ms_p90']:.2f} | "
-            f"{r['reference_ms']:.1f} | {outcomes} |"
+            f"{_cpu_median(r)} | {r['reference_ms']:.1f} | {outcomes} |"
         )
     if baseline is not None:
         bm = baseline["meta"]["machine"]
@@ -228,11 +264,13 @@ def write_report(
             "this run's; its interval combines the two medians' 95 % intervals (the lowest and highest ratio "
             "they allow). The machine is shared: the load-corrected speed-up divides each median by the "
             "reference workload timed beside it (`reference_ms`), so a busier machine during one of the runs "
-            "cancels out.",
+            "cancels out. The CPU speed-up is the ratio of the CPU-time medians (the time other processes "
+            f"had the core not counted). PYTHONHASHSEED of the baseline: {bm.get('hash_seed', 'not recorded')}.",
             "",
             "| terrain | baseline ms median [95 %] | this run ms median [95 %] | speed-up [interval] |"
-            " reference workload [ms] baseline / this run | load-corrected speed-up [interval] | same outcomes |",
-            "|---|---|---|---|---|---|---|",
+            " reference workload [ms] baseline / this run | load-corrected speed-up [interval] |"
+            " baseline / this run CPU ms median | CPU speed-up [interval] | same outcomes |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for r in results:
             b = base.get(r["terrain"])
@@ -246,6 +284,7 @@ def write_report(
                 f"[{lo:.2f}, {hi:.2f}] | {b['ms_median'] / r['ms_median']:.2f} [{blo / hi:.2f}, {bhi / lo:.2f}] | "
                 f"{b.get('reference_ms', math.nan):.1f} / {r['reference_ms']:.1f} | "
                 f"{k * b['ms_median'] / r['ms_median']:.2f} [{k * blo / hi:.2f}, {k * bhi / lo:.2f}] | "
+                f"{_cpu_speedup(b, r)} | "
                 f"{'yes' if b['outcomes'] == r['outcomes'] else 'no'} |"
             )
     lines.append("")
@@ -284,7 +323,11 @@ def main(argv: list[str] | None = None) -> int:
     for terrain in terrains:
         r = time_terrain(terrain, args.primitives, args.seed, args.warmup, args.settle)
         lo, hi = r["ms_median_ci95"]
-        print(f"{terrain}: {r['primitives']} primitives, {r['ms_median']:.2f} ms median [{lo:.2f}, {hi:.2f}]")
+        clo, chi = r["cpu_ms_median_ci95"]
+        print(
+            f"{terrain}: {r['primitives']} primitives, {r['ms_median']:.2f} ms median [{lo:.2f}, {hi:.2f}], "
+            f"CPU {r['cpu_ms_median']:.2f} ms median [{clo:.2f}, {chi:.2f}]"
+        )
         results.append(r)
     cmd = "python benchmarks/bounding_primitive_speed.py " + " ".join(argv if argv is not None else sys.argv[1:])
     meta = {

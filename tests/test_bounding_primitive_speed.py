@@ -79,6 +79,9 @@ def test_speed_script_writes_its_report(tmp_path) -> None:
     assert r["terrain"] == "flat" and r["primitives"] == 3 and len(r["ms"]) == 3
     assert sum(r["outcomes"].values()) == 3 and r["steps_per_primitive"] > 0
     assert r["ms_median_ci95"][0] <= r["ms_median"] <= r["ms_median_ci95"][1]
+    assert len(r["cpu_ms"]) == 3 and all(c >= 0 for c in r["cpu_ms"])
+    assert r["cpu_ms_median_ci95"][0] <= r["cpu_ms_median"] <= r["cpu_ms_median_ci95"][1]
+    assert data["meta"]["machine"]["hash_seed"]
     text = (tmp_path / "SPEED.md").read_text()
     assert "| flat | 3 |" in text and data["meta"]["machine"]["cpu"] in text
     # the same run beside itself as a baseline: a speed-up of 1 with the same outcomes
@@ -120,3 +123,20 @@ def test_settle_times_the_hop_and_settle_primitive(tmp_path) -> None:
         assert speed.main(args) == 0
         assert json.loads((out / "speed.json").read_text())["meta"]["settle"] is bool(flag)
         assert f"; {name} bounds)" in (out / "SPEED.md").read_text()
+
+
+def test_speed_script_compares_with_a_baseline_without_cpu_times(tmp_path) -> None:
+    """A baseline from before the CPU-time column: the elapsed-time comparison, the CPU columns n/a."""
+    speed = benchmark_script("bounding_primitive_speed")
+    args = ["--primitives", "2", "--warmup", "0", "--terrains", "flat"]
+    assert speed.main([*args, "--out", str(tmp_path / "a")]) == 0
+    old = json.loads((tmp_path / "a" / "speed.json").read_text())
+    for r in old["terrains"]:
+        for key in ("cpu_ms", "cpu_ms_median", "cpu_ms_median_ci95", "cpu_ms_mean"):
+            del r[key]
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    assert speed.main([*args, "--out", str(tmp_path / "b"), "--baseline", str(tmp_path / "old.json")]) == 0
+    row = next(
+        line for line in (tmp_path / "b" / "SPEED.md").read_text().splitlines()[::-1] if line.startswith("| flat")
+    )
+    assert row.endswith("| n/a | n/a | yes |")
