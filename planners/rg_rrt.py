@@ -144,6 +144,7 @@ PLANNER_COUNTERS = (
     "expanded nodes",
     "goal refills",
     "reused path states",
+    "known extension stops",
 )
 #: the profile categories of :attr:`RGRRT.timing` [s]
 TIMING_KEYS = ("nearest neighbour", "propagation", "validity", "goal", "total")
@@ -273,6 +274,9 @@ class RGRRT(TreePlanner):
 
     solution_edges = "motions"
     counters = PLANNER_COUNTERS
+    #: stop an extension without propagating when the next state is a stored path point no nearer
+    #: to the sample (see :meth:`_extend`; False only to compare, in tests)
+    _known_stops = True
 
     def __init__(
         self,
@@ -761,7 +765,17 @@ class RGRRT(TreePlanner):
         if k < self.max_steps and gd > self._threshold:
             pair = idx.embedding.pair
             d = pair(x, sample)
-            while k < self.max_steps:
+            # one more step of u from a path point at step k < K is the owner's stored path point at
+            # step k + 1 (the propagation is deterministic): when it is no nearer to the sample (the
+            # usual case, the sample's nearest entry being this point), the extension stops at once
+            table = self._paths.get(owner) if k < self.reach_steps and self._known_stops else None
+            after = int(table[k + 1, slot]) if table is not None else -1
+            if after >= 0 and not pair(idx.states.view[after], sample) < d:
+                self.stats["known extension stops"] += 1
+                k_stop = k
+            else:
+                k_stop = self.max_steps
+            while k < k_stop:
                 t0 = time.perf_counter()
                 x1 = sysm.propagate(x, u)
                 t1 = time.perf_counter()

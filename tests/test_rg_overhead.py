@@ -150,3 +150,36 @@ def test_unknown_rebuild_rule_lists_the_rules():
     em, _, _ = _acrobot_metric()
     with pytest.raises(InvalidValueError, match="work, sqrt"):
         KDNearestNeighbors(em, rebuild_rule="never")
+
+
+def _grow(make, budget, known_stops, monkeypatch, screen=True):
+    from conftest import check_budget
+
+    from ompl_taskspace.planners import RGRRT, RGRRTOptions
+
+    ss, _ = make()
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=SEED))
+    with monkeypatch.context() as m:
+        m.setattr(RGRRT, "_known_stops", known_stops)
+        if not screen:
+            m.setattr(RGRRT, "_screen_for", lambda self, goal: None)
+        ss.setPlanner(planner)
+        ss.setup()
+        planner.solve(check_budget(budget))
+    arrays = [a.view.copy() for a in (planner.X, planner.parent, planner.U, planner.steps, planner.goal_dist)]
+    return arrays, planner.index.states.view.copy(), planner.progress()
+
+
+@pytest.mark.parametrize("make", [hand_acrobot, double_integrator], ids=["hand-acrobot", "double-integrator"])
+def test_known_extension_stops_and_the_goal_screen_grow_the_same_tree(make, monkeypatch):
+    """An extension from a path point whose next stored point is no nearer stops without propagating,
+    and a plain GoalState is screened in numpy: the same tree and reachable points as propagating the
+    step and asking OMPL's goal for every state, one propagation and one check fewer per known stop."""
+    tree, points, fast = _grow(make, 400, True, monkeypatch)
+    tree_b, points_b, slow = _grow(make, 400, False, monkeypatch, screen=False)
+    for a, b in zip(tree, tree_b, strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(points, points_b)
+    assert fast["known extension stops"] > 0 and slow["known extension stops"] == 0
+    assert slow["propagations"] - fast["propagations"] == fast["known extension stops"]
+    assert slow["collision checks"] - fast["collision checks"] == fast["known extension stops"]
