@@ -1,0 +1,1169 @@
+"""A bounding plan executed on a perturbed robot: open-loop torques, time-varying LQR, or the primitives re-run.
+
+Shkolnik, Levashov, Manchester & Tedrake (IJRR 2011, sec. 7) stabilise planned bounds with a
+feedback controller, since a plan made on a model is executed on a robot that differs from it.
+This module measures how a plan of BoundingRRT
+(:class:`~ompl_taskspace.locomotion.bounding.primitives.BoundingDynamics` primitives) survives
+that, in simulation:
+
+**Nominal trajectory.** :func:`record_nominal` re-simulates every primitive of the plan with a
+recorder around the primitive's task-space controller, so each integration step ``k`` of the
+whole plan has its state ``x*_k`` (14: ``q``, ``v``) and the leg torques ``u*_k`` (4) that the
+controller applied over it. The torques are then replayed through :class:`Plant` (the same hybrid
+contact dynamics, touchdown search and impact maps as
+:class:`~ompl_taskspace.locomotion.bounding.bound_simulation.BoundSimulator`, without the
+primitive's controller), which must give the re-simulated primitives' states bit for bit; that
+run also gives each step's contact set, duration (``h``, or the fraction of it before a
+touchdown) and impact.
+
+**Model error and noise.** :class:`Perturbation` draws a :class:`ModelError`: the body's mass
+scaled by ``1 + U(-body_mass, body_mass)`` (its centre of mass and rotational inertia kept), and
+each leg link's inertia about its joint axis scaled by ``1 + U(-leg_inertia, leg_inertia)``
+(its mass and centre of mass kept: the inertia about the centre of mass becomes
+``f I_j - m c^2``, with ``I_j = I_com + m c^2``); :func:`perturbed_robot` copies the Pinocchio
+model with those inertias. The controllers measure ``y = x + n`` with Gaussian noise ``n``
+(``position_noise`` on the seven positions, ``velocity_noise`` on the seven velocities) drawn
+anew every integration step; contact events (touchdowns, liftoffs) are sensed exactly.
+
+**Three ways to execute a plan** on the perturbed plant, each from the plan's start state:
+
+* **open loop** (:func:`execute_open_loop`): ``u(t) = u*_k`` with ``t_k <= t < t_{k+1}`` on the
+  nominal time grid (no measurement at all);
+* **time-varying LQR** (:func:`execute_tvlqr`): ``u = sat(u*_k - K_k (y - x*_k))``. The gains come
+  from the linearisation of each nominal step, ``x_{k+1} = F_k(x_k, u_k)`` with its discrete
+  choices held (the contact set, the step's duration, the impact of a touchdown step: the jump
+  through the impact is part of ``F_k``, so it is linearised with the step; the touchdown time is
+  held, there is no saltation term), by central differences (:func:`linearize`), and the
+  Riccati recursion backwards along the plan (:func:`tvlqr`):
+
+      S_k = R + B_k^T P_{k+1} B_k,   K_k = S_k^-1 B_k^T P_{k+1} A_k,
+      P_k = Q + A_k^T P_{k+1} (A_k - B_k K_k),   P_N = Q_f.
+
+  The executed robot does not touch down when the plan did, so the nominal step ``k`` is indexed
+  by the contact mode and the time since its last contact event: at each event of the execution
+  the tracker moves to the next nominal segment (a maximal run of steps with one contact set) of
+  the same mode, at most ``lookahead`` segments on, and counts the time from there; a segment
+  that lasts longer than the plan's holds its last step. A mode the plan has not got next falls
+  back to the time index, without feedback while the modes differ;
+* **primitives re-run** (:func:`execute_primitives`): each primitive of the plan, with its
+  parameters, run by its own task-space controller (on the nominal model, from noisy
+  measurements) on the perturbed plant from the state the last one left: the primitive's own
+  feedback, the baseline.
+
+A run **crosses** when the body reaches the problem's goal (its task-space region) and nothing
+failed until the run ends: the plan's duration, or up to ``extra_time`` later if the goal is not
+reached by then. It fails on a slip (in stance or at an impact), a stumble (a touchdown on a face
+steeper than the contact model allows), a foot sinking into the terrain, body or legs touching
+the terrain (a fall; coal, every ``collision_every`` steps), leaving the planning bounds, contact
+chatter, or not reaching the goal. Unlike a primitive in planning, a run may touch down a foot
+that has not cleared the terrain since it lifted (a scuff is one more impact here), and need not
+keep both feet down at the end of a bound. :class:`Execution` holds the states, the torques,
+the mechanical work ``sum |u . q'_legs| dt`` [J] and the body's tracking error
+``|(x, z)(t) - (x*, z*)(t)|`` [m] against the plan at the same time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from itertools import combinations
+from typing import TYPE_CHECKING, Any, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError, UnknownNameError
+from ompl_taskspace.locomotion.bounding.bound_simulation import ARM_CLEARANCE, PENETRATION, BoundSimulator
+from ompl_taskspace.locomotion.bounding.contact_dynamics import IMPULSE_SLACK, Contact, ContactDynamics, mode_name
+from ompl_taskspace.locomotion.bounding.foot_targets import FootTargets
+from ompl_taskspace.robots.bounding_dog import LEGS
+
+if TYPE_CHECKING:
+    from ompl_taskspace.core.problem import Problem
+    from ompl_taskspace.locomotion.bounding.bound_simulation import PrimitiveResult
+    from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
+    from ompl_taskspace.robots.robot import Robot
+
+FloatArray = NDArray[np.float64]
+
+#: the leg links whose inertia :class:`ModelError` scales, in the order of its ``leg_inertia``
+LEG_LINKS = ("back_hip", "back_knee", "front_hip", "front_knee")
+#: the execution methods, by name
+METHODS = ("open_loop", "tvlqr", "primitives")
+#: how far a re-simulated edge may end from the plan's stored state [m, rad, m/s, rad/s]: the
+#: simulation is deterministic, but a plan made in another process can differ in the last bits
+REPROPAGATION_TOLERANCE = 1e-8
+
+
+class ExecutionError(OmplTaskspaceError):
+    """A plan that cannot be executed: its edges do not re-propagate, or the replay lost the plan."""
+
+
+# ---------------------------------------------------------------------------- model error and noise
+@dataclass(frozen=True)
+class ModelError:
+    """One draw of model error: scale factors of the robot's inertias (1 = the nominal model).
+
+    Attributes:
+        body_mass: Factor on the body's mass (centre of mass and rotational inertia kept).
+        leg_inertia: Factors on each leg link's inertia about its joint axis, in the order of
+            :data:`LEG_LINKS` (mass and centre of mass kept).
+    """
+
+    body_mass: float = 1.0
+    leg_inertia: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+
+    def __post_init__(self) -> None:
+        if not (self.body_mass > 0 and math.isfinite(self.body_mass)):
+            raise InvalidValueError("body_mass", self.body_mass, "a positive factor")
+        if len(self.leg_inertia) != len(LEG_LINKS) or not all(f > 0 and math.isfinite(f) for f in self.leg_inertia):
+            raise InvalidValueError("leg_inertia", self.leg_inertia, f"{len(LEG_LINKS)} positive factors")
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """How the executed robot and its sensors differ from the planning model (module docstring).
+
+    Attributes:
+        body_mass: Half-width of the body mass's relative error (0.1: +-10 %).
+        leg_inertia: Half-width of each leg link's relative inertia error (0.2: +-20 %).
+        position_noise: Standard deviation of the measured positions [m, rad].
+        velocity_noise: Standard deviation of the measured velocities [m/s, rad/s].
+    """
+
+    body_mass: float = 0.1
+    leg_inertia: float = 0.2
+    position_noise: float = 0.001
+    velocity_noise: float = 0.02
+
+    def __post_init__(self) -> None:
+        for key in ("body_mass", "leg_inertia"):
+            value = getattr(self, key)
+            if not 0 <= value < 1:
+                raise InvalidValueError(key, value, "a relative error in [0, 1)")
+        for key in ("position_noise", "velocity_noise"):
+            value = getattr(self, key)
+            if not (value >= 0 and math.isfinite(value)):
+                raise InvalidValueError(key, value, "a standard deviation >= 0")
+
+    def draw(self, rng: np.random.Generator) -> ModelError:
+        """A model error with uniformly drawn factors (body mass first, then the four leg links)."""
+        body = 1.0 + rng.uniform(-self.body_mass, self.body_mass)
+        legs = 1.0 + rng.uniform(-self.leg_inertia, self.leg_inertia, size=len(LEG_LINKS))
+        return ModelError(float(body), cast("tuple[float, float, float, float]", tuple(float(f) for f in legs)))
+
+    def noise(self, rng: np.random.Generator, nq: int) -> FloatArray:
+        """One measurement's noise ``n`` (``2 nq``)."""
+        if self.position_noise == 0 and self.velocity_noise == 0:
+            return np.zeros(2 * nq)
+        scale = np.concatenate([np.full(nq, self.position_noise), np.full(nq, self.velocity_noise)])
+        return rng.standard_normal(2 * nq) * scale
+
+
+@dataclass
+class ExecutionRobot:
+    """The robot as :class:`ContactDynamics` and the controllers read it, with its own (perturbed) model."""
+
+    name: str
+    model: Any
+    dofs: list[Any]
+    metadata: dict[str, Any]
+
+    @property
+    def n_dofs(self) -> int:
+        return len(self.dofs)
+
+
+def perturbed_robot(robot: Robot, error: ModelError) -> ExecutionRobot:
+    """A copy of the planar bounding dog's model with the inertias of ``error`` (module docstring)."""
+    import pinocchio as pin
+
+    model = pin.Model(robot.model)
+    body = model.getJointId("pitch")
+    inertia = model.inertias[body]
+    model.inertias[body] = pin.Inertia(inertia.mass * error.body_mass, inertia.lever.copy(), inertia.inertia.copy())
+    for name, factor in zip(LEG_LINKS, error.leg_inertia, strict=True):
+        jid = model.getJointId(name)
+        link = model.inertias[jid]
+        c = link.lever.copy()
+        m = link.mass
+        inertia_c = link.inertia.copy()
+        # about the joint axis (y): I_j = I_com + m (c_x^2 + c_z^2); scaled, mass and COM kept
+        parallel = m * (c[0] ** 2 + c[2] ** 2)
+        inertia_c[1, 1] = factor * (inertia_c[1, 1] + parallel) - parallel
+        if not inertia_c[1, 1] > 0:
+            raise InvalidValueError("leg_inertia", factor, f"a factor that leaves {name}'s inertia positive")
+        model.inertias[jid] = pin.Inertia(m, c, inertia_c)
+    return ExecutionRobot(robot.name, model, list(robot.dofs), dict(robot.metadata))
+
+
+# ---------------------------------------------------------------------------- the nominal trajectory
+class _TorqueRecorder:
+    """The primitive's task-space controller, recording every torque it returns (and noisy, optionally)."""
+
+    def __init__(
+        self,
+        controller: Any,
+        noise: Callable[[], FloatArray] | None = None,
+    ) -> None:
+        self._controller = controller
+        self._noise = noise
+        self.taus: list[FloatArray] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._controller, name)
+
+    def torques(self, q: FloatArray, v: FloatArray, *args: Any, **kwargs: Any) -> tuple[FloatArray, dict[str, float]]:
+        if self._noise is not None:
+            n = self._noise()
+            q, v = q + n[: len(q)], v + n[len(q) :]
+        tau, lengths = self._controller.torques(q, v, *args, **kwargs)
+        self.taus.append(np.array(tau, dtype=float))
+        return tau, lengths
+
+
+@dataclass
+class Step:
+    """One integration step of an execution, with its discrete choices (what :func:`linearize` holds).
+
+    Attributes:
+        contacts: The contacts the dynamics step ran with, after the liftoffs it found.
+        dt: Its duration [s] (the step, or the part of it before a touchdown).
+        reanchor: The contacts were anchored anew where the feet are (a primitive's start).
+        landing: The leg that touched down at the step's end, or "".
+        after: The contacts after the impact (the new one included), when a foot touched down.
+        start: The legs in contact at the step's start (the contact mode a controller sees then).
+    """
+
+    contacts: tuple[Contact, ...]
+    dt: float
+    reanchor: bool = False
+    landing: str = ""
+    after: tuple[Contact, ...] = ()
+    start: tuple[str, ...] = ()
+
+
+@dataclass
+class Execution:
+    """One execution of a plan (module docstring).
+
+    Attributes:
+        method: ``"open_loop"``, ``"tvlqr"``, ``"primitives"`` or ``"nominal"`` (the plan's replay).
+        status: ``"crossed"`` or why not (``"slip"``, ``"collision"``, ``"short of the goal"``, ...).
+        times: Sample times [s] (``k + 1`` for ``k`` steps); ``states``: ``(k + 1, 14)``.
+        torques: The torques of each step ``(k, 4)`` [N m].
+        modes: Contact mode name per sample.
+        steps: Each step's discrete choices (:class:`Step`; the plan's replay and the plant's runs).
+        events: ``(time [s], kind, leg)``, kind ``touchdown`` or ``liftoff``.
+        goal_time: When the body first reached the goal [s], or None.
+        work: Mechanical work of the leg joints ``sum |u . q'_legs| dt`` [J].
+        tracking_rms, tracking_max: RMS and largest distance of the body's ``(x, z)`` from the plan's
+            at the same time [m] (over the plan's duration).
+        scaled_steps: TVLQR: steps whose feedback was scaled down to keep the predicted ground forces
+            inside the friction cone (:func:`friction_safe_share`).
+    """
+
+    method: str
+    status: str
+    times: FloatArray
+    states: FloatArray
+    torques: FloatArray
+    modes: list[str]
+    steps: list[Step] = field(default_factory=list)
+    events: list[tuple[float, str, str]] = field(default_factory=list)
+    goal_time: float | None = None
+    work: float = 0.0
+    tracking_rms: float = math.nan
+    tracking_max: float = math.nan
+    scaled_steps: int = 0
+
+    @property
+    def crossed(self) -> bool:
+        return self.status == "crossed"
+
+
+@dataclass
+class NominalTrajectory:
+    """The plan as a torque trajectory (:func:`record_nominal`).
+
+    Attributes:
+        times: Sample times of the whole plan [s] ``(N + 1,)``; ``states``: ``(N + 1, 14)``.
+        torques: ``u*_k`` of each step ``(N, 4)`` [N m].
+        steps: Each step's discrete choices (:class:`Step`).
+        modes: Contact mode name at each step's start (``N``).
+        boundaries: The first step of each primitive (``K``), and ``boundary_times`` their start times [s].
+        segments: ``(first step, end step)`` of each maximal run of steps with one contact mode.
+        primitives: The plan's primitives as simulated (their records), ``controls``: their parameters.
+        tau_max: The torque bounds (4,) [N m].
+    """
+
+    times: FloatArray
+    states: FloatArray
+    torques: FloatArray
+    steps: list[Step]
+    modes: list[str]
+    boundaries: list[int]
+    boundary_times: list[float]
+    segments: list[tuple[int, int]]
+    primitives: list[PrimitiveResult]
+    controls: FloatArray
+    tau_max: FloatArray
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def __len__(self) -> int:
+        return len(self.torques)
+
+    def time_index(self, t: float) -> int:
+        """The step ``k`` with ``t_k <= t < t_{k+1}`` (the last step after the plan's end)."""
+        k = int(np.searchsorted(self.times, t + 1e-12, side="right")) - 1
+        return min(max(k, 0), len(self.torques) - 1)
+
+
+# ---------------------------------------------------------------------------- the plant
+class Plant:
+    """The hybrid contact dynamics of a (perturbed) bounding dog on a terrain, driven by any torque law.
+
+    The event logic is :class:`~ompl_taskspace.locomotion.bounding.bound_simulation.BoundSimulator`'s
+    (the same steps, the touchdown time by four steps of regula falsi on the foot's gap, the
+    impact map and its friction checks, the same order of operations: a plan replayed with its
+    recorded torques on the nominal model gives its states bit for bit), without the primitive's
+    phases and with the execution's failures (module docstring).
+
+    Args:
+        dynamics: The bounding problem's dynamics (terrain, checker, options, bounds).
+        robot: The robot to simulate: the problem's, or :func:`perturbed_robot`'s.
+    """
+
+    def __init__(self, dynamics: BoundingDynamics, robot: Robot | ExecutionRobot) -> None:
+        self.dynamics = dynamics
+        self.options = dynamics.options
+        self.contact = ContactDynamics(
+            cast("Robot", robot),
+            dynamics.terrain,
+            dynamics.contact.friction,
+            dynamics.contact.baumgarte,
+            dynamics.contact.max_slope,
+        )
+        self.checker = dynamics.checker
+        self.nq = self.contact.nv
+        self.state_low = np.asarray(dynamics.state_low, dtype=float)
+        self.state_high = np.asarray(dynamics.state_high, dtype=float)
+        self.tau_max = np.asarray(dynamics.tau_max, dtype=float)
+
+    def state_ok(self, x: FloatArray) -> bool:
+        return bool(np.all(x >= self.state_low) and np.all(x <= self.state_high))
+
+    def anchored(self, legs: Sequence[str]) -> tuple[Contact, ...]:
+        """Contacts of ``legs`` anchored where their feet are now (kinematics updated), in leg order."""
+        cd = self.contact
+        out = []
+        for leg in LEGS:
+            if leg in legs:
+                _, s = cd.gap(leg)
+                p = cd.foot_position(leg)
+                out.append(Contact(leg, (float(p[0]), float(p[1])), s.normal))
+        return tuple(out)
+
+    def run(
+        self,
+        x0: FloatArray,
+        torque: Callable[[int, float, FloatArray, tuple[Contact, ...]], FloatArray],
+        *,
+        reanchor: Callable[[int, float], bool],
+        stop: Callable[[int, float, FloatArray], bool],
+        method: str,
+    ) -> Execution:
+        """Simulate from ``x0`` until ``stop(step, t, x)`` or a failure.
+
+        Args:
+            x0: Start state (14,); its contacts are the feet touching the terrain at rest.
+            torque: ``(step, t, x, contacts) -> u`` (4,) [N m]: the torque law (clipped to the bounds).
+            reanchor: ``(step, t) -> bool``: anchor the contacts anew where the feet are before this
+                step (a primitive's start, as each primitive's simulation does).
+            stop: ``(step, t, x) -> bool``, asked before each step: end the run here (status "stopped").
+            method: The execution's name.
+        """
+        cd = self.contact
+        o = self.options
+        h = o.integration_step
+        n = self.nq
+        x0 = np.asarray(x0, dtype=float)
+        q, v = x0[:n].copy(), x0[n:].copy()
+        contacts = cd.contacts_of(q, v)
+        times, states, taus, modes, steps = [0.0], [x0.copy()], [], [mode_name(contacts)], []
+        events: list[tuple[float, str, str]] = []
+        t = 0.0
+        k = 0
+        gaps = {leg: cd.gap(leg)[0] for leg in LEGS}
+        in_contact = {c.leg for c in contacts}
+        armed = {leg: leg not in in_contact and gaps[leg] > ARM_CLEARANCE for leg in LEGS}
+        events_now = 0
+        free_steps = 0
+
+        def done(status: str) -> Execution:
+            return Execution(
+                method,
+                status,
+                np.array(times),
+                np.array(states),
+                np.array(taus[: len(states) - 1]).reshape(-1, 4),  # a failing step has no sample
+                modes,
+                steps,
+                events,
+            )
+
+        if not contacts:
+            return done("no stance foot")
+        while True:
+            x = np.concatenate([q, v])
+            if stop(k, t, x):
+                return done("stopped")
+            fresh = k > 0 and reanchor(k, t)
+            if fresh:  # a primitive's start: the contacts and gaps as BoundSimulator.run finds them
+                cd.update_kinematics(q, v)
+                contacts = self.anchored([c.leg for c in contacts])
+                gaps = {leg: cd.gap(leg)[0] for leg in LEGS}
+                in_contact = {c.leg for c in contacts}
+                armed = {leg: leg not in in_contact and gaps[leg] > ARM_CLEARANCE for leg in LEGS}
+            tau = np.clip(np.asarray(torque(k, t, x, contacts), dtype=float), -self.tau_max, self.tau_max)
+            before = contacts
+            q1, v1, fw = cd.step(q, v, tau, before, h)
+            if fw.slipping is not None:
+                return done("slip")
+            for leg in fw.released:
+                events.append((t + h, "liftoff", leg))
+            contacts = fw.contacts
+            hit, sunk = self._touchdown(q1, v1, contacts, armed, gaps)
+            if sunk:
+                return done("foot penetration")
+            taus.append(tau)
+            if hit is None:
+                q, v = q1, v1
+                t += h
+                k += 1
+                free_steps += 1
+                steps.append(Step(contacts, h, fresh, start=tuple(c.leg for c in before)))
+                x = np.concatenate([q, v])
+                times.append(t)
+                states.append(x)
+                modes.append(mode_name(contacts))
+                if not self.state_ok(x):
+                    return done("out of bounds")
+                if self.checker is not None and free_steps % o.collision_every == 0 and not self.checker.is_free(q):
+                    return done("collision")
+                continue
+            leg, g_hi = hit
+            q_td, v_td, frac, td_contacts = self._touchdown_time(q, v, tau, before, leg, max(gaps[leg], 0.0), g_hi)
+            t += h * frac
+            status, imp, new_set = self._land(q_td, v_td, before, contacts, leg)
+            if imp is None:
+                return done(status)
+            q, v = q_td, imp.v
+            contacts = imp.contacts
+            k += 1
+            steps.append(Step(td_contacts, h * frac, fresh, leg, new_set, tuple(c.leg for c in before)))
+            events.append((t, "touchdown", leg))
+            armed[leg] = False
+            for rel in imp.released:
+                events.append((t, "liftoff", rel))
+                armed[rel] = False
+            events_now = events_now + 1 if frac * h < 1e-9 else 0
+            x = np.concatenate([q, v])
+            times.append(t)
+            states.append(x)
+            modes.append(mode_name(contacts))
+            if events_now > 4:
+                return done("contact chatter")
+            if not self.state_ok(x):
+                return done("out of bounds")
+
+    def _touchdown(
+        self,
+        q1: FloatArray,
+        v1: FloatArray,
+        contacts: tuple[Contact, ...],
+        armed: dict[str, bool],
+        gaps: dict[str, float],
+    ) -> tuple[tuple[str, float] | None, bool]:
+        """The free foot that hit the terrain in the step, if any, and whether one sank (as BoundSimulator's)."""
+        cd = self.contact
+        cd.update_kinematics(q1, v1)
+        down = [c.leg for c in contacts]
+        for leg in LEGS:
+            if leg in down:
+                continue
+            g1, s1 = cd.gap(leg)
+            if g1 < 0.0:
+                fv = cd.foot_velocity(leg)
+                if fv[0] * s1.normal[0] + fv[1] * s1.normal[1] < 0.0:
+                    return (leg, g1), False
+                if g1 < -PENETRATION:
+                    return None, True
+            elif g1 > ARM_CLEARANCE:
+                armed[leg] = True
+            gaps[leg] = g1
+        return None, False
+
+    def _touchdown_time(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        tau: FloatArray,
+        before: tuple[Contact, ...],
+        leg: str,
+        g_lo: float,
+        g_hi: float,
+    ) -> tuple[FloatArray, FloatArray, float, tuple[Contact, ...]]:
+        """The state at touchdown within the step (regula falsi, as BoundSimulator's), its fraction
+        of the step and the contacts that step ran with."""
+        cd = self.contact
+        h = self.options.integration_step
+        lo, hi = 0.0, 1.0
+        frac = 1.0
+        q_td, v_td, fw = q, v, None
+        for _ in range(4):
+            frac = lo + (hi - lo) * g_lo / (g_lo - g_hi) if g_lo != g_hi else hi
+            q_td, v_td, fw = cd.step(q, v, tau, before, h * frac)
+            cd.update_kinematics(q_td, v_td)
+            g = cd.gap(leg)[0]
+            if abs(g) < 1e-8:
+                break
+            if g > 0.0:
+                lo, g_lo = frac, g
+            else:
+                hi, g_hi = frac, g
+        assert fw is not None  # the loop runs at least once
+        return q_td, v_td, frac, fw.contacts
+
+    def _land(
+        self,
+        q_td: FloatArray,
+        v_td: FloatArray,
+        before: tuple[Contact, ...],
+        contacts: tuple[Contact, ...],
+        leg: str,
+    ) -> tuple[str, Any, tuple[Contact, ...]]:
+        """The impact of ``leg`` landing (as BoundSimulator's): ``(status, impact or None, contact set)``."""
+        cd = self.contact
+        cd.update_kinematics(q_td, v_td)
+        _, s_td = cd.gap(leg)
+        if not cd.touchdown_ok(s_td.normal):
+            return "stumble", None, ()
+        p_td = cd.foot_position(leg)
+        new = Contact(leg, (float(p_td[0]), float(p_td[1])), s_td.normal)
+        kept = tuple(c for c in before if any(k.leg == c.leg for k in contacts))
+        imp = cd.impact(q_td, v_td, (*kept, new), leg)
+        pn = imp.impulses[leg][0] * new.normal[0] + imp.impulses[leg][1] * new.normal[1]
+        if imp.slipping is not None or (pn <= 0.0 and math.hypot(*imp.impulses[leg]) > IMPULSE_SLACK):
+            return "slip at touchdown", None, ()
+        return "ok", imp, tuple(imp.contacts)
+
+    # ------------------------------------------------------------------ one step with its choices held
+    def step_map(self, x: FloatArray, u: FloatArray, step: Step) -> FloatArray:
+        """``F_k(x, u)``: one step with the discrete choices of ``step`` held (module docstring).
+
+        The contact set and the duration are the step's; a re-anchored step anchors its contacts
+        where the feet of ``x`` are; a touchdown step ends with the impact of its landing leg,
+        anchored where that foot is at the step's end, the contact set the plan's.
+        """
+        cd = self.contact
+        n = self.nq
+        q, v = x[:n], x[n:]
+        contacts = step.contacts
+        if step.reanchor:
+            cd.update_kinematics(q, v)
+            contacts = self.anchored([c.leg for c in contacts])
+        q1, v1, _ = cd.step(q, v, u, contacts, step.dt)
+        if step.landing:
+            cd.update_kinematics(q1, v1)
+            anchored = self.anchored([step.landing])[0]
+            after = tuple(anchored if c.leg == step.landing else c for c in step.after)
+            v1 = cd.impact(q1, v1, after, step.landing).v
+        return np.concatenate([q1, v1])
+
+
+# ---------------------------------------------------------------------------- recording the plan
+def _dynamics(problem: Problem) -> BoundingDynamics:
+    dyn = problem.dynamics
+    if not hasattr(dyn, "simulator") or not hasattr(dyn, "contact"):
+        raise InvalidValueError("problem", problem.name, "a bounding problem (its dynamics simulate bound primitives)")
+    return cast("BoundingDynamics", dyn)
+
+
+def record_nominal(problem: Problem, states: Sequence[FloatArray], controls: Sequence[FloatArray]) -> NominalTrajectory:
+    """The plan ``states[k] --controls[k]--> states[k+1]`` as a torque trajectory (module docstring).
+
+    Each edge is simulated from the end of the one before (the first from ``states[0]``) and must
+    end within :data:`REPROPAGATION_TOLERANCE` of its stored state; the nominal trajectory is the
+    re-simulation.
+
+    Raises:
+        ExecutionError: An edge does not re-propagate to its stored state, or the torques replayed
+            through :class:`Plant` do not give the primitives' states bit for bit.
+    """
+    dyn = _dynamics(problem)
+    if len(states) != len(controls) + 1 or not len(controls):
+        raise InvalidValueError(
+            "plan", f"{len(states)} states, {len(controls)} controls", "K + 1 states, K >= 1 controls"
+        )
+    recorder = _TorqueRecorder(dyn.controller)
+    sim = BoundSimulator(
+        dyn.options,
+        dyn.contact,
+        recorder,  # type: ignore[arg-type]
+        dyn.foot_targets,
+        dyn.checker,
+        dyn.state_low,
+        dyn.state_high,
+        dyn.control_low,
+        dyn.control_high,
+    )
+    primitives, torques, boundaries, samples = [], [], [], [np.asarray(states[0], dtype=float)]
+    x = samples[0]
+    for k, u in enumerate(controls):
+        start = len(recorder.taus)
+        res = sim.run(x, np.asarray(u, dtype=float), record=True)
+        gap = float(np.max(np.abs(res.x - np.asarray(states[k + 1], dtype=float)))) if res.ok else math.inf
+        if not gap <= REPROPAGATION_TOLERANCE:
+            raise ExecutionError(f"edge {k} does not re-propagate to its stored state ({res.status}, off by {gap:.3g})")
+        x = res.x
+        taus = recorder.taus[start:]
+        if len(taus) != len(res.times) - 1:
+            raise ExecutionError(f"edge {k}: {len(taus)} torques for {len(res.times) - 1} steps")
+        boundaries.append(len(torques))
+        torques.extend(taus)
+        samples.extend(res.states[1:])
+        primitives.append(res)
+    U = np.array(torques)
+    X = np.array(samples)
+    plant = Plant(dyn, problem.robot)
+    first = set(boundaries[1:])
+    replay = plant.run(
+        X[0],
+        lambda k, t, x, c: U[k],
+        reanchor=lambda k, t: k in first,
+        stop=lambda k, t, x: k == len(U),
+        method="nominal",
+    )
+    if replay.status != "stopped" or len(replay.states) != len(X) or not np.array_equal(replay.states, X):
+        raise ExecutionError(
+            f"the plan's torques replayed on its model do not give its primitives' states ({replay.status}, "
+            f"{len(replay.states)} of {len(X)} samples)"
+        )
+    modes = [mode_name(s.start) for s in replay.steps]
+    segments = []
+    a = 0
+    for k in range(1, len(modes) + 1):
+        if k == len(modes) or modes[k] != modes[a]:
+            segments.append((a, k))
+            a = k
+    times = replay.times
+    return NominalTrajectory(
+        times,
+        X,
+        U,
+        replay.steps,
+        modes,
+        boundaries,
+        [float(times[b]) for b in boundaries],
+        segments,
+        primitives,
+        np.array([np.asarray(u, dtype=float) for u in controls]),
+        np.asarray(dyn.tau_max, dtype=float),
+    )
+
+
+# ---------------------------------------------------------------------------- linearisation and LQR
+def linearize(
+    plant: Plant, x: FloatArray, u: FloatArray, step: Step, eps_x: float = 1e-6, eps_u: float = 1e-5
+) -> tuple[FloatArray, FloatArray]:
+    """``A = dF/dx`` (14 x 14) and ``B = dF/du`` (14 x 4) of :meth:`Plant.step_map` by central differences."""
+    nx, nu = len(x), len(u)
+    A = np.empty((nx, nx))
+    B = np.empty((nx, nu))
+    for i in range(nx):
+        d = np.zeros(nx)
+        d[i] = eps_x
+        A[:, i] = (plant.step_map(x + d, u, step) - plant.step_map(x - d, u, step)) / (2 * eps_x)
+    for j in range(nu):
+        d = np.zeros(nu)
+        d[j] = eps_u
+        B[:, j] = (plant.step_map(x, u + d, step) - plant.step_map(x, u - d, step)) / (2 * eps_u)
+    return A, B
+
+
+def tvlqr(
+    A: Sequence[FloatArray], B: Sequence[FloatArray], Q: FloatArray, R: FloatArray, Qf: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The discrete Riccati recursion backwards along ``x_{k+1} = A_k x_k + B_k u_k`` (module docstring).
+
+    Minimises ``x_N^T Q_f x_N + sum_k (x_k^T Q x_k + u_k^T R u_k)`` with ``u_k = -K_k x_k``.
+
+    Returns:
+        The gains ``K`` ``(N, m, n)`` and the cost-to-go matrices ``P`` ``(N + 1, n, n)``.
+    """
+    N = len(A)
+    n, m = B[0].shape if N else (Q.shape[0], R.shape[0])
+    K = np.zeros((N, m, n))
+    P = np.zeros((N + 1, n, n))
+    P[N] = Qf
+    for k in range(N - 1, -1, -1):
+        Pn = P[k + 1]
+        BtP = B[k].T @ Pn
+        S = R + BtP @ B[k]
+        K[k] = np.linalg.solve(S, BtP @ A[k])
+        Pk = Q + A[k].T @ Pn @ (A[k] - B[k] @ K[k])
+        P[k] = 0.5 * (Pk + Pk.T)
+    return K, P
+
+
+@dataclass(frozen=True)
+class LQRWeights:
+    """Costs of the tracking LQR per integration step (module docstring).
+
+    Attributes:
+        base: Weight of the base's position errors ``(x, z, pitch)`` [1/m^2, 1/rad^2].
+        joints: Weight of the leg joints' angle errors [1/rad^2].
+        base_rate: Weight of the base's velocity errors [s^2/m^2, s^2/rad^2].
+        joint_rate: Weight of the joint rate errors [s^2/rad^2].
+        torque: Weight of the torque corrections [1/(N m)^2].
+        final: The terminal cost is ``final`` times the running cost of the state.
+    """
+
+    base: float = 200.0
+    joints: float = 20.0
+    base_rate: float = 2.0
+    joint_rate: float = 0.05
+    torque: float = 0.5
+    final: float = 10.0
+
+    def __post_init__(self) -> None:
+        for key in ("base", "joints", "base_rate", "joint_rate", "final"):
+            if not (getattr(self, key) >= 0 and math.isfinite(getattr(self, key))):
+                raise InvalidValueError(key, getattr(self, key), "a weight >= 0")
+        if not (self.torque > 0 and math.isfinite(self.torque)):
+            raise InvalidValueError("torque", self.torque, "a positive weight")
+
+    def matrices(self, nq: int = 7) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(Q, R, Q_f)`` for the state ``(q, v)`` of ``nq`` positions (3 base, then the legs)."""
+        legs = nq - 3
+        q = np.concatenate([[self.base] * 3, [self.joints] * legs, [self.base_rate] * 3, [self.joint_rate] * legs])
+        Q = np.diag(q)
+        return Q, np.eye(legs) * self.torque, self.final * Q
+
+
+@dataclass
+class TrackingGains:
+    """The TVLQR gains of a plan (:func:`tracking_gains`): ``K`` ``(N, 4, 14)`` and the weights."""
+
+    K: FloatArray
+    weights: LQRWeights
+
+
+def tracking_gains(problem: Problem, nominal: NominalTrajectory, weights: LQRWeights | None = None) -> TrackingGains:
+    """The TVLQR gains along ``nominal`` on the planning model (:func:`linearize`, :func:`tvlqr`)."""
+    w = weights or LQRWeights()
+    plant = Plant(_dynamics(problem), problem.robot)
+    A, B = [], []
+    for k, step in enumerate(nominal.steps):
+        a, b = linearize(plant, nominal.states[k], nominal.torques[k], step)
+        A.append(a)
+        B.append(b)
+    Q, R, Qf = w.matrices(plant.nq)
+    K, _ = tvlqr(A, B, Q, R, Qf)
+    return TrackingGains(K, w)
+
+
+# ---------------------------------------------------------------------------- executions
+@dataclass(frozen=True)
+class ExecutionOptions:
+    """How long a run may go on and how the tracker follows the plan's modes.
+
+    Attributes:
+        extra_time: How long after the plan's duration a run that has not reached the goal may go on [s].
+        lookahead: How many nominal segments on the tracker looks for the mode of a contact event.
+        friction_margin: TVLQR: the share of the friction coefficient whose cone the predicted
+            ground forces are kept in (:func:`friction_safe_torque`); None: the primitive's own
+            ``friction_margin``.
+    """
+
+    extra_time: float = 0.5
+    lookahead: int = 3
+    friction_margin: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (self.extra_time >= 0 and math.isfinite(self.extra_time)):
+            raise InvalidValueError("extra_time", self.extra_time, "a time >= 0 [s]")
+        if self.lookahead < 1:
+            raise InvalidValueError("lookahead", self.lookahead, "a number of segments >= 1")
+        if self.friction_margin is not None and not 0 < self.friction_margin <= 1:
+            raise InvalidValueError("friction_margin", self.friction_margin, "a share in (0, 1]")
+
+
+def _goal_test(problem: Problem) -> Callable[[FloatArray], bool]:
+    goal = problem.goal
+    space = getattr(goal, "task_space", None)
+    if space is None:
+        raise InvalidValueError("problem", problem.name, "a problem with a task-space goal (the bounding problem's)")
+    center = np.asarray(goal.center, dtype=float)  # type: ignore[union-attr]
+    radius = float(goal.radius)  # type: ignore[union-attr]
+    return lambda x: bool(np.linalg.norm(np.asarray(space.project(x), dtype=float) - center) <= radius)
+
+
+class _Stop:
+    """The end of a run: the plan's duration, or up to ``extra_time`` later until the goal is reached."""
+
+    def __init__(self, problem: Problem, duration: float, extra: float) -> None:
+        self.reached = _goal_test(problem)
+        self.duration = duration
+        self.extra = extra
+        self.goal_time: float | None = None
+
+    def __call__(self, k: int, t: float, x: FloatArray) -> bool:
+        if self.goal_time is None and self.reached(x):
+            self.goal_time = t
+        if t >= self.duration - 1e-12 and self.goal_time is not None:
+            return True
+        return t >= self.duration + self.extra - 1e-12
+
+
+def _finish(run: Execution, stop: _Stop, nominal: NominalTrajectory) -> Execution:
+    run.goal_time = stop.goal_time
+    if run.status == "stopped":
+        run.status = "crossed" if stop.goal_time is not None else "short of the goal"
+    n = nominal.states.shape[1] // 2
+    if len(run.torques):
+        dt = np.diff(run.times)
+        legs = run.states[:-1, n + 3 :]
+        run.work = float(np.sum(np.abs(np.sum(run.torques * legs, axis=1)) * dt))
+    within = run.times <= nominal.duration + 1e-12
+    idx = np.clip(
+        np.searchsorted(nominal.times, run.times[within] + 1e-12, side="right") - 1, 0, len(nominal.times) - 1
+    )
+    err = np.linalg.norm(run.states[within, :2] - nominal.states[idx, :2], axis=1)
+    if len(err):
+        run.tracking_rms = float(np.sqrt(np.mean(err**2)))
+        run.tracking_max = float(np.max(err))
+    return run
+
+
+def _noise_source(perturbation: Perturbation, rng: np.random.Generator, nq: int) -> Callable[[], FloatArray]:
+    return lambda: perturbation.noise(rng, nq)
+
+
+def execute_open_loop(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    robot: Robot | ExecutionRobot,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """The plan's torques ``u*(t)`` on ``robot``, no feedback (module docstring)."""
+    o = options or ExecutionOptions()
+    plant = Plant(_dynamics(problem), robot)
+    stop = _Stop(problem, nominal.duration, o.extra_time)
+    starts = nominal.boundary_times[1:]
+    run = plant.run(
+        nominal.states[0],
+        lambda k, t, x, c: nominal.torques[nominal.time_index(t)],
+        reanchor=_time_boundaries(starts),
+        stop=stop,
+        method="open_loop",
+    )
+    return _finish(run, stop, nominal)
+
+
+def _time_boundaries(starts: Sequence[float]) -> Callable[[int, float], bool]:
+    """``reanchor`` at the first step at or after each of ``starts`` [s] (the primitives' starts)."""
+    pending = list(starts)
+
+    def at(k: int, t: float) -> bool:
+        hit = False
+        while pending and t >= pending[0] - 1e-12:
+            pending.pop(0)
+            hit = True
+        return hit
+
+    return at
+
+
+class _ModeTracker:
+    """The nominal step the executed robot is at: indexed by contact mode and the time since its event."""
+
+    def __init__(self, nominal: NominalTrajectory, lookahead: int) -> None:
+        self.nominal = nominal
+        self.lookahead = lookahead
+        self.segment = 0
+        self.since = 0.0  # the execution's time of the event that started the current segment [s]
+        self.legs = nominal.steps[0].start
+        self.matched = True
+
+    def index(self, t: float, contacts: tuple[Contact, ...]) -> tuple[int, bool]:
+        """``(nominal step, whether the execution's mode is that step's)`` at time ``t`` [s]."""
+        nom = self.nominal
+        legs = tuple(c.leg for c in contacts)
+        if legs != self.legs:  # a contact event
+            self.legs = legs
+            name = mode_name(legs)
+            last = min(self.segment + self.lookahead, len(nom.segments) - 1)
+            found = next((s for s in range(self.segment + 1, last + 1) if nom.modes[nom.segments[s][0]] == name), None)
+            self.matched = found is not None
+            if found is not None:
+                self.segment = found
+                self.since = t
+        if not self.matched:
+            k = nom.time_index(t)
+            return k, nom.modes[k] == mode_name(legs)
+        a, b = nom.segments[self.segment]
+        target = nom.times[a] + (t - self.since)
+        k = int(np.searchsorted(nom.times[a:b], target + 1e-12, side="right")) - 1 + a
+        return min(max(k, a), b - 1), True
+
+
+def execute_tvlqr(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    gains: TrackingGains,
+    robot: Robot | ExecutionRobot,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """The plan's torques with TVLQR feedback on noisy measurements, on ``robot`` (module docstring)."""
+    o = options or ExecutionOptions()
+    plant = Plant(_dynamics(problem), robot)
+    stop = _Stop(problem, nominal.duration, o.extra_time)
+    tracker = _ModeTracker(nominal, o.lookahead)
+    noise = _noise_source(perturbation, rng, plant.nq)
+    starts = nominal.boundary_times[1:]
+
+    model = Plant(_dynamics(problem), problem.robot).contact  # the controller's (nominal) model
+    margin = o.friction_margin if o.friction_margin is not None else problem.dynamics.options.friction_margin  # type: ignore[attr-defined]
+    mu = margin * model.friction
+    n = plant.nq
+    scaled = [0]
+
+    def torque(k: int, t: float, x: FloatArray, contacts: tuple[Contact, ...]) -> FloatArray:
+        i, same = tracker.index(t, contacts)
+        y = x + noise()
+        u0 = np.clip(nominal.torques[i], -plant.tau_max, plant.tau_max)
+        if not same:
+            return u0
+        u1 = np.clip(u0 - gains.K[i] @ (y - nominal.states[i]), -plant.tau_max, plant.tau_max)
+        if not contacts:
+            return u1
+        u, changed = friction_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
+        scaled[0] += changed
+        return u
+
+    run = plant.run(nominal.states[0], torque, reanchor=_time_boundaries(starts), stop=stop, method="tvlqr")
+    run.scaled_steps = scaled[0]
+    return _finish(run, stop, nominal)
+
+
+def friction_safe_share(
+    model: ContactDynamics,
+    q: FloatArray,
+    v: FloatArray,
+    u0: FloatArray,
+    u1: FloatArray,
+    contacts: tuple[Contact, ...],
+    mu: float,
+) -> float:
+    """The largest ``s`` in ``[0, 1]`` whose torques ``u0 + s (u1 - u0)`` keep the predicted ground forces
+    of ``contacts`` inside the friction cone of coefficient ``mu``.
+
+    With the contact set held, the constrained dynamics' forces are affine in the torques,
+    ``f(s) = f_0 + s (f_1 - f_0)``; each cone side ``+-f . t - mu f . n <= 0`` (and ``f . n >= 0``)
+    is a linear condition ``a + s b <= 0`` on ``s``. When the model releases a contact at one end
+    only (its normal force would pull there) the forces are not affine in ``s``, and ``s`` is found
+    by bisection, a release counting as unsafe. ``s = 0`` when ``u0`` alone already leaves the cone.
+    """
+    f0 = model.forward(q, v, u0, contacts)
+    f1 = model.forward(q, v, u1, contacts)
+    if f0.contacts != f1.contacts:
+        # a contact released at one end only: the forces are affine in s on neither piece; the
+        # largest safe s by bisection (a release counts as unsafe)
+        if not _inside(f0, contacts, mu):
+            return 0.0
+        lo, hi = 0.0, 1.0
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            if _inside(model.forward(q, v, u0 + mid * (u1 - u0), contacts), contacts, mu):
+                lo = mid
+            else:
+                hi = mid
+        return lo
+    share = 1.0
+    for c in f0.contacts:
+        nx, nz = c.normal
+        a_n = f0.forces[c.leg][0] * nx + f0.forces[c.leg][1] * nz
+        b_n = f1.forces[c.leg][0] * nx + f1.forces[c.leg][1] * nz - a_n
+        a_t = f0.forces[c.leg][0] * nz - f0.forces[c.leg][1] * nx
+        b_t = f1.forces[c.leg][0] * nz - f1.forces[c.leg][1] * nx - a_t
+        for a, b in ((a_t - mu * a_n, b_t - mu * b_n), (-a_t - mu * a_n, -b_t - mu * b_n), (-a_n, -b_n)):
+            if a > 0:
+                return 0.0
+            if b > 0:
+                share = min(share, -a / b)
+    return max(share, 0.0)
+
+
+def friction_safe_torque(
+    model: ContactDynamics,
+    q: FloatArray,
+    v: FloatArray,
+    u0: FloatArray,
+    u1: FloatArray,
+    contacts: tuple[Contact, ...],
+    mu: float,
+    tau_max: FloatArray,
+) -> tuple[FloatArray, bool]:
+    """The torques closest to ``u1`` whose predicted ground forces stay inside the friction cone.
+
+    ``u1`` (the LQR's torques) is kept when the model's forces under it lie inside the cone of
+    coefficient ``mu`` (a contact the model releases has no force and cannot slip). Otherwise,
+    with the contact set the model keeps under ``u1``, the forces are affine in the torques,
+    ``f(u) = f(u1) + L (u - u1)`` (``L`` from one forward solve per joint, 1e-3 N m apart), each cone side is a
+    half-space ``g_i . (u - u1) <= -a_i`` of the torques, and ``u`` is the Euclidean projection of
+    ``u1`` onto their intersection: the least-distance point over the active sets of at most four
+    sides (the KKT point with ``u = u1 - G_S^T (G_S G_S^T)^-1 (a_S)``, non-negative multipliers,
+    feasible), then clipped to ``[-tau_max, tau_max]``. When such a change of a torque changes the
+    contact set, the model is not affine there, and the feedback is scaled instead
+    (:func:`friction_safe_share` between ``u0`` and ``u1``).
+
+    Returns:
+        The torques and whether they differ from ``u1``.
+    """
+    f1 = model.forward(q, v, u1, contacts)
+    if _cone_rows(f1, mu).max(initial=-1.0) <= 0.0:
+        return u1, False
+    kept = f1.contacts
+    a = _cone_rows(f1, mu)
+    G = np.empty((len(a), len(u1)))
+    step = 1e-3  # [N m]: the forces are affine in the torques, any step gives L (a small one keeps the set)
+    for j in range(len(u1)):
+        e = np.zeros(len(u1))
+        e[j] = step
+        fj = model.forward(q, v, u1 + e, contacts)
+        if fj.contacts != kept:
+            share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
+            return u0 + share * (u1 - u0), True
+        G[:, j] = (_cone_rows(fj, mu) - a) / step
+    # the projection is the unique KKT point: the first active set whose multipliers are >= 0 and
+    # whose point satisfies every side (a strictly convex problem)
+    for size in range(1, min(len(a), len(u1)) + 1):
+        for S in combinations(range(len(a)), size):
+            GS = G[list(S)]
+            try:
+                lam = np.linalg.solve(GS @ GS.T, a[list(S)])
+            except np.linalg.LinAlgError:
+                continue
+            du = -GS.T @ lam
+            if np.all(lam >= -1e-12) and np.all(a + G @ du <= 1e-9):
+                return np.clip(u1 + du, -tau_max, tau_max), True
+    share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
+    return u0 + share * (u1 - u0), True
+
+
+def _cone_rows(fw: Any, mu: float) -> FloatArray:
+    """The cone sides ``+-f . t - mu f . n`` of each contact the forward dynamics ``fw`` kept (<= 0 inside)."""
+    vals = []
+    for c in fw.contacts:
+        fx, fz = fw.forces[c.leg]
+        fn = fx * c.normal[0] + fz * c.normal[1]
+        ft = fx * c.normal[1] - fz * c.normal[0]
+        vals += [ft - mu * fn, -ft - mu * fn]
+    return np.array(vals)
+
+
+def _inside(fw: Any, contacts: tuple[Contact, ...], mu: float) -> bool:
+    """Every contact of ``contacts`` kept by the forward dynamics ``fw``, its force inside the cone."""
+    if len(fw.contacts) != len(contacts):
+        return False
+    for c in fw.contacts:
+        fx, fz = fw.forces[c.leg]
+        fn = fx * c.normal[0] + fz * c.normal[1]
+        if abs(fx * c.normal[1] - fz * c.normal[0]) > mu * fn or fn < 0:
+            return False
+    return True
+
+
+def execute_primitives(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    robot: Robot | ExecutionRobot,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """Each primitive of the plan run by its own controller (nominal model, noisy state) on ``robot``."""
+    o = options or ExecutionOptions()
+    dyn = _dynamics(problem)
+    plant = Plant(dyn, robot)
+    recorder = _TorqueRecorder(dyn.controller, _noise_source(perturbation, rng, plant.nq))
+    targets = FootTargets(dyn.options, dyn.terrain, plant.contact, dyn.ik, dyn.q_low, dyn.q_high)
+    sim = BoundSimulator(
+        dyn.options,
+        plant.contact,
+        recorder,  # type: ignore[arg-type]
+        targets,
+        dyn.checker,
+        dyn.state_low,
+        dyn.state_high,
+        dyn.control_low,
+        dyn.control_high,
+    )
+    reached = _goal_test(problem)
+    x = np.asarray(nominal.states[0], dtype=float)
+    times, states, modes = [0.0], [x.copy()], [nominal.primitives[0].modes[0]]
+    events: list[tuple[float, str, str]] = []
+    t0 = 0.0
+    status = "stopped"
+    goal_time = 0.0 if reached(x) else None
+    for u in nominal.controls:
+        res = sim.run(x, u, record=True)
+        times.extend(t0 + np.asarray(res.times[1:]))
+        states.extend(res.states[1:])
+        modes.extend(res.modes[1:])
+        events.extend((t0 + te, kind, leg) for te, kind, leg in res.events)
+        if goal_time is None:
+            hit = next((i for i, s in enumerate(res.states) if reached(s)), None)
+            if hit is not None:
+                goal_time = t0 + res.times[hit]
+        t0 += res.duration
+        if not res.ok:
+            status = res.status
+            break
+        x = res.x
+    taus = np.array(recorder.taus).reshape(-1, 4)[: len(states) - 1]
+    run = Execution("primitives", status, np.array(times), np.array(states), taus, modes, [], events)
+    stop = _Stop(problem, nominal.duration, o.extra_time)
+    stop.goal_time = goal_time
+    return _finish(run, stop, nominal)
+
+
+def execute(
+    method: str,
+    problem: Problem,
+    nominal: NominalTrajectory,
+    error: ModelError,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    gains: TrackingGains | None = None,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """One execution of ``nominal`` by ``method`` (:data:`METHODS`) on the robot of ``error``."""
+    robot = perturbed_robot(problem.robot, error)
+    if method == "open_loop":
+        return execute_open_loop(problem, nominal, robot, options)
+    if method == "tvlqr":
+        if gains is None:
+            raise InvalidValueError("gains", None, "the plan's TVLQR gains (tracking_gains)")
+        return execute_tvlqr(problem, nominal, gains, robot, perturbation, rng, options)
+    if method == "primitives":
+        return execute_primitives(problem, nominal, robot, perturbation, rng, options)
+    raise UnknownNameError("execution method", method, METHODS)

@@ -1,0 +1,299 @@
+"""Executing bounding plans under perturbation: the nominal torques, the plant, the linearisation and the TVLQR."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
+from ompl_taskspace.locomotion.bounding import execution as ex
+from ompl_taskspace.problems import make_problem
+
+
+def short_plan(bounds: int = 2, seed: int = 35, goal_x: float | None = None) -> tuple[object, list, list]:
+    """A chain of the first valid bounds of a seeded draw from the standing start (a plan without planning).
+
+    With ``goal_x`` None the goal is put at 80 % of the chain's progress, so the plan reaches it.
+    """
+    problem = make_problem("bounding", {})
+    dyn = problem.dynamics
+    rng = np.random.default_rng(seed)
+    x = problem.start.copy()
+    states, controls = [x], []
+    for _ in range(200):
+        u = rng.uniform(dyn.control_low, dyn.control_high)
+        res = dyn.simulate(x, u)
+        if res.ok:
+            controls.append(u)
+            x = res.x
+            states.append(x)
+            if len(controls) == bounds:
+                break
+    assert len(controls) == bounds
+    goal = 0.8 * (states[-1][0] - states[0][0]) if goal_x is None else goal_x
+    problem = make_problem("bounding", {"goal_x": f"{goal:.6f}"})
+    return problem, states, controls
+
+
+@pytest.fixture(scope="module")
+def plan():
+    problem, states, controls = short_plan()
+    nominal = ex.record_nominal(problem, states, controls)
+    return problem, states, controls, nominal
+
+
+@pytest.fixture(scope="module")
+def gains(plan):
+    problem, _, _, nominal = plan
+    return ex.tracking_gains(problem, nominal)
+
+
+def test_riccati_recursion_of_an_lti_system_converges_to_the_discrete_are():
+    """A long horizon's P_0 solves the discrete algebraic Riccati equation, found here independently
+    from the stable eigenvectors of the symplectic matrix (no scipy)."""
+    rng = np.random.default_rng(3)
+    n, m = 4, 2
+    A = np.eye(n) + 0.1 * rng.standard_normal((n, n))
+    B = rng.standard_normal((n, m))
+    Q = np.diag(rng.uniform(0.5, 2.0, n))
+    R = np.diag(rng.uniform(0.5, 2.0, m))
+    K, P = ex.tvlqr([A] * 400, [B] * 400, Q, R, np.zeros((n, n)))
+    # symplectic pencil of the DARE: Z = [[A + G A^-T Q, -G A^-T], [-A^-T Q, A^-T]], G = B R^-1 B^T
+    Ait = np.linalg.inv(A).T
+    G = B @ np.linalg.solve(R, B.T)
+    Z = np.block([[A + G @ Ait @ Q, -G @ Ait], [-Ait @ Q, Ait]])
+    w, V = np.linalg.eig(Z)
+    stable = V[:, np.abs(w) < 1]
+    assert stable.shape[1] == n
+    P_are = np.real(stable[n:] @ np.linalg.inv(stable[:n]))
+    assert np.allclose(P[0], P_are, rtol=1e-8, atol=1e-8)
+    residual = A.T @ P_are @ A - P_are + Q - A.T @ P_are @ B @ np.linalg.solve(R + B.T @ P_are @ B, B.T @ P_are @ A)
+    assert np.abs(residual).max() < 1e-8
+    assert np.allclose(K[0], np.linalg.solve(R + B.T @ P_are @ B, B.T @ P_are @ A), atol=1e-8)
+    # the closed loop of the stationary gain is stable
+    assert np.max(np.abs(np.linalg.eigvals(A - B @ K[0]))) < 1
+
+
+def test_the_plans_torques_replayed_give_its_states_bit_for_bit(plan):
+    problem, states, controls, nominal = plan
+    assert len(nominal.torques) == len(nominal.states) - 1 == len(nominal.steps)
+    assert np.array_equal(nominal.states[0], states[0]) and np.array_equal(nominal.states[-1], states[-1])
+    # each primitive's end is a sample of the nominal trajectory, at its boundary step
+    for k, b in enumerate(nominal.boundaries[1:]):
+        assert np.array_equal(nominal.states[b], states[k + 1])
+    assert np.all(np.abs(nominal.torques) <= nominal.tau_max + 1e-12)
+    assert nominal.modes[0] == "double stance" and "flight" in nominal.modes
+    assert sum(1 for s in nominal.steps if s.landing) == 2 * len(controls)  # both feet land in every bound
+
+
+def test_each_step_map_reproduces_its_step(plan):
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    worst = max(
+        np.abs(plant.step_map(nominal.states[k], nominal.torques[k], s) - nominal.states[k + 1]).max()
+        for k, s in enumerate(nominal.steps)
+    )
+    assert worst < 1e-12
+
+
+def test_no_perturbation_and_no_noise_reproduce_the_plan_exactly(plan, gains):
+    problem, _, _, nominal = plan
+    none = ex.Perturbation(0.0, 0.0, 0.0, 0.0)
+    n = len(nominal.states)
+    for method in ex.METHODS:
+        run = ex.execute(method, problem, nominal, ex.ModelError(), none, np.random.default_rng(1), gains)
+        assert run.crossed, (method, run.status)
+        assert len(run.states) >= n and np.array_equal(run.states[:n], nominal.states), method
+        assert run.tracking_max == 0.0
+        assert run.work > 0
+
+
+def test_linearization_matches_finite_differences_to_second_order(plan):
+    """For steps of every mode (and touchdown steps), F(x + d, u + e) - F(x, u) - A d - B e shrinks
+    quadratically with the size of (d, e)."""
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    rng = np.random.default_rng(0)
+    picks = {}
+    for k, s in enumerate(nominal.steps):
+        picks.setdefault((nominal.modes[k], bool(s.landing)), k)
+    assert len(picks) >= 4
+    for k in picks.values():
+        x, u, s = nominal.states[k], nominal.torques[k], nominal.steps[k]
+        A, B = ex.linearize(plant, x, u, s)
+        f0 = plant.step_map(x, u, s)
+        d = rng.standard_normal(14) * np.r_[np.full(7, 1e-3), np.full(7, 1e-2)]
+        e = rng.standard_normal(4) * 0.05
+        errs = []
+        for scale in (1.0, 0.25):
+            f = plant.step_map(x + scale * d, u + scale * e, s)
+            errs.append(np.abs(f - f0 - A @ (scale * d) - B @ (scale * e)).max())
+        linear = np.abs(A @ d + B @ e).max()
+        assert errs[0] < 0.05 * linear, k
+        assert errs[1] < errs[0] / 8 or errs[1] < 1e-11, (k, errs)
+
+
+def test_flight_input_matrix_is_the_inverse_mass_matrix(plan):
+    """In flight a step is ``v+ = v + dt M^-1 (S^T u - h)``, ``q+ = q + dt v+``: ``B = (dt^2, dt) M^-1 S^T``."""
+    import pinocchio as pin
+
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    k = next(k for k, m in enumerate(nominal.modes) if m == "flight" and not nominal.steps[k].contacts)
+    x, s = nominal.states[k], nominal.steps[k]
+    _, B = ex.linearize(plant, x, nominal.torques[k], s)
+    model = problem.robot.model
+    M = pin.crba(model, model.createData(), x[:7])
+    M = np.triu(M) + np.triu(M, 1).T
+    MinvS = np.linalg.inv(M)[:, 3:]
+    assert np.allclose(B[7:], s.dt * MinvS, rtol=1e-6, atol=1e-9)
+    assert np.allclose(B[:7], s.dt**2 * MinvS, rtol=1e-6, atol=1e-11)
+
+
+def test_perturbed_robot_scales_the_body_mass_and_the_legs_inertia_about_their_joints():
+    problem = make_problem("bounding", {})
+    robot = problem.robot
+    error = ex.ModelError(1.1, (0.8, 1.2, 1.0, 0.9))
+    pert = ex.perturbed_robot(robot, error)
+    m0, m1 = robot.model, pert.model
+    body = m0.getJointId("pitch")
+    assert m1.inertias[body].mass == pytest.approx(1.1 * m0.inertias[body].mass)
+    for name, f in zip(ex.LEG_LINKS, error.leg_inertia, strict=True):
+        j = m0.getJointId(name)
+        a, b = m0.inertias[j], m1.inertias[j]
+
+        def about_joint(i):
+            c = i.lever
+            return i.inertia[1, 1] + i.mass * (c[0] ** 2 + c[2] ** 2)
+
+        assert b.mass == a.mass and np.array_equal(b.lever, a.lever)
+        assert about_joint(b) == pytest.approx(f * about_joint(a))
+    assert np.array_equal(m1.armature, m0.armature)
+    assert robot.model.inertias[body].mass == m0.inertias[body].mass  # the problem's model is untouched
+    same = ex.perturbed_robot(robot, ex.ModelError())
+    for j in range(m0.njoints):
+        assert np.allclose(same.model.inertias[j].matrix(), m0.inertias[j].matrix())
+    draws = [ex.Perturbation().draw(np.random.default_rng(i)) for i in range(50)]
+    assert all(0.9 <= d.body_mass <= 1.1 and all(0.8 <= f <= 1.2 for f in d.leg_inertia) for d in draws)
+    assert ex.Perturbation().draw(np.random.default_rng(7)) == ex.Perturbation().draw(np.random.default_rng(7))
+
+
+def test_a_perturbed_run_is_a_valid_simulation_of_its_own_plant(plan, gains):
+    """Every step of a perturbed TVLQR run re-propagates on the perturbed plant with its torques, and
+    every state is in bounds; the same seeds give the same run."""
+    problem, _, _, nominal = plan
+    pert = ex.Perturbation()
+    error = pert.draw(np.random.default_rng(4))
+    runs = [ex.execute("tvlqr", problem, nominal, error, pert, np.random.default_rng(5), gains) for _ in range(2)]
+    run = runs[0]
+    assert np.array_equal(runs[1].states, run.states) and runs[1].status == run.status
+    plant = ex.Plant(problem.dynamics, ex.perturbed_robot(problem.robot, error))
+    for k, s in enumerate(run.steps):
+        assert np.abs(plant.step_map(run.states[k], run.torques[k], s) - run.states[k + 1]).max() < 1e-12
+        assert plant.state_ok(run.states[k + 1])
+    assert not np.array_equal(run.states[: len(nominal.states)], nominal.states[: len(run.states)])
+
+
+def test_bad_input_is_refused_by_name(plan):
+    problem, states, controls, nominal = plan
+    with pytest.raises(UnknownNameError, match="tvlqr"):
+        ex.execute("closed", problem, nominal, ex.ModelError(), ex.Perturbation(), np.random.default_rng(0))
+    with pytest.raises(InvalidValueError, match="gains"):
+        ex.execute("tvlqr", problem, nominal, ex.ModelError(), ex.Perturbation(), np.random.default_rng(0))
+    with pytest.raises(InvalidValueError, match="body_mass"):
+        ex.Perturbation(body_mass=1.5)
+    with pytest.raises(InvalidValueError, match="velocity_noise"):
+        ex.Perturbation(velocity_noise=-1.0)
+    with pytest.raises(InvalidValueError, match="leg_inertia"):
+        ex.ModelError(1.0, (1.0, 1.0, 1.0))
+    with pytest.raises(InvalidValueError, match="torque"):
+        ex.LQRWeights(torque=0.0)
+    bad = [s.copy() for s in states]
+    bad[1][0] += 1e-3
+    with pytest.raises(ex.ExecutionError, match="edge 0"):
+        ex.record_nominal(problem, bad, controls)
+    with pytest.raises(InvalidValueError, match="plan"):
+        ex.record_nominal(problem, states[:1], controls)
+    with pytest.raises(InvalidValueError, match="bounding problem"):
+        ex.record_nominal(make_problem("pendulum", {}), states, controls)
+
+
+def test_friction_safe_share_keeps_the_forces_in_the_cone_and_is_the_largest_that_does(plan):
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    mu = 0.9 * plant.contact.friction
+    rng = np.random.default_rng(2)
+    tight = 0
+    for k in [k for k, s in enumerate(nominal.steps) if s.start][::15]:
+        x, u0 = nominal.states[k], nominal.torques[k]
+        # the contacts at the step's start, anchored where the feet are
+        plant.contact.update_kinematics(x[:7], x[7:])
+        stance = plant.anchored(nominal.steps[k].start)
+        u1 = u0 + rng.uniform(-4.0, 4.0, 4)
+        s = ex.friction_safe_share(plant.contact, x[:7], x[7:], u0, u1, stance, mu)
+        assert 0.0 <= s <= 1.0
+
+        def inside(share: float, slack: float = 1e-7, x=x, u0=u0, u1=u1, stance=stance) -> bool:
+            fw = plant.contact.forward(x[:7], x[7:], u0 + share * (u1 - u0), stance)
+            return all(
+                abs(f[0] * c.normal[1] - f[1] * c.normal[0]) <= mu * (f[0] * c.normal[0] + f[1] * c.normal[1]) + slack
+                for c in stance
+                if (f := fw.forces.get(c.leg)) is not None
+            )
+
+        if inside(0.0):
+            assert inside(s)
+        if 0.0 < s < 1.0:
+            tight += 1
+            assert not inside(min(1.0, s + 0.02), slack=0.0)
+    assert tight >= 1  # some random corrections had to be scaled
+
+
+def test_the_execution_replay_is_written(plan, gains, tmp_path):
+    from ompl_taskspace.replay.bounding_execution import write_execution_rrd
+
+    problem, _, _, nominal = plan
+    pert = ex.Perturbation()
+    error = pert.draw(np.random.default_rng(0))
+    runs = [ex.execute(m, problem, nominal, error, pert, np.random.default_rng(1), gains) for m in ex.METHODS]
+    out = write_execution_rrd(tmp_path / "exec.rrd", problem, nominal, runs, every=5)
+    assert out.exists() and out.stat().st_size > 1000
+
+
+def test_friction_safe_torque_is_the_closest_torque_whose_forces_stay_in_the_cone(plan):
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    cd = plant.contact
+    mu = 0.9 * cd.friction
+    big = np.full(4, 1e3)  # no torque bound in the way: the projection itself is tested
+    rng = np.random.default_rng(8)
+    projected = 0
+    for k in [k for k, s in enumerate(nominal.steps) if s.start][::10]:
+        x, u0 = nominal.states[k], nominal.torques[k]
+        cd.update_kinematics(x[:7], x[7:])
+        stance = plant.anchored(nominal.steps[k].start)
+        u1 = u0 + rng.uniform(-3.0, 3.0, 4)
+        u, changed = ex.friction_safe_torque(cd, x[:7], x[7:], u0, u1, stance, mu, big)
+
+        def inside(w: np.ndarray, x=x, stance=stance, kept=None) -> bool:
+            fw = cd.forward(x[:7], x[7:], w, stance)
+            if kept is not None and fw.contacts != kept:
+                return False  # the projection holds the contact set the model keeps under u1
+            return all(
+                abs(f[0] * c.normal[1] - f[1] * c.normal[0]) <= mu * (f[0] * c.normal[0] + f[1] * c.normal[1]) + 1e-7
+                for c in fw.contacts
+                if (f := fw.forces[c.leg]) is not None
+            )
+
+        assert inside(u)
+        if not changed:
+            assert np.array_equal(u, u1)
+            continue
+        projected += 1
+        kept = cd.forward(x[:7], x[7:], u1, stance).contacts
+        d = np.linalg.norm(u - u1)
+        for _ in range(40):  # no torque closer to u1 keeps the forces inside
+            w = u1 + (u - u1) * rng.uniform(0.0, 0.98) + rng.normal(0.0, 0.05 * d + 1e-9, 4) * 0.1
+            if np.linalg.norm(w - u1) < 0.99 * d:
+                assert not inside(w, kept=kept)
+    assert projected >= 1
