@@ -306,6 +306,9 @@ class ContactDynamics:
             c = contacts[0]
             legs: tuple[str, ...] = (c.leg,)
             anchors: tuple[tuple[float, float], ...] = (c.anchor,)
+        elif len(contacts) == 2:
+            c, d = contacts
+            legs, anchors = (c.leg, d.leg), (c.anchor, d.anchor)
         else:
             legs = tuple(c.leg for c in contacts)
             anchors = tuple(c.anchor for c in contacts)
