@@ -7,7 +7,10 @@ is the next start with probability 0.8, else the walk restarts from the standing
 ``--seed``), and times ``BoundingDynamics.simulate`` on each of them, one at a time, after
 ``--warmup`` untimed primitives: the elapsed time (``time.perf_counter``) and the CPU time of the
 thread (``time.thread_time``; on a shared machine the elapsed time also counts the time other
-processes had the core, the CPU time does not). It reports per terrain: the primitives, their
+processes had the core, the CPU time does not); with ``--repeats k`` each primitive is simulated
+``k`` times in a row and the fastest of the ``k`` is kept, elapsed and CPU (the primitive is
+deterministic, so the ``k`` runs do the same work, and what the others on a shared machine add
+is never negative). It reports per terrain: the primitives, their
 outcomes, the total time, the integration steps per primitive (the simulator's own counter), and
 the milliseconds per primitive, elapsed and CPU: median with its distribution-free 95 % interval
 (order statistics of the binomial, :func:`median_interval`), and the mean; and a fixed reference
@@ -109,8 +112,11 @@ def reference_ms(robot: Any, repeats: int = 2000) -> float:
     return 1e3 * (time.perf_counter() - t0)
 
 
-def time_terrain(terrain: str, primitives: int, seed: int, warmup: int, settle: bool = False) -> dict[str, Any]:
-    """Time ``primitives`` primitives of the walk on ``terrain`` (module docstring; ``settle``: hop-and-settle)."""
+def time_terrain(
+    terrain: str, primitives: int, seed: int, warmup: int, settle: bool = False, repeats: int = 1
+) -> dict[str, Any]:
+    """Time ``primitives`` primitives of the walk on ``terrain`` (module docstring; ``settle``: hop-and-settle;
+    ``repeats``: the fastest of that many runs of each primitive)."""
     problem = make_problem("bounding", {"terrain": terrain, "settle": "true" if settle else "false"})
     dyn: Any = problem.dynamics  # BoundingDynamics
     pairs = walk(dyn, problem.start, primitives + warmup, seed)
@@ -125,19 +131,22 @@ def time_terrain(terrain: str, primitives: int, seed: int, warmup: int, settle: 
     ref = [reference_ms(problem.robot)]
     cpu0 = time.process_time()
     for x, u in pairs[warmup:]:
-        c0 = cpu_clock()
-        t0 = clock()
-        res = dyn.simulate(x, u)
-        t1 = clock()
-        c1 = cpu_clock()
-        ms.append(1e3 * (t1 - t0))
-        cpu_ms.append(1e3 * (c1 - c0))
+        elapsed, used = math.inf, math.inf
+        for _ in range(repeats):
+            c0 = cpu_clock()
+            t0 = clock()
+            res = dyn.simulate(x, u)
+            t1 = clock()
+            c1 = cpu_clock()
+            elapsed, used = min(elapsed, t1 - t0), min(used, c1 - c0)
+        ms.append(1e3 * elapsed)
+        cpu_ms.append(1e3 * used)
         outcomes[res.status] += 1
     cpu = time.process_time() - cpu0
     ref.append(reference_ms(problem.robot))
     lo, hi = median_interval(ms)
     clo, chi = median_interval(cpu_ms)
-    steps = None if steps0 is None else (sim.integration_steps - steps0) / max(len(ms), 1)
+    steps = None if steps0 is None else (sim.integration_steps - steps0) / max(len(ms) * repeats, 1)
     return {
         "terrain": terrain,
         "primitives": len(ms),
@@ -235,7 +244,8 @@ def write_report(
         f"Primitives: the seeded random walk of `bounding_primitive_speed.py` (seed {meta['seed']}, "
         f"{meta['warmup']} untimed warm-up primitives; "
         f"{'hop-and-settle' if meta.get('settle') else 'chaining'} bounds), each timed alone: elapsed "
-        "(`time.perf_counter`) and CPU time of the thread (`time.thread_time`). "
+        "(`time.perf_counter`) and CPU time of the thread (`time.thread_time`)"
+        f"{'' if meta.get('repeats', 1) == 1 else ', the fastest of ' + str(meta['repeats']) + ' runs of each'}. "
         "Median with its distribution-free 95 % interval (order statistics).",
         "",
         "| terrain | primitives | total [s] (process CPU) | steps / primitive | ms / primitive: median [95 % interval] | mean | p90 |"
@@ -300,6 +310,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
     parser.add_argument("--baseline", type=Path, default=None, help="speed.json of an earlier run to put beside")
     parser.add_argument("--settle", action="store_true", help="the hop-and-settle primitive (default: chaining)")
+    parser.add_argument("--repeats", type=int, default=1, help="runs of each primitive, the fastest kept")
     args = parser.parse_args(argv)
     baseline = None
     if args.baseline is not None:
@@ -311,17 +322,17 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     terrains = [t.strip() for t in args.terrains.split(",") if t.strip()]
     unknown = [t for t in terrains if t not in TERRAINS]
-    if unknown or args.primitives < 1 or args.warmup < 0:
+    if unknown or args.primitives < 1 or args.warmup < 0 or args.repeats < 1:
         print(
             f"error: unknown terrain {unknown} (choices: {', '.join(TERRAINS)})"
             if unknown
-            else "error: --primitives must be >= 1 and --warmup >= 0",
+            else "error: --primitives and --repeats must be >= 1 and --warmup >= 0",
             file=sys.stderr,
         )
         return 2
     results = []
     for terrain in terrains:
-        r = time_terrain(terrain, args.primitives, args.seed, args.warmup, args.settle)
+        r = time_terrain(terrain, args.primitives, args.seed, args.warmup, args.settle, args.repeats)
         lo, hi = r["ms_median_ci95"]
         clo, chi = r["cpu_ms_median_ci95"]
         print(
@@ -335,6 +346,7 @@ def main(argv: list[str] | None = None) -> int:
         "seed": args.seed,
         "warmup": args.warmup,
         "settle": args.settle,
+        "repeats": args.repeats,
         "machine": machine(),
     }
     if args.baseline is not None:

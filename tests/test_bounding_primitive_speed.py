@@ -140,3 +140,17 @@ def test_speed_script_compares_with_a_baseline_without_cpu_times(tmp_path) -> No
         line for line in (tmp_path / "b" / "SPEED.md").read_text().splitlines()[::-1] if line.startswith("| flat")
     )
     assert row.endswith("| n/a | n/a | yes |")
+
+
+def test_repeats_keep_the_fastest_run_of_the_same_work(tmp_path) -> None:
+    """--repeats k: the same primitives, steps and outcomes as one run each; k < 1 is refused."""
+    speed = benchmark_script("bounding_primitive_speed")
+    args = ["--primitives", "2", "--warmup", "0", "--terrains", "flat"]
+    assert speed.main([*args, "--out", str(tmp_path / "one")]) == 0
+    assert speed.main([*args, "--repeats", "2", "--out", str(tmp_path / "two")]) == 0
+    one, two = (json.loads((tmp_path / d / "speed.json").read_text()) for d in ("one", "two"))
+    assert two["meta"]["repeats"] == 2 and one["meta"]["repeats"] == 1
+    (r1,), (r2,) = one["terrains"], two["terrains"]
+    assert r1["steps_per_primitive"] == r2["steps_per_primitive"] and r1["outcomes"] == r2["outcomes"]
+    assert "the fastest of 2 runs of each" in (tmp_path / "two" / "SPEED.md").read_text()
+    assert speed.main([*args, "--repeats", "0", "--out", str(tmp_path / "zero")]) == 2
