@@ -6,15 +6,17 @@ listed in ``exclude`` are left out: the feet of a legged robot, whose ground con
 dynamics' business (:mod:`ompl_taskspace.locomotion.bounding.contact_dynamics`), not a collision.
 
 :meth:`TerrainChecker.is_free` skips the narrow phase for pairs that cannot touch: a shape whose
-bounding sphere lies above the highest point of every piece it overlaps along x. When every
-shape's sphere is above the terrain's highest point (a robot standing or in flight on flat
-ground), that is decided with one comparison, before the pairs are formed. The test suite
-checks it against :meth:`TerrainChecker.is_free_reference`, which runs Pinocchio's
-``computeCollisions`` over every pair.
+bounding sphere lies above the highest point of every piece it overlaps along x. A shape whose
+sphere is above the terrain's highest point is passed over with one comparison; for the others,
+the pieces are contiguous along x and sorted, so the ones the sphere overlaps along x are an
+index range found by bisection. The test suite checks it against
+:meth:`TerrainChecker.is_free_reference`, which runs Pinocchio's ``computeCollisions`` over
+every pair.
 """
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -81,7 +83,11 @@ class TerrainChecker:
         self.pieces = terrain.coal_pieces()
         self.piece_tf = [coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy()) for _, _, T in self.pieces]
         self.extents = terrain.piece_extents()
-        self._top = float(self.extents[:, 2].max())  # the highest point of every piece [m]
+        # the pieces' x ranges (both ends non-decreasing: the pieces tile the terrain along x), tops
+        # and highest top, and the shapes' bounding radii, as floats for the broad phase
+        self._x0s, self._x1s, self._tops = (self.extents[:, c].tolist() for c in range(3))
+        self._top = max(self._tops)
+        self._radii = self.radius.tolist()
         self._request = coal.CollisionRequest()
         self._result = coal.CollisionResult()
         # Pinocchio returns the placements' rotation and translation as views of geometry_data's
@@ -105,23 +111,24 @@ class TerrainChecker:
         return self._free_at_placements()
 
     def _free_at_placements(self) -> bool:
+        """The narrow phase (coal) on the pairs whose shape's bounding sphere (centre ``(x, z)``,
+        radius ``r``) overlaps the piece along x (``x0 <= x + r`` and ``x1 >= x - r``) and is not
+        above its top (``top >= z - r``), shape by shape, pieces in order along x."""
         coal = self._coal
-        if not self.shapes:
-            return True
-        ext = self.extents
-        pos = np.array(self._translations)  # (k, 3)
-        r = self.radius
-        if (pos[:, 2] - r).min() > self._top:  # every shape above the whole terrain: no pair is near
-            return True
-        x, z = pos[:, 0:1], pos[:, 2:3]
-        near = (ext[None, :, 0] <= x + r[:, None]) & (ext[None, :, 1] >= x - r[:, None])
-        near &= ext[None, :, 2] >= z - r[:, None]
-        for k, j in zip(*np.nonzero(near), strict=True):
-            self.narrow_phase += 1
-            self._result.clear()
-            tf = coal.Transform3s(self._rotations[k], self._translations[k])
-            if coal.collide(self.shapes[k], tf, self.pieces[j][1], self.piece_tf[j], self._request, self._result):
-                return False
+        top, x0s, x1s, tops = self._top, self._x0s, self._x1s, self._tops
+        for k, r in enumerate(self._radii):
+            x, _, z = self._translations[k].tolist()
+            low = z - r
+            if low > top:  # above the whole terrain
+                continue
+            for j in range(bisect_left(x1s, x - r), bisect_right(x0s, x + r)):
+                if tops[j] < low:
+                    continue
+                self.narrow_phase += 1
+                self._result.clear()
+                tf = coal.Transform3s(self._rotations[k], self._translations[k])
+                if coal.collide(self.shapes[k], tf, self.pieces[j][1], self.piece_tf[j], self._request, self._result):
+                    return False
         return True
 
     def colliding(self, q: FloatArray) -> list[tuple[str, str]]:
