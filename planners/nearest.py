@@ -112,6 +112,8 @@ class EmbeddedMetric:
         self.scale = scale
         self.singles = _runs(single)
         self.periodic = metric.angle_mask & (scale != 0)
+        self._scale_list = scale.tolist()
+        self._periodic_list = self.periodic.tolist()
         self.angle_runs = _runs(self.periodic)
         #: embedded period of every coordinate (0: not periodic)
         self.period = np.where(self.periodic, _TWO_PI * np.abs(scale), 0.0)
@@ -141,6 +143,18 @@ class EmbeddedMetric:
 
     def embed(self, X: FloatArray) -> FloatArray:
         """Embedded coordinates ``s * wrap(x)`` (a new array; angles in [-pi s, pi s))."""
+        if self.dim <= _COLUMNWISE_DIM and np.ndim(X) == 1:
+            # one short state: plain Python (Python's float % is numpy's remainder: fmod, then the
+            # divisor's sign), a few numbers instead of a few numpy calls
+            pi = math.pi
+            return np.array(
+                [
+                    ((v + pi) % _TWO_PI - pi) * s if a else v * s
+                    for v, s, a in zip(
+                        np.asarray(X, dtype=float).tolist(), self._scale_list, self._periodic_list, strict=True
+                    )
+                ]
+            )
         W = np.array(X, dtype=float)
         for r in self.angle_runs:
             W[..., r] = np.remainder(W[..., r] + math.pi, _TWO_PI) - math.pi
@@ -296,6 +310,13 @@ class KDNearestNeighbors:
         if self._active.view[index]:
             self._active.view[index] = False
             self.inactive += 1
+
+    def deactivate_many(self, indices: IntArray) -> None:
+        """Exclude the points ``indices`` (distinct) from future answers."""
+        view = self._active.view
+        indices = indices[view[indices]]
+        view[indices] = False
+        self.inactive += int(indices.size)
 
     @property
     def active(self) -> NDArray[np.bool_]:

@@ -485,6 +485,15 @@ class ReachabilityIndex:
             self.deactivated.append(e)
             self.active_reachable -= 1
 
+    def use_many(self, reachable: IntArray) -> None:
+        """Deactivate reachable points ``reachable`` (:meth:`use` for each, in one go)."""
+        entries = self.entry.view[reachable]
+        live = entries[self.nn.active[entries]]
+        if live.size:
+            self.nn.deactivate_many(live)
+            self.deactivated.extend(live.tolist())
+            self.active_reachable -= int(live.size)
+
     def is_active(self, reachable: int) -> bool:
         return bool(self.nn.active[int(self.entry[reachable])])
 
@@ -576,14 +585,18 @@ class PendingSamples:
         """
         idx = self.index
         best = self.best[self.pos :]
-        ok = best >= 0
-        kinds = np.full(best.shape, ReachabilityIndex.NODE, dtype=np.int8)
-        kinds[ok] = idx.kind.view[best[ok]]
+        if best.size and best.min() >= 0:  # the usual case: every sample has an entry
+            ok = None
+            kinds = idx.kind.view[best]
+        else:
+            ok = best >= 0
+            kinds = np.full(best.shape, ReachabilityIndex.NODE, dtype=np.int8)
+            kinds[ok] = idx.kind.view[best[ok]]
         stop = kinds == ReachabilityIndex.REACHABLE
         if idx.unexpanded:
-            nodes = np.flatnonzero(ok & ~stop)
+            nodes = np.flatnonzero(~stop if ok is None else ok & ~stop)
             stop[nodes] = ~idx.expanded.view[idx.ref.view[best[nodes]]]
-        stop |= ok & self.retry[self.pos :]
+        stop |= self.retry[self.pos :] if ok is None else ok & self.retry[self.pos :]
         hits = np.flatnonzero(stop)
         if hits.size == 0:
             self.rejected_last = len(best)

@@ -120,7 +120,6 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
-from ompl_taskspace.planners.nearest import EmbeddedMetric
 from ompl_taskspace.planners.reachability import (
     ControlSet,
     PendingSamples,
@@ -442,8 +441,7 @@ class RGRRT(TreePlanner):
         """For a plain ``ob.GoalState``: ``X (k, n) -> (k,)`` its distance in numpy, equal to OMPL's to rounding.
 
         ``ob.GoalState.distanceGoal(s)`` is ``si.distance(s, goal state)``: OMPL's distance of the
-        state space, which :class:`~ompl_taskspace.planners.nearest.EmbeddedMetric` (without the
-        planner's own metric options) computes on numpy states. :meth:`_goal_hit` uses it only to
+        state space (without the planner's own metric options), computed here on numpy states. :meth:`_goal_hit` uses it only to
         leave out the states that are certainly outside the goal; every distance it keeps is OMPL's.
         None for any other goal (a subclass may define its own distance).
         """
@@ -453,18 +451,35 @@ class RGRRT(TreePlanner):
         assert sysm is not None
         if isinstance(goal, StateRegionGoal) or type(goal) is not ob.GoalState:
             return None
-        embedding = EmbeddedMetric(StateMetric(sysm.space))
+        metric = StateMetric(sysm.space)
         center = sysm.read(goal.getState())
-        angles = embedding.metric.angle_mask
-        if np.any(np.abs(center[angles]) > math.pi):
-            return None
-        pair = embedding.pair_lists
-        c = center.tolist()
+        angles = np.flatnonzero(metric.angle_mask)
+        # d(x, c) = sum over the space's parts g of w_g ||x_g - c_g||, an SO2 part's |d| replaced by
+        # 2 pi - |d| when it exceeds pi (OMPL's rule, min(|d|, 2 pi - |d|), negative for an angle
+        # difference beyond 2 pi), as a few whole-array operations: |x - c|, angles folded, weights,
+        # the one-coordinate parts summed as they are, the others' squares summed per part by a 0/1
+        # matrix and square-rooted; only the order of the rounding differs from OMPL's
+        scale = np.array([p.weight for p in metric.parts for _ in range(p.stop - p.start)])
+        weighted = bool(np.any(scale != 1.0))
+        singles = [p.start for p in metric.parts if p.stop - p.start == 1]
+        multi = [p for p in metric.parts if p.stop - p.start > 1]
+        parts = np.zeros((metric.dim, len(multi)))
+        for g, p in enumerate(multi):
+            parts[p.start : p.stop, g] = 1.0
+        runs = [slice(int(a), int(a) + 1) for a in angles]  # one slice per angle (a view, no copy)
+        two_pi = 2.0 * math.pi
 
         def screen(X: FloatArray) -> FloatArray:
-            if angles.any() and np.any(np.abs(X[:, angles]) > math.pi):
-                return np.full(len(X), -math.inf)  # OMPL's SO2 distance assumes angles in [-pi, pi]: no screening
-            return np.array([pair(x, c) for x in X.tolist()])  # plain Python: a few rows of a few numbers
+            D = np.abs(X - center)
+            for r in runs:
+                A = D[:, r]
+                np.minimum(A, two_pi - A, out=A)
+            if weighted:
+                D *= scale
+            total = D[:, singles].sum(axis=1) if singles else np.zeros(len(D))
+            if multi:
+                total += np.sqrt((D * D) @ parts).sum(axis=1)
+            return total
 
         return screen
 
@@ -485,7 +500,11 @@ class RGRRT(TreePlanner):
             rows = None
         else:
             approx = screen(states)
-            rows = np.flatnonzero(approx <= self._threshold + 1e-9 * (1.0 + self._threshold))
+            slack = 1e-9 * (1.0 + np.abs(approx))  # rounding
+            if (approx - slack).min() > self._threshold:  # the usual case: no state near the goal
+                self.timing["goal"] += time.perf_counter() - t0
+                return -1, math.inf
+            rows = np.flatnonzero(approx - slack <= self._threshold)
             gd = np.array([self._goal_scalar(states[r]) for r in rows.tolist()])
         hit, d = -1, math.inf
         if gd.size:
@@ -742,21 +761,20 @@ class RGRRT(TreePlanner):
         rejection rule must never see), so all of them go.
         """
         self.index.use(reach)
-        table = self._paths.get(int(self.index.owner[reach]))
+        table = self._paths.get(int(self.index.owner.view[reach]))
         if table is not None:
-            for r in table[:, self._slot[reach]]:
-                if r >= 0:
-                    self.index.use(int(r))
+            column = table[:, self._slot[reach]]
+            self.index.use_many(column[column >= 0])
 
     def _extend(self, reach: int, sample: FloatArray) -> int:
         """Grow from reachable point ``reach`` toward ``sample``; return a goal node or -1."""
         sysm = self.system
         assert sysm is not None
         idx = self.index
-        owner = int(idx.owner[reach])
-        u = idx.controls[reach].copy()
-        k = int(idx.steps[reach])
-        x = idx.states[reach].copy()
+        owner = int(idx.owner.view[reach])
+        u = idx.controls.view[reach].copy()
+        k = int(idx.steps.view[reach])
+        x = idx.states.view[reach].copy()
         slot = self._slot[reach]
         self._use(reach)
         k_reached = k

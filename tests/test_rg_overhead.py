@@ -183,3 +183,45 @@ def test_known_extension_stops_and_the_goal_screen_grow_the_same_tree(make, monk
     assert fast["known extension stops"] > 0 and slow["known extension stops"] == 0
     assert slow["propagations"] - fast["propagations"] == fast["known extension stops"]
     assert slow["collision checks"] - fast["collision checks"] == fast["known extension stops"]
+
+
+def test_one_state_is_embedded_bit_for_bit_as_in_a_batch():
+    """The plain-Python embedding of one state equals the numpy embedding of many, bit for bit
+    (angles far outside [-pi, pi), exact multiples of pi, signed zeros, a zero-weight angle)."""
+    ss, _ = hand_acrobot()
+    rng = np.random.default_rng(SEED)
+    X = np.vstack(
+        (
+            rng.uniform(-20.0, 20.0, (2000, 4)),
+            [[math.pi, -math.pi, 0.0, -0.0], [3 * math.pi, -5 * math.pi, 1e-300, -1e-300], [-0.0, 0.0, 7.0, -7.0]],
+        )
+    )
+    for weights in (None, np.array([0.5, 0.0, 2.0, 1.0])):
+        em = EmbeddedMetric(StateMetric(ss.getStateSpace(), weights))
+        one = np.array([em.embed(x) for x in X])
+        np.testing.assert_array_equal(one.view(np.int64), em.embed(X).view(np.int64))
+
+
+def test_goal_state_screen_equals_ompl_distance_to_rounding():
+    """The numpy distance that screens a plain GoalState's candidates is OMPL's (angles outside
+    [-pi, pi] included, where OMPL's SO2 rule is applied as it is)."""
+    from conftest import check_budget
+
+    from ompl_taskspace.planners import RGRRT, RGRRTOptions
+
+    ss, goal = hand_acrobot()
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=SEED))
+    ss.setPlanner(planner)
+    ss.setup()
+    planner.solve(check_budget(5))
+    screen = planner._goal_screen
+    assert screen is not None
+    rng = np.random.default_rng(SEED)
+    X = np.column_stack((rng.uniform(-4.0, 4.0, (300, 2)), rng.uniform(-9.0, 9.0, (300, 2))))
+    sysm = planner.system
+    state = sysm.space.allocState()
+    exact = []
+    for x in X:
+        sysm.write(x, state)
+        exact.append(goal.distanceGoal(state))
+    np.testing.assert_allclose(screen(X), exact, rtol=1e-12, atol=1e-12)
