@@ -221,5 +221,8 @@ def test_chain_report_regenerates_from_the_committed_logs(tmp_path: Path) -> Non
     text = (copy / "CHAIN_REPORT.md").read_text()
     stored = (committed / "CHAIN_REPORT.md").read_text()
     assert text.replace(copy.as_posix(), "benchmarks/results/bounding_chain_dev") == stored
-    assert "| terrain = flat | false | BoundingRRT | 3 |" in text and "MISSED" in text
+    assert "| terrain = flat | false | BoundingRRT | 3 |" in text
+    for terrain in ("flat", "rough"):  # each terrain's targets judged, met or not
+        line = next(x for x in text.splitlines() if x.startswith(f"- terrain = {terrain}: speed "))
+        assert line.count(": holds") + line.count(": MISSED") == 3
     assert report.main([str(tmp_path / "missing")]) == 2

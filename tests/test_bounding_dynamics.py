@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
-from ompl_taskspace.locomotion.bounding.contact_dynamics import Contact, ContactDynamics
+from ompl_taskspace.locomotion.bounding.contact_dynamics import IMPULSE_SLACK, RELEASE_FORCE, Contact, ContactDynamics
 from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
 from ompl_taskspace.locomotion.bounding.task_space_control import GRAVITY, launch_force_bounds
 from ompl_taskspace.locomotion.bounding.terrain import flat
@@ -297,11 +297,28 @@ def test_slipping_outside_the_friction_cone_is_detected(robot, terrain, standing
     assert abs(f[0]) > 0.05 * f[1]
     grippy = ContactDynamics(robot, terrain, friction=5.0)
     assert grippy.forward(q, v, np.array([4.0, 0.0, 4.0, 0.0]), stance).slipping is None
-    # a whole primitive on ice: invalid
-    ice = BoundingDynamics(robot, terrain, friction=0.05)
+    # a whole hop-and-settle primitive on ice: invalid (its feet land skidding)
+    ice = BoundingDynamics(robot, terrain, options=BoundOptions(settle=True), friction=0.05)
     res = ice.simulate(standing, GOOD_LAUNCH)
     assert not res.ok and res.status.startswith("slip")
     assert np.all(np.isnan(res.x))
+
+
+def test_a_chaining_bound_keeps_every_ground_force_inside_the_cone(robot, terrain, standing):
+    """On ice a chaining bound's feet land with impulses normal to the ground and its stance forces are
+    kept inside the cone: valid or not, no force or impulse it applied lies outside the cone (up to
+    the contact dynamics' slack, ``IMPULSE_SLACK`` [N s] for an impulse, ``RELEASE_FORCE`` [N] for a force)."""
+    mu = 0.05
+    ice = BoundingDynamics(robot, terrain, friction=mu)
+    for u in (GOOD_LAUNCH, np.array([0.5, 0.3, 0.0]), np.array([1.2, 0.8, 0.3])):
+        res = ice.simulate(standing, u, record=True)
+        assert res.status != "slip at touchdown"
+        touchdowns = {t for t, kind, _ in res.events if kind == "touchdown"}
+        assert len(res.forces) > 10 and touchdowns  # the launch's double stance at least, and a landing
+        for t, sample in zip(res.times, res.forces, strict=True):
+            slack = IMPULSE_SLACK if t in touchdowns else RELEASE_FORCE  # the samples at touchdowns: impulses
+            for fx, fz in sample.values():
+                assert fz >= -slack and abs(fx) <= mu * max(fz, 0.0) + slack
 
 
 def test_invalid_primitives_give_nan_states(dynamics, standing):

@@ -350,8 +350,9 @@ def test_a_goal_point_of_the_wrong_size_is_refused():
 
 
 def test_a_start_with_no_valid_primitive_is_reported_with_the_reasons(caplog):
-    """Friction 0.2: every bound from the standing start slips at touchdown; the warning says so."""
-    slippery = make_problem("bounding", {"terrain": "flat", "goal_x": GOAL_X, "friction": 0.2})
+    """Friction 0.2, hop-and-settle bounds: every bound from the standing start slips at touchdown; the
+    warning says so. (Chaining bounds land their feet with impulses normal to the ground: they do not.)"""
+    slippery = make_problem("bounding", {"terrain": "flat", "goal_x": GOAL_X, "friction": 0.2, "settle": "true"})
     with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
         ss, planner, status = _plan(slippery, BoundingRRTOptions(seed=1), time=1.0)
     assert status == ob.PlannerStatus.TIMEOUT and planner.tree_size == 1

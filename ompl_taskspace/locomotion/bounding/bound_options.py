@@ -59,7 +59,8 @@ class BoundOptions:
         clearance: Height of a tucked foot above the terrain under and ahead of it, when the hip
             allows [m]; ``look_ahead``: how far ahead of the foot the terrain is looked at [m].
         r_min, r_max: Shortest and longest leg (hip to foot) a swing-foot target may ask for [m].
-        reach_down: A landing foot reaches for this far below the terrain surface [m].
+        reach_down: A landing foot of a hop-and-settle bound (``settle``) reaches for this far below
+            the terrain surface [m].
         settle: How a bound ends once both feet are down. False (the default): the body's fall is
             absorbed, its velocity driven to the launch's forward speed ``u[0] sin u[1]`` and no
             vertical speed, and the bound ends with the body moving on: the next bound launches
@@ -72,6 +73,15 @@ class BoundOptions:
             ``pitch''_d`` the pitch control's; ``w`` is this weight [m] (a pitch acceleration
             counts as the acceleration of a point this far from the pitch axis). Large: the
             catch holds the pitch level (and brakes the body); 0: forward speed only.
+        touchdown_speed: Chaining bounds: a landing foot follows a straight line in the world into
+            its touchdown point and meets the ground with the velocity ``v_td`` whose impact impulse
+            is normal to the ground (inside every friction cone): ``v_td = -lambda G n``, ``G`` the
+            foot's inverse inertia of the impact map, ``n`` the ground normal; ``lambda`` makes its
+            speed into the ground ``-v_td . n`` this [m/s].
+        stance_time, placement_gain: Chaining bounds: the front foot lands at the Raibert foothold
+            ``x_hip + x' stance_time / 2 + placement_gain (x' - x'_d) + r_touchdown sin(u[2])`` of the
+            hip at touchdown, ``x'_d = u[0] sin u[1]`` the bound's forward speed [s, s]: the stance
+            leg sweeps about the vertical instead of braking (``u[2]`` shifts the foothold).
         settle_speed, min_settle, max_settle: After both feet are down the bound ends once the
             body's vertical speed is below ``settle_speed`` [m/s] (with ``settle`` also its forward
             speed below twice that), at least ``min_settle``, at most ``max_settle`` [s] after the
@@ -115,6 +125,9 @@ class BoundOptions:
     end_clearance: float = 0.002
     settle: bool = False
     catch_pitch_weight: float = 0.25
+    touchdown_speed: float = 0.3
+    stance_time: float = 0.08
+    placement_gain: float = 0.03
     settle_speed: float = 0.08
     min_settle: float = 0.01
     max_settle: float = 0.15
@@ -132,6 +145,11 @@ class BoundOptions:
         for key in ("integration_step", "max_duration", "r_lift", "r_retract", "r_touchdown", "max_push"):
             if not getattr(self, key) > 0:
                 raise InvalidValueError(key, getattr(self, key), "a positive number")
+        if not self.touchdown_speed > 0:
+            raise InvalidValueError("touchdown_speed", self.touchdown_speed, "a positive speed")
+        for key in ("stance_time", "placement_gain"):
+            if not getattr(self, key) >= 0:
+                raise InvalidValueError(key, getattr(self, key), "a number >= 0")
         if not self.catch_pitch_weight >= 0:
             raise InvalidValueError("catch_pitch_weight", self.catch_pitch_weight, "a number >= 0")
         if not isinstance(self.settle, bool):

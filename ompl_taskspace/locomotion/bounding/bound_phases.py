@@ -11,24 +11,32 @@ which role and gives, every control step, the commands of the task-space control
    body accelerations bounded so that the net ground force stays inside the friction cone. When a
    leg has extended (to ``r_lift``, or ``min_stroke`` beyond its start length) and the body rises,
    or after ``max_push``, the push ends (:meth:`BoundPhases.end_push`): each foot first lifts
-   straight up (``lift_height``, fast tracking, high enough to clear what is ahead of it), then
-   tucks; the ground would have to pull, and the unilateral check of the contact dynamics releases
-   the contacts: the robot is in **flight**;
-2. in flight the hind leg stays tucked; the front leg stays tucked at the touchdown angle ``u[2]``
-   while the body rises, and once it falls goes to a foothold chosen then (where the leg meets the
-   ground at that angle after a ballistic fall,
+   straight up (``lift_height``, fast tracking, high enough to clear what is ahead of it; for
+   chaining bounds it moves on with the hip meanwhile, so that a fast body does not leave it
+   behind on a stretched leg), then tucks; the ground would have to pull, and the unilateral
+   check of the contact dynamics releases the contacts: the robot is in **flight**;
+2. the landing. Chaining bounds (the default): once a foot has lifted, both feet land on a
+   touchdown plan (:meth:`~ompl_taskspace.locomotion.bounding.foot_targets.FootTargets.touchdown`,
+   re-planned every step until it is due in less than ``REPLAN_UNTIL``): the front foot at the
+   Raibert foothold ``x_hip + x' stance_time / 2 + placement_gain (x' - x'_d) + r sin u[2]`` of
+   the hip when it is ``r_touchdown`` above the ground after a ballistic fall (``x'_d = u[0] sin
+   u[1]``, the bound's forward speed), the hind foot the same with ``back_angle``; a foot planned
+   once the other is down closes its gap at ``touchdown_speed``. The controller steers each foot in the world into
+   its touchdown point with the velocity whose impact impulse is normal to the ground
+   (:meth:`~ompl_taskspace.locomotion.bounding.task_space_control.TaskSpaceController._touchdown_rows`):
+   the impact map then needs no friction, and a foot that lands at the planned place and time
+   lands at the hip's stance sweep, neither braking nor skidding. Hop-and-settle bounds (option
+   ``settle``): in flight the hind leg stays tucked; the front leg stays tucked at the touchdown
+   angle ``u[2]`` while the body rises, and once it falls goes to a foothold chosen then (where the
+   leg meets the ground at that angle after a ballistic fall,
    :meth:`~ompl_taskspace.locomotion.bounding.foot_targets.FootTargets.foothold`), fixed in the
-   world: its joint-rate commands get the feedforward that holds the foot still along the ground,
-   so that it lands without skidding (swing-leg retraction);
-3. the first foot down (normally the front: **front stance**; the hind one if the body pitched
-   nose up: **back stance**) catches the body: its length yields at ``catch_speed`` while its hip
-   torque controls the pitch (option ``settle``) or, for chaining bounds, the body's forward speed
-   ``u[0] sin u[1]`` (the launch's) traded against the pitch by ``catch_pitch_weight``: the body
-   rotates over the stance leg instead of being braked by it; the other foot comes straight
-   down where it is. For chaining bounds a landing foot is tracked at ``lift_omega`` (as a
-   lifting one): it reaches the ground sooner (a shorter flight). It does not land with less
-   ground speed: a foot landing with no horizontal speed needs an impulse with a tangential
-   part, ``Lambda = -(J M^-1 J^T)^-1 v``, and slips;
+   world: its joint-rate commands get the feedforward that holds the foot still along the ground;
+   the second foot comes straight down where it is;
+3. the first foot down (**front stance**, or **back stance** when the hind one lands first)
+   catches the body: its length yields at ``catch_speed`` while its hip torque controls the pitch
+   (option ``settle``) or, for chaining bounds, the body's forward speed ``u[0] sin u[1]`` traded
+   against the pitch by ``catch_pitch_weight``, within the friction-safe interval: the body
+   rotates over the stance leg instead of being braked by it;
 4. with both feet down (**double stance**, :attr:`BoundPhases.settle` is set) the body's fall is
    absorbed: its velocity is driven to ``(u[0] sin u[1], 0)``, the launch's forward speed and no
    vertical speed, and the simulation ends the bound once the vertical speed is small. The body
@@ -58,6 +66,9 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 
+#: a landing foot's touchdown plan is re-planned every step until it is due in less than this [s]
+REPLAN_UNTIL = 0.04
+
 
 class Command(NamedTuple):
     """One control step's commands to the task-space controller.
@@ -70,9 +81,12 @@ class Command(NamedTuple):
             velocity: the launch, then the absorption's ``(u[0] sin u[1], pi / 2)`` (forward at
             the launch's forward speed), or ``(0, 0)`` while the body settles (option ``settle``).
         fixed: Legs whose foot target is fixed in the world (landing and lifting feet).
-        fast: Legs tracked at ``lift_omega`` (lifting feet; landing feet of chaining bounds).
+        fast: Legs tracked at ``lift_omega`` (lifting feet).
         forward: Forward body speed [m/s] a single-stance catch regulates (chaining bounds), or
             None: the catch's hip torque controls the pitch alone.
+        touchdown: Chaining bounds: landing feet tracked in the world along a line into their
+            touchdown point, ``leg -> (x [m], z [m], time left [s], ground normal)``
+            (:meth:`~ompl_taskspace.locomotion.bounding.task_space_control.TaskSpaceController.torques`).
     """
 
     stance: tuple[Contact, ...]
@@ -82,6 +96,7 @@ class Command(NamedTuple):
     fixed: frozenset[str]
     fast: frozenset[str]
     forward: float | None = None
+    touchdown: dict[str, tuple[float, float, float, tuple[float, float]]] | None = None
 
 
 class BoundPhases:
@@ -101,6 +116,8 @@ class BoundPhases:
         lifting: Released legs lifting their foot straight up: ``leg -> (x, z)`` of where it lifted from.
         lift_start: When each lifting leg began to lift [s].
         footholds: ``x`` of the foothold a landing leg reaches for [m].
+        touchdowns: Chaining bounds: ``leg -> (time [s], x [m], z [m], ground normal)`` of a landing
+            foot's planned touchdown (:meth:`~ompl_taskspace.locomotion.bounding.foot_targets.FootTargets.touchdown`).
         lift_length: Leg length at which the push ends [m] (set at the first control step).
         settle: ``(time, forward speed)`` when both feet were down, or None before.
     """
@@ -126,7 +143,9 @@ class BoundPhases:
         self.catching: set[str] = set()
         self.lifting: dict[str, tuple[float, float]] = {}
         self.lift_start: dict[str, float] = {}
+        self.lift_hip: dict[str, float] = {}
         self.footholds: dict[str, float] = {}
+        self.touchdowns: dict[str, tuple[float, float, float, tuple[float, float]]] = {}
         self.lift_length: float | None = None
         self.settle: tuple[float, float] | None = None
         in_contact = {c.leg for c in contacts}
@@ -160,14 +179,28 @@ class BoundPhases:
             cd.update_kinematics(q, v)
         hips = {leg: cd.hip_position(leg) for leg in LEGS}
         landing = set()
+        touchdown: dict[str, tuple[float, float, float, tuple[float, float]]] = {}
         for leg in LEGS:
             if leg in pushing or leg in catching or leg in lifting:
                 continue
             hip = hips[leg]
-            if pushing or (not catching and (v[1] >= 0.0 or leg != "front")):
-                # while a leg pushes and while the body rises, and the hind leg in flight:
-                # tucked at the touchdown angle (the front foot lands first)
+            if pushing or (o.settle and not catching and (v[1] >= 0.0 or leg != "front")):
+                # while a leg pushes (settling bounds: also while the body rises, and the hind leg
+                # in all of the flight): tucked at the touchdown angle
                 feet[leg] = ft.tuck(hip, self.angles[leg])
+                continue
+            if not o.settle:
+                # chaining bounds: the foot follows a line in the world into its touchdown point
+                # (the Raibert foothold of the hip at touchdown; the second foot: straight down),
+                # meeting the ground with the velocity whose impact impulse is normal to it
+                # re-planned every step from the body's present motion until it is near
+                if leg not in self.touchdowns or self.touchdowns[leg][0] - t > REPLAN_UNTIL:
+                    target = self.push_speed * math.sin(self.launch_angle)
+                    T, x_td, z_td, normal = ft.touchdown(q, v, leg, self.angles[leg], target, not catching)
+                    self.touchdowns[leg] = (t + T, x_td, z_td, normal)
+                t_td, x_td, z_td, normal = self.touchdowns[leg]
+                touchdown[leg] = (x_td, z_td, t_td - t, normal)
+                landing.add(leg)
                 continue
             # once the body falls (or the other leg has landed): a foothold fixed in the world,
             # chosen then (where the leg meets the ground at its touchdown angle after a
@@ -189,9 +222,14 @@ class BoundPhases:
             risen = float(cd.foot_position(leg)[1]) > z_lift + 0.8 * (z_goal - z_lift)
             if t - self.lift_start[leg] > o.lift_time or risen:
                 del lifting[leg]
+                self.lift_hip.pop(leg, None)
                 feet[leg] = ft.tuck(hips[leg], o.tuck_angle)
                 continue
-            direct[leg] = (x_lift, z_goal)
+            if o.settle:
+                direct[leg] = (x_lift, z_goal)
+            else:  # chaining bounds: the rising foot moves on with the hip, not left behind
+                x0 = self.lift_hip.setdefault(leg, float(hips[leg][0]))
+                direct[leg] = (x_lift + float(hips[leg][0]) - x0, z_goal)
         for goals in (feet, direct):  # world foot targets -> joint targets (closed-form IK)
             for leg, (fx, fz) in goals.items():
                 dx, dz = fx - float(hips[leg][0]), fz - float(hips[leg][1])
@@ -209,9 +247,10 @@ class BoundPhases:
         forward = None
         if not o.settle and catching and not pushing and len(stance) == 1:
             forward = self.push_speed * math.sin(self.launch_angle)
-        # chaining bounds: a landing foot tracks its foothold at lift_omega: it lands sooner
-        fast = set(lifting) | (landing if not o.settle else set())
-        return Command(stance, targets, push, body, frozenset(landing | set(lifting)), frozenset(fast), forward)
+        fast = set(lifting)
+        # the feet held still in the world: landing and lifting (chaining bounds: landing) feet
+        fixed = landing | set(lifting) if o.settle else landing
+        return Command(stance, targets, push, body, frozenset(fixed), frozenset(fast), forward, touchdown or None)
 
     def end_push(self, lengths: dict[str, float], contacts: tuple[Contact, ...], v: FloatArray, t: float) -> None:
         """End the push when a stance leg is extended and the body rises, or after ``max_push``.
@@ -258,6 +297,7 @@ class BoundPhases:
             self.catching.discard(rel)
         self.lifting.pop(leg, None)
         self.footholds.pop(leg, None)
+        self.touchdowns.pop(leg, None)
         if len(contacts) == len(LEGS):
             # both feet down: the body's fall is absorbed in double stance before the end
             self.settle = (t, float(v[0]))

@@ -209,7 +209,7 @@ class BoundSimulator:
                 return self._fail(res, "timeout", t)
             cmd = phases.command(q, v, contacts, t, current)
             tau, lengths = self.controller.torques(
-                q, v, cmd.stance, cmd.targets, cmd.push, 0.0, cmd.fixed, cmd.body, cmd.fast, cmd.forward
+                q, v, cmd.stance, cmd.targets, cmd.push, 0.0, cmd.fixed, cmd.body, cmd.fast, cmd.forward, cmd.touchdown
             )
             phases.end_push(lengths, contacts, v, t)
             before = contacts

@@ -7,8 +7,10 @@ the hip; the body frame's angle is the world angle plus the pitch (positive pitc
 
 * **tuck** (:meth:`FootTargets.tuck`): ``r_retract`` from the hip at a world angle, raised to
   ``clearance`` above the highest terrain the foot is about to pass over;
-* **foothold** (:meth:`FootTargets.foothold`): where a falling leg will meet the ground at its
-  touchdown angle after a ballistic fall of the hip;
+* **foothold** (:meth:`FootTargets.foothold`, hop-and-settle bounds): where a falling leg will
+  meet the ground at its touchdown angle after a ballistic fall of the hip;
+* **touchdown** (:meth:`FootTargets.touchdown`, chaining bounds): when and where a landing foot
+  meets the ground: at the Raibert foothold of its hip at touchdown;
 * **reachable** (:meth:`FootTargets.reachable`): any target moved onto the annulus
   ``r_min <= |p - hip| <= r_max`` below the hip;
 * **joint targets** (:meth:`FootTargets.joint_targets`): the IK of a foot target, kept just
@@ -113,3 +115,49 @@ class FootTargets:
         drop = max(float(ph[1]) - dz_leg - ground, 0.0)
         T = math.sqrt(2.0 * drop / 9.81)
         return x_land + vx * T, -dz_leg
+
+    def touchdown(
+        self, q: FloatArray, v: FloatArray, leg: str, angle: float, target_speed: float, ballistic: bool
+    ) -> tuple[float, float, float, tuple[float, float]]:
+        """When and where a landing foot of a chaining bound meets the ground.
+
+        ``ballistic`` (the first foot down, in flight): the hip ``(x_h, z_h)`` moving at
+        ``(x_h', z_h')`` falls ballistically; the foot lands ``d`` ahead of the hip, the Raibert
+        foothold ``d = x' T_s / 2 + k (x' - x'_d) + r sin(angle)`` (``T_s`` = ``stance_time``, ``k`` =
+        ``placement_gain``, ``x'_d`` = ``target_speed``, ``r`` = ``r_touchdown``, ``|d| <= 0.8 r``),
+        when the hip is ``sqrt(r^2 - d^2)`` above the ground there: the later root ``T`` of
+        ``z_h + z_h' T - g T^2 / 2 = ground + sqrt(r^2 - d^2)`` (0 when it has none),
+        at ``x_h + x_h' T + d``. Otherwise (the second foot, the body carried by the other leg) the
+        foot's gap is closed at ``touchdown_speed`` (``T = gap / touchdown_speed``) and it lands
+        ``d`` ahead of where the hip will then be, ``x_h + x_h' T + d``.
+
+        Returns:
+            ``(T [s] from now, x [m], z [m] of the foot centre at touchdown, ground normal there)``.
+        """
+        import pinocchio as pin
+
+        o = self.options
+        cd = self.contact
+        cd.update_kinematics(q, v)
+        ph = cd.hip_position(leg)
+        vh = pin.getFrameVelocity(cd.model, cd.data, cd.hip_id[leg], pin.LOCAL_WORLD_ALIGNED).linear
+        vx, vz = float(vh[0]), float(vh[2])
+        r = o.r_touchdown
+        d = float(v[0]) * 0.5 * o.stance_time + o.placement_gain * (float(v[0]) - target_speed) + r * math.sin(angle)
+        d = min(max(d, -0.8 * r), 0.8 * r)
+        if not ballistic:
+            p = cd.foot_position(leg)
+            ground = self.terrain.height(float(p[0])) + cd.foot_radius
+            T = max(float(p[1]) - ground, 0.0) / o.touchdown_speed
+            x = float(ph[0]) + vx * T + d
+            z = self.terrain.height(x) + cd.foot_radius
+            return T, x, z, self.terrain.closest(x, z - cd.foot_radius).normal
+        above = math.sqrt(r * r - d * d)
+        T = 0.0
+        for _ in range(2):  # the ground under the foothold depends on when the foot lands
+            ground = self.terrain.height(float(ph[0]) + vx * T + d) + cd.foot_radius
+            disc = vz * vz + 2.0 * 9.81 * (float(ph[1]) - ground - above)
+            T = max((vz + math.sqrt(disc)) / 9.81, 0.0) if disc >= 0.0 else 0.0
+        x = float(ph[0]) + vx * T + d
+        z = self.terrain.height(x) + cd.foot_radius
+        return T, x, z, self.terrain.closest(x, z - cd.foot_radius).normal

@@ -38,7 +38,10 @@ In both cases ``s`` is clipped to the interval in which every stance force stays
 friction cone (:meth:`TaskSpaceController.friction_interval`), so the controller never asks for a
 slip; the torques are finally clipped to the joint limits and simulated by the contact dynamics,
 so saturation shows as imperfect tracking, never as unphysical motion. Legs not in stance track
-joint targets with the speed-limited critically damped law of :func:`tracking`.
+joint targets with the speed-limited critically damped law of :func:`tracking`, but for the landing
+feet of chaining bounds, whose outputs are their world positions: each is steered into its
+touchdown point with the velocity whose impact impulse (the contact dynamics' impact map) is
+normal to the ground (:meth:`TaskSpaceController._touchdown_rows`).
 """
 
 from __future__ import annotations
@@ -61,6 +64,10 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 GRAVITY = 9.81
+#: shortest time-to-go of a landing foot's cubic [s] (its gains 6 / tau^2, 4 / tau stay stable at the 4 ms step)
+TOUCHDOWN_TAU = 0.02
+#: largest world acceleration of a landing foot [m/s^2] (the cubic's, scaled down beyond it)
+TOUCHDOWN_ACCEL = 100.0
 
 
 def launch_force_bounds(az: float, mu: float, normals: Sequence[tuple[float, float]]) -> tuple[float, float]:
@@ -144,6 +151,7 @@ class TaskSpaceController:
         launch: tuple[float, float] = (0.0, 0.0),
         fast: frozenset[str] = frozenset(),
         forward: float | None = None,
+        touchdown: dict[str, tuple[float, float, float, tuple[float, float]]] | None = None,
     ) -> tuple[FloatArray, dict[str, float]]:
         """Leg torques of the task-space controller (module docstring).
 
@@ -165,6 +173,10 @@ class TaskSpaceController:
             fixed: Joint-tracked legs whose foot target is fixed in the world: their joint-rate
                 command gets the feedforward ``J_leg^-1 (-J_base v_base)`` that holds the foot still
                 in the world while the body moves (so a landing foot has no ground speed).
+            touchdown: Landing feet tracked in the world (chaining bounds), ``leg -> (x_td, z_td,
+                time left [s], ground normal)``: their outputs are the foot's world position, along
+                the line that meets the ground at ``(x_td, z_td)`` with the impact-free velocity
+                (:meth:`_touchdown_rows`).
 
         Returns:
             Clipped torques (4,) and the length of each stance leg ``leg -> r`` [m].
@@ -174,7 +186,7 @@ class TaskSpaceController:
         n = self.nq
         M = pin.crba(model, data, q)
         hvec = pin.nle(model, data, q, v)
-        if stance or fixed:
+        if stance or fixed or touchdown:
             pin.forwardKinematics(model, data, q, v, self._zero)
             pin.computeJointJacobians(model, data, q)
             pin.updateFramePlacements(model, data)
@@ -186,6 +198,8 @@ class TaskSpaceController:
         lengths, prescribed, Jc, c_rhs, pitch_acc = self._stance_rows(
             q, v, ql, vl, stance, push, pitch_target, launch, rows, rhs
         )
+        if touchdown:
+            self._touchdown_rows(M, v, Jc, touchdown, rows, rhs)
         free, minus_s = self._free_columns(prescribed)
         nf, nc = len(free), 2 * len(stance)
         size = n + nf + nc
@@ -255,6 +269,72 @@ class TaskSpaceController:
         if den < 1e-24:
             return 0.0
         return (a1 * (ax - a0) + w2 * p1 * (pitch_acc - p0)) / den
+
+    def _touchdown_rows(
+        self,
+        M: FloatArray,
+        v: FloatArray,
+        Jc: FloatArray | None,
+        touchdown: dict[str, tuple[float, float, float, tuple[float, float]]],
+        rows: list[int | FloatArray],
+        rhs: list[float],
+    ) -> None:
+        """Append the world-position outputs of landing feet (chaining bounds).
+
+        A foot meeting the ground with velocity ``v_f`` (the stance feet at rest) gets the impulse
+        of the perfectly inelastic impact map ``M (v+ - v-) = J^T Lambda``, ``J v+ = 0`` (the one
+        the contact dynamics applies): ``Lambda = -G^-1 v_f`` with ``G`` the foot's inverse inertia,
+        ``G = J_f M^-1 J_f^T`` in flight, and with stance feet ``J_s`` kept in contact the Schur
+        complement ``G = K_ff - K_fs K_ss^-1 K_sf`` of ``K = [J_s; J_f] M^-1 [J_s; J_f]^T``. The
+        impulse is along the ground normal ``n`` (inside every friction cone, however small the
+        friction) for ``v_td = -lambda G n``, ``lambda = touchdown_speed / (n^T G n)`` (its speed
+        into the ground ``touchdown_speed``). The foot is steered onto it by the cubic that goes from
+        its present position and velocity ``(p, p')`` to ``(p_1, v_td)`` in the time ``tau`` left
+        (re-planned every step, a time-to-go law): ``p'' = (6 (p_1 - p) - (4 p' + 2 v_td) tau) / tau^2``,
+        ``p_1`` the touchdown point; once less than ``TOUCHDOWN_TAU`` is left, ``tau = TOUCHDOWN_TAU``
+        and ``p_1`` the point of the line ``p_td + v_td (t - t_td)`` that much later (the foot goes on
+        into the ground at ``v_td`` if the ground is not there yet), kept on the leg's reachable annulus
+        ``r_min <= |p_1 - p_hip| <= r_max`` about where the hip will be then (``p_hip + p_hip' tau``, less
+        ``g tau^2 / 2`` in flight). The cubic's acceleration is scaled down to at most ``TOUCHDOWN_ACCEL``
+        (a foot far behind its plan would otherwise whip its knee past the joint-rate bound). The output is
+        the foot's world acceleration, ``p_f'' = J_f v' + a_f`` with its drift ``a_f`` (its acceleration
+        at ``v' = 0``).
+        """
+        o = self.options
+        Ms = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        for leg, (x_td, z_td, t_left, normal) in touchdown.items():
+            Jf, af, pf = self._frame(self.contact.foot_id[leg])
+            if Jc is None:
+                G = Jf @ solve(Ms, np.ascontiguousarray(Jf.T))
+            else:
+                J = np.vstack((Jc, Jf))
+                K = J @ solve(Ms, np.ascontiguousarray(J.T))
+                k = Jc.shape[0]
+                G = K[k:, k:] - K[k:, :k] @ solve(K[:k, :k], np.ascontiguousarray(K[:k, k:]))
+            nx, nz = normal
+            gx, gz = G[0, 0] * nx + G[0, 1] * nz, G[1, 0] * nx + G[1, 1] * nz
+            scale = o.touchdown_speed / (nx * gx + nz * gz)
+            vtx, vtz = -scale * gx, -scale * gz
+            tau = max(t_left, TOUCHDOWN_TAU)
+            late = tau - t_left  # how far past the touchdown point the target lies on the line [s]
+            px, pz = x_td + vtx * late, z_td + vtz * late
+            # kept on the leg's reachable annulus about where the hip will be then (ballistic in flight)
+            Jh, _, ph = self._frame(self.contact.hip_id[leg])
+            hvx, hvz = (Jh @ v).tolist()
+            fall = 0.5 * GRAVITY * tau * tau if Jc is None else 0.0
+            hx, hz = ph[0] + hvx * tau, ph[1] + hvz * tau - fall
+            dx, dz = px - hx, min(pz - hz, -1e-3)
+            d = math.hypot(dx, dz)
+            k_r = min(max(d, o.r_min), o.r_max) / d
+            px, pz = hx + k_r * dx, hz + k_r * dz
+            vfx, vfz = (Jf @ v).tolist()
+            ax = (6.0 * (px - pf[0]) - (4.0 * vfx + 2.0 * vtx) * tau) / (tau * tau)
+            az = (6.0 * (pz - pf[1]) - (4.0 * vfz + 2.0 * vtz) * tau) / (tau * tau)
+            cap = min(1.0, TOUCHDOWN_ACCEL / max(math.hypot(ax, az), 1e-12))
+            rows.append(Jf[0])
+            rhs.append(cap * ax - af[0])
+            rows.append(Jf[1])
+            rhs.append(cap * az - af[1])
 
     def _free_columns(self, prescribed: list[int]) -> tuple[list[int], FloatArray]:
         """The torques not prescribed and the columns ``-S_f^T`` of the system (cached per choice)."""
