@@ -53,14 +53,15 @@ def run_one(planner: str, seed: int, limit: float) -> dict[str, Any]:
     else:
         p = RGRRT(si, RGRRTOptions(seed=seed, goal_refill=0 if planner == "RGRRT-no-refill" else 1))
     ss.setPlanner(p)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ss.solve(limit)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     out: dict[str, Any] = {
         "planner": planner,
         "seed": seed,
         "solved": bool(ss.haveExactSolutionPath()),
         "time": elapsed,
+        "cpu time": cpu,
         "propagations": int(ss.propagator_calls[0]),
     }
     if planner != "RRT":
@@ -77,10 +78,12 @@ def report(runs: list[dict[str, Any]], limit: float, command: str) -> str:
         "",
         f"Made by `{command}` (`benchmarks/rg_hand_acrobot.py`; {limit:g} s per run, each run in its own",
         "process). Unsolved runs count with the time and propagations they used, so a median that",
-        "includes them is a lower bound.",
+        "includes them is a lower bound. The time limit is wall-clock time, as in any OMPL solve; the",
+        "process CPU time of the solve is given beside it (it moves less with the machine's load).",
         "",
-        "| planner | solved | median time [s] | median propagations | runs (seed: time s / propagations) |",
-        "|---|---:|---:|---:|---|",
+        "| planner | solved | median time [s] | median CPU time [s] | median propagations | "
+        "runs (seed: time s / CPU s / propagations) |",
+        "|---|---:|---:|---:|---:|---|",
     ]
     for name in PLANNERS:
         rows = [r for r in runs if r["planner"] == name]
@@ -88,11 +91,14 @@ def report(runs: list[dict[str, Any]], limit: float, command: str) -> str:
             continue
         solved = sum(r["solved"] for r in rows)
         t = statistics.median(r["time"] for r in rows)
+        cpu = statistics.median(r["cpu time"] for r in rows)
         n = statistics.median(r["propagations"] for r in rows)
         each = ", ".join(
-            f"{r['seed']}: {r['time']:.1f} / {r['propagations']}{'' if r['solved'] else ' (unsolved)'}" for r in rows
+            f"{r['seed']}: {r['time']:.1f} / {r['cpu time']:.1f} / {r['propagations']}"
+            + ("" if r["solved"] else " (unsolved)")
+            for r in rows
         )
-        lines.append(f"| {name} | {solved}/{len(rows)} | {t:.1f} | {n:.0f} | {each} |")
+        lines.append(f"| {name} | {solved}/{len(rows)} | {t:.1f} | {cpu:.1f} | {n:.0f} | {each} |")
     return "\n".join(lines) + "\n"
 
 
@@ -101,15 +107,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="1,2,3,4,5", help="comma-separated seeds")
     ap.add_argument("--time", type=float, default=90.0, help="time limit per run [s]")
     ap.add_argument("--out", type=Path, default=HERE / "results" / "rg_hand_acrobot")
+    ap.add_argument("--planners", default=",".join(PLANNERS), help=f"comma-separated, of {', '.join(PLANNERS)}")
     ap.add_argument("--one", nargs=2, metavar=("PLANNER", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one:
         print(json.dumps(run_one(args.one[0], int(args.one[1]), args.time)))
         return 0
     seeds = [int(s) for s in args.seeds.split(",")]
+    chosen = [name.strip() for name in args.planners.split(",") if name.strip()]
+    unknown = [name for name in chosen if name not in PLANNERS]
+    if unknown:
+        ap.error(f"unknown planner {', '.join(unknown)}; choose from {', '.join(PLANNERS)}")
     runs = []
     for seed in seeds:
-        for name in PLANNERS:
+        for name in chosen:
             cmd = [sys.executable, __file__, "--time", str(args.time), "--one", name, str(seed)]
             done = subprocess.run(cmd, capture_output=True, text=True, check=True)
             row = json.loads(done.stdout.strip().splitlines()[-1])

@@ -3,12 +3,16 @@
 The acrobot is the tests' ``hand_acrobot`` (``tests/control_setups.py``): plain OMPL, its own
 Python RK4 propagator and ``si.isValid``, no numpy fast path, so RG-RRT propagates its reachable
 sets through ``si.propagate``. In one process, per seed and in turn: ``RRT`` (``oc.RRT``),
-``RGRRT-before`` (RG-RRT's defaults as they were: reachable sets in the batch form, one
-``System.propagate_batch`` and one ``System.is_valid_batch`` per step, and the nearest-neighbour
-index rebuilt by the ``"sqrt"`` rule), ``RGRRT-chain`` (reachable sets through OMPL states
-chained control by control, :func:`ompl_taskspace.planners.reachability.propagate_reachable_path`,
-the ``"sqrt"`` rule still) and ``RGRRT`` (the defaults: both changes, the index rebuilt by the
-``"work"`` rule of :mod:`ompl_taskspace.planners.nearest`). Each run stops
+``RGRRT-before`` (the planner with two of its mechanisms switched back to the forms before
+issue 34's round 2: reachable sets in the batch form, one ``System.propagate_batch`` and one
+``System.is_valid_batch`` per step, and the nearest-neighbour index rebuilt by the ``"sqrt"``
+rule), ``RGRRT-chain`` (reachable sets through OMPL states chained control by control,
+:func:`ompl_taskspace.planners.reachability.propagate_reachable_path`, the ``"sqrt"`` rule still)
+and ``RGRRT`` (the defaults: both, the index rebuilt by the ``"work"`` rule of
+:mod:`ompl_taskspace.planners.nearest`). Everything else is the current planner in all three
+(round 3's cuts of the per-node bookkeeping and its known extension stops included), so the
+rows of one run compare those two mechanisms; the ratio to RRT compares runs of different
+rounds. Each run stops
 after ``--budget`` termination-condition checks (RRT: ``--rrt-budget``), so the runs do not depend
 on the machine's load; the time per propagation does (wall and process CPU time are both
 written; CPU time moves less with other processes), which is why the planners alternate and

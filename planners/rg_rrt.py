@@ -91,7 +91,14 @@ through ``si.propagate``. A node grown from its parent's path point at step ``k`
 extension past it) starts where that path was, so when ``u`` is among its own controls the
 parent's states at steps ``k + 1 .. K`` are its first ``K - k`` states of ``u`` and are taken
 over instead of propagated again (the counter ``reused path states``; the same states, on the
-tests' same-tree cases 7-16 % fewer propagations).
+tests' same-tree cases 7-16 % fewer propagations). Likewise an extension from a path point at step
+``k < K`` would first propagate one more step of the same control, which gives the owner's stored
+point at step ``k + 1``; the sample's nearest entry being the chosen point, that state is no
+nearer (checked on the stored point), so the extension stops there without the propagation (the
+counter ``known extension stops``; the same trees, one propagation and one check fewer each). On
+a plain ``ob.GoalState`` the goal distances of a new reachable set are screened in numpy (OMPL's
+distance up to rounding), and only the states within the threshold plus a rounding slack are
+measured by the goal itself.
 
 Usage, on any ``oc.SimpleSetup`` (your own propagator and validity checker included)::
 

@@ -62,3 +62,10 @@ def test_replay_script_writes_a_pendulum_replay(tmp_path):
     replays = benchmark_script("rgrrt_replays")
     assert replays.main(["--problems", "pendulum", "--time", "1.5", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "pendulum_rgrrt.rrd").stat().st_size > 10_000
+
+
+def test_counters_report_runs(tmp_path):
+    counters = benchmark_script("rg_counters")
+    assert counters.main(["--cases", "hand:1,double_integrator:0", "--budget", "60", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "RESULTS.md").read_text()
+    assert "| hand:1 |" in text and "| double_integrator:0 |" in text and "known stops" in text
