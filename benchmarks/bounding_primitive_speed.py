@@ -25,8 +25,9 @@ of the results, can follow Python's string hashes.
 
 The primitive is the bounding problem's default, bounds that chain; ``--settle`` times the
 hop-and-settle primitive (every bound ends at rest), the only one before issue 35: runs made
-before it (the committed ``SPEED.md`` among them) timed that one, so compare with them with
-``--settle``.
+before it (``baseline_75eb8f8`` among the committed results) timed that one, so compare with them
+with ``--settle``. The committed reports: ``SPEED.md`` (chaining) and ``settle/SPEED.md``, each
+beside a baseline run in ``baseline_<commit>/`` and ``baseline_<commit>_settle/``.
 
 Seeds: the default ``--seed 1000`` is the evaluation walk; the primitives the simulation was
 optimised on came from other seeds.
