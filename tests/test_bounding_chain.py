@@ -12,14 +12,16 @@ function of its start state and parameters; ``settle = true`` still ends every b
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 
 from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
+from ompl_taskspace.locomotion.bounding.contact_dynamics import Contact
 from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
-from ompl_taskspace.locomotion.bounding.task_space_control import GRAVITY
+from ompl_taskspace.locomotion.bounding.task_space_control import GRAVITY, impact_free_velocity
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.robots.bounding_dog import LEGS
 
@@ -200,3 +202,45 @@ def test_the_catch_servo_is_the_least_squares_compromise_of_forward_speed_and_pi
 def test_catch_pitch_weight_is_validated():
     with pytest.raises(InvalidValueError, match="catch_pitch_weight"):
         BoundOptions(catch_pitch_weight=-1.0)
+
+
+@pytest.mark.parametrize("stance", [(), ("back",)], ids=["flight", "back stance"])
+@pytest.mark.parametrize("slope", [0.0, 0.3])
+def test_a_foot_landing_at_the_impact_free_velocity_gets_a_normal_impulse(problem, chain, stance, slope):
+    """``impact_free_velocity`` against the contact dynamics' own impact map: a front foot meeting
+    ground of normal ``n`` at ``v_td`` (in flight, or with the hind foot at rest in stance) gets an
+    impulse along ``n``, and ``v_td`` goes into the ground at the speed asked for."""
+    import pinocchio as pin
+
+    cd = problem.dynamics.contact
+    model = cd.model
+    data = model.createData()
+    _, _, res = chain[0]
+    x = res.states[[i for i, m in enumerate(res.modes) if m == "flight"][5]]
+    q, v = x[:7], x[7:]
+    normal = (-math.sin(slope), math.cos(slope))
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+
+    def rows(leg: str) -> np.ndarray:
+        return pin.getFrameJacobian(model, data, cd.foot_id[leg], pin.LOCAL_WORLD_ALIGNED)[0:3:2]
+
+    Jf = rows("front")
+    Jc = np.vstack([rows(leg) for leg in stance]) if stance else None
+    v_td = np.array(impact_free_velocity(M, Jf, Jc, normal, 0.3))
+    assert v_td @ np.array(normal) == pytest.approx(-0.3)
+    # the state's velocity changed (least kinetic energy) so that the stance feet rest, the front foot moves at v_td
+    J = Jf if Jc is None else np.vstack((Jc, Jf))
+    want = np.concatenate((np.zeros(2 * len(stance)), v_td))
+    v1 = v + np.linalg.solve(M, J.T @ np.linalg.solve(J @ np.linalg.solve(M, J.T), want - J @ v))
+    cd.update_kinematics(q, v1)
+    assert cd.foot_velocity("front") == pytest.approx(v_td, abs=1e-9)
+    contacts = [Contact(leg, tuple(float(c) for c in cd.foot_position(leg)), normal) for leg in (*stance, "front")]
+    imp = cd.impact(q, v1, contacts, "front")
+    assert imp.released == () and imp.slipping is None
+    px, pz = imp.impulses["front"]
+    along = px * normal[0] + pz * normal[1]
+    across = px * normal[1] - pz * normal[0]
+    assert along > 0.01 and abs(across) < 1e-6 * along

@@ -100,6 +100,38 @@ def launch_force_bounds(az: float, mu: float, normals: Sequence[tuple[float, flo
     return lo, hi
 
 
+def impact_free_velocity(
+    M: FloatArray, Jf: FloatArray, Jc: FloatArray | None, normal: tuple[float, float], speed: float
+) -> tuple[float, float]:
+    """The velocity ``v_td`` of a landing foot whose impact impulse is normal to the ground [m/s].
+
+    The perfectly inelastic impact map ``M (v+ - v-) = J^T Lambda``, ``J v+ = 0`` gives the landing
+    foot (its ``(x, z)`` Jacobian rows ``Jf``; the stance feet ``Jc``, at rest, kept in contact) the
+    impulse ``Lambda = -G^-1 v_f``, ``G`` its inverse inertia: ``G = Jf M^-1 Jf^T`` without stance
+    feet, else the Schur complement ``G = K_ff - K_fs K_ss^-1 K_sf`` of ``K = [Jc; Jf] M^-1 [Jc; Jf]^T``.
+    ``Lambda = lambda n`` for ``v_td = -lambda G n``; ``lambda = speed / (n^T G n)`` makes the speed into
+    the ground ``-v_td . n`` equal ``speed``.
+
+    Args:
+        M: Joint-space mass matrix (symmetric, full).
+        Jf: The landing foot's ``(x, z)`` Jacobian rows (2, n).
+        Jc: The stance feet's rows (2 k, n), or None.
+        normal: The ground's unit normal ``(n_x, n_z)`` at the touchdown point.
+        speed: Speed into the ground [m/s].
+    """
+    if Jc is None:
+        G = Jf @ solve(M, np.ascontiguousarray(Jf.T))
+    else:
+        J = np.vstack((Jc, Jf))
+        K = J @ solve(M, np.ascontiguousarray(J.T))
+        k = Jc.shape[0]
+        G = K[k:, k:] - K[k:, :k] @ solve(K[:k, :k], np.ascontiguousarray(K[:k, k:]))
+    nx, nz = normal
+    gx, gz = G[0, 0] * nx + G[0, 1] * nz, G[1, 0] * nx + G[1, 1] * nz
+    scale = speed / (nx * gx + nz * gz)
+    return -scale * gx, -scale * gz
+
+
 def tracking(error: float, rate: float, omega: float, max_rate: float, feedforward: float = 0.0) -> float:
     """Speed-limited critically damped tracking: ``y'' = 2 w (sat(w e / 2 + y'_ff) - y')``.
 
@@ -282,13 +314,10 @@ class TaskSpaceController:
         """Append the world-position outputs of landing feet (chaining bounds).
 
         A foot meeting the ground with velocity ``v_f`` (the stance feet at rest) gets the impulse
-        of the perfectly inelastic impact map ``M (v+ - v-) = J^T Lambda``, ``J v+ = 0`` (the one
-        the contact dynamics applies): ``Lambda = -G^-1 v_f`` with ``G`` the foot's inverse inertia,
-        ``G = J_f M^-1 J_f^T`` in flight, and with stance feet ``J_s`` kept in contact the Schur
-        complement ``G = K_ff - K_fs K_ss^-1 K_sf`` of ``K = [J_s; J_f] M^-1 [J_s; J_f]^T``. The
-        impulse is along the ground normal ``n`` (inside every friction cone, however small the
-        friction) for ``v_td = -lambda G n``, ``lambda = touchdown_speed / (n^T G n)`` (its speed
-        into the ground ``touchdown_speed``). The foot is steered onto it by the cubic that goes from
+        of the perfectly inelastic impact map (the one the contact dynamics applies); it is along the
+        ground normal, inside every friction cone however small the friction, for the velocity
+        ``v_td`` of :func:`impact_free_velocity` (speed into the ground ``touchdown_speed``). The
+        foot is steered onto it by the cubic that goes from
         its present position and velocity ``(p, p')`` to ``(p_1, v_td)`` in the time ``tau`` left
         (re-planned every step, a time-to-go law): ``p'' = (6 (p_1 - p) - (4 p' + 2 v_td) tau) / tau^2``,
         ``p_1`` the touchdown point; once less than ``TOUCHDOWN_TAU`` is left, ``tau = TOUCHDOWN_TAU``
@@ -304,17 +333,7 @@ class TaskSpaceController:
         Ms = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
         for leg, (x_td, z_td, t_left, normal) in touchdown.items():
             Jf, af, pf = self._frame(self.contact.foot_id[leg])
-            if Jc is None:
-                G = Jf @ solve(Ms, np.ascontiguousarray(Jf.T))
-            else:
-                J = np.vstack((Jc, Jf))
-                K = J @ solve(Ms, np.ascontiguousarray(J.T))
-                k = Jc.shape[0]
-                G = K[k:, k:] - K[k:, :k] @ solve(K[:k, :k], np.ascontiguousarray(K[:k, k:]))
-            nx, nz = normal
-            gx, gz = G[0, 0] * nx + G[0, 1] * nz, G[1, 0] * nx + G[1, 1] * nz
-            scale = o.touchdown_speed / (nx * gx + nz * gz)
-            vtx, vtz = -scale * gx, -scale * gz
+            vtx, vtz = impact_free_velocity(Ms, Jf, Jc, normal, o.touchdown_speed)
             tau = max(t_left, TOUCHDOWN_TAU)
             late = tau - t_left  # how far past the touchdown point the target lies on the line [s]
             px, pz = x_td + vtx * late, z_td + vtz * late
