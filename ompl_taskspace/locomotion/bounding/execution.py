@@ -48,7 +48,8 @@ anew every integration step; contact events (touchdowns, liftoffs) are sensed ex
 * **primitives re-run** (:func:`execute_primitives`): each primitive of the plan, with its
   parameters, run by its own task-space controller (on the nominal model, from noisy
   measurements) on the perturbed plant from the state the last one left: the primitive's own
-  feedback, the baseline.
+  feedback, the baseline (a run short of the goal after them repeats the last one, within
+  ``extra_time``).
 
 A run **crosses** when the body reaches the problem's goal (its task-space region) and nothing
 failed until the run ends: the plan's duration, or up to ``extra_time`` later if the goal is not
@@ -953,9 +954,9 @@ def execute_tvlqr(
         if not same:
             return u0
         u1 = np.clip(u0 - gains.K[i] @ (y - nominal.states[i]), -plant.tau_max, plant.tau_max)
-        if not contacts:
-            return u1
-        u, changed = friction_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
+        u, changed = u1, False
+        if contacts:
+            u, changed = friction_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
         scaled[0] += changed
         return u
 
@@ -1053,9 +1054,18 @@ def friction_safe_torque(
             share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
             return u0 + share * (u1 - u0), True
         G[:, j] = (_cone_rows(fj, mu) - a) / step
-    # the projection is the unique KKT point: the first active set whose multipliers are >= 0 and
-    # whose point satisfies every side (a strictly convex problem)
-    for size in range(1, min(len(a), len(u1)) + 1):
+    du = _project(a, G)
+    if du is not None:
+        return np.clip(u1 + du, -tau_max, tau_max), True
+    share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
+    return u0 + share * (u1 - u0), True
+
+
+def _project(a: FloatArray, G: FloatArray) -> FloatArray | None:
+    """The least ``|du|`` with ``a + G du <= 0``, or None: the unique KKT point of the projection, the
+    first active set (of at most ``G``'s column count sides) whose multipliers are >= 0 and whose point
+    satisfies every side (a strictly convex problem)."""
+    for size in range(1, min(len(a), G.shape[1]) + 1):
         for S in combinations(range(len(a)), size):
             GS = G[list(S)]
             try:
@@ -1064,9 +1074,8 @@ def friction_safe_torque(
                 continue
             du = -GS.T @ lam
             if np.all(lam >= -1e-12) and np.all(a + G @ du <= 1e-9):
-                return np.clip(u1 + du, -tau_max, tau_max), True
-    share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
-    return u0 + share * (u1 - u0), True
+                return du
+    return None
 
 
 def _cone_rows(fw: Any, mu: float) -> FloatArray:
@@ -1100,7 +1109,11 @@ def execute_primitives(
     rng: np.random.Generator,
     options: ExecutionOptions | None = None,
 ) -> Execution:
-    """Each primitive of the plan run by its own controller (nominal model, noisy state) on ``robot``."""
+    """Each primitive of the plan run by its own controller (nominal model, noisy state) on ``robot``.
+
+    A run still short of the goal after the plan's primitives repeats the last one while it started
+    within ``extra_time`` of the plan's duration (as the torque runs go on for up to ``extra_time``).
+    """
     o = options or ExecutionOptions()
     dyn = _dynamics(problem)
     plant = Plant(dyn, robot)
@@ -1124,7 +1137,15 @@ def execute_primitives(
     t0 = 0.0
     status = "stopped"
     goal_time = 0.0 if reached(x) else None
-    for u in nominal.controls:
+    k = 0
+    while True:
+        if k < len(nominal.controls):
+            u = nominal.controls[k]
+        elif goal_time is None and t0 < nominal.duration + o.extra_time - 1e-12:
+            u = nominal.controls[-1]  # short of the goal after the plan: the last bound once more
+        else:
+            break
+        k += 1
         res = sim.run(x, u, record=True)
         times.extend(t0 + np.asarray(res.times[1:]))
         states.extend(res.states[1:])

@@ -1,0 +1,332 @@
+"""Bounding plans executed under model error and sensor noise: open loop, TVLQR, and the primitives re-run.
+
+Issue 35's execution target (docs/experiments.md E5): plans of BoundingRRT, each executed on ``--draws``
+perturbed robots (body mass +-10 %, each leg link's inertia +-20 %, measurement noise; the
+defaults of :class:`~ompl_taskspace.locomotion.bounding.execution.Perturbation`) three ways, on the
+same draws and the same noise: the plan's torques open loop, the torques with time-varying LQR
+feedback along the plan, and the plan's primitives re-run by their own task-space controller
+(:mod:`ompl_taskspace.locomotion.bounding.execution`). A run crosses when the body reaches the
+goal and nothing failed until the plan's duration was over.
+
+Plans: the bounding problem on each ``--terrains`` board (terrain seed ``--terrain-seed``), with each
+``--settle`` primitive, planned by BoundingRRT with each of ``--seeds`` for at most ``--time``
+seconds; only exact plans are executed. Each plan is saved in ``<out>/plans/`` and reused when the
+script runs again (so the executions of a committed result can be repeated without planning).
+Written to ``<out>/EXECUTION.md`` and ``<out>/execution.json``, with a Rerun replay of the first plan
+of each terrain and primitive beside its three executions of the first draw in ``<out>/replays/``
+(:func:`~ompl_taskspace.replay.bounding_execution.write_execution_rrd`):
+
+    python benchmarks/bounding_execution.py --terrains flat,rough --settle false,true --seeds 1,2 --draws 10
+
+Development seeds only (planner seeds 1-9, terrain seed 0, draw seeds from ``--draw-seed``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from ompl_taskspace.benchmark.stats import wilson_interval
+from ompl_taskspace.core.exceptions import OmplTaskspaceError
+from ompl_taskspace.locomotion.bounding import execution as ex
+from ompl_taskspace.problems import make_problem
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_OUT = HERE / "results" / "bounding_execution"
+
+
+def problem_overrides(terrain: str, settle: bool, terrain_seed: int) -> dict[str, str]:
+    return {"terrain": terrain, "settle": "true" if settle else "false", "terrain_seed": str(terrain_seed)}
+
+
+def plan_once(terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float) -> dict[str, object]:
+    """One BoundingRRT plan: ``{"exact", "states", "controls", "plan_time"}``."""
+    from ompl import base as ob
+
+    from ompl_taskspace.planner_registry import make_planner
+    from ompl_taskspace.setup import make_setup
+    from ompl_taskspace.trajectory import Trajectory
+
+    problem = make_problem("bounding", problem_overrides(terrain, settle, terrain_seed))
+    ss = make_setup(problem)
+    planner = make_planner("bounding_rrt", ss, {"seed": str(seed)})
+    ss.setPlanner(planner)
+    start = time.perf_counter()
+    status = ss.solve(time_limit)
+    elapsed = time.perf_counter() - start
+    exact = ss.haveSolutionPath() and status == ob.PlannerStatus.EXACT_SOLUTION
+    if not exact:
+        return {"exact": False, "states": None, "controls": None, "plan_time": elapsed}
+    traj = Trajectory.from_path(ss.getSolutionPath(), ss)
+    return {"exact": True, "states": traj.states, "controls": traj.controls, "plan_time": elapsed}
+
+
+def load_or_plan(
+    out: Path, terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float
+) -> dict[str, object]:
+    """The plan saved in ``out/plans`` for this problem and seed, or a new one (saved)."""
+    path = out / "plans" / f"{terrain}_ts{terrain_seed}_{'settle' if settle else 'chain'}_seed{seed}.npz"
+    if path.exists():
+        data = np.load(path)
+        exact = bool(data["exact"])
+        return {
+            "exact": exact,
+            "states": data["states"] if exact else None,
+            "controls": data["controls"] if exact else None,
+            "plan_time": float(data["plan_time"]),
+            "time_limit": float(data["time_limit"]),
+            "file": path,
+        }
+    plan = plan_once(terrain, settle, terrain_seed, seed, time_limit)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    empty = np.zeros((0, 0))
+    np.savez(
+        path,
+        exact=plan["exact"],
+        states=plan["states"] if plan["exact"] else empty,
+        controls=plan["controls"] if plan["exact"] else empty,
+        plan_time=plan["plan_time"],
+        time_limit=time_limit,
+    )
+    plan["file"] = path
+    plan["time_limit"] = time_limit
+    return plan
+
+
+def execute_plan(
+    problem: object,
+    states: np.ndarray,
+    controls: np.ndarray,
+    draws: int,
+    draw_seed: int,
+    key: tuple[int, ...],
+    replay: Path | None = None,
+) -> tuple[list[dict[str, object]], dict[str, float]]:
+    """Every method on ``draws`` perturbations of one plan (same draw and noise seeds for each method);
+    ``replay``: write the plan and its executions of the first draw there."""
+    pert = ex.Perturbation()
+    t0 = time.process_time()
+    nominal = ex.record_nominal(problem, list(states), list(controls))  # type: ignore[arg-type]
+    gains = ex.tracking_gains(problem, nominal)  # type: ignore[arg-type]
+    info = {
+        "duration": nominal.duration,
+        "steps": len(nominal),
+        "primitives": len(controls),
+        "distance": float(states[-1][0] - states[0][0]),
+        "work_j": float(
+            np.sum(np.abs(np.sum(nominal.torques * nominal.states[:-1, 10:], axis=1)) * np.diff(nominal.times))
+        ),
+        "gains_cpu_s": time.process_time() - t0,
+    }
+    rows = []
+    for i in range(draws):
+        error = pert.draw(np.random.default_rng([draw_seed, *key, i]))
+        runs = []
+        for method in ex.METHODS:
+            c0 = time.process_time()
+            run = ex.execute(
+                method,
+                problem,
+                nominal,
+                error,
+                pert,
+                np.random.default_rng([draw_seed, *key, i, 1]),
+                gains,  # type: ignore[arg-type]
+            )
+            runs.append(run)
+            rows.append(
+                {
+                    "draw": i,
+                    "method": method,
+                    "status": run.status,
+                    "body_mass": error.body_mass,
+                    "leg_inertia": list(error.leg_inertia),
+                    "simulated_s": float(run.times[-1]),
+                    "x_end": float(run.states[-1][0]),
+                    "work_j": run.work,
+                    "tracking_rms_m": run.tracking_rms,
+                    "tracking_max_m": run.tracking_max,
+                    "scaled_steps": run.scaled_steps,
+                    "cpu_s": time.process_time() - c0,
+                }
+            )
+        if replay is not None and i == 0:
+            from ompl_taskspace.replay.bounding_execution import write_execution_rrd
+
+            factors = ", ".join(f"{f:.3f}" for f in error.leg_inertia)
+            title = f"{replay.stem}: draw 0 (body mass x {error.body_mass:.3f}, leg inertia x {factors})"
+            write_execution_rrd(replay, problem, nominal, runs, every=3, title=title)  # type: ignore[arg-type]
+    return rows, info
+
+
+def median(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.median(finite)) if finite else math.nan
+
+
+def summary_rows(groups: dict[str, list[dict[str, object]]]) -> list[str]:
+    lines = [
+        "| plans | method | crossed [95 %] | work, crossed runs [J] | tracking RMS, all runs [mm] "
+        "| tracking RMS, crossed runs [mm] | failures |",
+        "|---|---|---|---|---|---|---|",
+    ]
+
+    def med(rows: list[dict[str, object]], key: str, scale: float, fmt: str) -> str:
+        value = median([scale * float(r[key]) for r in rows])  # type: ignore[arg-type]
+        return "-" if not math.isfinite(value) else format(value, fmt)
+
+    for label, rows in groups.items():
+        for method in ex.METHODS:
+            mine = [r for r in rows if r["method"] == method]
+            if not mine:
+                continue
+            crossed = [r for r in mine if r["status"] == "crossed"]
+            k = len(crossed)
+            lo, hi = wilson_interval(k, len(mine))
+            fails = Counter(str(r["status"]) for r in mine if r["status"] != "crossed")
+            lines.append(
+                f"| {label} | {method} | {k}/{len(mine)} = {k / len(mine):.0%} [{lo:.0%}, {hi:.0%}] "
+                f"| {med(crossed, 'work_j', 1.0, '.2f')} | {med(mine, 'tracking_rms_m', 1000.0, '.1f')} "
+                f"| {med(crossed, 'tracking_rms_m', 1000.0, '.1f')} "
+                f"| {', '.join(f'{s} {n}' for s, n in fails.most_common()) or '-'} |"
+            )
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--terrains", default="flat,rough")
+    parser.add_argument("--settle", default="false,true", help="primitives: false (chaining), true (hop and settle)")
+    parser.add_argument("--seeds", default="1,2", help="BoundingRRT seeds (development)")
+    parser.add_argument("--terrain-seed", type=int, default=0)
+    parser.add_argument("--time", type=float, default=60.0, help="planning time limit per plan [s]")
+    parser.add_argument("--draws", type=int, default=10, help="perturbation draws per plan")
+    parser.add_argument("--draw-seed", type=int, default=35)
+    parser.add_argument("--out", default=str(DEFAULT_OUT))
+    parser.add_argument(
+        "--no-replays", dest="replays", action="store_false", help="no Rerun replay of each group's first plan"
+    )
+    args = parser.parse_args(argv)
+    try:
+        terrains = [t.strip() for t in args.terrains.split(",") if t.strip()]
+        settles = [{"false": False, "true": True}[s.strip().lower()] for s in args.settle.split(",")]
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except (KeyError, ValueError) as exc:
+        print(f"bounding_execution.py: error: bad list argument ({exc})", file=sys.stderr)
+        return 2
+    if args.draws < 1 or not (args.time > 0):
+        print("bounding_execution.py: error: --draws must be >= 1 and --time > 0", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    command = "python benchmarks/bounding_execution.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    all_rows: list[dict[str, object]] = []
+    plans: list[dict[str, object]] = []
+    groups: dict[str, list[dict[str, object]]] = {}
+    try:
+        for ti, terrain in enumerate(terrains):
+            for settle in settles:
+                for seed in seeds:
+                    plan = load_or_plan(out, terrain, settle, args.terrain_seed, seed, args.time)
+                    label = f"{terrain}, {'settle' if settle else 'chain'}"
+                    entry: dict[str, object] = {
+                        "terrain": terrain,
+                        "settle": settle,
+                        "seed": seed,
+                        "exact": plan["exact"],
+                        "plan_time_s": plan["plan_time"],
+                        "time_limit_s": plan["time_limit"],
+                        "file": Path(str(plan["file"])).name,
+                    }
+                    plans.append(entry)
+                    print(f"{label}, seed {seed}: {'exact plan' if plan['exact'] else 'no exact plan'}", flush=True)
+                    if not plan["exact"]:
+                        continue
+                    problem = make_problem("bounding", problem_overrides(terrain, settle, args.terrain_seed))
+                    key = (ti, int(settle), seed)
+                    first = label not in groups
+                    name = f"{terrain}_{'settle' if settle else 'chain'}_seed{seed}.rrd"
+                    rows, info = execute_plan(
+                        problem,
+                        np.asarray(plan["states"]),
+                        np.asarray(plan["controls"]),
+                        args.draws,
+                        args.draw_seed,
+                        key,
+                        out / "replays" / name if first and args.replays else None,
+                    )
+                    entry.update(info)
+                    for r in rows:
+                        r.update(terrain=terrain, settle=settle, seed=seed)
+                    all_rows.extend(rows)
+                    groups.setdefault(label, []).extend(rows)
+                    for m in ex.METHODS:
+                        k = sum(r["status"] == "crossed" for r in rows if r["method"] == m)
+                        print(f"  {m}: crossed {k}/{args.draws}", flush=True)
+    except OmplTaskspaceError as exc:
+        print(f"bounding_execution.py: error: {exc}", file=sys.stderr)
+        return 2
+    groups_all = dict(groups)
+    if len(groups) > 1:
+        groups_all["all"] = [r for rows in groups.values() for r in rows]
+    pert = ex.Perturbation()
+    lines = [
+        "# Bounding plans executed under model error and sensor noise",
+        "",
+        f"Generated by `{command}` on {platform.node() or 'this machine'} ({platform.processor() or platform.machine()}), "
+        f"{time.strftime('%Y-%m-%d %H:%M')}. Development set: planner seeds {', '.join(map(str, seeds))}, "
+        f"terrain seed {args.terrain_seed}, draw seed {args.draw_seed}.",
+        "",
+        f"Perturbation per draw: body mass x (1 +- U({pert.body_mass:g})), each leg link's inertia about its joint "
+        f"x (1 +- U({pert.leg_inertia:g})); measured state noise {pert.position_noise:g} m or rad (positions), "
+        f"{pert.velocity_noise:g} m/s or rad/s (velocities), every 4 ms step. The three methods run on the same "
+        "draws and the same noise. A run crosses when the body reaches the goal and nothing failed until the "
+        "plan's duration was over (or up to 0.5 s later, until the goal is reached).",
+        "",
+        "Crossing share with Wilson's 95 % interval; medians over the runs that crossed or over all runs of the "
+        "row (work: the leg joints' mechanical work, |u . q'| integrated over the run, the plan's own in the "
+        "table of plans; tracking: RMS distance of the body's (x, z) from the plan's at the same time, up to "
+        "where the run ended, so a run that fails early has little time to drift).",
+        "",
+        *summary_rows(groups_all),
+        "",
+        "## Plans",
+        "",
+        "| terrain | primitive | seed | exact | planning [s] (limit) | primitives | motion [s] | distance [m] | work [J] "
+        "| gains CPU [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for p in plans:
+        lines.append(
+            f"| {p['terrain']} | {'settle' if p['settle'] else 'chain'} | {p['seed']} | {p['exact']} "
+            f"| {float(p['plan_time_s']):.1f} ({float(p['time_limit_s']):g}) | {p.get('primitives', '-')} "
+            f"| {float(p.get('duration', math.nan)):.2f} | {float(p.get('distance', math.nan)):.2f} "
+            f"| {float(p.get('work_j', math.nan)):.2f} "
+            f"| {float(p.get('gains_cpu_s', math.nan)):.1f} |"
+        )
+    lines += ["", "## Per plan", ""]
+    per_plan: dict[str, list[dict[str, object]]] = {}
+    for r in all_rows:
+        per_plan.setdefault(f"{r['terrain']}, {'settle' if r['settle'] else 'chain'}, seed {r['seed']}", []).append(r)
+    lines += summary_rows(per_plan)
+    (out / "EXECUTION.md").write_text("\n".join(lines) + "\n")
+    (out / "execution.json").write_text(
+        json.dumps({"command": command, "plans": plans, "runs": all_rows}, indent=1, default=str) + "\n"
+    )
+    print(f"wrote {out / 'EXECUTION.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    from ompl_taskspace.core.exit_noise import silence_exit_noise
+
+    silence_exit_noise()
+    raise SystemExit(main())
