@@ -297,3 +297,21 @@ def test_friction_safe_torque_is_the_closest_torque_whose_forces_stay_in_the_con
             if np.linalg.norm(w - u1) < 0.99 * d:
                 assert not inside(w, kept=kept)
     assert projected >= 1
+
+
+def test_the_benchmark_summary_counts_crossings_with_wilson_intervals_and_refuses_bad_lists(capsys):
+    from conftest import benchmark_script
+
+    script = benchmark_script("bounding_execution")
+    rows = [
+        {"method": "tvlqr", "status": "crossed", "work_j": 2.0, "tracking_rms_m": 0.01},
+        {"method": "tvlqr", "status": "slip", "work_j": 1.0, "tracking_rms_m": 0.03},
+        {"method": "open_loop", "status": "out of bounds", "work_j": 0.5, "tracking_rms_m": 0.02},
+    ]
+    lines = script.summary_rows({"flat, chain": rows})
+    tvlqr = next(line for line in lines if "| tvlqr |" in line)
+    assert "1/2 = 50% [9%, 91%]" in tvlqr and "| 2.00 |" in tvlqr and "slip 1" in tvlqr
+    open_loop = next(line for line in lines if "| open_loop |" in line)
+    assert "0/1 = 0%" in open_loop and "| - |" in open_loop  # no crossed run: no work of crossed runs
+    assert script.main(["--settle", "maybe"]) == 2
+    assert "error" in capsys.readouterr().err
