@@ -79,6 +79,31 @@ One iteration (``ptc`` is checked before every controller command):
    (``None``: until the window cannot halve) pushed the corridor's best nodes closer to the goal
    on development runs but made the default 1500-link arm slower, whose blocks are mostly at the
    hand, where holding the base joints does not help (docs/experiments.md E1).
+   *Follow the leader.* Entering a slot one or two links wide, the chain must follow its hand:
+   the links behind the hand must pass where the hand passed. Neither the minimum-norm J⁺ step
+   nor a window of it does that; both turn the joints at the slot's entrance, which swings the
+   links there into the slot's walls. In OMPL's corridor at N = 50, from the node nearest the goal
+   of a tree grown without the mechanism below (0.145 m from the goal, its hand in the slot), no
+   J⁺ window of 3 to 50 joints made one valid step of progress toward the goal: the links at the
+   slot's entrance hit the box beside it (``benchmarks/ts_rrt_follow_probe.py``). So in an
+   extension toward a goal sample a blocked command is, with probability ``follow_fraction``
+   (default 0: off, see below), retried as a *follow-the-leader* command, and the extension goes
+   on with such commands (over a random window of the last ``L <= follow_joints`` joints; counter
+   ``follow extensions``; the window retries apply to them as to any command): among the joint
+   motions that move the hand by the step (to first order), the least-squares one that
+   moves every joint of the window by the same distance along the link ahead of it
+   (:meth:`TSRRT._follow_command`). For a planar chain of revolute joints the joint positions and
+   link vectors are in the task Jacobian's columns (``J_j = perp(y - p_j)``), so the command needs
+   nothing but the task space; the planner checks at setup that the Jacobian is such a chain's and
+   leaves the commands off otherwise. From the same corridor node, follow-the-leader windows of 20
+   and 25 joints reached the goal. Only a blocked approach to the goal follows: that is where the
+   Voronoi bias keeps pulling the node nearest the goal into the passage, while in open space
+   sliding the chain along itself is a detour (a step is at most a link long); following in half
+   of all extensions made TSRRT slower on the development scenes of the scene suite. The default
+   is off: in the tree the commands did not yet raise the development runs' success (the corridor's
+   nodes nearest the goal are mostly not in the slot but under the boxes, 0.2-0.45 m away, where a
+   straight step toward the goal meets a box's lower face), and with them the development scene 6
+   at N = 100 went unsolved in 20 s (docs/experiments.md E1).
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
@@ -170,6 +195,7 @@ PLANNER_COUNTERS = (
     "posture moves",
     "window extensions",
     "window retries",
+    "follow extensions",
     "controller refusals",
 )
 #: a node's shrunk dynamic domain is divided by this at each further failed extension from it and
@@ -218,6 +244,16 @@ class TSRRTOptions:
             each moving only the last half of the joints the blocked command moved (module
             docstring, "Window retries"); needs a controller with ``configuration_command``;
             0 turns them off; None: until the window cannot halve (about ``log2(n_q)`` retries).
+        follow_fraction: Probability that a command blocked in an extension toward a goal sample (the
+            goal bias) is retried as a *follow-the-leader* command, the extension going on with
+            them, over a random window of the last ``L`` joints (``L`` uniform in
+            ``p + 1 .. min(n_q, follow_joints)``): the hand moves toward the target while every
+            joint of the window moves along the link ahead of it (module docstring, "Follow the
+            leader") [-]. Needs a controller with ``configuration_command`` and a task Jacobian
+            of a planar chain of revolute joints ordered from its base (checked at setup; else
+            off); 0 turns it off.
+        follow_joints: Most joints a follow-the-leader command moves (its least-squares system
+            has one unknown per joint: ``O(L^3)`` per command) [-].
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -245,6 +281,8 @@ class TSRRTOptions:
     posture_step: float = 0.5
     window_fraction: float = 0.5
     window_retries: int | None = 1
+    follow_fraction: float = 0.0
+    follow_joints: int = 64
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
     null_space: str = "none"
@@ -283,6 +321,12 @@ class TSRRTOptions:
             raise InvalidValueError(
                 "window_retries", self.window_retries, "an integer >= 0 (0: off) or None (until p + 2 joints are left)"
             )
+        if not (0.0 <= self.follow_fraction <= 1.0):
+            raise InvalidValueError("follow_fraction", self.follow_fraction, "a probability in [0, 1]")
+        if not (
+            isinstance(self.follow_joints, int) and not isinstance(self.follow_joints, bool) and self.follow_joints >= 2
+        ):
+            raise InvalidValueError("follow_joints", self.follow_joints, "an integer >= 2")
         if self.goal_point is not None:
             try:
                 point = tuple(float(v) for v in self.goal_point)
@@ -413,6 +457,8 @@ class TSRRT(TreePlanner):
                 self.si, self._memo_task, self.options.controller_options()
             )
         self._configuration_command = getattr(self.controller, "configuration_command", None)
+        self._follow_ok = self._follow_applies()
+        self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._metric: StateMetric | None = None
         cf = self.options.config_fraction
         redundancy = max(1, self.task_space.n_q - self.task_dim)
@@ -540,7 +586,13 @@ class TSRRT(TreePlanner):
         self.goal_dist.view[:] = [dist(X[i], Y[i]) for i in range(len(X))]
 
     def _sample_task(self) -> FloatArray:
+        """A task-space sample: a goal point with probability ``goal_bias``, else uniform in the bounds.
+
+        Sets :attr:`_goal_sampled` (whether the sample is a goal point: only an extension toward one
+        may follow the leader).
+        """
         rng = self.rng
+        self._goal_sampled = True
         if self.options.goal_bias > 0 and rng.random() < self.options.goal_bias:
             if self._goal_center is not None:
                 self.stats["goal samples"] += 1
@@ -553,6 +605,7 @@ class TSRRT(TreePlanner):
                 assert sysm is not None
                 self._goal_state_sampler.sampleGoal(self._scratch)
                 return np.asarray(self._memo_task.project(sysm.read(self._scratch)), dtype=float)
+        self._goal_sampled = False
         self.stats["task-space samples"] += 1
         return rng.uniform(self.task_low, self.task_high)
 
@@ -674,6 +727,128 @@ class TSRRT(TreePlanner):
         self.stats["window extensions"] += 1
         return self._window_start()
 
+    def _follow_applies(self) -> bool:
+        """Whether follow-the-leader commands run: the option, ``configuration_command`` and a planar chain's Jacobian."""
+        if self.options.follow_fraction <= 0 or self._configuration_command is None:
+            return False
+        ok = self._planar_chain_jacobian()
+        if not ok:
+            log.info(
+                "%s: follow-the-leader commands are off: the task Jacobian is not a planar revolute chain's",
+                self.getName(),
+            )
+        return ok
+
+    def _planar_chain_jacobian(self) -> bool:
+        """Whether the task Jacobian is that of a planar chain of revolute joints ordered from its base.
+
+        A planar position task (``p = 2``) of a chain of revolute joints ordered from its base has the
+        Jacobian columns ``J_j = perp(y - p_j)`` (``perp`` the rotation by +90 degrees, ``p_j`` joint
+        ``j``'s position): the joint positions ``p_j = y - perp^-1(J_j)`` and the link vectors
+        ``p_{j+1} - p_j = perp^-1(J_j - J_{j+1})`` (``J_{n_q} = 0``) are in the Jacobian. Checked at two
+        fixed states of the joint bounds: the base ``p_0`` and every link length must be the same at both
+        (relative ``1e-6`` of the chain's length); with another task space or robot the commands are off.
+        """
+        n_q = self.task_space.n_q
+        if self.task_dim != 2 or n_q < 3:
+            return False
+        sysm = self.system
+        assert sysm is not None
+        try:
+            low, high, angle = state_bounds(sysm.space)
+        except ControllerError:
+            return False
+        low, high = np.where(angle, -math.pi, low), np.where(angle, math.pi, high)
+        local = np.random.default_rng(0)  # fixed states; the planner's own stream is not touched
+        found = []
+        for _ in range(2):
+            x = local.uniform(np.maximum(low, -math.pi), np.minimum(high, math.pi))
+            try:
+                J = np.asarray(self.task_space.jacobian(x), dtype=float)
+                y = np.asarray(self.task_space.project(x), dtype=float).reshape(-1)
+            except Exception:  # noqa: BLE001 - a task space that cannot evaluate there: no check, no commands
+                return False
+            if J.shape != (2, n_q) or not (np.all(np.isfinite(J)) and np.all(np.isfinite(y))):
+                return False
+            links = np.linalg.norm(J - np.concatenate([J[:, 1:], np.zeros((2, 1))], axis=1), axis=0)
+            found.append((y - np.array([J[1, 0], -J[0, 0]]), links))
+        scale = float(found[0][1].sum())
+        ok = scale > 0 and bool(np.all(found[0][1] > 1e-9 * scale))
+        return ok and all(np.allclose(a, b, rtol=0.0, atol=1e-6 * scale) for a, b in zip(*found, strict=True))
+
+    def _follow_window(self) -> int | None:
+        """The first joint of the follow-the-leader window a blocked command is retried with, or None.
+
+        Only in an extension toward a goal sample, with probability ``follow_fraction`` (no random
+        draw at 1); the window is the last ``L`` joints, ``L`` uniform in
+        ``p + 1 .. min(n_q, follow_joints)``.
+        """
+        fraction = self.options.follow_fraction
+        if not (self._follow_ok and self._goal_sampled) or (fraction < 1 and self.rng.random() >= fraction):
+            return None
+        self.stats["follow extensions"] += 1
+        n_q = self.task_space.n_q
+        top = min(n_q, self.options.follow_joints)
+        return n_q - int(self.rng.integers(self.task_dim + 1, top + 1))
+
+    def _follow_command(self, x: FloatArray, target: FloatArray, first: int) -> Command | None:
+        """A follow-the-leader command: the joints ``first ..`` move, the hand toward ``target``, each
+        joint of the window along the link ahead of it; None if the controller refuses.
+
+        With the window's Jacobian columns ``K_a = J_{first + a}`` (``a = 0 .. L-1``) the link vectors
+        are ``c_a = K_a - K_{a+1}`` rotated by -90 degrees (``K_L = 0``; :meth:`_planar_chain_jacobian`),
+        ``u_a`` their directions, and a joint motion ``dq`` moves the window's joint ``b`` by
+        ``V_b dq`` with ``V_b[:, a] = K_a - K_b`` for ``a < b`` (0 else), the hand by ``K dq``.
+        ``dq`` minimises ``sum_b |V_b dq - s u_b|^2 + mu |dq|^2`` (``b = 1 .. L-1``) subject to
+        ``K dq = dy``, with ``dy = target - h(x)`` shortened to ``s = min(|dy|, mean link length)``
+        and ``mu = 1e-6`` of the normal matrix's mean diagonal: the hand moves by ``dy`` (to first
+        order, as the J⁺ step moves it) and, among the joint motions that do so, every joint behind
+        it advances ``s`` along its own link, the path of the link ahead, as well as it can (follow
+        the leader). With the window's first joint held the chain cannot follow exactly (its length
+        is fixed); the least squares shares the error out, which bends the chain where it has room
+        and slides it along itself near the hand. The constraint is solved with the multipliers
+        ``lam`` of the system ``[[A, K^T], [K, -d I]] [dq; lam] = [M^T r; dy]`` (``A = M^T M + mu I``,
+        ``M`` and ``r`` the stacked ``V_b`` and ``s u_b``), ``d`` the kinematic controller's
+        singularity damping ``max(0, (eps s_max)^2 - s_min^2)`` of ``K K^T``.
+        """
+        assert self._configuration_command is not None
+        t0 = time.perf_counter()
+        self.stats["controller commands"] += 1
+        cmd: Command | None = None
+        try:
+            n_q = self.task_space.n_q
+            K = np.asarray(self._memo_task.jacobian(x), dtype=float)[:, first:n_q]
+            L = K.shape[1]
+            dy = np.asarray(target, dtype=float) - self._memo_task.project(x)
+            c = K - np.concatenate([K[:, 1:], np.zeros((2, 1))], axis=1)
+            lengths = np.linalg.norm(c, axis=0)
+            s_req = float(np.linalg.norm(dy))
+            s = min(s_req, float(lengths.mean()))
+            if s_req > 0 and np.all(lengths > 0):
+                dy = dy * (s / s_req)
+                u = np.stack([c[1], -c[0]]) / lengths  # link directions (2, L)
+                # V[:, b, a] = K_a - K_b for a < b: the window joints' motion, rows b = 1 .. L-1
+                V = (K[:, None, :] - K[:, :, None]) * np.tri(L, L, -1)[None]
+                M = V[:, 1:, :].transpose(1, 0, 2).reshape(2 * (L - 1), L)
+                rhs = (s * u[:, 1:]).T.reshape(-1)
+                A = M.T @ M
+                A[np.diag_indices(L)] += 1e-6 * float(np.trace(A)) / L + 1e-300
+                w = np.linalg.eigvalsh(K @ K.T)
+                eps = self.options.damping
+                damp = max(0.0, eps * eps * float(w[-1]) - float(w[0])) + 1e-12 * float(w[-1]) + 1e-300
+                kkt = np.block([[A, K.T], [K, -damp * np.eye(2)]])
+                dq = np.linalg.solve(kkt, np.concatenate([M.T @ rhs, dy]))[:L]
+                x_target = np.array(x, dtype=float)
+                x_target[first:n_q] += dq
+                if np.all(np.isfinite(x_target)):
+                    cmd = self._as_command(self._configuration_command(x, x_target), self.controller)
+        except (ControllerError, np.linalg.LinAlgError):
+            cmd = None
+        if cmd is None:
+            self.stats["controller refusals"] += 1
+        self.timing["controller"] += time.perf_counter() - t0
+        return cmd
+
     def _narrower_window(self, first: int | None) -> int | None:
         """The window a blocked command is retried with: the last half of the joints it moved; None: none.
 
@@ -754,6 +929,7 @@ class TSRRT(TreePlanner):
         step = math.inf if opts.task_step is None else opts.task_step  # inf: toward y_rand itself
         arrived = opts.arrival_distance()
         first = self._extension_window()  # None: the controller's own (all-joint) commands
+        follow = False  # whether the commands follow the leader (after a block toward the goal)
         retries = 0
         for c in range(opts.max_extension_steps):
             if c > 0 and ptc():
@@ -763,7 +939,9 @@ class TSRRT(TreePlanner):
             if gap <= arrived:
                 break
             target = y + delta * min(1.0, step / gap) if gap > step else y_rand
-            if first is None:
+            if follow and first is not None:
+                cmd = self._follow_command(x, target, first)
+            elif first is None:
                 cmd = self._extension_command(node, x, target)
             else:
                 cmd = self._window_command(x, target, first)
@@ -772,6 +950,11 @@ class TSRRT(TreePlanner):
             x_new, k = self._propagate_while_valid(x, cmd.control, cmd.steps)
             if k < sysm.min_steps:
                 self.stats["blocked commands"] += 1
+                if not follow:
+                    window = self._follow_window()
+                    if window is not None:  # toward the goal: the same step, the chain following its hand
+                        follow, first = True, window
+                        continue
                 limit = opts.window_retries
                 narrower = self._narrower_window(first) if limit is None or retries < limit else None
                 if narrower is not None:  # hold the front half of the moved joints, try again

@@ -220,7 +220,7 @@ def test_a_posture_move_changes_only_a_window_of_the_last_joints(behind20):
 
 def test_the_corridor_all_joint_extensions_failed_is_solved_within_a_call_budget(corridor20):
     problem, setup = corridor20
-    planner = _solve(setup, {"seed": 6, "window_retries": "0"}, 2000)  # the windows alone
+    planner = _solve(setup, {"seed": 6, "window_retries": "0", "follow_fraction": "0"}, 2000)  # the windows alone
     assert setup.haveExactSolutionPath()
     check_plan(setup.getSpaceInformation(), setup.getSolutionPath(), problem.start, setup.goal.distance, 1e-3)
     stats = planner.progress()

@@ -54,6 +54,14 @@ _DOCS = {
         0,
         None,
     ),
+    "follow_fraction": (
+        "float",
+        "probability that a blocked command toward a goal sample is retried following the leader: each joint "
+        "of a window of the last joints moves along the link ahead of it (planar chains; 0: off)",
+        0.0,
+        1.0,
+    ),
+    "follow_joints": ("int", "most joints a follow-the-leader command moves", 2, None),
     "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
     "null_space": ("choice", "null-space objective of the kinematic controller", None, None),
     "null_gain": ("float", "null-space gain (fraction of the objective's error per command)", 0.0, 1.0),
