@@ -89,3 +89,21 @@ def test_sst_and_pdst_cannot_be_constructed(name: str) -> None:
     si = oc.SpaceInformation(space, cspace)
     with pytest.raises(TypeError, match="no constructor"):
         getattr(oc, name)(si)
+
+
+@pytest.mark.parametrize("name", ["KPIECE1", "EST"])
+def test_kpiece_and_est_parameters_cannot_be_reached(name: str) -> None:
+    """Why the registry's ``kpiece`` and ``est`` set only their projection grid (and EST's range
+    through the valid-state sampler): no setter is bound and ``params()`` cannot be converted."""
+    space = ob.RealVectorStateSpace(1)
+    bounds = ob.RealVectorBounds(1)
+    bounds.setLow(-1.0)
+    bounds.setHigh(1.0)
+    space.setBounds(bounds)
+    cspace = oc.RealVectorControlSpace(space, 1)
+    cspace.setBounds(bounds)
+    planner = getattr(oc, name)(oc.SpaceInformation(space, cspace))
+    own = ("setName", "setProblemDefinition", "setup")
+    assert not [m for m in dir(planner) if m.startswith("set") and m not in own]
+    with pytest.raises(TypeError, match="ParamSet"):
+        planner.params()

@@ -187,3 +187,42 @@ def test_est_with_its_range_grows_a_tree_on_a_20_link_scene(scene20):
     data = ob.PlannerData(setup.getSpaceInformation())
     planner.getPlannerData(data)
     assert data.numVertices() > 100 or setup.haveExactSolutionPath()
+
+
+# ---------------------------------------------------------------------------- the projection grid of KPIECE1 and EST
+@pytest.mark.parametrize("name", ["kpiece", "est"])
+def test_cell_scale_scales_the_registered_grid_once_and_survives_setup(name: str) -> None:
+    """``cell_scale`` multiplies the cell sizes the setup registered; a second planner on the same
+    setup scales those again (not the last scaled ones), and OMPL's setup keeps them through a solve."""
+    from conftest import check_budget
+
+    problem = make_problem("arm-scene", {"scene": "1", "n_links": "10", "goal_radius": "0.01"})
+    setup = make_setup(problem)
+    projection = setup.getStateSpace().getDefaultProjection()
+    base = np.array(projection.getCellSizes(), dtype=float)
+    make_planner(name, setup, {"cell_scale": "0.25"})
+    planner = make_planner(name, setup, {"cell_scale": "2"})
+    np.testing.assert_allclose(projection.getCellSizes(), 2.0 * base)
+    setup.setPlanner(planner)
+    setup.solve(check_budget(50))
+    np.testing.assert_allclose(setup.getStateSpace().getDefaultProjection().getCellSizes(), 2.0 * base)
+    make_planner(name, setup, {})
+    np.testing.assert_allclose(projection.getCellSizes(), base)
+
+
+def test_cell_scale_on_a_hand_built_setup_without_a_projection() -> None:
+    """Left at 1, ``cell_scale`` touches nothing on a plain ``oc.SimpleSetup`` (no projection yet);
+    any other value is refused with the parameter's name."""
+    from ompl import base as ob
+    from ompl import control as oc
+
+    space = ob.RealVectorStateSpace(2)
+    space.setBounds(-1.0, 1.0)
+    controls = oc.RealVectorControlSpace(space, 2)
+    controls.setBounds(ob.RealVectorBounds(2))
+    setup = oc.SimpleSetup(controls)
+    assert not space.hasDefaultProjection()
+    make_planner("kpiece", setup, {})
+    make_planner("est", setup, {"range": "0"})
+    with pytest.raises(OmplTaskspaceError, match="cell_scale"):
+        make_planner("kpiece", setup, {"cell_scale": "2"})

@@ -2,7 +2,12 @@
 
 * ``rrt`` (``oc.RRT``): parameters ``goal_bias``, ``intermediate_states``;
 * ``kpiece`` (``oc.KPIECE1``) and ``est`` (``oc.EST``): use the setup's default projection
-  (the problem's task space); the bindings expose none of their parameter setters.
+  (the problem's task space); the bindings expose none of their parameter setters (``params()``
+  cannot be converted either). What can be set is the grid they discretise the projection into:
+  ``cell_scale`` multiplies the default projection's cell sizes as the setup registered them
+  (1, the default, keeps them; the package's task-space projection has 1/20 of the task-space
+  bounds per axis). KPIECE1 keeps one exterior/interior cell list on that grid and EST picks a
+  cell, then a motion in it, so the cell size sets how finely each separates the tree's states.
 * ``est``'s ``range``: OMPL's control EST grows its tree toward a valid state that the space
   information's valid-state sampler draws near a tree state (``sampleNear(state, near, range)``),
   with a range of a fifth of the state space's extent (12.6 rad for 100 joints in [-pi, pi]),
@@ -25,6 +30,7 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import util as ou
 
+from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry.spec import PlannerSpec
 from ompl_taskspace.spaces.conversions import Buffer
@@ -33,6 +39,47 @@ from ompl_taskspace.spaces.conversions import Buffer
 NEAR_ATTEMPTS = 10
 #: EST's default range [state distance; rad for a joint-space arm], chosen on development scenes
 EST_RANGE = 0.5
+
+
+def scale_cell_sizes(setup: Any, scale: float) -> None:
+    """Set the default projection's cell sizes to ``scale`` times those the setup registered it with.
+
+    The cell sizes found on the first call are kept on the setup (``_base_cell_sizes``), so a
+    planner built again on the same setup scales the registered sizes, not the last scaled ones.
+    ``scale = 1`` on a setup never scaled touches nothing (a hand-built setup without a default
+    projection gets one from OMPL's setup as before).
+
+    Args:
+        setup: The ``oc.SimpleSetup`` whose state space has a default projection.
+        scale: Factor on every axis's cell size [-], > 0.
+
+    Raises:
+        InvalidValueError: ``scale != 1`` and the state space has no default projection.
+    """
+    base = getattr(setup, "_base_cell_sizes", None)
+    if base is None and scale == 1.0:
+        return
+    space = setup.getStateSpace()
+    if not space.hasDefaultProjection():
+        raise InvalidValueError(
+            "cell_scale", scale, "1 on this setup: its state space has no default projection whose cells to scale"
+        )
+    projection = space.getDefaultProjection()
+    if base is None:
+        base = [float(c) for c in projection.getCellSizes()]
+        setup._base_cell_sizes = base
+    for k, size in enumerate(base):
+        projection.setCellSizes(k, size * scale)
+
+
+def _cell_scale_param() -> Param:
+    return Param(
+        "cell_scale",
+        "float",
+        1.0,
+        "factor on the default projection's cell sizes (1: the projection's own grid)",
+        low=1e-6,
+    )
 
 
 class NearValidStateSampler(ob.ValidStateSampler):
@@ -96,10 +143,18 @@ RRT = PlannerSpec(
         Param("intermediate_states", "bool", False, "add the intermediate states of each motion to the tree"),
     ),
 )
+
+
+def _kpiece(setup: Any, v: dict[str, Any]) -> Any:
+    scale_cell_sizes(setup, v.get("cell_scale", 1.0))
+    return oc.KPIECE1(setup.getSpaceInformation())
+
+
 KPIECE = PlannerSpec(
     "kpiece",
     "OMPL control::KPIECE1 (C++), on the task-space projection",
-    lambda s, v: oc.KPIECE1(s.getSpaceInformation()),
+    _kpiece,
+    (_cell_scale_param(),),
 )
 
 
@@ -116,6 +171,7 @@ def _est(setup: Any, v: dict[str, Any]) -> Any:
 
         si.setValidStateSamplerAllocator(allocate)
         setup._near_samplers = samplers
+    scale_cell_sizes(setup, v.get("cell_scale", 1.0))
     return oc.EST(si)
 
 
@@ -131,6 +187,7 @@ EST = PlannerSpec(
             "largest state distance of the states EST grows toward, near a tree state [rad] (0: OMPL's own)",
             low=0.0,
         ),
+        _cell_scale_param(),
     ),
 )
 #: OMPL's planners, in the order they are registered
