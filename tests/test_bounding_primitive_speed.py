@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -154,3 +157,31 @@ def test_repeats_keep_the_fastest_run_of_the_same_work(tmp_path) -> None:
     assert r1["steps_per_primitive"] == r2["steps_per_primitive"] and r1["outcomes"] == r2["outcomes"]
     assert "the fastest of 2 runs of each" in (tmp_path / "two" / "SPEED.md").read_text()
     assert speed.main([*args, "--repeats", "0", "--out", str(tmp_path / "zero")]) == 2
+
+
+_WALK = """
+import hashlib
+import numpy as np
+from ompl_taskspace.problems import make_problem
+p = make_problem("bounding", {"terrain": "gaps", "settle": "false"})
+dyn = p.dynamics
+rng = np.random.default_rng(123)
+x = p.start.copy()
+for i in range(13):
+    res = dyn.simulate(x, rng.uniform(dyn.control_low, dyn.control_high))
+    print(res.status, hashlib.sha1(res.x.tobytes()).hexdigest())
+    x = res.x if (res.ok and rng.random() < 0.8) else p.start.copy()
+"""
+
+
+def test_primitives_do_not_depend_on_the_string_hash_seed() -> None:
+    """The same walk of primitives, bit for bit, under two string hash seeds: sets of leg names
+    iterate in hash order (with CPython 3.11, seeds 0 and 4 gave this walk on the gaps a different
+    13th primitive while the lifting legs followed the order of the set of pushing legs); the speed
+    benchmark's baseline comparisons rely on it."""
+    results = []
+    for seed in ("0", "4"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        run = subprocess.run([sys.executable, "-c", _WALK], env=env, capture_output=True, text=True, check=True)
+        results.append(run.stdout.splitlines())
+    assert len(results[0]) == 13 and results[0] == results[1]

@@ -272,7 +272,7 @@ class BoundPhases:
         if self.lift_length is None:  # a leg that starts long still pushes over min_stroke
             self.lift_length = min(max(o.r_lift, longest + o.min_stroke), o.r_max)
         if (longest >= self.lift_length and v[1] > 0.0) or t >= o.max_push:
-            for leg in list(self.pushing):
+            for leg in [g for g in LEGS if g in self.pushing]:  # in leg order, not the set's (hash) order
                 self.pushing.discard(leg)
                 anchor = next((c.anchor for c in contacts if c.leg == leg), None)
                 if anchor is not None:
