@@ -62,6 +62,25 @@ names the joints it bounds (default every joint; ``tsrrt_pfl`` bounds all but th
 what the COM-angle steering asks of it). The planner counts the states it stopped at as
 ``rate-bound stops``.
 
+**Torque budget** (``torque_ratio < inf``, off by default): the steering computes its torques
+within ``+-torque_ratio tau_hold``, cut from the robot's bounds, where ``tau_hold`` is the chain's
+own holding torque (:func:`holding_torque`: the largest static torque that holds the straight
+chain out horizontally). The swing-up's settings (the COM angle's deviation bound
+``max_task_deviation``, the shape gains, the extension length) were chosen on arms whose torque
+bound is a given fraction of their holding torque, and at that fraction a share of the commands
+exceed the bound even with the COM angle at its drift: the PFL then scales every torque down
+(``saturation = "scale"``'s uniform fallback), the chain moves partly passively, and the COM
+angle departs from its drift by more than ``max_task_deviation``. That departure pumps the swing.
+An arm with more torque than that fraction follows the exact PFL, whose COM angle stays within
+``max_task_deviation`` of its drift: the swing hardly grows while the hip (the zero dynamics of
+the COM-angle PFL) whirls and the passive base reaches the rate bound near the bottom. More
+torque then made the planner fail; with the budget the steering works at the fraction of each
+arm's own holding torque its settings were chosen at, and torque above the budget changes
+nothing (the same seed grows the same tree). ``tsrrt_pfl``'s ``torque_ratio``. On development
+members of the E3 family, at the uniform arms' own ratio, it took some runs away from the bottom
+and cost others that had solved with more torque (docs/experiments.md E3): the swing's pumping
+still rests on saturation.
+
 **Capture** (``capture_cost > 0``, off by default): an LQR about the goal state
 (:class:`~ompl_taskspace.controllers.lqr.EquilibriumLQR`) replaces the steering wherever its
 cost-to-go is below ``capture_cost``, the thesis's "swing up, then balance".
@@ -293,6 +312,9 @@ class SwingUpOptions:
         max_joint_rate: Joint rate bound of the steering [rad/s] (inf: none;
             :class:`~ompl_taskspace.controllers.pfl_steering.PFLSteeringOptions`).
         rate_horizon: Its look-ahead [s].
+        torque_ratio: The steering's torque budget as a multiple of the chain's holding torque
+            (:func:`holding_torque`): the PFL's torque bounds are the robot's, cut to
+            ``+-torque_ratio tau_hold`` [-] (inf: the robot's; module docstring).
     """
 
     hip: float = 0.5
@@ -307,12 +329,15 @@ class SwingUpOptions:
     scale_shape: bool = True
     max_joint_rate: float = math.inf
     rate_horizon: float = 0.05
+    torque_ratio: float = math.inf
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.hip <= 1.0:
             raise InvalidValueError("hip", self.hip, "a fraction of the chain in [0, 1]")
         if not (self.hold_kp >= 0 and self.hold_kd >= 0):
             raise InvalidValueError("hold_kp, hold_kd", (self.hold_kp, self.hold_kd), "non-negative gains")
+        if not self.torque_ratio > 0:
+            raise InvalidValueError("torque_ratio", self.torque_ratio, "a positive multiple of the holding torque")
         PFLOptions(rank_policy=self.rank_policy, min_margin=self.min_margin, saturation=self.saturation)
         self.steering_options()
 
@@ -332,6 +357,27 @@ def hip_joint(n_joints: int, actuated: NDArray[np.bool_], hip: float) -> int:
     if not np.any(actuated):
         raise PlannerError("the robot has no actuated joint")
     return nearest_actuated_joint(actuated, hip, n_joints)
+
+
+def holding_torque(model: Any, actuated: NDArray[np.bool_]) -> float:
+    """The holding torque of a planar chain [N m]: the largest static torque an actuated joint needs to hold the
+    straight chain out horizontally.
+
+    ``tau_hold = max_j |g_j(q_h)|`` over the actuated joints ``j``, with ``g`` the model's gravity
+    torques (``b`` of :meth:`~ompl_taskspace.controllers.pfl.RigidBodyModel.mass_and_bias` at rest)
+    and ``q_h = (pi / 2, 0, ..., 0)``: the chain hanging straight at ``q = 0`` turned a quarter turn
+    about its base joint. Joint ``j`` then carries ``g sum_{k >= j} m_k d_jk`` (``d_jk`` the distance of
+    link ``k``'s centre of mass from joint ``j``), largest at the actuated joint nearest the base.
+
+    Args:
+        model: The rigid-body model (``n``, ``mass_and_bias``).
+        actuated: Which joints are actuated.
+    """
+    n = int(model.n)
+    x = np.zeros(2 * n)
+    x[0] = 0.5 * math.pi
+    _, b = model.mass_and_bias(x)
+    return float(np.max(np.abs(np.asarray(b, dtype=float)[np.asarray(actuated, dtype=bool)])))
 
 
 def make_swingup_controller(
@@ -373,6 +419,14 @@ def make_swingup_controller(
         scaled_task=0 if opts.scale_shape else len(tasks) - 1,
     )
     model = PinocchioModel(robot) if robot.n_dofs <= robot.max_pinocchio_dofs else PlanarChainModel(robot)
+    if math.isfinite(opts.torque_ratio):  # the torque budget (module docstring)
+        budget = opts.torque_ratio * holding_torque(model, actuated)
+        efforts = np.array([robot.dofs[i].effort for i in np.flatnonzero(actuated)], dtype=float)
+        high = (
+            efforts if control_high is None else np.broadcast_to(np.asarray(control_high, dtype=float), efforts.shape)
+        )
+        low = -high if control_low is None else np.broadcast_to(np.asarray(control_low, dtype=float), efforts.shape)
+        control_high, control_low = np.minimum(high, budget), np.maximum(low, -budget)
     pfl = TaskSpacePFL(robot, tasks, pfl_opts, model=model, control_low=control_low, control_high=control_high)
     steer = PFLSteeringController(
         pfl,

@@ -337,3 +337,89 @@ def test_a_development_family_member_the_bound_on_every_joint_stopped_now_swings
     every, _ = _solve(setup, {**params, "rate_joints": "all"}, 8000)  # the bound on every joint: no plan
     assert not setup.getProblemDefinition().hasExactSolution()
     assert every.progress()["rate-bound stops"] > 0
+
+
+#: pfl_family_dev_n5.cfg's problem (a development member is added per test)
+_FAMILY_N5 = {
+    "n_links": 5,
+    "damping": 0.005,
+    "velocity_limit": 70,
+    "integrator": "rk4",
+    "integration_step": 0.01,
+    "propagation_step": 0.01,
+    "min_control_steps": 1,
+    "max_control_steps": 10,
+    "task_space": "com_hip",
+}
+
+
+@pytest.mark.parametrize("n, member", [(3, 0), (5, 1), (10, 2)])
+def test_torque_budget_is_the_ratio_of_the_chains_own_holding_torque(n, member):
+    """``torque_ratio``: the steering's PFL bounds are the robot's cut to ``ratio tau_hold``, with
+    ``tau_hold`` the model's gravity torque of joint 2 with the straight chain horizontal (checked
+    against the closed-form sum over the links); a budget above the robot's bound leaves the bound."""
+    from ompl_taskspace.robots.passive_arm import holding_torques
+
+    problem = make_problem("passive-arm-family", {"n_links": n, "member": member, "task_space": "com_hip"})
+    setup = make_setup(problem)
+    hold = float(holding_torques(problem.robot.metadata["links"])[1])
+    effort = float(problem.dynamics.control_high[0])
+    cut = make_planner("tsrrt_pfl", setup, {"torque_ratio": 0.5}).controller.pfl
+    np.testing.assert_allclose(cut.control_high, 0.5 * hold, rtol=1e-12)
+    np.testing.assert_allclose(cut.control_low, -0.5 * hold, rtol=1e-12)
+    loose = make_planner("tsrrt_pfl", setup, {"torque_ratio": 10.0 * effort / hold}).controller.pfl
+    np.testing.assert_allclose(loose.control_high, effort)
+    assert make_planner("tsrrt_pfl", setup, {}).controller.pfl.control_high[0] == effort  # inf: the robot's
+    with pytest.raises(InvalidValueError, match="torque_ratio"):
+        make_planner("tsrrt_pfl", setup, {"torque_ratio": 0.0})
+
+
+def test_torque_above_the_budget_changes_nothing():
+    """With the budget below the drawn torque, a development member at 1.5 times its drawn torque grows
+    the same tree, node for node, as at its drawn torque (same seed); without the budget the two differ."""
+    trees = {}
+    for scale in (1.0, 1.5):
+        for ratio in (0.8, math.inf):
+            problem = make_problem("passive-arm-family", {**_FAMILY_N5, "member": 1, "torque_scale": scale})
+            setup = make_setup(problem)
+            params = {"seed": 5, "max_extension_steps": 150, "node_every": 2, "torque_ratio": ratio}
+            planner, _ = _solve(setup, params, 800)
+            assert planner.last_error is None, planner.last_error
+            trees[scale, ratio] = planner.X.view.copy()
+    np.testing.assert_array_equal(trees[1.0, 0.8], trees[1.5, 0.8])
+    a, b = trees[1.0, math.inf], trees[1.5, math.inf]
+    assert a.shape != b.shape or not np.array_equal(a, b)
+
+
+def test_a_development_member_with_torque_to_spare_swings_up_within_the_budget():
+    """passive-arm-family development member 1 at N = 10 (torque 0.92 of its holding torque, the uniform
+    10-link arm's settings were chosen at 0.76), pfl_family_dev_n10.cfg's problem and TSRRT+PFL settings,
+    seed 5: with the robot's torque bound it was still 2.22 from the goal after 30000 planner calls; with the
+    steering's budget at the uniform arm's ratio it solves within 10000, and the plan re-propagates."""
+    problem = make_problem(
+        "passive-arm-family",
+        {
+            "member": 1,
+            "n_links": 10,
+            "damping": 0.005,
+            "velocity_limit": 230,
+            "integrator": "rk4",
+            "integration_step": 0.005,
+            "propagation_step": 0.005,
+            "min_control_steps": 1,
+            "max_control_steps": 20,
+            "task_space": "com_hip",
+        },
+    )
+    setup = make_setup(problem)
+    params = {"seed": 5, "max_extension_steps": 300, "node_every": 4, "max_state_rate": 12.0, "torque_ratio": 0.76}
+    planner, _ = _solve(setup, params, 10000)
+    assert planner.last_error is None, planner.last_error
+    assert setup.getProblemDefinition().hasExactSolution(), planner.progress()
+    states, controls, steps = _path_arrays(setup.getSpaceInformation(), setup.getProblemDefinition().getSolutionPath())
+    _assert_re_propagates(setup.getSpaceInformation(), states, controls, steps)
+    from ompl_taskspace.robots.passive_arm import holding_torques
+
+    budget = 0.76 * float(holding_torques(problem.robot.metadata["links"])[1])
+    assert budget < problem.dynamics.control_high[0]  # the budget binds: the member has torque to spare
+    assert np.max(np.abs(controls)) <= budget * (1 + 1e-12)

@@ -23,6 +23,13 @@ on every joint held the hip at the bound: of the 2551 tree states with a joint a
 had the hip's as their largest rate, and the best goal distance after 30000 planner calls was 2.874
 (``benchmarks/pfl_family_rate_joints.py``). ``held`` bounds the held joints alone (not the passive base),
 ``all`` every joint.
+
+**Torque budget** (``torque_ratio``, off by default): the steering's PFL computes its torques within
+``torque_ratio`` times the chain's own holding torque (the largest static torque that holds the
+straight chain out horizontally, from the model's gravity torques), cut from the robot's bounds:
+the settings of a swing-up are chosen at some torque authority relative to the arm's weight, and
+the exact PFL of an arm with torque to spare pumps the swing less than the saturated PFL the
+settings were chosen with (``planners/ts_rrt_pfl.py``, "Torque budget"; docs/experiments.md E3).
 """
 
 from __future__ import annotations
@@ -79,6 +86,14 @@ _PARAMS: tuple[Param, ...] = (
         low=1e-9,
     ),
     Param("rate_horizon", "float", 0.05, "look-ahead of max_joint_rate [s]", low=1e-6),
+    Param(
+        "torque_ratio",
+        "float",
+        math.inf,
+        "the steering's torque budget as a multiple of the chain's holding torque (the largest static torque that "
+        "holds the straight chain out horizontally); the robot's torque bounds are cut to it (inf: the robot's)",
+        low=1e-9,
+    ),
     Param(
         "max_state_rate",
         "float",
