@@ -168,6 +168,9 @@ class TaskSpaceController:
         self._S = np.zeros((n, 4))
         self._S[3:, :] = np.eye(4)
         self._lower = np.tril_indices(n, -1)
+        # np.clip's ufunc without np.clip's wrapper (the same ufunc: the same bits)
+        self._neg_tau_max = -self.tau_max
+        self._clip = np._core.umath.clip  # type: ignore[attr-defined]
         self._zero = np.zeros(n)
         self._free_cache: dict[tuple[int, ...], tuple[list[int], FloatArray]] = {}
 
@@ -237,7 +240,8 @@ class TaskSpaceController:
         size = n + nf + nc
         A = np.zeros((size, size))
         A[:n, :n] = M
-        A[self._lower] = M.T[self._lower]  # crba fills the upper triangle
+        lo_i, lo_j = self._lower
+        A[lo_i, lo_j] = M[lo_j, lo_i]  # crba fills the upper triangle
         A[:n, n : n + nf] = minus_s
         b = np.zeros((size, 2))  # right-hand sides for servo torque 0 and for a unit servo torque
         b[:n, 0] = -hvec
@@ -263,7 +267,7 @@ class TaskSpaceController:
         tau = np.zeros(4)
         if not stance:
             tau[free] = sol[n : n + nf, 0]
-            return np.clip(tau, -self.tau_max, self.tau_max), lengths
+            return self._clip(tau, self._neg_tau_max, self.tau_max), lengths
         # accelerations and contact forces are affine in the prescribed hip torque s:
         # sol(s) = sol_0 + s sol_1; s is chosen (pitch control, or the middle of the safe interval)
         # and clipped to the interval that keeps every stance force inside the friction cone (with
@@ -281,7 +285,7 @@ class TaskSpaceController:
         for k in prescribed:
             tau[k] = servo
         tau[free] = sol[n : n + nf, 0] + servo * sol[n : n + nf, 1]
-        return np.clip(tau, -self.tau_max, self.tau_max), lengths
+        return self._clip(tau, self._neg_tau_max, self.tau_max), lengths
 
     def _catch_servo(self, sol: FloatArray, forward: float, vx: float, pitch_acc: float) -> float:
         """Hip torque [N m] of a single-stance catch that keeps the forward speed ``forward`` [m/s].
@@ -453,7 +457,11 @@ class TaskSpaceController:
         Jc = np.empty((2 * len(stance), self.nq))
         for k, c in enumerate(stance):
             Jf, af, pf = self._frame(self.contact.foot_id[c.leg])
-            Jh, ah, ph = self._frame(self.contact.hip_id[c.leg])
+            if double:  # only the hip's position
+                p = self.data.oMf[self.contact.hip_id[c.leg]].translation
+                ph = [float(p[0]), float(p[2])]
+            else:
+                Jh, ah, ph = self._frame(self.contact.hip_id[c.leg])
             # leg length r = |p_f - p_h|: r'' = u^T (J_f - J_h) v' + u^T (a_f - a_h) + (|d'|^2 - (u^T d')^2) / r
             d0, d1 = pf[0] - ph[0], pf[1] - ph[1]
             length = float(np.hypot(d0, d1))
