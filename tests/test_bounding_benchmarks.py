@@ -212,17 +212,23 @@ def test_bounding_configs_declare_their_seed_set() -> None:
     assert not any(dict(e.resolved)["settle"] for e in read_benchmark(BENCH / "bounding_eval.cfg").experiments)
 
 
-def test_chain_report_regenerates_from_the_committed_logs(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("folder", "terrains"),
+    [("bounding_chain_dev", ("flat", "rough")), ("bounding_chain_dev_terrains", ("steps", "gaps", "slope"))],
+)
+def test_chain_report_regenerates_from_the_committed_logs(tmp_path: Path, folder: str, terrains: tuple) -> None:
     report = benchmark_script("bounding_chain_report")
-    committed = BENCH / "results" / "bounding_chain_dev"
+    committed = BENCH / "results" / folder
     copy = tmp_path / "dev"
     shutil.copytree(committed, copy)
     assert report.main([str(copy)]) == 0
     text = (copy / "CHAIN_REPORT.md").read_text()
     stored = (committed / "CHAIN_REPORT.md").read_text()
-    assert text.replace(copy.as_posix(), "benchmarks/results/bounding_chain_dev") == stored
-    assert "| terrain = flat | false | BoundingRRT | 3 |" in text
-    for terrain in ("flat", "rough"):  # each terrain's targets judged, met or not
+    assert text.replace(copy.as_posix(), f"benchmarks/results/{folder}") == stored
+    for terrain in terrains:
+        assert f"| terrain = {terrain} | false | BoundingRRT | 3 |" in text
+        assert f"| terrain = {terrain} | true | BoundingRRT | 3 |" in text
+    for terrain in terrains:  # each terrain's targets judged, met or not
         line = next(x for x in text.splitlines() if x.startswith(f"- terrain = {terrain}: speed "))
         assert line.count(": holds") + line.count(": MISSED") == 3
     assert report.main([str(tmp_path / "missing")]) == 2
