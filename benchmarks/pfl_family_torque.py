@@ -1,0 +1,162 @@
+"""E3 on development members: TSRRT+PFL with and without its torque budget (issue 34).
+
+The swing-up's settings were chosen on the uniform ``passive-arm`` of each N, whose torque bound
+(3 N m) is 0.96, 0.76 and 0.68 of its holding torque at N = 5, 10 and 20, while
+``passive-arm-family`` draws 0.8-1.2 of each member's. This script plans DEVELOPMENT members with
+the problem and TSRRT+PFL settings of ``pfl_family_dev_n<N>.cfg`` (the rate bound 12 rad/s on every
+joint but the hip), once with the robot's torque bound (``torque_ratio = inf``) and once with the
+steering's torque budget at the uniform arm's ratio (``torque_ratio = rho``), each run limited by a
+count of termination-condition calls (not a clock: the figures depend on the seed alone), and
+reads the counters: solved, tree states, the best goal distance, ``rate-bound stops``, and the share
+of the steering's commands whose linearizing torques left the PFL's bounds (*saturated*).
+
+    python benchmarks/pfl_family_torque.py --n 5 --out benchmarks/results/pfl_family_torque/n5
+    python benchmarks/pfl_family_torque.py --n 10 --out benchmarks/results/pfl_family_torque/n10
+    python benchmarks/pfl_family_torque.py --n 20 --out benchmarks/results/pfl_family_torque/n20
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import ompl.base as ob
+
+from ompl_taskspace.planner_registry import make_planner
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.problems.passive_arm_family import E3_TORQUE, family_arm
+from ompl_taskspace.robots.passive_arm import holding_torques, make_passive_chain
+from ompl_taskspace.setup import make_setup
+
+HERE = Path(__file__).resolve().parent
+#: N -> (problem settings, TSRRT+PFL settings) of pfl_family_dev_n<N>.cfg
+SETTINGS: dict[int, tuple[dict[str, Any], dict[str, Any]]] = {
+    5: (
+        {"velocity_limit": 70, "integration_step": 0.01, "propagation_step": 0.01, "max_control_steps": 10},
+        {"max_extension_steps": 150, "node_every": 2},
+    ),
+    10: (
+        {"velocity_limit": 230, "integration_step": 0.005, "propagation_step": 0.005, "max_control_steps": 20},
+        {"max_extension_steps": 300, "node_every": 4},
+    ),
+    20: (
+        {"velocity_limit": 380, "integration_step": 0.001, "propagation_step": 0.002, "max_control_steps": 50},
+        {"max_extension_steps": 750, "node_every": 10, "max_joint_rate": 10, "approach_distance": 1.0},
+    ),
+}
+MEMBERS = {5: (0, 1, 2, 3, 4), 10: (0, 1, 2, 3, 4), 20: (0, 1, 2, 3, 4)}
+RATE = 12.0
+SEED = 5
+CALLS = 30000
+
+
+def uniform_ratio(n: int) -> float:
+    """The uniform E3 arm's torque bound over its holding torque (the ratio its settings were chosen at)."""
+    uniform = make_passive_chain("uniform", [1.0 / n] * n, [1.0 / n] * n, 1.0)
+    return E3_TORQUE / float(holding_torques(uniform.metadata["links"])[1])
+
+
+def _budget(calls: int) -> ob.PlannerTerminationCondition:
+    count = [0]
+
+    def stop() -> bool:
+        count[0] += 1
+        return count[0] > calls
+
+    return ob.PlannerTerminationCondition(stop)
+
+
+def run(n: int, member: int, torque_ratio: float, calls: int) -> dict[str, Any]:
+    """One run of TSRRT+PFL on ``member`` with the torque budget ``torque_ratio`` (inf: none); its counters."""
+    problem_settings, planner_settings = SETTINGS[n]
+    problem = make_problem(
+        "passive-arm-family",
+        {
+            "member": member,
+            "n_links": n,
+            "damping": 0.005,
+            "integrator": "rk4",
+            "min_control_steps": 1,
+            "task_space": "com_hip",
+            **problem_settings,
+        },
+    )
+    setup = make_setup(problem)
+    params = {**planner_settings, "seed": SEED, "max_state_rate": RATE, "torque_ratio": torque_ratio}
+    planner = make_planner("tsrrt_pfl", setup, {k: str(v) for k, v in params.items()})
+    setup.setPlanner(planner)
+    setup.solve(_budget(calls))
+    steer = planner.controller
+    return {
+        "solved": bool(setup.haveExactSolutionPath()),
+        "states": int(planner.tree_size),
+        "best": float(np.min(planner.goal_dist.view)),
+        "stops": int(planner.progress()["rate-bound stops"]),
+        "saturated": steer.saturated / max(1, steer.commands),
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_torque")
+    parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
+    parser.add_argument("--n", type=int, nargs="*", default=list(SETTINGS), help="chain lengths (5, 10, 20)")
+    parser.add_argument("--members", type=int, nargs="*", default=None, help="development members (default 0-4)")
+    args = parser.parse_args()
+    lines = [
+        "# E3 development members: TSRRT+PFL with the robot's torque bound and with its torque budget",
+        "",
+        f"Generated by `python benchmarks/pfl_family_torque.py` on {datetime.now(UTC):%Y-%m-%d} (never edit by hand).",
+        "",
+        "DEVELOPMENT members of `passive-arm-family`, the problem and TSRRT+PFL settings of "
+        f"`pfl_family_dev_n<N>.cfg`, `max_state_rate = {RATE:g}` (every joint but the hip), seed {SEED}, "
+        f"{args.calls} termination-condition calls per run. *drawn ratio*: the member's torque bound over its "
+        "holding torque; *torque_ratio*: inf (the robot's bound) or the uniform E3 arm's ratio; *saturated*: "
+        "share of the steering's commands whose linearizing torques left the PFL's bounds.",
+        "",
+        "| N | member | drawn ratio | torque_ratio | solved | tree states | best goal distance | rate-bound stops "
+        "| saturated |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    solved: dict[tuple[int, str], int] = {}
+    counts: dict[int, int] = {}
+    for n in args.n:
+        rho = round(uniform_ratio(n), 2)
+        members = MEMBERS[n] if args.members is None else tuple(args.members)
+        counts[n] = len(members)
+        for member in members:
+            drawn = family_arm(n, member).torque_ratio
+            for ratio in (math.inf, rho):
+                r = run(n, member, ratio, args.calls)
+                key = (n, "inf" if math.isinf(ratio) else "rho")
+                solved[key] = solved.get(key, 0) + int(r["solved"])
+                row = (
+                    f"| {n} | {member} | {drawn:.2f} | {ratio:g} | {'yes' if r['solved'] else 'no'} | {r['states']} | "
+                    f"{r['best']:.3f} | {r['stops']} | {r['saturated']:.2f} |"
+                )
+                print(row, flush=True)
+                lines.append(row)
+    lines += [""]
+    for n in args.n:
+        lines.append(
+            f"N = {n}: solved {solved.get((n, 'inf'), 0)} of {counts[n]} with the robot's torque bound, "
+            f"{solved.get((n, 'rho'), 0)} of {counts[n]} with torque_ratio = {round(uniform_ratio(n), 2):g}."
+        )
+    lines.append("")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "TORQUE_BUDGET.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    print("\n".join(lines))
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    from ompl_taskspace.core.exit_noise import silence_exit_noise
+
+    silence_exit_noise()  # nanobind's leak report at exit is noise
+    raise SystemExit(main())
