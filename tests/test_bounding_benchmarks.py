@@ -232,3 +232,20 @@ def test_chain_report_regenerates_from_the_committed_logs(tmp_path: Path, folder
         line = next(x for x in text.splitlines() if x.startswith(f"- terrain = {terrain}: speed "))
         assert line.count(": holds") + line.count(": MISSED") == 3
     assert report.main([str(tmp_path / "missing")]) == 2
+
+
+def test_chain_phases_walks_chain_valid_bounds() -> None:
+    from ompl_taskspace.problems import make_problem
+
+    phases = benchmark_script("bounding_chain_phases")
+    problem = make_problem("bounding", {"terrain": "steps"})
+    dyn = problem.dynamics
+    ends = phases.walk_ends(dyn, problem.start, np.random.default_rng(35), 1, 2)
+    assert 0 < len(ends) <= 2 and all(r.ok for r in ends)
+    # the walk goes on from the state its last bound left: replay its draws
+    rng, x = np.random.default_rng(35), problem.start
+    for end in ends:
+        while not (res := dyn.simulate(x, rng.uniform(dyn.control_low, dyn.control_high))).ok:
+            pass
+        assert np.array_equal(res.x, end.x)
+        x = res.x
