@@ -10,7 +10,8 @@ the hip; the body frame's angle is the world angle plus the pitch (positive pitc
 * **foothold** (:meth:`FootTargets.foothold`, hop-and-settle bounds): where a falling leg will
   meet the ground at its touchdown angle after a ballistic fall of the hip;
 * **touchdown** (:meth:`FootTargets.touchdown`, chaining bounds): when and where a landing foot
-  meets the ground: at the Raibert foothold of its hip at touchdown;
+  meets the ground: at the Raibert foothold of its hip at touchdown, moved off terrain that would
+  meet the foot's shank or rim (:meth:`FootTargets.clear_foothold`);
 * **reachable** (:meth:`FootTargets.reachable`): any target moved onto the annulus
   ``r_min <= |p - hip| <= r_max`` below the hip;
 * **joint targets** (:meth:`FootTargets.joint_targets`): the IK of a foot target, kept just
@@ -33,6 +34,11 @@ if TYPE_CHECKING:
     from ompl_taskspace.locomotion.bounding.terrain import Terrain
 
 FloatArray = NDArray[np.float64]
+
+#: spacing of the terrain samples under a foothold's window and of the shifted footholds tried [m]
+FOOTHOLD_STEP = 0.005
+#: the farthest a foothold is shifted to clear the terrain, as a share of ``r_touchdown``
+MAX_FOOTHOLD_SHIFT = 0.4
 
 
 class FootTargets:
@@ -124,7 +130,8 @@ class FootTargets:
         ``ballistic`` (the first foot down, in flight): the hip ``(x_h, z_h)`` moving at
         ``(x_h', z_h')`` falls ballistically; the foot lands ``d`` ahead of the hip, the Raibert
         foothold ``d = x' T_s / 2 + k (x' - x'_d) + r sin(angle)`` (``T_s`` = ``stance_time``, ``k`` =
-        ``placement_gain``, ``x'_d`` = ``target_speed``, ``r`` = ``r_touchdown``, ``|d| <= 0.8 r``),
+        ``placement_gain``, ``x'_d`` = ``target_speed``, ``r`` = ``r_touchdown``, ``|d| <= 0.8 r``;
+        then moved clear of the terrain by :meth:`clear_foothold`),
         when the hip is ``sqrt(r^2 - d^2)`` above the ground there: the later root ``T`` of
         ``z_h + z_h' T - g T^2 / 2 = ground + sqrt(r^2 - d^2)`` (0 when it has none),
         at ``x_h + x_h' T + d``. Otherwise (the second foot, the body carried by the other leg) the
@@ -149,15 +156,66 @@ class FootTargets:
             p = cd.foot_position(leg)
             ground = self.terrain.height(float(p[0])) + cd.foot_radius
             T = max(float(p[1]) - ground, 0.0) / o.touchdown_speed
-            x = float(ph[0]) + vx * T + d
+            x = self.clear_foothold(leg, float(ph[0]) + vx * T + d, float(ph[0]) + vx * T)
             z = self.terrain.height(x) + cd.foot_radius
             return T, x, z, self.terrain.closest(x, z - cd.foot_radius).normal
         above = math.sqrt(r * r - d * d)
         T = 0.0
         for _ in range(2):  # the ground under the foothold depends on when the foot lands
-            ground = self.terrain.height(float(ph[0]) + vx * T + d) + cd.foot_radius
+            x_hip = float(ph[0]) + vx * T
+            ground = self.terrain.height(self.clear_foothold(leg, x_hip + d, x_hip)) + cd.foot_radius
             disc = vz * vz + 2.0 * 9.81 * (float(ph[1]) - ground - above)
             T = max((vz + math.sqrt(disc)) / 9.81, 0.0) if disc >= 0.0 else 0.0
-        x = float(ph[0]) + vx * T + d
+        x = self.clear_foothold(leg, float(ph[0]) + vx * T + d, float(ph[0]) + vx * T)
         z = self.terrain.height(x) + cd.foot_radius
         return T, x, z, self.terrain.closest(x, z - cd.foot_radius).normal
+
+    def _excess(self, x: float, lo: float, hi: float) -> float:
+        """How far the terrain over ``[x + lo, x + hi]`` rises above the ground line through the foothold [m].
+
+        The ground line passes through ``(x, h(x))`` with the window's median slope (a ramp's
+        slope; zero beside a step or a gap, whose faces are a few samples of the window), so a
+        riser or a wall rises above it and an even slope does not.
+        """
+        h = self.terrain
+        h0 = h.height(x)
+        if h.max_height(x + lo, x + hi) <= h0:  # nothing above the foothold: clear on any slope it has
+            return 0.0
+        offsets = np.arange(lo, hi + 0.5 * FOOTHOLD_STEP, FOOTHOLD_STEP)
+        heights = h.heights(x + offsets)
+        slope = float(np.median(np.diff(heights))) / FOOTHOLD_STEP
+        return float(np.max(heights - h0 - slope * offsets))
+
+    def clear_foothold(self, leg: str, x: float, x_hip: float) -> float:
+        """A foothold near ``x`` [m] whose leg clears the terrain, the hip then at ``x_hip`` [m].
+
+        A foot on the ground has its shank rising from it toward the knee's side (ahead of a hind
+        foot, behind a front one: ``LegIK.sign``) over about the shank's length ``L2``, lower as
+        the leg bends, and its rim reaching a foot radius ``r_f`` on each side. Terrain rising
+        more than ``r_f`` above the ground line under the window ``[-2 r_f, L2]`` (knee ahead; mirrored
+        for a knee behind) meets the shank at the next push (the riser ahead of a hind foot) or
+        the rim at touchdown (a stumble on a riser's face or a gap's wall; a foot in a gap sees
+        both walls above it). Such a foothold is moved to the nearest one, in steps of
+        ``FOOTHOLD_STEP`` up to ``MAX_FOOTHOLD_SHIFT r_touchdown`` either way and within ``0.8
+        r_touchdown`` of the hip, whose window clears (else the one of least excess). Terrain is
+        read through :class:`Terrain` only; a foothold that clears is returned unchanged (on flat
+        ground every foothold).
+        """
+        rf = self.contact.foot_radius
+        ik = self.ik[leg]
+        lo, hi = (-2.0 * rf, ik.L2) if ik.sign > 0 else (-ik.L2, 2.0 * rf)
+        best, least = x, self._excess(x, lo, hi)
+        if least <= rf:
+            return x
+        r = self.options.r_touchdown
+        n = int(MAX_FOOTHOLD_SHIFT * r / FOOTHOLD_STEP)
+        for k in range(1, n + 1):
+            for c in (x - k * FOOTHOLD_STEP, x + k * FOOTHOLD_STEP):
+                if abs(c - x_hip) > 0.8 * r:
+                    continue
+                e = self._excess(c, lo, hi)
+                if e <= rf:
+                    return c
+                if e < least:
+                    best, least = c, e
+        return best
