@@ -56,8 +56,9 @@ failed until the run ends: the plan's duration, or up to ``extra_time`` later if
 reached by then. It fails on a slip (in stance or at an impact), a stumble (a touchdown on a face
 steeper than the contact model allows), a foot sinking into the terrain, body or legs touching
 the terrain (a fall; coal, every ``collision_every`` steps), leaving the planning bounds, contact
-chatter, or not reaching the goal. Unlike a primitive in planning, a run may touch down a foot
-that has not cleared the terrain since it lifted (a scuff is one more impact here), and need not
+chatter (touchdowns without time passing, or more than six within 10 ms), or not reaching the
+goal. Unlike a primitive in planning, a run may touch down a foot that has not cleared the
+terrain since it lifted (a scuff is one more impact here), and need not
 keep both feet down at the end of a bound. :class:`Execution` holds the states, the torques,
 the mechanical work ``sum |u . q'_legs| dt`` [J] and the body's tracking error
 ``|(x, z)(t) - (x*, z*)(t)|`` [m] against the plan at the same time.
@@ -95,6 +96,9 @@ METHODS = ("open_loop", "tvlqr", "primitives")
 #: how far a re-simulated edge may end from the plan's stored state [m, rad, m/s, rad/s]: the
 #: simulation is deterministic, but a plan made in another process can differ in the last bits
 REPROPAGATION_TOLERANCE = 1e-8
+#: more than this many touchdowns within CHATTER_WINDOW [s] is contact chatter (a foot bouncing on
+#: the ground in ever shorter steps would otherwise keep a run going without time passing)
+CHATTER_TOUCHDOWNS, CHATTER_WINDOW = 6, 0.01
 
 
 class ExecutionError(OmplTaskspaceError):
@@ -403,6 +407,7 @@ class Plant:
         in_contact = {c.leg for c in contacts}
         armed = {leg: leg not in in_contact and gaps[leg] > ARM_CLEARANCE for leg in LEGS}
         events_now = 0
+        recent: list[float] = []  # touchdown times within CHATTER_WINDOW
         free_steps = 0
 
         def done(status: str) -> Execution:
@@ -473,12 +478,13 @@ class Plant:
                 events.append((t, "liftoff", rel))
                 armed[rel] = False
             events_now = events_now + 1 if frac * h < 1e-9 else 0
+            recent = [te for te in recent if te > t - CHATTER_WINDOW] + [t]
             x = np.concatenate([q, v])
             times.append(t)
             states.append(x)
             modes.append(mode_name(contacts))
-            if events_now > 4:
-                return done("contact chatter")
+            if events_now > 4 or len(recent) > CHATTER_TOUCHDOWNS:
+                return done("contact chatter")  # touchdowns without time passing, or a foot bouncing
             if not self.state_ok(x):
                 return done("out of bounds")
 
