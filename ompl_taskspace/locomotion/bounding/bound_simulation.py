@@ -52,7 +52,7 @@ from ompl_taskspace.robots.bounding_dog import LEGS
 
 if TYPE_CHECKING:
     from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
-    from ompl_taskspace.locomotion.bounding.contact_dynamics import ContactDynamics, Impact
+    from ompl_taskspace.locomotion.bounding.contact_dynamics import ContactDynamics, Forward, Impact
     from ompl_taskspace.locomotion.bounding.foot_targets import FootTargets
     from ompl_taskspace.locomotion.bounding.task_space_control import TaskSpaceController
     from ompl_taskspace.locomotion.bounding.terrain_collision import TerrainChecker
@@ -203,7 +203,7 @@ class BoundSimulator:
         phases = BoundPhases(o, cd, self.foot_targets, u, contacts, gaps)
         if record:
             self._sample(res, t, q, v, contacts, {})
-        current = True  # the contact dynamics' kinematics are at (q, v) (contacts_of, then _touchdown)
+        current = True  # the contact dynamics' kinematics are at (q, v) (contacts_of, then find_touchdown)
         while True:
             if t >= o.max_duration - 1e-12:
                 return self._fail(res, "timeout", t)
@@ -221,7 +221,7 @@ class BoundSimulator:
                 res.events.append((t + h, "liftoff", leg))
                 phases.lifted_off(leg)
             contacts = fw.contacts
-            hit, sunk = self._touchdown(q1, v1, contacts, armed, gaps)
+            hit, sunk = find_touchdown(cd, q1, v1, contacts, armed, gaps)
             if sunk:
                 return self._fail(res, "foot penetration", t + h)
             current = hit is None
@@ -244,11 +244,11 @@ class BoundSimulator:
                         return self._finish(res, q, v, t, contacts)
                 continue
             leg, g_hi = hit
-            q_td, v_td, frac = self._touchdown_time(q, v, tau, before, leg, max(gaps[leg], 0.0), g_hi, q1, v1)
+            q_td, v_td, frac, _ = touchdown_time(cd, h, q, v, tau, before, leg, max(gaps[leg], 0.0), g_hi)
             t += h * frac
             if not armed[leg]:
                 return self._fail(res, "scuff", t)  # a lifted foot fell back before it cleared the terrain
-            status, imp = self._land(q_td, v_td, before, contacts, leg)
+            status, imp = land(cd, q_td, v_td, before, contacts, leg)
             if imp is None:
                 return self._fail(res, status, t)
             q, v = q_td, imp.v
@@ -266,112 +266,6 @@ class BoundSimulator:
             if record:
                 self._sample(res, t, q, v, contacts, imp.impulses)
             phases.touched_down(leg, imp.released, contacts, t, v)
-
-    def _touchdown(
-        self,
-        q1: FloatArray,
-        v1: FloatArray,
-        contacts: tuple[Contact, ...],
-        armed: dict[str, bool],
-        gaps: dict[str, float],
-    ) -> tuple[tuple[str, float] | None, bool]:
-        """The free foot that hit the terrain in the step to ``(q1, v1)``, if any, and whether one sank.
-
-        A free foot inside the terrain (gap < 0) moving into it (velocity . normal < 0) touches
-        down; one inside but moving out may be at most ``PENETRATION`` deep. A foot higher than
-        ``ARM_CLEARANCE`` is armed. ``gaps`` gets each free foot's gap (but the hitting one's).
-
-        Returns:
-            ``((leg, gap), False)`` for a touchdown, ``(None, True)`` when a foot sank, else ``(None, False)``.
-        """
-        cd = self.contact
-        cd.update_kinematics(q1, v1)
-        down = [c.leg for c in contacts]
-        for leg in LEGS:
-            if leg in down:
-                continue
-            g1, s1 = cd.gap(leg)
-            if g1 < 0.0:
-                fv = cd.foot_velocity(leg)
-                if fv[0] * s1.normal[0] + fv[1] * s1.normal[1] < 0.0:
-                    return (leg, g1), False
-                if g1 < -PENETRATION:
-                    return None, True
-            elif g1 > ARM_CLEARANCE:
-                armed[leg] = True
-            gaps[leg] = g1
-        return None, False
-
-    def _touchdown_time(
-        self,
-        q: FloatArray,
-        v: FloatArray,
-        tau: FloatArray,
-        before: tuple[Contact, ...],
-        leg: str,
-        g_lo: float,
-        g_hi: float,
-        q1: FloatArray,
-        v1: FloatArray,
-    ) -> tuple[FloatArray, FloatArray, float]:
-        """The state at touchdown within the step from ``(q, v)``: regula falsi on the foot's gap.
-
-        The gap is ``g_lo >= 0`` at the step's start and ``g_hi < 0`` at its end; four times the
-        fraction ``frac = lo + (hi - lo) g_lo / (g_lo - g_hi)`` of the step is simulated again from
-        the start and the bracket ``[lo, hi]`` narrowed to the side of the sign change (done early
-        once ``|gap| < 1e-8``).
-
-        Returns:
-            ``(q, v)`` at touchdown and the fraction of the step it took.
-        """
-        cd = self.contact
-        h = self.options.integration_step
-        lo, hi = 0.0, 1.0
-        q_td, v_td, frac = q1, v1, 1.0
-        for _ in range(4):  # regula falsi on the touchdown time within the step
-            frac = lo + (hi - lo) * g_lo / (g_lo - g_hi) if g_lo != g_hi else hi
-            q_td, v_td, _ = cd.step(q, v, tau, before, h * frac)
-            cd.update_kinematics(q_td, v_td)
-            g = cd.gap(leg)[0]
-            if abs(g) < 1e-8:
-                break
-            if g > 0.0:
-                lo, g_lo = frac, g
-            else:
-                hi, g_hi = frac, g
-        return q_td, v_td, frac
-
-    def _land(
-        self,
-        q_td: FloatArray,
-        v_td: FloatArray,
-        before: tuple[Contact, ...],
-        contacts: tuple[Contact, ...],
-        leg: str,
-    ) -> tuple[str, Impact | None]:
-        """The impact of ``leg`` touching down at ``(q_td, v_td)`` (module docstring), or why it fails.
-
-        The feet of ``before`` still in ``contacts`` stay down; the new contact is anchored where
-        the foot touched. A surface steeper than the contact model allows is a stumble; an impulse
-        that would pull, or lies outside the friction cone (beyond ``IMPULSE_SLACK``), a slip.
-
-        Returns:
-            ``("ok", impact)``, or the failure status and None.
-        """
-        cd = self.contact
-        cd.update_kinematics(q_td, v_td)
-        _, s_td = cd.gap(leg)
-        if not cd.touchdown_ok(s_td.normal):
-            return "stumble", None
-        p_td = cd.foot_position(leg)
-        new = Contact(leg, (float(p_td[0]), float(p_td[1])), s_td.normal)
-        kept = tuple(c for c in before if any(k.leg == c.leg for k in contacts))
-        imp = cd.impact(q_td, v_td, (*kept, new), leg)
-        pn = imp.impulses[leg][0] * new.normal[0] + imp.impulses[leg][1] * new.normal[1]
-        if imp.slipping is not None or (pn <= 0.0 and math.hypot(*imp.impulses[leg]) > IMPULSE_SLACK):
-            # sticking would need a pulling or out-of-cone impulse: the foot would skid
-            return "slip at touchdown", None
-        return "ok", imp
 
     def _finish(
         self, res: PrimitiveResult, q: FloatArray, v: FloatArray, t: float, contacts: tuple[Contact, ...]
@@ -396,3 +290,113 @@ class BoundSimulator:
         res.duration = t
         res.landing = leg
         return res
+
+
+# ---------------------------------------------------------------- the events of a step, shared with the execution
+
+
+def find_touchdown(
+    cd: ContactDynamics,
+    q1: FloatArray,
+    v1: FloatArray,
+    contacts: tuple[Contact, ...],
+    armed: dict[str, bool],
+    gaps: dict[str, float],
+) -> tuple[tuple[str, float] | None, bool]:
+    """The free foot that hit the terrain in the step to ``(q1, v1)``, if any, and whether one sank.
+
+    A free foot inside the terrain (gap < 0) moving into it (velocity . normal < 0) touches
+    down; one inside but moving out may be at most ``PENETRATION`` deep. A foot higher than
+    ``ARM_CLEARANCE`` is armed. ``gaps`` gets each free foot's gap (but the hitting one's). The
+    kinematics of ``cd`` are left at ``(q1, v1)``.
+
+    Returns:
+        ``((leg, gap), False)`` for a touchdown, ``(None, True)`` when a foot sank, else ``(None, False)``.
+    """
+    cd.update_kinematics(q1, v1)
+    down = [c.leg for c in contacts]
+    for leg in LEGS:
+        if leg in down:
+            continue
+        g1, s1 = cd.gap(leg)
+        if g1 < 0.0:
+            fv = cd.foot_velocity(leg)
+            if fv[0] * s1.normal[0] + fv[1] * s1.normal[1] < 0.0:
+                return (leg, g1), False
+            if g1 < -PENETRATION:
+                return None, True
+        elif g1 > ARM_CLEARANCE:
+            armed[leg] = True
+        gaps[leg] = g1
+    return None, False
+
+
+def touchdown_time(
+    cd: ContactDynamics,
+    h: float,
+    q: FloatArray,
+    v: FloatArray,
+    tau: FloatArray,
+    before: tuple[Contact, ...],
+    leg: str,
+    g_lo: float,
+    g_hi: float,
+) -> tuple[FloatArray, FloatArray, float, Forward]:
+    """The state at touchdown of ``leg`` within the step of length ``h`` from ``(q, v)``: regula falsi on its gap.
+
+    The gap is ``g_lo >= 0`` at the step's start and ``g_hi < 0`` at its end; four times the
+    fraction ``frac = lo + (hi - lo) g_lo / (g_lo - g_hi)`` of the step is simulated again from
+    the start (torques ``tau``, contacts ``before``) and the bracket ``[lo, hi]`` narrowed to the
+    side of the sign change (done early once ``|gap| < 1e-8``).
+
+    Returns:
+        ``(q, v)`` at touchdown, the fraction of the step it took, and the contact dynamics' answer
+        for that part step (its contact set is the one the part step ran with).
+    """
+    lo, hi = 0.0, 1.0
+    q_td, v_td, frac, fw = q, v, 1.0, None
+    for _ in range(4):
+        frac = lo + (hi - lo) * g_lo / (g_lo - g_hi) if g_lo != g_hi else hi
+        q_td, v_td, fw = cd.step(q, v, tau, before, h * frac)
+        cd.update_kinematics(q_td, v_td)
+        g = cd.gap(leg)[0]
+        if abs(g) < 1e-8:
+            break
+        if g > 0.0:
+            lo, g_lo = frac, g
+        else:
+            hi, g_hi = frac, g
+    assert fw is not None  # the loop runs at least once
+    return q_td, v_td, frac, fw
+
+
+def land(
+    cd: ContactDynamics,
+    q_td: FloatArray,
+    v_td: FloatArray,
+    before: tuple[Contact, ...],
+    contacts: tuple[Contact, ...],
+    leg: str,
+) -> tuple[str, Impact | None]:
+    """The impact of ``leg`` touching down at ``(q_td, v_td)`` (module docstring), or why it fails.
+
+    The feet of ``before`` still in ``contacts`` stay down; the new contact is anchored where
+    the foot touched. A surface steeper than the contact model allows is a stumble; an impulse
+    that would pull, or lies outside the friction cone (beyond ``IMPULSE_SLACK``), a slip.
+
+    Returns:
+        ``("ok", impact)``, or the failure status and None.
+    """
+    cd.update_kinematics(q_td, v_td)
+    _, s_td = cd.gap(leg)
+    if not cd.touchdown_ok(s_td.normal):
+        return "stumble", None
+    p_td = cd.foot_position(leg)
+    new = Contact(leg, (float(p_td[0]), float(p_td[1])), s_td.normal)
+    kept = tuple(c for c in before if any(k.leg == c.leg for k in contacts))
+    imp = cd.impact(q_td, v_td, (*kept, new), leg)
+    pn = imp.impulses[leg][0] * new.normal[0] + imp.impulses[leg][1] * new.normal[1]
+    if imp.slipping is not None or (pn <= 0.0 and math.hypot(*imp.impulses[leg]) > IMPULSE_SLACK):
+        # sticking would need a pulling or out-of-cone impulse: the foot would skid
+        return "slip at touchdown", None
+    return "ok", imp

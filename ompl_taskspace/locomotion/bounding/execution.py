@@ -76,8 +76,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError, UnknownNameError
-from ompl_taskspace.locomotion.bounding.bound_simulation import ARM_CLEARANCE, PENETRATION, BoundSimulator
-from ompl_taskspace.locomotion.bounding.contact_dynamics import IMPULSE_SLACK, Contact, ContactDynamics, mode_name
+from ompl_taskspace.locomotion.bounding.bound_simulation import (
+    ARM_CLEARANCE,
+    BoundSimulator,
+    find_touchdown,
+    land,
+    touchdown_time,
+)
+from ompl_taskspace.locomotion.bounding.contact_dynamics import Contact, ContactDynamics, mode_name
 from ompl_taskspace.locomotion.bounding.foot_targets import FootTargets
 from ompl_taskspace.robots.bounding_dog import LEGS
 
@@ -399,7 +405,9 @@ class Plant:
         x0 = np.asarray(x0, dtype=float)
         q, v = x0[:n].copy(), x0[n:].copy()
         contacts = cd.contacts_of(q, v)
-        times, states, taus, modes, steps = [0.0], [x0.copy()], [], [mode_name(contacts)], []
+        times, states, modes = [0.0], [x0.copy()], [mode_name(contacts)]
+        taus: list[FloatArray] = []
+        steps: list[Step] = []
         events: list[tuple[float, str, str]] = []
         t = 0.0
         k = 0
@@ -443,7 +451,7 @@ class Plant:
             for leg in fw.released:
                 events.append((t + h, "liftoff", leg))
             contacts = fw.contacts
-            hit, sunk = self._touchdown(q1, v1, contacts, armed, gaps)
+            hit, sunk = find_touchdown(cd, q1, v1, contacts, armed, gaps)
             if sunk:
                 return done("foot penetration")
             taus.append(tau)
@@ -463,11 +471,13 @@ class Plant:
                     return done("collision")
                 continue
             leg, g_hi = hit
-            q_td, v_td, frac, td_contacts = self._touchdown_time(q, v, tau, before, leg, max(gaps[leg], 0.0), g_hi)
+            q_td, v_td, frac, td_fw = touchdown_time(cd, h, q, v, tau, before, leg, max(gaps[leg], 0.0), g_hi)
+            td_contacts = td_fw.contacts
             t += h * frac
-            status, imp, new_set = self._land(q_td, v_td, before, contacts, leg)
+            status, imp = land(cd, q_td, v_td, before, contacts, leg)
             if imp is None:
                 return done(status)
+            new_set = tuple(imp.contacts)
             q, v = q_td, imp.v
             contacts = imp.contacts
             k += 1
@@ -487,87 +497,6 @@ class Plant:
                 return done("contact chatter")  # touchdowns without time passing, or a foot bouncing
             if not self.state_ok(x):
                 return done("out of bounds")
-
-    def _touchdown(
-        self,
-        q1: FloatArray,
-        v1: FloatArray,
-        contacts: tuple[Contact, ...],
-        armed: dict[str, bool],
-        gaps: dict[str, float],
-    ) -> tuple[tuple[str, float] | None, bool]:
-        """The free foot that hit the terrain in the step, if any, and whether one sank (as BoundSimulator's)."""
-        cd = self.contact
-        cd.update_kinematics(q1, v1)
-        down = [c.leg for c in contacts]
-        for leg in LEGS:
-            if leg in down:
-                continue
-            g1, s1 = cd.gap(leg)
-            if g1 < 0.0:
-                fv = cd.foot_velocity(leg)
-                if fv[0] * s1.normal[0] + fv[1] * s1.normal[1] < 0.0:
-                    return (leg, g1), False
-                if g1 < -PENETRATION:
-                    return None, True
-            elif g1 > ARM_CLEARANCE:
-                armed[leg] = True
-            gaps[leg] = g1
-        return None, False
-
-    def _touchdown_time(
-        self,
-        q: FloatArray,
-        v: FloatArray,
-        tau: FloatArray,
-        before: tuple[Contact, ...],
-        leg: str,
-        g_lo: float,
-        g_hi: float,
-    ) -> tuple[FloatArray, FloatArray, float, tuple[Contact, ...]]:
-        """The state at touchdown within the step (regula falsi, as BoundSimulator's), its fraction
-        of the step and the contacts that step ran with."""
-        cd = self.contact
-        h = self.options.integration_step
-        lo, hi = 0.0, 1.0
-        frac = 1.0
-        q_td, v_td, fw = q, v, None
-        for _ in range(4):
-            frac = lo + (hi - lo) * g_lo / (g_lo - g_hi) if g_lo != g_hi else hi
-            q_td, v_td, fw = cd.step(q, v, tau, before, h * frac)
-            cd.update_kinematics(q_td, v_td)
-            g = cd.gap(leg)[0]
-            if abs(g) < 1e-8:
-                break
-            if g > 0.0:
-                lo, g_lo = frac, g
-            else:
-                hi, g_hi = frac, g
-        assert fw is not None  # the loop runs at least once
-        return q_td, v_td, frac, fw.contacts
-
-    def _land(
-        self,
-        q_td: FloatArray,
-        v_td: FloatArray,
-        before: tuple[Contact, ...],
-        contacts: tuple[Contact, ...],
-        leg: str,
-    ) -> tuple[str, Any, tuple[Contact, ...]]:
-        """The impact of ``leg`` landing (as BoundSimulator's): ``(status, impact or None, contact set)``."""
-        cd = self.contact
-        cd.update_kinematics(q_td, v_td)
-        _, s_td = cd.gap(leg)
-        if not cd.touchdown_ok(s_td.normal):
-            return "stumble", None, ()
-        p_td = cd.foot_position(leg)
-        new = Contact(leg, (float(p_td[0]), float(p_td[1])), s_td.normal)
-        kept = tuple(c for c in before if any(k.leg == c.leg for k in contacts))
-        imp = cd.impact(q_td, v_td, (*kept, new), leg)
-        pn = imp.impulses[leg][0] * new.normal[0] + imp.impulses[leg][1] * new.normal[1]
-        if imp.slipping is not None or (pn <= 0.0 and math.hypot(*imp.impulses[leg]) > IMPULSE_SLACK):
-            return "slip at touchdown", None, ()
-        return "ok", imp, tuple(imp.contacts)
 
     # ------------------------------------------------------------------ one step with its choices held
     def step_map(self, x: FloatArray, u: FloatArray, step: Step) -> FloatArray:
@@ -629,7 +558,10 @@ def record_nominal(problem: Problem, states: Sequence[FloatArray], controls: Seq
         dyn.control_low,
         dyn.control_high,
     )
-    primitives, torques, boundaries, samples = [], [], [], [np.asarray(states[0], dtype=float)]
+    primitives: list[PrimitiveResult] = []
+    torques: list[FloatArray] = []
+    boundaries: list[int] = []
+    samples = [np.asarray(states[0], dtype=float)]
     x = samples[0]
     for k, u in enumerate(controls):
         start = len(recorder.taus)
