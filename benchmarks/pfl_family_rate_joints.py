@@ -22,60 +22,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import ompl.base as ob
-
-from ompl_taskspace.planner_registry import make_planner
-from ompl_taskspace.problems import make_problem
-from ompl_taskspace.setup import make_setup
+from pfl_family_dev import plan_member
 
 HERE = Path(__file__).resolve().parent
-#: N -> (problem settings, TSRRT+PFL settings) of pfl_family_dev_n<N>.cfg
-SETTINGS: dict[int, tuple[dict[str, Any], dict[str, Any]]] = {
-    5: (
-        {"velocity_limit": 70, "integration_step": 0.01, "propagation_step": 0.01, "max_control_steps": 10},
-        {"max_extension_steps": 150, "node_every": 2},
-    ),
-    10: (
-        {"velocity_limit": 230, "integration_step": 0.005, "propagation_step": 0.005, "max_control_steps": 20},
-        {"max_extension_steps": 300, "node_every": 4},
-    ),
-}
+#: the chain lengths with a development config pfl_family_dev_n<N>.cfg
+NS = (5, 10)
 MEMBERS = {5: (0, 1, 2, 3, 4), 10: (0, 1, 2)}
 RATE = 12.0
 SEED = 5
 CALLS = 30000
 
 
-def _budget(calls: int) -> ob.PlannerTerminationCondition:
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return ob.PlannerTerminationCondition(stop)
-
-
 def run(n: int, member: int, which: str, calls: int) -> dict[str, Any]:
     """One run of TSRRT+PFL on ``member`` with the rate bound on ``which`` joints; its counters."""
-    problem_settings, planner_settings = SETTINGS[n]
-    problem = make_problem(
-        "passive-arm-family",
-        {
-            "member": member,
-            "n_links": n,
-            "damping": 0.005,
-            "integrator": "rk4",
-            "min_control_steps": 1,
-            "task_space": "com_hip",
-            **problem_settings,
-        },
+    problem, setup, planner = plan_member(
+        n, member, calls, {"seed": SEED, "max_state_rate": RATE, "rate_joints": which}
     )
-    setup = make_setup(problem)
-    params = {**planner_settings, "seed": SEED, "max_state_rate": RATE, "rate_joints": which}
-    planner = make_planner("tsrrt_pfl", setup, {k: str(v) for k, v in params.items()})
-    setup.setPlanner(planner)
-    setup.solve(_budget(calls))
     rates = np.abs(planner.X.view[:, n:])
     near = rates.max(axis=1) > RATE - 1.0
     hip = int(problem.task_space.task.parts[1].indices[0])
@@ -94,7 +56,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_rate_joints")
     parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
-    parser.add_argument("--n", type=int, nargs="*", default=list(SETTINGS), help="chain lengths (5, 10)")
+    parser.add_argument("--n", type=int, nargs="*", default=list(NS), help="chain lengths (5, 10)")
     args = parser.parse_args()
     lines = [
         "# E3 development members: TSRRT+PFL's rate bound on every joint or on all but the hip",

@@ -24,30 +24,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import ompl.base as ob
+from pfl_family_dev import plan_member
 
-from ompl_taskspace.planner_registry import make_planner
-from ompl_taskspace.problems import make_problem
 from ompl_taskspace.problems.passive_arm_family import E3_TORQUE, family_arm
 from ompl_taskspace.robots.passive_arm import holding_torques, make_passive_chain
-from ompl_taskspace.setup import make_setup
 
 HERE = Path(__file__).resolve().parent
-#: N -> (problem settings, TSRRT+PFL settings) of pfl_family_dev_n<N>.cfg
-SETTINGS: dict[int, tuple[dict[str, Any], dict[str, Any]]] = {
-    5: (
-        {"velocity_limit": 70, "integration_step": 0.01, "propagation_step": 0.01, "max_control_steps": 10},
-        {"max_extension_steps": 150, "node_every": 2},
-    ),
-    10: (
-        {"velocity_limit": 230, "integration_step": 0.005, "propagation_step": 0.005, "max_control_steps": 20},
-        {"max_extension_steps": 300, "node_every": 4},
-    ),
-    20: (
-        {"velocity_limit": 380, "integration_step": 0.001, "propagation_step": 0.002, "max_control_steps": 50},
-        {"max_extension_steps": 750, "node_every": 10, "max_joint_rate": 10, "approach_distance": 1.0},
-    ),
-}
+#: the chain lengths with a development config pfl_family_dev_n<N>.cfg
+NS = (5, 10, 20)
 MEMBERS = {5: (0, 1, 2, 3, 4), 10: (0, 1, 2, 3, 4), 20: (0, 1, 2, 3, 4)}
 RATE = 12.0
 SEED = 5
@@ -60,36 +44,11 @@ def uniform_ratio(n: int) -> float:
     return E3_TORQUE / float(holding_torques(uniform.metadata["links"])[1])
 
 
-def _budget(calls: int) -> ob.PlannerTerminationCondition:
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return ob.PlannerTerminationCondition(stop)
-
-
 def run(n: int, member: int, torque_ratio: float, calls: int) -> dict[str, Any]:
     """One run of TSRRT+PFL on ``member`` with the torque budget ``torque_ratio`` (inf: none); its counters."""
-    problem_settings, planner_settings = SETTINGS[n]
-    problem = make_problem(
-        "passive-arm-family",
-        {
-            "member": member,
-            "n_links": n,
-            "damping": 0.005,
-            "integrator": "rk4",
-            "min_control_steps": 1,
-            "task_space": "com_hip",
-            **problem_settings,
-        },
+    problem, setup, planner = plan_member(
+        n, member, calls, {"seed": SEED, "max_state_rate": RATE, "torque_ratio": torque_ratio}
     )
-    setup = make_setup(problem)
-    params = {**planner_settings, "seed": SEED, "max_state_rate": RATE, "torque_ratio": torque_ratio}
-    planner = make_planner("tsrrt_pfl", setup, {k: str(v) for k, v in params.items()})
-    setup.setPlanner(planner)
-    setup.solve(_budget(calls))
     steer = planner.controller
     return {
         "solved": bool(setup.haveExactSolutionPath()),
@@ -104,7 +63,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_torque")
     parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
-    parser.add_argument("--n", type=int, nargs="*", default=list(SETTINGS), help="chain lengths (5, 10, 20)")
+    parser.add_argument("--n", type=int, nargs="*", default=list(NS), help="chain lengths (5, 10, 20)")
     parser.add_argument("--members", type=int, nargs="*", default=None, help="development members (default 0-4)")
     args = parser.parse_args()
     lines = [

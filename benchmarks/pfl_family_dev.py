@@ -1,0 +1,59 @@
+"""The development setting of E3's passive-arm family, for the scripts next to this file.
+
+The scripts that study TSRRT+PFL on development members of ``passive-arm-family``
+(``pfl_family_rate_joints.py``, ``pfl_family_torque.py``) plan with the problem and the TSRRT+PFL
+settings of ``pfl_family_dev_n<N>.cfg``, read from the config itself (its ``[problem]`` keys but
+the swept ``member``, and its first ``tsrrt_pfl`` entry), so a script cannot drift from the
+benchmark it explains. Each run is limited by a count of termination-condition calls, not a
+clock: the figures depend on the seed alone. The scripts import this module as ``pfl_family_dev``
+(run as ``python benchmarks/X.py``, the folder is on ``sys.path``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import ompl.base as ob
+
+from ompl_taskspace.benchmark.spec import read_benchmark
+from ompl_taskspace.planner_registry import make_planner
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.setup import make_setup
+
+HERE = Path(__file__).resolve().parent
+
+
+def dev_settings(n: int) -> tuple[dict[str, str], dict[str, str]]:
+    """``(problem keys, TSRRT+PFL parameters)`` of ``pfl_family_dev_n<n>.cfg``, as the config's text."""
+    spec = read_benchmark(HERE / f"pfl_family_dev_n{n}.cfg")
+    problem = {k: v for k, v in spec.experiments[0].overrides if k != "member"}
+    entry = next(p for p in spec.planners if p.kind == "tsrrt_pfl")
+    return problem, dict(entry.params)
+
+
+def call_budget(calls: int) -> ob.PlannerTerminationCondition:
+    """A termination condition that stops after ``calls`` evaluations."""
+    count = [0]
+
+    def stop() -> bool:
+        count[0] += 1
+        return count[0] > calls
+
+    return ob.PlannerTerminationCondition(stop)
+
+
+def plan_member(n: int, member: int, calls: int, params: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """Plan development ``member`` at ``n`` links with the config's TSRRT+PFL and ``params`` on top.
+
+    Returns:
+        ``(problem, setup, planner)`` after the solve.
+    """
+    problem_settings, planner_settings = dev_settings(n)
+    problem = make_problem("passive-arm-family", {"member": member, **problem_settings})
+    setup = make_setup(problem)
+    merged = {**planner_settings, **{k: str(v) for k, v in params.items()}}
+    planner = make_planner("tsrrt_pfl", setup, merged)
+    setup.setPlanner(planner)
+    setup.solve(call_budget(calls))
+    return problem, setup, planner
