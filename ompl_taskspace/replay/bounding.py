@@ -99,6 +99,30 @@ def _robot_lines(
     return body, legs, feet
 
 
+def terrain_recording(problem: Problem, out: Path, application: str) -> tuple[Any, dict[str, Any]]:
+    """A Rerun recording saved to ``out`` (its folder made) with the bounding problem's terrain and goal line.
+
+    Returns:
+        ``(recording stream, the problem's bounding extras)``.
+    """
+    import rerun as rr
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    info = problem.extras["bounding"]
+    rec = rr.RecordingStream(application)
+    rec.save(str(out))
+    outline = info["terrain"].outline()
+    rec.log("world/terrain", rr.LineStrips2D([_flip(outline)], colors=[TERRAIN_COLOR], radii=0.002), static=True)
+    gx = float(info["goal_x"])
+    top = float(np.max(outline[:, 1]))
+    rec.log(
+        "world/goal",
+        rr.LineStrips2D([_flip([[gx, top - 0.05], [gx, top + 0.35]])], colors=[(220, 40, 40)], radii=0.002),
+        static=True,
+    )
+    return rec, info
+
+
 def write_bounding_rrd(
     path: str | Path,
     problem: Problem,
@@ -122,20 +146,8 @@ def write_bounding_rrd(
     import rerun as rr
 
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    info = problem.extras["bounding"]
+    rec, info = terrain_recording(problem, out, "ompl_taskspace_bounding")
     terrain = info["terrain"]
-    rec = rr.RecordingStream("ompl_taskspace_bounding")
-    rec.save(str(out))
-    outline = terrain.outline()
-    rec.log("world/terrain", rr.LineStrips2D([_flip(outline)], colors=[TERRAIN_COLOR], radii=0.002), static=True)
-    gx = float(info["goal_x"])
-    top = float(np.max(outline[:, 1]))
-    rec.log(
-        "world/goal",
-        rr.LineStrips2D([_flip([[gx, top - 0.05], [gx, top + 0.35]])], colors=[(220, 40, 40)], radii=0.002),
-        static=True,
-    )
     if tree is not None and len(tree):
         rec.log(
             "world/tree",

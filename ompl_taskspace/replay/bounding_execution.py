@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.replay.bounding import MODE_COLORS, TERRAIN_COLOR, _flip, _robot_lines
+from ompl_taskspace.replay.bounding import MODE_COLORS, _flip, _robot_lines, terrain_recording
 
 if TYPE_CHECKING:
     from ompl_taskspace.core.problem import Problem
@@ -71,20 +71,8 @@ def write_execution_rrd(
     import rerun as rr
 
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    info = problem.extras["bounding"]
+    rec, info = terrain_recording(problem, out, "ompl_taskspace_bounding_execution")
     terrain = info["terrain"]
-    rec = rr.RecordingStream("ompl_taskspace_bounding_execution")
-    rec.save(str(out))
-    outline = terrain.outline()
-    rec.log("world/terrain", rr.LineStrips2D([_flip(outline)], colors=[TERRAIN_COLOR], radii=0.002), static=True)
-    gx = float(info["goal_x"])
-    top = float(np.max(outline[:, 1]))
-    rec.log(
-        "world/goal",
-        rr.LineStrips2D([_flip([[gx, top - 0.05], [gx, top + 0.35]])], colors=[(220, 40, 40)], radii=0.002),
-        static=True,
-    )
     data = problem.robot.model.createData()
     modes = [*nominal.modes, nominal.modes[-1]]
     _log_motion(rec, problem, data, "world/plan", nominal.times, nominal.states, modes, None, every)
