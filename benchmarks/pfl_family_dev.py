@@ -14,9 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import ompl.base as ob
-
 from ompl_taskspace.benchmark.spec import read_benchmark
+from ompl_taskspace.core.termination import call_count_condition
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
@@ -32,17 +31,6 @@ def dev_settings(n: int) -> tuple[dict[str, str], dict[str, str]]:
     return problem, dict(entry.params)
 
 
-def call_budget(calls: int) -> ob.PlannerTerminationCondition:
-    """A termination condition that stops after ``calls`` evaluations."""
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return ob.PlannerTerminationCondition(stop)
-
-
 def plan_member(n: int, member: int, calls: int, params: dict[str, Any]) -> tuple[Any, Any, Any]:
     """Plan development ``member`` at ``n`` links with the config's TSRRT+PFL and ``params`` on top.
 
@@ -55,5 +43,5 @@ def plan_member(n: int, member: int, calls: int, params: dict[str, Any]) -> tupl
     merged = {**planner_settings, **{k: str(v) for k, v in params.items()}}
     planner = make_planner("tsrrt_pfl", setup, merged)
     setup.setPlanner(planner)
-    setup.solve(call_budget(calls))
+    setup.solve(call_count_condition(calls))
     return problem, setup, planner

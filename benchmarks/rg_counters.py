@@ -27,21 +27,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ompl_taskspace.core.termination import call_count_condition
+
 HERE = Path(__file__).resolve().parent
 CASES = "hand:1,hand:2,pendulum:0,acrobot:0,acrobot:1,car:0,car:1,double_integrator:0,double_integrator:1"
-
-
-def check_budget(calls: int) -> Any:
-    """A termination condition that allows ``calls`` checks (the run depends on the seed alone)."""
-    from ompl import base as ob
-
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return ob.PlannerTerminationCondition(stop)
 
 
 def run_case(case: str, budget: int) -> dict[str, Any]:
@@ -64,7 +53,7 @@ def run_case(case: str, budget: int) -> dict[str, Any]:
         planner = make_planner("rgrrt", ss, {"seed": "5"})
     ss.setPlanner(planner)
     ss.setup()
-    planner.solve(check_budget(budget))
+    planner.solve(call_count_condition(budget))
     st = planner.progress()
     n = planner.tree_size
     parent = planner.parent.view

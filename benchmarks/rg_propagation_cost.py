@@ -33,20 +33,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ompl_taskspace.core.termination import call_count_condition
+
 HERE = Path(__file__).resolve().parent
 PLANNERS = ("RRT", "RGRRT-before", "RGRRT-chain", "RGRRT")
-
-
-def budget(calls: int) -> Any:
-    from ompl import base as ob
-
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return ob.PlannerTerminationCondition(stop)
 
 
 def run(planner: str, seed: int, calls: int, rrt_calls: int) -> dict[str, Any]:
@@ -68,7 +58,7 @@ def run(planner: str, seed: int, calls: int, rrt_calls: int) -> dict[str, Any]:
         p.index.nn.rebuild_rule = "sqrt"  # the rebuild rule before
     try:
         t0, c0 = time.perf_counter(), time.process_time()
-        p.solve(budget(rrt_calls if planner == "RRT" else calls))
+        p.solve(call_count_condition(rrt_calls if planner == "RRT" else calls))
         elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         reachability._through_ompl = chain

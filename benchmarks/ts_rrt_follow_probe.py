@@ -20,23 +20,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from ompl import base as ob
 from ompl import util as ou
 
+from ompl_taskspace.core.termination import call_count_condition
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
-
-
-def budget(calls: int) -> ob.PlannerTerminationCondition:
-    """A termination condition allowing ``calls`` checks."""
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return ob.PlannerTerminationCondition(stop)
 
 
 def walk(planner, problem, x, kind: str, first: int, step: float, commands: int) -> tuple[float, int, str]:
@@ -85,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     planner = make_planner("tsrrt", setup, {"seed": str(args.seed), "follow_fraction": "0"})
     setup.setPlanner(planner)
     setup.setup()
-    setup.solve(budget(args.calls))
+    setup.solve(call_count_condition(args.calls))
     follow_ok = planner._planar_chain_jacobian()  # the setup's check, without the option
     i = int(np.argmin(planner.goal_dist.view))
     x = planner.X[i].copy()

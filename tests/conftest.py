@@ -11,6 +11,7 @@ from ompl import base as ob
 from ompl import util as ou
 
 from ompl_taskspace.core.exit_noise import silence_exit_noise
+from ompl_taskspace.core.termination import call_count_condition
 
 # OMPL's informational messages would drown pytest's output; warnings and errors still show.
 ou.setLogLevel(ou.LOG_WARN)
@@ -19,13 +20,7 @@ ou.setLogLevel(ou.LOG_WARN)
 def check_budget(calls: int) -> ob.PlannerTerminationCondition:
     """A termination condition that allows ``calls`` checks: a solve limited by it does not depend on
     the machine's load, as a wall-clock limit would (``from conftest import check_budget``)."""
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    return ob.PlannerTerminationCondition(stop)
+    return call_count_condition(calls)
 
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
