@@ -18,6 +18,7 @@ from ompl_taskspace.benchmark.spec import read_benchmark
 from ompl_taskspace.core.termination import call_count_condition
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.problems import make_problem
+from ompl_taskspace.problems.passive_arm_family import E3_TORQUE
 from ompl_taskspace.setup import make_setup
 
 HERE = Path(__file__).resolve().parent
@@ -39,6 +40,24 @@ def plan_member(n: int, member: int, calls: int, params: dict[str, Any]) -> tupl
     """
     problem_settings, planner_settings = dev_settings(n)
     problem = make_problem("passive-arm-family", {"member": member, **problem_settings})
+    return _solve(problem, planner_settings, calls, params)
+
+
+def plan_uniform(n: int, calls: int, params: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """Plan the uniform ``passive-arm`` of ``n`` links (the arm the settings were chosen on) the same way.
+
+    The config's problem keys, with the uniform arm's own torque bound (``E3_TORQUE`` N m on the
+    1 kg, 1 m arm) in place of a member's drawn one.
+
+    Returns:
+        ``(problem, setup, planner)`` after the solve.
+    """
+    problem_settings, planner_settings = dev_settings(n)
+    problem = make_problem("passive-arm", {**problem_settings, "effort_limit": E3_TORQUE})
+    return _solve(problem, planner_settings, calls, params)
+
+
+def _solve(problem: Any, planner_settings: dict[str, str], calls: int, params: dict[str, Any]) -> tuple[Any, Any, Any]:
     setup = make_setup(problem)
     merged = {**planner_settings, **{k: str(v) for k, v in params.items()}}
     planner = make_planner("tsrrt_pfl", setup, merged)

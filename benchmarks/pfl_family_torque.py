@@ -1,15 +1,17 @@
 """E3 on development members: TSRRT+PFL with and without its torque budget (issue 34).
 
 The swing-up's settings were chosen on the uniform ``passive-arm`` of each N, whose torque bound
-(3 N m) is 0.96, 0.76 and 0.68 of its holding torque at N = 5, 10 and 20, while
-``passive-arm-family`` draws 0.8-1.2 of each member's. This script plans DEVELOPMENT members with
+(3 N m) is 2.45, 0.96, 0.76 and 0.68 of its holding torque at N = 2, 5, 10 and 20, while
+``passive-arm-family`` draws 0.8-1.2 of each member's (times 2.45 at N = 2: ``torque_floor``). This script plans DEVELOPMENT members with
 the problem and TSRRT+PFL settings of ``pfl_family_dev_n<N>.cfg`` (the rate bound 12 rad/s on every
 joint but the hip), once with the robot's torque bound (``torque_ratio = inf``) and once with the
 steering's torque budget at the uniform arm's ratio (``torque_ratio = rho``), each run limited by a
 count of termination-condition calls (not a clock: the figures depend on the seed alone), and
 reads the counters: solved, tree states, the best goal distance, ``rate-bound stops``, and the share
-of the steering's commands whose linearizing torques left the PFL's bounds (*saturated*).
+of the steering's commands whose linearizing torques left the PFL's bounds (*saturated*). The
+uniform arm of the same N (its 3 N m, the config's problem keys) runs the same way beside the members.
 
+    python benchmarks/pfl_family_torque.py --n 2 --out benchmarks/results/pfl_family_torque/n2
     python benchmarks/pfl_family_torque.py --n 5 --out benchmarks/results/pfl_family_torque/n5
     python benchmarks/pfl_family_torque.py --n 10 --out benchmarks/results/pfl_family_torque/n10
     python benchmarks/pfl_family_torque.py --n 20 --out benchmarks/results/pfl_family_torque/n20
@@ -24,15 +26,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import plan_member
+from pfl_family_dev import plan_member, plan_uniform
 
 from ompl_taskspace.problems.passive_arm_family import E3_TORQUE, family_arm
 from ompl_taskspace.robots.passive_arm import holding_torques, make_passive_chain
 
 HERE = Path(__file__).resolve().parent
 #: the chain lengths with a development config pfl_family_dev_n<N>.cfg
-NS = (5, 10, 20)
-MEMBERS = {5: (0, 1, 2, 3, 4), 10: (0, 1, 2, 3, 4), 20: (0, 1, 2, 3, 4)}
+NS = (2, 5, 10, 20)
+MEMBERS = {2: (0, 1, 2, 3, 4), 5: (0, 1, 2, 3, 4), 10: (0, 1, 2, 3, 4), 20: (0, 1, 2, 3, 4)}
 RATE = 12.0
 SEED = 5
 CALLS = 30000
@@ -44,11 +46,14 @@ def uniform_ratio(n: int) -> float:
     return E3_TORQUE / float(holding_torques(uniform.metadata["links"])[1])
 
 
-def run(n: int, member: int, torque_ratio: float, calls: int) -> dict[str, Any]:
-    """One run of TSRRT+PFL on ``member`` with the torque budget ``torque_ratio`` (inf: none); its counters."""
-    problem, setup, planner = plan_member(
-        n, member, calls, {"seed": SEED, "max_state_rate": RATE, "torque_ratio": torque_ratio}
-    )
+def run(n: int, member: int | None, torque_ratio: float, calls: int) -> dict[str, Any]:
+    """One run of TSRRT+PFL on ``member`` (None: the uniform arm) with the torque budget ``torque_ratio``
+    (inf: none); its counters."""
+    params = {"seed": SEED, "max_state_rate": RATE, "torque_ratio": torque_ratio}
+    if member is None:
+        problem, setup, planner = plan_uniform(n, calls, params)
+    else:
+        problem, setup, planner = plan_member(n, member, calls, params)
     steer = planner.controller
     return {
         "solved": bool(setup.haveExactSolutionPath()),
@@ -56,6 +61,7 @@ def run(n: int, member: int, torque_ratio: float, calls: int) -> dict[str, Any]:
         "best": float(np.min(planner.goal_dist.view)),
         "stops": int(planner.progress()["rate-bound stops"]),
         "saturated": steer.saturated / max(1, steer.commands),
+        "refusals": int(planner.progress()["controller refusals"]),
     }
 
 
@@ -63,7 +69,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_torque")
     parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
-    parser.add_argument("--n", type=int, nargs="*", default=list(NS), help="chain lengths (5, 10, 20)")
+    parser.add_argument("--n", type=int, nargs="*", default=list(NS), help="chain lengths (2, 5, 10, 20)")
     parser.add_argument("--members", type=int, nargs="*", default=None, help="development members (default 0-4)")
     args = parser.parse_args()
     lines = [
@@ -75,7 +81,8 @@ def main() -> int:
         f"`pfl_family_dev_n<N>.cfg`, `max_state_rate = {RATE:g}` (every joint but the hip), seed {SEED}, "
         f"{args.calls} termination-condition calls per run. *drawn ratio*: the member's torque bound over its "
         "holding torque; *torque_ratio*: inf (the robot's bound) or the uniform E3 arm's ratio; *saturated*: "
-        "share of the steering's commands whose linearizing torques left the PFL's bounds.",
+        "share of the steering's commands whose linearizing torques left the PFL's bounds. Member *uniform*: the "
+        "uniform `passive-arm` of N links at its 3 N m (the arm the settings were chosen on), same problem keys.",
         "",
         "| N | member | drawn ratio | torque_ratio | solved | tree states | best goal distance | rate-bound stops "
         "| saturated |",
@@ -83,18 +90,21 @@ def main() -> int:
     ]
     solved: dict[tuple[int, str], int] = {}
     counts: dict[int, int] = {}
+    refusals: dict[int, int] = {}
     for n in args.n:
         rho = round(uniform_ratio(n), 2)
         members = MEMBERS[n] if args.members is None else tuple(args.members)
         counts[n] = len(members)
-        for member in members:
-            drawn = family_arm(n, member).torque_ratio
+        for member in (*members, None):
+            drawn = uniform_ratio(n) if member is None else family_arm(n, member).torque_ratio
             for ratio in (math.inf, rho):
                 r = run(n, member, ratio, args.calls)
-                key = (n, "inf" if math.isinf(ratio) else "rho")
-                solved[key] = solved.get(key, 0) + int(r["solved"])
+                refusals[n] = refusals.get(n, 0) + r["refusals"]
+                if member is not None:
+                    key = (n, "inf" if math.isinf(ratio) else "rho")
+                    solved[key] = solved.get(key, 0) + int(r["solved"])
                 row = (
-                    f"| {n} | {member} | {drawn:.2f} | {ratio:g} | {'yes' if r['solved'] else 'no'} | {r['states']} | "
+                    f"| {n} | {'uniform' if member is None else member} | {drawn:.2f} | {ratio:g} | {'yes' if r['solved'] else 'no'} | {r['states']} | "
                     f"{r['best']:.3f} | {r['stops']} | {r['saturated']:.2f} |"
                 )
                 print(row, flush=True)
@@ -103,7 +113,8 @@ def main() -> int:
     for n in args.n:
         lines.append(
             f"N = {n}: solved {solved.get((n, 'inf'), 0)} of {counts[n]} with the robot's torque bound, "
-            f"{solved.get((n, 'rho'), 0)} of {counts[n]} with torque_ratio = {round(uniform_ratio(n), 2):g}."
+            f"{solved.get((n, 'rho'), 0)} of {counts[n]} with torque_ratio = {round(uniform_ratio(n), 2):g} "
+            f"(members); controller refusals in all its runs: {refusals.get(n, 0)}."
         )
     lines.append("")
     args.out.mkdir(parents=True, exist_ok=True)

@@ -47,7 +47,7 @@ def test_evaluation_configs_use_evaluation_members_and_seeds_no_setting_was_chos
 def test_every_family_config_integrates_below_the_damping_bound_of_all_its_members():
     specs = [(p, read_benchmark(p)) for p in [*DEV, *EVAL]]
     family = [(p, spec) for p, spec in specs if spec.problem == "passive-arm-family"]
-    assert len(family) == 7
+    assert len(family) == 8  # development n2, n5, n10, n20; evaluation n2, n5, n10, n20
     for path, spec in family:
         for e in spec.experiments:
             v = dict(e.resolved)
