@@ -244,3 +244,49 @@ def test_a_foot_landing_at_the_impact_free_velocity_gets_a_normal_impulse(proble
     along = px * normal[0] + pz * normal[1]
     across = px * normal[1] - pz * normal[0]
     assert along > 0.01 and abs(across) < 1e-6 * along
+
+
+def test_a_chaining_catch_does_not_pull_its_foot_off_the_ground():
+    """The first foot down carries the body: its yield does not shorten the leg faster than the body falls.
+
+    Low bounds up the slope land a foot while the body barely falls; a catch yielding at
+    ``catch_speed`` at once pulled that foot off (released the next step, then scuffing: about a
+    quarter of the catches from boundary states on the ramp). Bounds from boundary states along
+    walks up the slope: at most 5 % of the first feet down are released within two integration
+    steps of their touchdown while the only foot down.
+    """
+    problem = make_problem("bounding", {"terrain": "slope"})
+    dyn = problem.dynamics
+    h = dyn.options.integration_step
+    rng = np.random.default_rng(35)
+    starts = []
+    for _ in range(4):  # walks of valid bounds from the standing start; their ends on the ramp
+        x = problem.start.copy()
+        for _ in range(6):
+            for _ in range(TRIES):
+                res = dyn.simulate(x, rng.uniform(dyn.control_low, dyn.control_high))
+                if res.ok:
+                    break
+            if not res.ok:
+                break
+            x = res.x
+            if x[0] - problem.start[0] > 0.3:
+                starts.append(x)
+    assert len(starts) >= 4
+    catches = released = 0
+    for x0 in starts:
+        for _ in range(6):
+            res = dyn.simulate(x0, rng.uniform(dyn.control_low, dyn.control_high))
+            down: set[str] = {leg for leg in LEGS if leg in res.stance}
+            landed: dict[str, float] = {}
+            for t, kind, leg in res.events:
+                if kind == "touchdown":
+                    if not down:
+                        landed[leg] = t
+                        catches += 1
+                    down.add(leg)
+                else:
+                    released += leg in landed and t - landed[leg] < 2.5 * h and down == {leg}
+                    down.discard(leg)
+    assert catches >= 10
+    assert released <= 0.05 * catches, f"{released} of {catches} catches released at once"

@@ -44,7 +44,8 @@ class BoundOptions:
         r_lift: Stance-leg length at which the push ends [m] ...
         min_stroke: ... or this much longer than at the start of the push, if that is more [m].
         catch_speed: A leg that has landed first yields (shortens) at this speed [m/s] until the
-            other lands: the body ends lower, with stroke for the next push.
+            other lands: the body ends lower, with stroke for the next push (chaining bounds: reached
+            with the leg's length decelerating at most ``g / 2``, so that the catch never pulls its foot off).
         r_retract: Length of a tucked leg [m].
         r_touchdown: Length of the swing leg when it reaches for the ground [m].
         tuck_angle: World angle of a tucked leg after its push [rad].

@@ -36,7 +36,9 @@ which role and gives, every control step, the commands of the task-space control
    catches the body: its length yields at ``catch_speed`` while its hip torque controls the pitch
    (option ``settle``) or, for chaining bounds, the body's forward speed ``u[0] sin u[1]`` traded
    against the pitch by ``catch_pitch_weight``, within the friction-safe interval: the body
-   rotates over the stance leg instead of being braked by it;
+   rotates over the stance leg instead of being braked by it; a chaining catch's yield is reached
+   with the leg's length decelerating at most ``g / 2`` (:meth:`BoundPhases._catch_speed`), so
+   that a foot landing while the body barely falls (a low bound up a slope) is not pulled off;
 4. with both feet down (**double stance**, :attr:`BoundPhases.settle` is set) the body's fall is
    absorbed: its velocity is driven to ``(u[0] sin u[1], 0)``, the launch's forward speed and no
    vertical speed, and the simulation ends the bound once the vertical speed is small. The body
@@ -57,6 +59,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ompl_taskspace.locomotion.bounding.task_space_control import GRAVITY
 from ompl_taskspace.robots.bounding_dog import LEGS, PITCH
 
 if TYPE_CHECKING:
@@ -236,6 +239,10 @@ class BoundPhases:
                 rho = min(max(math.hypot(dx, dz), o.r_min), o.r_max)
                 targets[leg] = ft.joint_targets(leg, math.atan2(dx, -dz), rho, pitch)
         push = {c.leg: (self.push_speed if c.leg in pushing else -o.catch_speed) for c in stance}
+        if not o.settle:
+            for c in stance:
+                if c.leg not in pushing:
+                    push[c.leg] = self._catch_speed(c.leg, hips[c.leg])
         # a launch tracks the push speed along the launch direction; a settling double stance
         # brings the body to rest, an absorbing one to the launch's forward speed
         if self.settle is None:
@@ -251,6 +258,27 @@ class BoundPhases:
         # the feet held still in the world: landing and lifting (chaining bounds: landing) feet
         fixed = landing | set(lifting) if o.settle else landing
         return Command(stance, targets, push, body, frozenset(fixed), frozenset(fast), forward, touchdown or None)
+
+    def _catch_speed(self, leg: str, hip: FloatArray) -> float:
+        """Chaining bounds: the extension speed a catching leg tracks [m/s] (negative: it yields).
+
+        The leg yields at ``catch_speed``, but its length's acceleration toward it (``push_gain``
+        times the speed error) is kept above ``-g / 2``: a leg that landed while the body barely
+        falls (a low bound up a slope) would otherwise be shortened faster than the body falls,
+        its foot pulled off the ground (released, then scuffing). The length rate is
+        ``u . (p_h' - p_f')``, ``u`` the unit vector from foot to hip.
+        """
+        import pinocchio as pin
+
+        o = self.options
+        cd = self.contact
+        pf = cd.foot_position(leg)
+        d0, d1 = float(hip[0]) - float(pf[0]), float(hip[1]) - float(pf[1])
+        length = math.hypot(d0, d1)
+        vh = pin.getFrameVelocity(cd.model, cd.data, cd.hip_id[leg], pin.LOCAL_WORLD_ALIGNED).linear
+        vf = cd.foot_velocity(leg)
+        rate = (d0 * (float(vh[0]) - float(vf[0])) + d1 * (float(vh[2]) - float(vf[1]))) / length
+        return max(-o.catch_speed, rate - 0.5 * GRAVITY / o.push_gain)
 
     def end_push(self, lengths: dict[str, float], contacts: tuple[Contact, ...], v: FloatArray, t: float) -> None:
         """End the push when a stance leg is extended and the body rises, or after ``max_push``.
@@ -303,5 +331,8 @@ class BoundPhases:
             self.settle = (t, float(v[0]))
             self.catching.update(LEGS)
             self.pushing.clear()
+            for other in LEGS:  # a lifting foot the ground never released is down: it carries the body too
+                self.lifting.pop(other, None)
+                self.lift_hip.pop(other, None)
             return
         self.catching.add(leg)  # the first foot down holds the body until the other lands
