@@ -383,6 +383,11 @@ def test_output_folder_checked_before_any_run(tmp_path: Path) -> None:
         check_output_dir(tmp_path / "ok", "p", 10**12)
     check_output_dir(tmp_path / "ok", "p", 10)
     assert list((tmp_path / "ok").iterdir()) == []  # the write test leaves nothing
+    # a re-run into its own folder: a real output named like the longest name is neither an error nor removed
+    real = tmp_path / "ok" / ("p" + "_terrain_steps_settle_0.log")
+    real.write_text("run rows")
+    check_output_dir(tmp_path / "ok", "p", 10, longest="_terrain_steps_settle_0.log")
+    assert real.read_text() == "run rows" and list((tmp_path / "ok").iterdir()) == [real]
     # from the command line: exit 2, one line, before any run
     from ompl_taskspace.cli import main
 

@@ -1,8 +1,9 @@
 """The output folder of a benchmark: checked before the first run, written atomically, cleaned by exact name.
 
 * :func:`check_output_dir` runs before any run starts: the folder is created if needed and must be
-  a writable folder (a test file of the benchmark's longest file name is created and removed, which
-  also catches a name too long for the file system and read-only or pseudo file systems), with
+  a writable folder (a test file as long as the benchmark's longest file name, named like none of
+  its outputs, is created and removed, which also catches a name too long for the file system and
+  read-only or pseudo file systems), with
   enough free space for the journal and the outputs (:func:`space_needed`), and must not hold
   another benchmark's outputs (:func:`owner_of`): one folder holds one benchmark, so two
   benchmarks never touch each other's files.
@@ -62,6 +63,43 @@ def journal_names(folder: Path) -> list[str]:
     return sorted(e[: -len(JOURNAL_SUFFIX)] for e in entries if e.endswith(JOURNAL_SUFFIX))
 
 
+def _write_probe(folder: Path, name: str, width: int, where: str) -> None:
+    """Create, write, fsync and remove a file ``name`` + a suffix of ``width`` characters in ``folder``.
+
+    The suffix is ``.write-probe-K`` padded to ``width`` (no output of a benchmark has such a
+    name): a file the folder already holds is never opened nor removed, whatever its name (a
+    probe named like a real output, e.g. a sweep point's log, would otherwise collide with it on
+    a re-run and be deleted). K counts up past probes a killed check left behind.
+
+    Raises:
+        OutputError: The file cannot be created or written.
+    """
+    for k in range(1000):
+        tag = f".write-probe-{k}"
+        probe = folder / (name + tag + "x" * max(0, width - len(tag)))
+        try:
+            fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise OutputError(f"{where}: cannot write {probe.name} there ({exc.strerror or exc})") from None
+        try:
+            try:
+                os.write(fd, b"ompl-taskspace write test\n")
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            raise OutputError(f"{where}: cannot write {probe.name} there ({exc.strerror or exc})") from None
+        finally:
+            try:
+                probe.unlink()
+            except OSError:
+                pass
+        return
+    raise OutputError(f"{where}: cannot write there (1000 leftover write-probe files named {name}.write-probe-*)")
+
+
 def check_output_dir(folder: Path, name: str, runs: int, longest: str = "") -> None:
     """Fail now, before any run, if ``folder`` cannot take the outputs of the benchmark ``name``.
 
@@ -91,21 +129,7 @@ def check_output_dir(folder: Path, name: str, runs: int, longest: str = "") -> N
             f"{where}: the folder holds the outputs of the benchmark '{others[0]}'; one folder holds one "
             "benchmark (its RESULTS.md, summary.json and plots/): give this one its own --out"
         )
-    probe = folder / (name + max(longest, _LONGEST_SUFFIX, key=len))
-    try:
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        try:
-            os.write(fd, b"ompl-taskspace write test\n")
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-    except OSError as exc:
-        raise OutputError(f"{where}: cannot write {probe.name} there ({exc.strerror or exc})") from None
-    finally:
-        try:
-            probe.unlink()
-        except OSError:
-            pass
+    _write_probe(folder, name, len(max(longest, _LONGEST_SUFFIX, key=len)), where)
     need = space_needed(runs)
     try:
         free = shutil.disk_usage(folder).free
