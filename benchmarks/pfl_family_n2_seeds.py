@@ -10,11 +10,16 @@ alone), and counts per arm: solved runs, the tree states of the solved runs, the
 distance of the unsolved ones, controller refusals and the share of saturated commands.
 
     python benchmarks/pfl_family_n2_seeds.py --out benchmarks/results/pfl_family_torque/n2
+    python benchmarks/pfl_family_n2_seeds.py --members 1 --torque-ratio 2.45 --out benchmarks/results/pfl_family_torque/n2
+
+(the second: the most torqued member with the steering's torque budget at the uniform arm's ratio;
+members drawn below it grow the same trees with it).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -30,12 +35,14 @@ SEEDS = (11, 12, 13, 14)
 CALLS = 60000
 
 
-def run(member: int | None, seed: int, calls: int) -> dict[str, Any]:
-    """One run on ``member`` (None: the uniform arm) at ``seed``; its counters."""
+def run(member: int | None, seed: int, calls: int, torque_ratio: float = math.inf) -> dict[str, Any]:
+    """One run on ``member`` (None: the uniform arm) at ``seed`` with the torque budget ``torque_ratio``
+    (inf: none); its counters."""
+    params = {"seed": seed, "torque_ratio": torque_ratio}
     if member is None:
-        _, setup, planner = plan_uniform(2, calls, {"seed": seed})
+        _, setup, planner = plan_uniform(2, calls, params)
     else:
-        _, setup, planner = plan_member(2, member, calls, {"seed": seed})
+        _, setup, planner = plan_member(2, member, calls, params)
     steer = planner.controller
     return {
         "solved": bool(setup.haveExactSolutionPath()),
@@ -51,6 +58,12 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_torque" / "n2")
     parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
     parser.add_argument("--seeds", type=int, nargs="*", default=list(SEEDS), help="planner seeds")
+    parser.add_argument(
+        "--members", type=int, nargs="*", default=None, help="development members (default 0-4 and the uniform arm)"
+    )
+    parser.add_argument(
+        "--torque-ratio", type=float, default=math.inf, help="TSRRT+PFL's torque_ratio (default inf: none)"
+    )
     args = parser.parse_args()
     lines = [
         "# E3 at N = 2, development members and the uniform arm: TSRRT+PFL over several seeds",
@@ -60,7 +73,7 @@ def main() -> int:
         "",
         "DEVELOPMENT members 0-4 of `passive-arm-family` at N = 2 and the uniform `passive-arm` (3 N m), the "
         f"problem and TSRRT+PFL settings of `pfl_family_dev_n2.cfg`, seeds {', '.join(map(str, args.seeds))}, "
-        f"{args.calls} termination-condition calls per run. *drawn ratio*: the torque bound over the holding "
+        f"{args.calls} termination-condition calls per run, `torque_ratio = {args.torque_ratio:g}`. *drawn ratio*: the torque bound over the holding "
         "torque of joint 2; *tree states, solved*: median over the solved runs; *best, unsolved*: the best goal "
         "distance of each unsolved run (goal radius 0.5); *saturated*: median share of the steering's commands "
         "whose linearizing torques left the PFL's bounds.",
@@ -68,9 +81,10 @@ def main() -> int:
         "| arm | drawn ratio | solved | tree states, solved | best, unsolved | controller refusals | saturated |",
         "|---|---|---|---|---|---|---|",
     ]
-    for member in (*MEMBERS, None):
+    arms = (*MEMBERS, None) if args.members is None else tuple(args.members)
+    for member in arms:
         drawn = torque_floor(2) if member is None else family_arm(2, member).torque_ratio
-        runs = [run(member, seed, args.calls) for seed in args.seeds]
+        runs = [run(member, seed, args.calls, args.torque_ratio) for seed in args.seeds]
         solved = [r["states"] for r in runs if r["solved"]]
         best = [f"{r['best']:.3f}" for r in runs if not r["solved"]]
         row = (
@@ -82,7 +96,7 @@ def main() -> int:
         lines.append(row)
     lines.append("")
     args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "SEEDS.md"
+    path = args.out / ("SEEDS.md" if math.isinf(args.torque_ratio) else f"SEEDS_torque_ratio_{args.torque_ratio:g}.md")
     path.write_text("\n".join(lines), encoding="utf-8")
     print("\n".join(lines))
     print(f"wrote {path}")

@@ -23,7 +23,9 @@ N, K))``, so it is the same on every machine and no member depends on another:
   start's 3.14 in 30000 planner calls, seed 5, ``pfl_swingup_n2.cfg``'s settings); at 2.5 times
   it the same run solved (16168 tree states). ``rho_2 = 2.45`` (N = 3: 1.38, N = 4: 1.09) draws
   the small arms around the torque authority of the uniform arm their settings were chosen on, as
-  the masses and lengths are drawn around its links. The test suite checks the ratio of every member of
+  the masses and lengths are drawn around its links (with it, development members 0-4 of N = 2
+  solved 13 of 20 runs and the uniform arm 3 of 4: seeds 11-14, 60000 planner calls,
+  ``benchmarks/pfl_family_n2_seeds.py``). The test suite checks the ratio of every member of
   both sets at N = 2, 5, 10 and 20 against Pinocchio's gravity torques;
 * ``torque_scale`` (default 1) multiplies the drawn bound (probes of torque authority);
 * everything else is the ``passive-arm`` problem's (parameters of the same names: velocity
