@@ -64,3 +64,13 @@ def _solve(problem: Any, planner_settings: dict[str, str], calls: int, params: d
     setup.setPlanner(planner)
     setup.solve(call_count_condition(calls))
     return problem, setup, planner
+
+
+def write_report(folder: Path, name: str, lines: list[str]) -> Path:
+    """Write the report ``lines`` to ``folder/name`` (the folder made), echo it, and return its path."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text("\n".join(lines), encoding="utf-8")
+    print("\n".join(lines))
+    print(f"wrote {path}")
+    return path

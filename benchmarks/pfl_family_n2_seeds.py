@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import plan_member, plan_uniform
+from pfl_family_dev import plan_member, plan_uniform, write_report
 
 from ompl_taskspace.problems.passive_arm_family import family_arm, torque_floor
 
@@ -95,11 +95,9 @@ def main() -> int:
         print(row, flush=True)
         lines.append(row)
     lines.append("")
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / ("SEEDS.md" if math.isinf(args.torque_ratio) else f"SEEDS_torque_ratio_{args.torque_ratio:g}.md")
-    path.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {path}")
+    write_report(
+        args.out, "SEEDS.md" if math.isinf(args.torque_ratio) else f"SEEDS_torque_ratio_{args.torque_ratio:g}.md", lines
+    )
     return 0
 
 

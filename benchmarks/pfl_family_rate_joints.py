@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import plan_member
+from pfl_family_dev import plan_member, write_report
 
 HERE = Path(__file__).resolve().parent
 #: the chain lengths with a development config pfl_family_dev_n<N>.cfg
@@ -92,11 +92,7 @@ def main() -> int:
             f"{solved.get((n, 'unsteered'), 0)} of {len(MEMBERS[n])} with the hip free."
         )
     lines.append("")
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "RATE_JOINTS.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {path}")
+    write_report(args.out, "RATE_JOINTS.md", lines)
     return 0
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import plan_member, plan_uniform
+from pfl_family_dev import plan_member, plan_uniform, write_report
 
 from ompl_taskspace.problems.passive_arm_family import E3_TORQUE, family_arm
 from ompl_taskspace.robots.passive_arm import holding_torques, make_passive_chain
@@ -117,11 +117,7 @@ def main() -> int:
             f"(members); controller refusals in all its runs: {refusals.get(n, 0)}."
         )
     lines.append("")
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "TORQUE_BUDGET.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
-    print("\n".join(lines))
-    print(f"wrote {path}")
+    write_report(args.out, "TORQUE_BUDGET.md", lines)
     return 0
 
 
