@@ -304,26 +304,26 @@ def test_state_rate_bound_joints_are_checked():
         bad.setup()
 
 
+#: pfl_family_dev_n5.cfg's problem (a development member is added per test)
+_FAMILY_N5 = {
+    "n_links": 5,
+    "damping": 0.005,
+    "velocity_limit": 70,
+    "integrator": "rk4",
+    "integration_step": 0.01,
+    "propagation_step": 0.01,
+    "min_control_steps": 1,
+    "max_control_steps": 10,
+    "task_space": "com_hip",
+}
+
+
 def test_a_development_family_member_the_bound_on_every_joint_stopped_now_swings_up():
     """passive-arm-family development member 0 at N = 5, pfl_family_dev_n5.cfg's problem and TSRRT+PFL
     settings, seed 5: with the 12 rad/s bound on every joint it was unsolved after 30000 planner calls
     (solved after 49154); with the hip free (rate_joints = unsteered, the default) it solves within 8000,
     and the plan's hip passes the bound the other joints keep (docs/experiments.md E3)."""
-    problem = make_problem(
-        "passive-arm-family",
-        {
-            "member": 0,
-            "n_links": 5,
-            "damping": 0.005,
-            "velocity_limit": 70,
-            "integrator": "rk4",
-            "integration_step": 0.01,
-            "propagation_step": 0.01,
-            "min_control_steps": 1,
-            "max_control_steps": 10,
-            "task_space": "com_hip",
-        },
-    )
+    problem = make_problem("passive-arm-family", {"member": 0, **_FAMILY_N5})
     setup = make_setup(problem)
     params = {"seed": 5, "max_extension_steps": 150, "node_every": 2, "max_state_rate": 12.0}
     planner, status = _solve(setup, params, 8000)
@@ -337,20 +337,6 @@ def test_a_development_family_member_the_bound_on_every_joint_stopped_now_swings
     every, _ = _solve(setup, {**params, "rate_joints": "all"}, 8000)  # the bound on every joint: no plan
     assert not setup.getProblemDefinition().hasExactSolution()
     assert every.progress()["rate-bound stops"] > 0
-
-
-#: pfl_family_dev_n5.cfg's problem (a development member is added per test)
-_FAMILY_N5 = {
-    "n_links": 5,
-    "damping": 0.005,
-    "velocity_limit": 70,
-    "integrator": "rk4",
-    "integration_step": 0.01,
-    "propagation_step": 0.01,
-    "min_control_steps": 1,
-    "max_control_steps": 10,
-    "task_space": "com_hip",
-}
 
 
 @pytest.mark.parametrize("n, member", [(3, 0), (5, 1), (10, 2)])
