@@ -11,6 +11,8 @@ clock: the figures depend on the seed alone. The scripts import this module as `
 
 from __future__ import annotations
 
+import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +20,7 @@ from ompl_taskspace.benchmark.spec import read_benchmark
 from ompl_taskspace.core.termination import call_count_condition
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.problems import make_problem
-from ompl_taskspace.problems.passive_arm_family import E3_TORQUE
+from ompl_taskspace.problems.passive_arm_family import DEVELOPMENT, E3_TORQUE
 from ompl_taskspace.setup import make_setup
 
 HERE = Path(__file__).resolve().parent
@@ -66,11 +68,31 @@ def _solve(problem: Any, planner_settings: dict[str, str], calls: int, params: d
     return problem, setup, planner
 
 
+def development_member(text: str) -> int:
+    """An argparse type: a development member of the family (settings are chosen here, never on evaluation members)."""
+    try:
+        member = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a member number: {text!r}") from None
+    if member not in DEVELOPMENT:
+        raise argparse.ArgumentTypeError(
+            f"{member} is not a development member ({DEVELOPMENT.start}-{DEVELOPMENT.stop - 1})"
+        )
+    return member
+
+
 def write_report(folder: Path, name: str, lines: list[str]) -> Path:
-    """Write the report ``lines`` to ``folder/name`` (the folder made), echo it, and return its path."""
-    folder.mkdir(parents=True, exist_ok=True)
+    """Write the report ``lines`` to ``folder/name`` (the folder made), echo it, and return its path.
+
+    An output folder that cannot be made or written ends the script with one line and exit code 2.
+    """
     path = folder / name
-    path.write_text("\n".join(lines), encoding="utf-8")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        path.write_text("\n".join(lines), encoding="utf-8")
+    except OSError as exc:
+        print(f"error: cannot write {path} ({exc.strerror or exc})", file=sys.stderr)
+        raise SystemExit(2) from None
     print("\n".join(lines))
     print(f"wrote {path}")
     return path

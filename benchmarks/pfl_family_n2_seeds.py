@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import plan_member, plan_uniform, write_report
+from pfl_family_dev import development_member, plan_member, plan_uniform, write_report
 
 from ompl_taskspace.problems.passive_arm_family import family_arm, torque_floor
 
@@ -59,7 +59,11 @@ def main() -> int:
     parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
     parser.add_argument("--seeds", type=int, nargs="*", default=list(SEEDS), help="planner seeds")
     parser.add_argument(
-        "--members", type=int, nargs="*", default=None, help="development members (default 0-4 and the uniform arm)"
+        "--members",
+        type=development_member,
+        nargs="*",
+        default=None,
+        help="development members (default 0-4 and the uniform arm)",
     )
     parser.add_argument(
         "--torque-ratio", type=float, default=math.inf, help="TSRRT+PFL's torque_ratio (default inf: none)"

@@ -56,7 +56,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_rate_joints")
     parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
-    parser.add_argument("--n", type=int, nargs="*", default=list(NS), help="chain lengths (5, 10)")
+    parser.add_argument("--n", type=int, nargs="*", default=list(NS), choices=NS, help="chain lengths (5, 10)")
     args = parser.parse_args()
     lines = [
         "# E3 development members: TSRRT+PFL's rate bound on every joint or on all but the hip",

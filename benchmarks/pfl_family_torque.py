@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import plan_member, plan_uniform, write_report
+from pfl_family_dev import development_member, plan_member, plan_uniform, write_report
 
 from ompl_taskspace.problems.passive_arm_family import E3_TORQUE, family_arm
 from ompl_taskspace.robots.passive_arm import holding_torques, make_passive_chain
@@ -69,8 +69,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_torque")
     parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
-    parser.add_argument("--n", type=int, nargs="*", default=list(NS), help="chain lengths (2, 5, 10, 20)")
-    parser.add_argument("--members", type=int, nargs="*", default=None, help="development members (default 0-4)")
+    parser.add_argument("--n", type=int, nargs="*", default=list(NS), choices=NS, help="chain lengths (2, 5, 10, 20)")
+    parser.add_argument(
+        "--members", type=development_member, nargs="*", default=None, help="development members (default 0-4)"
+    )
     args = parser.parse_args()
     lines = [
         "# E3 development members: TSRRT+PFL with the robot's torque bound and with its torque budget",
