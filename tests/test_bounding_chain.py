@@ -166,11 +166,15 @@ def test_the_catch_of_a_chaining_bound_keeps_more_forward_speed_than_a_level_cat
     d = problem.dynamics
     o = dataclasses.replace(d.options, catch_pitch_weight=1e3)  # practically the pitch alone
     level = BoundingDynamics(d.robot, d.terrain, d.checker, o, d.contact.friction, d.state_low, d.state_high)
+    compared = 0
     for x0, u, res in chain:
         other = level.simulate(x0, u, record=True)
-        if "front stance" not in res.modes or "front stance" not in other.modes:
+        # a front stance of one sample (the hind foot down within the same integration step) has no speed change
+        if res.modes.count("front stance") < 2 or other.modes.count("front stance") < 2:
             continue
         assert _phase_speed_change(res, "front stance") > _phase_speed_change(other, "front stance")
+        compared += 1
+    assert compared >= 1
 
 
 def test_the_catch_servo_is_the_least_squares_compromise_of_forward_speed_and_pitch(problem):

@@ -63,6 +63,11 @@ FloatArray = NDArray[np.float64]
 ARM_CLEARANCE = 1e-3
 #: a free foot this deep in the terrain makes the motion invalid [m]
 PENETRATION = 5e-3
+#: a touchdown state's foot is within this distance of the terrain surface, along its normal [m]
+#: (:func:`touchdown_time`; but for a gap that does not cross zero continuously within the step)
+TOUCHDOWN_TOLERANCE = 1e-6
+#: most regula falsi steps of a touchdown time (:func:`touchdown_time`)
+TOUCHDOWN_STEPS = 40
 
 
 @dataclass
@@ -303,11 +308,15 @@ def find_touchdown(
     armed: dict[str, bool],
     gaps: dict[str, float],
 ) -> tuple[tuple[str, float] | None, bool]:
-    """The free foot that hit the terrain in the step to ``(q1, v1)``, if any, and whether one sank.
+    """The free foot that hit the terrain first in the step to ``(q1, v1)``, if any, and whether one sank.
 
     A free foot inside the terrain (gap < 0) moving into it (velocity . normal < 0) touches
     down; one inside but moving out may be at most ``PENETRATION`` deep. A foot higher than
-    ``ARM_CLEARANCE`` is armed. ``gaps`` gets each free foot's gap (but the hitting one's). The
+    ``ARM_CLEARANCE`` is armed. When both feet hit within the step, the one whose gap, taken as
+    linear in time from ``gaps`` (its gap at the step's start) to its gap at the end, crossed zero
+    sooner lands first: the step is cut at its touchdown, and the other foot, still above the
+    terrain there (to the step's second order), is found by the next step. ``gaps`` gets each free
+    foot's gap up to the first one that hits (the hitting ones keep their start gaps). The
     kinematics of ``cd`` are left at ``(q1, v1)``.
 
     Returns:
@@ -315,6 +324,8 @@ def find_touchdown(
     """
     cd.update_kinematics(q1, v1)
     down = [c.leg for c in contacts]
+    hit: tuple[str, float] | None = None
+    first = math.inf  # the fraction of the step at which ``hit`` crossed zero (linear estimate)
     for leg in LEGS:
         if leg in down:
             continue
@@ -322,13 +333,18 @@ def find_touchdown(
         if g1 < 0.0:
             fv = cd.foot_velocity(leg)
             if fv[0] * s1.normal[0] + fv[1] * s1.normal[1] < 0.0:
-                return (leg, g1), False
-            if g1 < -PENETRATION:
+                g0 = max(gaps[leg], 0.0)
+                frac = g0 / (g0 - g1)
+                if frac < first:
+                    hit, first = (leg, g1), frac
+                continue
+            if g1 < -PENETRATION and hit is None:
                 return None, True
-        elif g1 > ARM_CLEARANCE:
+        elif g1 > ARM_CLEARANCE and hit is None:
             armed[leg] = True
-        gaps[leg] = g1
-    return None, False
+        if hit is None:
+            gaps[leg] = g1
+    return hit, False
 
 
 def touchdown_time(
@@ -342,30 +358,51 @@ def touchdown_time(
     g_lo: float,
     g_hi: float,
 ) -> tuple[FloatArray, FloatArray, float, Forward]:
-    """The state at touchdown of ``leg`` within the step of length ``h`` from ``(q, v)``: regula falsi on its gap.
+    """The state at touchdown of ``leg`` within the step of length ``h`` from ``(q, v)``: its gap's root.
 
-    The gap is ``g_lo >= 0`` at the step's start and ``g_hi < 0`` at its end; four times the
-    fraction ``frac = lo + (hi - lo) g_lo / (g_lo - g_hi)`` of the step is simulated again from
-    the start (torques ``tau``, contacts ``before``) and the bracket ``[lo, hi]`` narrowed to the
-    side of the sign change (done early once ``|gap| < 1e-8``).
+    The gap ``g(frac)`` of the foot after the part step ``h frac`` (torques ``tau``, contacts
+    ``before``, simulated again from the start) is the signed distance of the foot sphere to the
+    terrain, measured along the surface's normal at the nearest point whatever the terrain's shape.
+    It is ``g(0) >= 0`` at the step's start and ``g_hi = g(1) < 0`` at its end. Regula falsi:
+    ``frac = lo + (hi - lo) g_lo / (g_lo - g_hi)``, the bracket ``[lo, hi]`` narrowed to the side of
+    the sign change, done once ``|g| < 1e-8``. After four such steps, while ``|g| >
+    TOUCHDOWN_TOLERANCE``, the Illinois variant goes on (the end point kept twice in a row has its
+    gap halved, so a convex gap cannot hold one end of the bracket fixed and the bracket shrinks
+    superlinearly), at most ``TOUCHDOWN_STEPS`` steps in all; the touchdown state has ``|g| <=
+    TOUCHDOWN_TOLERANCE`` but for a gap that does not change sign continuously within the step.
+
+    ``g(0)`` is measured at ``(q, v)``: the caller's ``g_lo``, its record of the gap at the step's
+    start, is the same number but after another foot's touchdown cut the last step short (a record
+    made at the uncut step's end, or before it, is stale; a stale one put the foot's touchdown
+    millimetres inside the terrain). A foot already in the terrain at ``(q, v)`` (``g(0) <= 0``)
+    touches down there (``frac = 0``).
 
     Returns:
         ``(q, v)`` at touchdown, the fraction of the step it took, and the contact dynamics' answer
         for that part step (its contact set is the one the part step ran with).
     """
+    cd.update_kinematics(q, v)
+    g_lo = max(cd.gap(leg)[0], 0.0)  # the caller's record may be stale (docstring)
     lo, hi = 0.0, 1.0
     q_td, v_td, frac, fw = q, v, 1.0, None
-    for _ in range(4):
+    kept = 0  # +k: the low end kept k steps in a row, -k: the high end
+    for k in range(TOUCHDOWN_STEPS):
         frac = lo + (hi - lo) * g_lo / (g_lo - g_hi) if g_lo != g_hi else hi
         q_td, v_td, fw = cd.step(q, v, tau, before, h * frac)
         cd.update_kinematics(q_td, v_td)
         g = cd.gap(leg)[0]
-        if abs(g) < 1e-8:
+        if abs(g) < 1e-8 or (k >= 3 and abs(g) <= TOUCHDOWN_TOLERANCE) or g_lo == 0.0:
             break
         if g > 0.0:
             lo, g_lo = frac, g
+            kept = min(kept, 0) - 1  # the high end kept once more
+            if k >= 3 and kept <= -2:
+                g_hi /= 2
         else:
             hi, g_hi = frac, g
+            kept = max(kept, 0) + 1
+            if k >= 3 and kept >= 2:
+                g_lo /= 2
     assert fw is not None  # the loop runs at least once
     return q_td, v_td, frac, fw
 
