@@ -152,7 +152,7 @@ def test_unknown_rebuild_rule_lists_the_rules():
         KDNearestNeighbors(em, rebuild_rule="never")
 
 
-def _grow(make, budget, known_stops, monkeypatch, screen=True):
+def _grow(make, budget, known_stops, monkeypatch, screen=True, reuse_ahead=True):
     from conftest import check_budget
 
     from ompl_taskspace.planners import RGRRT, RGRRTOptions
@@ -161,6 +161,7 @@ def _grow(make, budget, known_stops, monkeypatch, screen=True):
     planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=SEED))
     with monkeypatch.context() as m:
         m.setattr(RGRRT, "_known_stops", known_stops)
+        m.setattr(RGRRT, "_reuse_ahead", reuse_ahead)
         if not screen:
             m.setattr(RGRRT, "_screen_for", lambda self, goal: None)
         ss.setPlanner(planner)
@@ -175,14 +176,31 @@ def test_known_extension_stops_and_the_goal_screen_grow_the_same_tree(make, monk
     """An extension from a path point whose next stored point is no nearer stops without propagating,
     and a plain GoalState is screened in numpy: the same tree and reachable points as propagating the
     step and asking OMPL's goal for every state, one propagation and one check fewer per known stop."""
-    tree, points, fast = _grow(make, 400, True, monkeypatch)
-    tree_b, points_b, slow = _grow(make, 400, False, monkeypatch, screen=False)
+    # without handing the step past a node to it (the test below), which would save some of these steps too
+    tree, points, fast = _grow(make, 400, True, monkeypatch, reuse_ahead=False)
+    tree_b, points_b, slow = _grow(make, 400, False, monkeypatch, screen=False, reuse_ahead=False)
     for a, b in zip(tree, tree_b, strict=True):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(points, points_b)
     assert fast["known extension stops"] > 0 and slow["known extension stops"] == 0
     assert slow["propagations"] - fast["propagations"] == fast["known extension stops"]
     assert slow["collision checks"] - fast["collision checks"] == fast["known extension stops"]
+
+
+@pytest.mark.parametrize("make", [hand_acrobot, double_integrator], ids=["hand-acrobot", "double-integrator"])
+def test_a_step_propagated_past_a_new_node_is_its_first_state_of_that_control(make, monkeypatch):
+    """The step of its control an extension propagated past a new node and did not keep (no nearer
+    to the sample, or invalid) is the node's first state of that control: the same tree and reachable
+    points as propagating it again, one propagation and one check fewer each."""
+    tree, points, fast = _grow(make, 400, True, monkeypatch)
+    tree_b, points_b, slow = _grow(make, 400, True, monkeypatch, reuse_ahead=False)
+    for a, b in zip(tree, tree_b, strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(points, points_b)
+    saved = fast["reused path states"] - slow["reused path states"]
+    assert saved > 0
+    assert slow["propagations"] - fast["propagations"] == saved
+    assert slow["collision checks"] - fast["collision checks"] == saved
 
 
 def test_one_state_is_embedded_bit_for_bit_as_in_a_batch():
