@@ -7,7 +7,11 @@ node, the share of them deactivated (the chosen control's points, on the new edg
 the new node), the share of nodes that were never extended (no child) and the share of the
 reachable points those nodes own (propagated for the rejection rule alone), extension steps
 taken, known extension stops (:mod:`ompl_taskspace.planners.rg_rrt`: a step that was not
-propagated because the stored next path point is no nearer) and reused path states.
+propagated because the stored next path point is no nearer) and reused path states; and, of
+the accepted samples, the share whose chosen reachable point belongs to a node that is *not*
+the sample's nearest tree node (measured afterwards from the recorded samples against the
+nodes the tree had when each was decided: the share of the growth that a rule looking only at
+the nodes nearest to the samples, such as ``lazy_reachable``'s, cannot see).
 
 Cases: ``hand:SEED`` (the tests' ``hand_acrobot``, ``tests/control_setups.py``: plain OMPL, its own
 RK4 propagator and ``ob.GoalState``; the planner seeded with SEED) and ``CLASS:MEMBER``
@@ -47,10 +51,10 @@ def run_case(case: str, budget: int) -> dict[str, Any]:
         from control_setups import hand_acrobot
 
         ss, _ = hand_acrobot()
-        planner: Any = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=int(arg)))
+        planner: Any = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=int(arg), record_samples=True))
     else:
         ss = make_setup(problem_spec("rg-family").make({"class": name, "member": arg}, where=case))
-        planner = make_planner("rgrrt", ss, {"seed": "5"})
+        planner = make_planner("rgrrt", ss, {"seed": "5", "record_samples": "true"})
     ss.setPlanner(planner)
     ss.setup()
     planner.solve(call_count_condition(budget))
@@ -64,6 +68,7 @@ def run_case(case: str, budget: int) -> dict[str, Any]:
     points = max(1, len(owner))
     return {
         "case": case,
+        "owner not nearest node": _owner_not_nearest(planner),
         "budget": budget,
         "solved": bool(ss.haveExactSolutionPath()),
         "nodes": n,
@@ -80,6 +85,31 @@ def run_case(case: str, budget: int) -> dict[str, Any]:
         "known extension stops": int(st["known extension stops"]),
         "reused path states": int(st["reused path states"]),
     }
+
+
+def _owner_not_nearest(planner: Any) -> float:
+    """Of the accepted samples, the share whose reachable point's owner is not the nearest node.
+
+    Each recorded sample is compared with the nodes the tree had when it was decided (nodes are
+    numbered in the order they were added and never removed), under the planner's own metric.
+    """
+    import numpy as np
+
+    accepted = [(s, reach, n) for s, reach, n, _ in planner.samples if reach >= 0]
+    if not accepted:
+        return 0.0
+    emb = planner.index.embedding
+    W = emb.embed(planner.X.view)
+    owner = planner.index.owner.view
+    other = 0
+    for lo in range(0, len(accepted), 256):
+        part = accepted[lo : lo + 256]
+        Q = emb.embed(np.array([s for s, _, _ in part]))
+        D = emb.between(W[None, :, :], Q[:, None, :])  # (samples, nodes)
+        D[np.arange(len(W))[None, :] >= np.array([n for _, _, n in part])[:, None]] = np.inf  # nodes added later
+        nearest = np.argmin(D, axis=1)  # ties: the lowest index, as the index answers
+        other += int(np.count_nonzero(nearest != owner[[r for _, r, _ in part]]))
+    return other / len(accepted)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -106,8 +136,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "| case | nodes | propagations | per node | rejected share | goal samples / refills | "
         "points per node | deactivated | nodes never extended | their points | extension steps | "
-        "known stops | reused states |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "known stops | reused states | accepted from a node not the nearest |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
@@ -115,7 +145,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['rejected share']:.2f} | {r['goal samples']} / {r['goal refills']} | "
             f"{r['reachable points per node']:.1f} | {r['points deactivated']:.2f} | "
             f"{r['nodes never extended']:.2f} | {r['points of nodes never extended']:.2f} | "
-            f"{r['extension steps']} | {r['known extension stops']} | {r['reused path states']} |"
+            f"{r['extension steps']} | {r['known extension stops']} | {r['reused path states']} | "
+            f"{r['owner not nearest node']:.2f} |"
         )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps({"command": command.strip(), "runs": rows}, indent=1) + "\n")
