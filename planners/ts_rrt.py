@@ -104,6 +104,22 @@ One iteration (``ptc`` is checked before every controller command):
    nodes nearest the goal are mostly not in the slot but under the boxes, 0.2-0.45 m away, where a
    straight step toward the goal meets a box's lower face), and with them the development scene 6
    at N = 100 went unsolved in 20 s (docs/experiments.md E1).
+
+   *Detours.* The Voronoi bias asks a node for one direction only, toward the sample whose nearest
+   node it is, and the goal bias asks the node nearest the goal always for the same one. In OMPL's
+   corridor that node's hand is mostly under a box, where the step toward the goal meets the box's
+   lower face, whatever the joints do: the commands are blocked by their direction, not by their
+   length (scaling a blocked command's velocities down by 2, 4 and 8 before giving it up left
+   nearly all of them blocked, docs/experiments.md E1), and the posture move that follows keeps the
+   hand where it is. So, with probability ``detour_fraction`` (default 0: off), the failure is
+   followed by a *detour* instead: an extension from the same node toward a task point
+   ``task_step`` away in a uniformly random direction (counter ``detours``; :meth:`TSRRT._failed_at`),
+   the local exploration a dynamic domain stands for but does not itself sample (in a task space
+   much larger than a domain, almost no uniform sample falls in it). It is off by default: with
+   follow-the-leader commands it solved more of the corridor's development runs at N = 50 within a
+   call budget, but it made the easy N = 10 corridor several times slower, and it did not change the
+   constricted problem, whose hand near the plate's gap lies under the chain's own links
+   (docs/experiments.md E1).
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
@@ -196,6 +212,7 @@ PLANNER_COUNTERS = (
     "window extensions",
     "window retries",
     "follow extensions",
+    "detours",
     "controller refusals",
 )
 #: a node's shrunk dynamic domain is divided by this at each further failed extension from it and
@@ -254,6 +271,10 @@ class TSRRTOptions:
             off); 0 turns it off.
         follow_joints: Most joints a follow-the-leader command moves (its least-squares system
             has one unknown per joint: ``O(L^3)`` per command) [-].
+        detour_fraction: Probability that an extension that failed at the node its sample chose
+            (blocked after its window retries, or stalled) is followed by a *detour*, an extension
+            from that node toward a task point ``task_step`` away in a uniformly random direction,
+            instead of the null-space posture move (module docstring, "Detours") [-]; 0 turns it off.
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -283,6 +304,7 @@ class TSRRTOptions:
     window_retries: int | None = 1
     follow_fraction: float = 0.0
     follow_joints: int = 64
+    detour_fraction: float = 0.0
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
     null_space: str = "none"
@@ -327,6 +349,8 @@ class TSRRTOptions:
             isinstance(self.follow_joints, int) and not isinstance(self.follow_joints, bool) and self.follow_joints >= 2
         ):
             raise InvalidValueError("follow_joints", self.follow_joints, "an integer >= 2")
+        if not (0.0 <= self.detour_fraction <= 1.0):
+            raise InvalidValueError("detour_fraction", self.detour_fraction, "a probability in [0, 1]")
         if self.goal_point is not None:
             try:
                 point = tuple(float(v) for v in self.goal_point)
@@ -459,6 +483,7 @@ class TSRRT(TreePlanner):
         self._configuration_command = getattr(self.controller, "configuration_command", None)
         self._follow_ok = self._follow_applies()
         self._goal_sampled = False  # whether the last task-space sample was a goal point
+        self._detouring = False  # whether the running extension is a detour (module docstring, step 4)
         self._metric: StateMetric | None = None
         cf = self.options.config_fraction
         redundancy = max(1, self.task_space.n_q - self.task_dim)
@@ -963,8 +988,8 @@ class TSRRT(TreePlanner):
                     first = narrower
                     continue
                 self._blocked(node)
-                if node == i_near:  # blocked where the sample chose: try from another posture there
-                    return self._posture_move(node)
+                if node == i_near:  # blocked where the sample chose: a detour or another posture there
+                    return self._failed_at(node, ptc)
                 break
             t0 = time.perf_counter()
             y_new = np.asarray(project(x_new), dtype=float)
@@ -978,9 +1003,9 @@ class TSRRT(TreePlanner):
                     # no progress toward the sample (a reach limit, a singular posture): a node
                     # here would duplicate its parent (the parent's domain is left alone)
                     self.stats["stalled commands"] += 1
-                    if node == i_near:  # stalled where the sample chose: a failure there, try another posture
+                    if node == i_near:  # stalled where the sample chose: a failure there, a detour or posture
                         self._blocked(node)
-                        return self._posture_move(node)
+                        return self._failed_at(node, ptc)
                     break
             parent, node = node, self._add_node(x_new, y_new, node, cmd.control, k, d)
             if parent == i_near:
@@ -991,6 +1016,33 @@ class TSRRT(TreePlanner):
                 break  # truncated by an obstacle
             x, y = x_new, y_new
         return -1
+
+    def _failed_at(self, node: int, ptc: Any) -> int:
+        """What follows an extension that failed at the node its sample chose: a detour or a posture move.
+
+        With probability ``detour_fraction`` (no random draw at 0) a *detour*: an extension from
+        ``node`` toward ``y_node + l u``, ``u`` a uniformly random unit vector of the task space and
+        ``l`` the detour length (``task_step``; ``domain_radius`` without a task step), made with the
+        same commands as any extension (joint windows, window retries; never following the leader,
+        the target not being a goal sample). A detour that fails in its turn makes the posture move
+        (no detour of a detour). Else, and always when the detour length is 0, the posture move
+        (:meth:`_posture_move`). Returns the index of a goal node or -1.
+        """
+        opts = self.options
+        length = opts.domain_radius if opts.task_step is None else opts.task_step
+        if opts.detour_fraction <= 0 or self._detouring or not length > 0:
+            return self._posture_move(node)
+        if opts.detour_fraction < 1 and self.rng.random() >= opts.detour_fraction:
+            return self._posture_move(node)
+        self.stats["detours"] += 1
+        u = self.rng.normal(size=self.task_dim)
+        u /= np.linalg.norm(u) or 1.0
+        target = self.nn.points[node] + length * u
+        self._detouring, goal_sampled, self._goal_sampled = True, self._goal_sampled, False
+        try:
+            return self._extend(node, target, ptc)
+        finally:
+            self._detouring, self._goal_sampled = False, goal_sampled
 
     def _configuration_iteration(self) -> int:
         """One configuration-space RRT step (see the module docstring); a goal node or -1."""

@@ -62,6 +62,13 @@ _DOCS = {
         1.0,
     ),
     "follow_joints": ("int", "most joints a follow-the-leader command moves", 2, None),
+    "detour_fraction": (
+        "float",
+        "probability that an extension failing at the node its sample chose is followed by a detour from it, "
+        "an extension one task step in a random task-space direction, instead of a posture move (0: off)",
+        0.0,
+        1.0,
+    ),
     "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
     "null_space": ("choice", "null-space objective of the kinematic controller", None, None),
     "null_gain": ("float", "null-space gain (fraction of the objective's error per command)", 0.0, 1.0),
