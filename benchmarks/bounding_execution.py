@@ -1,19 +1,23 @@
-"""Bounding plans executed under model error and sensor noise: open loop, TVLQR, and the primitives re-run.
+"""Bounding plans run under model error and sensor noise: open loop, TVLQR, TVLQR + touchdown servo, primitives.
 
 Issue 35's execution target (docs/experiments.md E5): plans of BoundingRRT, each executed on ``--draws``
 perturbed robots (body mass +-10 %, each leg link's inertia +-20 %, measurement noise; the
-defaults of :class:`~ompl_taskspace.locomotion.bounding.execution.Perturbation`) three ways, on the
-same draws and the same noise: the plan's torques open loop, the torques with time-varying LQR
-feedback along the plan, and the plan's primitives re-run by their own task-space controller
+defaults of :class:`~ompl_taskspace.locomotion.bounding.execution.Perturbation`) in each way of
+:data:`~ompl_taskspace.locomotion.bounding.execution.METHODS`, on the same draws and the same noise:
+the plan's torques open loop, the torques with time-varying LQR feedback along the plan, the same
+with the stance feet kept and the landing foot servoed into an impact inside the friction cone,
+and the plan's primitives re-run by their own task-space controller
 (:mod:`ompl_taskspace.locomotion.bounding.execution`). A run crosses when the body reaches the
 goal and nothing failed until the plan's duration was over.
 
 Plans: the bounding problem on each ``--terrains`` board (terrain seed ``--terrain-seed``), with each
 ``--settle`` primitive, planned by BoundingRRT with each of ``--seeds`` for at most ``--time``
 seconds; only exact plans are executed. Each plan is saved in ``<out>/plans/`` and reused when the
-script runs again (so the executions of a committed result can be repeated without planning).
-Written to ``<out>/EXECUTION.md`` and ``<out>/execution.json``, with a Rerun replay of the first plan
-of each terrain and primitive beside its three executions of the first draw in ``<out>/replays/``
+script runs again (so the executions of a committed result can be repeated without planning); a
+saved plan whose edges no longer re-propagate (the primitives changed since) is planned again with
+the same seed and time limit, and the report says so. Written to ``<out>/EXECUTION.md`` and
+``<out>/execution.json``, with a Rerun replay of the first plan of each terrain and primitive beside
+its executions of the first draw in ``<out>/replays/``
 (:func:`~ompl_taskspace.replay.bounding_execution.write_execution_rrd`):
 
     python benchmarks/bounding_execution.py --terrains flat,rough --settle false,true --seeds 1,2 --draws 10
@@ -70,11 +74,12 @@ def plan_once(terrain: str, settle: bool, terrain_seed: int, seed: int, time_lim
 
 
 def load_or_plan(
-    out: Path, terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float
+    out: Path, terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float, replan: bool = False
 ) -> dict[str, object]:
-    """The plan saved in ``out/plans`` for this problem and seed, or a new one (saved)."""
+    """The plan saved in ``out/plans`` for this problem and seed, or a new one (saved); ``replan``: a new
+    one in any case (it replaces the saved one)."""
     path = out / "plans" / f"{terrain}_ts{terrain_seed}_{'settle' if settle else 'chain'}_seed{seed}.npz"
-    if path.exists():
+    if path.exists() and not replan:
         data = np.load(path)
         exact = bool(data["exact"])
         return {
@@ -84,6 +89,7 @@ def load_or_plan(
             "plan_time": float(data["plan_time"]),
             "time_limit": float(data["time_limit"]),
             "file": path,
+            "source": "saved",
         }
     plan = plan_once(terrain, settle, terrain_seed, seed, time_limit)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -98,13 +104,38 @@ def load_or_plan(
     )
     plan["file"] = path
     plan["time_limit"] = time_limit
+    plan["source"] = "replanned" if replan else "new"
     return plan
+
+
+def nominal_of(
+    out: Path, terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float, problem: object
+) -> tuple[dict[str, object], ex.NominalTrajectory | None]:
+    """The saved (or new) plan and its nominal trajectory (None for no exact plan).
+
+    A saved plan whose edges no longer re-propagate (the primitives changed since it was planned:
+    :class:`~ompl_taskspace.locomotion.bounding.execution.ExecutionError`) is planned again with the
+    same seed and time limit, and replaces the saved one (``plan["source"] == "replanned"``).
+    """
+    plan = load_or_plan(out, terrain, settle, terrain_seed, seed, time_limit)
+    for again in (False, True):
+        if not plan["exact"]:
+            return plan, None
+        try:
+            nominal = ex.record_nominal(problem, list(plan["states"]), list(plan["controls"]))  # type: ignore[arg-type, call-overload]
+        except ex.ExecutionError as exc:
+            if again or plan["source"] != "saved":
+                raise
+            print(f"  the saved plan no longer re-propagates ({exc}): planning again", flush=True)
+            plan = load_or_plan(out, terrain, settle, terrain_seed, seed, time_limit, replan=True)
+            continue
+        return plan, nominal
+    raise AssertionError("unreachable")
 
 
 def execute_plan(
     problem: object,
-    states: np.ndarray,
-    controls: np.ndarray,
+    nominal: ex.NominalTrajectory,
     draws: int,
     draw_seed: int,
     key: tuple[int, ...],
@@ -114,7 +145,7 @@ def execute_plan(
     ``replay``: write the plan and its executions of the first draw there."""
     pert = ex.Perturbation()
     t0 = time.process_time()
-    nominal = ex.record_nominal(problem, list(states), list(controls))  # type: ignore[arg-type]
+    states, controls = nominal.states, nominal.controls
     gains = ex.tracking_gains(problem, nominal)  # type: ignore[arg-type]
     info = {
         "duration": nominal.duration,
@@ -155,6 +186,7 @@ def execute_plan(
                     "tracking_rms_m": run.tracking_rms,
                     "tracking_max_m": run.tracking_max,
                     "scaled_steps": run.scaled_steps,
+                    "servo_steps": run.servo_steps,
                     "cpu_s": time.process_time() - c0,
                 }
             )
@@ -235,7 +267,8 @@ def main(argv: list[str] | None = None) -> int:
         for ti, terrain in enumerate(terrains):
             for settle in settles:
                 for seed in seeds:
-                    plan = load_or_plan(out, terrain, settle, args.terrain_seed, seed, args.time)
+                    problem = make_problem("bounding", problem_overrides(terrain, settle, args.terrain_seed))
+                    plan, nominal = nominal_of(out, terrain, settle, args.terrain_seed, seed, args.time, problem)
                     label = f"{terrain}, {'settle' if settle else 'chain'}"
                     entry: dict[str, object] = {
                         "terrain": terrain,
@@ -245,19 +278,18 @@ def main(argv: list[str] | None = None) -> int:
                         "plan_time_s": plan["plan_time"],
                         "time_limit_s": plan["time_limit"],
                         "file": Path(str(plan["file"])).name,
+                        "source": plan["source"],
                     }
                     plans.append(entry)
                     print(f"{label}, seed {seed}: {'exact plan' if plan['exact'] else 'no exact plan'}", flush=True)
-                    if not plan["exact"]:
+                    if nominal is None:
                         continue
-                    problem = make_problem("bounding", problem_overrides(terrain, settle, args.terrain_seed))
                     key = (ti, int(settle), seed)
                     first = label not in groups
                     name = f"{terrain}_{'settle' if settle else 'chain'}_seed{seed}.rrd"
                     rows, info = execute_plan(
                         problem,
-                        np.asarray(plan["states"]),
-                        np.asarray(plan["controls"]),
+                        nominal,
                         args.draws,
                         args.draw_seed,
                         key,
@@ -287,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Perturbation per draw: body mass x (1 +- U({pert.body_mass:g})), each leg link's inertia about its joint "
         f"x (1 +- U({pert.leg_inertia:g})); measured state noise {pert.position_noise:g} m or rad (positions), "
-        f"{pert.velocity_noise:g} m/s or rad/s (velocities), every 4 ms step. The three methods run on the same "
+        f"{pert.velocity_noise:g} m/s or rad/s (velocities), every 4 ms step. The methods run on the same "
         "draws and the same noise. A run crosses when the body reaches the goal and nothing failed until the "
         "plan's duration was over (or up to 0.5 s later, until the goal is reached).",
         "",
@@ -300,13 +332,16 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "## Plans",
         "",
-        "| terrain | primitive | seed | exact | planning [s] (limit) | primitives | motion [s] | distance [m] | work [J] "
-        "| gains CPU [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "Plan: `saved` (reused from `plans/`), `new`, or `replanned` (the saved plan's edges no longer "
+        "re-propagated on the current primitives: planned again with the same seed and time limit).",
+        "",
+        "| terrain | primitive | seed | plan | exact | planning [s] (limit) | primitives | motion [s] | distance [m] "
+        "| work [J] | gains CPU [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for p in plans:
         lines.append(
-            f"| {p['terrain']} | {'settle' if p['settle'] else 'chain'} | {p['seed']} | {p['exact']} "
+            f"| {p['terrain']} | {'settle' if p['settle'] else 'chain'} | {p['seed']} | {p['source']} | {p['exact']} "
             f"| {float(p['plan_time_s']):.1f} ({float(p['time_limit_s']):g}) | {p.get('primitives', '-')} "
             f"| {float(p.get('duration', math.nan)):.2f} | {float(p.get('distance', math.nan)):.2f} "
             f"| {float(p.get('work_j', math.nan)):.2f} "

@@ -103,9 +103,15 @@ def test_no_perturbation_and_no_noise_reproduce_the_plan_exactly(plan, gains):
     for method in ex.METHODS:
         run = ex.execute(method, problem, nominal, ex.ModelError(), none, np.random.default_rng(1), gains)
         assert run.crossed, (method, run.status)
+        assert run.work > 0
+        if method == "tvlqr_touchdown":
+            # the servo replaces the plan's leg torques before each touchdown: near the plan, not on it
+            first = next(k for k, s in enumerate(nominal.steps) if s.landing) - 6  # 24 ms before the first landing
+            assert run.servo_steps > 0 and np.array_equal(run.states[:first], nominal.states[:first])
+            assert 0.0 < run.tracking_max < 0.01
+            continue
         assert len(run.states) >= n and np.array_equal(run.states[:n], nominal.states), method
         assert run.tracking_max == 0.0
-        assert run.work > 0
 
 
 def test_linearization_matches_finite_differences_to_second_order(plan):
@@ -315,3 +321,202 @@ def test_the_benchmark_summary_counts_crossings_with_wilson_intervals_and_refuse
     assert "0/1 = 0%" in open_loop and "| - |" in open_loop  # no crossed run: no work of crossed runs
     assert script.main(["--settle", "maybe"]) == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_impact_cone_velocity_is_the_nearest_velocity_whose_impulse_is_inside_the_cone():
+    """For random inverse inertias G (SPD), ground normals and foot velocities: the impulse -G^-1 v of the
+    result lies in the cone, its speed into the ground is at least the minimum, a velocity already
+    admissible is kept, and no admissible velocity sampled near the input is closer to it."""
+    rng = np.random.default_rng(7)
+    mu, speed = 0.5, 0.3
+    kept = moved = 0
+    for _ in range(200):
+        L = rng.normal(size=(2, 2))
+        G = L @ L.T + 0.05 * np.eye(2)
+        th = rng.uniform(-0.4, 0.4)
+        n = np.array((-np.sin(th), np.cos(th)))
+        t = np.array((n[1], -n[0]))
+        vf = rng.normal(0.0, 1.0, 2) - 0.5 * n
+
+        def admissible(v: np.ndarray, slack: float = 1e-9, G=G, n=n, t=t) -> bool:
+            lam = -np.linalg.solve(G, v)
+            return abs(lam @ t) <= mu * (lam @ n) + slack and -(v @ n) >= speed - slack
+
+        v = ex.impact_cone_velocity(G, (float(n[0]), float(n[1])), vf, mu, speed)
+        assert admissible(v)
+        if admissible(vf, slack=0.0):
+            kept += 1
+            assert np.allclose(v, vf)
+            continue
+        moved += 1
+        if -(v @ n) > speed + 1e-9:  # the projection itself (not raised to the minimum speed)
+            for _ in range(50):
+                w = vf + rng.normal(0.0, 1.0, 2) * np.linalg.norm(vf - v)
+                if admissible(w, slack=0.0):
+                    assert np.linalg.norm(w - vf) >= np.linalg.norm(v - vf) - 1e-9
+    assert kept >= 10 and moved >= 10
+
+
+def test_inverse_inertia_gives_the_impulse_of_the_impact_map(plan):
+    """The contact dynamics' impact of a landing foot (in flight, and with the other foot in stance) has the
+    impulse -G^-1 v_f of inverse_inertia's G, v_f the foot's velocity before it."""
+    import pinocchio as pin
+
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    cd = plant.contact
+    model, data = cd.model, cd.model.createData()
+    rf = pin.LOCAL_WORLD_ALIGNED
+    checked = 0
+    for k, s in enumerate(nominal.steps):
+        if not s.landing:
+            continue
+        q1 = plant.step_map(nominal.states[k], nominal.torques[k], ex.Step(s.contacts, s.dt))
+        q, v = q1[:7], q1[7:]
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        Jf = pin.getFrameJacobian(model, data, cd.foot_id[s.landing], rf)[0:3:2]
+        stance = [c for c in s.after if c.leg != s.landing]
+        Jc = (
+            np.vstack([pin.getFrameJacobian(model, data, cd.foot_id[c.leg], rf)[0:3:2] for c in stance])
+            if stance
+            else None
+        )
+        cd.update_kinematics(q, v)
+        anchored = plant.anchored([c.leg for c in s.after])
+        imp = cd.impact(q, v, anchored, s.landing)
+        if len(imp.contacts) != len(anchored):
+            continue  # a stance foot released by the impact: another contact set
+        G = ex.inverse_inertia(M, Jf, Jc)
+        vf = cd.foot_velocity(s.landing)
+        assert np.allclose(imp.impulses[s.landing], -np.linalg.solve(G, vf), rtol=1e-6, atol=1e-8)
+        checked += 1
+    assert checked >= 2
+
+
+def test_the_touchdown_servo_sets_the_landing_foots_acceleration_and_keeps_the_other_legs_torques(plan):
+    import pinocchio as pin
+
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    cd = plant.contact
+    o = ex.ExecutionOptions()
+    servo = ex.TouchdownServo(cd, o, problem.dynamics.options.touchdown_speed)
+    data = cd.model.createData()
+    rf = pin.LOCAL_WORLD_ALIGNED
+    checked = 0
+    for k, s in enumerate(nominal.steps):
+        if not s.landing or s.reanchor:
+            continue
+        x, u = nominal.states[k], nominal.torques[k]
+        cd.update_kinematics(x[:7], x[7:])
+        contacts = plant.anchored(s.start)
+        assert servo.landing_leg(x, contacts, s.landing, 0.0) == s.landing  # due now on the plan's clock
+        out = servo.torques(x, u, contacts, s.landing)
+        other = [j - 3 for leg in ("back", "front") if leg != s.landing for j in ex.LEG_JOINTS[leg]]
+        assert np.array_equal(out[other], u[other])
+        fw = cd.forward(x[:7], x[7:], out, contacts)
+        pin.forwardKinematics(cd.model, data, x[:7], x[7:], fw.a)
+        pin.updateFramePlacements(cd.model, data)
+        fid = cd.foot_id[s.landing]
+        acc = pin.getFrameClassicalAcceleration(cd.model, data, fid, rf).linear[0:3:2]
+        assert np.linalg.norm(acc) <= o.touchdown_accel + 1e-6
+        vf = pin.getFrameVelocity(cd.model, data, fid, rf).linear[0:3:2]
+        # the commanded acceleration points from the foot's velocity toward an admissible one
+        pin.computeJointJacobians(cd.model, data, x[:7])
+        M = pin.crba(cd.model, data, x[:7])
+        M = np.triu(M) + np.triu(M, 1).T
+        Jf = pin.getFrameJacobian(cd.model, data, fid, rf)[0:3:2]
+        Jc = (
+            np.vstack([pin.getFrameJacobian(cd.model, data, cd.foot_id[c.leg], rf)[0:3:2] for c in fw.contacts])
+            if fw.contacts
+            else None
+        )
+        _, surf = cd.gap(s.landing)
+        G = ex.inverse_inertia(M, Jf, Jc)
+        target = ex.impact_cone_velocity(G, surf.normal, vf, o.impact_cone * cd.friction, servo.speed)
+        a_star = o.touchdown_gain * (target - vf)
+        a_star *= min(1.0, o.touchdown_accel / max(np.linalg.norm(a_star), 1e-12))
+        assert np.allclose(acc, a_star, atol=1e-6 * max(1.0, np.linalg.norm(a_star)))
+        checked += 1
+    assert checked >= 2 and servo.steps == checked
+
+
+def test_stance_safe_torque_keeps_a_stance_foot_the_feedforward_keeps(plan):
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    cd = plant.contact
+    mu = 0.9 * cd.friction
+    rng = np.random.default_rng(11)
+    released = 0
+    for k in [k for k, s in enumerate(nominal.steps) if len(s.start) == 2][::4]:
+        x, u0 = nominal.states[k], nominal.torques[k]
+        cd.update_kinematics(x[:7], x[7:])
+        stance = plant.anchored(nominal.steps[k].start)
+        if len(cd.forward(x[:7], x[7:], u0, stance).contacts) < 2:
+            continue
+        for _ in range(5):
+            u1 = u0 + rng.uniform(-6.0, 6.0, 4)
+            u, _ = ex.stance_safe_torque(cd, x[:7], x[7:], u0, u1, stance, mu, plant.tau_max)
+            if len(cd.forward(x[:7], x[7:], u1, stance).contacts) < 2:
+                released += 1
+                assert len(cd.forward(x[:7], x[7:], u, stance).contacts) == 2
+                share = ex.friction_safe_share(cd, x[:7], x[7:], u0, u1, stance, mu)
+                assert np.allclose(u, u0 + share * (u1 - u0))
+    assert released >= 1
+
+
+def test_tvlqr_touchdown_runs_are_valid_simulations_and_reproducible(plan, gains):
+    problem, _, _, nominal = plan
+    pert = ex.Perturbation()
+    error = pert.draw(np.random.default_rng(4))
+    runs = [
+        ex.execute("tvlqr_touchdown", problem, nominal, error, pert, np.random.default_rng(5), gains) for _ in range(2)
+    ]
+    run = runs[0]
+    assert np.array_equal(runs[1].states, run.states) and runs[1].status == run.status
+    assert run.servo_steps > 0
+    plant = ex.Plant(problem.dynamics, ex.perturbed_robot(problem.robot, error))
+    for k, s in enumerate(run.steps):
+        assert np.abs(plant.step_map(run.states[k], run.torques[k], s) - run.states[k + 1]).max() < 1e-12
+        assert plant.state_ok(run.states[k + 1])
+    with pytest.raises(InvalidValueError, match="touchdown_window"):
+        ex.ExecutionOptions(touchdown_window=0.0)
+    with pytest.raises(InvalidValueError, match="impact_cone"):
+        ex.ExecutionOptions(impact_cone=1.5)
+
+
+def test_a_saved_plan_that_no_longer_repropagates_is_planned_again(plan, monkeypatch, tmp_path):
+    """The benchmark's plans are reused from disk; one whose edges no longer re-propagate (the primitives
+    changed since) is planned again, and only once."""
+    from conftest import benchmark_script
+
+    script = benchmark_script("bounding_execution")
+    problem, states, controls, _ = plan
+    stale = [s.copy() for s in states]
+    stale[1][0] += 1e-3
+    calls = []
+
+    def fake(out, terrain, settle, terrain_seed, seed, time_limit, replan=False):
+        calls.append(replan)
+        return {
+            "exact": True,
+            "states": states if replan else stale,
+            "controls": controls,
+            "plan_time": 0.0,
+            "time_limit": time_limit,
+            "file": tmp_path / "plan.npz",
+            "source": "replanned" if replan else "saved",
+        }
+
+    monkeypatch.setattr(script, "load_or_plan", fake)
+    got, nominal = script.nominal_of(tmp_path, "flat", False, 0, 1, 1.0, problem)
+    assert calls == [False, True] and got["source"] == "replanned"
+    assert nominal is not None and np.array_equal(nominal.states[-1], states[-1])
+    calls.clear()
+    monkeypatch.setattr(script, "load_or_plan", lambda *a, **k: {**fake(*a, **k), "states": stale})
+    with pytest.raises(ex.ExecutionError, match="edge 0"):
+        script.nominal_of(tmp_path, "flat", False, 0, 1, 1.0, problem)
+    assert calls == [False, True]

@@ -3,8 +3,8 @@
 :func:`write_execution_rrd` draws, on one timeline, the plan (the nominal trajectory of
 :func:`~ompl_taskspace.locomotion.bounding.execution.record_nominal`, coloured by its contact
 mode as in :mod:`ompl_taskspace.replay.bounding`) and each execution of it
-(:class:`~ompl_taskspace.locomotion.bounding.execution.Execution`: open loop, TVLQR, the
-primitives re-run), each in its own colour, over the terrain:
+(:class:`~ompl_taskspace.locomotion.bounding.execution.Execution`: open loop, TVLQR, TVLQR with
+the touchdown servo, the primitives re-run), each in its own colour, over the terrain:
 
 =============================  ==================================================================
 ``world/terrain``              the terrain's surface (static)
@@ -42,6 +42,7 @@ FloatArray = NDArray[np.float64]
 METHOD_COLORS = {
     "open_loop": (220, 60, 60),
     "tvlqr": (30, 150, 150),
+    "tvlqr_touchdown": (60, 90, 220),
     "primitives": (200, 150, 30),
     "nominal": (60, 60, 60),
 }

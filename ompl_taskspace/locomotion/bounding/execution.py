@@ -1,4 +1,5 @@
-"""A bounding plan executed on a perturbed robot: open-loop torques, time-varying LQR, or the primitives re-run.
+"""A bounding plan executed on a perturbed robot: open-loop torques, time-varying LQR (with or without a
+touchdown servo), or the primitives re-run.
 
 Shkolnik, Levashov, Manchester & Tedrake (IJRR 2011, sec. 7) stabilise planned bounds with a
 feedback controller, since a plan made on a model is executed on a robot that differs from it.
@@ -25,7 +26,7 @@ model with those inertias. The controllers measure ``y = x + n`` with Gaussian n
 (``position_noise`` on the seven positions, ``velocity_noise`` on the seven velocities) drawn
 anew every integration step; contact events (touchdowns, liftoffs) are sensed exactly.
 
-**Three ways to execute a plan** on the perturbed plant, each from the plan's start state:
+**Four ways to execute a plan** on the perturbed plant, each from the plan's start state:
 
 * **open loop** (:func:`execute_open_loop`): ``u(t) = u*_k`` with ``t_k <= t < t_{k+1}`` on the
   nominal time grid (no measurement at all);
@@ -45,6 +46,15 @@ anew every integration step; contact events (touchdowns, liftoffs) are sensed ex
   the same mode, at most ``lookahead`` segments on, and counts the time from there; a segment
   that lasts longer than the plan's holds its last step. A mode the plan has not got next falls
   back to the time index, without feedback while the modes differ;
+* **TVLQR with the touchdown servo** (:func:`execute_tvlqr_touchdown`): the same, with two changes
+  at the contact events, where the executed robot leaves the plan's timing. A stance foot the
+  feedforward keeps on the ground is not released by the feedback (:func:`stance_safe_torque`).
+  And the foot due to land first, once its touchdown is less than ``touchdown_window`` away (on
+  the tracker's clock, or predicted from the foot's own gap and speed: the phase read from the
+  state), has its leg's torques replaced by a servo of its velocity onto the nearest one whose
+  impact impulse lies inside the friction cone (:class:`TouchdownServo`,
+  :func:`impact_cone_velocity`): an early or late touchdown is made admissible instead of fought,
+  the body's feedback left to the other leg;
 * **primitives re-run** (:func:`execute_primitives`): each primitive of the plan, with its
   parameters, run by its own task-space controller (on the nominal model, from noisy
   measurements) on the perturbed plant from the state the last one left: the primitive's own
@@ -85,7 +95,7 @@ from ompl_taskspace.locomotion.bounding.bound_simulation import (
 )
 from ompl_taskspace.locomotion.bounding.contact_dynamics import Contact, ContactDynamics, mode_name
 from ompl_taskspace.locomotion.bounding.foot_targets import FootTargets
-from ompl_taskspace.robots.bounding_dog import LEGS
+from ompl_taskspace.robots.bounding_dog import LEG_JOINTS, LEGS
 
 if TYPE_CHECKING:
     from ompl_taskspace.core.problem import Problem
@@ -98,7 +108,7 @@ FloatArray = NDArray[np.float64]
 #: the leg links whose inertia :class:`ModelError` scales, in the order of its ``leg_inertia``
 LEG_LINKS = ("back_hip", "back_knee", "front_hip", "front_knee")
 #: the execution methods, by name
-METHODS = ("open_loop", "tvlqr", "primitives")
+METHODS = ("open_loop", "tvlqr", "tvlqr_touchdown", "primitives")
 #: how far a re-simulated edge may end from the plan's stored state [m, rad, m/s, rad/s]: the
 #: simulation is deterministic, but a plan made in another process can differ in the last bits
 REPROPAGATION_TOLERANCE = 1e-8
@@ -273,6 +283,7 @@ class Execution:
             at the same time [m] (over the plan's duration).
         scaled_steps: TVLQR: steps whose feedback was scaled down to keep the predicted ground forces
             inside the friction cone (:func:`friction_safe_share`).
+        servo_steps: TVLQR with the touchdown servo: steps with a servoed landing foot (:class:`TouchdownServo`).
     """
 
     method: str
@@ -288,6 +299,7 @@ class Execution:
     tracking_rms: float = math.nan
     tracking_max: float = math.nan
     scaled_steps: int = 0
+    servo_steps: int = 0
 
     @property
     def crossed(self) -> bool:
@@ -728,11 +740,20 @@ class ExecutionOptions:
         friction_margin: TVLQR: the share of the friction coefficient whose cone the predicted
             ground forces are kept in (:func:`friction_safe_torque`); None: the primitive's own
             ``friction_margin``.
+        touchdown_window: TVLQR with the touchdown servo: a free foot is servoed once its touchdown is
+            less than this far ahead, on the tracker's clock or predicted from its gap and speed [s].
+        touchdown_gain: The servo's velocity gain ``k`` of ``p'' = k (v* - p')`` [1/s].
+        touchdown_accel: The largest foot acceleration the servo commands [m/s^2].
+        impact_cone: The share of the friction coefficient whose cone the landing impulse is aimed into.
     """
 
     extra_time: float = 0.5
     lookahead: int = 3
     friction_margin: float | None = None
+    touchdown_window: float = 0.02
+    touchdown_gain: float = 50.0
+    touchdown_accel: float = 100.0
+    impact_cone: float = 0.5
 
     def __post_init__(self) -> None:
         if not (self.extra_time >= 0 and math.isfinite(self.extra_time)):
@@ -741,6 +762,12 @@ class ExecutionOptions:
             raise InvalidValueError("lookahead", self.lookahead, "a number of segments >= 1")
         if self.friction_margin is not None and not 0 < self.friction_margin <= 1:
             raise InvalidValueError("friction_margin", self.friction_margin, "a share in (0, 1]")
+        for key in ("touchdown_window", "touchdown_gain", "touchdown_accel"):
+            value = getattr(self, key)
+            if not (value > 0 and math.isfinite(value)):
+                raise InvalidValueError(key, value, "a positive number")
+        if not 0 < self.impact_cone <= 1:
+            raise InvalidValueError("impact_cone", self.impact_cone, "a share of the friction coefficient in (0, 1]")
 
 
 def _goal_test(problem: Problem) -> Callable[[FloatArray], bool]:
@@ -861,6 +888,23 @@ class _ModeTracker:
         k = int(np.searchsorted(nom.times[a:b], target + 1e-12, side="right")) - 1 + a
         return min(max(k, a), b - 1), True
 
+    def time_left(self, t: float) -> float:
+        """How long until the current segment's end on this clock [s] (negative: overdue; inf: no matched segment)."""
+        nom = self.nominal
+        if not self.matched:
+            return math.inf
+        a, b = nom.segments[self.segment]
+        return float(nom.times[b] - (nom.times[a] + (t - self.since)))
+
+    def landing(self, t: float) -> tuple[str, float]:
+        """The leg whose touchdown ends the current segment, and how long until it on this clock [s]
+        (negative: overdue), or ``("", inf)`` (no matched segment, or one that does not end in a touchdown)."""
+        nom = self.nominal
+        if not self.matched:
+            return "", math.inf
+        leg = nom.steps[nom.segments[self.segment][1] - 1].landing
+        return (leg, self.time_left(t)) if leg else ("", math.inf)
+
 
 def execute_tvlqr(
     problem: Problem,
@@ -872,7 +916,33 @@ def execute_tvlqr(
     options: ExecutionOptions | None = None,
 ) -> Execution:
     """The plan's torques with TVLQR feedback on noisy measurements, on ``robot`` (module docstring)."""
-    o = options or ExecutionOptions()
+    return _track(problem, nominal, gains, robot, perturbation, rng, options or ExecutionOptions(), touchdown=False)
+
+
+def execute_tvlqr_touchdown(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    gains: TrackingGains,
+    robot: Robot | ExecutionRobot,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """TVLQR with the stance feet kept and the landing feet servoed into an in-cone impact (module docstring)."""
+    return _track(problem, nominal, gains, robot, perturbation, rng, options or ExecutionOptions(), touchdown=True)
+
+
+def _track(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    gains: TrackingGains,
+    robot: Robot | ExecutionRobot,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    o: ExecutionOptions,
+    touchdown: bool,
+) -> Execution:
+    """TVLQR along ``nominal``; ``touchdown``: with :class:`TouchdownServo` and the stance feet kept."""
     plant = Plant(_dynamics(problem), robot)
     stop = _Stop(problem, nominal.duration, o.extra_time)
     tracker = _ModeTracker(nominal, o.lookahead)
@@ -884,6 +954,7 @@ def execute_tvlqr(
     mu = margin * model.friction
     n = plant.nq
     scaled = [0]
+    servo = TouchdownServo(model, o, problem.dynamics.options.touchdown_speed) if touchdown else None  # type: ignore[attr-defined]
 
     def torque(k: int, t: float, x: FloatArray, contacts: tuple[Contact, ...]) -> FloatArray:
         i, same = tracker.index(t, contacts)
@@ -894,13 +965,204 @@ def execute_tvlqr(
         u1 = np.clip(u0 - gains.K[i] @ (y - nominal.states[i]), -plant.tau_max, plant.tau_max)
         u, changed = u1, False
         if contacts:
-            u, changed = friction_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
+            if servo is not None:
+                u, changed = stance_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
+            else:
+                u, changed = friction_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
         scaled[0] += changed
+        if servo is not None:
+            leg = servo.landing_leg(y, contacts, *tracker.landing(t))
+            if leg:
+                u = np.clip(servo.torques(y, u, contacts, leg), -plant.tau_max, plant.tau_max)
         return u
 
-    run = plant.run(nominal.states[0], torque, reanchor=_time_boundaries(starts), stop=stop, method="tvlqr")
+    run = plant.run(
+        nominal.states[0],
+        torque,
+        reanchor=_time_boundaries(starts),
+        stop=stop,
+        method="tvlqr_touchdown" if touchdown else "tvlqr",
+    )
     run.scaled_steps = scaled[0]
+    if servo is not None:
+        run.servo_steps = servo.steps
     return _finish(run, stop, nominal)
+
+
+def stance_safe_torque(
+    model: ContactDynamics,
+    q: FloatArray,
+    v: FloatArray,
+    u0: FloatArray,
+    u1: FloatArray,
+    contacts: tuple[Contact, ...],
+    mu: float,
+    tau_max: FloatArray,
+) -> tuple[FloatArray, bool]:
+    """:func:`friction_safe_torque`, and a stance foot that the feedforward ``u0`` keeps on the ground is not
+    released by the feedback: when the model releases a contact under ``u1`` (its normal force would pull)
+    but keeps every contact under ``u0``, the feedback is scaled to the largest share that keeps them all
+    inside the cone (:func:`friction_safe_share`, which counts a release as unsafe).
+
+    A foot released by the feedback alone is not a liftoff of the plan: it leaves the ground with the
+    leg's full torque on it and, on the next step, falls back moving along the ground, an impact no
+    friction cone holds (the slips at touchdown in double stance of round 3's development run).
+    """
+    f1 = model.forward(q, v, u1, contacts)
+    if len(f1.contacts) < len(contacts) and len(model.forward(q, v, u0, contacts).contacts) == len(contacts):
+        share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
+        return u0 + share * (u1 - u0), True
+    return friction_safe_torque(model, q, v, u0, u1, contacts, mu, tau_max)
+
+
+def impact_cone_velocity(
+    G: FloatArray, normal: tuple[float, float], vf: FloatArray, mu: float, speed: float
+) -> FloatArray:
+    """The landing foot velocity nearest ``vf`` whose impact impulse lies in the friction cone ``mu`` [m/s].
+
+    The perfectly inelastic impact stops the foot with the impulse ``Lambda = -G^-1 v_f`` (``G`` the
+    foot's inverse inertia, the stance feet held: :func:`inverse_inertia`). ``Lambda`` is in the cone
+    spanned by ``n + mu t`` and ``n - mu t`` (``n`` the ground normal, ``t`` its tangent) exactly when
+    ``v_f`` is in the cone spanned by ``w+ = -G (n + mu t)`` and ``w- = -G (n - mu t)`` (a linear map of a
+    cone): ``vf`` itself when ``vf = a w+ + b w-`` with ``a, b >= 0``, else its Euclidean projection onto the
+    nearer edge ray. A speed into the ground ``-v . n`` below ``speed`` is raised to it along the same ray
+    (the foot must still arrive), along ``-G n`` (the impact-free direction) if the projection is 0.
+    """
+    n = np.array(normal, dtype=float)
+    tg = np.array((n[1], -n[0]))
+    wp, wm = -G @ (n + mu * tg), -G @ (n - mu * tg)
+    ab = np.linalg.solve(np.column_stack((wp, wm)), vf)
+    if ab.min() >= 0.0:
+        v = np.array(vf, dtype=float)
+    else:
+        cands = [max(float(vf @ w) / float(w @ w), 0.0) * w for w in (wp, wm)]
+        v = min(cands, key=lambda c: float(np.linalg.norm(vf - c)))
+    vn = -float(v @ n)
+    if vn < speed:
+        v = v * (speed / vn) if vn > 1e-9 else -G @ n * (speed / float(n @ G @ n))
+    return v
+
+
+def inverse_inertia(M: FloatArray, Jf: FloatArray, Jc: FloatArray | None) -> FloatArray:
+    """A landing foot's inverse inertia of the impact map, ``G = Jf M^-1 Jf^T``, or with stance feet (rows
+    ``Jc``) held the Schur complement ``K_ff - K_fs K_ss^-1 K_sf`` of ``K = [Jc; Jf] M^-1 [Jc; Jf]^T``
+    (as :func:`~ompl_taskspace.locomotion.bounding.task_space_control.impact_free_velocity`)."""
+    if Jc is None:
+        return Jf @ np.linalg.solve(M, Jf.T)
+    J = np.vstack((Jc, Jf))
+    K = J @ np.linalg.solve(M, J.T)
+    k = Jc.shape[0]
+    return K[k:, k:] - K[k:, :k] @ np.linalg.solve(K[:k, :k], K[:k, k:])
+
+
+class TouchdownServo:
+    """A landing foot's velocity servoed onto one whose impact impulse is inside the friction cone.
+
+    **Which feet.** A free foot lands soon when the plan's touchdown that ends the tracked segment is
+    less than ``touchdown_window`` ahead on the tracker's clock (or overdue: the executed robot lands
+    late), or when its own gap ``g`` and speed into the ground ``v_n`` predict the impact sooner,
+    ``g / v_n < touchdown_window`` (the phase read from the state: the robot lands early).
+
+    **Where to.** Its velocity target ``v*`` is :func:`impact_cone_velocity` of its present velocity
+    (cone ``impact_cone * friction``, speed into the ground at least the primitive's ``touchdown_speed``),
+    on the controller's (nominal) model and the measured state.
+
+    **How.** With the contact set held, the foot's acceleration ``p'' = J_f v' + a_f`` is affine in the
+    torques (the constrained dynamics are), ``p''(u + du) = p''(u) + D du_L`` for the landing leg's two
+    joints ``L`` (``D`` 2 x 2, from one forward solve per joint, 1e-3 N m apart), and its joints' torques
+    become ``u_L + D^-1 (a* - p''(u))``, ``a* = k (v* - p')`` with at most ``touchdown_accel``. The other
+    leg keeps the TVLQR torques: the body's feedback is the stance legs' (the paper's transverse idea:
+    the impact time is not fought, the impact is made admissible whenever it comes).
+
+    Attributes:
+        steps: Steps with a servoed foot so far (a counter).
+    """
+
+    def __init__(self, model: ContactDynamics, options: ExecutionOptions, speed: float) -> None:
+        import pinocchio as pin
+
+        self._pin = pin
+        self.model = model
+        self.options = options
+        self.speed = float(speed)
+        self.data = model.model.createData()
+        self.steps = 0
+
+    def landing_leg(self, y: FloatArray, contacts: tuple[Contact, ...], planned: str, t_left: float) -> str:
+        """The free leg to servo at the measured state ``y`` (class docstring), or "".
+
+        Of the free legs whose touchdown is due within ``touchdown_window`` (the planned one by
+        ``t_left`` [s] on the tracker's clock, any by its gap over its speed into the ground), the one
+        due first: the other's impact comes after that one has changed the velocities, with a
+        different inverse inertia (the first foot then held), so it is servoed once the first is down.
+        """
+        cd = self.model
+        n = cd.nv
+        w = self.options.touchdown_window
+        down = {c.leg for c in contacts}
+        cd.update_kinematics(y[:n], y[n:])
+        best, due = "", w
+        for leg in LEGS:
+            if leg in down:
+                continue
+            g, s = cd.gap(leg)
+            fv = cd.foot_velocity(leg)
+            vn = -(fv[0] * s.normal[0] + fv[1] * s.normal[1])
+            t_hit = t_left if leg == planned else math.inf
+            if vn > 0.0:
+                t_hit = min(t_hit, max(g, 0.0) / vn)
+            if t_hit < due:
+                best, due = leg, t_hit
+        return best
+
+    def torques(self, y: FloatArray, u: FloatArray, contacts: tuple[Contact, ...], leg: str) -> FloatArray:
+        """``u`` with the joints of ``leg`` servoing its foot (class docstring); ``u`` when the contact set
+        would change within the finite differences or ``D`` is singular."""
+        pin = self._pin
+        cd = self.model
+        o = self.options
+        model, data = cd.model, self.data
+        n = cd.nv
+        q, v = y[:n], y[n:]
+        fw0 = cd.forward(q, v, u, contacts)
+        pin.forwardKinematics(model, data, q, v, fw0.a)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        rf = pin.LOCAL_WORLD_ALIGNED
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        Jc = None
+        if fw0.contacts:
+            Jc = np.vstack([pin.getFrameJacobian(model, data, cd.foot_id[c.leg], rf)[0:3:2] for c in fw0.contacts])
+        cd.update_kinematics(q, v)
+        fid = cd.foot_id[leg]
+        Jf = pin.getFrameJacobian(model, data, fid, rf)[0:3:2]
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, rf).linear[0:3:2]
+        vf = pin.getFrameVelocity(model, data, fid, rf).linear[0:3:2]
+        _, s = cd.gap(leg)
+        target = impact_cone_velocity(inverse_inertia(M, Jf, Jc), s.normal, vf, o.impact_cone * cd.friction, self.speed)
+        a_star = o.touchdown_gain * (target - vf)
+        norm = float(np.linalg.norm(a_star))
+        if norm > o.touchdown_accel:
+            a_star *= o.touchdown_accel / norm
+        cols = [j - 3 for j in LEG_JOINTS[leg]]
+        D = np.empty((2, 2))
+        step = 1e-3  # [N m]: the accelerations are affine in the torques for a held contact set
+        for c, j in enumerate(cols):
+            e = np.zeros(len(u))
+            e[j] = step
+            fw = cd.forward(q, v, u + e, contacts)
+            if fw.contacts != fw0.contacts:
+                return u
+            D[:, c] = Jf @ (fw.a - fw0.a) / step
+        try:
+            du = np.linalg.solve(D, a_star - acc)
+        except np.linalg.LinAlgError:
+            return u
+        out = np.array(u, dtype=float)
+        out[cols] += du
+        self.steps += 1
+        return out
 
 
 def friction_safe_share(
@@ -1119,10 +1381,11 @@ def execute(
     robot = perturbed_robot(problem.robot, error)
     if method == "open_loop":
         return execute_open_loop(problem, nominal, robot, options)
-    if method == "tvlqr":
+    if method in ("tvlqr", "tvlqr_touchdown"):
         if gains is None:
             raise InvalidValueError("gains", None, "the plan's TVLQR gains (tracking_gains)")
-        return execute_tvlqr(problem, nominal, gains, robot, perturbation, rng, options)
+        run = execute_tvlqr if method == "tvlqr" else execute_tvlqr_touchdown
+        return run(problem, nominal, gains, robot, perturbation, rng, options)
     if method == "primitives":
         return execute_primitives(problem, nominal, robot, perturbation, rng, options)
     raise UnknownNameError("execution method", method, METHODS)
