@@ -315,6 +315,9 @@ class SwingUpOptions:
         torque_ratio: The steering's torque budget as a multiple of the chain's holding torque
             (:func:`holding_torque`): the PFL's torque bounds are the robot's, cut to
             ``+-torque_ratio tau_hold`` [-] (inf: the robot's; module docstring).
+        unsteered_weight: Weight of the planning coordinates the steering does not steer (the hip of
+            ``com_hip``) in its choice of the COM angle's acceleration (0: ignored;
+            :class:`~ompl_taskspace.controllers.pfl_steering.PFLSteeringOptions`) [-].
     """
 
     hip: float = 0.5
@@ -330,6 +333,7 @@ class SwingUpOptions:
     max_joint_rate: float = math.inf
     rate_horizon: float = 0.05
     torque_ratio: float = math.inf
+    unsteered_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.hip <= 1.0:
@@ -349,6 +353,7 @@ class SwingUpOptions:
             max_task_deviation=self.max_task_deviation,
             max_joint_rate=self.max_joint_rate,
             rate_horizon=self.rate_horizon,
+            unsteered_weight=self.unsteered_weight,
         )
 
 

@@ -445,3 +445,84 @@ def test_lqr_balances_the_upright_and_solves_the_riccati_equation() -> None:
     assert lqr.cost(x) < 1e-4 and np.all(np.abs(lqr(x)) <= 3.0)
     with pytest.raises(ControllerError, match="not an equilibrium"):
         EquilibriumLQR(PinocchioModel(robot), robot.actuated, np.array([1.0, 0, 0, 0, 0, 0]), dt, [-3, -3], [3, 3])
+
+
+def test_linear_accelerations_are_the_pfl_solution_before_the_torque_limits() -> None:
+    """:meth:`TaskSpacePFL.linear_accelerations` is ``compute``'s ``qdd`` while no torque binds, stays that
+    solution when the torques saturate (``compute`` then returns the plant's accelerations under the
+    applied torques), and is affine in a task's ``y''_d`` with slope :meth:`acceleration_map`."""
+    robot = make_passive_arm(6, effort_limit=BIG)
+    polar = PolarCom.from_robot(robot)
+    tasks = [
+        PFLTask(JointTaskSpace(6, [1, 2, 4, 5]), target=np.zeros(4), kp=100.0, kd=20.0),
+        PFLTask(polar.select(("theta",))),
+    ]
+    free = TaskSpacePFL(robot, tasks)
+    tight = TaskSpacePFL(robot, tasks, control_low=-0.05 * np.ones(5), control_high=0.05 * np.ones(5))
+    rng = np.random.default_rng(34)
+    for _ in range(5):
+        x = _state(6, rng)
+        acc = [None, rng.uniform(-3, 3, 1)]
+        q = free.linear_accelerations(x, acc)
+        np.testing.assert_allclose(q, free.compute(x, acc).qdd, rtol=1e-10, atol=1e-10)
+        res = tight.compute(x, acc)
+        assert res.saturated and not np.allclose(res.qdd, q)
+        np.testing.assert_allclose(tight.linear_accelerations(x, acc), q, rtol=1e-10, atol=1e-10)
+        moved = [None, acc[1] + 0.7]
+        np.testing.assert_allclose(
+            free.linear_accelerations(x, moved) - q, 0.7 * free.acceleration_map(x, 1)[:, 0], rtol=1e-9, atol=1e-9
+        )
+
+
+def _swingup_steering(weight: float):
+    from ompl_taskspace.planners.ts_rrt_pfl import SwingUpOptions, make_swingup_controller
+    from ompl_taskspace.spaces.com_task_space import com_phase_space
+
+    robot = make_passive_arm(5, effort_limit=BIG)
+    phase = com_phase_space(robot, hip=0.5)
+    options = SwingUpOptions(max_task_deviation=math.inf, max_task_acceleration=math.inf, unsteered_weight=weight)
+    steer, pfl = make_swingup_controller(robot, phase, options)
+    return steer, pfl, phase
+
+
+def test_steering_fits_the_unsteered_planning_coordinates_in_the_planning_metric() -> None:
+    """``unsteered_weight`` ``mu``: the COM angle's acceleration ``a`` minimises
+    ``(a - a*_theta)^2 + mu (q''_hip(a) - a*_hip)^2`` (the planning metric's per-coordinate optima ``a*``,
+    both weights 1 in ``com_hip``), with ``q''_hip(a)`` the hip's acceleration the PFL resolves for ``a``
+    (computed here from ``compute``); at ``mu = 0`` it is ``a*_theta``, and the larger ``mu`` the nearer the
+    hip's acceleration comes to its own optimum."""
+    from ompl_taskspace.controllers.pfl import task_terms
+
+    x = np.array([0.3, 0.05, -0.02, 0.4, 0.01, 0.8, -0.2, 0.1, -1.5, 0.3])
+    steer0, pfl, phase = _swingup_steering(0.0)
+    target = phase.phase(np.array([1.2, -0.3]), np.array([2.0, 1.5]))
+    (a_star,) = steer0.acceleration_toward(x, target)
+    hip = int(steer0.task.parts[1].indices[0])
+    _, H_hip, d_hip = task_terms(steer0.task.parts[1], x)
+    # the hip's own optimum a*_hip, from the closed form of the module docstring
+    T, s = steer0.options.horizon, steer0.scale
+    q, v = x[hip], x[5 + hip]
+    e_p, e_v = (-0.3 - q) - v * T, 1.5 - v
+    a_hip = (0.5 * T * T * e_p + s * s * T * e_v) / (0.25 * T**4 + s * s * T * T)
+
+    def hip_acc(a: float) -> float:
+        qdd = pfl.compute(x, [None, np.array([a])]).qdd
+        return float(H_hip[0] @ qdd + d_hip[0])
+
+    last_gap = abs(hip_acc(float(a_star[0])) - a_hip)
+    for mu in (0.01, 1.0, 100.0):
+        steer, _, _ = _swingup_steering(mu)
+        (a,) = steer.acceleration_toward(x, target)
+
+        def cost(val: float, mu: float = mu) -> float:
+            return (val - float(a_star[0])) ** 2 + mu * (hip_acc(val) - a_hip) ** 2
+
+        for eps in (1e-3, -1e-3, 0.1, -0.1):
+            assert cost(float(a[0])) <= cost(float(a[0]) + eps) + 1e-12
+        gap = abs(hip_acc(float(a[0])) - a_hip)
+        assert gap < last_gap
+        last_gap = gap
+    with pytest.raises(InvalidValueError, match="unsteered_weight"):
+        PFLSteeringOptions(unsteered_weight=-1.0)
+    with pytest.raises(InvalidValueError, match="unsteered_weight"):
+        PFLSteeringOptions(unsteered_weight=math.inf)

@@ -409,3 +409,20 @@ def test_a_development_member_with_torque_to_spare_swings_up_within_the_budget()
     budget = 0.76 * float(holding_torques(problem.robot.metadata["links"])[1])
     assert budget < problem.dynamics.control_high[0]  # the budget binds: the member has torque to spare
     assert np.max(np.abs(controls)) <= budget * (1 + 1e-12)
+
+
+def test_unsteered_weight_reaches_the_steering_and_changes_the_tree(arm3):
+    """``unsteered_weight`` goes to the steering (and into the planner's parameters); off (0) is the default,
+    and on it steers the COM angle with the hip in view, so the same seed grows another tree."""
+    _, setup = arm3
+    trees = {}
+    for weight in (0.0, 0.5):
+        planner, _ = _solve(setup, {"seed": 5, "max_extension_steps": 60, "unsteered_weight": weight}, 60)
+        assert planner.last_error is None, planner.last_error
+        assert planner.controller.options.unsteered_weight == weight
+        assert planner.parameters()["controller unsteered_weight"] == str(weight)
+        trees[weight] = planner.X.view.copy()
+    assert trees[0.0].shape != trees[0.5].shape or not np.array_equal(trees[0.0], trees[0.5])
+    assert make_planner("tsrrt_pfl", setup, {}).controller.options.unsteered_weight == 0.0
+    with pytest.raises(InvalidValueError, match="unsteered_weight"):
+        make_planner("tsrrt_pfl", setup, {"unsteered_weight": -1})

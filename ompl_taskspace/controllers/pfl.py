@@ -232,15 +232,7 @@ class PFLTask:
 
     def terms(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(y, H, H' q')`` at ``x`` (one pass when the space has ``task_terms``)."""
-        sp = self.space
-        if hasattr(sp, "task_terms"):
-            y, H, d = sp.task_terms(x)
-        elif hasattr(sp, "jacobian_and_drift"):
-            H, d = sp.jacobian_and_drift(x)
-            y = sp.project(x)
-        else:
-            y, H, d = sp.project(x), sp.jacobian(x), sp.jacobian_dot_times_v(x)
-        return np.asarray(y, dtype=float), np.asarray(H, dtype=float), np.asarray(d, dtype=float).reshape(-1)
+        return task_terms(self.space, x)
 
     def pd_acceleration(self, x: FloatArray, y: FloatArray, H: FloatArray, n: int) -> FloatArray:
         """``kp (target - y) - kd y'`` (zero gains give zero)."""
@@ -484,14 +476,7 @@ class TaskSpacePFL:
         x = np.asarray(x, dtype=float)
         n, m = self.n, self.m
         Hbars, cs, terms = self.reduced(x) if reduced is None else reduced
-        acc = list(accelerations or [])
-        rs: list[FloatArray] = []
-        for i, t in enumerate(self.tasks):
-            ydd = acc[i] if i < len(acc) and acc[i] is not None else None
-            if ydd is None:
-                y, H = terms["tasks"][i]
-                ydd = t.pd_acceleration(x, y, H, n) if (t.kp > 0 or t.kd > 0) else np.zeros(t.dimension)
-            rs.append(np.asarray(ydd, dtype=float).reshape(-1) - cs[i])
+        rs = self._residuals(x, accelerations, (Hbars, cs, terms))
         self.stats.calls += 1
         ws = self._w_inv_sqrt
         hierarchy = self._factors((Hbars, cs, terms))
@@ -548,6 +533,52 @@ class TaskSpacePFL:
             st.min_margin = min(st.min_margin, margins[0])
         self.last = PFLResult(u, u_raw, qdd, margins, damped, saturated, saturation, task_scale)
         return self.last
+
+    def _residuals(
+        self,
+        x: FloatArray,
+        accelerations: Sequence[FloatArray | None] | None,
+        reduced: tuple[list[FloatArray], list[FloatArray], dict[str, Any]],
+    ) -> list[FloatArray]:
+        """``r_i = y''_d,i - c_i`` of every task (a missing or None ``y''_d,i``: the task's PD law)."""
+        _, cs, terms = reduced
+        acc = list(accelerations or [])
+        rs: list[FloatArray] = []
+        for i, t in enumerate(self.tasks):
+            ydd = acc[i] if i < len(acc) and acc[i] is not None else None
+            if ydd is None:
+                y, H = terms["tasks"][i]
+                ydd = t.pd_acceleration(x, y, H, self.n) if (t.kp > 0 or t.kd > 0) else np.zeros(t.dimension)
+            rs.append(np.asarray(ydd, dtype=float).reshape(-1) - cs[i])
+        return rs
+
+    def linear_accelerations(
+        self,
+        x: FloatArray,
+        accelerations: Sequence[FloatArray | None] | None = None,
+        reduced: tuple[list[FloatArray], list[FloatArray], dict[str, Any]] | None = None,
+    ) -> FloatArray:
+        """The joint accelerations ``q''`` (all ``n`` joints) the PFL resolves for ``accelerations`` at ``x``,
+        torque limits left out (the ``qdd`` of :meth:`compute` before saturation; arguments as there).
+
+        ``q2'' = z_k + P_k q2''_ref`` (the hierarchy's solution and the posture objective in what is left),
+        ``q1'' = M11^-1 (tau1 - M12 q2'')``. It is affine in each task's ``y''_d`` with slope
+        :meth:`acceleration_map`.
+        """
+        x = np.asarray(x, dtype=float)
+        reduced = self.reduced(x) if reduced is None else reduced
+        rs = self._residuals(x, accelerations, reduced)
+        hierarchy = self._factors(reduced)
+        ws = self._w_inv_sqrt
+        ref = self._posture_reference(x)
+        P = hierarchy.projector
+        z = hierarchy.solve(rs)
+        qdd2 = (z if ws is None else ws * z) + (P @ ref if ws is None else ws * (P @ (ref / ws)))
+        X = reduced[2]["X"]
+        qdd = np.empty(self.n)
+        qdd[self.actuated] = qdd2
+        qdd[self.passive] = X[:, self.m] - X[:, : self.m] @ qdd2
+        return qdd
 
     def acceleration_map(
         self,
@@ -637,6 +668,19 @@ class TaskSpacePFL:
         out = {f.name: str(getattr(self.options, f.name)) for f in fields(self.options)}
         out["tasks"] = " > ".join(f"{t.name}{'' if t.required else ' (best effort)'}" for t in self.tasks)
         return out
+
+
+def task_terms(space: Any, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(y, H, H' q')`` of a task space at ``x``: its ``task_terms(x)``, else ``project`` with
+    ``jacobian_and_drift(x)``, else ``project``, ``jacobian`` and ``jacobian_dot_times_v``."""
+    if hasattr(space, "task_terms"):
+        y, H, d = space.task_terms(x)
+    elif hasattr(space, "jacobian_and_drift"):
+        H, d = space.jacobian_and_drift(x)
+        y = space.project(x)
+    else:
+        y, H, d = space.project(x), space.jacobian(x), space.jacobian_dot_times_v(x)
+    return np.asarray(y, dtype=float), np.asarray(H, dtype=float), np.asarray(d, dtype=float).reshape(-1)
 
 
 def _largest_step(u0: FloatArray, du: FloatArray, low: FloatArray, high: FloatArray) -> float:

@@ -28,6 +28,18 @@ toward a task-space sample with a controller that knows nothing of the robot but
   tasks' ``y''_d = a``, the other tasks' PD laws and the posture objective into torques within
   the torque limits.
 
+*Unsteered coordinates* (``unsteered_weight`` ``mu > 0``, off by default): planning coordinates that no
+PFL task steers (the hip of the swing-up's ``(theta_com, q_hip)``) still move with the steered ones:
+``q''`` is affine in the steered residuals ``r = y''_d - c`` (:meth:`~TaskSpacePFL.acceleration_map`
+``G``), so an unsteered coordinate ``u = h_u(q)`` accelerates by ``u'' = a0_u + H_u G r`` with ``a0_u``
+its acceleration with the steered tasks at their drifts (:meth:`~TaskSpacePFL.linear_accelerations`).
+Over the horizon the planning metric's cost of constant accelerations ``a`` is, per coordinate,
+``w_k^2 (T^4 / 4 + s^2 T^2) (a_k - a*_k)^2`` plus a constant (``a*`` the optima above), so the steered
+accelerations are the weighted least squares
+``min_r sum_steered w_k^2 (c_k + r_k - a*_k)^2 + mu sum_unsteered w_k^2 (a0_u + H_u G r - a*_u)^2``,
+then bounded as above. With ``mu = 1`` the steering aims at the whole planning-space sample; with a
+weak coupling (a small ``Hbar``: a little COM motion moves the hip a lot) the unsteered rows dominate.
+
 A *capture* controller (optional) takes over inside its basin whatever the target: a swing-up
 ends with a balancing controller (an LQR about the upright), which the task-space search alone
 would have to imitate by chance.
@@ -60,7 +72,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_taskspace.controllers.base import Command
-from ompl_taskspace.controllers.pfl import TaskSpacePFL
+from ompl_taskspace.controllers.pfl import TaskSpacePFL, task_terms
 from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError
 from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace, position_velocity
 
@@ -93,6 +105,9 @@ class PFLSteeringOptions:
         rate_horizon: The look-ahead of that bound [s].
         lead_time: The torques are those of the state predicted this far ahead [s] (0: of the
             state itself; module docstring).
+        unsteered_weight: Weight ``mu`` of the planning coordinates no task steers in the choice of
+            the steered accelerations, relative to the planning metric's (0: they are ignored;
+            module docstring, "Unsteered coordinates") [-].
     """
 
     horizon: float = 0.5
@@ -103,6 +118,7 @@ class PFLSteeringOptions:
     max_joint_rate: float = math.inf
     rate_horizon: float = 0.05
     lead_time: float = 0.0
+    unsteered_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if not (self.horizon > 0 and math.isfinite(self.horizon)):
@@ -123,6 +139,8 @@ class PFLSteeringOptions:
             raise InvalidValueError("rate_horizon", self.rate_horizon, "a positive duration [s]")
         if not (self.lead_time >= 0 and math.isfinite(self.lead_time)):
             raise InvalidValueError("lead_time", self.lead_time, "a non-negative duration [s] (0: off)")
+        if not (self.unsteered_weight >= 0 and math.isfinite(self.unsteered_weight)):
+            raise InvalidValueError("unsteered_weight", self.unsteered_weight, "a finite weight >= 0 (0: off)")
 
 
 class PFLSteeringController:
@@ -199,6 +217,10 @@ class PFLSteeringController:
                     f"{self.p} coordinates for PFL task '{pfl.tasks[i].name}'"
                 )
         self.task_rows = rows
+        steered_rows = {int(k) for r in rows for k in r}
+        #: planning-task coordinates no PFL task steers, and the task spaces that give their terms
+        self.unsteered = np.array([k for k in range(self.p) if k not in steered_rows], dtype=int)
+        self._unsteered_parts = _row_parts(task, self.unsteered)
         mask = getattr(task, "angle_mask", None)
         self._angles = np.zeros(self.p, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         self.capture = capture
@@ -238,11 +260,14 @@ class PFLSteeringController:
         delta = self.options.max_task_deviation
         rate = self.options.max_joint_rate
         Hbars, cs = (None, None)
-        if math.isfinite(alpha) or math.isfinite(delta) or math.isfinite(rate):
+        fit = self.options.unsteered_weight > 0 and self.unsteered.size > 0
+        if math.isfinite(alpha) or math.isfinite(delta) or math.isfinite(rate) or fit:
             reduced = self.pfl.reduced(x) if reduced is None else reduced
             Hbars, cs, _ = reduced
-        for i, rows in zip(self.steered, self.task_rows, strict=True):
-            ai = a[rows]
+        steered_a = [a[rows] for rows in self.task_rows]
+        if fit:
+            steered_a = self._fit_unsteered(x, a, reduced)
+        for i, ai in zip(self.steered, steered_a, strict=True):
             norm = math.sqrt(float(ai @ ai))
             if norm > amax:
                 ai = ai * (amax / norm)
@@ -260,6 +285,33 @@ class PFLSteeringController:
                     dev = dev * self._rate_scale(x, self.pfl.acceleration_map(x, i, reduced) @ dev, rate)
                 ai = cs[i] + dev
             out.append(ai)
+        return out
+
+    def _fit_unsteered(self, x: FloatArray, a: FloatArray, reduced: Any) -> list[FloatArray]:
+        """The steered tasks' accelerations that land the whole planning task nearest to the target
+        (module docstring, "Unsteered coordinates"); ``a`` the per-coordinate optimum ``a*``."""
+        pfl = self.pfl
+        _, cs, _ = reduced
+        acc: list[FloatArray | None] = [None] * len(pfl.tasks)
+        for i in self.steered:
+            acc[i] = cs[i]
+        q0 = pfl.linear_accelerations(x, acc, reduced)  # the steered tasks at their drifts
+        H_u, d_u = _rows_terms(self._unsteered_parts, x, self.unsteered.size)
+        a0_u = H_u @ q0 + d_u
+        maps = [pfl.acceleration_map(x, i, reduced) for i in self.steered]
+        sizes = [G.shape[1] for G in maps]
+        B_u = H_u @ np.hstack(maps)  # d(unsteered y'')/d(r), r the steered residuals stacked
+        w = self.weights
+        mu = math.sqrt(self.options.unsteered_weight)
+        rows_s = np.concatenate(self.task_rows)
+        A = np.vstack([np.diag(w[rows_s]), mu * w[self.unsteered][:, None] * B_u])
+        c_s = np.concatenate([cs[i] for i in self.steered])
+        rhs = np.concatenate([w[rows_s] * (a[rows_s] - c_s), mu * w[self.unsteered] * (a[self.unsteered] - a0_u)])
+        r = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        out, k = [], 0
+        for i, size in zip(self.steered, sizes, strict=True):
+            out.append(cs[i] + r[k : k + size])
+            k += size
         return out
 
     def _rate_scale(self, x: FloatArray, qdd: FloatArray, rate: float) -> float:
@@ -310,3 +362,32 @@ class PFLSteeringController:
         out = {f.name: str(getattr(self.options, f.name)) for f in fields(self.options)}
         out.update(self.pfl.parameters())
         return out
+
+
+def _row_parts(task: Any, rows: NDArray[np.int64]) -> list[tuple[Any, NDArray[np.int64], NDArray[np.int64]]]:
+    """``(task space, its rows, their places in rows)`` giving the terms of ``rows`` of ``task``: the parts of
+    a stacked task space that hold them (each evaluated alone), else the task itself."""
+    if rows.size == 0:
+        return []
+    parts = getattr(task, "parts", None)
+    if parts is None:
+        return [(task, rows, np.arange(rows.size))]
+    out, start = [], 0
+    for part in parts:
+        stop = start + int(part.dimension)
+        mine = np.flatnonzero((rows >= start) & (rows < stop))
+        if mine.size:
+            out.append((part, rows[mine] - start, mine))
+        start = stop
+    return out
+
+
+def _rows_terms(parts: Any, x: FloatArray, count: int) -> tuple[FloatArray, FloatArray]:
+    """``(H, H' q')`` of the rows :func:`_row_parts` chose, in their order."""
+    H = np.empty((count, int(np.size(x)) // 2))
+    d = np.empty(count)
+    for space, rows, places in parts:
+        _, Hp, dp = task_terms(space, x)
+        H[places] = Hp[rows]
+        d[places] = dp[rows]
+    return H, d

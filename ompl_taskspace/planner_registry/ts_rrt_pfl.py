@@ -95,6 +95,14 @@ _PARAMS: tuple[Param, ...] = (
         low=1e-9,
     ),
     Param(
+        "unsteered_weight",
+        "float",
+        0.0,
+        "weight of the planning coordinates the steering does not steer (com_hip: the hip) in its choice of the "
+        "COM angle's acceleration, relative to the planning metric (0: ignored)",
+        low=0.0,
+    ),
+    Param(
         "max_state_rate",
         "float",
         math.inf,
