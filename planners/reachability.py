@@ -70,6 +70,9 @@ class ControlSet:
         grid_points: Grid values per control axis (0 for none).
         sampled: Random controls per node.
         extremes: Include the corners of the box.
+        corners: With ``extremes`` and ``0 < corners < 2^m``: instead of all the corners, each node
+            draws ``corners`` distinct ones at random (:meth:`draw`), ``corners // 2`` antipodal
+            pairs ``(c, low + high - c)`` and one more when odd; the ``2^m`` corners are not listed.
     """
 
     def __init__(
@@ -79,6 +82,7 @@ class ControlSet:
         grid_points: int = 0,
         sampled: int = 0,
         extremes: bool = True,
+        corners: int = 0,
     ) -> None:
         self.low = np.asarray(low, dtype=float).reshape(-1)
         self.high = np.asarray(high, dtype=float).reshape(-1)
@@ -86,10 +90,14 @@ class ControlSet:
             raise InvalidValueError("control bounds", (self.low, self.high), "1-D arrays with low <= high")
         if not np.all(np.isfinite(self.low)) or not np.all(np.isfinite(self.high)):
             raise InvalidValueError("control bounds", (self.low, self.high), "finite bounds")
-        if grid_points < 0 or sampled < 0:
-            raise InvalidValueError("grid_points/sampled", (grid_points, sampled), "non-negative counts")
+        if grid_points < 0 or sampled < 0 or corners < 0:
+            raise InvalidValueError(
+                "grid_points/sampled/corners", (grid_points, sampled, corners), "non-negative counts"
+            )
         m = self.low.size
-        count = (2**m if extremes else 0) + (grid_points**m if grid_points > 0 else 0)
+        # corners < 2^m: a random subset of the corners per node, drawn in antipodal pairs (see draw)
+        self.corners = corners if extremes and 0 < corners < 2**m else 0
+        count = (2**m if extremes and not self.corners else 0) + (grid_points**m if grid_points > 0 else 0)
         if count > MAX_FIXED_CONTROLS:
             terms = " + ".join(t for t, on in (("2^m corners", extremes), ("grid_points^m", grid_points > 0)) if on)
             raise InvalidValueError(
@@ -99,7 +107,7 @@ class ControlSet:
                 "use extremes = False and sampled_controls",
             )
         rows: list[tuple[float, ...]] = []
-        if extremes:
+        if extremes and not self.corners:
             rows += list(itertools.product(*[(lo, hi) for lo, hi in zip(self.low, self.high, strict=True)]))
         if grid_points > 0:
             axes = [
@@ -112,20 +120,41 @@ class ControlSet:
             seen.setdefault(tuple(float(v) for v in r), None)
         self.fixed = np.array(list(seen), dtype=float).reshape(-1, m)
         self.sampled = int(sampled)
-        if len(self.fixed) + self.sampled == 0:
+        if len(self.fixed) + self.sampled + self.corners == 0:
             raise InvalidValueError("reachable-set controls", 0, "at least one control (extremes, grid or sampled)")
 
     @property
     def size(self) -> int:
         """Controls per node."""
-        return len(self.fixed) + self.sampled
+        return self.corners + len(self.fixed) + self.sampled
 
     def draw(self, rng: np.random.Generator) -> FloatArray:
-        """The controls of one new node ``(size, m)`` (the fixed ones first)."""
-        if self.sampled == 0:
+        """The controls of one new node ``(size, m)``: its corners (with ``corners``), the fixed ones, the sampled ones."""
+        if self.sampled == 0 and not self.corners:
             return self.fixed
-        extra = rng.uniform(self.low, self.high, size=(self.sampled, self.low.size))
-        return np.vstack((self.fixed, extra)) if len(self.fixed) else extra
+        parts = [self._draw_corners(rng)] if self.corners else []
+        parts.append(self.fixed)
+        if self.sampled:
+            parts.append(rng.uniform(self.low, self.high, size=(self.sampled, self.low.size)))
+        return np.vstack(parts)
+
+    def _draw_corners(self, rng: np.random.Generator) -> FloatArray:
+        """``corners`` distinct corners of the box: ``corners // 2`` random antipodal pairs ``(c, -c)``
+        (so each pair spans the box through its centre), and one more random corner when odd."""
+        m = self.low.size
+        pairs = self.corners // 2
+        n_pairs = 1 << (m - 1)  # corner bits b (first axis 0) and their complements ~b
+        if m <= 20:
+            first = rng.choice(n_pairs, size=pairs + self.corners % 2, replace=False)
+            bits = ((first[:, None] >> np.arange(m - 1, -1, -1)) & 1).astype(bool)
+        else:  # 2^(m-1) pairs: repeats are negligible
+            bits = rng.integers(0, 2, size=(pairs + self.corners % 2, m)).astype(bool)
+            bits[:, 0] = False
+        chosen = np.vstack((bits[:pairs], ~bits[:pairs], bits[pairs:]))
+        if self.corners % 2:  # the odd corner: the chosen one or its complement, at random
+            if rng.random() < 0.5:
+                chosen[-1] = ~chosen[-1]
+        return np.where(chosen, self.high, self.low)
 
 
 def _primes(count: int) -> list[int]:

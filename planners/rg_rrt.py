@@ -74,7 +74,14 @@ when a sample first has the node as its nearest entry (the nodes no sample comes
 for one). In exploratory runs 64 % of the hand-built acrobot's nodes got a set, but the rule, blind
 to the points of the nodes without one, let more samples through, and on the ``rg-family``
 double integrators (development members 0-2, ``ompl-taskspace plan ... --seed 3``) the trees
-grew 2.3-13 times larger with 1.3-6.6 times the propagations, so it is off.
+grew 2.3-13 times larger with 1.3-6.6 times the propagations, so it is off. Why: RG-RRT grows
+mostly from reachable sets of nodes that are *not* the sample's nearest node (a set lies ahead
+of its node, where its drift and controls take it): of the accepted samples, 0.91 on the
+hand-built acrobot, 0.88 on development acrobots, 0.74 on cars, 0.62 on a pendulum and 0.54-0.57
+on double integrators (``benchmarks/rg_counters.py``). A set built only when a sample comes near
+its node is missing exactly where it would have been used, so the tree grows from older sets
+instead; building it when the node is first a sample's nearest *node* (an exploratory variant,
+not kept) grew larger trees still.
 
 Implementation and cost. Nodes and reachable points live in one exact nearest-neighbour index
 (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`, a periodic k-d tree), so step
@@ -172,6 +179,14 @@ class RGRRTOptions:
         extremes: Reachable-set controls: include the ``2^m`` corners of the control box (the
             thesis's bang-bang set; for a large control dimension ``m`` use False and sampled
             controls: at most 2^20 fixed controls per node are accepted).
+        corners: With ``extremes``: each node's reachable set takes ``corners`` of the ``2^m``
+            corners, drawn at random per node in antipodal pairs ``(c, -c)`` (one more random
+            corner when odd), instead of all of them (0, the default, or ``>= 2^m``: all). Fewer
+            propagations per node for a control space of 2 or more dimensions, but more nodes: on
+            the development double integrators and cars (``benchmarks/rg_variants.py``, seeds
+            11-16) 2 corners of 4 grew 1.4-2.7 times the nodes and took more CPU time everywhere;
+            3 of 4 took fewer propagations than all 4 but more CPU time on all five members, so
+            it is off.
         reachable_steps: Duration ``dt`` of the reachable-set controls [propagation steps]
             (raised to the setup's minimum control duration if below it, lowered to its maximum
             control duration if above it, so every edge's duration is within the setup's
@@ -215,6 +230,7 @@ class RGRRTOptions:
     grid_points: int = 0
     sampled_controls: int = 0
     extremes: bool = True
+    corners: int = 0
     reachable_steps: int = 5
     max_extension_steps: int | None = None
     metric_weights: tuple[float, ...] | None = None
@@ -230,7 +246,7 @@ class RGRRTOptions:
     def __post_init__(self) -> None:
         if not (isinstance(self.goal_bias, int | float) and 0.0 <= self.goal_bias <= 1.0):
             raise InvalidValueError("goal_bias", self.goal_bias, "a probability in [0, 1]")
-        for key in ("grid_points", "sampled_controls", "goal_refill"):
+        for key in ("grid_points", "sampled_controls", "goal_refill", "corners"):
             value = getattr(self, key)
             if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 1000):
                 raise InvalidValueError(key, value, "an integer in [0, 1000]")
@@ -344,7 +360,7 @@ class RGRRT(TreePlanner):
             weights = scale if weights is None else weights * scale
         self.metric = StateMetric(sysm.space, weights)
         self.controls = ControlSet(
-            sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes
+            sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes, opts.corners
         )
         # within the setup's control durations: every stored edge is one control of min..max steps
         self.reach_steps = min(max(opts.reachable_steps, sysm.min_steps), sysm.max_steps)

@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import check_budget
 from control_setups import check_path, double_integrator, read_double_integrator
 from ompl import base as ob
 
@@ -98,6 +99,64 @@ def test_control_set_of_a_high_dimensional_control_space():
     U = cs.draw(np.random.default_rng(0))
     assert U.shape == (16, m) and np.all(np.abs(U) <= 1.0)
     assert RGRRTOptions(extremes=False, sampled_controls=16).extremes is False
+
+
+def test_control_set_corner_subsets_are_antipodal_pairs_of_distinct_corners():
+    """``corners = k < 2^m``: k distinct corners of the box per node, k // 2 antipodal pairs (each pair
+    sums to low + high) and one more when k is odd; over many nodes every corner is drawn."""
+    low, high = np.array([-1.0, 0.0, -3.0]), np.array([1.0, 2.0, 3.0])
+    rng = np.random.default_rng(SEED)
+    for k in (1, 2, 3, 5, 7):
+        cs = ControlSet(low, high, corners=k)
+        assert cs.size == k and len(cs.fixed) == 0
+        seen = set()
+        for _ in range(200):
+            U = cs.draw(rng)
+            assert U.shape == (k, 3) and np.all((U == low) | (U == high))
+            assert len({tuple(r) for r in U}) == k
+            pairs = k // 2
+            np.testing.assert_array_equal(U[:pairs] + U[pairs : 2 * pairs], np.broadcast_to(low + high, (pairs, 3)))
+            seen |= {tuple(r) for r in U}
+        assert len(seen) == 8, k
+    for k in (0, 8, 20):  # all the corners, as without the option
+        cs = ControlSet(low, high, corners=k)
+        assert cs.size == 8 and len(cs.fixed) == 8
+    cs = ControlSet(np.array([-2.0]), np.array([2.0]), corners=2)  # a 1-D control space: both extremes
+    assert {tuple(r) for r in cs.draw(rng)} == {(-2.0,), (2.0,)}
+    cs = ControlSet(-np.ones(30), np.ones(30), corners=4)  # 2^30 corners need not be listed
+    U = cs.draw(rng)
+    assert U.shape == (4, 30) and np.all(np.abs(U) == 1.0)
+    with pytest.raises(InvalidValueError):
+        RGRRTOptions(corners=-1)
+
+
+def test_corner_subsets_keep_the_invariants_on_a_hand_built_double_integrator():
+    """``corners = 2`` on a user's 2-D double integrator: every reachable point is si.propagate of its
+    owner with its control (a corner) and duration; the path re-propagates; same seed, same tree."""
+    trees = []
+    for _ in range(2):
+        ss, goal = double_integrator()
+        si = ss.getSpaceInformation()
+        planner = RGRRT(si, RGRRTOptions(seed=7, corners=2))
+        ss.setPlanner(planner)
+        ss.setup()
+        ss.solve(check_budget(3000))
+        trees.append((planner.X.view.copy(), planner.index.states.view.copy()))
+    np.testing.assert_array_equal(trees[0][0], trees[1][0])
+    np.testing.assert_array_equal(trees[0][1], trees[1][1])
+    idx = planner.index
+    assert np.all(np.abs(idx.controls.view) == 1.0)
+    states, owner = planner.reachable_points()
+    control = si.getControlSpace().allocControl()
+    start, result = si.allocState(), si.allocState()
+    for r in range(0, len(states), 7):
+        for i, v in enumerate(planner.X[int(owner[r])]):
+            start[i] = float(v)
+        control[0], control[1] = (float(v) for v in idx.controls[r])
+        si.propagate(start, control, int(idx.steps[r]), result)
+        assert np.array_equal(read_double_integrator(result), states[r]), r
+    assert ss.haveSolutionPath()
+    check_path(si, goal, ss.getSolutionPath(), read_double_integrator, exact_in_goal=ss.haveExactSolutionPath())
 
 
 # ---------------------------------------------------------------------------- nearest neighbours

@@ -69,3 +69,14 @@ def test_counters_report_runs(tmp_path):
     assert counters.main(["--cases", "hand:1,double_integrator:0", "--budget", "60", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "RESULTS.md").read_text()
     assert "| hand:1 |" in text and "| double_integrator:0 |" in text and "known stops" in text
+    assert "accepted from a node not the nearest" in text
+
+
+def test_variants_report_runs(tmp_path):
+    variants = benchmark_script("rg_variants")
+    args = ["--cases", "double_integrator:0", "--seeds", "1", "--variants", "RGRRT,corners-2,RRT"]
+    assert variants.main([*args, "--budget", "40", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "RESULTS.md").read_text()
+    assert "| double_integrator:0 | corners-2 |" in text and "| double_integrator:0 | RRT |" in text
+    with pytest.raises(SystemExit):
+        variants.main(["--variants", "RGRRT,fast"])

@@ -22,6 +22,7 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "grid_points": ("int", "reachable-set controls: grid values per control axis besides the extremes", 0, 1000),
     "sampled_controls": ("int", "reachable-set controls: random controls per node", 0, 1000),
     "extremes": ("bool", "reachable-set controls: the 2^m corners of the control box", None, None),
+    "corners": ("int", "reachable-set controls: random corners per node, in antipodal pairs (0: all 2^m)", 0, 1000),
     "reachable_steps": ("int", "duration of the reachable-set controls [propagation steps]", 1, None),
     "max_extension_steps": ("int", "longest extension [propagation steps] (default: max control duration)", 1, None),
     "metric_weights": ("floats", "extra per-coordinate weights of the state distance", None, None),

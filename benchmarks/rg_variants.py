@@ -1,0 +1,166 @@
+"""RG-RRT's option variants against OMPL's ``control::RRT``, solved to the end under call budgets, CPU time side by side.
+
+For each case and seed every variant runs once, in turn, in this process, until an exact solution
+or ``--budget`` termination-condition checks (so the trees and counts depend on the seeds alone,
+not on the machine's load); the process CPU time of each solve is recorded beside its
+propagations and tree size (RG-RRT's propagations are its own count, as in the benchmark
+runner's logs: with a problem's batch dynamics it does not call the setup's propagator; RRT's
+are the setup's propagator calls). RG-RRT is seeded with
+the seed; ``RRT`` (``oc.RRT``) draws from OMPL's generator, seeded once with the first seed
+before any run (it can be seeded only before its first use), so its runs depend on the order of
+the cases and seeds as well.
+
+Variants (:data:`VARIANTS`): ``RGRRT`` (the defaults), ``lazy`` (``lazy_reachable``: a node's
+set built only when a sample first has the node as its nearest entry), ``corners-2`` and
+``corners-3`` (``corners``: 2 or 3 of the control box's corners per node, drawn in antipodal
+pairs; the same as the defaults for a 1-D control space), ``RRT``.
+
+Cases: ``CLASS:MEMBER`` (``rg-family`` development members, through the package's setup) and
+``hand:0`` (the tests' ``hand_acrobot``: plain OMPL, its own RK4 propagator; slow, about 15 s of
+CPU time per RG-RRT run).
+
+Writes ``RESULTS.md`` and ``results.json`` to ``--out``. Nothing is typed by hand.
+
+    python benchmarks/rg_variants.py
+    python benchmarks/rg_variants.py --cases double_integrator:0 --seeds 1,2 --variants RGRRT,lazy,RRT
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from ompl_taskspace.core.termination import call_count_condition
+
+HERE = Path(__file__).resolve().parent
+CASES = "double_integrator:0,double_integrator:1,double_integrator:2,car:0,car:1"
+#: variant name -> RG-RRT options (strings, as in a benchmark config); RRT is OMPL's
+VARIANTS: dict[str, dict[str, str]] = {
+    "RGRRT": {},
+    "lazy": {"lazy_reachable": "true"},
+    "corners-2": {"corners": "2"},
+    "corners-3": {"corners": "3"},
+}
+
+
+def run(case: str, variant: str, seed: int, budget: int) -> dict[str, Any]:
+    """One solve of ``case`` by ``variant``."""
+    from ompl import control as oc
+
+    from ompl_taskspace.planner_registry import make_planner
+    from ompl_taskspace.problems import problem_spec
+    from ompl_taskspace.setup import make_setup
+
+    name, arg = case.split(":")
+    if name == "hand":
+        from control_setups import hand_acrobot
+
+        ss, _ = hand_acrobot()
+        count = lambda: int(ss.propagator_calls[0])  # noqa: E731
+    else:
+        ss = make_setup(problem_spec("rg-family").make({"class": name, "member": arg}, where=case))
+        count = lambda: int(ss.counters.propagations)  # noqa: E731
+    if variant == "RRT":
+        planner: Any = oc.RRT(ss.getSpaceInformation())
+    else:
+        planner = make_planner("rgrrt", ss, {"seed": str(seed), **VARIANTS[variant]})
+    ss.setPlanner(planner)
+    ss.setup()
+    c0 = time.process_time()
+    planner.solve(call_count_condition(budget))
+    cpu = time.process_time() - c0
+    out: dict[str, Any] = {
+        "case": case,
+        "variant": variant,
+        "seed": seed,
+        "solved": bool(ss.haveExactSolutionPath()),
+        "cpu time": round(cpu, 4),
+        "propagations": count(),
+    }
+    if variant != "RRT":
+        st = planner.progress()
+        out["propagations"] = int(st["propagations"])  # its own count: batch dynamics bypass the setup's propagator
+        out["nodes"] = int(st["graph states"])
+        out["expanded nodes"] = int(st["expanded nodes"])
+        out["rejected share"] = round(st["rejected samples"] / max(1, st["iterations"]), 4)
+    return out
+
+
+def report(runs: list[dict[str, Any]], command: str, budget: int) -> str:
+    cases = list(dict.fromkeys(r["case"] for r in runs))
+    variants = list(dict.fromkeys(r["variant"] for r in runs))
+    seeds = sorted({r["seed"] for r in runs})
+    lines = [
+        "# RG-RRT variants vs control::RRT (solved to the end, call budgets)",
+        "",
+        f"Made by `{command}` (`benchmarks/rg_variants.py`): seeds {', '.join(map(str, seeds))}, at most",
+        f"{budget} termination-condition checks per run, every run in one process, the variants in turn.",
+        "Medians over the seeds; unsolved runs count with what they used. The ratios are to RRT's",
+        "median in the same run (CPU time: process CPU time of the solves).",
+        "",
+        "| case | variant | solved | median propagations | / RRT | median CPU time [s] | / RRT | median nodes | "
+        "median expanded nodes |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for case in cases:
+        rrt = [r for r in runs if r["case"] == case and r["variant"] == "RRT"]
+        rrt_p = statistics.median(r["propagations"] for r in rrt) if rrt else None
+        rrt_c = statistics.median(r["cpu time"] for r in rrt) if rrt else None
+        for v in variants:
+            rows = [r for r in runs if r["case"] == case and r["variant"] == v]
+            if not rows:
+                continue
+            p = statistics.median(r["propagations"] for r in rows)
+            c = statistics.median(r["cpu time"] for r in rows)
+            tree = "nodes" in rows[0]
+            nodes = f"{statistics.median(r['nodes'] for r in rows):.0f}" if tree else ""
+            expanded = f"{statistics.median(r['expanded nodes'] for r in rows):.0f}" if tree else ""
+            p_ratio = f"{p / rrt_p:.2f}" if rrt_p else ""
+            c_ratio = f"{c / rrt_c:.2f}" if rrt_c else ""
+            lines.append(
+                f"| {case} | {v} | {sum(r['solved'] for r in rows)}/{len(rows)} | {p:.0f} | {p_ratio} | {c:.3f} | "
+                f"{c_ratio} | {nodes} | {expanded} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", default=CASES, help="comma-separated CLASS:MEMBER or hand:0")
+    ap.add_argument("--seeds", default="11,12,13,14,15,16", help="comma-separated seeds")
+    ap.add_argument("--variants", default=",".join([*VARIANTS, "RRT"]), help=f"of {', '.join([*VARIANTS, 'RRT'])}")
+    ap.add_argument("--budget", type=int, default=200000, help="termination-condition checks per run")
+    ap.add_argument("--out", type=Path, default=HERE / "results" / "rg_variants")
+    args = ap.parse_args(argv)
+    chosen = [v.strip() for v in args.variants.split(",") if v.strip()]
+    unknown = [v for v in chosen if v not in VARIANTS and v != "RRT"]
+    if unknown:
+        ap.error(f"unknown variant {', '.join(unknown)}; choose from {', '.join([*VARIANTS, 'RRT'])}")
+    seeds = [int(s) for s in args.seeds.split(",")]
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_WARN)
+    ou.RNG.setSeed(seeds[0])
+    sys.path.insert(0, str(HERE.parent / "tests"))
+    runs = []
+    for case in [c.strip() for c in args.cases.split(",") if c.strip()]:
+        for seed in seeds:
+            for v in chosen:
+                row = run(case, v, seed, args.budget)
+                print(json.dumps(row), flush=True)
+                runs.append(row)
+    command = "python benchmarks/rg_variants.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "results.json").write_text(json.dumps({"command": command.strip(), "runs": runs}, indent=1) + "\n")
+    (args.out / "RESULTS.md").write_text(report(runs, command.strip(), args.budget))
+    print(f"wrote {args.out / 'RESULTS.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
