@@ -116,10 +116,10 @@ One iteration (``ptc`` is checked before every controller command):
    ``task_step`` away in a uniformly random direction (counter ``detours``; :meth:`TSRRT._failed_at`),
    the local exploration a dynamic domain stands for but does not itself sample (in a task space
    much larger than a domain, almost no uniform sample falls in it). It is off by default: with
-   follow-the-leader commands it solved more of the corridor's development runs at N = 50 within a
-   call budget, but it made the easy N = 10 corridor several times slower, and it did not change the
-   constricted problem, whose hand near the plate's gap lies under the chain's own links
-   (docs/experiments.md E1).
+   follow-the-leader commands it solved more of the corridor's call-budget development runs at N = 20
+   and 50 (5 of 6 and 4 of 10, against 2 of 6 and 2 of 10 with follow-the-leader alone), but it did
+   not solve the development configs' runs at N = 50 or 100, nor change the constricted problem,
+   whose hand near the plate's gap lies under the chain's own links (docs/experiments.md E1).
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
