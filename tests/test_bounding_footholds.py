@@ -78,3 +78,34 @@ def test_a_hind_foot_behind_a_riser_keeps_its_shank_off_the_step(base: FootTarge
     assert c <= 0.3 - L2 + 1e-9 or c >= 0.3 + 2 * ft.contact.foot_radius - 1e-9
     # the front foot there has its knee behind it: clear, unchanged
     assert ft.clear_foothold("front", x, x) == x
+
+
+def test_a_landing_foot_approaches_flat_ground_and_an_even_ramp_on_the_straight_line(base: FootTargets) -> None:
+    """Nothing rises above the ground line under the foot: the foot is steered to the touchdown point itself."""
+    rf = base.contact.foot_radius
+    for terrain in (flat(), slope(0.3, 0.4, math.radians(15.0)), slope(0.3, 0.4, math.radians(-10.0))):
+        ft = targets_on(base, terrain)
+        for px, x_td in ((-0.1, 0.1), (0.35, 0.5), (0.55, 0.4), (0.8, 1.0)):  # forward and back, on one face
+            for lift in (0.002, 0.02, 0.08):
+                foot = np.array([px, terrain.height(px) + rf + lift])
+                z_td = terrain.height(x_td) + rf
+                assert ft.approach_height(foot, x_td, z_td) == z_td
+
+
+@pytest.mark.parametrize("rise", [0.0374, 0.06])
+def test_a_landing_foot_low_behind_a_riser_is_steered_over_its_corner(base: FootTargets, rise: float) -> None:
+    """A foot below a riser's top, its touchdown point just past the edge: steered above the corner first."""
+    ft = targets_on(base, steps([0.3], [rise]))
+    rf = base.contact.foot_radius
+    margin = 0.5 * ft.options.clearance
+    z_td = rise + rf
+    for x_td in (0.301, 0.32, 0.36):
+        for px, lift in ((0.2, 0.025), (0.25, rise - 0.01), (0.28, rise + 0.5 * margin)):
+            foot = np.array([px, lift + rf])
+            assert ft.approach_height(foot, x_td, z_td) == pytest.approx(rise + rf + margin)
+        # a foot already higher than the corner by the margin goes straight for the point
+        assert ft.approach_height(np.array([0.25, rise + margin + rf + 1e-3]), x_td, z_td) == z_td
+    # landing on the tread before the riser, or coming down a step: nothing to pass over
+    assert ft.approach_height(np.array([0.2, 0.03]), 0.28, rf) == rf
+    down = targets_on(base, steps([0.3], [-rise]))
+    assert down.approach_height(np.array([0.25, rf + 0.01]), 0.35, -rise + rf) == -rise + rf

@@ -10,6 +10,8 @@ and every bound ends with its stance feet read as contacts by ``contacts_of``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -125,3 +127,43 @@ def test_every_touchdown_of_walks_up_the_slope_lands_on_the_surface(settle):
             x = res.x
     assert touchdowns >= 40 and ramp >= 5
     assert worst <= TOUCHDOWN_TOLERANCE, f"a foot landed {worst * 1e3:.3f} mm off the surface"
+
+
+def test_a_foot_far_behind_a_touchdown_due_at_once_swings_at_joint_rates_inside_their_bound():
+    """A landing plan due at once (no root of the ballistic plan), the foot 15 cm from it: no whip.
+
+    The front foot 9 cm behind and 8 cm below its hip, the touchdown point 5 cm ahead of the hip on
+    the ground, the plan due now and held (as a frozen plan is): the foot reaches the ground near
+    the point with its joint rates inside the state's bound (the time-to-go of the landing cubic
+    at least ``1.5 D / (joint_speed r_touchdown)``; without it the hip turned at 41.5 rad/s).
+    """
+    problem = make_problem("bounding", {"terrain": "flat"})
+    dyn = problem.dynamics
+    cd, ctrl, ft = dyn.contact, dyn.controller, dyn.simulator.foot_targets
+    h = dyn.options.integration_step
+    q, v = problem.start[:7].copy(), np.zeros(7)
+    cd.update_kinematics(q, v)
+    q[1] += 0.13 + cd.foot_radius - cd.hip_position("front")[1]  # the hip 13 cm above a foot on the ground
+    q[5], q[6] = ft.joint_targets("front", math.atan2(-0.09, 0.08), math.hypot(0.09, 0.08), 0.0)
+    v[0], v[1] = 1.0, 0.3
+    back = (float(q[3]), float(q[4]))
+    cd.update_kinematics(q, v)
+    x_td, z_td = float(cd.hip_position("front")[0]) + 0.05, cd.foot_radius
+    p0 = cd.foot_position("front")
+    distance = math.hypot(x_td - p0[0], z_td - p0[1])
+    assert distance > 0.14
+    bound = float(dyn.state_high[7 + 5])  # the front hip's rate bound (the knee's is the same)
+    worst = 0.0
+    for k in range(60):
+        plan = {"front": (x_td, z_td, -k * h, (0.0, 1.0))}
+        tau, _ = ctrl.torques(
+            q, v, (), {"back": back}, {}, 0.0, frozenset({"front"}), (0.0, 0.0), frozenset(), None, plan
+        )
+        q, v, _ = cd.step(q, v, tau, (), h)
+        worst = max(worst, abs(v[5]), abs(v[6]))
+        cd.update_kinematics(q, v)
+        if cd.gap("front")[0] < 0.0:
+            break
+    assert cd.gap("front")[0] < 0.0, "the foot did not reach the ground"
+    assert abs(cd.foot_position("front")[0] - x_td) < 0.25 * distance
+    assert worst < bound, f"a front joint turned at {worst:.1f} rad/s (bound {bound:g})"

@@ -25,10 +25,12 @@ which role and gives, every control step, the commands of the task-space control
    its touchdown point with the velocity whose impact impulse is normal to the ground
    (:meth:`~ompl_taskspace.locomotion.bounding.task_space_control.TaskSpaceController._touchdown_rows`):
    the impact map then needs no friction, and a foot that lands at the planned place and time
-   lands at the hip's stance sweep, neither braking nor skidding. Hop-and-settle bounds (option
-   ``settle``): in flight the hind leg stays tucked; the front leg stays tucked at the touchdown
-   angle ``u[2]`` while the body rises, and once it falls goes to a foothold chosen then (where the
-   leg meets the ground at that angle after a ballistic fall,
+   lands at the hip's stance sweep, neither braking nor skidding; a foot below a riser between it
+   and its point is steered over the riser's corner first
+   (:meth:`~ompl_taskspace.locomotion.bounding.foot_targets.FootTargets.approach_height`).
+   Hop-and-settle bounds (option ``settle``): in flight the hind leg stays tucked; the front leg
+   stays tucked at the touchdown angle ``u[2]`` while the body rises, and once it falls goes to a
+   foothold chosen then (where the leg meets the ground at that angle after a ballistic fall,
    :meth:`~ompl_taskspace.locomotion.bounding.foot_targets.FootTargets.foothold`), fixed in the
    world: its joint-rate commands get the feedforward that holds the foot still along the ground;
    the second foot comes straight down where it is;
@@ -202,7 +204,8 @@ class BoundPhases:
                     T, x_td, z_td, normal = ft.touchdown(q, v, leg, self.angles[leg], target, not catching)
                     self.touchdowns[leg] = (t + T, x_td, z_td, normal)
                 t_td, x_td, z_td, normal = self.touchdowns[leg]
-                touchdown[leg] = (x_td, z_td, t_td - t, normal)
+                # over a riser between the foot and the point first (FootTargets.approach_height)
+                touchdown[leg] = (x_td, ft.approach_height(cd.foot_position(leg), x_td, z_td), t_td - t, normal)
                 landing.add(leg)
                 continue
             # once the body falls (or the other leg has landed): a foothold fixed in the world,

@@ -11,7 +11,8 @@ the hip; the body frame's angle is the world angle plus the pitch (positive pitc
   meet the ground at its touchdown angle after a ballistic fall of the hip;
 * **touchdown** (:meth:`FootTargets.touchdown`, chaining bounds): when and where a landing foot
   meets the ground: at the Raibert foothold of its hip at touchdown, moved off terrain that would
-  meet the foot's shank or rim (:meth:`FootTargets.clear_foothold`);
+  meet the foot's shank or rim (:meth:`FootTargets.clear_foothold`), approached over a riser that
+  lies before it (:meth:`FootTargets.approach_height`);
 * **reachable** (:meth:`FootTargets.reachable`): any target moved onto the annulus
   ``r_min <= |p - hip| <= r_max`` below the hip;
 * **joint targets** (:meth:`FootTargets.joint_targets`): the IK of a foot target, kept just
@@ -170,6 +171,28 @@ class FootTargets:
         z = self.terrain.height(x) + cd.foot_radius
         return T, x, z, self.terrain.closest(x, z - cd.foot_radius).normal
 
+    def approach_height(self, foot: FloatArray, x_td: float, z_td: float) -> float:
+        """The height [m] a landing foot at ``foot`` ``(x, z)`` is steered to before its touchdown point ``(x_td, z_td)``.
+
+        Terrain between the foot and the point (from under the foot to the point) that rises more
+        than a foot radius ``r_f`` above the ground line under the foot (through the ground under it,
+        with the span's median slope: an even ramp does not rise above it, a riser does) is passed over: while the foot's bottom is less than ``clearance / 2`` above its top ``h_max``,
+        the foot is steered to ``x_td`` at ``h_max + r_f + clearance / 2``, then down onto the point
+        (a foot on the straight line into a point just past a riser's edge met the riser's corner: a
+        stumble). Otherwise ``z_td`` (on flat ground always). The terrain is read through
+        :class:`Terrain` only.
+        """
+        rf = self.contact.foot_radius
+        px, pz = float(foot[0]), float(foot[1])
+        lo, hi = (0.0, x_td - px) if x_td > px else (x_td - px, 0.0)
+        if self._excess(px, lo, hi) <= rf:
+            return z_td
+        top = self.terrain.max_height(px + lo, px + hi)
+        margin = 0.5 * self.options.clearance
+        if pz - rf >= top + margin:
+            return z_td
+        return max(z_td, top + rf + margin)
+
     def _excess(self, x: float, lo: float, hi: float) -> float:
         """How far the terrain over ``[x + lo, x + hi]`` rises above the ground line through the foothold [m].
 
@@ -183,7 +206,8 @@ class FootTargets:
             return 0.0
         offsets = np.arange(lo, hi + 0.5 * FOOTHOLD_STEP, FOOTHOLD_STEP)
         heights = h.heights(x + offsets)
-        slope = float(np.median(np.diff(heights))) / FOOTHOLD_STEP
+        # (a median of fewer than three differences does not reject a riser's one jump: level then)
+        slope = float(np.median(np.diff(heights))) / FOOTHOLD_STEP if len(heights) > 3 else 0.0
         return float(np.max(heights - h0 - slope * offsets))
 
     def clear_foothold(self, leg: str, x: float, x_hip: float) -> float:

@@ -328,13 +328,18 @@ class TaskSpaceController:
         and ``p_1`` the point of the line ``p_td + v_td (t - t_td)`` that much later (the foot goes on
         into the ground at ``v_td`` if the ground is not there yet), kept on the leg's reachable annulus
         ``r_min <= |p_1 - p_hip| <= r_max`` about where the hip will be then (``p_hip + p_hip' tau``, less
-        ``g tau^2 / 2`` in flight). The cubic's acceleration is scaled down to at most ``TOUCHDOWN_ACCEL``
+        ``g tau^2 / 2`` in flight). The time-to-go is at least ``1.5 D / (joint_speed r_touchdown)``, ``D`` the
+        foot's distance to ``p_1``: the cubic from rest covers ``D`` with a peak speed ``1.5 D / tau``, here at
+        most the speed of a leg of the touchdown length turning at the joint tracking's largest commanded
+        rate (a plan due at once, a foot 10-15 cm behind it, asked for several metres per second: the hip
+        rate left its bound). The cubic's acceleration is scaled down to at most ``TOUCHDOWN_ACCEL``
         (a foot far behind its plan would otherwise whip its knee past the joint-rate bound). The output is
         the foot's world acceleration, ``p_f'' = J_f v' + a_f`` with its drift ``a_f`` (its acceleration
         at ``v' = 0``).
         """
         o = self.options
         Ms = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        swing = o.joint_speed * o.r_touchdown  # the foot speed of the joint tracking's fastest turn [m/s]
         for leg, (x_td, z_td, t_left, normal) in touchdown.items():
             Jf, af, pf = self._frame(self.contact.foot_id[leg])
             vtx, vtz = impact_free_velocity(Ms, Jf, Jc, normal, o.touchdown_speed)
@@ -351,6 +356,8 @@ class TaskSpaceController:
             k_r = min(max(d, o.r_min), o.r_max) / d
             px, pz = hx + k_r * dx, hz + k_r * dz
             vfx, vfz = (Jf @ v).tolist()
+            # a foot far from its target (a plan due at once) gets the time to reach it at a bounded speed
+            tau = max(tau, 1.5 * math.hypot(px - pf[0], pz - pf[1]) / swing)
             ax = (6.0 * (px - pf[0]) - (4.0 * vfx + 2.0 * vtx) * tau) / (tau * tau)
             az = (6.0 * (pz - pf[1]) - (4.0 * vfz + 2.0 * vtz) * tau) / (tau * tau)
             cap = min(1.0, TOUCHDOWN_ACCEL / max(math.hypot(ax, az), 1e-12))
