@@ -1072,7 +1072,9 @@ class TouchdownServo:
     joints ``L`` (``D`` 2 x 2, from one forward solve per joint, 1e-3 N m apart), and its joints' torques
     become ``u_L + D^-1 (a* - p''(u))``, ``a* = k (v* - p')`` with at most ``touchdown_accel``. The other
     leg keeps the TVLQR torques: the body's feedback is the stance legs' (the paper's transverse idea:
-    the impact time is not fought, the impact is made admissible whenever it comes).
+    the impact time is not fought, the impact is made admissible whenever it comes). On the development
+    plans most of :func:`execute_tvlqr_touchdown`'s gain over TVLQR comes from :func:`stance_safe_torque`;
+    the servo's share is within the noise, and without the kept stance it does worse (docs/experiments.md E5).
 
     Attributes:
         steps: Steps with a servoed foot so far (a counter).
