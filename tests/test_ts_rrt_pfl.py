@@ -426,3 +426,39 @@ def test_unsteered_weight_reaches_the_steering_and_changes_the_tree(arm3):
     assert make_planner("tsrrt_pfl", setup, {}).controller.options.unsteered_weight == 0.0
     with pytest.raises(InvalidValueError, match="unsteered_weight"):
         make_planner("tsrrt_pfl", setup, {"unsteered_weight": -1})
+
+
+def test_a_member_the_bound_on_the_passive_base_held_at_the_bottom_swings_up_with_the_base_free():
+    """passive-arm-family development member 3 at N = 10 (drawn 1.10 of its holding torque),
+    pfl_family_dev_n10.cfg's problem and TSRRT+PFL settings, seed 5: with the 12 rad/s bound on the held joints
+    and the passive base (the default) it stayed 2.578 from the goal after 30000 planner calls; with the bound
+    on the held joints alone (rate_joints = held) it solves within 9500, the plan re-propagates and the base
+    passes the rate the held joints keep (docs/experiments.md E3, round 4)."""
+    problem = make_problem(
+        "passive-arm-family",
+        {
+            "member": 3,
+            "n_links": 10,
+            "damping": 0.005,
+            "velocity_limit": 230,
+            "integrator": "rk4",
+            "integration_step": 0.005,
+            "propagation_step": 0.005,
+            "min_control_steps": 1,
+            "max_control_steps": 20,
+            "task_space": "com_hip",
+        },
+    )
+    setup = make_setup(problem)
+    params = {"seed": 5, "max_extension_steps": 300, "node_every": 4, "max_state_rate": 12.0}
+    planner, _ = _solve(setup, {**params, "rate_joints": "held"}, 9500)
+    assert planner.last_error is None, planner.last_error
+    assert setup.getProblemDefinition().hasExactSolution(), planner.progress()
+    states, controls, steps = _path_arrays(setup.getSpaceInformation(), setup.getProblemDefinition().getSolutionPath())
+    _assert_re_propagates(setup.getSpaceInformation(), states, controls, steps)
+    held = [int(j) for j in planner.controller.pfl.tasks[0].space.indices]
+    rates = np.abs(planner.X.view[:, 10:])
+    assert np.max(rates[:, held]) <= 12.0 < np.max(rates[:, 0])  # the passive base used the freedom
+    default, _ = _solve(setup, params, 9500)  # the base bounded too: no plan
+    assert not setup.getProblemDefinition().hasExactSolution()
+    assert default.progress()["rate-bound stops"] > 0
