@@ -14,6 +14,8 @@ steering's commands whose linearizing torques left the PFL's bounds (*saturated*
 
     python benchmarks/pfl_family_passive_rate.py --n 5 --out benchmarks/results/pfl_family_passive_rate/n5
     python benchmarks/pfl_family_passive_rate.py --n 10 --out benchmarks/results/pfl_family_passive_rate/n10
+    python benchmarks/pfl_family_passive_rate.py --n 20 --members 0 1 2 --seeds 5 \
+        --out benchmarks/results/pfl_family_passive_rate/n20
 """
 
 from __future__ import annotations
