@@ -22,7 +22,9 @@ arm's masses and lengths and not from the bound a setting was chosen at. On
 on every joint held the hip at the bound: of the 2551 tree states with a joint above 11 rad/s, 2430
 had the hip's as their largest rate, and the best goal distance after 30000 planner calls was 2.874
 (``benchmarks/pfl_family_rate_joints.py``). ``held`` bounds the held joints alone (not the passive base),
-``all`` every joint.
+``all`` every joint. The passive base's rate is the swing's: on development members at N = 10 with torque
+to spare, the default's bound on it ended most extensions near the bottom, and ``held`` let those runs leave
+it (``benchmarks/pfl_family_passive_rate.py``; docs/experiments.md E3, round 4; not the default).
 
 **Torque budget** (``torque_ratio``, off by default): the steering's PFL computes its torques within
 ``torque_ratio`` times the chain's own holding torque (the largest static torque that holds the
