@@ -10,17 +10,26 @@ TSRRT+PFL settings of ``pfl_family_dev_n<N>.cfg``, once per ``rate_joints`` choi
 limited by a count of termination-condition calls (not a clock: the figures depend on the seed
 alone), and reads the counters: solved, tree states, the best goal distance, ``rate-bound stops``, the
 stops at which the passive base carried the largest rate (*base stops*), and the share of the
-steering's commands whose linearizing torques left the PFL's bounds (*saturated*).
+steering's commands whose linearizing torques left the PFL's bounds (*saturated*). The report ends with
+the solved counts per ``rate_joints`` choice with Wilson's 95 % interval and the runs paired by member
+and seed: solved by one choice only, by both, by neither, and the exact sign test of the discordant pairs.
 
     python benchmarks/pfl_family_passive_rate.py --n 5 --out benchmarks/results/pfl_family_passive_rate/n5
     python benchmarks/pfl_family_passive_rate.py --n 10 --out benchmarks/results/pfl_family_passive_rate/n10
     python benchmarks/pfl_family_passive_rate.py --n 20 --members 0 1 2 --seeds 5 \
         --out benchmarks/results/pfl_family_passive_rate/n20
+    python benchmarks/pfl_family_passive_rate.py --n 5 --seeds 7 8 9 10 \
+        --out benchmarks/results/pfl_family_passive_rate/n5_seeds7-10
+    python benchmarks/pfl_family_passive_rate.py --n 10 --seeds 7 8 9 10 \
+        --out benchmarks/results/pfl_family_passive_rate/n10_seeds7-10
+    python benchmarks/pfl_family_passive_rate.py --n 20 --members 0 1 2 --seeds 7 8 \
+        --out benchmarks/results/pfl_family_passive_rate/n20_seeds7-8
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -28,6 +37,7 @@ from typing import Any
 import numpy as np
 from pfl_family_dev import development_member, plan_member, plan_uniform, write_report
 
+from ompl_taskspace.benchmark.stats import format_rate
 from ompl_taskspace.planner_registry.ts_rrt_pfl import RATE_JOINTS
 from ompl_taskspace.planners.ts_rrt_pfl import KinodynamicTSRRT
 from ompl_taskspace.problems.passive_arm_family import family_arm
@@ -65,6 +75,82 @@ class _StopCounter:
 
     def __exit__(self, *exc: object) -> None:
         KinodynamicTSRRT._state_ok = self._inner  # type: ignore[method-assign]
+
+
+def sign_test(only_a: int, only_b: int) -> float:
+    """Exact two-sided sign (McNemar) test of paired runs solved by one variant only.
+
+    Under the null hypothesis that the variants solve equally often, each of the ``m = only_a + only_b``
+    discordant pairs (one variant solved, the other not) falls to either side with probability 1/2, so
+    ``only_a ~ Bin(m, 1/2)``; the p-value is ``min(1, 2 P[Bin(m, 1/2) <= min(only_a, only_b)])``.
+    The concordant pairs (both or neither solved) carry no information on the difference.
+
+    Args:
+        only_a: Pairs solved by the first variant alone.
+        only_b: Pairs solved by the second variant alone.
+
+    Returns:
+        The p-value in [0, 1] (1 with no discordant pair).
+    """
+    m = only_a + only_b
+    k = min(only_a, only_b)
+    tail = sum(math.comb(m, i) for i in range(k + 1)) / 2.0**m
+    return min(1.0, 2.0 * tail)
+
+
+def paired_lines(n: int, solved: dict[tuple[str, str, int], bool], choices: list[str], seeds: list[int]) -> list[str]:
+    """The summary: solved counts with Wilson 95 % intervals and the paired comparison of the first two choices.
+
+    Args:
+        n: Chain length (for the labels).
+        solved: Whether each run solved, by (member label, rate_joints, seed).
+        choices: The rate_joints choices run, in order.
+        seeds: The planner seeds run.
+
+    Returns:
+        Markdown lines.
+    """
+    labels = sorted({k[0] for k in solved}, key=lambda x: (x == "uniform", x))
+    groups = {
+        "members": [x for x in labels if x != "uniform"],
+        "uniform arm": [x for x in labels if x == "uniform"],
+        "all": labels,
+    }
+    lines = [
+        f"Solved runs at N = {n} (seeds {', '.join(map(str, seeds))}), with Wilson's 95 % interval:",
+        "",
+        "| group | " + " | ".join(f"rate_joints = {c}" for c in choices) + " |",
+        "|---|" + "---|" * len(choices),
+    ]
+    for name, group in groups.items():
+        if not group:
+            continue
+        cells = []
+        for c in choices:
+            k = sum(solved[(x, c, s)] for x in group for s in seeds)
+            cells.append(f"{k} of {len(group) * len(seeds)}, {format_rate(k, len(group) * len(seeds))}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    if len(choices) < 2:
+        return lines
+    a, b = choices[0], choices[1]
+    lines += [
+        "",
+        f"Paired by (member, seed): runs solved by `{a}` only, by `{b}` only, by both and by neither; *p*: the exact "
+        "two-sided sign (McNemar) test of the discordant pairs.",
+        "",
+        f"| group | {a} only | {b} only | both | neither | p |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, group in groups.items():
+        if not group:
+            continue
+        pairs = [(solved[(x, a, s)], solved[(x, b, s)]) for x in group for s in seeds]
+        only_a = sum(1 for u, v in pairs if u and not v)
+        only_b = sum(1 for u, v in pairs if v and not u)
+        both = sum(1 for u, v in pairs if u and v)
+        neither = len(pairs) - only_a - only_b - both
+        lines.append(f"| {name} | {only_a} | {only_b} | {both} | {neither} | {sign_test(only_a, only_b):.3f} |")
+    return lines
 
 
 def run(n: int, member: int | None, which: str, seed: int, calls: int) -> dict[str, Any]:
@@ -124,31 +210,21 @@ def main() -> int:
         "| base stops | saturated |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    solved: dict[tuple[str, str], int] = {}
-    runs: dict[tuple[str, str], int] = {}
+    solved: dict[tuple[str, str, int], bool] = {}
     for member in (*args.members, None):
         label = "uniform" if member is None else str(member)
         drawn = "-" if member is None else f"{family_arm(n, member).torque_ratio:.2f}"
-        group = "uniform" if member is None else "members"
         for which in args.rate_joints:
             for seed in args.seeds:
                 r = run(n, member, which, seed, args.calls)
-                solved[(group, which)] = solved.get((group, which), 0) + int(r["solved"])
-                runs[(group, which)] = runs.get((group, which), 0) + 1
+                solved[(label, which, seed)] = r["solved"]
                 row = (
                     f"| {label} | {drawn} | {which} | {seed} | {'yes' if r['solved'] else 'no'} | {r['states']} | "
                     f"{r['best']:.3f} | {r['stops']} | {r['base stops']} | {r['saturated']:.2f} |"
                 )
                 print(row, flush=True)
                 lines.append(row)
-    lines += [""]
-    for which in args.rate_joints:
-        lines.append(
-            f"N = {n}, rate_joints = {which}: members solved {solved.get(('members', which), 0)} of "
-            f"{runs.get(('members', which), 0)} runs, the uniform arm {solved.get(('uniform', which), 0)} of "
-            f"{runs.get(('uniform', which), 0)}."
-        )
-    lines.append("")
+    lines += ["", *paired_lines(n, solved, args.rate_joints, args.seeds), ""]
     write_report(args.out, "PASSIVE_RATE.md", lines)
     return 0
 
