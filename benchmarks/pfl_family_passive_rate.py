@@ -22,8 +22,8 @@ and seed: solved by one choice only, by both, by neither, and the exact sign tes
         --out benchmarks/results/pfl_family_passive_rate/n5_seeds7-10
     python benchmarks/pfl_family_passive_rate.py --n 10 --seeds 7 8 9 10 \
         --out benchmarks/results/pfl_family_passive_rate/n10_seeds7-10
-    python benchmarks/pfl_family_passive_rate.py --n 20 --members 0 1 2 --seeds 7 8 \
-        --out benchmarks/results/pfl_family_passive_rate/n20_seeds7-8
+    python benchmarks/pfl_family_passive_rate.py --n 20 --members 0 1 2 --seeds 7 8 9 10 \
+        --out benchmarks/results/pfl_family_passive_rate/n20_seeds7-10
 """
 
 from __future__ import annotations

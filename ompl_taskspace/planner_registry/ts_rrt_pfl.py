@@ -24,7 +24,9 @@ had the hip's as their largest rate, and the best goal distance after 30000 plan
 (``benchmarks/pfl_family_rate_joints.py``). ``held`` bounds the held joints alone (not the passive base),
 ``all`` every joint. The passive base's rate is the swing's: on development members at N = 10 with torque
 to spare, the default's bound on it ended most extensions near the bottom, and ``held`` let those runs leave
-it (``benchmarks/pfl_family_passive_rate.py``; docs/experiments.md E3, round 4; not the default).
+it (``benchmarks/pfl_family_passive_rate.py``; docs/experiments.md E3, round 4). Not the default: on development
+seeds 7-10 at 30000 planner calls it solved more member runs than the default at N = 5 and 10 but not clearly
+(paired, runs solved by one choice only: 7 against 3 and 5 against 3), and the uniform arm fewer (E3, round 4b).
 
 **Torque budget** (``torque_ratio``, off by default): the steering's PFL computes its torques within
 ``torque_ratio`` times the chain's own holding torque (the largest static torque that holds the
