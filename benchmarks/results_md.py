@@ -50,3 +50,11 @@ def fixed_values(summary: dict[str, Any]) -> dict[str, str]:
         if "," not in m.group(2):
             fixed[m.group(1)] = m.group(2)
     return fixed
+
+
+def emit(text: str, out: Path | None) -> None:
+    """Print a generated report and, when ``out`` is given, write it there (parent folders made)."""
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+    print(text)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from ompl import base as ob
+from results_md import emit
 
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.problems import make_problem
@@ -126,10 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         *rows,
     ]
     text = "\n".join(lines) + "\n"
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
-    print(text)
+    emit(text, args.out)
     return 0
 
 

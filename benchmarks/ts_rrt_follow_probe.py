@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from ompl import util as ou
+from results_md import emit
 
 from ompl_taskspace.core.termination import call_count_condition
 from ompl_taskspace.planner_registry import make_planner
@@ -107,10 +108,7 @@ def main(argv: list[str] | None = None) -> int:
             row += [f"{d:.4f}", str(c), why]
         lines.append("| " + " | ".join(row) + " |")
     text = "\n".join(lines) + "\n"
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
-    print(text)
+    emit(text, args.out)
     return 0
 
 

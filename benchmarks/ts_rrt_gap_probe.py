@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 from ompl import util as ou
+from results_md import emit
 
 from ompl_taskspace.core.termination import call_count_condition
 from ompl_taskspace.planner_registry import make_planner
@@ -125,10 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         for k in [*range(half - 2, half + 6), *range(n - 5, n + 1)]:
             lines.append(f"| {k} | {pts[k, 0]:.4f} | {pts[k, 1]:.4f} |")
     text = "\n".join(lines) + "\n"
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
-    print(text)
+    emit(text, args.out)
     return 0
 
 
