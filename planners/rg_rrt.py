@@ -750,6 +750,18 @@ class RGRRT(TreePlanner):
             self._layouts[n_u] = layout
         return layout
 
+    def _paths_but(
+        self, sysm: Any, x: FloatArray, U: FloatArray, i: int, K: int
+    ) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """The ``K``-step paths from ``x`` of every control of ``U`` but row ``i`` (propagated), and
+        their validity; row ``i``'s column is left for the caller to fill."""
+        rest = [r for r in range(len(U)) if r != i]
+        seq = np.empty((K, len(U), sysm.dim))
+        ok = np.zeros((K, len(U)), dtype=bool)
+        if rest:
+            seq[:, rest], ok[:, rest] = propagate_reachable_path(sysm, x, U[rest], K, self.timing)
+        return seq, ok
+
     def _reuse_path(
         self,
         x: FloatArray,
@@ -782,11 +794,7 @@ class RGRRT(TreePlanner):
                     match = np.flatnonzero((U == u).all(axis=1))
                     if match.size:
                         i = int(match[0])
-                        rest = [r for r in range(len(U)) if r != i]
-                        seq = np.empty((K, len(U), sysm.dim))
-                        ok = np.zeros((K, len(U)), dtype=bool)
-                        if rest:
-                            seq[:, rest], ok[:, rest] = propagate_reachable_path(sysm, x, U[rest], K, self.timing)
+                        seq, ok = self._paths_but(sysm, x, U, i, K)
                         prefix = self.index.states.view[ids]
                         seq[: K - k, i], ok[: K - k, i] = prefix, True
                         tail, tail_ok = propagate_reachable_path(sysm, prefix[-1], U[i : i + 1], k, self.timing)
@@ -798,11 +806,7 @@ class RGRRT(TreePlanner):
             match = np.flatnonzero((U == u).all(axis=1))
             if match.size:
                 i = int(match[0])
-                rest = [r for r in range(len(U)) if r != i]
-                seq = np.empty((K, len(U), sysm.dim))
-                ok = np.zeros((K, len(U)), dtype=bool)
-                if rest:
-                    seq[:, rest], ok[:, rest] = propagate_reachable_path(sysm, x, U[rest], K, self.timing)
+                seq, ok = self._paths_but(sysm, x, U, i, K)
                 seq[0, i], ok[0, i] = y, y_ok
                 if y_ok and K > 1:
                     tail, tail_ok = propagate_reachable_path(sysm, y, U[i : i + 1], K - 1, self.timing)
