@@ -187,6 +187,10 @@ def execute_plan(
                     "tracking_max_m": run.tracking_max,
                     "scaled_steps": run.scaled_steps,
                     "servo_steps": run.servo_steps,
+                    "fail_leg": run.failure_leg,
+                    "fail_time_s": run.failure_time,
+                    "fail_bound": failure_bound(nominal, run.failure_time),
+                    "fail_mode": run.modes[-1] if run.modes else "",
                     "cpu_s": time.process_time() - c0,
                 }
             )
@@ -197,6 +201,56 @@ def execute_plan(
             title = f"{replay.stem}: draw 0 (body mass x {error.body_mass:.3f}, leg inertia x {factors})"
             write_execution_rrd(replay, problem, nominal, runs, every=3, title=title)  # type: ignore[arg-type]
     return rows, info
+
+
+def failure_bound(nominal: ex.NominalTrajectory, t: float) -> int:
+    """The plan's bound (0-based primitive index) running at time ``t`` [s] on the plan's clock, or -1 (NaN)."""
+    if not math.isfinite(t):
+        return -1
+    return int(np.searchsorted(nominal.boundary_times, t + 1e-12, side="right")) - 1
+
+
+def failure_rows(rows: list[dict[str, object]]) -> list[str]:
+    """The failures of every method by kind and foot: how many, in which bound of the plan, in which mode."""
+    lines = [
+        "| method | failure | foot | runs | in bound (median, range) | median time [s] | contact mode at the end |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for method in ex.METHODS:
+        mine = [r for r in rows if r["method"] == method and r["status"] != "crossed"]
+        kinds = Counter((str(r["status"]), str(r.get("fail_leg", ""))) for r in mine)
+        for (status, leg), count in kinds.most_common():
+            same = [r for r in mine if r["status"] == status and str(r.get("fail_leg", "")) == leg]
+            bounds = [int(r["fail_bound"]) for r in same if int(r.get("fail_bound", -1)) >= 0]  # type: ignore[call-overload]
+            where = f"{int(np.median(bounds))} ({min(bounds)}-{max(bounds)})" if bounds else "-"
+            when = median([float(r["fail_time_s"]) for r in same])  # type: ignore[arg-type]
+            modes = Counter(str(r.get("fail_mode", "")) for r in same)
+            lines.append(
+                f"| {method} | {status} | {leg or '-'} | {count} | {where} "
+                f"| {'-' if not math.isfinite(when) else format(when, '.2f')} "
+                f"| {', '.join(f'{m} {n}' for m, n in modes.most_common())} |"
+            )
+    return lines
+
+
+def paired_rows(rows: list[dict[str, object]], base: str = "tvlqr") -> list[str]:
+    """Each method against ``base`` on the same plans and draws: runs crossed by both, by one only."""
+    lines = [
+        f"| method | crossed by both | by the method only | by {base} only | by neither |",
+        "|---|---|---|---|---|",
+    ]
+    outcome = {(r["terrain"], r["settle"], r["seed"], r["draw"], r["method"]): r["status"] == "crossed" for r in rows}
+    keys = sorted({k[:4] for k in outcome}, key=str)
+    for method in ex.METHODS:
+        if method == base:
+            continue
+        pairs = [(outcome.get((*k, method)), outcome.get((*k, base))) for k in keys]
+        pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
+        both = sum(a and b for a, b in pairs)
+        mine = sum(a and not b for a, b in pairs)
+        theirs = sum(b and not a for a, b in pairs)
+        lines.append(f"| {method} | {both} | {mine} | {theirs} | {len(pairs) - both - mine - theirs} |")
+    return lines
 
 
 def median(values: list[float]) -> float:
@@ -329,6 +383,19 @@ def main(argv: list[str] | None = None) -> int:
         "where the run ended, so a run that fails early has little time to drift).",
         "",
         *summary_rows(groups_all),
+        "",
+        "Paired on the same plans and draws:",
+        "",
+        *paired_rows(all_rows),
+        "",
+        "## Failures",
+        "",
+        "Every failed run by what failed and which foot (none for collisions and bounds; the primitives re-run "
+        "do not report the foot), the plan's bound (0-based) running at the failure's time and the run's contact "
+        "mode then. A slip at liftoff: the contact dynamics released a stance foot whose normal force would pull, "
+        "and the freed foot accelerates into the ground (it would slide).",
+        "",
+        *failure_rows(all_rows),
         "",
         "## Plans",
         "",

@@ -520,3 +520,55 @@ def test_a_saved_plan_that_no_longer_repropagates_is_planned_again(plan, monkeyp
     with pytest.raises(ex.ExecutionError, match="edge 0"):
         script.nominal_of(tmp_path, "flat", False, 0, 1, 1.0, problem)
     assert calls == [False, True]
+
+
+def _inconsistent_releases(problem, nominal, rng, tries=6):
+    """(step, torques, stance, released leg, falls in) of random torques at the plan's stance steps that release a foot."""
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    cd = plant.contact
+    out = []
+    for k in [k for k, s in enumerate(nominal.steps) if s.start][::3]:
+        x = nominal.states[k]
+        cd.update_kinematics(x[:7], x[7:])
+        stance = plant.anchored(nominal.steps[k].start)
+        for _ in range(tries):
+            u = rng.uniform(-plant.tau_max, plant.tau_max)
+            fw = cd.forward(x[:7], x[7:], u, stance)
+            for leg in fw.released:
+                c = next(c for c in stance if c.leg == leg)
+                out.append((k, u, stance, c, fw, plant.falls_in(x[:7], x[7:], fw.a, c)))
+    return plant, out
+
+
+def test_falls_in_is_the_sign_of_the_released_foots_acceleration_into_the_ground(plan):
+    """The classical acceleration of the released foot, by finite differences of its velocity along the
+    free motion (q + dt v, v + dt a), points into the ground exactly when falls_in says so."""
+    problem, _, _, nominal = plan
+    plant, cases = _inconsistent_releases(problem, nominal, np.random.default_rng(7))
+    cd = plant.contact
+    assert sum(c[-1] for c in cases) >= 3 and sum(not c[-1] for c in cases) >= 3
+    dt = 1e-7
+    for k, _, _, contact, fw, falls in cases:
+        x = nominal.states[k]
+        q, v = x[:7], x[7:]
+        cd.update_kinematics(q, v)
+        v0 = cd.foot_velocity(contact.leg)
+        cd.update_kinematics(q + dt * v, v + dt * fw.a)
+        acc = (cd.foot_velocity(contact.leg) - v0) / dt
+        an = acc @ np.array(contact.normal)
+        if abs(an) > 1e-3 * np.linalg.norm(acc):  # the sign is well defined
+            assert falls == (an < 0.0), (k, an)
+
+
+def test_a_released_foot_that_falls_into_the_ground_is_a_slip_not_chatter(plan):
+    """Torques under which the contact dynamics release a stance foot whose freed motion goes into the
+    ground: held, the ground would pull; freed, the foot sinks; it would slide. The plant ends the run
+    there as a slip at liftoff of that foot, in the state it started from (treated as a liftoff, the foot
+    touched down again at once, the next step released it again: touchdowns without time passing)."""
+    problem, _, _, nominal = plan
+    plant, cases = _inconsistent_releases(problem, nominal, np.random.default_rng(7))
+    k, u, stance, contact, _, _ = next(c for c in cases if c[-1] and len(c[2]) == 2)
+    x0 = nominal.states[k]
+    run = plant.run(x0, lambda i, t, x, c: u, reanchor=lambda i, t: False, stop=lambda i, t, x: t > 0.05, method="u")
+    assert run.status == "slip at liftoff" and run.failure_leg == contact.leg
+    assert run.failure_time == 0.0 and len(run.states) == 1 and not run.events

@@ -63,7 +63,8 @@ anew every integration step; contact events (touchdowns, liftoffs) are sensed ex
 
 A run **crosses** when the body reaches the problem's goal (its task-space region) and nothing
 failed until the run ends: the plan's duration, or up to ``extra_time`` later if the goal is not
-reached by then. It fails on a slip (in stance or at an impact), a stumble (a touchdown on a face
+reached by then. It fails on a slip (in stance, at an impact, or at a liftoff: a released stance
+foot that would accelerate into the ground, :meth:`Plant.falls_in`), a stumble (a touchdown on a face
 steeper than the contact model allows), a foot sinking into the terrain, body or legs touching
 the terrain (a fall; coal, every ``collision_every`` steps), leaving the planning bounds, contact
 chatter (touchdowns without time passing, or more than six within 10 ms), or not reaching the
@@ -284,6 +285,9 @@ class Execution:
         scaled_steps: TVLQR: steps whose feedback was scaled down to keep the predicted ground forces
             inside the friction cone (:func:`friction_safe_share`).
         servo_steps: TVLQR with the touchdown servo: steps with a servoed landing foot (:class:`TouchdownServo`).
+        failure_leg: The foot a failure came from (a slip, a landing, chatter, a foot sinking in), or ""
+            (collision, bounds, a crossing; the primitives re-run do not report the foot).
+        failure_time: When the failure happened [s] (NaN for a run that did not fail).
     """
 
     method: str
@@ -300,6 +304,8 @@ class Execution:
     tracking_max: float = math.nan
     scaled_steps: int = 0
     servo_steps: int = 0
+    failure_leg: str = ""
+    failure_time: float = math.nan
 
     @property
     def crossed(self) -> bool:
@@ -376,6 +382,7 @@ class Plant:
         self.state_low = np.asarray(dynamics.state_low, dtype=float)
         self.state_high = np.asarray(dynamics.state_high, dtype=float)
         self.tau_max = np.asarray(dynamics.tau_max, dtype=float)
+        self._kin = self.contact.model.createData()  # kinematics of a released foot (:meth:`falls_in`)
 
     def state_ok(self, x: FloatArray) -> bool:
         return bool(np.all(x >= self.state_low) and np.all(x <= self.state_high))
@@ -430,8 +437,8 @@ class Plant:
         recent: list[float] = []  # touchdown times within CHATTER_WINDOW
         free_steps = 0
 
-        def done(status: str) -> Execution:
-            return Execution(
+        def done(status: str, leg: str = "", when: float | None = None) -> Execution:
+            run = Execution(
                 method,
                 status,
                 np.array(times),
@@ -441,6 +448,10 @@ class Plant:
                 steps,
                 events,
             )
+            if status != "stopped":
+                run.failure_leg = leg
+                run.failure_time = t if when is None else when
+            return run
 
         if not contacts:
             return done("no stance foot")
@@ -459,13 +470,15 @@ class Plant:
             before = contacts
             q1, v1, fw = cd.step(q, v, tau, before, h)
             if fw.slipping is not None:
-                return done("slip")
+                return done("slip", fw.slipping, t + h)
             for leg in fw.released:
+                if self.falls_in(q, v, fw.a, next(c for c in before if c.leg == leg)):
+                    return done("slip at liftoff", leg, t)
                 events.append((t + h, "liftoff", leg))
             contacts = fw.contacts
             hit, sunk = find_touchdown(cd, q1, v1, contacts, armed, gaps)
             if sunk:
-                return done("foot penetration")
+                return done("foot penetration", self._sunk_leg(contacts), t + h)
             taus.append(tau)
             if hit is None:
                 q, v = q1, v1
@@ -488,7 +501,7 @@ class Plant:
             t += h * frac
             status, imp = land(cd, q_td, v_td, before, contacts, leg)
             if imp is None:
-                return done(status)
+                return done(status, leg)
             new_set = tuple(imp.contacts)
             q, v = q_td, imp.v
             contacts = imp.contacts
@@ -506,9 +519,34 @@ class Plant:
             states.append(x)
             modes.append(mode_name(contacts))
             if events_now > 4 or len(recent) > CHATTER_TOUCHDOWNS:
-                return done("contact chatter")  # touchdowns without time passing, or a foot bouncing
+                return done("contact chatter", leg)  # touchdowns without time passing, or a foot bouncing
             if not self.state_ok(x):
                 return done("out of bounds")
+
+    def falls_in(self, q: FloatArray, v: FloatArray, a: FloatArray, contact: Contact) -> bool:
+        """Whether the foot of ``contact``, released by the forward dynamics at ``(q, v)`` with the
+        accelerations ``a`` of the remaining contacts, accelerates into the ground.
+
+        The contact dynamics release a contact whose normal force would pull (the unilateral
+        condition), but with the foot's tangential force released with it, the freed foot can move
+        into the ground: ``n . p''_f < 0`` (``p''_f = J_f a + J_f' v``, the classical acceleration)
+        at a foot at rest on it. Then neither sticking (a pulling force) nor flight (the foot
+        sinks) is consistent; the foot stays on the ground sliding, a slip the model does not
+        represent. Treated as a liftoff, such a foot touched down again at once in the same state,
+        the next step released it again, and the run ended in touchdowns without time passing
+        (contact chatter), its steps and events growing (docs/experiments.md E5, round 5).
+        """
+        pin = self.contact._pin
+        model, data = self.contact.model, self._kin
+        pin.forwardKinematics(model, data, q, v, a)
+        acc = pin.getFrameClassicalAcceleration(model, data, self.contact.foot_id[contact.leg], pin.LOCAL_WORLD_ALIGNED)
+        return float(acc.linear[0] * contact.normal[0] + acc.linear[2] * contact.normal[1]) < 0.0
+
+    def _sunk_leg(self, contacts: tuple[Contact, ...]) -> str:
+        """The free foot deepest in the terrain (the kinematics as :func:`find_touchdown` left them)."""
+        down = {c.leg for c in contacts}
+        free = [(self.contact.gap(leg)[0], leg) for leg in LEGS if leg not in down]
+        return min(free)[1] if free else ""
 
     # ------------------------------------------------------------------ one step with its choices held
     def step_map(self, x: FloatArray, u: FloatArray, step: Step) -> FloatArray:
@@ -1364,6 +1402,8 @@ def execute_primitives(
         x = res.x
     taus = np.array(recorder.taus).reshape(-1, 4)[: len(states) - 1]
     run = Execution("primitives", status, np.array(times), np.array(states), taus, modes, [], events)
+    if status != "stopped":
+        run.failure_time = t0
     stop = _Stop(problem, nominal.duration, o.extra_time)
     stop.goal_time = goal_time
     return _finish(run, stop, nominal)
