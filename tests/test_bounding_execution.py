@@ -572,3 +572,44 @@ def test_a_released_foot_that_falls_into_the_ground_is_a_slip_not_chatter(plan):
     run = plant.run(x0, lambda i, t, x, c: u, reanchor=lambda i, t: False, stop=lambda i, t, x: t > 0.05, method="u")
     assert run.status == "slip at liftoff" and run.failure_leg == contact.leg
     assert run.failure_time == 0.0 and len(run.states) == 1 and not run.events
+
+
+def test_the_force_margin_keeps_the_predicted_forces_that_far_inside_the_cone(plan):
+    """With ``margin`` m [N], friction_safe_torque's and friction_safe_share's torques keep |f . t| <= mu f . n - m
+    on every contact the model keeps; without it the same corrections leave some forces closer to the cone's side."""
+    problem, _, _, nominal = plan
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    cd = plant.contact
+    mu, m = 0.9 * cd.friction, 1.0
+    big = np.full(4, 1e3)
+    rng = np.random.default_rng(8)
+
+    def slack(w, x, stance) -> float:  # the least mu f.n - |f.t| over the kept contacts [N]
+        fw = cd.forward(x[:7], x[7:], w, stance)
+        return (
+            min(
+                (mu * (f[0] * c.normal[0] + f[1] * c.normal[1]) - abs(f[0] * c.normal[1] - f[1] * c.normal[0]))
+                for c in fw.contacts
+                if (f := fw.forces[c.leg]) is not None
+            )
+            if fw.contacts
+            else np.inf
+        )
+
+    binding = 0
+    for k in [k for k, s in enumerate(nominal.steps) if s.start][::10]:
+        x, u0 = nominal.states[k], nominal.torques[k]
+        cd.update_kinematics(x[:7], x[7:])
+        stance = plant.anchored(nominal.steps[k].start)
+        if slack(u0, x, stance) < m:
+            continue  # the feedforward itself is within the margin: no share is safe
+        u1 = u0 + rng.uniform(-3.0, 3.0, 4)
+        u, _ = ex.friction_safe_torque(cd, x[:7], x[7:], u0, u1, stance, mu, big, m)
+        assert slack(u, x, stance) >= m - 1e-6
+        s = ex.friction_safe_share(cd, x[:7], x[7:], u0, u1, stance, mu, m)
+        assert slack(u0 + s * (u1 - u0), x, stance) >= m - 1e-6
+        u_plain, _ = ex.friction_safe_torque(cd, x[:7], x[7:], u0, u1, stance, mu, big)
+        binding += slack(u_plain, x, stance) < m - 1e-3
+    assert binding >= 1
+    with pytest.raises(InvalidValueError, match="force_margin"):
+        ex.ExecutionOptions(force_margin=-1.0)

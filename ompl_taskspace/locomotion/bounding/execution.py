@@ -783,6 +783,8 @@ class ExecutionOptions:
         touchdown_gain: The servo's velocity gain ``k`` of ``p'' = k (v* - p')`` [1/s].
         touchdown_accel: The largest foot acceleration the servo commands [m/s^2].
         impact_cone: The share of the friction coefficient whose cone the landing impulse is aimed into.
+        force_margin: TVLQR with the touchdown servo: how far inside the friction cone the predicted
+            ground forces are kept, ``|f . t| <= mu f . n - force_margin`` [N] (:func:`friction_safe_torque`).
     """
 
     extra_time: float = 0.5
@@ -792,6 +794,7 @@ class ExecutionOptions:
     touchdown_gain: float = 50.0
     touchdown_accel: float = 100.0
     impact_cone: float = 0.5
+    force_margin: float = 1.0
 
     def __post_init__(self) -> None:
         if not (self.extra_time >= 0 and math.isfinite(self.extra_time)):
@@ -804,6 +807,8 @@ class ExecutionOptions:
             value = getattr(self, key)
             if not (value > 0 and math.isfinite(value)):
                 raise InvalidValueError(key, value, "a positive number")
+        if not (self.force_margin >= 0 and math.isfinite(self.force_margin)):
+            raise InvalidValueError("force_margin", self.force_margin, "a force >= 0 [N]")
         if not 0 < self.impact_cone <= 1:
             raise InvalidValueError("impact_cone", self.impact_cone, "a share of the friction coefficient in (0, 1]")
 
@@ -1004,7 +1009,9 @@ def _track(
         u, changed = u1, False
         if contacts:
             if servo is not None:
-                u, changed = stance_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
+                u, changed = stance_safe_torque(
+                    model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max, o.force_margin
+                )
             else:
                 u, changed = friction_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
         scaled[0] += changed
@@ -1036,6 +1043,7 @@ def stance_safe_torque(
     contacts: tuple[Contact, ...],
     mu: float,
     tau_max: FloatArray,
+    margin: float = 0.0,
 ) -> tuple[FloatArray, bool]:
     """:func:`friction_safe_torque`, and a stance foot that the feedforward ``u0`` keeps on the ground is not
     released by the feedback: when the model releases a contact under ``u1`` (its normal force would pull)
@@ -1045,12 +1053,14 @@ def stance_safe_torque(
     A foot released by the feedback alone is not a liftoff of the plan: it leaves the ground with the
     leg's full torque on it and, on the next step, falls back moving along the ground, an impact no
     friction cone holds (the slips at touchdown in double stance of round 3's development run).
+
+    ``margin`` [N]: as in :func:`friction_safe_torque`.
     """
     f1 = model.forward(q, v, u1, contacts)
     if len(f1.contacts) < len(contacts) and len(model.forward(q, v, u0, contacts).contacts) == len(contacts):
-        share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
+        share = friction_safe_share(model, q, v, u0, u1, contacts, mu, margin)
         return u0 + share * (u1 - u0), True
-    return friction_safe_torque(model, q, v, u0, u1, contacts, mu, tau_max)
+    return friction_safe_torque(model, q, v, u0, u1, contacts, mu, tau_max, margin)
 
 
 def impact_cone_velocity(
@@ -1213,9 +1223,11 @@ def friction_safe_share(
     u1: FloatArray,
     contacts: tuple[Contact, ...],
     mu: float,
+    margin: float = 0.0,
 ) -> float:
     """The largest ``s`` in ``[0, 1]`` whose torques ``u0 + s (u1 - u0)`` keep the predicted ground forces
-    of ``contacts`` inside the friction cone of coefficient ``mu``.
+    of ``contacts`` inside the friction cone of coefficient ``mu`` (``margin`` [N] inside it:
+    ``|f . t| <= mu f . n - margin``, :func:`friction_safe_torque`).
 
     With the contact set held, the constrained dynamics' forces are affine in the torques,
     ``f(s) = f_0 + s (f_1 - f_0)``; each cone side ``+-f . t - mu f . n <= 0`` (and ``f . n >= 0``)
@@ -1228,12 +1240,12 @@ def friction_safe_share(
     if f0.contacts != f1.contacts:
         # a contact released at one end only: the forces are affine in s on neither piece; the
         # largest safe s by bisection (a release counts as unsafe)
-        if not _inside(f0, contacts, mu):
+        if not _inside(f0, contacts, mu, margin):
             return 0.0
         lo, hi = 0.0, 1.0
         for _ in range(12):
             mid = 0.5 * (lo + hi)
-            if _inside(model.forward(q, v, u0 + mid * (u1 - u0), contacts), contacts, mu):
+            if _inside(model.forward(q, v, u0 + mid * (u1 - u0), contacts), contacts, mu, margin):
                 lo = mid
             else:
                 hi = mid
@@ -1245,7 +1257,8 @@ def friction_safe_share(
         b_n = f1.forces[c.leg][0] * nx + f1.forces[c.leg][1] * nz - a_n
         a_t = f0.forces[c.leg][0] * nz - f0.forces[c.leg][1] * nx
         b_t = f1.forces[c.leg][0] * nz - f1.forces[c.leg][1] * nx - a_t
-        for a, b in ((a_t - mu * a_n, b_t - mu * b_n), (-a_t - mu * a_n, -b_t - mu * b_n), (-a_n, -b_n)):
+        sides = ((a_t - mu * a_n + margin, b_t - mu * b_n), (-a_t - mu * a_n + margin, -b_t - mu * b_n), (-a_n, -b_n))
+        for a, b in sides:
             if a > 0:
                 return 0.0
             if b > 0:
@@ -1262,6 +1275,7 @@ def friction_safe_torque(
     contacts: tuple[Contact, ...],
     mu: float,
     tau_max: FloatArray,
+    margin: float = 0.0,
 ) -> tuple[FloatArray, bool]:
     """The torques closest to ``u1`` whose predicted ground forces stay inside the friction cone.
 
@@ -1276,14 +1290,20 @@ def friction_safe_torque(
     contact set, the model is not affine there, and the feedback is scaled instead
     (:func:`friction_safe_share` between ``u0`` and ``u1``).
 
+    ``margin`` [N] keeps the forces that much inside the cone, ``|f . t| <= mu f . n - margin``
+    (the sides stay affine in the torques): the forces are predicted on the planning model from a
+    noisy measurement, and their error is about the same in newtons whatever the load, so a
+    relative margin alone (``mu`` below the friction coefficient) leaves a lightly loaded foot, one
+    just landed or about to lift, no room at all (docs/experiments.md E5, round 5).
+
     Returns:
         The torques and whether they differ from ``u1``.
     """
     f1 = model.forward(q, v, u1, contacts)
-    if _cone_rows(f1, mu).max(initial=-1.0) <= 0.0:
+    if _cone_rows(f1, mu, margin).max(initial=-1.0) <= 0.0:
         return u1, False
     kept = f1.contacts
-    a = _cone_rows(f1, mu)
+    a = _cone_rows(f1, mu, margin)
     G = np.empty((len(a), len(u1)))
     step = 1e-3  # [N m]: the forces are affine in the torques, any step gives L (a small one keeps the set)
     for j in range(len(u1)):
@@ -1291,13 +1311,13 @@ def friction_safe_torque(
         e[j] = step
         fj = model.forward(q, v, u1 + e, contacts)
         if fj.contacts != kept:
-            share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
+            share = friction_safe_share(model, q, v, u0, u1, contacts, mu, margin)
             return u0 + share * (u1 - u0), True
-        G[:, j] = (_cone_rows(fj, mu) - a) / step
+        G[:, j] = (_cone_rows(fj, mu, margin) - a) / step
     du = _project(a, G)
     if du is not None:
         return np.clip(u1 + du, -tau_max, tau_max), True
-    share = friction_safe_share(model, q, v, u0, u1, contacts, mu)
+    share = friction_safe_share(model, q, v, u0, u1, contacts, mu, margin)
     return u0 + share * (u1 - u0), True
 
 
@@ -1318,25 +1338,25 @@ def _project(a: FloatArray, G: FloatArray) -> FloatArray | None:
     return None
 
 
-def _cone_rows(fw: Any, mu: float) -> FloatArray:
-    """The cone sides ``+-f . t - mu f . n`` of each contact the forward dynamics ``fw`` kept (<= 0 inside)."""
+def _cone_rows(fw: Any, mu: float, margin: float = 0.0) -> FloatArray:
+    """The cone sides ``+-f . t - mu f . n + margin`` of each contact the forward dynamics ``fw`` kept (<= 0 inside)."""
     vals = []
     for c in fw.contacts:
         fx, fz = fw.forces[c.leg]
         fn = fx * c.normal[0] + fz * c.normal[1]
         ft = fx * c.normal[1] - fz * c.normal[0]
-        vals += [ft - mu * fn, -ft - mu * fn]
+        vals += [ft - mu * fn + margin, -ft - mu * fn + margin]
     return np.array(vals)
 
 
-def _inside(fw: Any, contacts: tuple[Contact, ...], mu: float) -> bool:
-    """Every contact of ``contacts`` kept by the forward dynamics ``fw``, its force inside the cone."""
+def _inside(fw: Any, contacts: tuple[Contact, ...], mu: float, margin: float = 0.0) -> bool:
+    """Every contact of ``contacts`` kept by the forward dynamics ``fw``, its force ``margin`` [N] inside the cone."""
     if len(fw.contacts) != len(contacts):
         return False
     for c in fw.contacts:
         fx, fz = fw.forces[c.leg]
         fn = fx * c.normal[0] + fz * c.normal[1]
-        if abs(fx * c.normal[1] - fz * c.normal[0]) > mu * fn or fn < 0:
+        if abs(fx * c.normal[1] - fz * c.normal[0]) > mu * fn - margin or fn < 0:
             return False
     return True
 
