@@ -201,7 +201,7 @@ class BoundPhases:
                 # re-planned every step from the body's present motion until it is near
                 if leg not in self.touchdowns or self.touchdowns[leg][0] - t > REPLAN_UNTIL:
                     target = self.push_speed * math.sin(self.launch_angle)
-                    T, x_td, z_td, normal = ft.touchdown(q, v, leg, self.angles[leg], target, not catching)
+                    T, x_td, z_td, normal = ft.touchdown(q, v, leg, self.angles[leg], target, not catching, True)
                     self.touchdowns[leg] = (t + T, x_td, z_td, normal)
                 t_td, x_td, z_td, normal = self.touchdowns[leg]
                 # over a riser between the foot and the point first (FootTargets.approach_height)

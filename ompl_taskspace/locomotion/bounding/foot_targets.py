@@ -42,6 +42,17 @@ FOOTHOLD_STEP = 0.005
 MAX_FOOTHOLD_SHIFT = 0.4
 
 
+def _median(values: FloatArray) -> float:
+    """``np.median`` of a 1-D float array, the same number without its general-purpose wrapper.
+
+    The middle one of the sorted values, or for an even count the mean of the middle two,
+    ``(a + b) / 2`` (what ``np.median`` computes, ``np.mean`` of the two: their sum halved).
+    """
+    s = np.sort(values).tolist()
+    k = len(s) // 2
+    return s[k] if len(s) % 2 else (s[k - 1] + s[k]) / 2.0
+
+
 class FootTargets:
     """Foot and joint targets of the legs not in stance (module docstring).
 
@@ -124,7 +135,14 @@ class FootTargets:
         return x_land + vx * T, -dz_leg
 
     def touchdown(
-        self, q: FloatArray, v: FloatArray, leg: str, angle: float, target_speed: float, ballistic: bool
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        leg: str,
+        angle: float,
+        target_speed: float,
+        ballistic: bool,
+        current: bool = False,
     ) -> tuple[float, float, float, tuple[float, float]]:
         """When and where a landing foot of a chaining bound meets the ground.
 
@@ -139,6 +157,8 @@ class FootTargets:
         foot's gap is closed at ``touchdown_speed`` (``T = gap / touchdown_speed``) and it lands
         ``d`` ahead of where the hip will then be, ``x_h + x_h' T + d``.
 
+        ``current``: the contact dynamics' kinematics are already those of ``(q, v)``.
+
         Returns:
             ``(T [s] from now, x [m], z [m] of the foot centre at touchdown, ground normal there)``.
         """
@@ -146,7 +166,8 @@ class FootTargets:
 
         o = self.options
         cd = self.contact
-        cd.update_kinematics(q, v)
+        if not current:
+            cd.update_kinematics(q, v)
         ph = cd.hip_position(leg)
         vh = pin.getFrameVelocity(cd.model, cd.data, cd.hip_id[leg], pin.LOCAL_WORLD_ALIGNED).linear
         vx, vz = float(vh[0]), float(vh[2])
@@ -161,14 +182,17 @@ class FootTargets:
             z = self.terrain.height(x) + cd.foot_radius
             return T, x, z, self.terrain.closest(x, z - cd.foot_radius).normal
         above = math.sqrt(r * r - d * d)
-        T = 0.0
+        T = T_x = 0.0
+        x = z = 0.0
         for _ in range(2):  # the ground under the foothold depends on when the foot lands
             x_hip = float(ph[0]) + vx * T
-            ground = self.terrain.height(self.clear_foothold(leg, x_hip + d, x_hip)) + cd.foot_radius
+            x = self.clear_foothold(leg, x_hip + d, x_hip)
+            z = ground = self.terrain.height(x) + cd.foot_radius
             disc = vz * vz + 2.0 * 9.81 * (float(ph[1]) - ground - above)
-            T = max((vz + math.sqrt(disc)) / 9.81, 0.0) if disc >= 0.0 else 0.0
-        x = self.clear_foothold(leg, float(ph[0]) + vx * T + d, float(ph[0]) + vx * T)
-        z = self.terrain.height(x) + cd.foot_radius
+            T_x, T = T, max((vz + math.sqrt(disc)) / 9.81, 0.0) if disc >= 0.0 else 0.0
+        if T != T_x:  # (else the foothold of the last pass: the same arguments, the same answer)
+            x = self.clear_foothold(leg, float(ph[0]) + vx * T + d, float(ph[0]) + vx * T)
+            z = self.terrain.height(x) + cd.foot_radius
         return T, x, z, self.terrain.closest(x, z - cd.foot_radius).normal
 
     def approach_height(self, foot: FloatArray, x_td: float, z_td: float) -> float:
@@ -207,7 +231,7 @@ class FootTargets:
         offsets = np.arange(lo, hi + 0.5 * FOOTHOLD_STEP, FOOTHOLD_STEP)
         heights = h.heights(x + offsets)
         # (a median of fewer than three differences does not reject a riser's one jump: level then)
-        slope = float(np.median(np.diff(heights))) / FOOTHOLD_STEP if len(heights) > 3 else 0.0
+        slope = _median(np.diff(heights)) / FOOTHOLD_STEP if len(heights) > 3 else 0.0
         return float(np.max(heights - h0 - slope * offsets))
 
     def clear_foothold(self, leg: str, x: float, x_hip: float) -> float:

@@ -69,6 +69,8 @@ class Terrain:
     margin: float = 2.0
     _xs: list[float] = field(init=False, repr=False, compare=False)
     _zs: list[float] = field(init=False, repr=False, compare=False)
+    _xa: FloatArray = field(init=False, repr=False, compare=False)
+    _za: FloatArray = field(init=False, repr=False, compare=False)
     _segments: list[tuple[float, float, float, float, float]] = field(init=False, repr=False, compare=False)
     _ends: tuple[tuple[float, float, float, float, float], ...] = field(init=False, repr=False, compare=False)
 
@@ -91,6 +93,8 @@ class Terrain:
         xs, zs = v[:, 0].tolist(), v[:, 1].tolist()
         object.__setattr__(self, "_xs", xs)
         object.__setattr__(self, "_zs", zs)
+        object.__setattr__(self, "_xa", v[:, 0].copy())
+        object.__setattr__(self, "_za", v[:, 1].copy())
         # the segments of closest(), each (a_x, a_z, u_x, u_z, |u|^2) from its start a along u,
         # then the flat continuations before and after the polyline
         segments = [(xs[k], zs[k], *self._direction(xs[k], zs[k], xs[k + 1], zs[k + 1])) for k in range(len(xs) - 1)]
@@ -132,9 +136,26 @@ class Terrain:
         return h
 
     def heights(self, x: FloatArray) -> FloatArray:
-        """:meth:`height` of many points (vectorised)."""
+        """:meth:`height` of many points (vectorised).
+
+        The same arithmetic as :meth:`height`, element by element (so the same bits): the segment
+        ``i`` with ``x_i <= x < x_{i+1}`` (``searchsorted``, the array form of the bisection),
+        ``h = z_i + (z_{i+1} - z_i) (x - x_i) / (x_{i+1} - x_i)``, the higher side at a vertical
+        face, the end heights beyond the ends.
+        """
         x = np.asarray(x, dtype=float)
-        return np.array([self.height(float(v)) for v in x.reshape(-1)]).reshape(x.shape)
+        flat = x.reshape(-1)
+        xs, zs = self._xa, self._za
+        i = np.searchsorted(xs, flat, side="right") - 1
+        np.clip(i, 0, len(xs) - 2, out=i)  # beyond the ends: any segment (replaced below), a safe division
+        x0, z0 = xs[i], zs[i]
+        h = z0 + (zs[i + 1] - z0) * (flat - x0) / (xs[i + 1] - x0)
+        face = (flat == x0) & (i > 0) & (xs[i - 1] == x0)  # on a vertical face: the higher side
+        if face.any():
+            h = np.where(face & (zs[i - 1] > h), zs[i - 1], h)
+        h = np.where(flat >= xs[-1], zs[-1], h)
+        h = np.where(flat <= xs[0], zs[0], h)
+        return h.reshape(x.shape)
 
     def max_height(self, x0: float, x1: float) -> float:
         """Highest surface point over ``[x0, x1]`` [m]."""
