@@ -167,12 +167,19 @@ class TaskSpaceController:
         self.tau_max = np.array([robot.dofs[i].effort for i in range(3, n)])
         self._S = np.zeros((n, 4))
         self._S[3:, :] = np.eye(4)
-        self._lower = np.tril_indices(n, -1)
         # np.clip's ufunc without np.clip's wrapper (the same ufunc: the same bits)
         self._neg_tau_max = -self.tau_max
         self._clip = np._core.umath.clip  # type: ignore[attr-defined]
         self._zero = np.zeros(n)
         self._free_cache: dict[tuple[int, ...], tuple[list[int], FloatArray]] = {}
+        # frame placements' translations as views of the data's storage, which updateFramePlacements
+        # rewrites in place: taken once, they read every step's positions (fid -> (x, y, z))
+        self._translation = {
+            fid: self.data.oMf[fid].translation for fid in (*contact.foot_id.values(), *contact.hip_id.values())
+        }
+        self._lwa = pin.LOCAL_WORLD_ALIGNED
+        # the parts of the system that depend on its layout only (torques), built once per layout
+        self._layouts: dict[tuple[tuple[int, ...], int, tuple[int, ...]], tuple[FloatArray, FloatArray, list[int]]] = {}
 
     def torques(
         self,
@@ -219,11 +226,12 @@ class TaskSpaceController:
         pin = self._pin
         model, data = self.model, self.data
         n = self.nq
+        # crba's binding returns M with its lower triangle filled from the upper: symmetric
         M = pin.crba(model, data, q)
         hvec = pin.nle(model, data, q, v)
         if stance or fixed or touchdown:
             pin.forwardKinematics(model, data, q, v, self._zero)
-            pin.computeJointJacobians(model, data, q)
+            pin.computeJointJacobians(model, data)  # at the placements forwardKinematics just computed
             pin.updateFramePlacements(model, data)
         ql, vl = q.tolist(), v.tolist()
         # the outputs' rows of the system: a joint index (the row e_j, joint tracking) or a row vector
@@ -235,44 +243,38 @@ class TaskSpaceController:
         )
         if touchdown:
             self._touchdown_rows(M, v, Jc, touchdown, rows, rhs)
-        free, minus_s = self._free_columns(prescribed)
-        nf, nc = len(free), 2 * len(stance)
-        size = n + nf + nc
-        A = np.zeros((size, size))
+        nc = 2 * len(stance)
+        A0, b0, free = self._layout(prescribed, nc, rows)
+        nf = len(free)
+        A = A0.copy()
         A[:n, :n] = M
-        lo_i, lo_j = self._lower
-        A[lo_i, lo_j] = M[lo_j, lo_i]  # crba fills the upper triangle
-        A[:n, n : n + nf] = minus_s
-        b = np.zeros((size, 2))  # right-hand sides for servo torque 0 and for a unit servo torque
+        b = b0.copy()  # right-hand sides for servo torque 0 and for a unit servo torque
         b[:n, 0] = -hvec
-        for k in prescribed:  # S^T e_s: the unit servo torque on each prescribed joint
-            b[3 + k, 1] = 1.0
-        row = n
         if Jc is not None:  # stance
             A[:n, n + nf :] = -Jc.T
-            A[row : row + nc, :n] = Jc
-            b[row : row + nc, 0] = c_rhs
-            row += nc
+            A[n : n + nc, :n] = Jc
+        row = n + nc
         for r in rows:
-            if isinstance(r, int):
-                A[row, r] = 1.0
-            else:
+            if not isinstance(r, int):  # (the joint rows e_j are in the layout)
                 A[row, :n] = r
             row += 1
-        b[n + nc :, 0] = rhs
+        b[n:, 0] = c_rhs + rhs
         try:
             sol = solve(A, b)
         except np.linalg.LinAlgError:
-            sol = np.linalg.lstsq(A, b, rcond=None)[0]
-        tau = np.zeros(4)
+            sol = np.asarray(np.linalg.lstsq(A, b, rcond=None)[0], dtype=float)
+        tau = [0.0] * 4
+        sl = sol.tolist()
         if not stance:
-            tau[free] = sol[n : n + nf, 0]
-            return self._clip(tau, self._neg_tau_max, self.tau_max), lengths
+            for k, (t0, _) in zip(free, sl[n : n + nf], strict=True):
+                tau[k] = t0
+            return self._clip(np.array(tau), self._neg_tau_max, self.tau_max), lengths
         # accelerations and contact forces are affine in the prescribed hip torque s:
         # sol(s) = sol_0 + s sol_1; s is chosen (pitch control, or the middle of the safe interval)
         # and clipped to the interval that keeps every stance force inside the friction cone (with
         # a safety factor) before it is applied: the controller never asks for a slip
-        lo, hi = self.friction_interval(sol[n + nf :, 0], sol[n + nf :, 1], stance)
+        lam = sl[n + nf :]
+        lo, hi = self.friction_interval([f[0] for f in lam], [f[1] for f in lam], stance)
         if len(stance) == 2:
             servo = 0.5 * (lo + hi)
         elif forward is not None:
@@ -284,8 +286,9 @@ class TaskSpaceController:
             servo = min(max(servo, lo), hi) if lo <= hi else 0.5 * (lo + hi)
         for k in prescribed:
             tau[k] = servo
-        tau[free] = sol[n : n + nf, 0] + servo * sol[n : n + nf, 1]
-        return self._clip(tau, self._neg_tau_max, self.tau_max), lengths
+        for k, (t0, t1) in zip(free, sl[n : n + nf], strict=True):  # tau_f(s) = tau_f0 + s tau_f1
+            tau[k] = t0 + servo * t1
+        return self._clip(np.array(tau), self._neg_tau_max, self.tau_max), lengths
 
     def _catch_servo(self, sol: FloatArray, forward: float, vx: float, pitch_acc: float) -> float:
         """Hip torque [N m] of a single-stance catch that keeps the forward speed ``forward`` [m/s].
@@ -338,7 +341,10 @@ class TaskSpaceController:
         at ``v' = 0``).
         """
         o = self.options
-        Ms = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        # M is symmetric (crba's binding fills its lower triangle from the upper), so the full matrix
+        # built from the upper triangle, np.triu(M) + np.triu(M, 1).T, is M + 0.0 entry by entry
+        # (either sum turns a negative zero positive)
+        Ms = M + 0.0
         swing = o.joint_speed * o.r_touchdown  # the foot speed of the joint tracking's fastest turn [m/s]
         for leg, (x_td, z_td, t_left, normal) in touchdown.items():
             Jf, af, pf = self._frame(self.contact.foot_id[leg])
@@ -347,7 +353,7 @@ class TaskSpaceController:
             late = tau - t_left  # how far past the touchdown point the target lies on the line [s]
             px, pz = x_td + vtx * late, z_td + vtz * late
             # kept on the leg's reachable annulus about where the hip will be then (ballistic in flight)
-            Jh, _, ph = self._frame(self.contact.hip_id[leg])
+            Jh, ph = self._jacobian_position(self.contact.hip_id[leg])
             hvx, hvz = (Jh @ v).tolist()
             fall = 0.5 * GRAVITY * tau * tau if Jc is None else 0.0
             hx, hz = ph[0] + hvx * tau, ph[1] + hvz * tau - fall
@@ -365,6 +371,34 @@ class TaskSpaceController:
             rhs.append(cap * ax - af[0])
             rows.append(Jf[1])
             rhs.append(cap * az - af[1])
+
+    def _layout(
+        self, prescribed: list[int], nc: int, rows: list[int | FloatArray]
+    ) -> tuple[FloatArray, FloatArray, list[int]]:
+        """The system's parts that depend on its layout only, built once per layout (cached).
+
+        The layout is the prescribed joints, the number of contact rows ``nc`` and which output
+        rows are joint rows ``e_j`` (and of which joint). Returns the matrix with the columns
+        ``-S_f^T`` and the joint rows' ones (zero elsewhere), the right-hand sides with the unit
+        servo torque's ``S^T e_s`` (zero elsewhere), and the free torques' indices.
+        """
+        key = (tuple(prescribed), nc, tuple(r if isinstance(r, int) else -1 for r in rows))
+        cached = self._layouts.get(key)
+        if cached is None:
+            n = self.nq
+            free, minus_s = self._free_columns(prescribed)
+            nf = len(free)
+            size = n + nf + nc
+            A = np.zeros((size, size))
+            A[:n, n : n + nf] = minus_s
+            for row, r in enumerate(key[2], start=n + nc):
+                if r >= 0:
+                    A[row, r] = 1.0
+            b = np.zeros((size, 2))
+            for k in prescribed:  # S^T e_s: the unit servo torque on each prescribed joint
+                b[3 + k, 1] = 1.0
+            cached = self._layouts[key] = (A, b, free)
+        return cached
 
     def _free_columns(self, prescribed: list[int]) -> tuple[list[int], FloatArray]:
         """The torques not prescribed and the columns ``-S_f^T`` of the system (cached per choice)."""
@@ -418,11 +452,16 @@ class TaskSpaceController:
     def _frame(self, fid: int) -> tuple[FloatArray, list[float], list[float]]:
         """``(x, z)`` rows of a frame's Jacobian, its acceleration at ``v' = 0`` and its position."""
         pin = self._pin
-        rf = pin.LOCAL_WORLD_ALIGNED
-        J = pin.getFrameJacobian(self.model, self.data, fid, rf)[0:3:2]
-        a0 = pin.getFrameClassicalAcceleration(self.model, self.data, fid, rf).linear
-        p = self.data.oMf[fid].translation
-        return J, [float(a0[0]), float(a0[2])], [float(p[0]), float(p[2])]
+        J = pin.getFrameJacobian(self.model, self.data, fid, self._lwa)[0:3:2]
+        ax, _, az = pin.getFrameClassicalAcceleration(self.model, self.data, fid, self._lwa).linear.tolist()
+        x, _, z = self._translation[fid].tolist()
+        return J, [ax, az], [x, z]
+
+    def _jacobian_position(self, fid: int) -> tuple[FloatArray, list[float]]:
+        """``(x, z)`` rows of a frame's Jacobian and its position (:meth:`_frame` without the acceleration)."""
+        J = self._pin.getFrameJacobian(self.model, self.data, fid, self._lwa)[0:3:2]
+        x, _, z = self._translation[fid].tolist()
+        return J, [x, z]
 
     def _stance_rows(
         self,
@@ -465,8 +504,8 @@ class TaskSpaceController:
         for k, c in enumerate(stance):
             Jf, af, pf = self._frame(self.contact.foot_id[c.leg])
             if double:  # only the hip's position
-                p = self.data.oMf[self.contact.hip_id[c.leg]].translation
-                ph = [float(p[0]), float(p[2])]
+                hx, _, hz = self._translation[self.contact.hip_id[c.leg]].tolist()
+                ph = [hx, hz]
             else:
                 Jh, ah, ph = self._frame(self.contact.hip_id[c.leg])
             # leg length r = |p_f - p_h|: r'' = u^T (J_f - J_h) v' + u^T (a_f - a_h) + (|d'|^2 - (u^T d')^2) / r
@@ -505,7 +544,9 @@ class TaskSpaceController:
             prescribed.append(0)
         return lengths, prescribed, Jc, c_rhs, pitch_acc
 
-    def friction_interval(self, lam0: FloatArray, lam1: FloatArray, stance: tuple[Contact, ...]) -> tuple[float, float]:
+    def friction_interval(
+        self, lam0: FloatArray | list[float], lam1: FloatArray | list[float], stance: tuple[Contact, ...]
+    ) -> tuple[float, float]:
         """The hip torques ``s`` (within the torque limit) keeping ``lambda_0 + s lambda_1`` in the cones.
 
         Each stance force's normal and tangential parts ``f_n = f . n``, ``f_t = f . t`` are affine
@@ -516,7 +557,8 @@ class TaskSpaceController:
         o = self.options
         mu = o.friction_margin * self.contact.friction
         lo, hi = -float(self.tau_max[0]), float(self.tau_max[0])
-        lam0, lam1 = np.asarray(lam0).tolist(), np.asarray(lam1).tolist()
+        if isinstance(lam0, np.ndarray):
+            lam0, lam1 = lam0.tolist(), np.asarray(lam1).tolist()
         for k, c in enumerate(stance):
             nx, nz = c.normal
             f0 = lam0[2 * k : 2 * k + 2]
