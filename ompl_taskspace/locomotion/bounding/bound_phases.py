@@ -182,7 +182,7 @@ class BoundPhases:
         direct: dict[str, tuple[float, float]] = {}  # world-fixed foot targets
         if not current:
             cd.update_kinematics(q, v)
-        hips = {leg: cd.hip_position(leg) for leg in LEGS}
+        hips = {leg: cd.hip_xz(leg) for leg in LEGS}
         landing = set()
         touchdown: dict[str, tuple[float, float, float, tuple[float, float]]] = {}
         for leg in LEGS:
@@ -205,7 +205,7 @@ class BoundPhases:
                     self.touchdowns[leg] = (t + T, x_td, z_td, normal)
                 t_td, x_td, z_td, normal = self.touchdowns[leg]
                 # over a riser between the foot and the point first (FootTargets.approach_height)
-                touchdown[leg] = (x_td, ft.approach_height(cd.foot_position(leg), x_td, z_td), t_td - t, normal)
+                touchdown[leg] = (x_td, ft.approach_height(cd.foot_xz(leg), x_td, z_td), t_td - t, normal)
                 landing.add(leg)
                 continue
             # once the body falls (or the other leg has landed): a foothold fixed in the world,
@@ -214,7 +214,7 @@ class BoundPhases:
             # the ground (swing-leg retraction), so that its impact does not skid
             if leg not in footholds:
                 if catching:  # the second foot comes straight down where it is
-                    footholds[leg] = float(cd.foot_position(leg)[0])
+                    footholds[leg] = cd.foot_xz(leg)[0]
                 else:
                     footholds[leg] = ft.foothold(q, v, leg, self.angles[leg])[0]
             z_cmd = ft.terrain.height(footholds[leg]) + cd.foot_radius - o.reach_down
@@ -225,7 +225,7 @@ class BoundPhases:
             # clear what is ahead of it (a step's edge), then tucks
             ahead = ft.terrain.max_height(x_lift - 0.01, x_lift + o.look_ahead) + cd.foot_radius
             z_goal = max(z_lift + o.lift_height, ahead + 0.5 * o.clearance)
-            risen = float(cd.foot_position(leg)[1]) > z_lift + 0.8 * (z_goal - z_lift)
+            risen = cd.foot_xz(leg)[1] > z_lift + 0.8 * (z_goal - z_lift)
             if t - self.lift_start[leg] > o.lift_time or risen:
                 del lifting[leg]
                 self.lift_hip.pop(leg, None)
@@ -262,7 +262,7 @@ class BoundPhases:
         fixed = landing | set(lifting) if o.settle else landing
         return Command(stance, targets, push, body, frozenset(fixed), frozenset(fast), forward, touchdown or None)
 
-    def _catch_speed(self, leg: str, hip: FloatArray) -> float:
+    def _catch_speed(self, leg: str, hip: tuple[float, float]) -> float:
         """Chaining bounds: the extension speed a catching leg tracks [m/s] (negative: it yields).
 
         The leg yields at ``catch_speed``, but its length's acceleration toward it (``push_gain``
@@ -271,16 +271,14 @@ class BoundPhases:
         its foot pulled off the ground (released, then scuffing). The length rate is
         ``u . (p_h' - p_f')``, ``u`` the unit vector from foot to hip.
         """
-        import pinocchio as pin
-
         o = self.options
         cd = self.contact
-        pf = cd.foot_position(leg)
-        d0, d1 = float(hip[0]) - float(pf[0]), float(hip[1]) - float(pf[1])
+        pf = cd.foot_xz(leg)
+        d0, d1 = hip[0] - pf[0], hip[1] - pf[1]
         length = math.hypot(d0, d1)
-        vh = pin.getFrameVelocity(cd.model, cd.data, cd.hip_id[leg], pin.LOCAL_WORLD_ALIGNED).linear
-        vf = cd.foot_velocity(leg)
-        rate = (d0 * (float(vh[0]) - float(vf[0])) + d1 * (float(vh[2]) - float(vf[1]))) / length
+        vh = cd.frame_velocity_xz(cd.hip_id[leg])
+        vf = cd.frame_velocity_xz(cd.foot_id[leg])
+        rate = (d0 * (vh[0] - vf[0]) + d1 * (vh[1] - vf[1])) / length
         return max(-o.catch_speed, rate - 0.5 * GRAVITY / o.push_gain)
 
     def end_push(self, lengths: dict[str, float], contacts: tuple[Contact, ...], v: FloatArray, t: float) -> None:

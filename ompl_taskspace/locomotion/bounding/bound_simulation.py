@@ -331,8 +331,8 @@ def find_touchdown(
             continue
         g1, s1 = cd.gap(leg)
         if g1 < 0.0:
-            fv = cd.foot_velocity(leg)
-            if fv[0] * s1.normal[0] + fv[1] * s1.normal[1] < 0.0:
+            fvx, fvz = cd.frame_velocity_xz(cd.foot_id[leg])
+            if fvx * s1.normal[0] + fvz * s1.normal[1] < 0.0:
                 g0 = max(gaps[leg], 0.0)
                 frac = g0 / (g0 - g1)
                 if frac < first:

@@ -213,6 +213,7 @@ class ContactDynamics:
         self._tau = np.zeros(self.nv)
         self._zero = np.zeros(self.nv)
         self._sets: dict[tuple[str, ...], tuple[Any, Any, Any]] = {}
+        self._last_set: tuple[Any, Any, Any] = (None, None, None)  # the contact set forward() solved last
         self._anchors: dict[tuple[str, ...], tuple[tuple[float, float], ...]] = {}
         self._eye3 = np.eye(3)
         # Pinocchio returns a frame placement's translation as a view of the data's storage, which
@@ -259,6 +260,21 @@ class ContactDynamics:
     def hip_position(self, leg: str) -> FloatArray:
         """``(x, z)`` of a hip after :meth:`update_kinematics` [m]."""
         return self._hip_p[leg][0::2].copy()
+
+    def foot_xz(self, leg: str) -> tuple[float, float]:
+        """:meth:`foot_position` as two floats [m] (no array made)."""
+        x, _, z = self._foot_p[leg].tolist()
+        return x, z
+
+    def hip_xz(self, leg: str) -> tuple[float, float]:
+        """:meth:`hip_position` as two floats [m] (no array made)."""
+        x, _, z = self._hip_p[leg].tolist()
+        return x, z
+
+    def frame_velocity_xz(self, frame_id: int) -> tuple[float, float]:
+        """``(x', z')`` of a frame after :meth:`update_kinematics` as two floats [m/s] (no array made)."""
+        x, _, z = self._pin.getFrameVelocity(self.model, self.data, frame_id, self._lwa).linear.tolist()
+        return x, z
 
     def foot_velocity(self, leg: str) -> FloatArray:
         """``(x', z')`` of a foot centre after :meth:`update_kinematics` [m/s]."""
@@ -339,12 +355,17 @@ class ContactDynamics:
         # Pinocchio's aba and constraintDynamics return a new array (not a view of the data)
         if not contacts:
             return Forward(pin.aba(self.model, self.data, q, v, full), (), {}, {}, None)
-        active = list(contacts) if len(contacts) == 1 else sorted(contacts, key=_leg_order)
+        if len(contacts) == 1:
+            active = list(contacts)
+        elif len(contacts) == 2 and contacts[0].leg == LEGS[0]:  # two distinct legs, already in leg order
+            active = [contacts[0], contacts[1]]
+        else:
+            active = sorted(contacts, key=_leg_order)
         released: dict[str, float] = {}
         while True:
             if not active:
                 return Forward(pin.aba(self.model, self.data, q, v, full), (), {}, released, None)
-            models, datas, data = self._contact_set(active)
+            models, datas, data = self._last_set = self._contact_set(active)
             a = pin.constraintDynamics(self.model, data, q, v, full, models, datas, self.prox)
             lam = data.lambda_c.tolist()
             forces = {}
@@ -400,7 +421,7 @@ class ContactDynamics:
                 el += (x - c.anchor[0], z - c.anchor[1])
             e = np.array(el)
         q1 = q1 - J.T @ solve(J @ J.T, e)
-        models, datas, data = self._contact_set(contacts)
+        models, datas, data = self._last_set  # forward's last contact set: these contacts, anchored
         # impulseDynamics returns a new array (not a view of the data)
         v1 = pin.impulseDynamics(model, data, q1, v1, models, datas, 0.0, self.prox)
         return q1, v1, fw

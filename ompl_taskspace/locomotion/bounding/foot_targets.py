@@ -48,7 +48,8 @@ def _median(values: FloatArray) -> float:
     The middle one of the sorted values, or for an even count the mean of the middle two,
     ``(a + b) / 2`` (what ``np.median`` computes, ``np.mean`` of the two: their sum halved).
     """
-    s = np.sort(values).tolist()
+    s = values.tolist()
+    s.sort()
     k = len(s) // 2
     return s[k] if len(s) % 2 else (s[k - 1] + s[k]) / 2.0
 
@@ -93,7 +94,7 @@ class FootTargets:
             min(max(knee, self.q_low[j] + 1e-3), self.q_high[j] - 1e-3),
         )
 
-    def reachable(self, hip: FloatArray, x: float, z: float) -> tuple[float, float]:
+    def reachable(self, hip: FloatArray | tuple[float, float], x: float, z: float) -> tuple[float, float]:
         """``(x, z)`` moved onto the annulus ``r_min <= |p - hip| <= r_max`` (below the hip)."""
         o = self.options
         dx, dz = x - float(hip[0]), min(z - float(hip[1]), -1e-3)
@@ -101,7 +102,7 @@ class FootTargets:
         k = min(max(d, o.r_min), o.r_max) / d
         return float(hip[0]) + k * dx, float(hip[1]) + k * dz
 
-    def tuck(self, hip: FloatArray, angle: float) -> tuple[float, float]:
+    def tuck(self, hip: FloatArray | tuple[float, float], angle: float) -> tuple[float, float]:
         """World target of a tucked foot: ``r_retract`` from the hip at the world angle ``angle``,
         raised to ``clearance`` above the highest terrain from 3 cm behind it to ``look_ahead``
         ahead of it (what the foot will pass over) when the hip is low (but kept at least
@@ -162,20 +163,17 @@ class FootTargets:
         Returns:
             ``(T [s] from now, x [m], z [m] of the foot centre at touchdown, ground normal there)``.
         """
-        import pinocchio as pin
-
         o = self.options
         cd = self.contact
         if not current:
             cd.update_kinematics(q, v)
-        ph = cd.hip_position(leg)
-        vh = pin.getFrameVelocity(cd.model, cd.data, cd.hip_id[leg], pin.LOCAL_WORLD_ALIGNED).linear
-        vx, vz = float(vh[0]), float(vh[2])
+        ph = cd.hip_xz(leg)
+        vx, vz = cd.frame_velocity_xz(cd.hip_id[leg])
         r = o.r_touchdown
         d = float(v[0]) * 0.5 * o.stance_time + o.placement_gain * (float(v[0]) - target_speed) + r * math.sin(angle)
         d = min(max(d, -0.8 * r), 0.8 * r)
         if not ballistic:
-            p = cd.foot_position(leg)
+            p = cd.foot_xz(leg)
             ground = self.terrain.height(float(p[0])) + cd.foot_radius
             T = max(float(p[1]) - ground, 0.0) / o.touchdown_speed
             x = self.clear_foothold(leg, float(ph[0]) + vx * T + d, float(ph[0]) + vx * T)
@@ -195,7 +193,7 @@ class FootTargets:
             z = self.terrain.height(x) + cd.foot_radius
         return T, x, z, self.terrain.closest(x, z - cd.foot_radius).normal
 
-    def approach_height(self, foot: FloatArray, x_td: float, z_td: float) -> float:
+    def approach_height(self, foot: FloatArray | tuple[float, float], x_td: float, z_td: float) -> float:
         """The height [m] a landing foot at ``foot`` ``(x, z)`` is steered to before its touchdown point ``(x_td, z_td)``.
 
         Terrain between the foot and the point (from under the foot to the point) that rises more
@@ -231,8 +229,9 @@ class FootTargets:
         offsets = np.arange(lo, hi + 0.5 * FOOTHOLD_STEP, FOOTHOLD_STEP)
         heights = h.heights(x + offsets)
         # (a median of fewer than three differences does not reject a riser's one jump: level then)
-        slope = _median(np.diff(heights)) / FOOTHOLD_STEP if len(heights) > 3 else 0.0
-        return float(np.max(heights - h0 - slope * offsets))
+        # (np.diff and np.max as the slice difference and the array method: the same numbers)
+        slope = _median(heights[1:] - heights[:-1]) / FOOTHOLD_STEP if len(heights) > 3 else 0.0
+        return float((heights - h0 - slope * offsets).max())
 
     def clear_foothold(self, leg: str, x: float, x_hip: float) -> float:
         """A foothold near ``x`` [m] whose leg clears the terrain, the hip then at ``x_hip`` [m].
@@ -257,13 +256,39 @@ class FootTargets:
             return x
         r = self.options.r_touchdown
         n = int(MAX_FOOTHOLD_SHIFT * r / FOOTHOLD_STEP)
-        for k in range(1, n + 1):
-            for c in (x - k * FOOTHOLD_STEP, x + k * FOOTHOLD_STEP):
-                if abs(c - x_hip) > 0.8 * r:
-                    continue
-                e = self._excess(c, lo, hi)
-                if e <= rf:
-                    return c
-                if e < least:
-                    best, least = c, e
+        shifted = [
+            c
+            for k in range(1, n + 1)
+            for c in (x - k * FOOTHOLD_STEP, x + k * FOOTHOLD_STEP)
+            if not abs(c - x_hip) > 0.8 * r
+        ]
+        # the nearest first (each shift behind, then ahead), their excesses computed together
+        for c, e in zip(shifted, self._excesses(shifted, lo, hi), strict=True):
+            if e <= rf:
+                return c
+            if e < least:
+                best, least = c, e
         return best
+
+    def _excesses(self, xs: list[float], lo: float, hi: float) -> list[float]:
+        """:meth:`_excess` of many footholds at once: the same numbers, one foothold per row."""
+        if not xs:
+            return []
+        h = self.terrain
+        x = np.array(xs)
+        h0 = h.heights(x)
+        offsets = np.arange(lo, hi + 0.5 * FOOTHOLD_STEP, FOOTHOLD_STEP)
+        heights = h.heights(x[:, None] + offsets)
+        m = offsets.size - 1  # differences per row
+        if m + 1 > 3:
+            d = heights[:, 1:] - heights[:, :-1]
+            d.sort(axis=1)
+            k = m // 2
+            median = d[:, k] if m % 2 else (d[:, k - 1] + d[:, k]) / 2.0
+            slope = median / FOOTHOLD_STEP
+        else:
+            slope = np.zeros(len(xs))
+        excess = (heights - h0[:, None] - slope[:, None] * offsets).max(axis=1)
+        # nothing above the foothold: clear on any slope it has
+        excess[h.max_heights(x + lo, x + hi) <= h0] = 0.0
+        return excess.tolist()

@@ -71,6 +71,11 @@ class Terrain:
     _zs: list[float] = field(init=False, repr=False, compare=False)
     _xa: FloatArray = field(init=False, repr=False, compare=False)
     _za: FloatArray = field(init=False, repr=False, compare=False)
+    _inner_x: FloatArray = field(init=False, repr=False, compare=False)
+    _seg_dx: FloatArray = field(init=False, repr=False, compare=False)
+    _seg_dz: FloatArray = field(init=False, repr=False, compare=False)
+    _face_z: FloatArray = field(init=False, repr=False, compare=False)
+    _has_faces: bool = field(init=False, repr=False, compare=False)
     _segments: list[tuple[float, float, float, float, float]] = field(init=False, repr=False, compare=False)
     _ends: tuple[tuple[float, float, float, float, float], ...] = field(init=False, repr=False, compare=False)
 
@@ -93,8 +98,18 @@ class Terrain:
         xs, zs = v[:, 0].tolist(), v[:, 1].tolist()
         object.__setattr__(self, "_xs", xs)
         object.__setattr__(self, "_zs", zs)
+        # the arrays of heights(): vertices, the inner ones, each segment's differences, the height before a face
         object.__setattr__(self, "_xa", v[:, 0].copy())
         object.__setattr__(self, "_za", v[:, 1].copy())
+        object.__setattr__(self, "_inner_x", v[1:-1, 0].copy())
+        object.__setattr__(self, "_seg_dx", np.diff(v[:, 0]))
+        object.__setattr__(self, "_seg_dz", np.diff(v[:, 1]))
+        face_z = np.full(len(xs) - 1, -np.inf)
+        for k in range(1, len(xs) - 1):
+            if xs[k - 1] == xs[k]:
+                face_z[k] = zs[k - 1]
+        object.__setattr__(self, "_face_z", face_z)
+        object.__setattr__(self, "_has_faces", bool(np.isfinite(face_z).any()))
         # the segments of closest(), each (a_x, a_z, u_x, u_z, |u|^2) from its start a along u,
         # then the flat continuations before and after the polyline
         segments = [(xs[k], zs[k], *self._direction(xs[k], zs[k], xs[k + 1], zs[k + 1])) for k in range(len(xs) - 1)]
@@ -140,21 +155,23 @@ class Terrain:
 
         The same arithmetic as :meth:`height`, element by element (so the same bits): the segment
         ``i`` with ``x_i <= x < x_{i+1}`` (``searchsorted``, the array form of the bisection),
-        ``h = z_i + (z_{i+1} - z_i) (x - x_i) / (x_{i+1} - x_i)``, the higher side at a vertical
-        face, the end heights beyond the ends.
+        ``h = z_i + (z_{i+1} - z_i) (x - x_i) / (x_{i+1} - x_i)`` (the differences precomputed per
+        segment, the same numbers), the higher side at a vertical face, the end heights beyond the ends.
         """
         x = np.asarray(x, dtype=float)
         flat = x.reshape(-1)
-        xs, zs = self._xa, self._za
-        i = np.searchsorted(xs, flat, side="right") - 1
-        np.clip(i, 0, len(xs) - 2, out=i)  # beyond the ends: any segment (replaced below), a safe division
-        x0, z0 = xs[i], zs[i]
-        h = z0 + (zs[i + 1] - z0) * (flat - x0) / (xs[i + 1] - x0)
-        face = (flat == x0) & (i > 0) & (xs[i - 1] == x0)  # on a vertical face: the higher side
-        if face.any():
-            h = np.where(face & (zs[i - 1] > h), zs[i - 1], h)
-        h = np.where(flat >= xs[-1], zs[-1], h)
-        h = np.where(flat <= xs[0], zs[0], h)
+        # (array methods and ufuncs: the np.* wrappers cost more than the arithmetic on a few points)
+        i = self._inner_x.searchsorted(flat, "right")  # bisect_right(xs, x) - 1, kept to a segment 0 .. n - 2
+        x0 = self._xa[i]
+        # (the points beyond the ends, set below, taken at the ends here: no inf - inf on the way)
+        inside = np.minimum(np.maximum(flat, self._xs[0]), self._xs[-1])
+        h = self._za[i] + self._seg_dz[i] * (inside - x0) / self._seg_dx[i]
+        if self._has_faces:  # on a vertical face (x = x_i = x_{i-1}): the higher side
+            zf = self._face_z[i]  # z_{i-1} where segment i starts at a face, else -inf
+            face = (flat == x0) & (zf > h)
+            h[face] = zf[face]
+        h[flat >= self._xs[-1]] = self._zs[-1]
+        h[flat <= self._xs[0]] = self._zs[0]
         return h.reshape(x.shape)
 
     def max_height(self, x0: float, x1: float) -> float:
@@ -166,6 +183,19 @@ class Terrain:
         for k in range(lo, hi):
             best = max(best, zs[k])
         return best
+
+    def max_heights(self, x0: FloatArray, x1: FloatArray) -> FloatArray:
+        """:meth:`max_height` of many intervals ``[x0_k, x1_k]`` (vectorised) [m].
+
+        The highest of the heights at both ends and of the vertices in between (``x0 <= x_i <= x1``,
+        the bisections' range), per interval.
+        """
+        x0, x1 = np.asarray(x0, dtype=float), np.asarray(x1, dtype=float)
+        best = np.maximum(self.heights(x0), self.heights(x1))
+        xs = self._xa
+        between = (xs >= x0[..., None]) & (xs <= x1[..., None])
+        vertex = np.where(between, self._za, -np.inf).max(axis=-1)
+        return np.maximum(best, vertex)
 
     def closest(self, px: float, pz: float, reach: float = 0.1) -> SurfacePoint:
         """Signed distance from ``(px, pz)`` to the surface, the nearest point and the normal.
