@@ -613,3 +613,15 @@ def test_the_force_margin_keeps_the_predicted_forces_that_far_inside_the_cone(pl
     assert binding >= 1
     with pytest.raises(InvalidValueError, match="force_margin"):
         ex.ExecutionOptions(force_margin=-1.0)
+
+
+def test_a_released_foot_back_in_the_ground_within_its_step_is_a_slip_at_liftoff(plan, monkeypatch):
+    """Without the acceleration check the plant still does not take a release for a liftoff when the freed
+    foot is back in the terrain at the end of the same step (it re-touched in ~1e-9 s steps: chatter)."""
+    problem, _, _, nominal = plan
+    plant, cases = _inconsistent_releases(problem, nominal, np.random.default_rng(7))
+    k, u, stance, contact, _, _ = next(c for c in cases if c[-1] and len(c[2]) == 2)
+    monkeypatch.setattr(ex.Plant, "falls_in", lambda self, *a: False)
+    x0 = nominal.states[k]
+    run = plant.run(x0, lambda i, t, x, c: u, reanchor=lambda i, t: False, stop=lambda i, t, x: t > 0.05, method="u")
+    assert run.status == "slip at liftoff" and run.failure_leg == contact.leg and not run.events

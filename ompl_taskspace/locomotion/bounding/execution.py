@@ -474,11 +474,13 @@ class Plant:
             for leg in fw.released:
                 if self.falls_in(q, v, fw.a, next(c for c in before if c.leg == leg)):
                     return done("slip at liftoff", leg, t)
-                events.append((t + h, "liftoff", leg))
             contacts = fw.contacts
             hit, sunk = find_touchdown(cd, q1, v1, contacts, armed, gaps)
             if sunk:
                 return done("foot penetration", self._sunk_leg(contacts), t + h)
+            if hit is not None and hit[0] in fw.released:  # released, back in the ground within the step
+                return done("slip at liftoff", hit[0], t)  # it never lifted off (falls_in)
+            events.extend((t + h, "liftoff", leg) for leg in fw.released)
             taus.append(tau)
             if hit is None:
                 q, v = q1, v1
@@ -535,6 +537,9 @@ class Plant:
         represent. Treated as a liftoff, such a foot touched down again at once in the same state,
         the next step released it again, and the run ended in touchdowns without time passing
         (contact chatter), its steps and events growing (docs/experiments.md E5, round 5).
+        :meth:`run` also counts a released foot that is back in the terrain at the end of the
+        same step as a slip at liftoff (a foot that lifts off rises at least ``h^2 n . p''_f``
+        within the step; one that does not, on a face next to its contact's, slides along it).
         """
         pin = self.contact._pin
         model, data = self.contact.model, self._kin
