@@ -2,8 +2,9 @@
 
 The speed itself is measured by ``benchmarks/bounding_primitive_speed.py``, never here; these
 tests check what the speed-ups must keep: the solve helper gives ``np.linalg.solve``'s answer
-(and its error on a singular system), the terrain checker's cached placement views follow the
-robot, the simulator's step counter counts, and the script writes its report from what it measured.
+(and its error on a singular system), the vectorised terrain queries the scalar ones' numbers,
+the terrain checker's cached placement views follow the robot, the simulator's step counter
+counts, and the script writes its report from what it measured.
 """
 
 from __future__ import annotations
@@ -52,6 +53,45 @@ def test_checker_views_follow_the_robot() -> None:
         fresh = np.array([oMg[i].translation for i in checker.checked])
         assert np.array_equal(np.array(checker._translations), fresh)
         assert free == checker.is_free_reference(q)
+
+
+@pytest.mark.parametrize("name", ["flat", "steps", "gaps", "slope", "rough"])
+def test_vectorised_terrain_queries_are_the_scalar_ones(name: str) -> None:
+    """Terrain.heights and max_heights give height's and max_height's numbers, bit for bit, on
+    random points, on every vertex (the faces' two heights) and beside it, and beyond both ends."""
+    problem = make_problem("bounding", {"terrain": name})
+    ft = problem.dynamics.simulator.foot_targets
+    terrain = ft.terrain
+    rng = np.random.default_rng(5)
+    xs = np.array(terrain.vertices[:, 0])
+    x = np.concatenate(
+        [rng.uniform(xs[0] - 0.5, xs[-1] + 0.5, 2000), xs, np.nextafter(xs, -1e9), np.nextafter(xs, 1e9)]
+    )
+    assert terrain.heights(x).tobytes() == np.array([terrain.height(float(p)) for p in x]).tobytes()
+    assert terrain.heights(x[:6].reshape(2, 3)).shape == (2, 3)
+    width = rng.uniform(0.0, 0.3, x.size)
+    expected = [terrain.max_height(float(a), float(a + w)) for a, w in zip(x, width, strict=True)]
+    assert terrain.max_heights(x, x + width).tolist() == expected
+    # a foothold's excess, many at once (FootTargets._excesses) and one at a time (_excess)
+    for lo, hi in ((-0.04, 0.2), (-0.2, 0.04), (0.0, 0.01)):
+        feet = [*rng.uniform(xs[0], xs[-1], 100).tolist(), *xs.tolist(), *(xs - lo).tolist()]
+        assert ft._excesses(feet, lo, hi) == [ft._excess(c, lo, hi) for c in feet]
+    assert ft._excesses([], -0.04, 0.2) == []
+
+
+def test_the_mass_matrix_comes_symmetric() -> None:
+    """The task-space controller takes crba's M as the full matrix: Pinocchio's binding fills its
+    lower triangle from the upper one (were it not, the controller's system would change)."""
+    import pinocchio as pin
+
+    problem = make_problem("bounding", {})
+    model = problem.robot.model
+    data = model.createData()
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        q = problem.start[:7] + rng.uniform(-1.0, 1.0, 7)
+        M = pin.crba(model, data, q)
+        assert np.array_equal(M, M.T)
 
 
 def test_step_counter_and_bound_primitive() -> None:
