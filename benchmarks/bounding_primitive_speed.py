@@ -17,7 +17,11 @@ the milliseconds per primitive, elapsed and CPU: median with its distribution-fr
 workload timed before and after each terrain (:func:`reference_ms`), the machine's speed at the
 time. ``--baseline`` puts an earlier run's ``speed.json`` (of another version of the code) beside,
 with the speed-up per terrain as measured, corrected by the two runs' reference workloads, and in
-CPU time (when both runs have it). The walk of the timed primitives is the same for every version
+CPU time (when both runs have it), whether the outcomes are the same, and whether every primitive
+ended the same, bit for bit (``results_sha256``: a hash of each timed primitive's status, end state
+and duration; ``n/a`` beside a run made before it was recorded); ``--baseline`` given more than
+once puts each beside, one section each. The code's commit is the one of the checkout the package
+was imported from. The walk of the timed primitives is the same for every version
 of the code (same seed, same control box), so runs of two versions time the same primitives as long
 as the primitives' results are the same. Run both with the same ``PYTHONHASHSEED`` (the report
 gives it): where the primitive code iterates a set of leg names, the order, and with it the bits
@@ -42,6 +46,7 @@ Writes ``SPEED.md`` and ``speed.json`` to ``--out`` (default
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -128,6 +133,7 @@ def time_terrain(
     ms: list[float] = []
     cpu_ms: list[float] = []
     outcomes: Counter[str] = Counter()
+    digest = hashlib.sha256()  # every primitive's status, end state and duration, bit for bit
     clock, cpu_clock = time.perf_counter, time.thread_time
     ref = [reference_ms(problem.robot)]
     cpu0 = time.process_time()
@@ -143,6 +149,7 @@ def time_terrain(
         ms.append(1e3 * elapsed)
         cpu_ms.append(1e3 * used)
         outcomes[res.status] += 1
+        digest.update(f"{res.status} {res.duration.hex()} ".encode() + np.asarray(res.x, dtype=float).tobytes())
     cpu = time.process_time() - cpu0
     ref.append(reference_ms(problem.robot))
     lo, hi = median_interval(ms)
@@ -152,6 +159,7 @@ def time_terrain(
         "terrain": terrain,
         "primitives": len(ms),
         "outcomes": dict(sorted(outcomes.items(), key=lambda kv: -kv[1])),
+        "results_sha256": digest.hexdigest(),
         "total_s": sum(ms) / 1e3,
         "cpu_s": cpu,
         "steps_per_primitive": steps,
@@ -180,13 +188,17 @@ def machine() -> dict[str, Any]:
             cpu = names[0]
     except OSError:
         pass
+    import ompl_taskspace
+
+    # the commit of the package that was timed (the checkout it was imported from)
+    root = Path(ompl_taskspace.__file__).resolve().parent.parent
     try:
         commit = subprocess.run(
-            ["git", "-C", str(HERE), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = bool(
             subprocess.run(
-                ["git", "-C", str(HERE.parent), "status", "--porcelain", "--", "ompl_taskspace/locomotion/bounding"],
+                ["git", "-C", str(root), "status", "--porcelain", "--", "ompl_taskspace/locomotion/bounding"],
                 capture_output=True,
                 text=True,
                 check=True,
@@ -227,9 +239,13 @@ def _cpu_speedup(b: dict[str, Any], r: dict[str, Any]) -> str:
 
 
 def write_report(
-    out: Path, results: list[dict[str, Any]], meta: dict[str, Any], baseline: dict[str, Any] | None = None
+    out: Path,
+    results: list[dict[str, Any]],
+    meta: dict[str, Any],
+    baseline: dict[str, Any] | list[tuple[str, dict[str, Any]]] | None = None,
 ) -> None:
-    """``speed.json`` (with every primitive's time) and ``SPEED.md`` (beside ``baseline``'s run, if given)."""
+    """``speed.json`` (with every primitive's time) and ``SPEED.md`` (beside each baseline run, if given:
+    one run, or ``(path, run)`` pairs)."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "speed.json").write_text(json.dumps({"meta": meta, "terrains": results}, indent=1) + "\n")
     m = meta["machine"]
@@ -262,44 +278,61 @@ def write_report(
             f"{r['ms_median']:.2f} [{lo:.2f}, {hi:.2f}] | {r['ms_mean']:.2f} | {r['ms_p90']:.2f} | "
             f"{_cpu_median(r)} | {r['reference_ms']:.1f} | {outcomes} |"
         )
-    if baseline is not None:
-        bm = baseline["meta"]["machine"]
-        base = {r["terrain"]: r for r in baseline["terrains"]}
-        lines += [
-            "",
-            f"## Beside the baseline run `{meta['baseline']}`",
-            "",
-            f"Baseline: `{baseline['meta']['command']}` with the package at commit {bm['commit']} "
-            f"(load average {bm['load_average']} at its end); a separate run on the same machine, "
-            "same seed and so the same primitives. The speed-up is the ratio of medians, the baseline's over "
-            "this run's; its interval combines the two medians' 95 % intervals (the lowest and highest ratio "
-            "they allow). The machine is shared: the load-corrected speed-up divides each median by the "
-            "reference workload timed beside it (`reference_ms`), so a busier machine during one of the runs "
-            "cancels out. The CPU speed-up is the ratio of the CPU-time medians (the time other processes "
-            f"had the core not counted). PYTHONHASHSEED of the baseline: {bm.get('hash_seed', 'not recorded')}.",
-            "",
-            "| terrain | baseline ms median [95 %] | this run ms median [95 %] | speed-up [interval] |"
-            " reference workload [ms] baseline / this run | load-corrected speed-up [interval] |"
-            " baseline / this run CPU ms median | CPU speed-up [interval] | same outcomes |",
-            "|---|---|---|---|---|---|---|---|---|",
-        ]
-        for r in results:
-            b = base.get(r["terrain"])
-            if b is None:
-                continue
-            blo, bhi = b["ms_median_ci95"]
-            lo, hi = r["ms_median_ci95"]
-            k = r["reference_ms"] / b["reference_ms"] if "reference_ms" in b else math.nan
-            lines.append(
-                f"| {r['terrain']} | {b['ms_median']:.2f} [{blo:.2f}, {bhi:.2f}] | {r['ms_median']:.2f} "
-                f"[{lo:.2f}, {hi:.2f}] | {b['ms_median'] / r['ms_median']:.2f} [{blo / hi:.2f}, {bhi / lo:.2f}] | "
-                f"{b.get('reference_ms', math.nan):.1f} / {r['reference_ms']:.1f} | "
-                f"{k * b['ms_median'] / r['ms_median']:.2f} [{k * blo / hi:.2f}, {k * bhi / lo:.2f}] | "
-                f"{_cpu_speedup(b, r)} | "
-                f"{'yes' if b['outcomes'] == r['outcomes'] else 'no'} |"
-            )
+    if isinstance(baseline, dict):
+        baseline = [(str(meta.get("baseline", "")), baseline)]
+    for path, run in baseline or []:
+        lines += _baseline_section(results, path, run)
     lines.append("")
     (out / "SPEED.md").write_text("\n".join(lines))
+
+
+def _baseline_section(results: list[dict[str, Any]], path: str, baseline: dict[str, Any]) -> list[str]:
+    """The lines of ``SPEED.md`` that put the baseline run ``baseline`` (read from ``path``) beside this run."""
+    lines: list[str] = []
+    bm = baseline["meta"]["machine"]
+    base = {r["terrain"]: r for r in baseline["terrains"]}
+    lines += [
+        "",
+        f"## Beside the baseline run `{path}`",
+        "",
+        f"Baseline: `{baseline['meta']['command']}` with the package at commit {bm['commit']} "
+        f"(load average {bm['load_average']} at its end); a separate run on the same machine, "
+        "same seed and so the same primitives. The speed-up is the ratio of medians, the baseline's over "
+        "this run's; its interval combines the two medians' 95 % intervals (the lowest and highest ratio "
+        "they allow). The machine is shared: the load-corrected speed-up divides each median by the "
+        "reference workload timed beside it (`reference_ms`), so a busier machine during one of the runs "
+        "cancels out. The CPU speed-up is the ratio of the CPU-time medians (the time other processes "
+        f"had the core not counted). PYTHONHASHSEED of the baseline: {bm.get('hash_seed', 'not recorded')}.",
+        "",
+        "| terrain | baseline ms median [95 %] | this run ms median [95 %] | speed-up [interval] |"
+        " reference workload [ms] baseline / this run | load-corrected speed-up [interval] |"
+        " baseline / this run CPU ms median | CPU speed-up [interval] | same outcomes | same results |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        b = base.get(r["terrain"])
+        if b is None:
+            continue
+        blo, bhi = b["ms_median_ci95"]
+        lo, hi = r["ms_median_ci95"]
+        k = r["reference_ms"] / b["reference_ms"] if "reference_ms" in b else math.nan
+        lines.append(
+            f"| {r['terrain']} | {b['ms_median']:.2f} [{blo:.2f}, {bhi:.2f}] | {r['ms_median']:.2f} "
+            f"[{lo:.2f}, {hi:.2f}] | {b['ms_median'] / r['ms_median']:.2f} [{blo / hi:.2f}, {bhi / lo:.2f}] | "
+            f"{b.get('reference_ms', math.nan):.1f} / {r['reference_ms']:.1f} | "
+            f"{k * b['ms_median'] / r['ms_median']:.2f} [{k * blo / hi:.2f}, {k * bhi / lo:.2f}] | "
+            f"{_cpu_speedup(b, r)} | "
+            f"{'yes' if b['outcomes'] == r['outcomes'] else 'no'} | {_same_results(b, r)} |"
+        )
+    return lines
+
+
+def _same_results(b: dict[str, Any], r: dict[str, Any]) -> str:
+    """Whether two runs' primitives ended the same, bit for bit (status, end state, duration of each;
+    ``n/a`` for a run that did not record them)."""
+    if "results_sha256" not in b or "results_sha256" not in r:
+        return "n/a"
+    return "yes" if b["results_sha256"] == r["results_sha256"] else "no"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -309,18 +342,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=1000, help="seed of the random walk")
     parser.add_argument("--terrains", default=",".join(TERRAINS), help="comma-separated terrains")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
-    parser.add_argument("--baseline", type=Path, default=None, help="speed.json of an earlier run to put beside")
+    parser.add_argument(
+        "--baseline", type=Path, action="append", help="speed.json of an earlier run to put beside (repeatable)"
+    )
     parser.add_argument("--settle", action="store_true", help="the hop-and-settle primitive (default: chaining)")
     parser.add_argument("--repeats", type=int, default=1, help="runs of each primitive, the fastest kept")
     args = parser.parse_args(argv)
-    baseline = None
-    if args.baseline is not None:
+    baselines: list[tuple[str, dict[str, Any]]] = []
+    for path in args.baseline or []:
         try:
-            baseline = json.loads(args.baseline.read_text())
-            baseline["meta"]["machine"]["commit"]
+            run = json.loads(path.read_text())
+            run["meta"]["machine"]["commit"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
-            print(f"error: --baseline {args.baseline}: not a speed.json of this script ({exc})", file=sys.stderr)
+            print(f"error: --baseline {path}: not a speed.json of this script ({exc})", file=sys.stderr)
             return 2
+        baselines.append((str(path), run))
     terrains = [t.strip() for t in args.terrains.split(",") if t.strip()]
     unknown = [t for t in terrains if t not in TERRAINS]
     if unknown or args.primitives < 1 or args.warmup < 0 or args.repeats < 1:
@@ -350,9 +386,9 @@ def main(argv: list[str] | None = None) -> int:
         "repeats": args.repeats,
         "machine": machine(),
     }
-    if args.baseline is not None:
-        meta["baseline"] = str(args.baseline)
-    write_report(args.out, results, meta, baseline)
+    if baselines:
+        meta["baseline"] = [path for path, _ in baselines]
+    write_report(args.out, results, meta, baselines)
     print(f"wrote {args.out / 'SPEED.md'} and {args.out / 'speed.json'}")
     return 0
 

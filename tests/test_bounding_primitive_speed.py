@@ -145,7 +145,19 @@ def test_speed_script_writes_its_report(tmp_path) -> None:
         )
         == 0
     )
-    assert "| yes |" in (tmp_path / "b" / "SPEED.md").read_text()
+    # the same primitives ended the same, bit for bit: same outcomes, same results
+    assert "| yes | yes |" in (tmp_path / "b" / "SPEED.md").read_text()
+    # two baselines, one section each; a run whose results differ (here, one end state changed) says no
+    other = json.loads((tmp_path / "speed.json").read_text())
+    other["terrains"][0]["results_sha256"] = "0" * 64
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    args = ["--primitives", "3", "--warmup", "0", "--terrains", "flat", "--out", str(tmp_path / "c")]
+    both = [*args, "--baseline", str(tmp_path / "speed.json"), "--baseline", str(tmp_path / "other.json")]
+    assert speed.main(both) == 0
+    text = (tmp_path / "c" / "SPEED.md").read_text()
+    assert text.count("## Beside the baseline run") == 2
+    rows = [line for line in text.splitlines() if line.startswith("| flat |") and "[" in line.split("|")[2]]
+    assert [row.endswith("| yes | yes |") for row in rows] == [True, False] and rows[1].endswith("| yes | no |")
 
 
 def test_speed_script_refuses_bad_input(tmp_path, capsys) -> None:
@@ -169,20 +181,21 @@ def test_settle_times_the_hop_and_settle_primitive(tmp_path) -> None:
 
 
 def test_speed_script_compares_with_a_baseline_without_cpu_times(tmp_path) -> None:
-    """A baseline from before the CPU-time column: the elapsed-time comparison, the CPU columns n/a."""
+    """A baseline from before the CPU-time and results columns: the elapsed-time comparison and the
+    outcomes, the CPU and results columns n/a."""
     speed = benchmark_script("bounding_primitive_speed")
     args = ["--primitives", "2", "--warmup", "0", "--terrains", "flat"]
     assert speed.main([*args, "--out", str(tmp_path / "a")]) == 0
     old = json.loads((tmp_path / "a" / "speed.json").read_text())
     for r in old["terrains"]:
-        for key in ("cpu_ms", "cpu_ms_median", "cpu_ms_median_ci95", "cpu_ms_mean"):
+        for key in ("cpu_ms", "cpu_ms_median", "cpu_ms_median_ci95", "cpu_ms_mean", "results_sha256"):
             del r[key]
     (tmp_path / "old.json").write_text(json.dumps(old))
     assert speed.main([*args, "--out", str(tmp_path / "b"), "--baseline", str(tmp_path / "old.json")]) == 0
     row = next(
         line for line in (tmp_path / "b" / "SPEED.md").read_text().splitlines()[::-1] if line.startswith("| flat")
     )
-    assert row.endswith("| n/a | n/a | yes |")
+    assert row.endswith("| n/a | n/a | yes | n/a |")
 
 
 def test_repeats_keep_the_fastest_run_of_the_same_work(tmp_path) -> None:
@@ -195,6 +208,7 @@ def test_repeats_keep_the_fastest_run_of_the_same_work(tmp_path) -> None:
     assert two["meta"]["repeats"] == 2 and one["meta"]["repeats"] == 1
     (r1,), (r2,) = one["terrains"], two["terrains"]
     assert r1["steps_per_primitive"] == r2["steps_per_primitive"] and r1["outcomes"] == r2["outcomes"]
+    assert r1["results_sha256"] == r2["results_sha256"]
     assert "the fastest of 2 runs of each" in (tmp_path / "two" / "SPEED.md").read_text()
     assert speed.main([*args, "--repeats", "0", "--out", str(tmp_path / "zero")]) == 2
 
