@@ -13,7 +13,14 @@ the cases and seeds as well.
 Variants (:data:`VARIANTS`): ``RGRRT`` (the defaults), ``lazy`` (``lazy_reachable``: a node's
 set built only when a sample first has the node as its nearest entry), ``corners-2`` and
 ``corners-3`` (``corners``: 2 or 3 of the control box's corners per node, drawn in antipodal
-pairs; the same as the defaults for a 1-D control space), ``RRT``.
+pairs; the same as the defaults for a 1-D control space), ``steps-K`` (a fixed duration,
+``reachable_steps = K`` and ``reachable_spread = 0``, K = 2, 3, 8, 10, and ``max``: the setup's
+longest control duration), ``no-spread`` (``reachable_spread = 0``: ``reachable_steps`` as it is, the
+defaults before issue 34's round 5), ``spread-F`` (``reachable_spread = F``), ``RRT``.
+
+The report has one row per case and variant and, below, one per class with every member and seed
+pooled (as the evaluation's targets are judged), each variant paired run by run with the
+defaults. Each RG-RRT row records the reachable sets' duration it used (``reachable steps``).
 
 Cases: ``CLASS:MEMBER`` (``rg-family`` development members, through the package's setup) and
 ``hand:0`` (the tests' ``hand_acrobot``: plain OMPL, its own RK4 propagator; slow, about 15 s of
@@ -23,6 +30,7 @@ Writes ``RESULTS.md`` and ``results.json`` to ``--out``. Nothing is typed by han
 
     python benchmarks/rg_variants.py
     python benchmarks/rg_variants.py --cases double_integrator:0 --seeds 1,2 --variants RGRRT,lazy,RRT
+    python benchmarks/rg_variants.py --cases pendulum:0,acrobot:0 --budget 30000 --variants RGRRT,no-spread,RRT
 """
 
 from __future__ import annotations
@@ -45,6 +53,15 @@ VARIANTS: dict[str, dict[str, str]] = {
     "lazy": {"lazy_reachable": "true"},
     "corners-2": {"corners": "2"},
     "corners-3": {"corners": "3"},
+    "steps-2": {"reachable_steps": "2", "reachable_spread": "0"},
+    "steps-3": {"reachable_steps": "3", "reachable_spread": "0"},
+    "steps-8": {"reachable_steps": "8", "reachable_spread": "0"},
+    "steps-10": {"reachable_steps": "10", "reachable_spread": "0"},
+    "steps-max": {"reachable_steps": "1000", "reachable_spread": "0"},
+    "no-spread": {"reachable_spread": "0"},
+    "spread-0.25": {"reachable_spread": "0.25"},
+    "spread-0.35": {"reachable_spread": "0.35"},
+    "spread-0.5": {"reachable_spread": "0.5"},
 }
 
 
@@ -88,6 +105,7 @@ def run(case: str, variant: str, seed: int, budget: int) -> dict[str, Any]:
         out["nodes"] = int(st["graph states"])
         out["expanded nodes"] = int(st["expanded nodes"])
         out["rejected share"] = round(st["rejected samples"] / max(1, st["iterations"]), 4)
+        out["reachable steps"] = int(planner.reach_steps)
     return out
 
 
@@ -126,7 +144,48 @@ def report(runs: list[dict[str, Any]], command: str, budget: int) -> str:
                 f"| {case} | {v} | {sum(r['solved'] for r in rows)}/{len(rows)} | {p:.0f} | {p_ratio} | {c:.3f} | "
                 f"{c_ratio} | {nodes} | {expanded} |"
             )
+    lines += class_table(runs, variants)
     return "\n".join(lines) + "\n"
+
+
+def class_table(runs: list[dict[str, Any]], variants: list[str]) -> list[str]:
+    """Per class (the case's name before ``:``), every member and seed pooled, as the evaluation's targets
+    are judged: the median propagations and CPU time over the class's runs, each over RRT's, and each variant
+    paired with the defaults (``RGRRT``) run by run: the geometric mean of the ratios and how many runs
+    took fewer / more propagations."""
+    lines = [
+        "",
+        "Per class, every member and seed pooled (as the evaluation's targets are judged); paired with the",
+        "defaults (RGRRT) run by run (same case and seed): geometric mean of the ratios, runs with fewer / more",
+        "propagations.",
+        "",
+        "| class | variant | runs | median propagations / RRT's | median CPU time / RRT's | "
+        "paired propagations / defaults | paired CPU time / defaults | fewer / more propagations |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    classes = list(dict.fromkeys(r["case"].split(":")[0] for r in runs))
+    for cls in classes:
+        of = [r for r in runs if r["case"].split(":")[0] == cls]
+        rrt = [r for r in of if r["variant"] == "RRT"]
+        base = {(r["case"], r["seed"]): r for r in of if r["variant"] == "RGRRT"}
+        for v in variants:
+            rows = [r for r in of if r["variant"] == v]
+            if not rows:
+                continue
+            p = statistics.median(r["propagations"] for r in rows)
+            c = statistics.median(r["cpu time"] for r in rows)
+            p_rrt = f"{p / statistics.median(r['propagations'] for r in rrt):.2f}" if rrt else ""
+            c_rrt = f"{c / statistics.median(r['cpu time'] for r in rrt):.2f}" if rrt else ""
+            pairs = [(r, base[(r["case"], r["seed"])]) for r in rows if (r["case"], r["seed"]) in base]
+            paired_p = paired_c = counts = ""
+            if pairs and v not in ("RGRRT", "RRT"):
+                paired_p = f"{statistics.geometric_mean(a['propagations'] / b['propagations'] for a, b in pairs):.2f}"
+                paired_c = f"{statistics.geometric_mean(a['cpu time'] / b['cpu time'] for a, b in pairs):.2f}"
+                fewer = sum(a["propagations"] < b["propagations"] for a, b in pairs)
+                more = sum(a["propagations"] > b["propagations"] for a, b in pairs)
+                counts = f"{fewer} / {more}"
+            lines.append(f"| {cls} | {v} | {len(rows)} | {p_rrt} | {c_rrt} | {paired_p} | {paired_c} | {counts} |")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:

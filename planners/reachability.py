@@ -421,6 +421,71 @@ def _path_through_ompl(
     return out, ok
 
 
+def spread_duration(
+    system: Any,
+    embedding: EmbeddedMetric,
+    controls: ControlSet,
+    low: FloatArray,
+    high: FloatArray,
+    fraction: float,
+    shortest: int = 1,
+    probes: int = 16,
+    seed: int = 0,
+) -> tuple[int, float, float]:
+    """The reachable-set duration at which a set's points separate from their node by ``fraction`` of the space.
+
+    A reachable set guides the rejection rule by its points lying away from their node (a sample is
+    accepted where a point is nearer to it than the node), and how far a fixed number of propagation
+    steps takes a state differs between systems by an order of magnitude: on the ``rg-family``
+    development members one step separates a state from itself by a median 0.03 of the state
+    space's median pair distance on a double integrator, 0.05 on a car, 0.10 on a pendulum, 0.23 on
+    an acrobot. So the duration is extended where a set would stay close to its node:
+
+        s_1 = median_{p, u} d(x_p, x_p(1; u)),    D = median_{a, b} d(a, b),
+        K = clamp(ceil(fraction * D / s_1), k_0, k_max)
+
+    over ``probes`` states ``x_p`` drawn uniformly in the state bounds, each with one of its node
+    controls ``u`` drawn at random (``controls.draw``), and 256 uniform pairs ``a, b``; ``k_0`` is ``shortest`` (raised to the
+    setup's shortest control duration), ``k_max`` the setup's longest. The separation is measured
+    after one step and taken as growing linearly with the duration (``x(t) - x = f(x, u) t`` to first
+    order), which it does over the first steps of these systems (to within 5-20 % at 5 steps, less than
+    linearly where a fast system turns back, as an acrobot does, which then keeps ``k_0``), so the probe
+    costs ``probes`` propagations whatever the number of controls (counted like any other; no validity
+    checks: a state's motion does not depend on whether it is valid). It draws from its own generator seeded with
+    ``seed``, so ``K`` depends on the system alone.
+
+    Args:
+        system: A :class:`~ompl_taskspace.planners.base.System`.
+        embedding: The planner's metric.
+        controls: The node controls.
+        low, high: Sampling bounds of the state coordinates.
+        fraction: The separation to reach, as a fraction of the median pair distance (> 0).
+        shortest: The shortest duration to return [propagation steps].
+        probes: Probe states (>= 1).
+        seed: Seed of the probe's generator.
+
+    Returns:
+        ``(K, s_1, D)``.
+    """
+    if not (math.isfinite(fraction) and fraction > 0) or probes < 1:
+        raise InvalidValueError("spread probe", (fraction, probes), "fraction > 0 and probes >= 1")
+    rng = np.random.default_rng(seed)
+    span = high - low
+    A = low + rng.random((256, len(low))) * span
+    B = low + rng.random((256, len(low))) * span
+    extent = float(np.median(embedding.distance(A, B)))
+    X = low + rng.random((probes, len(low))) * span
+    U = np.array([u[rng.integers(len(u))] for u in (controls.draw(rng) for _ in range(probes))])
+    d = embedding.distance(system.propagate_batch(X, U), X)
+    d = d[np.isfinite(d)]
+    first = float(np.median(d)) if d.size else 0.0
+    k_0 = min(max(system.min_steps, shortest, 1), system.max_steps)
+    if not first > 0:
+        return system.max_steps, first, extent
+    K = math.ceil(fraction * extent / first * (1.0 - 1e-12))
+    return min(max(K, k_0), system.max_steps), first, extent
+
+
 # ---------------------------------------------------------------------------- index
 class ReachabilityIndex:
     """Nodes and reachable points of a tree, searchable together (see the module docstring).

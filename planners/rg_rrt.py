@@ -12,7 +12,8 @@ set points elsewhere). RG-RRT measures closeness to what a node can *reach*:
 1. every node ``x`` keeps reachable points ``R(x) = {x(dt; x, u_i)}``: the states reached by a set
    of controls ``u_i`` (:class:`~ompl_taskspace.planners.reachability.ControlSet`: the extremes of
    the control box, optionally a grid and random controls) held for ``dt`` = ``reachable_steps``
-   propagation steps (clamped to the setup's control durations), computed as soon as the node is
+   propagation steps (lengthened where the system moves slowly, ``reachable_spread``, and clamped
+   to the setup's control durations), computed as soon as the node is
    added, in one batch per step, and by default every state on the way (``path_points``);
 2. each iteration draws a sample ``s`` (the goal with probability ``goal_bias`` when the goal
    can be sampled), finds the nearest node ``x_near`` and the nearest reachable point ``r`` of any
@@ -83,6 +84,27 @@ its node is missing exactly where it would have been used, so the tree grows fro
 instead; building it when the node is first a sample's nearest *node* (an exploratory variant,
 not kept) grew larger trees still.
 
+The reachable sets' duration (``reachable_spread``). How far ``reachable_steps`` propagation steps
+take a state differs between systems by an order of magnitude: on the ``rg-family`` development
+members one step moves a state by a median 0.03 of the state space's median pair distance on a
+double integrator (accelerations of 0.5-1.5 m/s^2 in a 10 m x 10 m world, steps of 0.1 s), 0.05 on a
+car, 0.10 on a pendulum, 0.23 on an acrobot, so the thesis's 5 steps leave a double integrator's
+sets a third as far from their nodes, relative to the space, as a pendulum's (an eighth of an
+acrobot's). The duration is
+therefore measured once at setup on the user's system
+(:func:`~ompl_taskspace.planners.reachability.spread_duration`: 16 probe states, one propagation
+step each, the separation taken as growing linearly with the duration) and extended from
+``reachable_steps`` until the sets' points lie a median ``reachable_spread`` (0.25) of that pair
+distance from their nodes, up to the setup's longest control duration; it is never shortened. On
+the development members this gives the pendulums, acrobots and the hand-built acrobot their 5
+steps (the same trees, 16 propagations more), the cars 6 and the double integrators 7-10.
+Measured on development members and seeds, side by side with ``control::RRT`` under call budgets
+(``benchmarks/rg_variants.py``; docs/experiments.md E2, "Round 5"): on the double integrators
+fewer propagations and less CPU time than with 5 steps, run by run, and no change on the cars.
+Shortening the sets of fast systems as well (an exploratory form without the floor: 2 steps on
+acrobot member 0) grew 2-3 times the nodes there (seeds 11-13: 6840, 3695, 8549 against 3492,
+1883, 2567) and 1.7-3.1 times the CPU time, so the duration is only ever lengthened.
+
 Implementation and cost. Nodes and reachable points live in one exact nearest-neighbour index
 (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`, a periodic k-d tree), so step
 2 is one query: the nearest entry is either a reachable point (use it) or a node (reject). Samples
@@ -138,6 +160,7 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.planners.nearest import EmbeddedMetric
 from ompl_taskspace.planners.reachability import (
     ControlSet,
     PendingSamples,
@@ -146,6 +169,7 @@ from ompl_taskspace.planners.reachability import (
     propagate_reachable,
     propagate_reachable_path,
     space_bounds,
+    spread_duration,
 )
 from ompl_taskspace.planners.tree import StateMetric, Tree, TreePlanner
 
@@ -193,7 +217,14 @@ class RGRRTOptions:
             bounds). The default, 5, is the
             mean duration of ``control::RRT``'s random controls with OMPL's usual 1..10 steps;
             longer makes the reachable sets spread further from their nodes (which helps most
-            when the dynamics are slow, e.g. the pendulum at a tight torque limit).
+            when the dynamics are slow, e.g. the pendulum at a tight torque limit). With
+            ``reachable_spread`` the shortest duration, extended per system.
+        reachable_spread: When > 0, the duration is extended from ``reachable_steps`` up to the
+            setup's longest control duration until the reachable points lie a median
+            ``reachable_spread`` times the state space's median pair distance from their nodes
+            (measured once at setup on a few probe states,
+            :func:`~ompl_taskspace.planners.reachability.spread_duration`; see "The reachable sets'
+            duration" in the module docstring) [-]. 0: ``reachable_steps`` as it is.
         max_extension_steps: Longest extension [propagation steps]: after reaching the chosen
             reachable point the control is held while the distance to the sample decreases, up to
             this duration (None: the setup's maximum control duration; ``reachable_steps`` or
@@ -232,6 +263,7 @@ class RGRRTOptions:
     extremes: bool = True
     corners: int = 0
     reachable_steps: int = 5
+    reachable_spread: float = 0.25
     max_extension_steps: int | None = None
     metric_weights: tuple[float, ...] | None = None
     normalize_metric: bool = False
@@ -260,6 +292,13 @@ class RGRRTOptions:
             raise InvalidValueError("extremes", self.extremes, "True or False")
         if not (isinstance(self.reachable_steps, int) and self.reachable_steps >= 1):
             raise InvalidValueError("reachable_steps", self.reachable_steps, "an integer >= 1")
+        if not (
+            isinstance(self.reachable_spread, int | float)
+            and not isinstance(self.reachable_spread, bool)
+            and math.isfinite(self.reachable_spread)
+            and 0.0 <= self.reachable_spread <= 10.0
+        ):
+            raise InvalidValueError("reachable_spread", self.reachable_spread, "a number in [0, 10] (0: off)")
         if self.max_extension_steps is not None and not (
             isinstance(self.max_extension_steps, int) and self.max_extension_steps >= 1
         ):
@@ -293,6 +332,9 @@ class RGRRT(TreePlanner):
 
     Attributes:
         timing: Seconds spent per category in the ``solve`` calls since the last ``clear``.
+        duration_probe: With ``reachable_spread``, the setup's measurement of the reachable sets'
+            duration: ``{"steps": K, "one-step separation": s_1, "pair distance": D}`` (see
+            :func:`~ompl_taskspace.planners.reachability.spread_duration`); None without it.
         samples: With ``record_samples``: one record per sample, ``(sample, reachable id or -1,
             nodes, entries)``: the sample, the reachable point it extended (-1: rejected), and
             the index sizes when it was tested.
@@ -322,6 +364,7 @@ class RGRRT(TreePlanner):
         super().__init__(si, name, options, dynamics, validity)
         self._make_streams()
         self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
+        self.duration_probe: dict[str, Any] | None = None
         self.samples: list[tuple[FloatArray, int, int, int]] = []
         self._reset_counters()
 
@@ -362,15 +405,38 @@ class RGRRT(TreePlanner):
         self.controls = ControlSet(
             sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes, opts.corners
         )
-        # within the setup's control durations: every stored edge is one control of min..max steps
-        self.reach_steps = min(max(opts.reachable_steps, sysm.min_steps), sysm.max_steps)
+        self.duration_probe = None
+        if opts.reachable_spread > 0:  # measured once per setup: it depends on the system alone
+            shortest = min(max(opts.reachable_steps, sysm.min_steps), sysm.max_steps)
+            K, first, extent = spread_duration(
+                sysm, EmbeddedMetric(self.metric), self.controls, self.low, self.high, opts.reachable_spread, shortest
+            )
+            self.duration_probe = {"steps": K, "one-step separation": first, "pair distance": extent}
+        self._reset_tree()
+
+    def _durations(self) -> None:
+        """The reachable sets' duration and the longest extension [propagation steps].
+
+        Within the setup's control durations, so every stored edge is one control of min..max
+        steps. With ``reachable_spread`` the duration measured on the system at setup
+        (:attr:`duration_probe`, :func:`~ompl_taskspace.planners.reachability.spread_duration`; its
+        propagations count among the first tree's after the setup, and a tree after ``clear`` reuses it).
+        """
+        sysm = self.system
+        assert sysm is not None
+        opts = self.options
+        if self.duration_probe is not None:
+            K = int(self.duration_probe["steps"])
+        else:
+            K = min(max(opts.reachable_steps, sysm.min_steps), sysm.max_steps)
+        self.reach_steps = K
         longest = sysm.max_steps if opts.max_extension_steps is None else opts.max_extension_steps
         self.max_steps = max(self.reach_steps, min(longest, sysm.max_steps))
-        self._reset_tree()
 
     def _reset_tree(self) -> None:
         sysm = self.system
         assert sysm is not None
+        self._durations()
         self.index = ReachabilityIndex(self.metric, sysm.control_dim)
         self.pending = PendingSamples(self.index)
         self.tree = Tree(sysm.dim, sysm.control_dim, 1024)

@@ -80,3 +80,26 @@ def test_variants_report_runs(tmp_path):
     assert "| double_integrator:0 | corners-2 |" in text and "| double_integrator:0 | RRT |" in text
     with pytest.raises(SystemExit):
         variants.main(["--variants", "RGRRT,fast"])
+
+
+def test_variants_class_table_pools_members_and_pairs_runs_with_the_defaults():
+    """Given runs (no planning): per class, medians over every member and seed, over RRT's; paired ratios."""
+    variants = benchmark_script("rg_variants")
+
+    def row(case, variant, seed, props, cpu):
+        return {"case": case, "variant": variant, "seed": seed, "propagations": props, "cpu time": cpu}
+
+    runs = [
+        row("car:0", "RGRRT", 1, 100, 1.0),
+        row("car:1", "RGRRT", 1, 300, 3.0),
+        row("car:0", "no-spread", 1, 200, 1.0),
+        row("car:1", "no-spread", 1, 150, 6.0),
+        row("car:0", "RRT", 1, 400, 2.0),
+        row("car:1", "RRT", 1, 400, 4.0),
+    ]
+    lines = variants.class_table(runs, ["RGRRT", "no-spread", "RRT"])
+    rgrrt = next(line for line in lines if line.startswith("| car | RGRRT |"))
+    assert rgrrt.startswith("| car | RGRRT | 2 | 0.50 | 0.67 |")  # medians 200 / 400 and 2.0 / 3.0
+    other = next(line for line in lines if line.startswith("| car | no-spread |"))
+    # paired: (200/100 * 150/300) ** 0.5 = 1.00, (1/1 * 6/3) ** 0.5 = 1.41; one run fewer, one more
+    assert other == "| car | no-spread | 2 | 0.44 | 1.17 | 1.00 | 1.41 | 1 / 1 |"
