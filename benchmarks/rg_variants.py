@@ -20,7 +20,9 @@ defaults before issue 34's round 5), ``spread-F`` (``reachable_spread = F``), ``
 
 The report has one row per case and variant and, below, one per class with every member and seed
 pooled (as the evaluation's targets are judged), each variant paired run by run with the
-defaults. Each RG-RRT row records the reachable sets' duration it used (``reachable steps``).
+defaults. Each RG-RRT run records the reachable sets' duration it used (``reachable steps``) and,
+with ``reachable_spread``, the setup's measured one-step separation over the state space's median
+pair distance (``one-step separation``, in ``results.json``).
 
 Cases: ``CLASS:MEMBER`` (``rg-family`` development members, through the package's setup) and
 ``hand:0`` (the tests' ``hand_acrobot``: plain OMPL, its own RK4 propagator; slow, about 15 s of
@@ -106,6 +108,9 @@ def run(case: str, variant: str, seed: int, budget: int) -> dict[str, Any]:
         out["expanded nodes"] = int(st["expanded nodes"])
         out["rejected share"] = round(st["rejected samples"] / max(1, st["iterations"]), 4)
         out["reachable steps"] = int(planner.reach_steps)
+        probe = planner.duration_probe
+        if probe is not None:  # one step's median separation over the space's median pair distance
+            out["one-step separation"] = round(probe["one-step separation"] / probe["pair distance"], 4)
     return out
 
 
