@@ -625,3 +625,30 @@ def test_a_released_foot_back_in_the_ground_within_its_step_is_a_slip_at_liftoff
     x0 = nominal.states[k]
     run = plant.run(x0, lambda i, t, x, c: u, reanchor=lambda i, t: False, stop=lambda i, t, x: t > 0.05, method="u")
     assert run.status == "slip at liftoff" and run.failure_leg == contact.leg and not run.events
+
+
+def test_an_overdue_planned_landing_does_not_keep_the_servo_from_the_foot_that_lands_first(plan):
+    """landing_leg: before the planned touchdown is due, the planned foot's clock counts; once it is overdue,
+    the foot due first by its own gap over its speed into the ground is servoed, whichever was planned."""
+    problem, _, _, nominal = plan
+    model = ex.Plant(problem.dynamics, problem.robot).contact
+    servo = ex.TouchdownServo(model, ex.ExecutionOptions(), 0.3)
+    checked = 0
+    for k in [k for k, s in enumerate(nominal.steps) if not s.start]:
+        y = nominal.states[k].copy()
+        y[8] -= 1.0  # the body falling 1 m/s faster: both feet descend
+        model.update_kinematics(y[:7], y[7:])
+        own = {}
+        for leg in ("back", "front"):
+            g, s = model.gap(leg)
+            fv = model.foot_velocity(leg)
+            vn = -(fv[0] * s.normal[0] + fv[1] * s.normal[1])
+            own[leg] = max(g, 0.0) / vn if vn > 0 else np.inf
+        first = min(own, key=own.get)
+        other = "front" if first == "back" else "back"
+        if not own[first] < own[other] < servo.options.touchdown_window:
+            continue
+        checked += 1
+        assert servo.landing_leg(y, (), other, -0.001) == first  # overdue: the foot's own prediction
+        assert servo.landing_leg(y, (), other, 0.5 * own[first]) == other  # due sooner on the clock
+    assert checked >= 1

@@ -1114,7 +1114,11 @@ class TouchdownServo:
     **Which feet.** A free foot lands soon when the plan's touchdown that ends the tracked segment is
     less than ``touchdown_window`` ahead on the tracker's clock (or overdue: the executed robot lands
     late), or when its own gap ``g`` and speed into the ground ``v_n`` predict the impact sooner,
-    ``g / v_n < touchdown_window`` (the phase read from the state: the robot lands early).
+    ``g / v_n < touchdown_window`` (the phase read from the state: the robot lands early). Once the
+    planned touchdown is overdue, the clock no longer says when it comes and the planned foot is due
+    by its own gap and speed too, so the foot that does land first is the one servoed (an overdue
+    planned foot otherwise held the servo while the other landed unservoed: docs/experiments.md E5,
+    round 5).
 
     **Where to.** Its velocity target ``v*`` is :func:`impact_cone_velocity` of its present velocity
     (cone ``impact_cone * friction``, speed into the ground at least the primitive's ``touchdown_speed``),
@@ -1147,8 +1151,8 @@ class TouchdownServo:
         """The free leg to servo at the measured state ``y`` (class docstring), or "".
 
         Of the free legs whose touchdown is due within ``touchdown_window`` (the planned one by
-        ``t_left`` [s] on the tracker's clock, any by its gap over its speed into the ground), the one
-        due first: the other's impact comes after that one has changed the velocities, with a
+        ``t_left`` [s] on the tracker's clock until it is overdue, any by its gap over its speed into
+        the ground), the one due first: the other's impact comes after that one has changed the velocities, with a
         different inverse inertia (the first foot then held), so it is servoed once the first is down.
         """
         cd = self.model
@@ -1165,7 +1169,9 @@ class TouchdownServo:
             vn = -(fv[0] * s.normal[0] + fv[1] * s.normal[1])
             t_hit = t_left if leg == planned else math.inf
             if vn > 0.0:
-                t_hit = min(t_hit, max(g, 0.0) / vn)
+                own = max(g, 0.0) / vn
+                # overdue on the tracker's clock, the planned foot lands when its own gap says
+                t_hit = own if t_hit < 0.0 else min(t_hit, own)
             if t_hit < due:
                 best, due = leg, t_hit
         return best
