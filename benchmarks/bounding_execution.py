@@ -233,6 +233,51 @@ def failure_rows(rows: list[dict[str, object]]) -> list[str]:
     return lines
 
 
+#: short names of the outcomes in the per-run table
+SHORT = {
+    "crossed": "ok",
+    "slip": "slip",
+    "slip at touchdown": "slip-td",
+    "slip at liftoff": "slip-lo",
+    "stumble": "stumble",
+    "collision": "coll",
+    "out of bounds": "bounds",
+    "contact chatter": "chatter",
+    "foot penetration": "sink",
+    "lost footing": "footing",
+    "short of the goal": "short",
+    "scuff": "scuff",
+}
+
+
+def run_rows(rows: list[dict[str, object]]) -> list[str]:
+    """Every run's outcome, one row per plan and method, one column per draw: what failed, which foot
+    (B back, F front), when [s]."""
+    draws = sorted({int(r["draw"]) for r in rows})  # type: ignore[call-overload]
+    lines = [
+        "| plan | method | " + " | ".join(f"draw {d}" for d in draws) + " |",
+        "|---|---|" + "---|" * len(draws),
+    ]
+    plans = list(dict.fromkeys((r["terrain"], r["settle"], r["seed"]) for r in rows))
+    for terrain, settle, seed in plans:
+        for method in ex.METHODS:
+            cells = {}
+            for r in rows:
+                if (r["terrain"], r["settle"], r["seed"], r["method"]) != (terrain, settle, seed, method):
+                    continue
+                status = str(r["status"])
+                text = SHORT.get(status, status)
+                if status != "crossed":
+                    leg = str(r.get("fail_leg", ""))
+                    when = float(r.get("fail_time_s", math.nan))  # type: ignore[arg-type]
+                    text += f" {leg[:1].upper()}" if leg else ""
+                    text += f" {when:.2f}" if math.isfinite(when) else ""
+                cells[int(r["draw"])] = text  # type: ignore[call-overload]
+            label = f"{terrain}, {'settle' if settle else 'chain'}, seed {seed}"
+            lines.append(f"| {label} | {method} | " + " | ".join(cells.get(d, "") for d in draws) + " |")
+    return lines
+
+
 def paired_rows(rows: list[dict[str, object]], base: str = "tvlqr") -> list[str]:
     """Each method against ``base`` on the same plans and draws: runs crossed by both, by one only."""
     lines = [
@@ -396,6 +441,10 @@ def main(argv: list[str] | None = None) -> int:
         "and the freed foot accelerates into the ground (it would slide).",
         "",
         *failure_rows(all_rows),
+        "",
+        "Every run (" + ", ".join(f"{v}: {k}" for k, v in SHORT.items()) + "; the foot B or F, the time [s]):",
+        "",
+        *run_rows(all_rows),
         "",
         "## Plans",
         "",

@@ -652,3 +652,30 @@ def test_an_overdue_planned_landing_does_not_keep_the_servo_from_the_foot_that_l
         assert servo.landing_leg(y, (), other, -0.001) == first  # overdue: the foot's own prediction
         assert servo.landing_leg(y, (), other, 0.5 * own[first]) == other  # due sooner on the clock
     assert checked >= 1
+
+
+def test_the_benchmark_tables_pair_the_methods_and_list_every_run_by_failure_foot_and_time():
+    from conftest import benchmark_script
+
+    script = benchmark_script("bounding_execution")
+    base = {"terrain": "flat", "settle": False, "seed": 1}
+    outcomes = {  # draw -> status, leg, time of tvlqr and tvlqr_touchdown
+        0: (("crossed", "", float("nan")), ("crossed", "", float("nan"))),
+        1: (("slip at liftoff", "back", 0.36), ("crossed", "", float("nan"))),
+        2: (("crossed", "", float("nan")), ("stumble", "front", 0.874)),
+        3: (("slip", "front", 1.2), ("slip", "back", 1.5)),
+    }
+    rows = []
+    for draw, runs in outcomes.items():
+        for method, (status, leg, t) in zip(("tvlqr", "tvlqr_touchdown"), runs, strict=True):
+            rows.append(
+                {**base, "draw": draw, "method": method, "status": status, "fail_leg": leg, "fail_time_s": t}
+                | {"fail_bound": -1 if status == "crossed" else 2, "fail_mode": "flight"}
+            )
+    paired = next(line for line in script.paired_rows(rows) if line.startswith("| tvlqr_touchdown |"))
+    assert paired == "| tvlqr_touchdown | 1 | 1 | 1 | 1 |"  # both, the method only, tvlqr only, neither
+    table = script.run_rows(rows)
+    mine = next(line for line in table if "| tvlqr_touchdown |" in line)
+    assert mine == "| flat, chain, seed 1 | tvlqr_touchdown | ok | ok | stumble F 0.87 | slip B 1.50 |"
+    fails = script.failure_rows(rows)
+    assert any(line.startswith("| tvlqr | slip at liftoff | back | 1 | 2 (2-2) | 0.36 |") for line in fails)
