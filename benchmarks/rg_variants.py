@@ -14,9 +14,9 @@ Variants (:data:`VARIANTS`): ``RGRRT`` (the defaults), ``lazy`` (``lazy_reachabl
 set built only when a sample first has the node as its nearest entry), ``corners-2`` and
 ``corners-3`` (``corners``: 2 or 3 of the control box's corners per node, drawn in antipodal
 pairs; the same as the defaults for a 1-D control space), ``steps-K`` (a fixed duration,
-``reachable_steps = K`` and ``reachable_spread = 0``, K = 2, 3, 8, 10, and ``max``: the setup's
-longest control duration), ``no-spread`` (``reachable_spread = 0``: ``reachable_steps`` as it is, the
-defaults before issue 34's round 5), ``spread-F`` (``reachable_spread = F``), ``RRT``.
+``reachable_steps = K``, K = 2, 3, 8, 10, and ``max``: the setup's longest control duration),
+``no-spread`` (``reachable_spread = 0``: 5 steps as they are, the defaults before issue 34's
+round 5), ``spread-F`` (``reachable_spread = F``), ``RRT``.
 
 The report has one row per case and variant and, below, one per class with every member and seed
 pooled (as the evaluation's targets are judged), each variant paired run by run with the
@@ -55,11 +55,11 @@ VARIANTS: dict[str, dict[str, str]] = {
     "lazy": {"lazy_reachable": "true"},
     "corners-2": {"corners": "2"},
     "corners-3": {"corners": "3"},
-    "steps-2": {"reachable_steps": "2", "reachable_spread": "0"},
-    "steps-3": {"reachable_steps": "3", "reachable_spread": "0"},
-    "steps-8": {"reachable_steps": "8", "reachable_spread": "0"},
-    "steps-10": {"reachable_steps": "10", "reachable_spread": "0"},
-    "steps-max": {"reachable_steps": "1000", "reachable_spread": "0"},
+    "steps-2": {"reachable_steps": "2"},
+    "steps-3": {"reachable_steps": "3"},
+    "steps-8": {"reachable_steps": "8"},
+    "steps-10": {"reachable_steps": "10"},
+    "steps-max": {"reachable_steps": "1000"},
     "no-spread": {"reachable_spread": "0"},
     "spread-0.25": {"reachable_spread": "0.25"},
     "spread-0.35": {"reachable_spread": "0.35"},

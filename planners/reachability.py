@@ -437,22 +437,23 @@ def spread_duration(
     A reachable set guides the rejection rule by its points lying away from their node (a sample is
     accepted where a point is nearer to it than the node), and how far a fixed number of propagation
     steps takes a state differs between systems by an order of magnitude: on the ``rg-family``
-    development members one step separates a state from itself by a median 0.03 of the state
-    space's median pair distance on a double integrator, 0.05 on a car, 0.10 on a pendulum, 0.23 on
-    an acrobot. So the duration is extended where a set would stay close to its node:
+    development members one step separates a state from itself by a median 0.02-0.04 of the state
+    space's median pair distance on a double integrator, 0.05 on a car, 0.06-0.08 on a pendulum,
+    0.20-0.25 on an acrobot. So the duration is extended where a set would stay close to its node:
 
         s_1 = median_{p, u} d(x_p, x_p(1; u)),    D = median_{a, b} d(a, b),
         K = clamp(ceil(fraction * D / s_1), k_0, k_max)
 
     over ``probes`` states ``x_p`` drawn uniformly in the state bounds, each with one of its node
-    controls ``u`` drawn at random (``controls.draw``), and 256 uniform pairs ``a, b``; ``k_0`` is ``shortest`` (raised to the
-    setup's shortest control duration), ``k_max`` the setup's longest. The separation is measured
-    after one step and taken as growing linearly with the duration (``x(t) - x = f(x, u) t`` to first
-    order), which it does over the first steps of these systems (to within 5-20 % at 5 steps, less than
-    linearly where a fast system turns back, as an acrobot does, which then keeps ``k_0``), so the probe
-    costs ``probes`` propagations whatever the number of controls (counted like any other; no validity
-    checks: a state's motion does not depend on whether it is valid). It draws from its own generator seeded with
-    ``seed``, so ``K`` depends on the system alone.
+    controls ``u`` drawn at random (``controls.draw``), and 256 uniform pairs ``a, b``; ``k_0`` is
+    ``shortest`` (raised to the setup's shortest control duration), ``k_max`` the setup's longest.
+    The separation is measured after one step and taken as growing linearly with the duration
+    (``x(t) - x = f(x, u) t`` to first order): nearly so over the first steps of a double
+    integrator, a car or a pendulum, less than linearly where the motion turns back within a few
+    steps (an acrobot), where the rule then keeps ``k_0``. So the probe costs ``probes``
+    propagations whatever the number of controls (counted like any other; no validity checks: a
+    state's motion does not depend on whether it is valid). It draws from its own generator seeded
+    with ``seed``, so ``K`` depends on the system alone.
 
     Args:
         system: A :class:`~ompl_taskspace.planners.base.System`.

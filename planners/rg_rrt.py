@@ -12,8 +12,8 @@ set points elsewhere). RG-RRT measures closeness to what a node can *reach*:
 1. every node ``x`` keeps reachable points ``R(x) = {x(dt; x, u_i)}``: the states reached by a set
    of controls ``u_i`` (:class:`~ompl_taskspace.planners.reachability.ControlSet`: the extremes of
    the control box, optionally a grid and random controls) held for ``dt`` = ``reachable_steps``
-   propagation steps (lengthened where the system moves slowly, ``reachable_spread``, and clamped
-   to the setup's control durations), computed as soon as the node is
+   propagation steps (by default 5, lengthened where the system moves slowly, ``reachable_spread``;
+   clamped to the setup's control durations), computed as soon as the node is
    added, in one batch per step, and by default every state on the way (``path_points``);
 2. each iteration draws a sample ``s`` (the goal with probability ``goal_bias`` when the goal
    can be sampled), finds the nearest node ``x_near`` and the nearest reachable point ``r`` of any
@@ -86,21 +86,23 @@ not kept) grew larger trees still.
 
 The reachable sets' duration (``reachable_spread``). How far ``reachable_steps`` propagation steps
 take a state differs between systems by an order of magnitude: on the ``rg-family`` development
-members one step moves a state by a median 0.03 of the state space's median pair distance on a
-double integrator (accelerations of 0.5-1.5 m/s^2 in a 10 m x 10 m world, steps of 0.1 s), 0.05 on a
-car, 0.10 on a pendulum, 0.23 on an acrobot, so the thesis's 5 steps leave a double integrator's
-sets a third as far from their nodes, relative to the space, as a pendulum's (an eighth of an
-acrobot's). The duration is
+members one step moves a state by a median 0.02-0.04 of the state space's median pair distance on
+a double integrator (accelerations of 0.5-1.5 m/s^2 in a 10 m x 10 m world, steps of 0.1 s), 0.05
+on a car, 0.06-0.08 on a pendulum, 0.20-0.25 on an acrobot (0.10 on the hand-built acrobot), so the
+thesis's 5 steps leave a double integrator's sets half as far from their nodes, relative to the
+space, as a pendulum's and an eighth as far as an acrobot's. The duration is
 therefore measured once at setup on the user's system
 (:func:`~ompl_taskspace.planners.reachability.spread_duration`: 16 probe states, one propagation
-step each, the separation taken as growing linearly with the duration) and extended from
-``reachable_steps`` until the sets' points lie a median ``reachable_spread`` (0.25) of that pair
-distance from their nodes, up to the setup's longest control duration; it is never shortened. On
+step each, the separation taken as growing linearly with the duration) and extended from 5 steps
+until the sets' points lie a median ``reachable_spread`` (0.25) of that pair distance from their
+nodes, up to the setup's longest control duration; it is never shortened. A ``reachable_steps``
+given explicitly is used as it is. On
 the development members this gives the pendulums, acrobots and the hand-built acrobot their 5
 steps (the same trees, 16 propagations more), the cars 6 and the double integrators 7-10.
 Measured on development members and seeds, side by side with ``control::RRT`` under call budgets
-(``benchmarks/rg_variants.py``; docs/experiments.md E2, "Round 5"): on the double integrators
-fewer propagations and less CPU time than with 5 steps, run by run, and no change on the cars.
+(``benchmarks/rg_variants.py``; docs/experiments.md E2, "Round 5"; double integrators 0-5, seeds
+11-16): the class's median propagations fell from 0.69 to 0.49 of RRT's and its median CPU time
+from 1.28 to 0.66 of RRT's; on the cars (members 0-3) from 0.44 to 0.36 and from 0.50 to 0.37.
 Shortening the sets of fast systems as well (an exploratory form without the floor: 2 steps on
 acrobot member 0) grew 2-3 times the nodes there (seeds 11-13: 6840, 3695, 8549 against 3492,
 1883, 2567) and 1.7-3.1 times the CPU time, so the duration is only ever lengthened.
@@ -187,6 +189,8 @@ PLANNER_COUNTERS = (
     "reused path states",
     "known extension stops",
 )
+#: the reachable sets' duration when ``reachable_steps`` is None, before ``reachable_spread`` lengthens it [steps]
+DEFAULT_REACHABLE_STEPS = 5
 #: the profile categories of :attr:`RGRRT.timing` [s]
 TIMING_KEYS = ("nearest neighbour", "propagation", "validity", "goal", "total")
 
@@ -214,17 +218,17 @@ class RGRRTOptions:
         reachable_steps: Duration ``dt`` of the reachable-set controls [propagation steps]
             (raised to the setup's minimum control duration if below it, lowered to its maximum
             control duration if above it, so every edge's duration is within the setup's
-            bounds). The default, 5, is the
-            mean duration of ``control::RRT``'s random controls with OMPL's usual 1..10 steps;
-            longer makes the reachable sets spread further from their nodes (which helps most
-            when the dynamics are slow, e.g. the pendulum at a tight torque limit). With
-            ``reachable_spread`` the shortest duration, extended per system.
-        reachable_spread: When > 0, the duration is extended from ``reachable_steps`` up to the
-            setup's longest control duration until the reachable points lie a median
+            bounds). None (the default): :data:`DEFAULT_REACHABLE_STEPS` (5, the mean duration
+            of ``control::RRT``'s random controls with OMPL's usual 1..10 steps), lengthened per
+            system by ``reachable_spread``; an integer: that duration as it is. Longer makes the
+            reachable sets spread further from their nodes (which helps most when the dynamics
+            are slow, e.g. the pendulum at a tight torque limit).
+        reachable_spread: With ``reachable_steps = None``: the 5 steps are lengthened, up to the
+            setup's longest control duration, until the reachable points lie a median
             ``reachable_spread`` times the state space's median pair distance from their nodes
             (measured once at setup on a few probe states,
             :func:`~ompl_taskspace.planners.reachability.spread_duration`; see "The reachable sets'
-            duration" in the module docstring) [-]. 0: ``reachable_steps`` as it is.
+            duration" in the module docstring) [-]. 0: 5 steps as they are.
         max_extension_steps: Longest extension [propagation steps]: after reaching the chosen
             reachable point the control is held while the distance to the sample decreases, up to
             this duration (None: the setup's maximum control duration; ``reachable_steps`` or
@@ -262,7 +266,7 @@ class RGRRTOptions:
     sampled_controls: int = 0
     extremes: bool = True
     corners: int = 0
-    reachable_steps: int = 5
+    reachable_steps: int | None = None
     reachable_spread: float = 0.25
     max_extension_steps: int | None = None
     metric_weights: tuple[float, ...] | None = None
@@ -290,8 +294,10 @@ class RGRRTOptions:
             raise InvalidValueError("lazy_reachable", self.lazy_reachable, "True or False")
         if not isinstance(self.extremes, bool):
             raise InvalidValueError("extremes", self.extremes, "True or False")
-        if not (isinstance(self.reachable_steps, int) and self.reachable_steps >= 1):
-            raise InvalidValueError("reachable_steps", self.reachable_steps, "an integer >= 1")
+        if self.reachable_steps is not None and not (
+            isinstance(self.reachable_steps, int) and self.reachable_steps >= 1
+        ):
+            raise InvalidValueError("reachable_steps", self.reachable_steps, "an integer >= 1 or None")
         if not (
             isinstance(self.reachable_spread, int | float)
             and not isinstance(self.reachable_spread, bool)
@@ -332,8 +338,8 @@ class RGRRT(TreePlanner):
 
     Attributes:
         timing: Seconds spent per category in the ``solve`` calls since the last ``clear``.
-        duration_probe: With ``reachable_spread``, the setup's measurement of the reachable sets'
-            duration: ``{"steps": K, "one-step separation": s_1, "pair distance": D}`` (see
+        duration_probe: With ``reachable_steps = None`` and ``reachable_spread``, the setup's
+            measurement of the reachable sets' duration: ``{"steps": K, "one-step separation": s_1, "pair distance": D}`` (see
             :func:`~ompl_taskspace.planners.reachability.spread_duration`); None without it.
         samples: With ``record_samples``: one record per sample, ``(sample, reachable id or -1,
             nodes, entries)``: the sample, the reachable point it extended (-1: rejected), and
@@ -406,8 +412,8 @@ class RGRRT(TreePlanner):
             sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes, opts.corners
         )
         self.duration_probe = None
-        if opts.reachable_spread > 0:  # measured once per setup: it depends on the system alone
-            shortest = min(max(opts.reachable_steps, sysm.min_steps), sysm.max_steps)
+        if opts.reachable_steps is None and opts.reachable_spread > 0:  # once per setup: the system's alone
+            shortest = min(max(DEFAULT_REACHABLE_STEPS, sysm.min_steps), sysm.max_steps)
             K, first, extent = spread_duration(
                 sysm, EmbeddedMetric(self.metric), self.controls, self.low, self.high, opts.reachable_spread, shortest
             )
@@ -418,9 +424,10 @@ class RGRRT(TreePlanner):
         """The reachable sets' duration and the longest extension [propagation steps].
 
         Within the setup's control durations, so every stored edge is one control of min..max
-        steps. With ``reachable_spread`` the duration measured on the system at setup
-        (:attr:`duration_probe`, :func:`~ompl_taskspace.planners.reachability.spread_duration`; its
-        propagations count among the first tree's after the setup, and a tree after ``clear`` reuses it).
+        steps. With ``reachable_steps = None`` and ``reachable_spread`` the duration measured on the
+        system at setup (:attr:`duration_probe`,
+        :func:`~ompl_taskspace.planners.reachability.spread_duration`; its propagations count among
+        the first tree's after the setup, and a tree after ``clear`` reuses it).
         """
         sysm = self.system
         assert sysm is not None
@@ -428,7 +435,8 @@ class RGRRT(TreePlanner):
         if self.duration_probe is not None:
             K = int(self.duration_probe["steps"])
         else:
-            K = min(max(opts.reachable_steps, sysm.min_steps), sysm.max_steps)
+            steps = DEFAULT_REACHABLE_STEPS if opts.reachable_steps is None else opts.reachable_steps
+            K = min(max(steps, sysm.min_steps), sysm.max_steps)
         self.reach_steps = K
         longest = sysm.max_steps if opts.max_extension_steps is None else opts.max_extension_steps
         self.max_steps = max(self.reach_steps, min(longest, sysm.max_steps))

@@ -18,7 +18,7 @@ from ompl_taskspace.planners.tree import StateMetric
 
 
 def _kinematic_point(step=0.1, durations=(1, 40)):
-    """A point in the unit square moved by its velocity ``u in [-1, 1]^2``: ``x' = u`` (no drift, no bounds clipping)."""
+    """A point in the unit square moved by its velocity ``u in [-1, 1]^2``: ``x' = u`` (no drift, no clipping)."""
     ss, space, cspace = real_vector_setup([(0.0, 1.0), (0.0, 1.0)], 2)
     si = ss.getSpaceInformation()
 
@@ -89,7 +89,7 @@ def test_a_finer_propagation_step_gets_more_steps_for_the_same_duration_in_secon
     seconds = {}
     for step in (0.1, 0.01):
         ss = _kinematic_point(step=step, durations=(1, 100))
-        planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(reachable_steps=1, reachable_spread=0.5))
+        planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(reachable_spread=2.0))
         ss.setPlanner(planner)
         planner.setup()
         probe = planner.duration_probe
@@ -97,6 +97,22 @@ def test_a_finer_propagation_step_gets_more_steps_for_the_same_duration_in_secon
         seconds[step] = planner.reach_steps * step
     assert planner.reach_steps > 10  # the step count a fixed default (5) would not reach
     assert abs(seconds[0.1] - seconds[0.01]) <= 0.1 + 1e-12
+
+
+def test_the_default_duration_is_lengthened_and_an_explicit_one_is_kept():
+    """With a 0.01 s step the default's 5 steps move the point of ``x' = u`` about 0.07 of its 0.51 pair
+    distance: lengthened to ceil(0.25 * D / (0.01 sqrt 2)) steps; ``reachable_steps = 5`` given: 5."""
+    for options, lengthened in ((RGRRTOptions(), True), (RGRRTOptions(reachable_steps=5), False)):
+        ss = _kinematic_point(step=0.01, durations=(1, 100))
+        planner = RGRRT(ss.getSpaceInformation(), options)
+        ss.setPlanner(planner)
+        planner.setup()
+        if lengthened:
+            probe = planner.duration_probe
+            assert probe is not None
+            assert planner.reach_steps == math.ceil(0.25 * probe["pair distance"] / (0.01 * math.sqrt(2)) - 1e-9) > 5
+        else:
+            assert planner.duration_probe is None and planner.reach_steps == 5
 
 
 def test_measured_durations_keep_the_invariants_and_the_probe_is_counted():

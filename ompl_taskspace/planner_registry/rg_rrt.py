@@ -25,13 +25,13 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "corners": ("int", "reachable-set controls: random corners per node, in antipodal pairs (0: all 2^m)", 0, 1000),
     "reachable_steps": (
         "int",
-        "duration of the reachable-set controls [propagation steps] (the shortest, with reachable_spread)",
+        "duration of the reachable-set controls [propagation steps] (default: 5, lengthened by reachable_spread)",
         1,
         None,
     ),
     "reachable_spread": (
         "float",
-        "extend the duration until the points' median distance from their node is this fraction of the space's (0: off)",
+        "lengthen the default duration until its points lie this fraction of the space from their node (0: off)",
         0.0,
         10.0,
     ),
