@@ -22,7 +22,14 @@ One iteration (``ptc`` is checked before every controller command):
    few redundant joints make the task value a poor guide (the 5-link arm must fold its links
    to pass the obstacle field of the benchmark).
 2. Otherwise sample ``y_rand``: with probability ``goal_bias`` a goal point (see "Goals"
-   below), else uniformly in the task space's bounds.
+   below), else uniformly in the task space's bounds, or, when the planner is given a *task
+   sampler* (``TSRRT(..., task_sampler=fn)``, ``fn(rng) -> y`` with the planner's
+   ``numpy.random.Generator``), ``fn``'s point instead. A task sampler says where the task value
+   can be: for an end effector among obstacles most of the bounds' square is inside them, and the
+   node nearest such an unreachable sample is pulled straight into the wall between them (in
+   OMPL's corridor at N = 50, 96 % of the square). The planner knows no geometry; the package's
+   planar problems give one (``problems/free_space.py``: points within reach and clear of every
+   obstacle, by rejection) and any user's task space works without one, exactly as before.
 3. ``i = argmin_k ||y_k - y_rand||`` over the tree's task values (vectorised, see below). With
    a dynamic domain (``domain_radius > 0``; Yershova, Jaillet, Simeon & LaValle, "Dynamic-domain
    RRTs", ICRA 2005), a node whose extension was blocked by a collision only accepts samples
@@ -282,7 +289,10 @@ class TSRRTOptions:
             duplicate its parent, as at the arm's reach limit) [-]; 0 keeps every valid command
             (for dynamic systems, whose state can change while the task value barely moves).
         null_space: Secondary objective of the default kinematic controller
-            (``"none"``, ``"posture"``, ``"joint_limits"``). Default ``"none"``: on the
+            (``"none"``, ``"posture"``, ``"joint_limits"``, ``"clearance"``; the last descends the
+            clearance potential given as ``TSRRT(..., clearance=fn)`` in the null space of every
+            task-space command, all-joint and joint-window ones,
+            :mod:`ompl_taskspace.controllers.kinematic`). Default ``"none"``: on the
             development scenes of the scene suite ``"posture"`` (pull toward the straight arm)
             drove curled arms into second-order drift that stalled the hand next to the goal
             (a node 0.058 m from the goal stalled at every goal sample at N = 1500), and
@@ -391,6 +401,11 @@ class TSRRT(TreePlanner):
         options: :class:`TSRRTOptions`.
         dynamics: Optional batch dynamics computing exactly the setup's propagator.
         validity: Optional ``x -> bool`` computing exactly the setup's validity checker.
+        task_sampler: Optional ``fn(rng) -> y``: where the task-space samples that are not goal
+            samples are drawn (module docstring, step 2); None: uniformly in the task space's bounds.
+        clearance: Optional ``fn(q) -> (U, dU/dq)``: the clearance potential [m^2] and its gradient
+            [m^2/rad] of ``null_space = "clearance"`` (given to the default kinematic controller;
+            required by that objective).
         name: The planner's name.
 
     Attributes:
@@ -408,6 +423,8 @@ class TSRRT(TreePlanner):
         *,
         dynamics: Any | None = None,
         validity: Callable[[FloatArray], bool] | None = None,
+        task_sampler: Callable[[np.random.Generator], Any] | None = None,
+        clearance: Callable[[FloatArray], Any] | None = None,
         name: str = "TSRRT",
     ) -> None:
         options = TSRRTOptions() if options is None else options
@@ -422,10 +439,15 @@ class TSRRT(TreePlanner):
             raise PlannerError(
                 f"the controller must be callable as controller(x, target); got {type(controller).__name__}"
             )
+        for what, fn, call in (("task_sampler", task_sampler, "fn(rng) -> y"), ("clearance", clearance, "fn(q)")):
+            if fn is not None and not callable(fn):
+                raise PlannerError(f"the {what} must be callable as {call}; got {type(fn).__name__}")
         super().__init__(si, name, options, dynamics, validity)
         self.task_space = task_space
         self._memo_task = _MemoTaskSpace(task_space)  # shared by the planner and its default controller
         self._given_controller = controller
+        self.task_sampler = task_sampler
+        self.clearance = clearance
         self.controller: Any = controller
         low, high = task_space.bounds
         self.task_low = np.asarray(low, dtype=float).reshape(-1)
@@ -478,9 +500,10 @@ class TSRRT(TreePlanner):
             )
         if self.controller is None:
             self.controller = KinematicTaskController.from_space_information(
-                self.si, self._memo_task, self.options.controller_options()
+                self.si, self._memo_task, self.options.controller_options(), clearance=self.clearance
             )
         self._configuration_command = getattr(self.controller, "configuration_command", None)
+        self._window_null_step = getattr(self.controller, "window_null_step", None)
         self._follow_ok = self._follow_applies()
         self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._detouring = False  # whether the running extension is a detour (module docstring, step 4)
@@ -632,7 +655,15 @@ class TSRRT(TreePlanner):
                 return np.asarray(self._memo_task.project(sysm.read(self._scratch)), dtype=float)
         self._goal_sampled = False
         self.stats["task-space samples"] += 1
-        return rng.uniform(self.task_low, self.task_high)
+        if self.task_sampler is None:
+            return rng.uniform(self.task_low, self.task_high)
+        y = np.asarray(self.task_sampler(rng), dtype=float).reshape(-1)
+        if y.shape != (self.task_dim,) or not np.all(np.isfinite(y)):
+            raise PlannerError(
+                f"{self.getName()}: the task sampler returned {y.tolist()}; it must return {self.task_dim} finite "
+                "task-space values"
+            )
+        return y
 
     # ----------------------------------------------------------------- solve
     def _solve(self, ptc: Any) -> Any:
@@ -893,9 +924,11 @@ class TSRRT(TreePlanner):
 
         ``dq_w = J_w^T (J_w J_w^T + lam^2 I)^-1 (target - h(x))`` with ``J_w`` the task Jacobian's
         columns ``first ..`` (the other joints held), damped as the kinematic controller damps
-        (``lam^2 = max(0, (eps s_max)^2 - s_min^2)``, ``eps = damping``), executed by the
-        controller's ``configuration_command`` (its velocity bounds and durations); None if the
-        controller refuses.
+        (``lam^2 = max(0, (eps s_max)^2 - s_min^2)``, ``eps = damping``), plus, for a controller
+        with ``window_null_step(x_pred, J_w, first)`` (the kinematic one with ``null_space =
+        "clearance"``; None for its other objectives), that null-space step of the window taken at
+        ``x_pred = x + dq_w``; executed by the controller's ``configuration_command`` (its velocity
+        bounds and durations); None if the controller refuses.
         """
         assert self._configuration_command is not None
         t0 = time.perf_counter()
@@ -910,6 +943,10 @@ class TSRRT(TreePlanner):
             lam2 = max(0.0, eps * eps * float(w[-1]) - float(w[0]))
             x_target = np.array(x, dtype=float)
             x_target[first:n_q] += J.T @ np.linalg.solve(A + (lam2 + 1e-300) * np.eye(len(A)), dy)
+            if self._window_null_step is not None:  # the controller's null-space objective over the window
+                z = self._window_null_step(x_target, J, first)  # at where the window's task step leads
+                if z is not None:
+                    x_target[first:n_q] += z
             cmd: Command | None = None
             if np.all(np.isfinite(x_target)):
                 cmd = self._as_command(self._configuration_command(x, x_target), self.controller)

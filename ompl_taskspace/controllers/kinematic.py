@@ -31,7 +31,19 @@ fraction of the objective's error removed per command):
   middle of the joint bounds: the straight arm for symmetric limits);
 * ``"joint_limits"``: ``dq_ref = -k grad H``, ``H(q) = 1/2 sum_i ((q_i - qbar_i) / (q_max,i - q_min,i))^2``
   scaled by ``(2 pi)^2`` so that ``k`` means the same as for ``"posture"`` on +-pi joints
-  (joints without finite bounds get no term).
+  (joints without finite bounds get no term);
+* ``"clearance"``: obstacle avoidance in the null space (Maciejewski & Klein 1985, as gradient
+  projection): the descent of a clearance potential ``U(q) >= 0`` [m^2] that the *caller* supplies
+  as a callback ``clearance(q) -> (U, dU/dq)`` (e.g. a problem's
+  :class:`~ompl_taskspace.problems.free_space.ChainClearance`; the controller knows no geometry).
+  With the projected gradient ``g = P dU/dq`` the reference is the first-order step that removes
+  the fraction ``k`` of ``U`` while the task stays put, ``U(q + dq) ~ U + g . dq = (1 - k) U``:
+
+      dq_ref = -k U g / |g|^2,
+
+  at most ``null_limit`` (the largest joint displacement one command can make, ``v_max T_max``)
+  in any joint; zero where ``U = 0`` (every point clear) or ``g = 0``. Being in the null space
+  already, it leaves the task step unchanged to first order, as the other objectives do.
 
 The command's duration is the fewest propagation steps that keep ``|dq_i| / T`` within the
 velocity bounds (between the setup's minimum and maximum control durations), ``u = dq / T``;
@@ -42,7 +54,7 @@ its direction, hence the task direction) to the control bounds.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -56,7 +68,7 @@ from ompl_taskspace.spaces.task_space import TaskSpace
 FloatArray = NDArray[np.float64]
 
 #: null-space objectives of :class:`KinematicTaskController`
-NULL_SPACE_OBJECTIVES = ("none", "posture", "joint_limits")
+NULL_SPACE_OBJECTIVES = ("none", "posture", "joint_limits", "clearance")
 
 
 @dataclass(frozen=True)
@@ -64,7 +76,8 @@ class KinematicControllerOptions:
     """Options of :class:`KinematicTaskController`.
 
     Attributes:
-        null_space: Secondary objective: ``"none"``, ``"posture"`` or ``"joint_limits"``.
+        null_space: Secondary objective: ``"none"``, ``"posture"``, ``"joint_limits"`` or ``"clearance"``
+            (the last needs the controller's ``clearance`` callback).
         null_gain: Fraction of the secondary objective's error removed per command [-], in [0, 1].
         damping: ``eps``: damping starts when ``s_min < eps s_max`` [-], in [0, 1).
     """
@@ -96,6 +109,8 @@ class KinematicTaskController:
         posture: Reference posture ``q_c`` of ``"posture"`` [rad] (default the middle of the
             joint bounds, or zero for unbounded joints).
         options: :class:`KinematicControllerOptions`.
+        clearance: ``q -> (U, dU/dq)``, the clearance potential [m^2] and its gradient ``(n_q,)``
+            [m^2/rad] of ``"clearance"`` (module docstring); required by that objective only.
 
     Attributes:
         last_sigma_min: Smallest singular value of ``J`` at the last command.
@@ -116,6 +131,7 @@ class KinematicTaskController:
         angle_mask: Sequence[bool] | NDArray[np.bool_] | None = None,
         posture: Sequence[float] | FloatArray | None = None,
         options: KinematicControllerOptions | None = None,
+        clearance: Callable[[FloatArray], tuple[float, Any]] | None = None,
     ) -> None:
         self.task_space = task_space
         self.options = options or KinematicControllerOptions()
@@ -150,9 +166,19 @@ class KinematicTaskController:
             raise ControllerError(
                 "null_space = 'joint_limits' needs joint bounds (joint_low, joint_high); none are finite"
             )
+        if self.options.null_space == "clearance" and clearance is None:
+            raise ControllerError(
+                "null_space = 'clearance' needs a clearance callback clearance(q) -> (U, dU/dq) (a problem's "
+                "extras['clearance'], or TSRRT(..., clearance=fn) on a hand-built setup)"
+            )
+        if clearance is not None and not callable(clearance):
+            raise ControllerError(f"the clearance callback must be callable as clearance(q); got {clearance!r}")
+        self.clearance = clearance
         self._any_angle = bool(self.angle_mask.any())
         symmetric = bool(np.all(high > 0) and np.array_equal(low, -high))
         self._inv_vmax_dt = 1.0 / (high * self.step) if symmetric else None
+        #: the largest joint displacement one command can make [rad]: the bound of "clearance"'s step
+        self.null_limit = np.maximum(high, -low) * self.step * self.max_steps
         self.last_sigma_min = math.nan
         self.last_damping = 0.0
         self.commands = 0
@@ -164,6 +190,7 @@ class KinematicTaskController:
         task_space: TaskSpace,
         options: KinematicControllerOptions | None = None,
         posture: Sequence[float] | FloatArray | None = None,
+        clearance: Callable[[FloatArray], tuple[float, Any]] | None = None,
     ) -> KinematicTaskController:
         """The controller for a kinematic ``oc.SpaceInformation`` (control = joint velocities).
 
@@ -190,6 +217,7 @@ class KinematicTaskController:
             angle_mask=angle[:n],
             posture=posture,
             options=options,
+            clearance=clearance,
         )
 
     # ------------------------------------------------------------------ the maths
@@ -206,13 +234,84 @@ class KinematicTaskController:
         self.last_damping = math.sqrt(lam2)
         # dq = J^T c + z with c = (A + lam^2 I)^-1 dy - A^+ J z: one O(n) product with J^T for both terms
         coef = V @ ((V.T @ np.asarray(dy, dtype=float)) / np.maximum(w + lam2, 1e-300))
-        z = self._null_space_reference(x)
+        inv = np.where(w > 1e-12 * max(s2max, 1e-300), 1.0 / np.maximum(w, 1e-300), 0.0)
+        if self.options.null_space == "clearance":
+            x_pred = np.array(x, dtype=float)
+            x_pred[: self.n_q] += J.T @ coef  # where the task step alone would take the joints
+            z = self.clearance_step(x_pred, J, V, inv)
+        else:
+            z = self._null_space_reference(x)
         if z is None:
             return J.T @ coef
-        inv = np.where(w > 1e-12 * max(s2max, 1e-300), 1.0 / np.maximum(w, 1e-300), 0.0)
         coef -= V @ (inv * (V.T @ (J @ z)))
         z += J.T @ coef
         return z
+
+    def clearance_step(
+        self, x_pred: FloatArray, J: FloatArray, V: FloatArray | None = None, inv: FloatArray | None = None
+    ) -> FloatArray | None:
+        """``dq_ref = -k U g / |g|^2`` of ``"clearance"`` (``g = P dU/dq``, at most :attr:`null_limit`), or None.
+
+        ``U`` and its gradient are taken at ``x_pred``, the state the command's task step alone
+        leads to, so that the null-space motion corrects where the task step takes the links (the
+        links a step pushes toward a wall are in ``U`` before they touch it); ``J`` is the task
+        Jacobian of the command; ``V``, ``inv``: the eigenvectors and inverted eigenvalues of
+        ``J J^T`` when the caller has them.
+        """
+        if self.clearance is None or self.options.null_gain == 0:
+            return None
+        U, grad = self.clearance_gradient(x_pred)
+        return self.projected_descent(U, grad, J, V, inv)
+
+    def window_null_step(self, x_pred: FloatArray, J: FloatArray, first: int) -> FloatArray | None:
+        """The ``"clearance"`` step of the joints ``first .. n_q`` alone (the others held), or None.
+
+        ``x_pred``: the state the window's task step alone leads to (:meth:`clearance_step`); ``J``:
+        the task Jacobian's columns ``first .. n_q``. For a planner's joint-window commands
+        (TSRRT's); the other objectives give None here (window commands have no posture term).
+        """
+        if self.options.null_space != "clearance" or self.clearance is None or self.options.null_gain == 0:
+            return None
+        U, grad = self.clearance_gradient(x_pred)
+        return self.projected_descent(U, grad[first:], J, limit=self.null_limit[first:])
+
+    def clearance_gradient(self, x: FloatArray) -> tuple[float, FloatArray]:
+        """``U`` [m^2] and ``dU/dq`` ``(n_q,)`` [m^2/rad] from the clearance callback (zero without one)."""
+        if self.clearance is None:
+            return 0.0, np.zeros(self.n_q)
+        U, grad = self.clearance(np.asarray(x, dtype=float)[: self.n_q])
+        return float(U), np.asarray(grad, dtype=float).reshape(-1)[: self.n_q]
+
+    def projected_descent(
+        self,
+        U: float,
+        grad: FloatArray,
+        J: FloatArray,
+        V: FloatArray | None = None,
+        inv: FloatArray | None = None,
+        limit: FloatArray | None = None,
+    ) -> FloatArray | None:
+        """``-k U g / |g|^2`` with ``g = P grad`` the gradient projected into ``J``'s null space, or None.
+
+        Scaled down uniformly so that no joint moves more than ``limit`` (default :attr:`null_limit`
+        of the gradient's joints).
+        """
+        if not (U > 0 and math.isfinite(U)) or not np.all(np.isfinite(grad)):
+            return None
+        if V is None or inv is None:
+            w, V = np.linalg.eigh(J @ J.T)
+            w = np.maximum(w, 0.0)
+            inv = np.where(w > 1e-12 * max(float(w[-1]), 1e-300), 1.0 / np.maximum(w, 1e-300), 0.0)
+        g = grad - J.T @ (V @ (inv * (V.T @ (J @ grad))))
+        gg = float(g @ g)
+        if not gg > 0:
+            return None
+        dq = g * (-self.options.null_gain * U / gg)
+        bound = self.null_limit[: len(dq)] if limit is None else limit
+        over = float(np.max(np.abs(dq) / bound))
+        if over > 1:
+            dq /= over
+        return dq
 
     def _null_space_reference(self, x: FloatArray) -> FloatArray | None:
         """``Δq_ref`` of the secondary objective (a new array), or None for ``"none"``."""

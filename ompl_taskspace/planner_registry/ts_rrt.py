@@ -4,6 +4,13 @@ The builder reads the problem behind the setup: its task space (the search space
 (which must be kinematic: the default controller commands joint velocities, ``q' = u``) and its
 numpy validity checker (the planner's fast paths). The parameter schema is
 :class:`~ompl_taskspace.planners.ts_rrt.TSRRTOptions`'s fields, with the bounds below.
+
+From the problem's ``extras`` it also takes, when the problem has them: ``"task_sampler"`` (where
+TSRRT draws its task samples instead of uniformly in the task space's bounds, ``fn(rng) -> y``),
+``"clearance"`` (the potential of ``null_space = clearance``, ``fn(q) -> (U, dU/dq)``) and
+``"tsrrt_defaults"`` (:data:`PROBLEM_DEFAULTS`: the problem's own defaults of some options, which
+the parameters given override). Only OMPL's corridor and constricted problems set defaults
+(problems/planar_manipulator.py); every other problem's TSRRT is the one of the schema's defaults.
 """
 
 from __future__ import annotations
@@ -17,6 +24,11 @@ from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry.spec import PlannerSpec
 from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
 from ompl_taskspace.setup import numpy_validity
+
+#: the key of ``Problem.extras`` under which a problem gives TSRRT defaults of its own (option name -> value),
+#: which the parameters given to the planner override (OMPL's corridor and constricted problems:
+#: ``null_space = clearance``, ``null_gain = 1``; problems/planar_manipulator.py)
+PROBLEM_DEFAULTS = "tsrrt_defaults"
 
 #: the documented options: ``name -> (kind, doc, low, high)``
 _DOCS = {
@@ -70,7 +82,12 @@ _DOCS = {
         1.0,
     ),
     "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
-    "null_space": ("choice", "null-space objective of the kinematic controller", None, None),
+    "null_space": (
+        "choice",
+        "null-space objective of the kinematic controller (clearance: descend the problem's clearance potential)",
+        None,
+        None,
+    ),
     "null_gain": ("float", "null-space gain (fraction of the objective's error per command)", 0.0, 1.0),
     "damping": ("float", "singularity damping eps (damping starts at condition number 1/eps)", 0.0, 0.999),
     "goal_point": (
@@ -111,13 +128,16 @@ def _build(setup: Any, values: dict[str, Any]) -> TSRRT:
             f"({problem.dynamics.describe()}); use mode = kinematic, or pass a dynamic task-space controller "
             "to TSRRT(si, task_space, controller)"
         )
+    options = TSRRTOptions(**{**problem.extras.get(PROBLEM_DEFAULTS, {}), **values})
     return TSRRT(
         setup.getSpaceInformation(),
         task_space,
         None,
-        TSRRTOptions(**values),
+        options,
         dynamics=problem.dynamics,
         validity=numpy_validity(setup),
+        task_sampler=problem.extras.get("task_sampler"),
+        clearance=problem.extras.get("clearance"),
     )
 
 

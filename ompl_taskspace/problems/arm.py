@@ -29,6 +29,7 @@ from ompl_taskspace.problems.common import (
     param_vector,
     timing_params,
 )
+from ompl_taskspace.problems.free_space import ChainClearance, FreeHandSampler
 from ompl_taskspace.robots import make_planar_arm
 from ompl_taskspace.spaces.state_space import StateLayout
 from ompl_taskspace.spaces.task_space import PlanarEndEffector
@@ -72,6 +73,21 @@ ARM_PARAMS: tuple[Param, ...] = (
     ),
     Param("goal_position", "floats", [0.55, -0.45], "end-effector goal point (x, y) [m]", length=2),
     Param("max_pinocchio_dofs", "int", 200, "largest N for which Pinocchio data is built", low=1),
+    Param(
+        "clearance_distance",
+        "float",
+        None,
+        "influence distance d_0 of the joints' clearance potential, TSRRT's null_space = clearance [m] (default 2 L/N)",
+        low=1e-9,
+    ),
+    Param(
+        "task_sampler",
+        "choice",
+        "uniform",
+        "TSRRT's task samples: uniform in the reach square, or free: only hand positions within reach and "
+        "clear of the obstacles (problems/free_space.py)",
+        choices=("uniform", "free"),
+    ),
     *[p for p in common_params(0.05, ARM_OBSTACLES) if p.name != "self_collision"],
     Param("self_collision", "bool", None, "check links against each other (default: on for N <= 200)"),
     *dynamic_params(0.01, "rk4"),
@@ -145,4 +161,13 @@ def build_arm(v: dict[str, Any], name: str, description: str) -> Problem:
             f"beyond the arm's reach of {reach:g} m (+ goal_radius): unreachable by construction"
         )
     goal = TaskGoal(ts, goal_point, v["goal_radius"])
-    return finish_problem(name, robot, dyn, layout, v, start, goal, ts, description)
+    problem = finish_problem(name, robot, dyn, layout, v, start, goal, ts, description)
+    if problem.world.all_planar:  # the potential of TSRRT's null_space = clearance (used by nothing else)
+        influence = v.get("clearance_distance") or 2.0 * reach / n
+        problem.extras["clearance"] = ChainClearance(robot.chain, problem.world, influence)
+    if v.get("task_sampler", "uniform") == "free":  # hand positions within reach and clear of the obstacles
+        low, high = ts.bounds
+        problem.extras["task_sampler"] = FreeHandSampler(
+            low, high, robot.chain.base, reach, problem.world, float(robot.link_radius)
+        )
+    return problem

@@ -30,6 +30,17 @@ base position, so the base is the origin); the links are capsules of radius ``li
 (rectangles 1 m thick), the left one ``2 link_radius`` left of the box's edge, on which the base
 sits (a wall at the edge would touch the first link's capsule); OMPL checks the joints against the
 bounds, the walls check the whole links.
+
+TSRRT on these problems. Both give the planner, through ``Problem.extras`` (the planner registry
+passes them on; :mod:`ompl_taskspace.problems.free_space`), the joints' clearance potential with the
+influence distance ``clearance_distance`` (default half the passage's half-width: a quarter of the
+corridor strip's height, ``1/(2N)`` in the constricted channel, so that the joints may zigzag in the
+middle half of the passage), and with ``task_sampler = free`` (the default here; ``uniform`` in the
+``arm`` problem) task samples only where the hand can be, and TSRRT defaults of their own
+(:data:`TSRRT_DEFAULTS`, which the parameters given override): ``null_space = clearance`` with
+``null_gain = 1`` (the null-space step removes, to first order, the whole clearance potential the
+task step alone would leave). Chosen on development seeds by call-budget runs
+(``benchmarks/ts_rrt_sampler_probe.py``, docs/experiments.md E1, round 5).
 """
 
 from __future__ import annotations
@@ -92,6 +103,12 @@ def constricted_geometry(n: int) -> tuple[list[tuple[float, float, float, float]
     return boxes, y, (0.75, 0.5 + 1.5 * gap)
 
 
+#: TSRRT's defaults on these problems (the planner registry applies them beneath the parameters given; module
+#: docstring, "TSRRT on these problems")
+TSRRT_DEFAULTS: dict[str, Any] = {"null_space": "clearance", "null_gain": 1.0}
+#: the key of ``Problem.extras`` the registry reads them from (``planner_registry.ts_rrt.PROBLEM_DEFAULTS``)
+TSRRT_DEFAULTS_KEY = "tsrrt_defaults"
+
 #: what these problems fix (OMPL's chain, start and tolerance) or do not use (dynamics)
 _FIXED = (
     "obstacles",
@@ -114,7 +131,7 @@ _FIXED = (
 
 def _params(low: int, why: str) -> list[Param]:
     params = []
-    for p in arm_params(_FIXED, goal_radius=GOAL_TOLERANCE, link_radius=LINK_RADIUS):
+    for p in arm_params(_FIXED, goal_radius=GOAL_TOLERANCE, link_radius=LINK_RADIUS, task_sampler="free"):
         if p.name == "n_links":
             p = Param(
                 "n_links",
@@ -126,13 +143,32 @@ def _params(low: int, why: str) -> list[Param]:
             )
         elif p.name == "link_radius":
             p = Param("link_radius", "float", LINK_RADIUS, "capsule radius [m] (OMPL's links are segments)", low=1e-9)
+        elif p.name == "clearance_distance":
+            p = Param(
+                "clearance_distance",
+                "float",
+                None,
+                "influence distance d_0 of the joints' clearance potential, TSRRT's null_space = clearance [m] "
+                "(default half the passage's half-width: the corridor strip's height / 4, the channel's 1/(2N))",
+                low=1e-9,
+            )
         elif p.name == "self_collision":
             p = Param("self_collision", "bool", True, "check links against each other (OMPL's demo does)")
         params.append(p)
     return params
 
 
-def _build(name: str, v: dict[str, Any], geometry: Any) -> Problem:
+def corridor_half_width(n: int) -> float:
+    """Half the height of the corridor's bottom strip (and half the slot's width) for ``n`` links [m]."""
+    return 0.5 * (1.0 / n) * (1.1 * math.pi + math.log(n) / n)
+
+
+def constricted_half_width(n: int) -> float:
+    """The half-width ``1/N`` of the constricted problem's channel for ``n`` links [m]."""
+    return 1.0 / n
+
+
+def _build(name: str, v: dict[str, Any], geometry: Any, half_width: Any) -> Problem:
     n = v["n_links"]
     boxes, base_y, goal = geometry(n)
     for x0, x1, y0, y1 in boxes:
@@ -145,7 +181,11 @@ def _build(name: str, v: dict[str, Any], geometry: Any) -> Problem:
     values["joint_limit"] = math.pi
     values["start"] = [0.0] * n
     values["goal_position"] = [goal[0], goal[1] - base_y]
-    return build_arm(values, name, f"OMPL's PlanarManipulator {name} problem, {n} links")
+    if values.get("clearance_distance") is None:  # the joints keep to the middle half of the passage
+        values["clearance_distance"] = 0.5 * half_width(n)
+    problem = build_arm(values, name, f"OMPL's PlanarManipulator {name} problem, {n} links")
+    problem.extras[TSRRT_DEFAULTS_KEY] = dict(TSRRT_DEFAULTS)
+    return problem
 
 
 @register_problem(
@@ -155,7 +195,7 @@ def _build(name: str, v: dict[str, Any], geometry: Any) -> Problem:
 )
 def build_corridor(v: dict[str, Any]) -> Problem:
     """OMPL's corridor problem (module docstring) for ``v["n_links"]`` links."""
-    return _build("corridor", v, corridor_geometry)
+    return _build("corridor", v, corridor_geometry, corridor_half_width)
 
 
 @register_problem(
@@ -165,4 +205,4 @@ def build_corridor(v: dict[str, Any]) -> Problem:
 )
 def build_constricted(v: dict[str, Any]) -> Problem:
     """OMPL's constricted problem (module docstring) for ``v["n_links"]`` links."""
-    return _build("constricted", v, constricted_geometry)
+    return _build("constricted", v, constricted_geometry, constricted_half_width)
