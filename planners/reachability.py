@@ -466,7 +466,7 @@ def spread_duration(
         seed: Seed of the probe's generator.
 
     Returns:
-        ``(K, s_1, D)``.
+        ``(K, s_1, D)``; ``(k_0, nan, D)`` when no probe state propagates to a finite state.
     """
     if not (math.isfinite(fraction) and fraction > 0) or probes < 1:
         raise InvalidValueError("spread probe", (fraction, probes), "fraction > 0 and probes >= 1")
@@ -479,9 +479,11 @@ def spread_duration(
     U = np.array([u[rng.integers(len(u))] for u in (controls.draw(rng) for _ in range(probes))])
     d = embedding.distance(system.propagate_batch(X, U), X)
     d = d[np.isfinite(d)]
-    first = float(np.median(d)) if d.size else 0.0
     k_0 = min(max(system.min_steps, shortest, 1), system.max_steps)
-    if not first > 0:
+    if d.size == 0:  # no probe state propagated to a finite state: nothing measured, nothing lengthened
+        return k_0, math.nan, extent
+    first = float(np.median(d))
+    if not first > 0:  # the states do not move: no duration separates them
         return system.max_steps, first, extent
     K = math.ceil(fraction * extent / first * (1.0 - 1e-12))
     return min(max(K, k_0), system.max_steps), first, extent

@@ -71,6 +71,20 @@ def test_the_duration_stays_within_the_setups_control_durations():
         _probe(_kinematic_point(), 0.0)
 
 
+def test_a_propagator_that_gives_no_finite_state_leaves_the_duration_unlengthened():
+    ss, space, cspace = real_vector_setup([(0.0, 1.0), (0.0, 1.0)], 2)
+
+    def propagate(start, control, duration, result):
+        result[0], result[1] = math.nan, math.nan
+
+    ss.setStatePropagator(propagate)
+    ss.getSpaceInformation().setPropagationStepSize(0.1)
+    ss.getSpaceInformation().setMinMaxControlDuration(1, 40)
+    ss._keep = [propagate, space, cspace]
+    _, (K, first, _) = _probe(ss, 0.25, shortest=5)
+    assert K == 5 and math.isnan(first)
+
+
 def test_the_duration_is_the_systems_not_the_seeds():
     """The probe draws from its own generator: any planner seed gets the same duration."""
     durations = set()
