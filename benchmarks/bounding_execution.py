@@ -289,8 +289,11 @@ def paired_rows(rows: list[dict[str, object]], base: str = "tvlqr") -> list[str]
     for method in ex.METHODS:
         if method == base:
             continue
-        pairs = [(outcome.get((*k, method)), outcome.get((*k, base))) for k in keys]
-        pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
+        pairs = [
+            (outcome[(*k, method)], outcome[(*k, base)])
+            for k in keys
+            if (*k, method) in outcome and (*k, base) in outcome
+        ]
         both = sum(a and b for a, b in pairs)
         mine = sum(a and not b for a, b in pairs)
         theirs = sum(b and not a for a, b in pairs)

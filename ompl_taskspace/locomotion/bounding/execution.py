@@ -48,7 +48,8 @@ anew every integration step; contact events (touchdowns, liftoffs) are sensed ex
   back to the time index, without feedback while the modes differ;
 * **TVLQR with the touchdown servo** (:func:`execute_tvlqr_touchdown`): the same, with two changes
   at the contact events, where the executed robot leaves the plan's timing. A stance foot the
-  feedforward keeps on the ground is not released by the feedback (:func:`stance_safe_torque`).
+  feedforward keeps on the ground is not released by the feedback (:func:`stance_safe_torque`), and
+  the predicted ground forces are kept ``force_margin`` inside the friction cone.
   And the foot due to land first, once its touchdown is less than ``touchdown_window`` away (on
   the tracker's clock, or predicted from the foot's own gap and speed: the phase read from the
   state), has its leg's torques replaced by a servo of its velocity onto the nearest one whose
