@@ -195,30 +195,44 @@ def scene_world(scene: dict[str, Any]) -> World:
 
 
 # ------------------------------------------------------------------------------------------------ the C++ tool
+#: what a failed CMake configuration mentions -> what to install
+_MISSING = (
+    ("CMAKE_CXX_COMPILER", "no C++ compiler: install g++ (Debian/Ubuntu: build-essential)"),
+    ("ompl", "CMake found no OMPL C++ library: install libompl-dev (Debian/Ubuntu) or build OMPL from source"),
+    ("eigen3", "CMake found no Eigen 3: install libeigen3-dev"),
+    ("boost", "CMake found no Boost: install libboost-dev"),
+)
+
+
 def build_cpp(source: Path = CPP_SOURCE, build: Path = CPP_BUILD) -> Path:
-    """Build ``tsrrt_planar`` with CMake (one job) if it is not built, and return its path.
+    """Configure (once) and build ``tsrrt_planar`` with CMake, one job, and return its path.
+
+    The build step runs every time (a no-op when nothing changed), so an edited source is never run stale.
 
     Raises:
-        ToolError: CMake, a C++ compiler or OMPL's C++ headers are missing (the message names the packages), or
-            the build failed.
+        ToolError: CMake, a C++ compiler, OMPL's C++ library, Eigen or Boost is missing (the message names what to
+            install), or the build failed.
     """
     binary = build / "tsrrt_planar"
-    if binary.exists():
-        return binary
     if shutil.which("cmake") is None:
         raise ToolError("cmake is not installed: the C++ TSRRT needs cmake, a C++ compiler, libompl-dev, libeigen3-dev")
-    if not any(Path(p).exists() for p in ("/usr/include/ompl-1.5", "/usr/local/include/ompl-1.6", "/usr/include/ompl")):
-        include = subprocess.run(["pkg-config", "--exists", "ompl"], capture_output=True).returncode == 0
-        if not include:
-            raise ToolError(
-                "OMPL's C++ headers are missing: install libompl-dev and libeigen3-dev (Debian/Ubuntu) "
-                "or build OMPL from source, then rerun"
-            )
-    for cmd in (["cmake", "-S", str(source), "-B", str(build)], ["cmake", "--build", str(build), "-j1"]):
+    steps = [["cmake", "--build", str(build), "-j1"]]
+    if not (build / "CMakeCache.txt").exists():
+        steps.insert(0, ["cmake", "-S", str(source), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release"])
+    for cmd in steps:
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode != 0:
-            last = (done.stderr or done.stdout).strip().splitlines()[-5:]
-            raise ToolError(f"'{' '.join(cmd)}' failed (libompl-dev, libeigen3-dev installed?): {' | '.join(last)}")
+            text = f"{done.stdout}\n{done.stderr}"
+            if cmd[1] == "-S":
+                shutil.rmtree(build / "CMakeFiles", ignore_errors=True)
+                (build / "CMakeCache.txt").unlink(missing_ok=True)  # configure again next time
+                for key, advice in _MISSING:
+                    if key.lower() in text.lower():
+                        raise ToolError(f"{advice}, then rerun ('{' '.join(cmd)}' failed)")
+            last = [ln for ln in text.strip().splitlines() if ln.strip()][-3:]
+            raise ToolError(f"'{' '.join(cmd)}' failed: {' | '.join(last)}")
+    if not binary.exists():
+        raise ToolError(f"the build made no {binary}")
     return binary
 
 

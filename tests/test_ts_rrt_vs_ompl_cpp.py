@@ -186,3 +186,16 @@ def test_report_verdicts_follow_the_target() -> None:
     assert "| a | 10 | 3/3 100% [44%, 100%] | 3/3 100% [44%, 100%] | 1 | 2.9 | 2.9 | 2 | 5.8 | 2.9 |" in text
     assert "Target met in 1 of the 3 rows where the C++ TSRRT solves." in text
     assert "Seeds 1-3: a DEVELOPMENT seed set" in text
+
+
+@pytest.mark.skipif(vs.shutil.which("cmake") is None, reason="needs cmake")
+def test_a_library_cmake_cannot_find_is_named(tmp_path) -> None:
+    """A project whose find_package fails for OMPL: the error says to install libompl-dev (CMake's own words aside)."""
+    source = tmp_path / "src"
+    source.mkdir()
+    (source / "CMakeLists.txt").write_text(
+        "cmake_minimum_required(VERSION 3.16)\nproject(t NONE)\nfind_package(ompl_not_installed REQUIRED)\n"
+    )
+    with pytest.raises(vs.ToolError, match="install libompl-dev"):
+        vs.build_cpp(source, tmp_path / "build")
+    assert not (tmp_path / "build" / "CMakeCache.txt").exists()  # configured again on the next call
