@@ -320,6 +320,23 @@ def run_python(scene: Scene, seed: int, time_limit: float, timeout: float) -> di
 
 
 # ------------------------------------------------------------------------------------------------------ report
+def ratio_interval(a: Sequence[float], b: Sequence[float], resamples: int = 10000) -> tuple[float, float]:
+    """Bootstrap 95 % interval of ``median(a) / median(b)``, each sample resampled on its own.
+
+    Not paired: the same seed gives the two programs unrelated random streams, so a seed couples nothing. The
+    percentiles 2.5 and 97.5 of the ratio over ``resamples`` resamplings (a fixed generator seed: the same runs
+    give the same interval).
+    """
+    import numpy as np
+
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    rng = np.random.default_rng(0)
+    mx = np.median(x[rng.integers(0, len(x), (resamples, len(x)))], axis=1)
+    my = np.median(y[rng.integers(0, len(y), (resamples, len(y)))], axis=1)
+    lo, hi = np.percentile(mx / my, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
 def _median(values: list[float]) -> float | None:
     return statistics.median(values) if values else None
 
@@ -361,7 +378,12 @@ def report(runs: list[dict[str, Any]], command: str) -> str:
         "over all runs of a row, an unsolved run counted with the time it used. The machine is shared, so the "
         "verdict takes the CPU time of the solve (the process's CPU time, which the other work on the machine "
         "does not inflate); the wall-clock medians and their ratio are beside it. The ratio is the package's "
-        "median over the C++ one's, where both solve at least once. The C++ side is "
+        "median over the C++ one's, where both solve at least once, with a bootstrap 95 % interval (each "
+        "planner's runs resampled on its own, 10 000 times; a seed couples nothing between the two programs): "
+        "the time part is met when the interval's upper end is at most "
+        f"{TIME_RATIO_TARGET:g}, missed when its lower end is above, undecided when the interval holds "
+        f"{TIME_RATIO_TARGET:g} (these seeds cannot tell). The success part compares the rates themselves. "
+        "The C++ side is "
         "`benchmarks/ompl_cpp/tsrrt_planar` (OMPL "
         f"{', '.join(sorted({str(r.get('ompl_version')) for r in runs if r['planner'] == 'cpp'})) or '–'}"
         ", geometric TSRRT, default range and goal bias, its own task-space configuration and IK goal sampler); "
@@ -373,9 +395,9 @@ def report(runs: list[dict[str, Any]], command: str) -> str:
         + ".",
         "",
         "| scene | N | C++ TSRRT exact | package TSRRT exact | C++ median CPU [s] | package median CPU [s] "
-        "| ratio (CPU) | C++ median wall [s] | package median wall [s] | ratio (wall) | C++ median nodes "
-        "| package median nodes | target |",
-        "|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        "| ratio (CPU) [95 % interval] | C++ median wall [s] | package median wall [s] | ratio (wall) "
+        "| C++ median nodes | package median nodes | target |",
+        "|---|---:|---|---|---:|---:|---|---:|---:|---:|---:|---:|---|",
     ]
     verdicts = []
     for scene, n in keys:
@@ -389,18 +411,27 @@ def report(runs: list[dict[str, Any]], command: str) -> str:
         ct, pt = _median([r["time"] for r in c]), _median([r["time"] for r in p])
         ratio = pc / cc if (cs and ps and cc and pc is not None) else None
         wall_ratio = pt / ct if (cs and ps and ct and pt is not None) else None
+        interval = None
+        ratio_text = _fmt(ratio)
+        if ratio is not None:
+            interval = ratio_interval([r["cpu_time"] for r in p], [r["cpu_time"] for r in c])
+            ratio_text = f"{_fmt(ratio)} [{_fmt(interval[0])}, {_fmt(interval[1])}]"
         if not c or not p:
             verdict = "incomplete"
         elif cs == 0:
             verdict = "n/a (C++ solves none)"
-        elif ps / len(p) >= cs / len(c) and ratio is not None and ratio <= TIME_RATIO_TARGET:
+        elif ps / len(p) < cs / len(c):
+            verdict = "MISSED (success)"
+        elif interval is None or interval[0] > TIME_RATIO_TARGET:
+            verdict = "MISSED (time)"
+        elif interval[1] <= TIME_RATIO_TARGET:
             verdict = "met"
         else:
-            verdict = "MISSED"
+            verdict = f"undecided (the interval holds {TIME_RATIO_TARGET:g})"
         verdicts.append(verdict)
         lines.append(
             f"| {scene} | {n} | {cs}/{len(c)} {format_rate(cs, len(c))} | {ps}/{len(p)} {format_rate(ps, len(p))} "
-            f"| {_fmt(cc)} | {_fmt(pc)} | {_fmt(ratio)} | {_fmt(ct)} | {_fmt(pt)} | {_fmt(wall_ratio)} "
+            f"| {_fmt(cc)} | {_fmt(pc)} | {ratio_text} | {_fmt(ct)} | {_fmt(pt)} | {_fmt(wall_ratio)} "
             f"| {_fmt(_median([float(r['nodes']) for r in c]))} | {_fmt(_median([float(r['nodes']) for r in p]))} "
             f"| {verdict} |"
         )
@@ -459,11 +490,12 @@ def report(runs: list[dict[str, Any]], command: str) -> str:
             f"| {r.get('iterations', '–')} | {failed} | {r.get('goal_sample_failures', '–')} "
             f"of {r.get('goal_samples', '–')} |"
         )
-    met = verdicts.count("met")
-    applicable = sum(v in ("met", "MISSED") for v in verdicts)
+    applicable = [v for v in verdicts if v != "incomplete" and not v.startswith("n/a")]
     lines += [
         "",
-        f"Target met in {met} of the {applicable} rows where the C++ TSRRT solves.",
+        f"Of the {len(applicable)} rows where the C++ TSRRT solves: target met in {verdicts.count('met')}, "
+        f"missed in {sum(v.startswith('MISSED') for v in applicable)}, undecided in "
+        f"{sum(v.startswith('undecided') for v in applicable)}.",
         "",
         "Every run (seed: exact, CPU time [s], nodes, goal distance [m]; `*` a path that failed its re-check):",
         "",

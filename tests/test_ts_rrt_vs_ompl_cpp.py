@@ -181,10 +181,17 @@ def test_report_verdicts_follow_the_target() -> None:
         runs += [_run("b", "cpp", seed, True, 1.0), _run("b", "py", seed, True, 3.1)]  # ratio 3.1: missed
         runs += [_run("c", "cpp", seed, True, 1.0), _run("c", "py", seed, seed != 1, 0.5)]  # fewer successes
         runs += [_run("d", "cpp", seed, False, 60.0), _run("d", "py", seed, False, 60.0)]  # C++ solves none
+        runs += [_run("e", "cpp", seed, True, 1.0), _run("e", "py", seed, True, (2.0, 3.5, 4.0)[seed - 1])]
     text = vs.report(runs, "python benchmarks/ts_rrt_vs_ompl_cpp.py")
-    assert [_verdict(text, s) for s in "abcd"] == ["met", "MISSED", "MISSED", "n/a (C++ solves none)"]
-    assert "| a | 10 | 3/3 100% [44%, 100%] | 3/3 100% [44%, 100%] | 1 | 2.9 | 2.9 | 2 | 5.8 | 2.9 |" in text
-    assert "Target met in 1 of the 3 rows where the C++ TSRRT solves." in text
+    assert [_verdict(text, s) for s in "abcde"] == [
+        "met",
+        "MISSED (time)",
+        "MISSED (success)",
+        "n/a (C++ solves none)",
+        "undecided (the interval holds 3)",  # ratios 2, 3.5, 4 by seed: median 3.5, resampled medians 2-4
+    ]
+    assert "| a | 10 | 3/3 100% [44%, 100%] | 3/3 100% [44%, 100%] | 1 | 2.9 | 2.9 [2.9, 2.9] | 2 | 5.8 | 2.9 |" in text
+    assert "target met in 1, missed in 2, undecided in 1." in text
     assert "Seeds 1-3: a DEVELOPMENT seed set" in text
 
 
