@@ -55,7 +55,8 @@ def _scenes() -> list[tuple[str, object, dict[str, str], object]]:
     name, overrides = vs.open_scene_overrides()
     return [
         ("corridor", "corridor", {"n_links": "10"}, vs.corridor_world_box(10)),
-        ("open scene", name, {**dict(overrides), "n_links": "10"}, None),
+        ("open scene", name, {**dict(overrides), "n_links": "10"}, None),  # coal checks the package's side
+        ("open scene 100", name, {**dict(overrides), "n_links": "100"}, None),  # the planar checker, self collision
         ("mixed", "arm", MIXED, None),
     ]
 
