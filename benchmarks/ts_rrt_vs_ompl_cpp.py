@@ -174,10 +174,29 @@ def scene_of(problem: Problem, seed: int, time_limit: float, world_box: Any = No
         "task_bounds": {"low": t_low, "high": t_high},
         "goal": [float(center[0]), float(center[1])],
         "tolerance": float(radius),
-        "self_collision": bool(problem.params.get("self_collision", False)),
+        "self_collision": checks_self_collision(problem),
         "seed": int(seed),
         "time_limit": float(time_limit),
     }
+
+
+def checks_self_collision(problem: Problem) -> bool:
+    """Whether the problem's checker tests links against each other (what it does, not a parameter's default:
+    ``self_collision`` left unset means on for N <= 200 in the arm problems).
+
+    Raises:
+        ToolError: The checker is of a kind this function does not know.
+    """
+    from ompl_taskspace.core.collision import CoalCollisionChecker, NoCollision, PlanarChainChecker
+
+    checker = problem.checker
+    if isinstance(checker, PlanarChainChecker):
+        return bool(checker.self_collision)
+    if isinstance(checker, CoalCollisionChecker):
+        return checker.self_pairs > 0
+    if isinstance(checker, NoCollision):
+        return False
+    raise ToolError(f"{problem.name}: cannot tell whether its checker {type(checker).__name__} tests self collision")
 
 
 def scene_world(scene: dict[str, Any]) -> World:

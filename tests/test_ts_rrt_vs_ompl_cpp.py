@@ -116,6 +116,18 @@ def test_open_scene_is_the_issues_scene() -> None:
         assert problem.checker.is_free(problem.start)
 
 
+def test_scene_export_takes_self_collision_from_the_checker() -> None:
+    """``self_collision`` unset means on for N <= 200 in the arm problems: the scene says what is checked."""
+    for n, expected in ((10, True), (60, True), (300, False)):
+        problem = make_problem("arm-scene", {"scene": "3", "n_links": str(n)})
+        assert problem.params["self_collision"] is None
+        assert vs.scene_of(problem, 1, 1.0)["self_collision"] is expected
+    assert (
+        vs.scene_of(make_problem("arm", {"n_links": "20", "self_collision": "false"}), 1, 1.0)["self_collision"]
+        is False
+    )
+
+
 def test_scene_export_refuses_what_the_tool_cannot_model() -> None:
     with pytest.raises(vs.ToolError, match="kinematic"):
         vs.scene_of(make_problem("arm", {"n_links": "3", "mode": "dynamic"}), 1, 1.0)
@@ -134,7 +146,8 @@ needs_binary = pytest.mark.skipif(not vs.CPP_BINARY.exists(), reason="the option
 
 @needs_binary
 def test_cpp_validity_and_end_effector_equal_the_packages() -> None:
-    for label, name, overrides, box in _scenes():
+    suite = [("arm-scene 60", "arm-scene", {"scene": "17", "n_links": "60"}, None)]  # discs, a random start
+    for label, name, overrides, box in _scenes() + suite:
         problem = make_problem(name, overrides)
         n = problem.robot.chain.n_links
         q = _states(n, np.random.default_rng(5), problem.start[:n])
