@@ -430,11 +430,23 @@ int main(int argc, char **argv)
             if (i + 1 >= argc)
                 throw SceneError("option " + arg + " needs a value; " + usage);
             std::string value = argv[++i];
-            if (arg == "--seed")
-                scene.seed = std::stoul(value);
-            else if (arg == "--time")
-                scene.timeLimit = std::stod(value);
-            else if (arg == "--check")
+            std::size_t used = 0;
+            try
+            {
+                if (arg == "--seed")
+                    scene.seed = std::stoul(value, &used);
+                else if (arg == "--time")
+                    scene.timeLimit = std::stod(value, &used);
+            }
+            catch (const std::logic_error &)
+            {
+                used = 0;
+            }
+            if ((arg == "--seed" || arg == "--time") && used != value.size())
+                throw SceneError(arg + " needs a number, got '" + value + "'");
+            if (arg == "--seed" || arg == "--time")
+                continue;
+            if (arg == "--check")
                 checkPath = value;
             else
                 throw SceneError("unknown option " + arg + "; " + usage);
