@@ -280,6 +280,7 @@ class KDNearestNeighbors:
         self.dim = self.embedding.dim
         self._w = GrowingArray(self.dim, capacity)
         self._active = GrowingArray((), capacity, dtype=bool)
+        self._ones: dict[int, NDArray[np.bool_]] = {}
         self.candidates = int(candidates)
         self.min_tail = int(min_tail)
         self.tail_factor = float(tail_factor)
@@ -302,7 +303,11 @@ class KDNearestNeighbors:
     def extend(self, points: FloatArray) -> IntArray:
         """Store several states (rows); return their indices."""
         W = self.embedding.embed(np.asarray(points, dtype=float).reshape(-1, self.dim))
-        self._active.extend(np.ones(len(W), dtype=bool))
+        ones = self._ones.get(len(W))
+        if ones is None:  # len(W) True values, one read-only array per length
+            ones = self._ones[len(W)] = np.ones(len(W), dtype=bool)
+            ones.flags.writeable = False
+        self._active.extend(ones)
         return self._w.extend(W)
 
     def deactivate(self, index: int) -> None:

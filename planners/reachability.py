@@ -295,21 +295,27 @@ def propagate_reachable_path(
         ``(states (steps, k, n), valid (steps, k))``.
     """
     k = len(controls)
-    out = np.empty((steps, k, system.dim))
-    ok = np.zeros((steps, k), dtype=bool)
     if getattr(getattr(system, "dynamics", None), "propagate_steps", None) is not None and hasattr(
         system, "propagate_steps"
     ):
-        t0 = time.perf_counter()
-        seq = np.asarray(system.propagate_steps(np.asarray(x, dtype=float), controls, steps), dtype=float)
-        t1 = time.perf_counter()
+        clock = time.perf_counter
+        t0 = clock()
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        seq = system.propagate_steps(x, controls, steps)
+        if type(seq) is not np.ndarray or seq.dtype != np.float64:
+            seq = np.asarray(seq, dtype=float)
+        t1 = clock()
         flat = seq.reshape(-1, system.dim)
         v = system.is_valid_batch(flat) if hasattr(system, "is_valid_batch") else [system.is_valid(r) for r in flat]
+        # valid: the state and every one before it on its path (a cumulative "and" down the steps)
         ok = np.logical_and.accumulate(np.asarray(v, dtype=bool).reshape(steps, k), axis=0)
         if timing is not None:
             timing["propagation"] += t1 - t0
-            timing["validity"] += time.perf_counter() - t1
+            timing["validity"] += clock() - t1
         return seq, ok
+    out = np.empty((steps, k, system.dim))
+    ok = np.zeros((steps, k), dtype=bool)
     if _through_ompl(system):
         return _path_through_ompl(system, x, controls, steps, out, ok, timing)
     current = np.broadcast_to(np.asarray(x, dtype=float), (k, system.dim))
@@ -336,6 +342,50 @@ def propagate_reachable_path(
         timing["propagation"] += t_prop
         timing["validity"] += t_valid
     return out, ok
+
+
+def propagate_reachable_paths(
+    system: Any,
+    jobs: list[tuple[FloatArray, FloatArray, int]],
+    timing: dict[str, float] | None = None,
+) -> list[tuple[FloatArray, NDArray[np.bool_]]]:
+    """:func:`propagate_reachable_path` for each ``(x, controls, steps)`` of ``jobs``, in order.
+
+    With dynamics that offer ``propagate_steps`` and a system with ``is_valid_batch``, the paths are
+    propagated job by job and their states checked in *one* validity batch (job by job, in the same
+    order), instead of one batch per job: the same states, validity and counts as the separate
+    calls, one round of call overhead fewer per job. Otherwise the separate calls.
+    """
+    if not (
+        getattr(getattr(system, "dynamics", None), "propagate_steps", None) is not None
+        and hasattr(system, "propagate_steps")
+        and hasattr(system, "is_valid_batch")
+    ):
+        return [propagate_reachable_path(system, x, U, steps, timing) for x, U, steps in jobs]
+    clock = time.perf_counter
+    t0 = clock()
+    paths = []
+    for x, U, steps in jobs:
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
+        seq = system.propagate_steps(x, U, steps)
+        if type(seq) is not np.ndarray or seq.dtype != np.float64:
+            seq = np.asarray(seq, dtype=float)
+        paths.append(seq)
+    t1 = clock()
+    dim = system.dim
+    flat = paths[0].reshape(-1, dim) if len(paths) == 1 else np.concatenate([q.reshape(-1, dim) for q in paths])
+    v = np.asarray(system.is_valid_batch(flat), dtype=bool)
+    out = []
+    start = 0
+    for seq, (_, U, steps) in zip(paths, jobs, strict=True):
+        size = steps * len(U)
+        out.append((seq, np.logical_and.accumulate(v[start : start + size].reshape(steps, len(U)), axis=0)))
+        start += size
+    if timing is not None:
+        timing["propagation"] += t1 - t0
+        timing["validity"] += clock() - t1
+    return out
 
 
 def _through_ompl(system: Any) -> bool:
@@ -522,6 +572,7 @@ class ReachabilityIndex:
         self.deactivated: list[int] = []  # entries deactivated since the last PendingSamples sync
         self.active_reachable = 0  # reachable points not used yet (0: every sample is rejected)
         self.unexpanded = 0  # nodes whose reachable set is not built yet (lazy sets)
+        self._kinds: dict[int, NDArray[np.int8]] = {}
 
     def __len__(self) -> int:
         return len(self.nn)
@@ -569,7 +620,11 @@ class ReachabilityIndex:
         self.steps.extend(np.full(k, steps, dtype=np.int64) if np.ndim(steps) == 0 else steps)
         entries = self.nn.extend(states)
         self.entry.extend(entries)
-        self.kind.extend(np.full(k, self.REACHABLE, dtype=np.int8))
+        kinds = self._kinds.get(k)
+        if kinds is None:  # k entries of kind REACHABLE, one read-only array per k
+            kinds = self._kinds[k] = np.full(k, self.REACHABLE, dtype=np.int8)
+            kinds.flags.writeable = False
+        self.kind.extend(kinds)
         self.ref.extend(ids)
         self.active_reachable += k
         return ids
@@ -733,7 +788,7 @@ class PendingSamples:
                 if not fresh.all():
                     D[:, ~fresh] = np.inf
                 j = D.argmin(axis=1)
-                dj = D.min(axis=1)  # = D[row, j]
+                dj = D[np.arange(len(D)), j]  # = D.min(axis=1), one gather instead of a second reduction
                 better = dj < dist
                 if stale is not None:
                     take = stale & (dj <= dist)  # everything else is at least dist away
@@ -791,12 +846,27 @@ def space_bounds(space: Any) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]
 def goal_batch_distance(goal: Any, scalar: Callable[[FloatArray], float]) -> Callable[[FloatArray], FloatArray]:
     """``X (k, n) -> (k,)`` goal distances: vectorised for the package's state goals, else row by row."""
     from ompl_taskspace.core.goals import StateRegionGoal
+    from ompl_taskspace.spaces.state_space import StateLayout
 
     if isinstance(goal, StateRegionGoal):
         layout, center, weights = goal.layout, goal.center, goal.weights
+        if type(layout).difference is not StateLayout.difference:  # a layout of its own: its own difference
+
+            def batch(X: FloatArray) -> FloatArray:
+                d = layout.difference(X, center) * weights
+                return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+            return batch
+        # StateLayout.difference's arithmetic, x - c with each angle's difference wrapped into [-pi, pi) as
+        # remainder(d + pi, 2 pi) - pi, an angle column at a time (a slice: no boolean-mask gather and scatter)
+        angles = [slice(int(c), int(c) + 1) for c in np.flatnonzero(layout.angle_mask)]
+        two_pi = 2 * math.pi
 
         def batch(X: FloatArray) -> FloatArray:
-            d = layout.difference(X, center) * weights
+            d = np.asarray(X, dtype=float) - center
+            for a in angles:
+                d[:, a] = np.remainder(d[:, a] + math.pi, two_pi) - math.pi
+            d *= weights
             return np.sqrt(np.einsum("ij,ij->i", d, d))
 
         return batch

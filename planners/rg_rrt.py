@@ -170,6 +170,7 @@ from ompl_taskspace.planners.reachability import (
     goal_batch_distance,
     propagate_reachable,
     propagate_reachable_path,
+    propagate_reachable_paths,
     space_bounds,
     spread_duration,
 )
@@ -411,6 +412,11 @@ class RGRRT(TreePlanner):
         self.controls = ControlSet(
             sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes, opts.corners
         )
+        # the fixed node controls (drawn as this very array when there are no random ones): row of each
+        self._fixed_controls = self.controls.fixed
+        self._fixed_rows: dict[tuple[float, ...], int] = {}
+        for r, row in enumerate(self._fixed_controls.tolist()):
+            self._fixed_rows.setdefault(tuple(row), r)
         self.duration_probe = None
         if opts.reachable_steps is None and opts.reachable_spread > 0:  # once per setup: the system's alone
             shortest = min(max(DEFAULT_REACHABLE_STEPS, sysm.min_steps), sysm.max_steps)
@@ -825,16 +831,34 @@ class RGRRT(TreePlanner):
         return layout
 
     def _paths_but(
-        self, sysm: Any, x: FloatArray, U: FloatArray, i: int, K: int
-    ) -> tuple[FloatArray, NDArray[np.bool_]]:
+        self, sysm: Any, x: FloatArray, U: FloatArray, i: int, K: int, tail_start: FloatArray, tail_steps: int
+    ) -> tuple[FloatArray, NDArray[np.bool_], tuple[FloatArray, NDArray[np.bool_]] | None]:
         """The ``K``-step paths from ``x`` of every control of ``U`` but row ``i`` (propagated), and
-        their validity; row ``i``'s column is left for the caller to fill."""
-        rest = [r for r in range(len(U)) if r != i]
-        seq = np.empty((K, len(U), sysm.dim))
-        ok = np.zeros((K, len(U)), dtype=bool)
-        if rest:
-            seq[:, rest], ok[:, rest] = propagate_reachable_path(sysm, x, U[rest], K, self.timing)
-        return seq, ok
+        their validity, row ``i``'s column left for the caller to fill; and row ``i``'s ``tail_steps``-step
+        path from ``tail_start`` (None when ``tail_steps`` is 0). The two propagate in turn and are checked in
+        one validity batch (:func:`~ompl_taskspace.planners.reachability.propagate_reachable_paths`)."""
+        n_u = len(U)
+        seq = np.empty((K, n_u, sysm.dim))
+        ok = np.zeros((K, n_u), dtype=bool)
+        jobs = []
+        rest: Any = None
+        if n_u > 1:
+            # the other rows as a slice when they are contiguous (row i first or last): no index arrays
+            rest = slice(1, n_u) if i == 0 else slice(0, n_u - 1) if i == n_u - 1 else np.delete(np.arange(n_u), i)
+            jobs.append((x, U[rest], K))
+        if tail_steps > 0:
+            jobs.append((tail_start, U[i : i + 1], tail_steps))
+        paths = propagate_reachable_paths(sysm, jobs, self.timing) if jobs else []
+        if rest is not None:
+            seq[:, rest], ok[:, rest] = paths[0]
+        return seq, ok, (paths[-1] if tail_steps > 0 else None)
+
+    def _row_of(self, U: FloatArray, u: FloatArray) -> int:
+        """The first row of ``U`` equal to ``u`` (-1: none); the node controls' rows from a dictionary."""
+        if U is self._fixed_controls:
+            return self._fixed_rows.get(tuple(u.tolist()), -1)  # float keys: -0.0 == 0.0 as in numpy
+        match = np.flatnonzero((U == u).all(axis=1))
+        return int(match[0]) if match.size else -1
 
     def _reuse_path(
         self,
@@ -864,27 +888,23 @@ class RGRRT(TreePlanner):
             if table is not None and k < K and slot < table.shape[1]:
                 ids = table[k + 1 : K + 1, slot]
                 if ids.min() >= 0:  # every later state of that control was valid and stored
-                    u = self.index.controls.view[ids[0]]
-                    match = np.flatnonzero((U == u).all(axis=1))
-                    if match.size:
-                        i = int(match[0])
-                        seq, ok = self._paths_but(sysm, x, U, i, K)
+                    i = self._row_of(U, self.index.controls.view[ids[0]])
+                    if i >= 0:
                         prefix = self.index.states.view[ids]
+                        seq, ok, tail = self._paths_but(sysm, x, U, i, K, prefix[-1], k)
+                        assert tail is not None  # k >= 1
                         seq[: K - k, i], ok[: K - k, i] = prefix, True
-                        tail, tail_ok = propagate_reachable_path(sysm, prefix[-1], U[i : i + 1], k, self.timing)
-                        seq[K - k :, i], ok[K - k :, i] = tail[:, 0], tail_ok[:, 0]
+                        seq[K - k :, i], ok[K - k :, i] = tail[0][:, 0], tail[1][:, 0]
                         self.stats["reused path states"] += K - k
                         return seq, ok
         if ahead is not None:
             y, y_ok, u = ahead
-            match = np.flatnonzero((U == u).all(axis=1))
-            if match.size:
-                i = int(match[0])
-                seq, ok = self._paths_but(sysm, x, U, i, K)
+            i = self._row_of(U, u)
+            if i >= 0:
+                seq, ok, tail = self._paths_but(sysm, x, U, i, K, y, K - 1 if y_ok else 0)
                 seq[0, i], ok[0, i] = y, y_ok
-                if y_ok and K > 1:
-                    tail, tail_ok = propagate_reachable_path(sysm, y, U[i : i + 1], K - 1, self.timing)
-                    seq[1:, i], ok[1:, i] = tail[:, 0], tail_ok[:, 0]
+                if tail is not None:
+                    seq[1:, i], ok[1:, i] = tail[0][:, 0], tail[1][:, 0]
                 self.stats["reused path states"] += 1
                 return seq, ok
         return propagate_reachable_path(sysm, x, U, K, self.timing)
@@ -897,11 +917,13 @@ class RGRRT(TreePlanner):
         either would repeat states the tree has (a reachable point equal to a node, a tie the
         rejection rule must never see), so all of them go.
         """
-        self.index.use(reach)
-        table = self._paths.get(int(self.index.owner.view[reach]))
-        if table is not None:
-            column = table[:, self._slot[reach]]
-            self.index.use_many(column[column >= 0])
+        idx = self.index
+        table = self._paths.get(int(idx.owner.view[reach]))
+        if table is None:
+            idx.use(reach)
+            return
+        column = table[:, self._slot[reach]]  # holds reach itself (its own step of its control)
+        idx.use_many(column[column >= 0])
 
     def _extend(self, reach: int, sample: FloatArray) -> int:
         """Grow from reachable point ``reach`` toward ``sample``; return a goal node or -1."""
