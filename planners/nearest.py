@@ -63,6 +63,9 @@ IntArray = NDArray[np.intp]
 
 _TWO_PI = 2.0 * math.pi
 _BRUTE_ELEMENTS = 1 << 17  # largest temporary of a brute-force block (queries x points x dim)
+#: queries x points x dim up to which a query skips the tree: brute force over every point (measured on
+#: 2 queries, 2-4 coordinates: 26-97 us against a tree query's 72-209 us up to 2000 points)
+_SMALL_BRUTE = 1 << 13
 # 4 unit directions 45 deg apart, scaled so that sum_i |<u_i, v>| >= ||v|| (its minimum is 1 + sqrt 2)
 _OCTAGON = np.array([[math.cos(k * math.pi / 4) for k in range(4)], [math.sin(k * math.pi / 4) for k in range(4)]]) / (
     1.0 + math.sqrt(2.0)
@@ -390,6 +393,16 @@ class KDNearestNeighbors:
             Wq = self.embedding.embed(Wq)
         B = len(Wq)
         self.queries += B
+        n = len(self._w)
+        if 0 < B * n * self.dim <= _SMALL_BRUTE and self.dim <= _COLUMNWISE_DIM:
+            # few query-point pairs: every stored point by brute force costs less than a tree query (a
+            # scipy call and its certificate); the same answers (exact distances, the lowest index of
+            # the least distance), and the tree is left to be rebuilt when the tail's work asks for it
+            D = self.embedding.between(self._w.view[None, :, :], Wq[:, None, :])  # (B, n)
+            D[:, ~self._active.view] = np.inf
+            j = D.argmin(axis=1)
+            dj = D[np.arange(B), j]
+            return np.where(np.isfinite(dj), j, -1).astype(np.intp, copy=False), dj
         self._maybe_rebuild()
         best_d = np.full(B, np.inf)
         best_i = np.full(B, -1, dtype=np.intp)

@@ -243,3 +243,88 @@ def test_goal_state_screen_equals_ompl_distance_to_rounding():
         sysm.write(x, state)
         exact.append(goal.distanceGoal(state))
     np.testing.assert_allclose(screen(X), exact, rtol=1e-12, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- the per-node shortcuts (round 5b)
+def _pendulum_planner():
+    from ompl_taskspace.planner_registry import make_planner
+    from ompl_taskspace.problems import problem_spec
+    from ompl_taskspace.setup import make_setup
+
+    ss = make_setup(problem_spec("rg-family").make({"class": "pendulum", "member": "1"}, where="test"))
+    planner = make_planner("rgrrt", ss, {"seed": str(SEED)})
+    ss.setPlanner(planner)
+    ss.setup()
+    return ss, planner
+
+
+@pytest.mark.parametrize("dynamics", ["closed-form pendulum", "ompl propagator"])
+def test_paths_checked_in_one_batch_equal_separate_calls(dynamics):
+    """propagate_reachable_paths: the states, validity and counts of one propagate_reachable_path per job
+    (every computed state: a row is computed when the one before it was valid)."""
+    rng = np.random.default_rng(SEED)
+    for _ in range(10 if dynamics == "closed-form pendulum" else 1):
+        x, y = rng.uniform([-3, -6], [3, 6]), rng.uniform([-3, -6], [3, 6])
+        results = []
+        for together in (True, False):
+            if dynamics == "ompl propagator":  # fast controls leave the speed bound on the way
+                ss, _ = double_integrator(speed_limit=0.35)
+                ss.setup()
+                system = System(ss.getSpaceInformation())
+                x, y = np.array([0.3, 0.4, 0.3, -0.2]), np.array([0.6, 0.5, -0.3, 0.3])
+                U = np.array([[1.0, 1.0], [-1.0, 1.0], [1.0, -1.0]])
+            else:
+                _, planner = _pendulum_planner()
+                system = planner.system
+                U = np.array([[-1.5], [0.7], [1.5]])
+            jobs = [(x, U[:2], 5), (y, U[2:], 3)]
+            if together:
+                out = reachability.propagate_reachable_paths(system, jobs, {"propagation": 0.0, "validity": 0.0})
+            else:
+                out = [propagate_reachable_path(system, *job) for job in jobs]
+            paths = []
+            for seq, ok in out:
+                computed = np.vstack([np.ones((1, ok.shape[1]), bool), ok[:-1]])
+                paths.append((seq[computed].tolist(), ok.tolist()))
+            results.append((paths, system.propagations, system.validity_checks))
+        assert results[0] == results[1]
+        assert results[0][1] > 0
+
+
+def test_small_queries_by_brute_force_give_the_trees_answers(monkeypatch):
+    """A query of few query-point pairs skips the k-d tree: the same index (ties: the lowest) and distance."""
+    pytest.importorskip("scipy")
+    from ompl_taskspace.planners import nearest
+
+    em, lo, hi = _acrobot_metric()
+    rng = np.random.default_rng(SEED)
+    pts = np.clip(rng.uniform(lo, hi, (700, 4)) + rng.normal(scale=0.3, size=(700, 4)), lo, hi)
+    pts = np.vstack((pts, pts[rng.integers(0, 700, 200)]))  # duplicates: ties
+    Q = np.vstack((rng.uniform(lo, hi, (20, 4)), pts[rng.integers(0, 900, 20)]))
+    assert 2 * len(pts) * 4 <= nearest._SMALL_BRUTE  # two queries at a time: below the rule's bound
+    answers = []
+    for small in (True, False):
+        with monkeypatch.context() as m:
+            if not small:
+                m.setattr(nearest, "_SMALL_BRUTE", 0)
+            kd = KDNearestNeighbors(em, min_tail=32, rebuild_rule="sqrt")
+            kd.extend(pts[:600])
+            kd.nearest_many(pts[:50])  # builds the tree
+            kd.extend(pts[600:])  # a tail
+            for i in range(0, 900, 7):
+                kd.deactivate(i)
+            got = [kd.nearest_many(Q[i : i + 2]) for i in range(0, len(Q), 2)]
+            answers.append(([g[0].tolist() for g in got], [g[1].tolist() for g in got]))
+            assert kd._tree is not None
+    assert answers[0] == answers[1]
+
+
+def test_state_region_goal_batch_distance_equals_the_layouts_difference():
+    """goal_batch_distance on a StateRegionGoal: bit for bit StateLayout.difference's arithmetic."""
+    ss, planner = _pendulum_planner()
+    goal = ss.getProblemDefinition().getGoal()
+    batch = reachability.goal_batch_distance(goal, lambda x: 0.0)
+    rng = np.random.default_rng(SEED)
+    X = rng.uniform([-9, -8], [9, 8], (200, 2))  # angles beyond +-pi too
+    d = goal.layout.difference(X, goal.center) * goal.weights
+    np.testing.assert_array_equal(batch(X), np.sqrt(np.einsum("ij,ij->i", d, d)))
