@@ -687,6 +687,7 @@ class PendingSamples:
         self.samples = np.zeros((0, index.nn.dim))
         self._w = np.zeros((0, index.nn.dim))
         self.best = np.zeros(0, dtype=np.intp)
+        self._missing = False
         self.dist = np.zeros(0)
         self.retry = np.zeros(0, dtype=bool)
         self.pos = 0
@@ -709,6 +710,8 @@ class PendingSamples:
         self.retry = np.zeros(len(self.samples), dtype=bool) if retry is None else np.asarray(retry, dtype=bool).copy()
         self._w = self.index.embedding.embed(self.samples)
         self.best, self.dist = self.index.nn.nearest_many(self._w, embedded=True)
+        # whether a sample may have no entry (-1: nothing was active); set again by a search that finds none
+        self._missing = bool(self.best.size) and int(self.best.min()) < 0
         self.queries += len(self.samples)
         self.pos = 0
         self._seen = len(self.index)
@@ -737,7 +740,7 @@ class PendingSamples:
         """
         idx = self.index
         best = self.best[self.pos :]
-        if best.size and best.min() >= 0:  # the usual case: every sample has an entry
+        if best.size and (not self._missing or best.min() >= 0):  # the usual case: every sample has an entry
             ok = None
             kinds = idx.kind.view[best]
         else:
@@ -749,15 +752,15 @@ class PendingSamples:
             nodes = np.flatnonzero(~stop if ok is None else ok & ~stop)
             stop[nodes] = ~idx.expanded.view[idx.ref.view[best[nodes]]]
         stop |= self.retry[self.pos :] if ok is None else ok & self.retry[self.pos :]
-        hits = np.flatnonzero(stop)
-        if hits.size == 0:
+        first = int(stop.argmax()) if stop.size else 0  # the first True (0 when there is none)
+        if not (stop.size and stop[first]):
             self.rejected_last = len(best)
             self.pos = len(self.samples)
             return -1, -1, -1
-        j = self.pos + int(hits[0])
-        self.rejected_last = int(hits[0])
+        j = self.pos + first
+        self.rejected_last = first
         ref = int(idx.ref.view[self.best[j]])
-        if kinds[hits[0]] == ReachabilityIndex.REACHABLE:
+        if kinds[first] == ReachabilityIndex.REACHABLE:
             self.pos = j + 1
             return j, ref, -1
         self.pos = j
@@ -779,7 +782,7 @@ class PendingSamples:
             active = idx.nn.active
             # a pending sample's entry was active when it was found, so it is stale iff it is inactive now
             stale = ~active[best] if idx.deactivated else None
-            if stale is not None and best.min() < 0:
+            if stale is not None and self._missing and best.min() < 0:
                 stale &= best >= 0  # -1: no entry at all (nothing to be stale)
             if n > self._seen:
                 new = idx.nn.embedded[self._seen : n]
@@ -799,6 +802,8 @@ class PendingSamples:
             if stale is not None and stale.any():
                 rows = lo + np.flatnonzero(stale)
                 b, d = idx.nn.nearest_many(self._w[rows], embedded=True)
+                if b.min() < 0:
+                    self._missing = True
                 self.queries += rows.size
                 self.best[rows] = b
                 self.dist[rows] = d

@@ -621,7 +621,7 @@ class RGRRT(TreePlanner):
             gd = np.array([self._goal_scalar(states[r]) for r in rows.tolist()])
         hit, d = -1, math.inf
         if gd.size:
-            i = int(np.argmin(gd))
+            i = int(gd.argmin())
             if gd[i] <= self._threshold:
                 hit, d = (i if rows is None else int(rows[i])), float(gd[i])
         self.timing["goal"] += time.perf_counter() - t0
