@@ -573,6 +573,7 @@ class ReachabilityIndex:
         self.active_reachable = 0  # reachable points not used yet (0: every sample is rejected)
         self.unexpanded = 0  # nodes whose reachable set is not built yet (lazy sets)
         self._kinds: dict[int, NDArray[np.int8]] = {}
+        self._dim = metric.dim
 
     def __len__(self) -> int:
         return len(self.nn)
@@ -610,7 +611,8 @@ class ReachabilityIndex:
 
     def add_reachable(self, owner: int, states: FloatArray, controls: FloatArray, steps: IntArray | int) -> IntArray:
         """Add reachable points of node ``owner``; return their reachable ids."""
-        states = np.asarray(states, dtype=float).reshape(-1, self.states.view.shape[1])
+        if type(states) is not np.ndarray or states.dtype != np.float64 or states.shape[1:] != (self._dim,):
+            states = np.asarray(states, dtype=float).reshape(-1, self._dim)
         k = len(states)
         if k == 0:
             return np.zeros(0, dtype=np.intp)
