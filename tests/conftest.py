@@ -28,12 +28,14 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 def benchmark_script(name: str) -> ModuleType:
     """The script ``benchmarks/<name>.py`` loaded as a module (``from conftest import benchmark_script``);
-    the benchmarks folder is on ``sys.path`` while it loads, for the scripts' imports of each other."""
+    the benchmarks folder is on ``sys.path`` while it loads, for the scripts' imports of each other, and the
+    module is registered in ``sys.modules`` under ``name`` (a script's dataclasses look their module up there)."""
     sys.path.insert(0, str(BENCHMARKS))
     try:
         spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
         assert spec is not None and spec.loader is not None
         module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
         spec.loader.exec_module(module)
         return module
     finally:

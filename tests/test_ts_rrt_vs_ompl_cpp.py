@@ -8,36 +8,18 @@ benchmark script or by CMake); they check that its validity equals the package's
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
-from types import ModuleType
 
 import numpy as np
 import pytest
-from conftest import BENCHMARKS
+from conftest import benchmark_script
 
 from ompl_taskspace.core.collision import PlanarChainChecker, segment_rect_distance
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.robots.planar_kinematics import PlanarChain
 
-
-def _script(name: str) -> ModuleType:
-    """``benchmarks/<name>.py`` as a module registered in ``sys.modules`` (its dataclasses look their module up)."""
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-
-
-vs = _script("ts_rrt_vs_ompl_cpp")
+vs = benchmark_script("ts_rrt_vs_ompl_cpp")
 
 #: an arm with both obstacle kinds, a rotated box, a shifted start and self collision on: every field of a scene
 MIXED = {
