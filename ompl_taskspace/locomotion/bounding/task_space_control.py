@@ -68,6 +68,11 @@ GRAVITY = 9.81
 TOUCHDOWN_TAU = 0.02
 #: largest world acceleration of a landing foot [m/s^2] (the cubic's, scaled down beyond it)
 TOUCHDOWN_ACCEL = 100.0
+#: deceleration [m/s^2] a landing foot's approach speed allows for: at a distance ``D`` from its point it is at most
+#: ``|v_td| + sqrt(2 TOUCHDOWN_BRAKE D)`` (and the swing speed), the speed it can still brake from to ``v_td``
+TOUCHDOWN_BRAKE = 25.0
+#: share of the friction coefficient whose cone a landing foot's impulse is kept in, near the ground
+TOUCHDOWN_CONE_SHARE = 0.5
 
 
 def launch_force_bounds(az: float, mu: float, normals: Sequence[tuple[float, float]]) -> tuple[float, float]:
@@ -100,8 +105,27 @@ def launch_force_bounds(az: float, mu: float, normals: Sequence[tuple[float, flo
     return lo, hi
 
 
+def landing_inertia(M: FloatArray, Jf: FloatArray, Jc: FloatArray | None) -> FloatArray:
+    """The landing foot's inverse inertia ``G`` (2 x 2) of the impact map (:func:`impact_free_velocity`).
+
+    ``G = Jf M^-1 Jf^T`` without stance feet, else the Schur complement ``G = K_ff - K_fs K_ss^-1 K_sf``
+    of ``K = [Jc; Jf] M^-1 [Jc; Jf]^T`` (the stance feet ``Jc`` kept in contact).
+    """
+    if Jc is None:
+        return Jf @ solve(M, np.ascontiguousarray(Jf.T))
+    J = np.vstack((Jc, Jf))
+    K = J @ solve(M, np.ascontiguousarray(J.T))
+    k = Jc.shape[0]
+    return K[k:, k:] - K[k:, :k] @ solve(K[:k, :k], np.ascontiguousarray(K[:k, k:]))
+
+
 def impact_free_velocity(
-    M: FloatArray, Jf: FloatArray, Jc: FloatArray | None, normal: tuple[float, float], speed: float
+    M: FloatArray,
+    Jf: FloatArray,
+    Jc: FloatArray | None,
+    normal: tuple[float, float],
+    speed: float,
+    G: FloatArray | None = None,
 ) -> tuple[float, float]:
     """The velocity ``v_td`` of a landing foot whose impact impulse is normal to the ground [m/s].
 
@@ -118,18 +142,59 @@ def impact_free_velocity(
         Jc: The stance feet's rows (2 k, n), or None.
         normal: The ground's unit normal ``(n_x, n_z)`` at the touchdown point.
         speed: Speed into the ground [m/s].
+        G: The foot's inverse inertia if already computed (:func:`landing_inertia`).
     """
-    if Jc is None:
-        G = Jf @ solve(M, np.ascontiguousarray(Jf.T))
-    else:
-        J = np.vstack((Jc, Jf))
-        K = J @ solve(M, np.ascontiguousarray(J.T))
-        k = Jc.shape[0]
-        G = K[k:, k:] - K[k:, :k] @ solve(K[:k, :k], np.ascontiguousarray(K[:k, k:]))
+    if G is None:
+        G = landing_inertia(M, Jf, Jc)
     nx, nz = normal
     gx, gz = G[0, 0] * nx + G[0, 1] * nz, G[1, 0] * nx + G[1, 1] * nz
     scale = speed / (nx * gx + nz * gz)
     return -scale * gx, -scale * gz
+
+
+def impact_cone_velocity(
+    G: FloatArray, normal: tuple[float, float], v: tuple[float, float], mu: float, speed: float
+) -> tuple[float, float]:
+    """The landing foot velocity nearest ``v`` whose impact impulse lies in the friction cone ``mu`` [m/s].
+
+    The impact stops the foot with the impulse ``Lambda = -G^-1 v_f`` (``G`` its inverse inertia,
+    :func:`landing_inertia`). ``Lambda`` lies in the cone spanned by ``n + mu t`` and ``n - mu t``
+    (``n`` the ground normal, ``t = (n_z, -n_x)`` its tangent) exactly when ``v_f`` lies in the cone
+    spanned by ``w+ = -G (n + mu t)`` and ``w- = -G (n - mu t)`` (the image of a cone under a linear
+    map): ``v`` itself when ``v = a w+ + b w-`` with ``a, b >= 0``, else its projection onto the nearer
+    edge ray. A speed into the ground ``-v . n`` below ``speed`` is raised to it along the same ray
+    (along ``-G n``, the impact-free direction, if the projection is 0).
+    """
+    nx, nz = normal
+    tx, tz = nz, -nx
+    g00, g01, g10, g11 = G[0, 0], G[0, 1], G[1, 0], G[1, 1]
+    edges = []
+    for s in (mu, -mu):
+        ex, ez = nx + s * tx, nz + s * tz
+        edges.append((-(g00 * ex + g01 * ez), -(g10 * ex + g11 * ez)))
+    (px, pz), (mx, mz) = edges
+    vx, vz = float(v[0]), float(v[1])
+    det = px * mz - mx * pz
+    a, b = (vx * mz - mx * vz) / det, (px * vz - pz * vx) / det  # v = a w+ + b w-
+    if min(a, b) < 0.0:
+        best = None
+        for ex, ez in edges:
+            k = max((vx * ex + vz * ez) / (ex * ex + ez * ez), 0.0)
+            c = (k * ex, k * ez)
+            d = math.hypot(vx - c[0], vz - c[1])
+            if best is None or d < best[0]:
+                best = (d, c)
+        assert best is not None
+        vx, vz = best[1]
+    vn = -(vx * nx + vz * nz)
+    if vn < speed:
+        if vn > 1e-9:
+            vx, vz = vx * speed / vn, vz * speed / vn
+        else:
+            gx, gz = g00 * nx + g01 * nz, g10 * nx + g11 * nz
+            k = speed / (nx * gx + nz * gz)
+            vx, vz = -k * gx, -k * gz
+    return vx, vz
 
 
 def tracking(error: float, rate: float, omega: float, max_rate: float, feedforward: float = 0.0) -> float:
@@ -335,10 +400,26 @@ class TaskSpaceController:
         foot's distance to ``p_1``: the cubic from rest covers ``D`` with a peak speed ``1.5 D / tau``, here at
         most the speed of a leg of the touchdown length turning at the joint tracking's largest commanded
         rate (a plan due at once, a foot 10-15 cm behind it, asked for several metres per second: the hip
-        rate left its bound). The cubic's acceleration is scaled down to at most ``TOUCHDOWN_ACCEL``
-        (a foot far behind its plan would otherwise whip its knee past the joint-rate bound). The output is
-        the foot's world acceleration, ``p_f'' = J_f v' + a_f`` with its drift ``a_f`` (its acceleration
-        at ``v' = 0``).
+        rate left its bound), and, since this floor is re-evaluated every step (a plan due at once stays
+        due), at least ``1.5 D / (|v_td| + sqrt(2 TOUCHDOWN_BRAKE D))``: the speed the cubic asks for then
+        shrinks with the distance like a braking curve, to about ``v_td`` at the point (with the swing
+        speed alone it was the same at every distance: a foot 6 cm behind a plan due at once cruised at
+        about 2 m/s into the ground). The cubic's acceleration is scaled down to at most
+        ``TOUCHDOWN_ACCEL`` (a foot far behind its plan would otherwise whip its knee past the joint-rate
+        bound).
+
+        Near the ground the landing velocity is made admissible where the foot actually lands: with the
+        foot's clearance ``g`` above the terrain (:meth:`Terrain.closest` at the foot, its normal ``n_l``
+        there, not the plan's) and its speed into it ``s = -p_f' . n_l``, once the contact is less than
+        ``TOUCHDOWN_TAU`` away (``g < TOUCHDOWN_TAU s``), the velocity the cubic's acceleration would
+        reach at contact, ``w = p_f' + p_f'' t_c`` (``t_c = g / s``, at least a step), is replaced by the
+        nearest one whose impulse lies in the friction cone of ``TOUCHDOWN_CONE_SHARE`` times the
+        friction coefficient (:func:`impact_cone_velocity`, at least ``touchdown_speed`` into the
+        ground): ``p_f'' += (w* - w) / t_c``. A plan re-planned from the body's motion can be late or
+        its point off the terrain the foot meets first (a hind foot landing on a rising ramp while still
+        swinging forward: too shallow a descent, its impulse outside the cone); the correction changes
+        the velocity at contact least, and not at all when it is admissible. The output is the foot's
+        world acceleration, ``p_f'' = J_f v' + a_f`` with its drift ``a_f`` (its acceleration at ``v' = 0``).
         """
         o = self.options
         # M is symmetric (crba's binding fills its lower triangle from the upper), so the full matrix
@@ -348,7 +429,8 @@ class TaskSpaceController:
         swing = o.joint_speed * o.r_touchdown  # the foot speed of the joint tracking's fastest turn [m/s]
         for leg, (x_td, z_td, t_left, normal) in touchdown.items():
             Jf, af, pf = self._frame(self.contact.foot_id[leg])
-            vtx, vtz = impact_free_velocity(Ms, Jf, Jc, normal, o.touchdown_speed)
+            G = landing_inertia(Ms, Jf, Jc)
+            vtx, vtz = impact_free_velocity(Ms, Jf, Jc, normal, o.touchdown_speed, G)
             tau = max(t_left, TOUCHDOWN_TAU)
             late = tau - t_left  # how far past the touchdown point the target lies on the line [s]
             px, pz = x_td + vtx * late, z_td + vtz * late
@@ -363,14 +445,30 @@ class TaskSpaceController:
             px, pz = hx + k_r * dx, hz + k_r * dz
             vfx, vfz = (Jf @ v).tolist()
             # a foot far from its target (a plan due at once) gets the time to reach it at a bounded speed
-            tau = max(tau, 1.5 * math.hypot(px - pf[0], pz - pf[1]) / swing)
+            # (the approach speed bounded by the swing and by the braking curve to v_td)
+            D = math.hypot(px - pf[0], pz - pf[1])
+            tau = max(tau, 1.5 * D / min(swing, math.hypot(vtx, vtz) + math.sqrt(2.0 * TOUCHDOWN_BRAKE * D)))
             ax = (6.0 * (px - pf[0]) - (4.0 * vfx + 2.0 * vtx) * tau) / (tau * tau)
             az = (6.0 * (pz - pf[1]) - (4.0 * vfz + 2.0 * vtz) * tau) / (tau * tau)
             cap = min(1.0, TOUCHDOWN_ACCEL / max(math.hypot(ax, az), 1e-12))
+            ax, az = cap * ax, cap * az
+            # near the ground: the velocity at contact moved into the impulse's friction cone there
+            surface = self.contact.terrain.closest(pf[0], pf[1])
+            gap = surface.distance - self.contact.foot_radius
+            nlx, nlz = surface.normal
+            into = -(vfx * nlx + vfz * nlz)
+            if into > 0.0 and gap < TOUCHDOWN_TAU * into:
+                tc = max(gap / into, o.integration_step)
+                wx, wz = vfx + ax * tc, vfz + az * tc
+                mu = TOUCHDOWN_CONE_SHARE * self.contact.friction
+                sx, sz = impact_cone_velocity(G, surface.normal, (wx, wz), mu, o.touchdown_speed)
+                ax, az = ax + (sx - wx) / tc, az + (sz - wz) / tc
+                cap = min(1.0, TOUCHDOWN_ACCEL / max(math.hypot(ax, az), 1e-12))
+                ax, az = cap * ax, cap * az
             rows.append(Jf[0])
-            rhs.append(cap * ax - af[0])
+            rhs.append(ax - af[0])
             rows.append(Jf[1])
-            rhs.append(cap * az - af[1])
+            rhs.append(az - af[1])
 
     def _layout(
         self, prescribed: list[int], nc: int, rows: list[int | FloatArray]
