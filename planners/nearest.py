@@ -39,7 +39,10 @@ rebuilds when the tail outgrows ``max(min_tail, tail_factor sqrt(n))`` whatever 
 cost: on RG-RRT's hand-built acrobot (seeds 1 and 2 of ``benchmarks/rg_propagation_cost.py``,
 up to 137 000 stored points) 285 and 307 rebuilds, against 71 and 74 with ``"work"``. Either rule
 gives the same answers (ties included, see :class:`KDNearestNeighbors`). Without scipy everything is brute
-force (same answers).
+force (same answers). A query of few query-point pairs (queries x points x coordinates up to
+8192, up to 16 coordinates) skips the tree and takes every point by brute force as well: cheaper
+than a scipy call and its certificate, the same answers (RG-RRT's re-searches of one or two pending
+samples whose nearest entry was just used are most of them).
 """
 
 from __future__ import annotations
