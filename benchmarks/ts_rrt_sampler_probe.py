@@ -9,12 +9,13 @@ time of each solve (informative only: the machine is shared). A variant is a set
 parameters (``task_sampler = uniform`` or ``free``, problems/free_space.py) and TSRRT
 parameters (``null_space = clearance``, controllers/kinematic.py).
 
-    python benchmarks/ts_rrt_sampler_probe.py --problem corridor --n-links 50 --seeds 1-6 --out benchmarks/results/ts_rrt_sampler_probe/corridor_50.md
+    python benchmarks/ts_rrt_sampler_probe.py --problem corridor --n-links 50 --seeds 1-6 --calls 8000 --variants 'uniform,free,uniform + clearance,free + clearance' --out benchmarks/results/ts_rrt_sampler_probe/corridor_50.md
 """
 
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -84,7 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         ap.error(f"unknown variant(s) {', '.join(unknown)}; valid: {', '.join(VARIANTS)}")
     seeds = seeds_of(args.seeds)
-    command = " ".join(["python", "benchmarks/ts_rrt_sampler_probe.py", *(argv if argv is not None else sys.argv[1:])])
+    command = shlex.join(
+        ["python", "benchmarks/ts_rrt_sampler_probe.py", *(argv if argv is not None else sys.argv[1:])]
+    )
     setups = {}
     for name in names:
         problem_params = {"n_links": str(args.n_links), **extra_problem, **VARIANTS[name][0]}

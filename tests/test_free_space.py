@@ -6,16 +6,17 @@ Properties of the maths, invariants of the planner, with fixed seeds and call bu
   obstacle by the link radius), its clearance is the exact point-to-obstacle distance (as the planar
   checker's segment distance of a degenerate segment), and most of OMPL's corridor is not admissible;
 * the clearance potential's gradient is the derivative of the potential (central differences), the
-  potential is zero on a chain clear of every obstacle by the influence distance;
+  potential is zero on a chain clear of every obstacle by the influence distance and leaves the hand
+  out;
 * the controller's ``"clearance"`` objective leaves the task step unchanged to first order and
   descends the potential where the task step alone takes the chain, needs its callback (a clear
   error without it), and is bounded by the largest joint displacement of a command;
 * TSRRT draws its uniform task samples from a given sampler (and refuses a malformed sample), is
   unchanged without one, and the planar-manipulator problems give both callbacks by default while
   the ``arm`` problem gives no sampler unless asked;
-* on OMPL's corridor at N = 50 the two together solve a development seed within a call budget in
-  which neither free samples without the clearance objective nor uniform samples with it do, and
-  the solved tree re-propagates through OMPL.
+* on OMPL's constricted problem at N = 50 the two together solve a development seed within a call
+  budget in which neither free samples without the clearance objective nor uniform samples with it
+  do, and the solved tree re-propagates through OMPL.
 """
 
 from __future__ import annotations
@@ -89,6 +90,13 @@ def test_clearance_gradient_is_the_potentials_derivative(corridor20):
     world = World([Obstacle("circle", {"u": 0.5, "w": 0.9, "r": 0.1})])
     U, grad = ChainClearance(chain, world, 0.05)(np.zeros(chain.n_links))  # the straight chain, 0.8 m away
     assert U == 0.0 and not grad.any()
+    # the hand (the task point, which no null-space motion moves) adds nothing: 0.02 m from a disc,
+    # the last joint before it 0.07 m away
+    world = World([Obstacle("circle", {"u": 1.03, "w": 0.0, "r": 0.01})])
+    U, grad = ChainClearance(chain, world, 0.05)(np.zeros(chain.n_links))
+    assert U == 0.0 and not grad.any()
+    U, _ = ChainClearance(chain, world, 0.08)(np.zeros(chain.n_links))
+    assert U == pytest.approx(0.5 * 0.01**2)
 
 
 def _controller(problem, null_space, gain=1.0):
@@ -216,14 +224,14 @@ def _replays(setup, planner):
         assert si.isValid(b)
 
 
-def test_free_samples_and_clearance_solve_a_corridor_seed_that_neither_alone_does():
-    """OMPL's corridor, N = 50, development seed 6 (benchmarks/ts_rrt_sampler_probe.py): 3700 checks."""
+def test_free_samples_and_clearance_solve_a_constricted_seed_that_neither_alone_does():
+    """OMPL's constricted problem, N = 50, development seed 6 (benchmarks/ts_rrt_sampler_probe.py): 900 checks."""
     results = {}
     for sampler, null_space in (("free", "clearance"), ("free", "none"), ("uniform", "clearance")):
-        setup = make_setup(make_problem("corridor", {"n_links": "50", "task_sampler": sampler}))
-        planner = make_planner("tsrrt", setup, {"seed": "6", "null_space": null_space, "null_gain": "1"})
+        setup = make_setup(make_problem("constricted", {"n_links": "50", "task_sampler": sampler}))
+        planner = make_planner("tsrrt", setup, {"seed": "6", "null_space": null_space})
         setup.setPlanner(planner)
-        setup.solve(check_budget(3700))
+        setup.solve(check_budget(900))
         assert planner.last_error is None
         results[sampler, null_space] = setup.haveExactSolutionPath()
         if results[sampler, null_space]:

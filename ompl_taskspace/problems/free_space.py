@@ -33,19 +33,22 @@ inside), a disc ``(c, rho)`` gives ``max(|y - c| - rho, 0)``.
 
 **A clearance potential** (the obstacle-avoidance objective of Maciejewski & Klein, "Obstacle
 avoidance for kinematically redundant manipulators in dynamically varying environments", IJRR
-1985, as a gradient in the J⁺ null space). With the joint points ``p_1 .. p_N`` of the chain (base
-``p_0`` fixed, hand ``p_N``), their distances ``d_jk`` to the obstacles ``O_k`` and an influence
-distance ``d_0``,
+1985, as a gradient in the J⁺ null space). With the joint points ``p_1 .. p_{N-1}`` of the chain
+(base ``p_0`` fixed; the hand ``p_N`` left out: it is the task point, which a null-space motion
+cannot move, so its term would only add to ``U`` what no null-space step can remove, and the
+controller's step, scaled by ``U``, would overshoot near a wall-side goal: in OMPL's corridor at
+N = 10, whose goal lies 0.03 m from a box, that left 8 of 8 development seeds unsolved in 8000
+checks, the best nodes a median 0.0042 m from the goal), their distances ``d_jk`` to the obstacles ``O_k`` and an influence distance ``d_0``,
 
-    U(q) = 1/2 sum_j sum_k max(0, d_0 - d_jk)^2                              [m^2]
+    U(q) = 1/2 sum_{j < N} sum_k max(0, d_0 - d_jk)^2                         [m^2]
 
 is zero when every joint keeps ``d_0`` from every obstacle and grows as one comes closer. Its
 gradient in the point ``p_j`` is ``g_j = -sum_k max(0, d_0 - d_jk) n_jk`` (``n_jk`` the unit
 normal pointing away from ``O_k``), and since joint ``i`` turns every point after it about ``p_i``,
 ``dp_j/dq_i = perp(p_j - p_i)`` for ``i < j`` (``perp`` the rotation by +90 degrees), so
 
-    dU/dq_i = sum_{j > i} (p_j - p_i) x g_j = S_i - p_i x G_i,
-    S_i = sum_{j > i} p_j x g_j,   G_i = sum_{j > i} g_j                    [m^2/rad]
+    dU/dq_i = sum_{i < j < N} (p_j - p_i) x g_j = S_i - p_i x G_i,
+    S_i = sum_{i < j < N} p_j x g_j,   G_i = sum_{i < j < N} g_j            [m^2/rad]
 
 (``a x b = a_u b_w - a_w b_u``): two reverse cumulative sums, ``O(N M)`` numpy over the ``N`` joints
 and ``M`` obstacles, no Python loop over links or obstacles. In a passage of half-width ``w``
@@ -165,7 +168,7 @@ class FreeHandSampler:
 
 
 class ChainClearance:
-    """The clearance potential ``U(q)`` of a planar chain's joints and its gradient (module docstring).
+    """The clearance potential ``U(q)`` of a planar chain's joints but the hand, and its gradient (module docstring).
 
     Args:
         chain: The chain's closed-form kinematics (``points(q)``: the ``N + 1`` joint positions).
@@ -227,11 +230,13 @@ class ChainClearance:
         self.calls += 1
         q = np.asarray(q, dtype=float)[: self.n_q]
         P = np.asarray(self.chain.points(q), dtype=float)
-        U, g = self.point_gradient(P[1:])
+        U, g = self.point_gradient(P[1:-1])
         if U == 0.0:
             return 0.0, np.zeros(self.n_q)
-        cross = P[1:, 0] * g[:, 1] - P[1:, 1] * g[:, 0]  # p_j x g_j, j = 1 .. N
-        S = np.cumsum(cross[::-1])[::-1]  # S_i = sum_{j > i} p_j x g_j  (row i: joints j = i + 1 .. N)
-        G = np.cumsum(g[::-1], axis=0)[::-1]
+        cross = P[1:-1, 0] * g[:, 1] - P[1:-1, 1] * g[:, 0]  # p_j x g_j, j = 1 .. N - 1
+        S = np.zeros(self.n_q)
+        G = np.zeros((self.n_q, 2))
+        S[:-1] = np.cumsum(cross[::-1])[::-1]  # S_i = sum_{j > i} p_j x g_j (row i: points j = i + 1 .. N - 1)
+        G[:-1] = np.cumsum(g[::-1], axis=0)[::-1]
         pi = P[:-1]
         return U, S - (pi[:, 0] * G[:, 1] - pi[:, 1] * G[:, 0])
