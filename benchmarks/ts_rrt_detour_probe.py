@@ -42,8 +42,12 @@ def seeds_of(text: str) -> list[int]:
     return out
 
 
-def solve(setup, params: dict[str, str], calls: int) -> dict[str, float]:
-    """One solve within ``calls`` termination checks: its figures and counters."""
+#: the planner counters a solve reports by default
+SOLVE_COUNTERS = ("blocked commands", "posture moves", "detours", "follow extensions")
+
+
+def solve(setup, params: dict[str, str], calls: int, counters: tuple[str, ...] = SOLVE_COUNTERS) -> dict[str, float]:
+    """One solve within ``calls`` termination checks: its figures and the planner's ``counters``."""
     count = [0]
 
     def stop() -> bool:
@@ -66,7 +70,7 @@ def solve(setup, params: dict[str, str], calls: int) -> dict[str, float]:
         "best": best,
         "nodes": planner.tree_size,
         "cpu": cpu,
-        **{k: stats[k] for k in ("blocked commands", "posture moves", "detours", "follow extensions")},
+        **{k: stats[k] for k in counters},
     }
 
 

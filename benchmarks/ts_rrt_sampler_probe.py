@@ -17,15 +17,12 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
-from ompl import base as ob
 from results_md import emit
-from ts_rrt_detour_probe import seeds_of
+from ts_rrt_detour_probe import seeds_of, solve
 
-from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
 
@@ -38,33 +35,6 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
 }
 #: the counters written per run
 COUNTERS = ("blocked commands", "rejected samples", "posture moves")
-
-
-def solve(setup, params: dict[str, str], calls: int) -> dict[str, float]:
-    """One solve within ``calls`` termination checks: its figures and counters."""
-    count = [0]
-
-    def stop() -> bool:
-        count[0] += 1
-        return count[0] > calls
-
-    planner = make_planner("tsrrt", setup, params)
-    setup.setPlanner(planner)
-    setup.clear()
-    t0 = time.process_time()
-    setup.solve(ob.PlannerTerminationCondition(stop))
-    cpu = time.process_time() - t0
-    if planner.last_error is not None:
-        raise RuntimeError(planner.last_error)
-    stats = planner.progress()
-    return {
-        "exact": bool(setup.haveExactSolutionPath()),
-        "checks": min(count[0], calls),
-        "best": float(np.min(planner.goal_dist.view)),
-        "nodes": planner.tree_size,
-        "cpu": cpu,
-        **{k: stats[k] for k in COUNTERS},
-    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         setup = setups[tuple(sorted({"n_links": str(args.n_links), **extra_problem, **problem_params}.items()))]
         solved, bests = [], []
         for seed in seeds:
-            r = solve(setup, {"seed": str(seed), **extra_planner, **planner_params}, args.calls)
+            r = solve(setup, {"seed": str(seed), **extra_planner, **planner_params}, args.calls, COUNTERS)
             print(name, seed, r, flush=True)
             solved += [seed] if r["exact"] else []
             bests.append(r["best"])
