@@ -71,6 +71,13 @@ from ompl_taskspace.core.world import World
 FloatArray = NDArray[np.float64]
 
 
+def _obstacle_arrays(world: World) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``world``'s planar obstacles as arrays: box centres ``(k, 2)`` and half sizes ``(k, 2)``, the cosines and
+    sines of their yaws ``(k,)``; disc centres ``(m, 2)`` and radii ``(m,)`` [m, -]."""
+    rects, circles = world.rects, world.circles
+    return rects[:, :2], rects[:, 2:4], np.cos(rects[:, 4]), np.sin(rects[:, 4]), circles[:, :2], circles[:, 2]
+
+
 class FreeHandSampler:
     """Uniform task samples in the admissible set of a planar chain's hand (module docstring).
 
@@ -119,13 +126,14 @@ class FreeHandSampler:
         self.margin = float(margin)
         self.batch = batch
         self.max_rounds = max_rounds
-        rects = world.rects
-        self._rect_centres = rects[:, :2]
-        self._rect_half = rects[:, 2:4]
-        self._rect_cos, self._rect_sin = np.cos(rects[:, 4]), np.sin(rects[:, 4])
-        circles = world.circles
-        self._circle_centres = circles[:, :2]
-        self._circle_radii = circles[:, 2]
+        (
+            self._rect_centres,
+            self._rect_half,
+            self._rect_cos,
+            self._rect_sin,
+            self._circle_centres,
+            self._circle_radii,
+        ) = _obstacle_arrays(world)
         self.draws = 0
         self.samples = 0
 
@@ -190,13 +198,14 @@ class ChainClearance:
         self.chain = chain
         self.n_q = int(chain.n_links)
         self.influence = float(influence)
-        rects = world.rects
-        self._rect_centres = rects[:, :2]
-        self._rect_half = rects[:, 2:4]
-        self._rect_cos, self._rect_sin = np.cos(rects[:, 4]), np.sin(rects[:, 4])
-        circles = world.circles
-        self._circle_centres = circles[:, :2]
-        self._circle_radii = circles[:, 2]
+        (
+            self._rect_centres,
+            self._rect_half,
+            self._rect_cos,
+            self._rect_sin,
+            self._circle_centres,
+            self._circle_radii,
+        ) = _obstacle_arrays(world)
         self.calls = 0
 
     def point_gradient(self, P: FloatArray) -> tuple[float, FloatArray]:
