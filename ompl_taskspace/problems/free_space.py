@@ -71,14 +71,19 @@ from ompl_taskspace.core.world import World
 FloatArray = NDArray[np.float64]
 
 
-def _obstacle_arrays(world: World) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-    """``world``'s planar obstacles as arrays: box centres ``(k, 2)`` and half sizes ``(k, 2)``, the cosines and
-    sines of their yaws ``(k,)``; disc centres ``(m, 2)`` and radii ``(m,)`` [m, -]."""
-    rects, circles = world.rects, world.circles
-    return rects[:, :2], rects[:, 2:4], np.cos(rects[:, 4]), np.sin(rects[:, 4]), circles[:, :2], circles[:, 2]
+class _PlanarObstacles:
+    """A world's planar obstacles as arrays, for the vectorised distances of the classes below."""
+
+    def _set_obstacles(self, world: World) -> None:
+        """Box centres ``(k, 2)``, half sizes ``(k, 2)`` and the cosines and sines of their yaws ``(k,)``; disc
+        centres ``(m, 2)`` and radii ``(m,)`` [m, -]."""
+        rects, circles = world.rects, world.circles
+        self._rect_centres, self._rect_half = rects[:, :2], rects[:, 2:4]
+        self._rect_cos, self._rect_sin = np.cos(rects[:, 4]), np.sin(rects[:, 4])
+        self._circle_centres, self._circle_radii = circles[:, :2], circles[:, 2]
 
 
-class FreeHandSampler:
+class FreeHandSampler(_PlanarObstacles):
     """Uniform task samples in the admissible set of a planar chain's hand (module docstring).
 
     Args:
@@ -126,14 +131,7 @@ class FreeHandSampler:
         self.margin = float(margin)
         self.batch = batch
         self.max_rounds = max_rounds
-        (
-            self._rect_centres,
-            self._rect_half,
-            self._rect_cos,
-            self._rect_sin,
-            self._circle_centres,
-            self._circle_radii,
-        ) = _obstacle_arrays(world)
+        self._set_obstacles(world)
         self.draws = 0
         self.samples = 0
 
@@ -175,7 +173,7 @@ class FreeHandSampler:
         )
 
 
-class ChainClearance:
+class ChainClearance(_PlanarObstacles):
     """The clearance potential ``U(q)`` of a planar chain's joints but the hand, and its gradient (module docstring).
 
     Args:
@@ -198,14 +196,7 @@ class ChainClearance:
         self.chain = chain
         self.n_q = int(chain.n_links)
         self.influence = float(influence)
-        (
-            self._rect_centres,
-            self._rect_half,
-            self._rect_cos,
-            self._rect_sin,
-            self._circle_centres,
-            self._circle_radii,
-        ) = _obstacle_arrays(world)
+        self._set_obstacles(world)
         self.calls = 0
 
     def point_gradient(self, P: FloatArray) -> tuple[float, FloatArray]:
