@@ -3,11 +3,13 @@
 ``ompl-taskspace bench`` writes every problem parameter the run was built with into RESULTS.md's
 problem-parameter table, and the config's text into its ``## Config`` block; ``summary.json``
 holds neither. The scripts import this module as ``results_md`` (run as ``python benchmarks/X.py``,
-the folder is on ``sys.path``).
+the folder is on ``sys.path``). It also holds the one parser of the scripts' seed lists
+(:func:`parse_seeds`, an ``argparse`` type).
 """
 
 from __future__ import annotations
 
+import argparse
 import re
 from pathlib import Path
 from typing import Any
@@ -58,3 +60,31 @@ def emit(text: str, out: Path | None) -> None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text)
     print(text)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """A seed list: ``"1-4,7"`` -> ``[1, 2, 3, 4, 7]`` (positive integers and ascending ranges, spaces allowed).
+
+    For ``argparse`` (``type=parse_seeds``) and direct calls alike: anything else (an empty list, a word, a zero
+    or negative seed, a descending range) raises :class:`argparse.ArgumentTypeError` with one message that
+    names the text and the form expected (argparse prints it as the option's error and exits with status 2).
+    """
+    error = argparse.ArgumentTypeError(
+        f"{text!r} is not a seed list: positive integers and ascending ranges, e.g. 1-5 or 1,3,7 or 1-4,9"
+    )
+    seeds: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        lo, dash, hi = part.partition("-")
+        try:
+            a, b = int(lo), int(hi if dash else lo)
+        except ValueError:
+            raise error from None
+        if a < 1 or b < a:
+            raise error
+        seeds.extend(range(a, b + 1))
+    if not seeds:
+        raise error
+    return seeds

@@ -37,28 +37,13 @@ from typing import Any
 
 import numpy as np
 from bounding_primitive_speed import median_interval
-from results_md import emit
+from results_md import emit, parse_seeds
 
 from ompl_taskspace.benchmark.stats import format_rate
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 TARGET_RATIO = 1.5
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``"1000-1019"`` or ``"1,2,5"`` (or a mix: ``"1-3,7"``) as a list of seeds."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if "-" in part:
-            a, b = part.split("-", 1)
-            seeds.extend(range(int(a), int(b) + 1))
-        elif part:
-            seeds.append(int(part))
-    if not seeds:
-        raise SystemExit(f"--seeds {text!r}: no seed given")
-    return seeds
 
 
 def git(*args: str) -> str:
@@ -154,12 +139,15 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--against", required=True, help="the earlier revision (e.g. 69b2f2e)")
     p.add_argument("--rev", default="HEAD", help="the revision measured (default HEAD: the last commit, not the tree)")
     p.add_argument("--n-links", type=int, default=1500)
-    p.add_argument("--seeds", default="1000-1019")
+    p.add_argument("--seeds", default="1000-1019", help="seeds, e.g. 1000-1019 or 1,3,7")
     p.add_argument("--time", type=float, default=60.0, help="time limit per run [s]")
     p.add_argument("--seed-set", choices=("development", "evaluation"), default="evaluation", help="what the seeds are")
     p.add_argument("--out", default=str(HERE / "results" / "ts_rrt_arm_speed"))
     args = p.parse_args(argv)
-    seeds = parse_seeds(args.seeds)
+    try:
+        seeds = parse_seeds(args.seeds)
+    except argparse.ArgumentTypeError as exc:
+        p.error(f"argument --seeds: {exc}")
     shas = {"old": git("rev-parse", "--short", args.against), "new": git("rev-parse", "--short", args.rev)}
     labels = {"old": f"{args.against} ({shas['old']})", "new": f"{args.rev} ({shas['new']})"}
     rows: dict[str, list[dict[str, Any]]] = {"old": [], "new": []}

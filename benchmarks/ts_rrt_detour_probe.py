@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from ompl import base as ob
-from results_md import emit
+from results_md import emit, parse_seeds
 
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.problems import make_problem
@@ -31,15 +31,6 @@ VARIANTS = {
     "follow": {"follow_fraction": "1"},
     "follow + detours": {"follow_fraction": "1", "detour_fraction": "1"},
 }
-
-
-def seeds_of(text: str) -> list[int]:
-    """``"1-4,7"`` -> ``[1, 2, 3, 4, 7]``."""
-    out: list[int] = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out += list(range(int(lo), int(hi or lo) + 1))
-    return out
 
 
 #: the planner counters a solve reports by default
@@ -78,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--problem", default="corridor")
     ap.add_argument("--n-links", type=int, default=50)
-    ap.add_argument("--seeds", default="1-10", help="development seeds, e.g. 1-10 or 1,3,5")
+    ap.add_argument("--seeds", type=parse_seeds, default="1-10", help="development seeds, e.g. 1-10 or 1,3,5")
     ap.add_argument("--calls", type=int, default=8000, help="termination checks per solve")
     ap.add_argument("--variants", default=",".join(VARIANTS), help=f"comma-separated, of: {', '.join(VARIANTS)}")
     ap.add_argument("--out", type=Path, default=None)
@@ -87,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [v for v in names if v not in VARIANTS]
     if unknown:
         ap.error(f"unknown variant(s) {', '.join(unknown)}; valid: {', '.join(VARIANTS)}")
-    seeds = seeds_of(args.seeds)
+    seeds = args.seeds
     problem = make_problem(args.problem, {"n_links": str(args.n_links)})
     setup = make_setup(problem)
     command = " ".join(["python", "benchmarks/ts_rrt_detour_probe.py", *(argv if argv is not None else sys.argv[1:])])

@@ -20,8 +20,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from results_md import emit
-from ts_rrt_detour_probe import seeds_of, solve
+from results_md import emit, parse_seeds
+from ts_rrt_detour_probe import solve
 
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--problem", default="corridor")
     ap.add_argument("--n-links", type=int, default=50)
-    ap.add_argument("--seeds", default="1-6", help="development seeds, e.g. 1-6 or 1,3,5")
+    ap.add_argument("--seeds", type=parse_seeds, default="1-6", help="development seeds, e.g. 1-6 or 1,3,5")
     ap.add_argument("--calls", type=int, default=8000, help="termination checks per solve")
     ap.add_argument("--variants", default="uniform,free", help=f"comma-separated, of: {', '.join(VARIANTS)}")
     ap.add_argument("--problem-param", action="append", default=[], metavar="KEY=VALUE", help="for every variant")
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [v for v in names if v not in VARIANTS]
     if unknown:
         ap.error(f"unknown variant(s) {', '.join(unknown)}; valid: {', '.join(VARIANTS)}")
-    seeds = seeds_of(args.seeds)
+    seeds = args.seeds
     command = shlex.join(
         ["python", "benchmarks/ts_rrt_sampler_probe.py", *(argv if argv is not None else sys.argv[1:])]
     )

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from results_md import emit
+from results_md import emit, parse_seeds
 
 from ompl_taskspace.benchmark.stats import format_rate
 from ompl_taskspace.config import problem_overrides, read_config
@@ -535,21 +535,6 @@ def report(runs: list[dict[str, Any]], command: str) -> str:
                 )
             lines.append(f"| {scene} | {n} | {name} | {'; '.join(cells)} |")
     return "\n".join(lines) + "\n"
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``"1-5"`` or ``"1,3,7"`` as a list of seeds."""
-    out: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if "-" in part:
-            a, b = part.split("-", 1)
-            out += list(range(int(a), int(b) + 1))
-        elif part:
-            out.append(int(part))
-    if not out or any(s < 1 for s in out):
-        raise argparse.ArgumentTypeError(f"seeds must be positive integers like 1-5 or 1,3,7, got {text!r}")
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:

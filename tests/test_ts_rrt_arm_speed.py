@@ -15,11 +15,9 @@ from conftest import benchmark_script
 speed = benchmark_script("ts_rrt_arm_speed")
 
 
-def test_seed_lists() -> None:
+def test_seed_lists_are_the_shared_parser_s() -> None:
+    assert speed.parse_seeds.__module__ == "results_md"  # the scripts' one parser (tests/test_seed_lists.py)
     assert speed.parse_seeds("1000-1003") == [1000, 1001, 1002, 1003]
-    assert speed.parse_seeds("1-2, 7") == [1, 2, 7]
-    with pytest.raises(SystemExit, match="no seed"):
-        speed.parse_seeds(" , ")
 
 
 def test_ratio_interval_brackets_the_ratio_of_medians() -> None:
