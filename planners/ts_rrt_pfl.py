@@ -62,6 +62,18 @@ names the joints it bounds (default every joint; ``tsrrt_pfl`` bounds all but th
 what the COM-angle steering asks of it). The planner counts the states it stopped at as
 ``rate-bound stops``.
 
+**Energy bound** (``max_energy < inf``, off by default): an extension ends before a state whose mechanical
+energy ``E(x) = T(x) + V(x)`` (``energy``, e.g. the PFL model's :meth:`~ompl_taskspace.controllers.pfl.PinocchioModel.energy`:
+Pinocchio's kinetic plus potential energy) exceeds ``max_energy``, as if the state were invalid; the planner
+counts these as ``energy-bound stops``. A swing-up's goal has a known energy, the upright's at rest, ``E_g``.
+The energy changes only at the rate of the torques' power less the damping's loss,
+``E' = u^T q2' - q'^T B q'``, so a state far above ``E_g`` reaches the goal (near the upright with small rates)
+only after its surplus has been spent; a chain that passes over the top with it goes round. A state at the
+bottom of the swing with about ``E_g`` is what the swing-up needs, however fast its passive base turns there,
+and a joint-rate bound on that base (``rate_joints = unsteered``) cuts that swing for an arm with the torque
+to swing hard. :func:`energy_cap` gives the bound as ``E_g + margin |E_g - E_s|`` (``E_s`` the start's energy):
+``tsrrt_pfl``'s ``energy_margin``, which bounds the swing by the energy it carries and not by its rate.
+
 **Torque budget** (``torque_ratio < inf``, off by default): the steering computes its torques
 within ``+-torque_ratio tau_hold``, cut from the robot's bounds, where ``tau_hold`` is the chain's
 own holding torque (:func:`holding_torque`: the largest static torque that holds the straight
@@ -132,10 +144,11 @@ PLAN_COUNTERS = (
     "plan states",
     "approach commands",
     "rate-bound stops",
+    "energy-bound stops",
 )
 
 #: the counts among them (the others are margins and fractions: floats in the logs)
-_INT_COUNTERS = ("search nodes", "plan states", "approach commands", "rate-bound stops")
+_INT_COUNTERS = ("search nodes", "plan states", "approach commands", "rate-bound stops", "energy-bound stops")
 
 
 class KinodynamicTSRRT(TSRRT):
@@ -154,6 +167,9 @@ class KinodynamicTSRRT(TSRRT):
             bound but the problem's; module docstring).
         rate_joints: The joints (indices into the state's velocity half) whose rates
             ``max_state_rate`` bounds (None: every joint).
+        energy: ``x -> (kinetic, potential)`` energy of a state [J] (needed with a finite ``max_energy``).
+        max_energy: Largest mechanical energy ``T + V`` of a state an extension may reach [J] (inf: no
+            bound; module docstring, "Energy bound"; :func:`energy_cap`).
     """
 
     def __init__(
@@ -171,6 +187,8 @@ class KinodynamicTSRRT(TSRRT):
         approach_distance: float = 0.0,
         max_state_rate: float = math.inf,
         rate_joints: Sequence[int] | None = None,
+        energy: Callable[[FloatArray], tuple[float, float]] | None = None,
+        max_energy: float = math.inf,
         name: str = "TSRRT+PFL",
     ) -> None:
         if not (isinstance(node_every, int) and node_every >= 1):
@@ -179,8 +197,14 @@ class KinodynamicTSRRT(TSRRT):
             raise InvalidValueError("approach_distance", approach_distance, "a non-negative goal distance (0: off)")
         if not max_state_rate > 0:
             raise InvalidValueError("max_state_rate", max_state_rate, "a positive rate [rad/s] (inf: none)")
+        if math.isnan(max_energy):
+            raise InvalidValueError("max_energy", max_energy, "an energy [J] (inf: none)")
+        if math.isfinite(max_energy) and energy is None:
+            raise InvalidValueError("energy", None, "a function x -> (kinetic, potential) [J] with a finite max_energy")
         self.node_every = node_every
         self.max_state_rate = float(max_state_rate)
+        self.energy = energy
+        self.max_energy = float(max_energy)
         self.rate_joints = None if rate_joints is None else np.asarray(rate_joints, dtype=np.int64).reshape(-1)
         self._margins = margins
         self.approach = approach
@@ -196,6 +220,7 @@ class KinodynamicTSRRT(TSRRT):
         out["approach_distance"] = str(self.approach_distance)
         out["max_state_rate"] = str(self.max_state_rate)
         out["rate_joints"] = "all" if self.rate_joints is None else " ".join(str(int(j)) for j in self.rate_joints)
+        out["max_energy"] = str(self.max_energy)
         lead = getattr(getattr(self.approach, "options", None), "lead_time", None)
         if lead is not None:
             out["approach lead_time"] = str(lead)
@@ -253,6 +278,9 @@ class KinodynamicTSRRT(TSRRT):
             if not np.all(np.abs(rates) <= self.max_state_rate):
                 self.stats["rate-bound stops"] += 1
                 return False
+        if self.max_energy < math.inf and sum(self.energy(x)) > self.max_energy:  # type: ignore[misc]
+            self.stats["energy-bound stops"] += 1
+            return False
         return super()._state_ok(x)
 
     # ----------------------------------------------------------------- goal approach
@@ -383,6 +411,37 @@ def holding_torque(model: Any, actuated: NDArray[np.bool_]) -> float:
     x[0] = 0.5 * math.pi
     _, b = model.mass_and_bias(x)
     return float(np.max(np.abs(np.asarray(b, dtype=float)[np.asarray(actuated, dtype=bool)])))
+
+
+def energy_cap(
+    energy: Callable[[FloatArray], tuple[float, float]],
+    start: FloatArray,
+    goal: FloatArray,
+    margin: float,
+) -> float:
+    """The energy bound of a swing-up: ``E_g + margin |E_g - E_s|`` [J] (module docstring, "Energy bound").
+
+    ``E = T + V`` of the goal state ``goal`` and the start state ``start``; ``|E_g - E_s|`` is the energy the
+    swing-up has to gain (for the passive arm from hanging at rest to upright at rest: the weight times twice
+    the centre of mass's distance from the base joint), so ``margin`` is a fraction of the swing's own energy
+    and the same on arms of any mass and size.
+
+    Args:
+        energy: ``x -> (kinetic, potential)`` [J].
+        start: The start state.
+        goal: The goal state.
+        margin: The surplus above the goal's energy allowed, as a fraction of ``|E_g - E_s|`` [-] (inf: no bound).
+
+    Raises:
+        InvalidValueError: ``margin`` is negative or NaN.
+    """
+    if not margin >= 0:
+        raise InvalidValueError("energy_margin", margin, "a non-negative fraction of the swing's energy (inf: off)")
+    if math.isinf(margin):
+        return math.inf
+    e_goal = float(sum(energy(np.asarray(goal, dtype=float))))
+    e_start = float(sum(energy(np.asarray(start, dtype=float))))
+    return e_goal + float(margin) * abs(e_goal - e_start)
 
 
 def make_swingup_controller(

@@ -526,3 +526,45 @@ def test_steering_fits_the_unsteered_planning_coordinates_in_the_planning_metric
         PFLSteeringOptions(unsteered_weight=-1.0)
     with pytest.raises(InvalidValueError, match="unsteered_weight"):
         PFLSteeringOptions(unsteered_weight=math.inf)
+
+
+def test_energy_is_pinocchios_and_equals_the_closed_form_of_a_two_link_chain() -> None:
+    """``energy``: Pinocchio's kinetic and potential energy, against the textbook closed form of a 2-link chain
+    of uniform rods hanging from a pivot (COM positions written out, velocities by differentiation), and the
+    closed-form chain model against Pinocchio at N = 6; ``T + V`` is conserved by the undamped, unforced chain."""
+    from ompl_taskspace.robots.passive_arm import make_passive_chain
+
+    m, ell, g = np.array([0.7, 0.4]), np.array([0.6, 0.9]), 9.81
+    robot = make_passive_chain("energy2", m, ell, 1.0, damping=0.0)
+    pin_model, closed = PinocchioModel(robot), PlanarChainModel(robot)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q1, q2, w1, w2 = rng.uniform(-3.0, 3.0, 4)
+        x = np.array([q1, q2, w1, w2])
+        # q = 0 hangs straight down; the COMs at mid-link, heights along +z (gravity -z)
+        p1 = 0.5 * ell[0] * np.array([math.sin(q1), -math.cos(q1)])
+        p2 = ell[0] * np.array([math.sin(q1), -math.cos(q1)]) + 0.5 * ell[1] * np.array(
+            [math.sin(q1 + q2), -math.cos(q1 + q2)]
+        )
+        v1 = 0.5 * ell[0] * w1 * np.array([math.cos(q1), math.sin(q1)])
+        v2 = ell[0] * w1 * np.array([math.cos(q1), math.sin(q1)]) + 0.5 * ell[1] * (w1 + w2) * np.array(
+            [math.cos(q1 + q2), math.sin(q1 + q2)]
+        )
+        inertia = m * ell**2 / 12.0
+        kinetic = 0.5 * (m[0] * v1 @ v1 + m[1] * v2 @ v2 + inertia[0] * w1**2 + inertia[1] * (w1 + w2) ** 2)
+        potential = g * (m[0] * p1[1] + m[1] * p2[1])
+        assert pin_model.energy(x) == pytest.approx((kinetic, potential), rel=1e-12, abs=1e-12)
+        assert closed.energy(x) == pytest.approx((kinetic, potential), rel=1e-12, abs=1e-12)
+        M, _ = pin_model.mass_and_bias(x)
+        assert kinetic == pytest.approx(0.5 * x[2:] @ M @ x[2:], rel=1e-12)
+    six = make_passive_arm(6, effort_limit=1.0, damping=0.0)
+    for _ in range(3):
+        x = _state(6, rng, spread=3.0)
+        assert PlanarChainModel(six).energy(x) == pytest.approx(PinocchioModel(six).energy(x), rel=1e-10, abs=1e-12)
+    # conservation: a free swing of the undamped, unforced 2-link chain under RK4 at 1 ms
+    dyn = ArticulatedDynamics(robot, effort_limit=BIG, integrator="rk4", integration_step=0.001)
+    x = np.array([1.2, -0.8, 0.0, 2.0])
+    e0 = sum(pin_model.energy(x))
+    for _ in range(20):
+        x = dyn.propagate(x, np.zeros(1), 0.05)
+    assert sum(pin_model.energy(x)) == pytest.approx(e0, rel=1e-6)

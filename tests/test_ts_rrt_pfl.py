@@ -462,3 +462,85 @@ def test_a_member_the_bound_on_the_passive_base_held_at_the_bottom_swings_up_wit
     default, _ = _solve(setup, params, 9500)  # the base bounded too: no plan
     assert not setup.getProblemDefinition().hasExactSolution()
     assert default.progress()["rate-bound stops"] > 0
+
+
+def test_energy_bound_stops_an_extension_exactly_at_the_first_state_above_it(arm3):
+    """``max_energy``: a propagated state is refused for its energy exactly when Pinocchio's ``T + V`` of it is
+    above the bound (counted as ``energy-bound stops``), every tree state stays at or below it, and the tree
+    grows as the unbounded one up to the first state above it; ``max_energy = inf`` grows the unbounded tree."""
+    problem, setup = arm3
+    params = {"seed": 4, "max_extension_steps": 60}
+    base = make_planner("tsrrt_pfl", setup, params)
+    energy = base.controller.pfl.model.energy
+    si = setup.getSpaceInformation()
+
+    def planner(max_energy: float) -> KinodynamicTSRRT:
+        return KinodynamicTSRRT(
+            si,
+            problem.task_space,
+            base.controller,
+            base.options,
+            node_every=base.node_every,
+            dynamics=problem.dynamics,
+            validity=base.validity,
+            energy=energy,
+            max_energy=max_energy,
+        )
+
+    plain = planner(math.inf)
+    _run(setup, plain, 120)
+    tree = plain.X.view.copy()
+    e = np.array([sum(energy(x)) for x in tree])
+    e_start = sum(energy(np.asarray(problem.start, dtype=float)))
+    cap = e_start + 0.5 * (e.max() - e_start)  # half the energy the unbounded tree gained
+    first = int(np.argmax(e > cap))  # the first node of the unbounded tree above the bound
+    assert first > 1
+    bounded = planner(cap)
+    seen: list[tuple[float, bool]] = []
+    inner = bounded._state_ok
+
+    def state_ok(x):
+        before = bounded.stats["energy-bound stops"]
+        ok = inner(x)
+        seen.append((sum(energy(x)), bounded.stats["energy-bound stops"] > before))
+        assert not (ok and seen[-1][1])
+        return ok
+
+    bounded._state_ok = state_ok
+    _run(setup, bounded, 120)
+    assert bounded.last_error is None, bounded.last_error
+    assert bounded.progress()["energy-bound stops"] > 0
+    assert bounded.progress()["energy-bound stops"] == sum(stop for _, stop in seen)
+    for value, stop in seen:
+        assert stop == (value > cap)
+    kept = np.array([sum(energy(x)) for x in bounded.X.view])
+    assert np.all(kept <= cap)
+    np.testing.assert_array_equal(bounded.X.view[:first], tree[:first])
+    assert bounded.parameters()["max_energy"] == str(cap)
+    assert plain.progress()["energy-bound stops"] == 0
+    same = make_planner("tsrrt_pfl", setup, {**params, "energy_margin": math.inf})
+    assert same.max_energy == math.inf
+    _run(setup, same, 120)
+    np.testing.assert_array_equal(same.X.view, tree)
+    with pytest.raises(InvalidValueError, match="energy"):
+        KinodynamicTSRRT(si, problem.task_space, base.controller, max_energy=1.0)
+
+
+def test_energy_margin_is_a_fraction_of_the_swing_ups_energy_above_the_upright():
+    """``energy_margin``: the bound is the upright's energy plus the margin times the swing-up's energy, which for
+    the uniform 1 kg, 1 m arm is its weight times twice the COM's distance from the pivot: 9.81 J."""
+    from ompl_taskspace.planners.ts_rrt_pfl import energy_cap
+
+    problem = make_problem("passive-arm", {**PROBLEM, "task_space": "com_hip"})
+    setup = make_setup(problem)
+    planner = make_planner("tsrrt_pfl", setup, {"seed": 1, "energy_margin": 0.25})
+    energy = planner.controller.pfl.model.energy
+    upright = np.asarray(problem.goal.center, dtype=float)
+    assert sum(energy(upright)) - sum(energy(np.zeros(6))) == pytest.approx(2 * 9.81 * 0.5, rel=1e-12)
+    assert planner.max_energy == pytest.approx(sum(energy(upright)) + 0.25 * 9.81, rel=1e-12)
+    assert energy_cap(energy, np.zeros(6), upright, 0.0) == pytest.approx(sum(energy(upright)), rel=1e-12)
+    assert make_planner("tsrrt_pfl", setup, {"seed": 1}).max_energy == math.inf
+    with pytest.raises(InvalidValueError, match="energy_margin"):
+        make_planner("tsrrt_pfl", setup, {"energy_margin": -0.1})
+    with pytest.raises(InvalidValueError, match="energy_margin"):
+        energy_cap(energy, np.zeros(6), upright, -1.0)

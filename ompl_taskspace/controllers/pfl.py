@@ -150,6 +150,23 @@ class PinocchioModel:
         b = np.array(pin.nonLinearEffects(self.model, self.data, q, v)) + self.damping * v
         return M, b
 
+    def energy(self, x: FloatArray) -> tuple[float, float]:
+        """``(kinetic, potential)`` energy of the state ``x = (q, q')`` [J], from Pinocchio.
+
+        ``T = 1/2 q'^T M(q) q'`` (``pin.computeKineticEnergy``) and ``V = -sum_k m_k g^T c_k(q)``
+        (``pin.computePotentialEnergy``: ``c_k`` the world position of link ``k``'s centre of mass, ``g``
+        the model's gravity), so ``T + V`` is the mechanical energy the damping dissipates and the torques
+        change by their power ``u^T q2'``. ``V``'s zero is the model's origin.
+        """
+        pin = self._pin
+        n = self.n
+        x = np.asarray(x, dtype=float)
+        q = self.robot.q_from_x(x[:n])
+        v = np.ascontiguousarray(x[n : 2 * n])
+        kinetic = float(pin.computeKineticEnergy(self.model, self.data, q, v))
+        potential = float(pin.computePotentialEnergy(self.model, self.data, q))
+        return kinetic, potential
+
 
 class PlanarChainModel:
     """Closed-form ``M`` and ``b`` of a planar chain in joint coordinates (any N, no Pinocchio).
@@ -187,6 +204,22 @@ class PlanarChainModel:
         f = S @ (w * w) + self.g_coeff * np.cos(phi)
         b = np.flip(np.cumsum(np.flip(f))) + self.damping * v
         return M, b
+
+    def energy(self, x: FloatArray) -> tuple[float, float]:
+        """``(kinetic, potential)`` energy of the state ``x = (q, q')`` [J], in closed form.
+
+        ``T = 1/2 w^T A(phi) w`` in the absolute angles ``phi = phi0 + cumsum(q)``, ``w = cumsum(q')``
+        (:mod:`~ompl_taskspace.robots.planar_dynamics`), and ``V = sum_k g (m_k c_k + l_k s_k) sin(phi_k)``, whose
+        gradient is the model's gravity term ``G``: the heights of the centres of mass above the base joint
+        times their weights, the zero at the base joint (Pinocchio's :meth:`PinocchioModel.energy` for a chain
+        based at the origin).
+        """
+        n = self.n
+        x = np.asarray(x, dtype=float)
+        phi = self.base_angle + np.cumsum(x[:n])
+        w = np.cumsum(x[n : 2 * n])
+        A = self.a * np.cos(phi[:, None] - phi[None, :])
+        return float(0.5 * w @ A @ w), float(self.g_coeff @ np.sin(phi))
 
 
 @dataclass(frozen=True)

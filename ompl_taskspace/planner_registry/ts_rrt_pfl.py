@@ -28,6 +28,11 @@ it (``benchmarks/pfl_family_passive_rate.py``; docs/experiments.md E3, round 4).
 seeds 7-10 at 30000 planner calls it solved more member runs than the default at N = 5 and 10 but not clearly
 (paired, runs solved by one choice only: 7 against 3 and 5 against 3), and the uniform arm fewer (E3, round 4b).
 
+**Energy bound** (``energy_margin``, off by default): an extension ends before a state whose mechanical energy
+(the PFL model's: Pinocchio's kinetic plus potential energy) exceeds the goal state's by more than
+``energy_margin`` times the energy the swing-up gains from the start (``planners/ts_rrt_pfl.py``, "Energy
+bound"): a bound on the swing by the energy it carries, not by the rate of its passive base.
+
 **Torque budget** (``torque_ratio``, off by default): the steering's PFL computes its torques within
 ``torque_ratio`` times the chain's own holding torque (the largest static torque that holds the
 straight chain out horizontally, from the model's gravity torques), cut from the robot's bounds:
@@ -53,6 +58,7 @@ from ompl_taskspace.planners.ts_rrt import TSRRTOptions
 from ompl_taskspace.planners.ts_rrt_pfl import (
     KinodynamicTSRRT,
     SwingUpOptions,
+    energy_cap,
     make_swingup_controller,
     plan_margins,
 )
@@ -121,6 +127,14 @@ _PARAMS: tuple[Param, ...] = (
         "steered), held (the joints the shape task holds straight) or all",
         choices=RATE_JOINTS,
     ),
+    Param(
+        "energy_margin",
+        "float",
+        math.inf,
+        "an extension ends before a state whose mechanical energy (Pinocchio's kinetic plus potential) exceeds the "
+        "goal state's by more than this fraction of the energy the swing-up gains from the start (inf: off)",
+        low=0.0,
+    ),
     Param("rank_policy", "choice", "damp", "on a rank-condition failure: damp or refuse", choices=RANK_POLICIES),
     Param("min_margin", "float", 0.01, "rank-condition threshold on sigma_min", low=1e-12),
     Param("saturation", "choice", "scale", "torque saturation: scale or clip", choices=SATURATION_POLICIES),
@@ -186,6 +200,15 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
             angle_mask=[d.wraps for d in problem.robot.dofs],
         )
         steer.capture_cost = capture
+    margin = float(values.get("energy_margin", math.inf))
+    max_energy = math.inf
+    if math.isfinite(margin):
+        center = getattr(problem.goal, "center", None)
+        if center is None or np.size(center) != problem.layout.dim:
+            raise PlannerError(
+                "energy_margin needs a state goal (the bound is the goal state's energy plus the margin)"
+            )
+        max_energy = energy_cap(pfl.model.energy, np.asarray(problem.start, dtype=float), center, margin)
     approach_distance = float(values.get("approach_distance", 0.0))
     approach = None
     if approach_distance > 0:
@@ -207,6 +230,8 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
         approach_distance=approach_distance,
         max_state_rate=float(values.get("max_state_rate", math.inf)),
         rate_joints=rate_joints(pfl, problem.robot.actuated, str(values.get("rate_joints", "unsteered"))),
+        energy=pfl.model.energy if math.isfinite(max_energy) else None,
+        max_energy=max_energy,
     )
 
 
