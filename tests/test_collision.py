@@ -295,6 +295,44 @@ def test_segment_rect_distance_vs_brute_force():
     assert np.array_equal(pairs, D.ravel())
 
 
+def test_batched_narrow_phases_equal_the_distances_taken_one_by_one_bit_for_bit():
+    """The pairs' four endpoint distances and a box's four corners are evaluated in one batch: the same
+    numbers as the four separate evaluations (crossings, touching, zero-length and collinear segments too)."""
+    rng = np.random.default_rng(SEED + 9)
+    k = 400
+    a, b, c, d = (rng.uniform(-1, 1, (k, 2)) for _ in range(4))
+    b[:20] = a[:20]  # points
+    c[20:40], d[20:40] = a[20:40], b[20:40]  # the same segment
+    c[40:60] = b[40:60]  # touching at an end
+    d[60:80] = a[60:80] + 2.0 * (b[60:80] - a[60:80])  # collinear, overlapping
+    one_by_one = np.minimum(
+        np.minimum(point_segment_distance(a, c, d), point_segment_distance(b, c, d)),
+        np.minimum(point_segment_distance(c, a, b), point_segment_distance(d, a, b)),
+    )
+    crossing = segment_segment_distance(a, b, c, d) == 0.0
+    assert np.array_equal(segment_segment_distance(a, b, c, d)[~crossing], one_by_one[~crossing])
+    assert crossing.sum() >= 20
+    rects = np.c_[rng.uniform(-0.5, 0.5, (5, 2)), rng.uniform(0.05, 0.4, (5, 2)), rng.uniform(-math.pi, math.pi, 5)]
+    rects[0, 4] = 0.0
+    cos, sin = np.cos(rects[:, 4]), np.sin(rects[:, 4])
+
+    def local(p):
+        q = p[:, None, :] - rects[None, :, :2]
+        return np.stack((cos * q[..., 0] + sin * q[..., 1], -sin * q[..., 0] + cos * q[..., 1]), axis=-1)
+
+    la, lb = local(a), local(b)
+    half = np.broadcast_to(rects[None, :, 2:4], la.shape)
+    corners = np.full(la.shape[:-1], np.inf)
+    for sign in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+        corners = np.minimum(corners, point_segment_distance(np.asarray(sign) * half, la, lb))
+    dist = segment_rect_distance(a, b, rects)
+    inside = dist == 0.0
+    ends = np.minimum(*(np.sqrt((np.maximum(np.abs(p) - half, 0.0) ** 2).sum(-1)) for p in (la, lb)))
+    assert np.array_equal(dist[~inside], np.minimum(ends, corners)[~inside])
+    i, j = np.meshgrid(np.arange(k), np.arange(5), indexing="ij")
+    assert np.array_equal(segment_rect_pair_distance(a[i.ravel()], b[i.ravel()], rects[j.ravel()]), dist.ravel())
+
+
 # ---------------------------------------------------------------------------- broad phase
 def _true_self_pairs(a, b, radius):
     n = len(a)

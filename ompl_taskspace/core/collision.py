@@ -158,7 +158,7 @@ def point_segment_distance(p: FloatArray, a: FloatArray, b: FloatArray) -> Float
     """Distance from points ``p`` to segments ``[a, b]`` (broadcasting, last axis = 2)."""
     ab = b - a
     denom = (ab * ab).sum(-1)
-    t = np.clip(((p - a) * ab).sum(-1) / np.where(denom > 0, denom, 1.0), 0.0, 1.0)
+    t = (((p - a) * ab).sum(-1) / np.where(denom > 0, denom, 1.0)).clip(0.0, 1.0)
     closest = a + t[..., None] * ab
     return np.sqrt(((p - closest) ** 2).sum(-1))
 
@@ -171,8 +171,19 @@ def segment_segment_distance(a: FloatArray, b: FloatArray, c: FloatArray, d: Flo
     """Distance between segments ``[a, b]`` and ``[c, d]`` in the plane (broadcasting).
 
     Zero when they cross (proper orientation test); otherwise the smallest of the four
-    endpoint-to-segment distances, which is exact for two non-crossing segments.
+    endpoint-to-segment distances, which is exact for two non-crossing segments. For ``P`` pairs
+    (four ``(P, 2)`` arrays, a broad phase's candidates) the four orientations and the four
+    endpoint distances are each evaluated in one batch: the same arithmetic element by element.
     """
+    if a.ndim == 2 and a.shape == b.shape == c.shape == d.shape:
+        p = len(a)
+        ba, dc = b - a, d - c
+        orient = _cross(np.concatenate((ba, ba, dc, dc)), np.concatenate((c - a, d - a, a - c, b - c))).reshape(4, p)
+        crossing = (orient[0] * orient[1] < 0) & (orient[2] * orient[3] < 0)
+        four = point_segment_distance(
+            np.concatenate((a, b, c, d)), np.concatenate((c, c, a, a)), np.concatenate((d, d, b, b))
+        )
+        return np.where(crossing, 0.0, np.minimum.reduce(four.reshape(4, p), axis=0))
     d1 = _cross(b - a, c - a)
     d2 = _cross(b - a, d - a)
     d3 = _cross(d - c, a - c)
@@ -185,6 +196,16 @@ def segment_segment_distance(a: FloatArray, b: FloatArray, c: FloatArray, d: Flo
     return np.where(crossing, 0.0, dist)
 
 
+def _to_local(p: FloatArray, centre: FloatArray, c: FloatArray, s: FloatArray) -> FloatArray:
+    """Points ``p - centre`` rotated by ``-yaw`` (``c, s``: its cosine and sine), last axis 2."""
+    d = p - centre  # (..., 2), the shape of the result (c and s broadcast over its leading axes)
+    out = np.empty(d.shape)
+    d0, d1 = d[..., 0], d[..., 1]
+    out[..., 0] = c * d0 + s * d1
+    out[..., 1] = -s * d0 + c * d1
+    return out
+
+
 def segment_rect_distance(a: FloatArray, b: FloatArray, rects: FloatArray) -> FloatArray:
     """Distance from segments ``a, b`` ``(N, 2)`` to rectangles ``(M, 5)`` = (u, w, hu, hw, yaw).
 
@@ -193,59 +214,56 @@ def segment_rect_distance(a: FloatArray, b: FloatArray, rects: FloatArray) -> Fl
     endpoints' distances to the box and the box corners' distances to the segment (exact for a
     segment and a convex polygon that do not intersect).
     """
-    centre = rects[:, :2]
+    centre = rects[None, :, :2]
     c, s = np.cos(rects[:, 4]), np.sin(rects[:, 4])
-
-    def local(p: FloatArray) -> FloatArray:
-        d = p[:, None, :] - centre[None, :, :]
-        return np.stack((c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]), axis=-1)
-
-    return _segment_box_distance(local(a), local(b), rects[None, :, 2:4])
+    return _segment_box_distance(
+        _to_local(a[:, None, :], centre, c, s), _to_local(b[:, None, :], centre, c, s), rects[None, :, 2:4]
+    )
 
 
-def segment_rect_pair_distance(a: FloatArray, b: FloatArray, rects: FloatArray) -> FloatArray:
+def segment_rect_pair_distance(
+    a: FloatArray, b: FloatArray, rects: FloatArray, cos: FloatArray | None = None, sin: FloatArray | None = None
+) -> FloatArray:
     """Distance from each segment ``a[i], b[i]`` ``(P, 2)`` to its own rectangle ``rects[i]`` ``(P, 5)``.
 
     The same computation as :func:`segment_rect_distance`, element by element (``(P,)``), for
-    the few (link, rectangle) pairs a broad phase keeps.
+    the few (link, rectangle) pairs a broad phase keeps; ``cos``, ``sin``: the rectangles' yaw
+    cosines and sines when the caller has them (the same values it would compute).
     """
-    c, s = np.cos(rects[:, 4]), np.sin(rects[:, 4])
-
-    def local(p: FloatArray) -> FloatArray:
-        d = p - rects[:, :2]
-        return np.stack((c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]), axis=-1)
-
-    return _segment_box_distance(local(a), local(b), rects[:, 2:4])
+    c = np.cos(rects[:, 4]) if cos is None else cos
+    s = np.sin(rects[:, 4]) if sin is None else sin
+    centre = rects[:, :2]
+    return _segment_box_distance(_to_local(a, centre, c, s), _to_local(b, centre, c, s), rects[:, 2:4])
 
 
 def _segment_box_distance(la: FloatArray, lb: FloatArray, half: FloatArray) -> FloatArray:
-    """Distance from segments ``[la, lb]`` to the boxes ``|x| <= half`` in the boxes' frames (broadcasting, last axis 2)."""
-    # intersection: parametric clip of a + t (b - a) against |x| <= hu, |y| <= hw
+    """Distance from segments ``[la, lb]`` to the boxes ``|x| <= half`` in the boxes' frames (broadcasting, last axis 2).
+
+    Intersection: the parametric clip of ``a + t (b - a)`` against ``|x| <= hu`` and ``|y| <= hw``
+    (both axes in one evaluation: ``t0 = max(0, lo_u, lo_w) <= t1 = min(1, hi_u, hi_w)``); otherwise
+    the least of the endpoints' distances to the box and the corners' distances to the segment (the
+    two endpoints and the four corners each in one evaluation; minima are exact, so the order of the
+    comparisons changes no value).
+    """
     d = lb - la
-    t0 = np.zeros(la.shape[:-1])
-    t1 = np.ones(la.shape[:-1])
+    if half.shape != la.shape:
+        half = np.broadcast_to(half, la.shape)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for k in range(2):
-            h = half[..., k]
-            dk = d[..., k]
-            ak = la[..., k]
-            inv = 1.0 / dk
-            ta = (-h - ak) * inv
-            tb = (h - ak) * inv
-            lo = np.where(dk != 0, np.minimum(ta, tb), np.where(np.abs(ak) <= h, -np.inf, np.inf))
-            hi = np.where(dk != 0, np.maximum(ta, tb), np.where(np.abs(ak) <= h, np.inf, -np.inf))
-            t0 = np.maximum(t0, lo)
-            t1 = np.minimum(t1, hi)
+        inv = 1.0 / d
+        ta = (-half - la) * inv
+        tb = (half - la) * inv
+    moving = d != 0
+    inside = np.abs(la) <= half
+    lo = np.where(moving, np.minimum(ta, tb), np.where(inside, -np.inf, np.inf))
+    hi = np.where(moving, np.maximum(ta, tb), np.where(inside, np.inf, -np.inf))
+    t0 = np.maximum(np.maximum(0.0, lo[..., 0]), lo[..., 1])
+    t1 = np.minimum(np.minimum(1.0, hi[..., 0]), hi[..., 1])
     hit = t0 <= t1
-
-    def point_box(p: FloatArray) -> FloatArray:
-        q = np.maximum(np.abs(p) - half, 0.0)
-        return np.sqrt((q * q).sum(-1))
-
-    dist = np.minimum(point_box(la), point_box(lb))
-    for sgn in _CORNER_SIGNS:
-        corner = np.broadcast_to(sgn * half, la.shape)
-        dist = np.minimum(dist, point_segment_distance(corner, la, lb))
+    q = np.maximum(np.abs(np.array((la, lb))) - half, 0.0)
+    ends = np.sqrt((q * q).sum(-1))
+    # the four corners' distances to the segments in one evaluation (the same arithmetic element by element)
+    corners = _CORNER_SIGNS.reshape((4,) + (1,) * (la.ndim - 1) + (2,)) * half
+    dist = np.minimum(np.minimum(ends[0], ends[1]), np.minimum.reduce(point_segment_distance(corners, la, lb), axis=0))
     return np.where(hit, 0.0, dist)
 
 
@@ -267,8 +285,9 @@ class PlanarChainChecker:
       ``D = l_max + 2 r`` (two capsules can touch only if their midpoints are within
       ``l_i/2 + l_j/2 + 2r <= D``), pairs from each cell and half of its neighbours found by
       ``searchsorted`` on the sorted cell keys (``O(N log N)``, no ``O(N^2)`` pair loop; chains of
-      at most :attr:`BRUTE_FORCE_LINKS` links test the midpoints of every pair at once instead,
-      which is cheaper there), then the exact segment-segment distance on the candidate pairs.
+      at most :attr:`BRUTE_FORCE_LINKS` links compare the midpoints of every pair at once instead, one
+      ``N x N`` evaluation, which is cheaper there: the same pairs in the same order, whose contacts
+      the grid never misses), then the exact segment-segment distance on the candidate pairs.
 
     Args:
         chain: The chain's closed-form kinematics.
@@ -278,7 +297,7 @@ class PlanarChainChecker:
     """
 
     #: up to this many links the self-collision broad phase takes every pair instead of the grid
-    BRUTE_FORCE_LINKS = 48
+    BRUTE_FORCE_LINKS = 128
     #: neighbour cells visited from each cell (with the cell itself: every adjacent pair once)
     _HALF_NEIGHBOURS = ((1, 0), (-1, 1), (0, 1), (1, 1))
 
@@ -305,7 +324,7 @@ class PlanarChainChecker:
         self._rect_reach = self.rects[:, 2:4] + margin
         n = chain.n_links
         # short chains: every pair (i, j >= i + 2) is cheaper than building the grid
-        self._all_pairs = np.stack(np.triu_indices(n, k=2), axis=1) if n <= self.BRUTE_FORCE_LINKS else None
+        self._pair_mask = np.triu(np.ones((n, n), dtype=bool), k=2) if n <= self.BRUTE_FORCE_LINKS else None
         self.checks = 0
 
     def is_free(self, q: FloatArray) -> bool:
@@ -335,7 +354,8 @@ class PlanarChainChecker:
             seg = near[:-1] | near[1:]
             if seg.any():
                 k, j = np.nonzero(seg)  # row-major: lowest link first, then lowest rectangle
-                hit = np.flatnonzero(segment_rect_pair_distance(a[k], b[k], self.rects[j]) <= r)
+                dist = segment_rect_pair_distance(a[k], b[k], self.rects[j], c[j], s[j])
+                hit = np.flatnonzero(dist <= r)
                 if hit.size:
                     return f"link{k[hit[0]]} and rect {j[hit[0]]}"
         if self.self_collision and len(a) > 2:
@@ -349,10 +369,15 @@ class PlanarChainChecker:
         n = len(a)
         mid = 0.5 * (a + b)
         size = self.cell * (1 + 1e-9) + 1e-12
-        if self._all_pairs is not None and n == self.chain.n_links:
-            pairs = self._all_pairs
-            dm = mid[pairs[:, 0]] - mid[pairs[:, 1]]
-            return pairs[(dm[:, 0] * dm[:, 0] + dm[:, 1] * dm[:, 1]) <= size * size]
+        if self._pair_mask is not None and n == self.chain.n_links:
+            # every pair j >= i + 2 at once, in row-major order (sorted as the grid's pairs are); the grid
+            # below keeps only pairs in adjacent cells, which holds every pair closer than the cell size
+            mu, mw = mid[:, 0], mid[:, 1]
+            du = mu[:, None] - mu[None, :]
+            dw = mw[:, None] - mw[None, :]
+            close = (du * du + dw * dw) <= size * size
+            close &= self._pair_mask
+            return np.stack(np.nonzero(close), axis=1)
         cells = np.floor(mid / size).astype(np.int64)
         cells -= cells.min(axis=0)
         width = int(cells[:, 1].max()) + 2
