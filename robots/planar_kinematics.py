@@ -35,6 +35,8 @@ FloatArray = NDArray[np.float64]
 
 #: Which 3D axes a planar chain's in-plane coordinates (u, w) map to, and the joint axis.
 PLANES: dict[str, tuple[int, int]] = {"xy": (0, 1), "xz": (0, 2)}
+#: single configurations :class:`PlanarChain` remembers (with their cosines, points, end effector, Jacobian)
+MEMO_SIZE = 4
 
 
 @dataclass(frozen=True)
@@ -54,9 +56,11 @@ class PlanarChain:
     base: tuple[float, float] = (0.0, 0.0)
     base_angle: float = 0.0
     plane: str = "xy"
-    #: the last single configuration given to :meth:`points` or :meth:`end_effector`, the cosines
-    #: and sines of its absolute link angles, and (once asked for) its points and end effector
-    _memo: list = field(default_factory=lambda: [None, None, None, None], init=False, repr=False, compare=False)
+    #: the last few single configurations given to :meth:`points`, :meth:`end_effector` or :meth:`jacobian`
+    #: (most recent first, at most :data:`MEMO_SIZE`), each ``[q, cos phi, sin phi, points, end effector,
+    #: Jacobian]`` with the last three filled once asked for (:meth:`_single`)
+    _memo: list = field(default_factory=list, init=False, repr=False, compare=False)
+    _base: FloatArray = field(default=None, init=False, repr=False, compare=False)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         lengths = np.asarray(self.lengths, dtype=float).reshape(-1)
@@ -66,6 +70,9 @@ class PlanarChain:
             raise InvalidValueError("plane", self.plane, f"one of {sorted(PLANES)}")
         object.__setattr__(self, "lengths", lengths)
         lengths.setflags(write=False)
+        base = np.asarray(self.base, dtype=float)
+        base.setflags(write=False)
+        object.__setattr__(self, "_base", base)
 
     @property
     def n_links(self) -> int:
@@ -80,21 +87,34 @@ class PlanarChain:
         return self.base_angle + np.cumsum(q, axis=-1)
 
     def _single(self, q: FloatArray) -> list:
-        """The memo of one configuration ``q`` (shape ``(N,)``): ``[q, (cos phi, sin phi), points, end effector]``.
+        """The memo of one configuration ``q`` (shape ``(N,)``): ``[q, cos phi, sin phi, points, end effector, J]``.
 
-        One forward-kinematics evaluation per state, shared by everything that asks for that state
-        in a row: a planner's validity check (:meth:`points`), its task projection
-        (:meth:`end_effector`) and its controller's Jacobian (:meth:`jacobian`, from the points)
-        evaluate ``cos`` and ``sin`` of the ``N`` absolute angles once (the cost of FK: a
-        1500-link chain about 50 us) and compare ``q`` (about 2 us) for the others. The values are
-        those computed without the memo, bit for bit (the same expressions of the same cosines).
+        One forward-kinematics evaluation per state, shared by everything that asks for that state:
+        a planner's validity check (:meth:`points`), its task projection (:meth:`end_effector`) and
+        its controller's Jacobian (:meth:`jacobian`, from the points) evaluate ``cos`` and ``sin`` of
+        the ``N`` absolute angles once (the cost of FK: a 1500-link chain about 50 us) and compare
+        ``q`` (about 2 us) for the others. The last :data:`MEMO_SIZE` configurations are kept, so a
+        state asked for again after a few others (a planner's retry from a node after the states its
+        blocked command reached) is not evaluated again. The values are those computed without the
+        memo, bit for bit (the same expressions of the same cosines); a configuration with a NaN
+        never equals one remembered and is evaluated each time.
         """
         memo = self._memo
-        memo_q = memo[0]
-        if memo_q is None or memo_q.shape != q.shape or not np.array_equal(memo_q, q):
-            phi = self.absolute_angles(q)
-            memo[:] = [q.copy(), (np.cos(phi), np.sin(phi)), None, None]
-        return memo
+        last = q[-1]
+        for k, entry in enumerate(memo):
+            seen = entry[0]
+            # the last coordinate first: it differs between nearly all distinct states (a joint window
+            # holds the first joints, never the last), which rejects them without a whole comparison
+            if seen[-1] == last and seen.shape == q.shape and (seen == q).all():
+                if k:
+                    memo.insert(0, memo.pop(k))
+                return entry
+        phi = q.cumsum()  # absolute_angles(q), without np.cumsum's dispatch
+        phi += self.base_angle
+        entry = [q.copy(), np.cos(phi), np.sin(phi), None, None, None]
+        memo.insert(0, entry)
+        del memo[MEMO_SIZE:]
+        return entry
 
     def points(self, q: FloatArray) -> FloatArray:
         """Joint positions ``(..., N + 1, 2)``: base first, end effector last.
@@ -104,14 +124,18 @@ class PlanarChain:
         cosines and sines of its angles are shared with :meth:`end_effector` (:meth:`_single`).
         """
         q = np.asarray(q, dtype=float)
-        if q.ndim == 1:
-            memo = self._single(q)
-            if memo[2] is None:
-                memo[2] = self._points(*memo[1])
-                memo[2].setflags(write=False)
-            return memo[2]
+        if q.ndim == 1 and q.size:
+            return self._entry_points(self._single(q))
         phi = self.absolute_angles(q)
         return self._points(np.cos(phi), np.sin(phi))
+
+    def _entry_points(self, entry: list) -> FloatArray:
+        """The (read-only) points of a memo entry of :meth:`_single`, computed once."""
+        pts = entry[3]
+        if pts is None:
+            pts = entry[3] = self._points_one(entry[1], entry[2])
+            pts.setflags(write=False)
+        return pts
 
     def _points(self, cos: FloatArray, sin: FloatArray) -> FloatArray:
         """Joint positions from the cosines and sines of the absolute link angles."""
@@ -119,34 +143,68 @@ class PlanarChain:
         out = np.empty(cos.shape[:-1] + (self.n_links + 1, 2))
         out[..., 0, :] = self.base
         np.cumsum(steps, axis=-2, out=out[..., 1:, :])
-        out[..., 1:, :] += np.asarray(self.base)
+        out[..., 1:, :] += self._base
+        return out
+
+    def _points_one(self, cos: FloatArray, sin: FloatArray) -> FloatArray:
+        """:meth:`_points` of one configuration, the same products and sums without ``np.stack``."""
+        n = cos.shape[0]
+        steps = np.empty((n, 2))
+        np.multiply(cos, self.lengths, out=steps[:, 0])
+        np.multiply(sin, self.lengths, out=steps[:, 1])
+        out = np.empty((n + 1, 2))
+        out[0] = self._base
+        steps.cumsum(axis=0, out=out[1:])
+        out[1:] += self._base
         return out
 
     def end_effector(self, q: FloatArray) -> FloatArray:
         """End-effector position ``(..., 2)`` (for one ``q``, from the shared memo of :meth:`_single`)."""
         q = np.asarray(q, dtype=float)
-        if q.ndim == 1:
-            memo = self._single(q)
-            if memo[3] is None:
-                memo[3] = self._end_effector(*memo[1])
-            return memo[3].copy()
+        if q.ndim == 1 and q.size:
+            entry = self._single(q)
+            ee = entry[4]
+            if ee is None:
+                lengths = self.lengths
+                ee = entry[4] = np.array(((lengths * entry[1]).sum(), (lengths * entry[2]).sum())) + self._base
+            return ee.copy()
         phi = self.absolute_angles(q)
         return self._end_effector(np.cos(phi), np.sin(phi))
 
     def _end_effector(self, cos: FloatArray, sin: FloatArray) -> FloatArray:
         """``base + (sum l cos phi, sum l sin phi)`` from the cosines and sines of the absolute angles."""
-        return np.asarray(self.base) + np.stack(((self.lengths * cos).sum(-1), (self.lengths * sin).sum(-1)), axis=-1)
+        return self._base + np.stack(((self.lengths * cos).sum(-1), (self.lengths * sin).sum(-1)), axis=-1)
 
     def jacobian(self, q: FloatArray, points: FloatArray | None = None) -> FloatArray:
         """End-effector Jacobian ``(..., 2, N)``: ``J[:, i] = R90 (p_N - p_i)``.
+
+        For one configuration (without ``points``) it is remembered with the configuration's points
+        (:meth:`_single`); the caller gets its own copy.
 
         Args:
             q: Joint angles ``(..., N)``.
             points: Optional precomputed :meth:`points` of ``q`` (saves one FK).
         """
+        if points is None:
+            q = np.asarray(q, dtype=float)
+            if q.ndim == 1 and q.size:
+                entry = self._single(q)
+                jac = entry[5]
+                if jac is None:
+                    jac = entry[5] = self._jacobian_one(self._entry_points(entry))
+                return jac.copy()
         p = self.points(q) if points is None else points
         d = p[..., -1:, :] - p[..., :-1, :]  # (..., N, 2): p_N - p_i
         return np.stack((-d[..., 1], d[..., 0]), axis=-2)
+
+    @staticmethod
+    def _jacobian_one(p: FloatArray) -> FloatArray:
+        """:meth:`jacobian` from the points ``(N + 1, 2)`` of one configuration, without ``np.stack``."""
+        d = p[-1] - p[:-1]
+        jac = np.empty((2, d.shape[0]))
+        np.negative(d[:, 1], out=jac[0])
+        jac[1] = d[:, 0]
+        return jac
 
     def point_jacobian(self, q: FloatArray, j: int) -> FloatArray:
         """Jacobian ``(2, N)`` of the joint position ``p_j`` (``0 <= j <= N``) for one ``q``."""

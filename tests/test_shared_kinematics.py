@@ -1,11 +1,11 @@
 """One forward-kinematics evaluation per state, shared by collision, task projection and Jacobian.
 
-``PlanarChain`` remembers the cosines and sines of the last single configuration it was asked
-about; the properties: every value equals the one computed without the memo bit for bit (the
+``PlanarChain`` remembers the cosines and sines (and points, end effector, Jacobian) of the last
+few single configurations it was asked about; the properties: every value equals the one computed without the memo bit for bit (the
 batch path, which never uses it), whatever the order of the questions; a state asked for by the
 validity check, the task projection and the Jacobian in a row costs one evaluation of ``cos``
 over its angles; a caller changing its array afterwards, or the returned end effector, changes
-nothing the memo returns later.
+nothing the memo returns later; a state asked for again after a few others is not evaluated again.
 """
 
 from __future__ import annotations
@@ -80,3 +80,50 @@ def test_the_memo_is_not_changed_by_its_callers() -> None:
     assert np.array_equal(chain.end_effector(q_used), expected_ee)
     assert np.array_equal(chain.points(q_used), expected_pts)
     assert not np.array_equal(chain.end_effector(q), expected_ee)
+
+
+def test_a_state_asked_again_after_a_few_others_is_not_evaluated_again(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The memo keeps the last ``MEMO_SIZE`` configurations (a retry from a node after its blocked states)."""
+    chain = _chain(40)
+    calls = [0]
+    cos = np.cos
+
+    def counting_cos(x, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202 (a numpy ufunc's stand-in)
+        calls[0] += 1
+        return cos(x, *args, **kwargs)
+
+    fake_np = type(np)("numpy_counting")
+    fake_np.__dict__.update(np.__dict__)
+    fake_np.cos = counting_cos
+    monkeypatch.setattr(pk, "np", fake_np)
+    rng = np.random.default_rng(7)
+    states = [rng.uniform(-1, 1, chain.n_links) for _ in range(pk.MEMO_SIZE)]
+    expected = [(chain.points(q[None, :])[0], chain.jacobian(q[None, :])[0]) for q in states]
+    calls[0] = 0
+    for q in states:
+        chain.jacobian(q)
+    assert calls[0] == pk.MEMO_SIZE
+    for q, (pts, jac) in zip(reversed(states), reversed(expected), strict=True):  # each one still remembered
+        assert np.array_equal(chain.points(q.copy()), pts) and np.array_equal(chain.jacobian(q), jac)
+    assert calls[0] == pk.MEMO_SIZE
+    chain.end_effector(rng.uniform(-1, 1, chain.n_links))  # one more: the least recently asked goes
+    chain.points(states[-1])
+    assert calls[0] == pk.MEMO_SIZE + 2
+    same_last = states[0].copy()
+    same_last[0] += 0.25  # equal in the last coordinate only: another state
+    assert not np.array_equal(chain.points(same_last), expected[0][0])
+    nan = np.full(chain.n_links, np.nan)
+    before = calls[0]
+    chain.points(nan)
+    chain.points(nan)
+    assert calls[0] == before + 2  # a NaN never equals what the memo holds
+
+
+def test_the_memo_jacobian_is_the_caller_s_own() -> None:
+    chain = _chain(12)
+    q = np.linspace(-0.5, 0.7, 12)
+    jac = chain.jacobian(q)
+    expected = jac.copy()
+    jac[:] = 0.0
+    assert np.array_equal(chain.jacobian(q), expected)
+    assert np.array_equal(chain.jacobian(q), chain.jacobian(q[None, :])[0])
