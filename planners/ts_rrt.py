@@ -229,6 +229,47 @@ DOMAIN_FACTOR = 2.0
 #: the profile categories of :attr:`TSRRT.timing` [s]
 TIMING_KEYS = ("nearest neighbour", "controller", "propagation", "validity", "task projection", "goal", "total")
 
+# numpy.linalg's eigvalsh and solve are LAPACK gufuncs (numpy.linalg._umath_linalg) behind argument checks (stacked,
+# square, common type, result casts): on a 2 x 2 system the call takes about twice as long as the gufunc within an
+# errstate of its own (measured 10-13 us against 5 us). For finite float64 arrays the gufunc alone computes the same
+# numbers bit for bit (its floating-point warnings off, as numpy.linalg turns them off); a non-finite input or
+# result (a singular system) is computed again by numpy.linalg, which then raises or returns exactly what it always
+# did. Without the private module, numpy.linalg's functions are used.
+try:
+    from numpy.linalg import _umath_linalg as _LAPACK
+except ImportError:  # pragma: no cover - every numpy 1.x and 2.x has it
+    _LAPACK = None
+_EYES: dict[int, FloatArray] = {}
+
+
+def _eigvalsh(A: FloatArray) -> FloatArray:
+    """``np.linalg.eigvalsh(A)`` of a float64 symmetric ``(p, p)`` matrix (ascending eigenvalues)."""
+    if _LAPACK is not None and np.isfinite(A).all():
+        with np.errstate(all="ignore"):
+            w = _LAPACK.eigvalsh_lo(A, signature="d->d")
+        if np.isfinite(w).all():
+            return w
+    return np.linalg.eigvalsh(A)
+
+
+def _solve(A: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.linalg.solve(A, b)`` of a float64 ``(p, p)`` matrix and a ``(p,)`` vector."""
+    if _LAPACK is not None and np.isfinite(A).all() and np.isfinite(b).all():
+        with np.errstate(all="ignore"):
+            x = _LAPACK.solve1(A, b, signature="dd->d")
+        if np.isfinite(x).all():
+            return x
+    return np.linalg.solve(A, b)
+
+
+def _eye(p: int) -> FloatArray:
+    """The ``(p, p)`` identity (one read-only array per size)."""
+    eye = _EYES.get(p)
+    if eye is None:
+        eye = _EYES[p] = np.eye(p)
+        eye.setflags(write=False)
+    return eye
+
 
 @dataclass(frozen=True)
 class TSRRTOptions:
@@ -449,6 +490,7 @@ class TSRRT(TreePlanner):
         self.task_sampler = task_sampler
         self.clearance = clearance
         self.controller: Any = controller
+        self._own_controller: Any = None  # the default controller, once _setup has built it
         low, high = task_space.bounds
         self.task_low = np.asarray(low, dtype=float).reshape(-1)
         self.task_high = np.asarray(high, dtype=float).reshape(-1)
@@ -502,6 +544,9 @@ class TSRRT(TreePlanner):
             self.controller = KinematicTaskController.from_space_information(
                 self.si, self._memo_task, self.options.controller_options(), clearance=self.clearance
             )
+        # the controller built here from the SpaceInformation: its commands are already within the control
+        # bounds and durations (:meth:`_as_command`)
+        self._own_controller = self.controller if self._given_controller is None else None
         self._configuration_command = getattr(self.controller, "configuration_command", None)
         self._window_null_step = getattr(self.controller, "window_null_step", None)
         self._follow_ok = self._follow_applies()
@@ -743,13 +788,17 @@ class TSRRT(TreePlanner):
                 log.info("%s: the controller refused a command: %s", self.getName(), exc)
             cmd = None
         self.timing["controller"] += time.perf_counter() - t0
-        if cmd is not None and not np.all(np.isfinite(cmd.control)):
-            self.stats["controller refusals"] += 1
-            return None
-        return cmd
+        return cmd  # finite: _as_command returns no other
 
     def _as_command(self, result: Any, controller: Any) -> Command:
-        """What ``controller`` returned as a command clipped to the control bounds and durations."""
+        """What ``controller`` returned as a command clipped to the control bounds and durations.
+
+        A finite :class:`Command` of the planner's own kinematic controller is returned as it is: that
+        controller was built from the SpaceInformation's control bounds and durations and clips its commands
+        to them itself (``command_for_step``), so :func:`as_command` would return the same values.
+        """
+        if controller is self._own_controller and type(result) is Command and np.isfinite(result.control).all():
+            return result
         sysm = self.system
         assert sysm is not None
         return as_command(
@@ -938,11 +987,11 @@ class TSRRT(TreePlanner):
             J = np.asarray(self._memo_task.jacobian(x), dtype=float)[:, first:n_q]
             dy = np.asarray(target, dtype=float) - self._memo_task.project(x)
             A = J @ J.T
-            w = np.linalg.eigvalsh(A)
+            w = _eigvalsh(A)
             eps = self.options.damping
             lam2 = max(0.0, eps * eps * float(w[-1]) - float(w[0]))
             x_target = np.array(x, dtype=float)
-            x_target[first:n_q] += J.T @ np.linalg.solve(A + (lam2 + 1e-300) * np.eye(len(A)), dy)
+            x_target[first:n_q] += J.T @ _solve(A + (lam2 + 1e-300) * _eye(len(A)), dy)
             if self._window_null_step is not None:  # the controller's null-space objective over the window
                 z = self._window_null_step(x_target, J, first)  # at where the window's task step leads
                 if z is not None:
@@ -965,18 +1014,24 @@ class TSRRT(TreePlanner):
         """The last valid state of ``steps`` propagation steps under ``u`` and how many were valid."""
         sysm = self.system
         assert sysm is not None
-        timing = self.timing
-        for k in range(steps):
-            t0 = time.perf_counter()
-            x1 = sysm.propagate(x, u)
-            t1 = time.perf_counter()
-            ok = self._state_ok(x1)
-            timing["propagation"] += t1 - t0
-            timing["validity"] += time.perf_counter() - t1
+        propagate, state_ok, clock = sysm.propagate, self._state_ok, time.perf_counter
+        t_prop = t_valid = 0.0
+        k = 0
+        while k < steps:
+            t0 = clock()
+            x1 = propagate(x, u)
+            t1 = clock()
+            ok = state_ok(x1)
+            t_prop += t1 - t0
+            t_valid += clock() - t1
             if not ok:
-                return x, k
+                break
             x = x1
-        return x, steps
+            k += 1
+        timing = self.timing
+        timing["propagation"] += t_prop
+        timing["validity"] += t_valid
+        return x, k
 
     def _extend(self, i_near: int, y_rand: FloatArray, ptc: Any) -> int:
         """Extend node ``i_near`` toward the task value ``y_rand``; the index of a goal node or -1."""
@@ -1157,7 +1212,7 @@ class TSRRT(TreePlanner):
             J = J[:, first:n_q]
             A = J @ J.T
             dq = dx[first:n_q]
-            dq -= J.T @ np.linalg.solve(A + (1e-6 * float(np.trace(A)) + 1e-300) * np.eye(len(A)), J @ dq)
+            dq -= J.T @ _solve(A + (1e-6 * float(A.trace()) + 1e-300) * _eye(len(A)), J @ dq)
         self.timing["controller"] += time.perf_counter() - t0
         norm = float(self._metric.distance(x + dx, x))
         if not norm > 0:
@@ -1187,7 +1242,8 @@ class _MemoTaskSpace(TaskSpace):
 
     def project(self, x: FloatArray) -> FloatArray:
         x = np.asarray(x, dtype=float)
-        if self._x is not None and self._x.shape == x.shape and np.array_equal(self._x, x):
+        seen = self._x
+        if seen is not None and seen.shape == x.shape and (seen == x).all():  # np.array_equal, without its checks
             return self._y.copy()  # type: ignore[union-attr]
         y = np.asarray(self.base.project(x), dtype=float).reshape(-1)
         self._x, self._y = x.copy(), y
