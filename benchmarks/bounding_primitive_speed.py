@@ -33,8 +33,17 @@ before it (``baseline_75eb8f8`` among the committed results) timed that one, so 
 with ``--settle``. The committed reports: ``SPEED.md`` (chaining) and ``settle/SPEED.md``, each
 beside a baseline run in ``baseline_<commit>/`` and ``baseline_<commit>_settle/``.
 
+Outcome statistics: ``speed.json`` keeps each timed primitive's status and duration and each valid
+one's end velocities, and beside a baseline that has them too ``SPEED.md`` compares the two runs'
+primitives statistically (:func:`outcome_test`, a chi-square test of the outcome counts;
+:func:`distribution_test`, two-sample Kolmogorov-Smirnov tests of the durations and end
+velocities; per terrain and pooled; scipy): for a change that keeps the behaviour but not its bits
+(``--control-every``, the controller's rate), where the two runs' walks part after the first
+primitive that ends otherwise and "same results" says no.
+
 Seeds: the default ``--seed 1000`` is the evaluation walk; the primitives the simulation was
-optimised on came from other seeds.
+optimised on, and the control period chosen on, came from other seeds (the development walk,
+``--seed 2000``).
 
 Writes ``SPEED.md`` and ``speed.json`` to ``--out`` (default
 ``benchmarks/results/bounding_primitive_speed``); nothing in them is typed by hand.
@@ -119,11 +128,21 @@ def reference_ms(robot: Any, repeats: int = 2000) -> float:
 
 
 def time_terrain(
-    terrain: str, primitives: int, seed: int, warmup: int, settle: bool = False, repeats: int = 1
+    terrain: str,
+    primitives: int,
+    seed: int,
+    warmup: int,
+    settle: bool = False,
+    repeats: int = 1,
+    control_every: int | None = None,
 ) -> dict[str, Any]:
     """Time ``primitives`` primitives of the walk on ``terrain`` (module docstring; ``settle``: hop-and-settle;
-    ``repeats``: the fastest of that many runs of each primitive)."""
-    problem = make_problem("bounding", {"terrain": terrain, "settle": "true" if settle else "false"})
+    ``repeats``: the fastest of that many runs of each primitive; ``control_every``: the problem's
+    ``control_every``, None for its default)."""
+    params = {"terrain": terrain, "settle": "true" if settle else "false"}
+    if control_every is not None:
+        params["control_every"] = str(control_every)
+    problem = make_problem("bounding", params)
     dyn: Any = problem.dynamics  # BoundingDynamics
     pairs = walk(dyn, problem.start, primitives + warmup, seed)
     for x, u in pairs[:warmup]:
@@ -134,6 +153,10 @@ def time_terrain(
     cpu_ms: list[float] = []
     outcomes: Counter[str] = Counter()
     digest = hashlib.sha256()  # every primitive's status, end state and duration, bit for bit
+    statuses: list[str] = []
+    durations: list[float] = []
+    end_velocities: list[list[float]] = []  # (x', z', pitch') at the end of each valid primitive
+    control0 = getattr(sim, "control_steps", None)  # a counter older versions do not have
     clock, cpu_clock = time.perf_counter, time.thread_time
     ref = [reference_ms(problem.robot)]
     cpu0 = time.process_time()
@@ -150,11 +173,16 @@ def time_terrain(
         cpu_ms.append(1e3 * used)
         outcomes[res.status] += 1
         digest.update(f"{res.status} {res.duration.hex()} ".encode() + np.asarray(res.x, dtype=float).tobytes())
+        statuses.append(res.status)
+        durations.append(float(res.duration))
+        if res.ok:
+            end_velocities.append([float(c) for c in res.x[7:10]])
     cpu = time.process_time() - cpu0
     ref.append(reference_ms(problem.robot))
     lo, hi = median_interval(ms)
     clo, chi = median_interval(cpu_ms)
     steps = None if steps0 is None else (sim.integration_steps - steps0) / max(len(ms) * repeats, 1)
+    controls = None if control0 is None else (sim.control_steps - control0) / max(len(ms) * repeats, 1)
     return {
         "terrain": terrain,
         "primitives": len(ms),
@@ -163,6 +191,8 @@ def time_terrain(
         "total_s": sum(ms) / 1e3,
         "cpu_s": cpu,
         "steps_per_primitive": steps,
+        "control_steps_per_primitive": controls,
+        "control_every": getattr(dyn.options, "control_every", 1),
         "ms_median": float(np.median(ms)),
         "ms_median_ci95": [lo, hi],
         "ms_mean": float(np.mean(ms)),
@@ -173,6 +203,9 @@ def time_terrain(
         "reference_ms": float(np.mean(ref)),
         "ms": ms,
         "cpu_ms": cpu_ms,
+        "statuses": statuses,
+        "durations": durations,
+        "end_velocities": end_velocities,
     }
 
 
@@ -265,14 +298,17 @@ def write_report(
         f"{'' if meta.get('repeats', 1) == 1 else ', the fastest of ' + str(meta['repeats']) + ' runs of each'}. "
         "Median with its distribution-free 95 % interval (order statistics).",
         "",
-        "| terrain | primitives | total [s] (process CPU) | steps / primitive | ms / primitive: median [95 % interval] | mean | p90 |"
+        "| terrain | primitives | total [s] (process CPU) | steps / primitive | control steps / primitive |"
+        " ms / primitive: median [95 % interval] | mean | p90 |"
         " CPU ms / primitive: median [95 % interval] | reference workload [ms] | outcomes |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         lo, hi = r["ms_median_ci95"]
         outcomes = ", ".join(f"{k} {v}" for k, v in r["outcomes"].items())
         steps = "n/a" if r["steps_per_primitive"] is None else f"{r['steps_per_primitive']:.1f}"
+        controls = r.get("control_steps_per_primitive")
+        steps += " | n/a" if controls is None else f" | {controls:.1f} (every {r.get('control_every', 1)})"
         lines.append(
             f"| {r['terrain']} | {r['primitives']} | {r['total_s']:.2f} ({r['cpu_s']:.2f} CPU) | {steps} | "
             f"{r['ms_median']:.2f} [{lo:.2f}, {hi:.2f}] | {r['ms_mean']:.2f} | {r['ms_p90']:.2f} | "
@@ -282,6 +318,7 @@ def write_report(
         baseline = [(str(meta.get("baseline", "")), baseline)]
     for path, run in baseline or []:
         lines += _baseline_section(results, path, run)
+        lines += _outcome_section(results, path, run)
     lines.append("")
     (out / "SPEED.md").write_text("\n".join(lines))
 
@@ -327,6 +364,90 @@ def _baseline_section(results: list[dict[str, Any]], path: str, baseline: dict[s
     return lines
 
 
+#: outcomes rarer than this (both runs together) are pooled into one category for the chi-square test
+RARE_OUTCOME = 5
+
+
+def outcome_test(base: list[str], this: list[str]) -> tuple[float, int, float]:
+    """Chi-square test of homogeneity of two runs' outcome counts: ``(statistic, dof, p)``.
+
+    The 2 x K table of counts (one row per run, one column per outcome; outcomes seen fewer than
+    ``RARE_OUTCOME`` times in the two runs together pooled into one column, so that no expected
+    count is tiny) is tested with Pearson's statistic ``sum (O - E)^2 / E`` against chi-square with
+    ``K - 1`` degrees of freedom (``scipy.stats.chi2_contingency``, no continuity correction). One
+    outcome only: ``(0, 0, 1)``.
+    """
+    from scipy.stats import chi2_contingency
+
+    cb, cr = Counter(base), Counter(this)
+    total = cb + cr
+    common = sorted(k for k, n in total.items() if n >= RARE_OUTCOME)
+    rare = [k for k in total if k not in common]
+    rows = [[c[k] for k in common] + ([sum(c[k] for k in rare)] if rare else []) for c in (cb, cr)]
+    if len(rows[0]) < 2:
+        return 0.0, 0, 1.0
+    res = chi2_contingency(np.array(rows), correction=False)
+    return float(res.statistic), int(res.dof), float(res.pvalue)
+
+
+def distribution_test(base: list[float], this: list[float]) -> tuple[float, float, float]:
+    """Two-sample Kolmogorov-Smirnov test of two samples: ``(median of base, median of this, p)``
+    (``scipy.stats.ks_2samp``, exact or asymptotic as it chooses; NaN without both samples)."""
+    from scipy.stats import ks_2samp
+
+    if not base or not this:
+        return math.nan, math.nan, math.nan
+    return float(np.median(base)), float(np.median(this)), float(ks_2samp(base, this).pvalue)
+
+
+def _outcome_section(results: list[dict[str, Any]], path: str, baseline: dict[str, Any]) -> list[str]:
+    """The lines of ``SPEED.md`` that compare the primitives' outcomes with the baseline run's, statistically."""
+    base = {r["terrain"]: r for r in baseline["terrains"]}
+    pairs = [(r, base[r["terrain"]]) for r in results if r["terrain"] in base and "statuses" in base[r["terrain"]]]
+    if not pairs:
+        return []
+    lines = [
+        "",
+        f"### Outcomes beside `{path}`",
+        "",
+        "Each run's own walk (the same seed; once a primitive ends otherwise, the walks part, so these are two "
+        "samples of the walk's primitives, not the same primitives): the outcome counts (chi-square test of "
+        f"homogeneity, outcomes seen fewer than {RARE_OUTCOME} times in both runs together pooled), and the "
+        "valid primitives' durations and end velocities (body x', z' and pitch'), medians baseline / this run "
+        "with the two-sample Kolmogorov-Smirnov p-value. Pooled: every terrain's primitives together. A p-value "
+        "is the chance of so large a difference between two samples of one distribution: small ones (below "
+        "0.05: 1 in 20 of the rows when nothing changed) say the statistics changed.",
+        "",
+        "| terrain | outcomes baseline | outcomes this run | chi-square (dof), p | duration [s] (valid), p |"
+        " end x' [m/s], p | end z' [m/s], p | end pitch' [rad/s], p |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    pooled: dict[str, list[Any]] = {k: [] for k in ("bs", "rs", "bd", "rd", "bv", "rv")}
+    for r, b in [*pairs, (None, None)]:
+        if r is None:
+            if len(pairs) < 2:
+                break
+            name = "pooled"
+            bs, rs, bd, rd, bv, rv = (pooled[k] for k in ("bs", "rs", "bd", "rd", "bv", "rv"))
+        else:
+            assert b is not None
+            name = r["terrain"]
+            bs, rs = b["statuses"], r["statuses"]
+            bd = [d for d, st in zip(b["durations"], bs, strict=True) if st == "ok"]
+            rd = [d for d, st in zip(r["durations"], rs, strict=True) if st == "ok"]
+            bv, rv = b["end_velocities"], r["end_velocities"]
+            for key, val in zip(("bs", "rs", "bd", "rd", "bv", "rv"), (bs, rs, bd, rd, bv, rv), strict=True):
+                pooled[key] += val
+        stat, dof, p = outcome_test(bs, rs)
+        cells = []
+        for bx, rx in ((bd, rd), *(([w[i] for w in bv], [w[i] for w in rv]) for i in range(3))):
+            mb, mr, pk = distribution_test(bx, rx)
+            cells.append(f"{mb:.3f} / {mr:.3f}, {pk:.2f}")
+        counts = [", ".join(f"{k} {v}" for k, v in Counter(x).most_common()) for x in (bs, rs)]
+        lines.append(f"| {name} | {counts[0]} | {counts[1]} | {stat:.2f} ({dof}), {p:.2f} | {' | '.join(cells)} |")
+    return lines
+
+
 def _same_results(b: dict[str, Any], r: dict[str, Any]) -> str:
     """Whether two runs' primitives ended the same, bit for bit (status, end state, duration of each;
     ``n/a`` for a run that did not record them)."""
@@ -347,6 +468,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--settle", action="store_true", help="the hop-and-settle primitive (default: chaining)")
     parser.add_argument("--repeats", type=int, default=1, help="runs of each primitive, the fastest kept")
+    parser.add_argument(
+        "--control-every",
+        type=int,
+        default=None,
+        help="integration steps per control step of the primitives (default: the problem's default)",
+    )
     args = parser.parse_args(argv)
     baselines: list[tuple[str, dict[str, Any]]] = []
     for path in args.baseline or []:
@@ -359,17 +486,19 @@ def main(argv: list[str] | None = None) -> int:
         baselines.append((str(path), run))
     terrains = [t.strip() for t in args.terrains.split(",") if t.strip()]
     unknown = [t for t in terrains if t not in TERRAINS]
-    if unknown or args.primitives < 1 or args.warmup < 0 or args.repeats < 1:
+    if unknown or args.primitives < 1 or args.warmup < 0 or args.repeats < 1 or (args.control_every or 1) < 1:
         print(
             f"error: unknown terrain {unknown} (choices: {', '.join(TERRAINS)})"
             if unknown
-            else "error: --primitives and --repeats must be >= 1 and --warmup >= 0",
+            else "error: --primitives, --repeats and --control-every must be >= 1 and --warmup >= 0",
             file=sys.stderr,
         )
         return 2
     results = []
     for terrain in terrains:
-        r = time_terrain(terrain, args.primitives, args.seed, args.warmup, args.settle, args.repeats)
+        r = time_terrain(
+            terrain, args.primitives, args.seed, args.warmup, args.settle, args.repeats, args.control_every
+        )
         lo, hi = r["ms_median_ci95"]
         clo, chi = r["cpu_ms_median_ci95"]
         print(

@@ -147,6 +147,10 @@ def test_speed_script_writes_its_report(tmp_path) -> None:
     )
     # the same primitives ended the same, bit for bit: same outcomes, same results
     assert "| yes | yes |" in (tmp_path / "b" / "SPEED.md").read_text()
+    # each primitive's outcome, duration and (valid ones) end velocities, compared statistically too
+    assert len(r["statuses"]) == len(r["durations"]) == 3 and len(r["end_velocities"]) == r["statuses"].count("ok")
+    assert r["control_every"] == 1 and r["control_steps_per_primitive"] == r["steps_per_primitive"]
+    assert "### Outcomes beside" in (tmp_path / "b" / "SPEED.md").read_text()
     # two baselines, one section each; a run whose results differ (here, one end state changed) says no
     other = json.loads((tmp_path / "speed.json").read_text())
     other["terrains"][0]["results_sha256"] = "0" * 64
@@ -193,7 +197,9 @@ def test_speed_script_compares_with_a_baseline_without_cpu_times(tmp_path) -> No
     (tmp_path / "old.json").write_text(json.dumps(old))
     assert speed.main([*args, "--out", str(tmp_path / "b"), "--baseline", str(tmp_path / "old.json")]) == 0
     row = next(
-        line for line in (tmp_path / "b" / "SPEED.md").read_text().splitlines()[::-1] if line.startswith("| flat")
+        line
+        for line in (tmp_path / "b" / "SPEED.md").read_text().split("### Outcomes")[0].splitlines()[::-1]
+        if line.startswith("| flat")
     )
     assert row.endswith("| n/a | n/a | yes | n/a |")
 
@@ -239,3 +245,110 @@ def test_primitives_do_not_depend_on_the_string_hash_seed() -> None:
         run = subprocess.run([sys.executable, "-c", _WALK], env=env, capture_output=True, text=True, check=True)
         results.append(run.stdout.splitlines())
     assert len(results[0]) == 13 and results[0] == results[1]
+
+
+# ---------------------------------------------------------------- the control period (BoundOptions.control_every)
+
+
+class _Calls:
+    """A task-space controller that records each call's ``hold`` and the torques it returned."""
+
+    def __init__(self, controller) -> None:
+        self._controller = controller
+        self.calls: list[tuple[bool, np.ndarray]] = []
+
+    def torques(self, q, v, *args, hold: bool = False, **kwargs):
+        tau, lengths = self._controller.torques(q, v, *args, hold=hold, **kwargs)
+        self.calls.append((hold, np.array(tau)))
+        return tau, lengths
+
+
+@pytest.mark.parametrize(("settle", "every"), [("false", 3), ("true", 2), ("false", 1)])
+def test_the_controller_runs_every_control_period_and_after_each_contact_event(settle: str, every: int) -> None:
+    """With ``control_every = k`` the torques are held for k steps, or fewer when a contact event (a
+    touchdown or a liftoff at the end of a step) comes first; the primitive still ends where its own
+    re-simulation does (same start, same parameters, same bits)."""
+    from ompl_taskspace.locomotion.bounding.bound_simulation import BoundSimulator
+
+    problem = make_problem("bounding", {"settle": settle, "control_every": str(every)})
+    dyn = problem.dynamics
+    assert dyn.options.control_every == every
+    calls = _Calls(dyn.controller)
+    sim = BoundSimulator(
+        dyn.options,
+        dyn.contact,
+        calls,  # type: ignore[arg-type]
+        dyn.foot_targets,
+        dyn.checker,
+        dyn.state_low,
+        dyn.state_high,
+        dyn.control_low,
+        dyn.control_high,
+    )
+    u = np.array([0.7, 0.4, 0.1])
+    res = sim.run(problem.start, u, record=True)
+    assert res.ok, res.status
+    steps = len(res.times) - 1
+    assert len(calls.calls) == steps  # one call per step (the execution's torque recorder relies on it)
+    controls = [j for j, (hold, _) in enumerate(calls.calls) if not hold]
+    assert sim.control_steps == len(controls)
+    events = {round(t, 12) for t, _, _ in res.events}
+    assert controls[0] == 0 and len(events) >= 2
+    for a, b in zip(controls, [*controls[1:], steps], strict=True):
+        assert 1 <= b - a <= every
+        if b - a < every and b < steps:  # cut short: an event ended the step before
+            assert round(res.times[b], 12) in events
+        assert all(np.array_equal(calls.calls[j][1], calls.calls[a][1]) for j in range(a, b))
+    assert (len(controls) < steps) == (every > 1)
+    again = dyn.simulate(problem.start, u)
+    assert again.status == res.status and np.array_equal(again.x, res.x) and again.duration == res.duration
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True, "2"])
+def test_control_every_is_validated(bad) -> None:
+    from ompl_taskspace.core.exceptions import InvalidValueError
+    from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
+
+    with pytest.raises(InvalidValueError, match="control_every"):
+        BoundOptions(control_every=bad)
+
+
+def test_outcome_statistics_tell_changed_outcomes_from_unchanged() -> None:
+    speed = benchmark_script("bounding_primitive_speed")
+    rng = np.random.default_rng(2)
+    same = ["ok"] * 150 + ["slip"] * 40 + ["collision"] * 10 + ["timeout"] * 2
+    stat, dof, p = speed.outcome_test(same, list(same))
+    assert stat == 0.0 and dof == 3 and p == pytest.approx(1.0)  # (timeout, 2 + 2 < 5: a pooled column of one)
+    other = ["ok"] * 80 + ["slip"] * 110 + ["collision"] * 10 + ["timeout"] * 2
+    assert speed.outcome_test(same, other)[2] < 1e-6
+    assert speed.outcome_test(["ok"] * 5, ["ok"] * 7) == (0.0, 0, 1.0)
+    a, b = rng.normal(0.0, 1.0, 300).tolist(), rng.normal(0.0, 1.0, 300).tolist()
+    assert speed.distribution_test(a, b)[2] > 0.01
+    assert speed.distribution_test(a, (np.array(b) + 1.0).tolist())[2] < 1e-6
+    assert all(math.isnan(x) for x in speed.distribution_test([], b))
+
+
+def test_speed_report_compares_outcome_statistics_with_a_baseline() -> None:
+    """Per terrain and pooled: the outcome counts' chi-square test and the valid primitives' durations and end
+    velocities beside the baseline's; a baseline without the per-primitive records gets no such section."""
+    speed = benchmark_script("bounding_primitive_speed")
+
+    def run(name: str, statuses: list[str], shift: float) -> dict:
+        ok = statuses.count("ok")
+        vel = [[0.3 + shift + 0.01 * k, -0.05, 0.1] for k in range(ok)]
+        durations = [0.3 + 0.001 * k for k in range(len(statuses))]
+        return {"terrain": name, "statuses": statuses, "durations": durations, "end_velocities": vel}
+
+    mix = ["ok"] * 40 + ["slip"] * 15 + ["collision"] * 5
+    base = {"terrains": [run("flat", mix, 0.0), run("gaps", mix, 0.0)]}
+    same = speed._outcome_section([run("flat", mix, 0.0), run("gaps", mix, 0.0)], "b.json", base)
+    rows = [line for line in same if line.startswith("| ")][1:]
+    assert [row.split(" | ")[0] for row in rows] == ["| flat", "| gaps", "| pooled"]
+    assert all(row.count(", 1.00") == 5 for row in rows)  # the same samples: every p-value 1
+    assert "| pooled | ok 80, slip 30, collision 10 |" in rows[2]
+    worse = ["ok"] * 20 + ["slip"] * 35 + ["collision"] * 5
+    moved = speed._outcome_section([run("flat", worse, 0.5), run("gaps", mix, 0.0)], "b.json", base)
+    flat = next(line for line in moved if line.startswith("| flat"))
+    assert ", 1.00" not in flat.split(" | ")[3] and ", 0.00 | " in flat  # the counts and the end x' differ
+    old = {"terrains": [{k: v for k, v in r.items() if k != "statuses"} for r in base["terrains"]]}
+    assert speed._outcome_section([run("flat", mix, 0.0)], "old.json", old) == []

@@ -85,8 +85,15 @@ def standing_state(robot: Any, dynamics: BoundingDynamics, x: float = 0.0, groun
         Param("goal_x", "float", 1.2, "the body's x must pass this [m]", low=0.05),
         Param("friction", "float", 1.0, "friction coefficient of the feet on the terrain", low=1e-3),
         Param("torque_limit", "float", 6.0, "torque bound of each leg joint [N m]", low=1e-3),
-        Param("integration_step", "float", 0.004, "integration and control step of the primitives [s]", low=1e-5),
+        Param("integration_step", "float", 0.004, "integration step of the primitives [s]", low=1e-5),
         Param("max_duration", "float", 0.6, "longest primitive [s]", low=0.01),
+        Param(
+            "control_every",
+            "int",
+            BoundOptions.control_every,
+            "integration steps per control step of the primitives (the torques held in between)",
+            low=1,
+        ),
         Param(
             "settle",
             "bool",
@@ -118,7 +125,10 @@ def _bounding(v: dict[str, Any]) -> Problem:
         position_bounds={"x": (-0.5, goal_x + 2 * GOAL_HALF_LENGTH + 0.5), "z": (low_ground - 0.1, top + 0.6)},
     )
     options = BoundOptions(
-        integration_step=v["integration_step"], max_duration=v["max_duration"], settle=bool(v["settle"])
+        integration_step=v["integration_step"],
+        max_duration=v["max_duration"],
+        settle=bool(v["settle"]),
+        control_every=int(v["control_every"]),
     )
     dynamics = BoundingDynamics(
         robot, terrain, checker, options, v["friction"], state_low=layout.low, state_high=layout.high

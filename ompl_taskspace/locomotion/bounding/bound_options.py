@@ -38,7 +38,13 @@ class BoundOptions:
     """Parameters of the bound primitive and its simulation.
 
     Attributes:
-        integration_step: Integration and control step [s].
+        integration_step: Integration step [s] (the contact dynamics' step).
+        control_every: The task-space controller and the phases' commands run every this many
+            integration steps, and the torques they give are held in between (a zero-order hold):
+            the control period is ``control_every * integration_step`` [s], as a legged robot's
+            controller runs at its own fixed rate while the physics goes on. A contact event (a
+            touchdown, a liftoff) has the controller run again at the next step whatever the count
+            (torques computed for one contact mode are not held into another). 1: every step.
         max_duration: Longest primitive [s]; a bound not over by then is invalid.
         collision_every: Terrain collision check every this many integration steps.
         r_lift: Stance-leg length at which the push ends [m] ...
@@ -102,6 +108,7 @@ class BoundOptions:
     """
 
     integration_step: float = 0.004
+    control_every: int = 1
     max_duration: float = 0.6
     collision_every: int = 3
     r_lift: float = 0.15
@@ -155,6 +162,8 @@ class BoundOptions:
             raise InvalidValueError("catch_pitch_weight", self.catch_pitch_weight, "a number >= 0")
         if not isinstance(self.settle, bool):
             raise InvalidValueError("settle", self.settle, "true or false")
+        if isinstance(self.control_every, bool) or not isinstance(self.control_every, int) or self.control_every < 1:
+            raise InvalidValueError("control_every", self.control_every, "a positive whole number of integration steps")
         if self.collision_every < 1:
             raise InvalidValueError("collision_every", self.collision_every, "a positive number of steps")
         for key in ("push_speed", "launch", "angle"):

@@ -1,12 +1,14 @@
 """The simulation of one bound through its contact phases, with touchdowns, impacts and validity checks.
 
 :meth:`BoundSimulator.run` integrates one primitive from a state with contacts
-(:mod:`ompl_taskspace.locomotion.bounding.primitives`): every integration step ``h`` the phases
+(:mod:`ompl_taskspace.locomotion.bounding.primitives`): every control step (every
+``control_every`` integration steps, and the step after a contact event) the phases
 (:class:`~ompl_taskspace.locomotion.bounding.bound_phases.BoundPhases`) give the task-space
-controller's commands, the controller
+controller's commands and the controller
 (:class:`~ompl_taskspace.locomotion.bounding.task_space_control.TaskSpaceController`) the torques,
-and the contact dynamics (:class:`~ompl_taskspace.locomotion.bounding.contact_dynamics.ContactDynamics`)
-one semi-implicit Euler step of the constrained dynamics
+held until the next control step; every integration step ``h`` the contact dynamics
+(:class:`~ompl_taskspace.locomotion.bounding.contact_dynamics.ContactDynamics`) take one
+semi-implicit Euler step of the constrained dynamics
 
     M v' + h = S^T tau + J_c^T lambda,    J_c v' + J_c' v = -K_d J_c v - K_p (p_c - p_a),
 
@@ -114,7 +116,8 @@ class BoundSimulator:
 
     Attributes:
         debug: Print the coordinates that leave the state bounds.
-        integration_steps: Integration steps taken so far, over every primitive (a counter).
+        integration_steps: Integration steps taken so far, over every primitive (a counter);
+            ``control_steps``: the steps among them at which the controller ran.
     """
 
     def __init__(
@@ -141,6 +144,7 @@ class BoundSimulator:
         self.nq = contact.nv
         self.debug = False
         self.integration_steps = 0
+        self.control_steps = 0
         n = self.nq
         # the bounds as lists: a state is checked on its list of floats (NaN fails every comparison)
         self._q_low, self._q_high = state_low[:n].tolist(), state_high[:n].tolist()
@@ -209,27 +213,41 @@ class BoundSimulator:
         if record:
             self._sample(res, t, q, v, contacts, {})
         current = True  # the contact dynamics' kinematics are at (q, v) (contacts_of, then find_touchdown)
+        every = o.control_every
+        hold = 0  # integration steps the last torques are still held for (the control period's zero-order hold)
+        controller = self.controller
         while True:
             if t >= o.max_duration - 1e-12:
                 return self._fail(res, "timeout", t)
-            cmd = phases.command(q, v, contacts, t, current)
-            tau, lengths = self.controller.torques(
-                q, v, cmd.stance, cmd.targets, cmd.push, 0.0, cmd.fixed, cmd.body, cmd.fast, cmd.forward, cmd.touchdown
-            )
-            phases.end_push(lengths, contacts, v, t)
+            if hold == 0:  # a control step: the phases' commands and the controller's torques
+                c = phases.command(q, v, contacts, t, current)
+                tau, lengths = controller.torques(
+                    q, v, c.stance, c.targets, c.push, 0.0, c.fixed, c.body, c.fast, c.forward, c.touchdown
+                )
+                phases.end_push(lengths, contacts, v, t)
+                hold = every
+                self.control_steps += 1
+            else:  # the torques of the last control step, held
+                tau, _ = controller.torques(q, v, (), {}, {}, 0.0, hold=True)
+            hold -= 1
             before = contacts
             self.integration_steps += 1
             q1, v1, fw = cd.step(q, v, tau, before, h)
             if fw.slipping is not None:
                 return self._fail(res, "slip", t + h)
+            if fw.released:
+                hold = 0  # a liftoff: the controller runs again at the next step
             for leg in fw.released:
                 res.events.append((t + h, "liftoff", leg))
                 phases.lifted_off(leg)
             contacts = fw.contacts
-            hit, sunk = find_touchdown(cd, q1, v1, contacts, armed, gaps)
+            if len(contacts) == len(LEGS):  # every foot down: no touchdown to look for, no kinematics needed
+                hit, sunk, current = None, False, False
+            else:
+                hit, sunk = find_touchdown(cd, q1, v1, contacts, armed, gaps)
+                current = hit is None
             if sunk:
                 return self._fail(res, "foot penetration", t + h)
-            current = hit is None
             if hit is None:
                 q, v = q1, v1
                 t += h
@@ -271,6 +289,7 @@ class BoundSimulator:
             if record:
                 self._sample(res, t, q, v, contacts, imp.impulses)
             phases.touched_down(leg, imp.released, contacts, t, v)
+            hold = 0  # a touchdown: the controller runs again at the next step
 
     def _finish(
         self, res: PrimitiveResult, q: FloatArray, v: FloatArray, t: float, contacts: tuple[Contact, ...]

@@ -1,7 +1,9 @@
 """The bound's task-space controller: leg torques from desired output accelerations under the contacts.
 
-Every integration step of a bound (:mod:`ompl_taskspace.locomotion.bounding.bound_simulation`)
-asks :meth:`TaskSpaceController.torques` for the four leg torques. The controller works on the
+Every control step of a bound (:mod:`ompl_taskspace.locomotion.bounding.bound_simulation`: every
+``control_every`` integration steps, and the step after a contact event) asks
+:meth:`TaskSpaceController.torques` for the four leg torques, held until the next control step (a
+zero-order hold, ``torques(hold=True)``). The controller works on the
 constrained dynamics of :mod:`ompl_taskspace.locomotion.bounding.contact_dynamics`: with the mass
 matrix ``M``, the bias forces ``h`` (Coriolis, centrifugal, gravity), the actuation matrix ``S``
 (the four leg joints), the stance feet's Jacobian ``J_c`` (the ``(x, z)`` rows, world-aligned) and
@@ -245,6 +247,8 @@ class TaskSpaceController:
         self._lwa = pin.LOCAL_WORLD_ALIGNED
         # the parts of the system that depend on its layout only (torques), built once per layout
         self._layouts: dict[tuple[tuple[int, ...], int, tuple[int, ...]], tuple[FloatArray, FloatArray, list[int]]] = {}
+        self._held: tuple[FloatArray, dict[str, float]] | None = None  # the last torques (``torques(hold=True)``)
+        self._period = options.control_every * options.integration_step  # the control period [s]
 
     def torques(
         self,
@@ -259,6 +263,7 @@ class TaskSpaceController:
         fast: frozenset[str] = frozenset(),
         forward: float | None = None,
         touchdown: dict[str, tuple[float, float, float, tuple[float, float]]] | None = None,
+        hold: bool = False,
     ) -> tuple[FloatArray, dict[str, float]]:
         """Leg torques of the task-space controller (module docstring).
 
@@ -284,10 +289,35 @@ class TaskSpaceController:
                 time left [s], ground normal)``: their outputs are the foot's world position, along
                 the line that meets the ground at ``(x_td, z_td)`` with the impact-free velocity
                 (:meth:`_touchdown_rows`).
+            hold: Return the last call's torques and lengths, the other arguments unused: between two
+                control steps of a control period the torques are held (a zero-order hold,
+                ``BoundOptions.control_every``). The first call computes them whatever ``hold`` says.
 
         Returns:
             Clipped torques (4,) and the length of each stance leg ``leg -> r`` [m].
         """
+        if hold and self._held is not None:
+            return self._held
+        self._held = held = self._torques(
+            q, v, stance, targets, push, pitch_target, fixed, launch, fast, forward, touchdown
+        )
+        return held
+
+    def _torques(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        stance: tuple[Contact, ...],
+        targets: dict[str, tuple[float, float]],
+        push: dict[str, float],
+        pitch_target: float,
+        fixed: frozenset[str],
+        launch: tuple[float, float],
+        fast: frozenset[str],
+        forward: float | None,
+        touchdown: dict[str, tuple[float, float, float, tuple[float, float]]] | None,
+    ) -> tuple[FloatArray, dict[str, float]]:
+        """:meth:`torques` computed (its arguments)."""
         pin = self._pin
         model, data = self.model, self.data
         n = self.nq
@@ -412,7 +442,8 @@ class TaskSpaceController:
         foot's clearance ``g`` above the terrain (:meth:`Terrain.closest` at the foot, its normal ``n_l``
         there, not the plan's) and its speed into it ``s = -p_f' . n_l``, once the contact is less than
         ``TOUCHDOWN_TAU`` away (``g < TOUCHDOWN_TAU s``), the velocity the cubic's acceleration would
-        reach at contact, ``w = p_f' + p_f'' t_c`` (``t_c = g / s``, at least a step), is replaced by the
+        reach at contact, ``w = p_f' + p_f'' t_c`` (``t_c = g / s``, at least a control period, over which
+        the torques of this acceleration are held: ``control_every`` integration steps), is replaced by the
         nearest one whose impulse lies in the friction cone of ``TOUCHDOWN_CONE_SHARE`` times the
         friction coefficient (:func:`impact_cone_velocity`, at least ``touchdown_speed`` into the
         ground): ``p_f'' += (w* - w) / t_c``. A plan re-planned from the body's motion can be late or
@@ -458,7 +489,7 @@ class TaskSpaceController:
             nlx, nlz = surface.normal
             into = -(vfx * nlx + vfz * nlz)
             if into > 0.0 and gap < TOUCHDOWN_TAU * into:
-                tc = max(gap / into, o.integration_step)
+                tc = max(gap / into, self._period)
                 wx, wz = vfx + ax * tc, vfz + az * tc
                 mu = TOUCHDOWN_CONE_SHARE * self.contact.friction
                 sx, sz = impact_cone_velocity(G, surface.normal, (wx, wz), mu, o.touchdown_speed)
