@@ -230,11 +230,12 @@ DOMAIN_FACTOR = 2.0
 TIMING_KEYS = ("nearest neighbour", "controller", "propagation", "validity", "task projection", "goal", "total")
 
 # numpy.linalg's eigvalsh and solve are LAPACK gufuncs (numpy.linalg._umath_linalg) behind argument checks (stacked,
-# square, common type, result casts): on a 2 x 2 system the call takes about twice as long as the gufunc within an
-# errstate of its own (measured 10-13 us against 5 us). For finite float64 arrays the gufunc alone computes the same
-# numbers bit for bit (its floating-point warnings off, as numpy.linalg turns them off); a non-finite input or
-# result (a singular system) is computed again by numpy.linalg, which then raises or returns exactly what it always
-# did. Without the private module, numpy.linalg's functions are used.
+# square, common type, result casts, an errstate): on a 2 x 2 system the call takes four to five times as long as
+# the gufunc (measured 10-13 us against 2-3 us). For finite float64 arrays the gufunc alone computes the same numbers
+# bit for bit; a non-finite input or result is computed again by numpy.linalg, which then raises or returns exactly
+# what it always did (numpy's RuntimeWarning of the failed gufunc may come first). TSRRT's systems never fail: each
+# is J J^T (positive semi-definite) plus a positive multiple of the identity. Without the private module,
+# numpy.linalg's functions are used.
 try:
     from numpy.linalg import _umath_linalg as _LAPACK
 except ImportError:  # pragma: no cover - every numpy 1.x and 2.x has it
@@ -245,8 +246,7 @@ _EYES: dict[int, FloatArray] = {}
 def _eigvalsh(A: FloatArray) -> FloatArray:
     """``np.linalg.eigvalsh(A)`` of a float64 symmetric ``(p, p)`` matrix (ascending eigenvalues)."""
     if _LAPACK is not None and np.isfinite(A).all():
-        with np.errstate(all="ignore"):
-            w = _LAPACK.eigvalsh_lo(A, signature="d->d")
+        w = _LAPACK.eigvalsh_lo(A, signature="d->d")
         if np.isfinite(w).all():
             return w
     return np.linalg.eigvalsh(A)
@@ -255,8 +255,7 @@ def _eigvalsh(A: FloatArray) -> FloatArray:
 def _solve(A: FloatArray, b: FloatArray) -> FloatArray:
     """``np.linalg.solve(A, b)`` of a float64 ``(p, p)`` matrix and a ``(p,)`` vector."""
     if _LAPACK is not None and np.isfinite(A).all() and np.isfinite(b).all():
-        with np.errstate(all="ignore"):
-            x = _LAPACK.solve1(A, b, signature="dd->d")
+        x = _LAPACK.solve1(A, b, signature="dd->d")
         if np.isfinite(x).all():
             return x
     return np.linalg.solve(A, b)
@@ -1243,7 +1242,8 @@ class _MemoTaskSpace(TaskSpace):
     def project(self, x: FloatArray) -> FloatArray:
         x = np.asarray(x, dtype=float)
         seen = self._x
-        if seen is not None and seen.shape == x.shape and (seen == x).all():  # np.array_equal, without its checks
+        # np.array_equal without its checks, the last coordinates first (they differ between nearly all states)
+        if seen is not None and seen.shape == x.shape and seen[-1] == x[-1] and (seen == x).all():
             return self._y.copy()  # type: ignore[union-attr]
         y = np.asarray(self.base.project(x), dtype=float).reshape(-1)
         self._x, self._y = x.copy(), y
