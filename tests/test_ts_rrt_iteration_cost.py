@@ -77,3 +77,29 @@ def test_bad_arguments_are_refused_before_any_work(argv: list[str], message: str
         cost.main(argv)
     assert exit_info.value.code == 2
     assert message in capsys.readouterr().err
+
+
+def test_the_profile_charges_numpy_and_cpp_time_to_the_package_functions_that_called_them() -> None:
+    prof = benchmark_script("ts_rrt_cpu_profile")
+    kin = ("/x/robots/planar_kinematics.py", 10, "_single")
+    ctrl = ("/x/ompl_taskspace/controllers/kinematic.py", 20, "joint_step")
+    wrapper = ("/venv/numpy/_core/fromnumeric.py", 30, "cumsum")
+    builtin = ("~", 0, "<method 'cumsum' of 'numpy.ndarray' objects>")
+    orphan = ("~", 0, "<built-in method time.perf_counter>")
+    # (calls, primitive calls, own time, cumulative time, callers: caller -> (.., .., own, cumulative))
+    stats = {
+        kin: (1, 1, 0.5, 2.5, {}),
+        ctrl: (1, 1, 1.0, 2.0, {}),
+        wrapper: (4, 4, 1.0, 3.0, {kin: (3, 3, 0.75, 2.0), ctrl: (1, 1, 0.25, 1.0)}),
+        builtin: (4, 4, 2.0, 2.0, {wrapper: (4, 4, 2.0, 2.0)}),
+        orphan: (1, 1, 0.5, 0.5, {}),
+    }
+    parts = prof.charge(stats)
+    kinematics = "forward kinematics, task projection, Jacobian"
+    controller = "kinematic controller (J+, null space, command)"
+    assert parts[kinematics] == pytest.approx(0.5 + (2 / 3) * 3.0)
+    assert parts[controller] == pytest.approx(1.0 + (1 / 3) * 3.0)
+    assert parts[prof.OTHER] == pytest.approx(0.5)
+    assert sum(parts.values()) == pytest.approx(5.0)
+    assert prof.part_of("/site-packages/numpy/linalg/_linalg.py") is None
+    assert prof.part_of("/repo/planners/ts_rrt.py").startswith("TSRRT's own loop")
