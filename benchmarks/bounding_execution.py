@@ -1,4 +1,5 @@
-"""Bounding plans run under model error and sensor noise: open loop, TVLQR, TVLQR + touchdown servo, primitives.
+"""Bounding plans run under model error and sensor noise: open loop, TVLQR (+ touchdown servo, + stance solve,
++ foot placement), primitives.
 
 Issue 35's execution target (docs/experiments.md E5): plans of BoundingRRT, each executed on ``--draws``
 perturbed robots (body mass +-10 %, each leg link's inertia +-20 %, measurement noise; the
@@ -6,7 +7,9 @@ defaults of :class:`~ompl_taskspace.locomotion.bounding.execution.Perturbation`)
 :data:`~ompl_taskspace.locomotion.bounding.execution.METHODS`, on the same draws and the same noise:
 the plan's torques open loop, the torques with time-varying LQR feedback along the plan, the same
 with the stance feet kept and the landing foot servoed into an impact inside the friction cone,
-and the plan's primitives re-run by their own task-space controller
+the same with the stance torques solved again on the executed state (``tvlqr_stance``) and with the
+first foot down from a flight placed clear of risers at the executed flight's touchdown time
+(``tvlqr_placement``), and the plan's primitives re-run by their own task-space controller
 (:mod:`ompl_taskspace.locomotion.bounding.execution`). A run crosses when the body reaches the
 goal and nothing failed until the plan's duration was over.
 
@@ -21,6 +24,8 @@ its executions of the first draw in ``<out>/replays/``
 (:func:`~ompl_taskspace.replay.bounding_execution.write_execution_rrd`):
 
     python benchmarks/bounding_execution.py --terrains flat,rough --settle false,true --seeds 1,2 --draws 10
+
+``--methods`` runs some of the methods only (a reduced development run; the default is all of them).
 
 Development seeds only (planner seeds 1-9, terrain seed 0, draw seeds from ``--draw-seed``).
 """
@@ -140,8 +145,9 @@ def execute_plan(
     draw_seed: int,
     key: tuple[int, ...],
     replay: Path | None = None,
+    methods: tuple[str, ...] = ex.METHODS,
 ) -> tuple[list[dict[str, object]], dict[str, float]]:
-    """Every method on ``draws`` perturbations of one plan (same draw and noise seeds for each method);
+    """Each of ``methods`` on ``draws`` perturbations of one plan (same draw and noise seeds for each method);
     ``replay``: write the plan and its executions of the first draw there."""
     pert = ex.Perturbation()
     t0 = time.process_time()
@@ -161,7 +167,7 @@ def execute_plan(
     for i in range(draws):
         error = pert.draw(np.random.default_rng([draw_seed, *key, i]))
         runs = []
-        for method in ex.METHODS:
+        for method in methods:
             c0 = time.process_time()
             run = ex.execute(
                 method,
@@ -187,6 +193,10 @@ def execute_plan(
                     "tracking_max_m": run.tracking_max,
                     "scaled_steps": run.scaled_steps,
                     "servo_steps": run.servo_steps,
+                    "releases": run.releases,
+                    "kept_releases": run.kept_releases,
+                    "unsolved_steps": run.unsolved_steps,
+                    "placed_steps": run.placed_steps,
                     "fail_leg": run.failure_leg,
                     "fail_time_s": run.failure_time,
                     "fail_bound": failure_bound(nominal, run.failure_time),
@@ -260,7 +270,7 @@ def run_rows(rows: list[dict[str, object]]) -> list[str]:
     ]
     plans = list(dict.fromkeys((r["terrain"], r["settle"], r["seed"]) for r in rows))
     for terrain, settle, seed in plans:
-        for method in ex.METHODS:
+        for method in [m for m in ex.METHODS if any(r["method"] == m for r in rows)]:
             cells = {}
             for r in rows:
                 if (r["terrain"], r["settle"], r["seed"], r["method"]) != (terrain, settle, seed, method):
@@ -294,6 +304,8 @@ def paired_rows(rows: list[dict[str, object]], base: str = "tvlqr") -> list[str]
             for k in keys
             if (*k, method) in outcome and (*k, base) in outcome
         ]
+        if not pairs:
+            continue
         both = sum(a and b for a, b in pairs)
         mine = sum(a and not b for a, b in pairs)
         theirs = sum(b and not a for a, b in pairs)
@@ -348,6 +360,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-replays", dest="replays", action="store_false", help="no Rerun replay of each group's first plan"
     )
+    parser.add_argument("--methods", default=",".join(ex.METHODS), help="execution methods (all by default)")
     args = parser.parse_args(argv)
     try:
         terrains = [t.strip() for t in args.terrains.split(",") if t.strip()]
@@ -355,6 +368,15 @@ def main(argv: list[str] | None = None) -> int:
         seeds = [int(s) for s in args.seeds.split(",")]
     except (KeyError, ValueError) as exc:
         print(f"bounding_execution.py: error: bad list argument ({exc})", file=sys.stderr)
+        return 2
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    unknown = [m for m in methods if m not in ex.METHODS]
+    if unknown or not methods:
+        print(
+            f"bounding_execution.py: error: unknown execution method {', '.join(unknown) or '(none given)'} "
+            f"(valid: {', '.join(ex.METHODS)})",
+            file=sys.stderr,
+        )
         return 2
     if args.draws < 1 or not (args.time > 0):
         print("bounding_execution.py: error: --draws must be >= 1 and --time > 0", file=sys.stderr)
@@ -396,13 +418,14 @@ def main(argv: list[str] | None = None) -> int:
                         args.draw_seed,
                         key,
                         out / "replays" / name if first and args.replays else None,
+                        methods,
                     )
                     entry.update(info)
                     for r in rows:
                         r.update(terrain=terrain, settle=settle, seed=seed)
                     all_rows.extend(rows)
                     groups.setdefault(label, []).extend(rows)
-                    for m in ex.METHODS:
+                    for m in methods:
                         k = sum(r["status"] == "crossed" for r in rows if r["method"] == m)
                         print(f"  {m}: crossed {k}/{args.draws}", flush=True)
     except OmplTaskspaceError as exc:
@@ -436,6 +459,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         *paired_rows(all_rows),
         "",
+        *([] if "tvlqr_touchdown" not in methods else [*paired_rows(all_rows, "tvlqr_touchdown"), ""]),
         "## Failures",
         "",
         "Every failed run by what failed and which foot (none for collisions and bounds; the primitives re-run "

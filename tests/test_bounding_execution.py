@@ -104,7 +104,7 @@ def test_no_perturbation_and_no_noise_reproduce_the_plan_exactly(plan, gains):
         run = ex.execute(method, problem, nominal, ex.ModelError(), none, np.random.default_rng(1), gains)
         assert run.crossed, (method, run.status)
         assert run.work > 0
-        if method == "tvlqr_touchdown":
+        if method in ("tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement"):
             # the servo replaces the plan's leg torques before each touchdown: near the plan, not on it
             first = next(k for k, s in enumerate(nominal.steps) if s.landing) - 6  # 24 ms before the first landing
             assert run.servo_steps > 0 and np.array_equal(run.states[:first], nominal.states[:first])
@@ -321,6 +321,9 @@ def test_the_benchmark_summary_counts_crossings_with_wilson_intervals_and_refuse
     assert "0/1 = 0%" in open_loop and "| - |" in open_loop  # no crossed run: no work of crossed runs
     assert script.main(["--settle", "maybe"]) == 2
     assert "error" in capsys.readouterr().err
+    assert script.main(["--methods", "tvlqr,lqr"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown execution method lqr" in err and "tvlqr_placement" in err  # the valid choices listed
 
 
 def test_impact_cone_velocity_is_the_nearest_velocity_whose_impulse_is_inside_the_cone():
@@ -468,16 +471,18 @@ def test_stance_safe_torque_keeps_a_stance_foot_the_feedforward_keeps(plan):
     assert released >= 1
 
 
-def test_tvlqr_touchdown_runs_are_valid_simulations_and_reproducible(plan, gains):
+@pytest.mark.parametrize("method", ["tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement"])
+def test_tvlqr_touchdown_runs_are_valid_simulations_and_reproducible(plan, gains, method):
     problem, _, _, nominal = plan
     pert = ex.Perturbation()
     error = pert.draw(np.random.default_rng(4))
-    runs = [
-        ex.execute("tvlqr_touchdown", problem, nominal, error, pert, np.random.default_rng(5), gains) for _ in range(2)
-    ]
+    runs = [ex.execute(method, problem, nominal, error, pert, np.random.default_rng(5), gains) for _ in range(2)]
     run = runs[0]
+    assert run.method == method
     assert np.array_equal(runs[1].states, run.states) and runs[1].status == run.status
     assert run.servo_steps > 0
+    if method != "tvlqr_touchdown":
+        assert run.releases >= 1  # the plan's push-offs, solved
     plant = ex.Plant(problem.dynamics, ex.perturbed_robot(problem.robot, error))
     for k, s in enumerate(run.steps):
         assert np.abs(plant.step_map(run.states[k], run.torques[k], s) - run.states[k + 1]).max() < 1e-12
@@ -679,3 +684,204 @@ def test_the_benchmark_tables_pair_the_methods_and_list_every_run_by_failure_foo
     assert mine == "| flat, chain, seed 1 | tvlqr_touchdown | ok | ok | stumble F 0.87 | slip B 1.50 |"
     fails = script.failure_rows(rows)
     assert any(line.startswith("| tvlqr | slip at liftoff | back | 1 | 2 (2-2) | 0.36 |") for line in fails)
+
+
+def _stance_solver(problem, margin: float = 1.0):
+    plant = ex.Plant(problem.dynamics, problem.robot)
+    cd = plant.contact
+    return plant, cd, ex.StanceSolver(cd, 0.9 * cd.friction, margin)
+
+
+def test_the_held_dynamics_are_the_contact_dynamics_affine_in_the_torques(plan):
+    """a0 + A u and f0 + F u of the KKT solve are ContactDynamics.forward's accelerations and forces on the
+    plan's stance states (feet on their anchors at rest: the Baumgarte terms vanish), for any torques the
+    contact dynamics keep every foot under."""
+    problem, _, _, nominal = plan
+    plant, cd, solver = _stance_solver(problem)
+    rng = np.random.default_rng(12)
+    checked = {1: 0, 2: 0}
+    for k in [k for k, s in enumerate(nominal.steps) if s.start and s.contacts and not s.landing]:
+        x, s = nominal.states[k], nominal.steps[k]
+        if {c.leg for c in s.contacts} != set(s.start) or (len(s.start) == 2 and k % 7):
+            continue
+        solver.kinematics(x[:7], x[7:])
+        hs = solver.held(s.start)
+        for u in (nominal.torques[k], nominal.torques[k] + rng.uniform(-1.0, 1.0, 4)):
+            fw = cd.forward(x[:7], x[7:], u, s.contacts)
+            if len(fw.contacts) != len(s.contacts):
+                continue
+            scale = max(1.0, np.abs(fw.a).max())
+            assert np.allclose(hs.a0 + hs.A @ u, fw.a, atol=2e-3 * scale), k
+            f = np.concatenate([fw.forces[c.leg] for c in fw.contacts])
+            assert np.allclose(hs.f0 + hs.F @ u, f, atol=2e-3 * max(1.0, np.abs(f).max())), k
+            checked[len(s.contacts)] += 1
+    assert checked[1] >= 2 and checked[2] >= 4, checked
+
+
+def test_the_stance_solve_moves_the_forces_into_the_cone_and_keeps_the_commanded_body_acceleration(plan):
+    """Closed form on the standing start (double stance at rest, flat ground): torques that hold the body
+    still with a large internal force between the feet (outside the cone) are solved again into torques
+    that still hold it still on the nominal model (the internal force changes no acceleration), with the
+    forces 1 N inside the cone: sum f_z = m g, sum f_x = 0, and the weight shared by the lever rule
+    f_z,back = m g (x_front - x_com) / (x_front - x_back)."""
+    import pinocchio as pin
+
+    problem, _, _, nominal = plan
+    plant, cd, solver = _stance_solver(problem)
+    x = nominal.states[0]
+    q, v = x[:7], x[7:]
+    assert np.abs(v).max() < 1e-9
+    cd.update_kinematics(q, v)
+    stance = plant.anchored(("back", "front"))
+    solver.kinematics(q, v)
+    hs = solver.held(("back", "front"))
+    u_still = np.linalg.lstsq(hs.A, -hs.a0, rcond=None)[0]  # the held accelerations zero
+    null = np.linalg.svd(hs.A)[2][-1]  # torques that change the internal force only
+    assert np.abs(hs.A @ null).max() < 1e-8 * np.abs(hs.A).max()
+    f_null = hs.F @ null
+    u_ref = u_still + 60.0 / abs(f_null[0]) * null  # 60 N of internal force
+    f_ref = hs.f0 + hs.F @ u_ref
+    mu = solver.mu
+    assert abs(f_ref[0]) > mu * f_ref[1]  # outside the cone
+    u = solver.torques(q, v, u_ref, stance)
+    assert u is not None and solver.solves == 1
+    fw = cd.forward(q, v, u, stance)
+    assert fw.slipping is None and len(fw.contacts) == 2
+    # the commanded (zero) body acceleration, reproduced (up to the plant's constraint stabilisation of a
+    # foot a fraction of a micrometre off its anchor)
+    assert np.abs(fw.a[:3]).max() < 1e-3
+    fb, ff = np.array(fw.forces["back"]), np.array(fw.forces["front"])
+    for f in (fb, ff):
+        assert abs(f[0]) <= mu * f[1] - 1.0 + 1e-3
+    mass = pin.computeTotalMass(cd.model)
+    com = pin.centerOfMass(cd.model, cd.model.createData(), q)
+    xb, xf = stance[0].anchor[0], stance[1].anchor[0]
+    g = 9.81
+    assert abs(fb[0] + ff[0]) < 1e-4 * mass * g and abs(fb[1] + ff[1] - mass * g) < 1e-4 * mass * g
+    assert abs(fb[1] - mass * g * (xf - com[0]) / (xf - xb)) < 1e-4 * mass * g
+
+
+def test_the_stance_solve_releases_a_foot_only_where_the_plan_does_and_then_it_leaves_the_ground(plan):
+    """On the plan's own states: at the plan's liftoff steps the solve's torques release the plan's feet on
+    the nominal model, each freed foot accelerating away from the ground (or the feet are kept that step,
+    counted); at its other stance steps, kicked torques keep every foot, inside the cone."""
+    problem, _, _, nominal = plan
+    plant, cd, solver = _stance_solver(problem)
+    rng = np.random.default_rng(13)
+    released = kept = 0
+    for k, s in enumerate(nominal.steps):
+        if not s.start or s.landing:
+            continue
+        x, u0 = nominal.states[k], nominal.torques[k]
+        q, v = x[:7], x[7:]
+        cd.update_kinematics(q, v)
+        stance = plant.anchored(s.start)
+        free = [leg for leg in s.start if leg not in {c.leg for c in s.contacts}]
+        if free:
+            before = solver.releases
+            u = solver.torques(q, v, u0, stance, free)
+            assert u is not None
+            fw = cd.forward(q, v, u, stance)
+            if solver.releases > before:
+                released += 1
+                assert sorted(fw.released) == sorted(free), k
+                assert not any(plant.falls_in(q, v, fw.a, c) for c in stance if c.leg in free), k
+            else:
+                kept += 1
+                assert len(fw.contacts) == len(stance)
+        elif k % 9 == 0:
+            u = solver.torques(q, v, u0 + rng.uniform(-4.0, 4.0, 4), stance)
+            if u is None:
+                continue
+            fw = cd.forward(q, v, u, stance)
+            assert len(fw.contacts) == len(stance) and fw.slipping is None, k
+    assert released >= 2, (released, kept)
+
+
+def test_a_foothold_next_to_a_riser_is_moved_along_its_tread_clear_of_it():
+    """Hand-built steps: a 3.3 cm riser at x = 0.5 and a down-step at 0.56 (a 6 cm tread between them)."""
+    from ompl_taskspace.locomotion.bounding.terrain import flat, steps
+
+    terrain = steps([0.5, 0.56, 0.9], [0.033, 0.0, 0.0005])
+    assert terrain.risers(0.0, 1.0) == [(0.5, 0.0, 0.033), (0.56, 0.0, 0.033), (0.9, 0.0, 0.0005)]
+    assert terrain.risers(0.51, 0.55) == []
+    r, m = 0.0103, 0.01
+    x = ex.riser_clear_foothold(terrain, 0.5 - 0.017, r, m)  # 1.7 cm before the riser: moved back
+    assert x == pytest.approx(0.5 - r - m) and terrain.height(x) == 0.0
+    x = ex.riser_clear_foothold(terrain, 0.503, r, m)  # on the tread just past it: moved forward, on the tread
+    assert x == pytest.approx(0.5 + r + m) and terrain.height(x) == 0.033
+    x = ex.riser_clear_foothold(terrain, 0.555, r, m)  # near the down-step: back along the tread
+    assert x == pytest.approx(0.56 - r - m)
+    assert ex.riser_clear_foothold(terrain, 0.3, r, m) == 0.3  # clear: unchanged
+    assert ex.riser_clear_foothold(terrain, 0.895, r, m) == 0.895  # a 0.5 mm face is no riser
+    assert ex.riser_clear_foothold(terrain, 0.53, r, 0.03) == pytest.approx(0.53)  # too short a tread: its middle
+    assert ex.riser_clear_foothold(flat(), 0.7, r, m) == 0.7
+
+
+def test_the_placed_foot_lands_clear_of_a_riser_at_the_predicted_flight_time(plan):
+    """A riser put 1.7 cm ahead of the plan's first foothold from a flight (a hand-built terrain): the
+    target is moved back along the tread clear of it; the predicted touchdown is the ballistic fall of the
+    hip to the plan's hip height over the foothold; the placed leg's torques give the foot the cubic's
+    acceleration on the model, the other leg's torques kept."""
+    import pinocchio as pin
+
+    from ompl_taskspace.locomotion.bounding.contact_dynamics import ContactDynamics
+    from ompl_taskspace.locomotion.bounding.terrain import steps
+
+    problem, _, _, nominal = plan
+    seg = next(
+        i for i, (a, b) in enumerate(nominal.segments) if not nominal.steps[a].start and nominal.steps[b - 1].landing
+    )
+    a, b = nominal.segments[seg]
+    leg = nominal.steps[b - 1].landing
+    cd0 = ex.Plant(problem.dynamics, problem.robot).contact
+    cd0.update_kinematics(nominal.states[b][:7], nominal.states[b][7:])
+    foot = cd0.foot_position(leg)
+    riser = float(foot[0]) + 0.017
+    terrain = steps([riser - 0.2, riser], [0.0005, 0.033])  # (a 0.5 mm face 20 cm before it: no riser)
+    cd = ContactDynamics(problem.robot, terrain, cd0.friction)
+    data = cd.model.createData()
+    for where in ex.PLACEMENT_TARGETS:
+        o = ex.ExecutionOptions(placement_target=where)
+        placer = ex.FootPlacement(cd, nominal, o)
+        got_leg, foothold, dx, dz, v_t = placer.planned(seg)
+        assert got_leg == leg and np.array_equal(foothold, foot)
+        assert dz < 0 and v_t[1] < 0  # the hip above the foot, the foot coming down
+        checked = 0
+        for k in range(a, b):
+            y = nominal.states[k].copy()
+            y[7] += 0.2  # flying 0.2 m/s faster
+            y[8] -= 0.3  # and falling 0.3 m/s faster than planned: an early touchdown, ahead
+            cd.update_kinematics(y[:7], y[7:])
+            T, target, moved = placer.target(leg, foothold, dx, dz)
+            xh, zh = cd.hip_xz(leg)
+            vx, vz = cd.frame_velocity_xz(cd.hip_id[leg])
+            if T > 0:
+                assert zh + vz * T - 0.5 * placer.gravity * T * T == pytest.approx(foothold[1] - dz, abs=1e-9)
+            aim = xh + vx * T + dx if where == "hip" else float(foot[0])
+            assert moved == (aim > riser - cd.foot_radius - o.riser_margin)
+            assert target[0] == pytest.approx(min(aim, riser - cd.foot_radius - o.riser_margin))  # on the tread
+            assert target[1] == pytest.approx(0.0005 + cd.foot_radius)
+            u = nominal.torques[k]
+            out = placer.torques(y, u, (), seg, 1.0)  # the plan's touchdown a second away: timing off
+            if not o.touchdown_window < T <= o.placement_window:
+                assert out is None
+                continue
+            assert out is not None
+            other = [j - 3 for j in ex.LEG_JOINTS["back" if leg == "front" else "front"]]
+            assert np.array_equal(out[other], u[other])
+            cd.update_kinematics(y[:7], y[7:])
+            p, pv = cd.foot_position(leg), cd.foot_velocity(leg)
+            a_star = (6.0 * (target - p) - T * (4.0 * pv + 2.0 * v_t)) / T**2
+            a_star *= min(1.0, o.placement_accel / np.linalg.norm(a_star))
+            fw = cd.forward(y[:7], y[7:], out, ())
+            pin.forwardKinematics(cd.model, data, y[:7], y[7:], fw.a)
+            pin.updateFramePlacements(cd.model, data)
+            fid = cd.foot_id[leg]
+            acc = pin.getFrameClassicalAcceleration(cd.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[0::2]
+            assert np.allclose(acc, a_star, atol=1e-6 * max(1.0, np.linalg.norm(a_star)))
+            checked += 1
+        assert checked >= 2 and placer.steps == checked
+        assert where == "hip" or placer.moved == checked  # the plan's foothold is always too near the riser
+    with pytest.raises(UnknownNameError, match="placement target"):
+        ex.ExecutionOptions(placement_target="foot")

@@ -43,6 +43,8 @@ METHOD_COLORS = {
     "open_loop": (220, 60, 60),
     "tvlqr": (30, 150, 150),
     "tvlqr_touchdown": (60, 90, 220),
+    "tvlqr_stance": (150, 60, 200),
+    "tvlqr_placement": (40, 170, 70),
     "primitives": (200, 150, 30),
     "nominal": (60, 60, 60),
 }

@@ -1,5 +1,5 @@
 """A bounding plan executed on a perturbed robot: open-loop torques, time-varying LQR (with or without a
-touchdown servo), or the primitives re-run.
+touchdown servo, stance torques solved on the executed state and foot placement), or the primitives re-run.
 
 Shkolnik, Levashov, Manchester & Tedrake (IJRR 2011, sec. 7) stabilise planned bounds with a
 feedback controller, since a plan made on a model is executed on a robot that differs from it.
@@ -26,7 +26,7 @@ model with those inertias. The controllers measure ``y = x + n`` with Gaussian n
 (``position_noise`` on the seven positions, ``velocity_noise`` on the seven velocities) drawn
 anew every integration step; contact events (touchdowns, liftoffs) are sensed exactly.
 
-**Four ways to execute a plan** on the perturbed plant, each from the plan's start state:
+**Six ways to execute a plan** on the perturbed plant, each from the plan's start state:
 
 * **open loop** (:func:`execute_open_loop`): ``u(t) = u*_k`` with ``t_k <= t < t_{k+1}`` on the
   nominal time grid (no measurement at all);
@@ -56,6 +56,16 @@ anew every integration step; contact events (touchdowns, liftoffs) are sensed ex
   impact impulse lies inside the friction cone (:class:`TouchdownServo`,
   :func:`impact_cone_velocity`): an early or late touchdown is made admissible instead of fought,
   the body's feedback left to the other leg;
+* **TVLQR with the stance torques solved** (:func:`execute_tvlqr_stance`): the touchdown servo's method,
+  with the stance legs' torques of every stance step solved again on the executed state
+  (:class:`StanceSolver`) instead of the feedforward with a projected or scaled feedback: the
+  accelerations nearest (in the kinetic metric) those TVLQR's torques command, with the ground
+  forces of the contact-consistent floating-base dynamics ``force_margin`` inside the cone; no stance
+  foot is let go unless the plan's step lets it go, and then only when it is pulled off and its
+  freed acceleration leaves the ground;
+* **with foot placement as well** (:func:`execute_tvlqr_placement`): the first foot down from a flight
+  aimed at the plan's foothold moved clear of risers, at the touchdown time the executed body's
+  ballistic flight predicts (:class:`FootPlacement`), until the touchdown servo takes over;
 * **primitives re-run** (:func:`execute_primitives`): each primitive of the plan, with its
   parameters, run by its own task-space controller (on the nominal model, from noisy
   measurements) on the perturbed plant from the state the last one left: the primitive's own
@@ -95,7 +105,7 @@ from ompl_taskspace.locomotion.bounding.bound_simulation import (
     land,
     touchdown_time,
 )
-from ompl_taskspace.locomotion.bounding.contact_dynamics import Contact, ContactDynamics, mode_name
+from ompl_taskspace.locomotion.bounding.contact_dynamics import RELEASE_FORCE, Contact, ContactDynamics, mode_name
 from ompl_taskspace.locomotion.bounding.foot_targets import FootTargets
 from ompl_taskspace.robots.bounding_dog import LEG_JOINTS, LEGS
 
@@ -103,14 +113,17 @@ if TYPE_CHECKING:
     from ompl_taskspace.core.problem import Problem
     from ompl_taskspace.locomotion.bounding.bound_simulation import PrimitiveResult
     from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
+    from ompl_taskspace.locomotion.bounding.terrain import Terrain
     from ompl_taskspace.robots.robot import Robot
 
 FloatArray = NDArray[np.float64]
 
 #: the leg links whose inertia :class:`ModelError` scales, in the order of its ``leg_inertia``
 LEG_LINKS = ("back_hip", "back_knee", "front_hip", "front_knee")
+#: where :class:`FootPlacement` aims a landing foot before clearing it of risers
+PLACEMENT_TARGETS = ("hip", "plan")
 #: the execution methods, by name
-METHODS = ("open_loop", "tvlqr", "tvlqr_touchdown", "primitives")
+METHODS = ("open_loop", "tvlqr", "tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement", "primitives")
 #: how far a re-simulated edge may end from the plan's stored state [m, rad, m/s, rad/s]: the
 #: simulation is deterministic, but a plan made in another process can differ in the last bits
 REPROPAGATION_TOLERANCE = 1e-8
@@ -286,6 +299,9 @@ class Execution:
         scaled_steps: TVLQR: steps whose feedback was scaled down to keep the predicted ground forces
             inside the friction cone (:func:`friction_safe_share`).
         servo_steps: TVLQR with the touchdown servo: steps with a servoed landing foot (:class:`TouchdownServo`).
+        releases, kept_releases, unsolved_steps: ``tvlqr_stance``: push-offs solved, push-offs refused (the
+            feet kept that step), steps without a torque inside the cone (:class:`StanceSolver`).
+        placed_steps: ``tvlqr_placement``: steps with a placed landing foot (:class:`FootPlacement`).
         failure_leg: The foot a failure came from (a slip, a landing, chatter, a foot sinking in), or ""
             (collision, bounds, a crossing; the primitives re-run do not report the foot).
         failure_time: When the failure happened [s] (NaN for a run that did not fail).
@@ -305,6 +321,10 @@ class Execution:
     tracking_max: float = math.nan
     scaled_steps: int = 0
     servo_steps: int = 0
+    releases: int = 0
+    kept_releases: int = 0
+    unsolved_steps: int = 0
+    placed_steps: int = 0
     failure_leg: str = ""
     failure_time: float = math.nan
 
@@ -790,7 +810,16 @@ class ExecutionOptions:
         touchdown_accel: The largest foot acceleration the servo commands [m/s^2].
         impact_cone: The share of the friction coefficient whose cone the landing impulse is aimed into.
         force_margin: TVLQR with the touchdown servo: how far inside the friction cone the predicted
-            ground forces are kept, ``|f . t| <= mu f . n - force_margin`` [N] (:func:`friction_safe_torque`).
+            ground forces are kept, ``|f . t| <= mu f . n - force_margin`` [N] (:func:`friction_safe_torque`,
+            :class:`StanceSolver`).
+        riser_margin: ``tvlqr_placement``: how far a landing foot's sphere is kept from a riser [m]
+            (:class:`FootPlacement`).
+        placement_window: How long before its predicted touchdown a landing foot is placed [s].
+        placement_timing: A foot is placed once its predicted touchdown and the plan's differ by more than
+            this [s] (or its target moved off a riser).
+        placement_accel: The largest foot acceleration the placement commands [m/s^2].
+        placement_target: ``"hip"`` (the plan's foothold relative to its hip, at the executed hip) or ``"plan"``
+            (the plan's foothold itself), before it is cleared of risers (:class:`FootPlacement`).
     """
 
     extra_time: float = 0.5
@@ -801,6 +830,11 @@ class ExecutionOptions:
     touchdown_accel: float = 100.0
     impact_cone: float = 0.5
     force_margin: float = 1.0
+    riser_margin: float = 0.01
+    placement_window: float = 0.1
+    placement_timing: float = 0.005
+    placement_accel: float = 200.0
+    placement_target: str = "hip"
 
     def __post_init__(self) -> None:
         if not (self.extra_time >= 0 and math.isfinite(self.extra_time)):
@@ -809,12 +843,17 @@ class ExecutionOptions:
             raise InvalidValueError("lookahead", self.lookahead, "a number of segments >= 1")
         if self.friction_margin is not None and not 0 < self.friction_margin <= 1:
             raise InvalidValueError("friction_margin", self.friction_margin, "a share in (0, 1]")
-        for key in ("touchdown_window", "touchdown_gain", "touchdown_accel"):
+        for key in ("touchdown_window", "touchdown_gain", "touchdown_accel", "placement_window", "placement_accel"):
             value = getattr(self, key)
             if not (value > 0 and math.isfinite(value)):
                 raise InvalidValueError(key, value, "a positive number")
         if not (self.force_margin >= 0 and math.isfinite(self.force_margin)):
             raise InvalidValueError("force_margin", self.force_margin, "a force >= 0 [N]")
+        if self.placement_target not in PLACEMENT_TARGETS:
+            raise UnknownNameError("placement target", self.placement_target, PLACEMENT_TARGETS)
+        for key in ("riser_margin", "placement_timing"):
+            if not (getattr(self, key) >= 0 and math.isfinite(getattr(self, key))):
+                raise InvalidValueError(key, getattr(self, key), "a number >= 0 [m or s]")
         if not 0 < self.impact_cone <= 1:
             raise InvalidValueError("impact_cone", self.impact_cone, "a share of the friction coefficient in (0, 1]")
 
@@ -981,6 +1020,34 @@ def execute_tvlqr_touchdown(
     return _track(problem, nominal, gains, robot, perturbation, rng, options or ExecutionOptions(), touchdown=True)
 
 
+def execute_tvlqr_stance(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    gains: TrackingGains,
+    robot: Robot | ExecutionRobot,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """TVLQR with the touchdown servo and the stance torques solved on the executed state (:class:`StanceSolver`)."""
+    o = options or ExecutionOptions()
+    return _track(problem, nominal, gains, robot, perturbation, rng, o, touchdown=True, stance=True)
+
+
+def execute_tvlqr_placement(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    gains: TrackingGains,
+    robot: Robot | ExecutionRobot,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """:func:`execute_tvlqr_stance` with the first foot down from a flight placed (:class:`FootPlacement`)."""
+    o = options or ExecutionOptions()
+    return _track(problem, nominal, gains, robot, perturbation, rng, o, touchdown=True, stance=True, placement=True)
+
+
 def _track(
     problem: Problem,
     nominal: NominalTrajectory,
@@ -990,8 +1057,12 @@ def _track(
     rng: np.random.Generator,
     o: ExecutionOptions,
     touchdown: bool,
+    stance: bool = False,
+    placement: bool = False,
 ) -> Execution:
-    """TVLQR along ``nominal``; ``touchdown``: with :class:`TouchdownServo` and the stance feet kept."""
+    """TVLQR along ``nominal``; ``touchdown``: with :class:`TouchdownServo` and the stance feet kept;
+    ``stance``: the stance torques from :class:`StanceSolver` (after the servo), :func:`stance_safe_torque`
+    only where it finds none; ``placement``: with :class:`FootPlacement` (before the servo)."""
     plant = Plant(_dynamics(problem), robot)
     stop = _Stop(problem, nominal.duration, o.extra_time)
     tracker = _ModeTracker(nominal, o.lookahead)
@@ -1004,6 +1075,8 @@ def _track(
     n = plant.nq
     scaled = [0]
     servo = TouchdownServo(model, o, problem.dynamics.options.touchdown_speed) if touchdown else None  # type: ignore[attr-defined]
+    solver = StanceSolver(model, mu, o.force_margin, plant.tau_max) if stance else None
+    placer = FootPlacement(model, nominal, o) if placement else None
 
     def torque(k: int, t: float, x: FloatArray, contacts: tuple[Contact, ...]) -> FloatArray:
         i, same = tracker.index(t, contacts)
@@ -1013,7 +1086,7 @@ def _track(
             return u0
         u1 = np.clip(u0 - gains.K[i] @ (y - nominal.states[i]), -plant.tau_max, plant.tau_max)
         u, changed = u1, False
-        if contacts:
+        if contacts and solver is None:
             if servo is not None:
                 u, changed = stance_safe_torque(
                     model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max, o.force_margin
@@ -1021,10 +1094,22 @@ def _track(
             else:
                 u, changed = friction_safe_torque(model, y[:n], y[n:], u0, u1, contacts, mu, plant.tau_max)
         scaled[0] += changed
+        if placer is not None and tracker.matched:
+            placed = placer.torques(y, u, contacts, tracker.segment, tracker.time_left(t))
+            if placed is not None:
+                u = np.clip(placed, -plant.tau_max, plant.tau_max)
         if servo is not None:
             leg = servo.landing_leg(y, contacts, *tracker.landing(t))
             if leg:
                 u = np.clip(servo.torques(y, u, contacts, leg), -plant.tau_max, plant.tau_max)
+        if contacts and solver is not None:
+            step = nominal.steps[i]
+            held = {c.leg for c in step.contacts}
+            solved = solver.torques(y[:n], y[n:], u, contacts, [leg for leg in step.start if leg not in held])
+            if solved is None:
+                solved, _ = stance_safe_torque(model, y[:n], y[n:], u0, u, contacts, mu, plant.tau_max, o.force_margin)
+            scaled[0] += not np.array_equal(solved, u)
+            u = np.clip(solved, -plant.tau_max, plant.tau_max)
         return u
 
     run = plant.run(
@@ -1032,11 +1117,17 @@ def _track(
         torque,
         reanchor=_time_boundaries(starts),
         stop=stop,
-        method="tvlqr_touchdown" if touchdown else "tvlqr",
+        method=("tvlqr_placement" if placement else "tvlqr_stance" if stance else "tvlqr_touchdown")
+        if touchdown
+        else "tvlqr",
     )
     run.scaled_steps = scaled[0]
     if servo is not None:
         run.servo_steps = servo.steps
+    if solver is not None:
+        run.releases, run.kept_releases, run.unsolved_steps = solver.releases, solver.kept, solver.failures
+    if placer is not None:
+        run.placed_steps = placer.steps
     return _finish(run, stop, nominal)
 
 
@@ -1067,6 +1158,288 @@ def stance_safe_torque(
         share = friction_safe_share(model, q, v, u0, u1, contacts, mu, margin)
         return u0 + share * (u1 - u0), True
     return friction_safe_torque(model, q, v, u0, u1, contacts, mu, tau_max, margin)
+
+
+@dataclass
+class _HeldSet:
+    """The constrained dynamics of one held contact set, affine in the torques: ``a = a0 + A u``,
+    ``f = f0 + F u`` (``f`` the ground forces ``(f_x, f_z)`` of each held foot, in leg order)."""
+
+    legs: tuple[str, ...]
+    a0: FloatArray
+    A: FloatArray
+    f0: FloatArray
+    F: FloatArray
+
+
+class StanceSolver:
+    """Stance torques solved on the executed state: the nearest accelerations to the commanded ones whose
+    ground forces lie inside the friction cone, all stance feet kept unless the plan lets one go.
+
+    **The held dynamics.** On the controller's (nominal) model at the measured state ``(q, v)``, with the
+    stance feet ``C`` held at rest where they are, the floating-base dynamics and the contact constraint
+
+        M a - J_c^T f = S^T u - h,      J_c a = -J_c' v
+
+    (``M`` the mass matrix, ``h`` gravity and velocity terms, ``S^T u`` the leg torques on the four leg
+    joints, ``J_c`` the ``(x, z)`` rows of the stance feet's Jacobians, ``J_c' v`` their classical
+    acceleration at ``a = 0``) form a linear system in ``(a, f)``: the accelerations and the forces are
+    affine in the torques, ``a = a0 + A u`` and ``f = f0 + F u``, from one solve of the KKT matrix
+    ``[[M, -J_c^T], [J_c, 0]]`` with five right-hand sides. Unlike the plant, the solve does not
+    stabilise the constraint (Baumgarte): the contacts are sensed exactly and the plant keeps its stance
+    feet on their anchors, so the position and velocity errors a noisy measurement shows at the feet
+    are noise, and as accelerations (``K_p e + K_d J_c v``: about 1 m/s^2 for 1 mm and 0.02 m/s) they
+    would shift the predicted forces by about the margin.
+
+    **The solve.** The commanded accelerations are those of the reference torques ``u_r`` (TVLQR's:
+    the plan's torques with the feedback, possibly with a landing leg servoed) with ``C`` held,
+    ``a* = a0 + A u_r``: the plan's acceleration plus the response to the state error plus the
+    feedback, what the LQR expects. The torques of the stance legs' joints (the free leg keeps its
+    reference torques) are the least change ``du`` whose accelerations are nearest ``a*`` in the
+    kinetic metric (Gauss's principle of least constraint),
+
+        min  du^T (A_s^T M A_s + eps I) du   s.t.  |f_i . t_i| <= mu f_i . n_i - margin   for every held foot,
+
+    and within the torque bounds (a bound is a side once the solve without it crosses it)
+    (``A_s`` the columns of ``A`` of those joints; ``eps`` 1e-6 of the metric's mean diagonal picks,
+    in double stance, the internal force between the feet that changes the torques least: the
+    accelerations do not see it). Where the reference's forces are inside, ``du = 0``: the torques
+    are TVLQR's. The cone sides are half-spaces of ``du``; the strictly convex problem's optimum is
+    the KKT point of the first active set (at most four sides) whose multipliers are non-negative and
+    whose point is feasible. The normal forces are then at least ``margin / mu`` > 0: no stance foot
+    is released, whatever the feedforward or the feedback does (they are not projected, they are
+    solved again).
+
+    **A push-off.** When the plan's step at the tracker releases stance feet ``R`` (its contacts after
+    the step lack them), the solve is made with ``C' = C \\ R`` held instead, ``a*`` the reference's with
+    ``C'``, and two more kinds of sides: each foot of ``R``, held alone with ``C'``, would have to be
+    pulled by at least ``RELEASE_FORCE + margin`` (so the plant releases it), and each freed foot's
+    acceleration along its normal, ``n . (J_r a + J_r' v)``, points away from the ground (it lifts off,
+    it does not slide: :meth:`Plant.falls_in`). The result is checked with the plant's release rule on
+    the held dynamics (with ``C`` held, release the foot that pulls most, solve again, until none
+    pulls) ending at ``C'``; otherwise, and when no torque meets every side, the feet are kept this
+    step (the keeping solve above) and the release is tried again at the next.
+
+    Args:
+        model: The controller's (nominal) contact dynamics.
+        mu: The friction coefficient of the cone the forces are kept in.
+        margin: How far inside it [N].
+        tau_max: The torque bounds (4,) [N m] (none: unbounded).
+
+    Attributes:
+        solves: Steps whose torques the solve changed (a counter); ``releases``: push-offs solved;
+            ``kept``: push-offs refused (the feet kept that step); ``failures``: no feasible torque
+            (:meth:`torques` returns None; the caller falls back).
+    """
+
+    def __init__(self, model: ContactDynamics, mu: float, margin: float, tau_max: FloatArray | None = None) -> None:
+        import pinocchio as pin
+
+        self._pin = pin
+        self.model = model
+        self.mu = float(mu)
+        self.margin = float(margin)
+        self.tau_max = np.full(model.nv - 3, np.inf) if tau_max is None else np.asarray(tau_max, dtype=float)
+        self.data = model.model.createData()
+        self._zero = np.zeros(model.nv)
+        self.solves = self.releases = self.kept = self.failures = 0
+        self._M = np.zeros((0, 0))
+        self._h = np.zeros(0)
+        self._J: dict[str, FloatArray] = {}
+        self._drift: dict[str, FloatArray] = {}
+
+    def kinematics(self, q: FloatArray, v: FloatArray) -> None:
+        """``M``, ``h``, each foot's Jacobian rows and classical acceleration at ``a = 0``, at ``(q, v)``."""
+        pin = self._pin
+        model, data = self.model.model, self.data
+        M = pin.crba(model, data, q)
+        self._M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        self._h = np.array(pin.nonLinearEffects(model, data, q, v))
+        pin.forwardKinematics(model, data, q, v, self._zero)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        rf = pin.LOCAL_WORLD_ALIGNED
+        for leg in LEGS:
+            fid = self.model.foot_id[leg]
+            self._J[leg] = np.array(pin.getFrameJacobian(model, data, fid, rf)[0:3:2])
+            self._drift[leg] = np.array(pin.getFrameClassicalAcceleration(model, data, fid, rf).linear[0:3:2])
+
+    def held(self, legs: Sequence[str]) -> _HeldSet:
+        """The held dynamics of ``legs`` (class docstring) at the state of the last :meth:`kinematics`."""
+        M, h = self._M, self._h
+        n = len(h)
+        nu = n - 3
+        rhs = np.zeros((n, nu + 1))
+        rhs[:n, 0] = -h
+        rhs[3:n, 1:] = np.eye(nu)
+        legs = tuple(leg for leg in LEGS if leg in legs)
+        if not legs:
+            X = np.asarray(np.linalg.solve(M, rhs), dtype=np.float64)
+            return _HeldSet(legs, X[:, 0], X[:, 1:], np.zeros(0), np.zeros((0, nu)))
+        Jc = np.vstack([self._J[leg] for leg in legs])
+        m = Jc.shape[0]
+        K = np.zeros((n + m, n + m))
+        K[:n, :n] = M
+        K[:n, n:] = -Jc.T
+        K[n:, :n] = Jc
+        full = np.zeros((n + m, nu + 1))
+        full[:n] = rhs
+        full[n:, 0] = -np.concatenate([self._drift[leg] for leg in legs])
+        X = np.asarray(np.linalg.solve(K, full), dtype=np.float64)
+        return _HeldSet(legs, X[:n, 0], X[:n, 1:], X[n:, 0], X[n:, 1:])
+
+    def _cone(self, hs: _HeldSet, contacts: Sequence[Contact]) -> tuple[FloatArray, FloatArray]:
+        """The friction cone's sides ``c + G u <= 0`` of the held forces (``margin`` inside; with no margin,
+        ``f . n >= 0`` too)."""
+        normal = {c.leg: c.normal for c in contacts}
+        rows_c, rows_g = [], []
+        mu, margin = self.mu, self.margin
+        for k, leg in enumerate(hs.legs):
+            nx, nz = normal[leg]
+            cn = hs.f0[2 * k] * nx + hs.f0[2 * k + 1] * nz
+            gn = hs.F[2 * k] * nx + hs.F[2 * k + 1] * nz
+            ct = hs.f0[2 * k] * nz - hs.f0[2 * k + 1] * nx
+            gt = hs.F[2 * k] * nz - hs.F[2 * k + 1] * nx
+            rows_c += [ct - mu * cn + margin, -ct - mu * cn + margin]
+            rows_g += [gt - mu * gn, -gt - mu * gn]
+            if margin <= 0.0:  # (else implied: f . n >= margin / mu)
+                rows_c.append(-cn)
+                rows_g.append(-gn)
+        return np.array(rows_c), np.array(rows_g).reshape(-1, hs.A.shape[1])
+
+    def torques(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        u_ref: FloatArray,
+        contacts: tuple[Contact, ...],
+        release: Sequence[str] = (),
+    ) -> FloatArray | None:
+        """The stance torques at the measured ``(q, v)`` (class docstring), or None: no torque keeps the
+        forces of ``contacts`` inside the cone. ``release``: the stance feet the plan's step lets go."""
+        self.kinematics(q, v)
+        legs = tuple(c.leg for c in contacts)
+        R = tuple(leg for leg in legs if leg in release)
+        if R:
+            u = self._release(u_ref, contacts, R)
+            if u is not None:
+                self.releases += 1
+                self.solves += not np.array_equal(u, u_ref)
+                return u
+            self.kept += 1
+        hs = self.held(legs)
+        c, G = self._cone(hs, contacts)
+        du = self._solve(hs, legs, c + G @ u_ref, G, u_ref)
+        if du is None:
+            self.failures += 1
+            return None
+        if np.any(du):
+            self.solves += 1
+        return u_ref + du
+
+    def _columns(self, legs: Sequence[str]) -> list[int]:
+        return [j - 3 for leg in legs for j in LEG_JOINTS[leg]]
+
+    def _solve(
+        self, hs: _HeldSet, legs: Sequence[str], c: FloatArray, G: FloatArray, u_ref: FloatArray
+    ) -> FloatArray | None:
+        """The least change ``du`` (4,) of the stance legs' joints (``legs``) in the kinetic metric with
+        ``c + G du <= 0`` and ``u_ref + du`` within the torque bounds, or None. A bound is a side of the
+        problem once the solve without it crosses it (at most three rounds)."""
+        du = np.zeros(hs.A.shape[1])
+        if c.max(initial=-1.0) <= 0.0:
+            return du
+        cols = self._columns(legs)
+        As = hs.A[:, cols]
+        H = As.T @ self._M @ As
+        H += 1e-6 * max(float(np.trace(H)) / len(cols), 1e-12) * np.eye(len(cols))
+        Gs = G[:, cols]
+        lim = self.tau_max[cols]
+        bounds: list[tuple[int, float]] = []  # (column, +1 upper / -1 lower)
+        for _ in range(3):
+            cb = np.array([sign * float(u_ref[cols[j]]) - float(lim[j]) for j, sign in bounds])
+            Gb = np.zeros((len(bounds), len(cols)))
+            for r, (j, sign) in enumerate(bounds):
+                Gb[r, j] = sign
+            step = _least_change(H, np.concatenate([c, cb]), np.vstack([Gs, Gb]))
+            if step is None:
+                return None
+            out = u_ref[cols] + step
+            over = [(j, 1.0 if out[j] > 0 else -1.0) for j in range(len(cols)) if abs(out[j]) > lim[j] + 1e-9]
+            if not over or len(bounds) + len(over) > len(cols):
+                break
+            bounds += [b for b in over if b not in bounds]
+        du[cols] = step
+        return du
+
+    def _release(self, u_ref: FloatArray, contacts: tuple[Contact, ...], R: tuple[str, ...]) -> FloatArray | None:
+        """A push-off of the feet ``R`` (class docstring), or None."""
+        legs = tuple(c.leg for c in contacts)
+        kept = tuple(leg for leg in legs if leg not in R)
+        normal = {c.leg: c.normal for c in contacts}
+        hs = self.held(kept)
+        rows_c, rows_g = [], []
+        if kept:
+            c, G = self._cone(hs, contacts)
+            rows_c.append(c)
+            rows_g.append(G)
+        pull = RELEASE_FORCE + self.margin
+        for r in R:
+            nx, nz = normal[r]
+            one = self.held((*kept, r))
+            k = one.legs.index(r)
+            # held alone with the kept feet, r's normal force pulls: f_n <= -pull
+            rows_c.append(np.array([one.f0[2 * k] * nx + one.f0[2 * k + 1] * nz + pull]))
+            rows_g.append((one.F[2 * k] * nx + one.F[2 * k + 1] * nz)[None, :])
+            # freed, it accelerates away from the ground: -n . (J_r a + J_r' v) <= 0
+            J, d = self._J[r], self._drift[r]
+            acc0 = J @ hs.a0 + d
+            accG = J @ hs.A
+            rows_c.append(np.array([-(acc0[0] * nx + acc0[1] * nz)]))
+            rows_g.append(-(accG[0] * nx + accG[1] * nz)[None, :])
+        c = np.concatenate(rows_c)
+        G = np.vstack(rows_g)
+        du = self._solve(hs, legs, c + G @ u_ref, G, u_ref)
+        if du is None:
+            return None
+        u = u_ref + du
+        if self._released(u, contacts) != kept:
+            return None
+        return u
+
+    def _released(self, u: FloatArray, contacts: tuple[Contact, ...]) -> tuple[str, ...]:
+        """The feet the plant's release rule keeps under ``u`` on the held dynamics (class docstring)."""
+        normal = {c.leg: c.normal for c in contacts}
+        legs = [c.leg for c in contacts]
+        while legs:
+            hs = self.held(legs)
+            f = hs.f0 + hs.F @ u
+            fn = [f[2 * k] * normal[leg][0] + f[2 * k + 1] * normal[leg][1] for k, leg in enumerate(hs.legs)]
+            worst = int(np.argmin(fn))
+            if fn[worst] >= -RELEASE_FORCE:
+                break
+            legs.remove(hs.legs[worst])
+        return tuple(leg for leg in LEGS if leg in legs)
+
+
+def _least_change(H: FloatArray, c: FloatArray, G: FloatArray) -> FloatArray | None:
+    """The ``du`` of least ``du^T H du`` (``H`` symmetric positive definite) with ``c + G du <= 0``, or None:
+    the KKT point ``du = -H^-1 G_S^T lam`` of the first active set ``S`` (at most ``du``'s size sides,
+    ``G_S H^-1 G_S^T lam = c_S``) whose multipliers are >= 0 and whose point satisfies every side."""
+    Hi = np.linalg.inv(H)
+    violated = [i for i in range(len(c)) if c[i] > 0.0]
+    order = violated + [i for i in range(len(c)) if c[i] <= 0.0]
+    for size in range(1, min(len(c), G.shape[1]) + 1):
+        for S in combinations(order, size):
+            GS = G[list(S)]
+            try:
+                lam = np.linalg.solve(GS @ Hi @ GS.T, c[list(S)])
+            except np.linalg.LinAlgError:
+                continue
+            du = -Hi @ GS.T @ lam
+            if np.all(lam >= -1e-12) and np.all(c + G @ du <= 1e-9):
+                return du
+    return None
 
 
 def impact_cone_velocity(
@@ -1207,23 +1580,194 @@ class TouchdownServo:
         norm = float(np.linalg.norm(a_star))
         if norm > o.touchdown_accel:
             a_star *= o.touchdown_accel / norm
-        cols = [j - 3 for j in LEG_JOINTS[leg]]
-        D = np.empty((2, 2))
-        step = 1e-3  # [N m]: the accelerations are affine in the torques for a held contact set
-        for c, j in enumerate(cols):
-            e = np.zeros(len(u))
-            e[j] = step
-            fw = cd.forward(q, v, u + e, contacts)
-            if fw.contacts != fw0.contacts:
-                return u
-            D[:, c] = Jf @ (fw.a - fw0.a) / step
-        try:
-            du = np.linalg.solve(D, a_star - acc)
-        except np.linalg.LinAlgError:
+        out = _foot_acceleration_torques(cd, q, v, u, contacts, fw0, Jf, acc, leg, a_star)
+        if out is None:
             return u
-        out = np.array(u, dtype=float)
-        out[cols] += du
         self.steps += 1
+        return out
+
+
+def _foot_acceleration_torques(
+    cd: ContactDynamics,
+    q: FloatArray,
+    v: FloatArray,
+    u: FloatArray,
+    contacts: tuple[Contact, ...],
+    fw0: Any,
+    Jf: FloatArray,
+    acc: FloatArray,
+    leg: str,
+    a_star: FloatArray,
+) -> FloatArray | None:
+    """``u`` with the two joints ``L`` of ``leg`` changed so that its foot's acceleration is ``a_star``: with the
+    contact set held the foot's acceleration ``J_f v' + a_f`` is affine in the torques, ``acc + D du_L`` (``acc``
+    under ``u``, ``fw0`` the forward dynamics under ``u``; ``D`` 2 x 2 from one forward solve per joint,
+    1e-3 N m apart). None when the contact set would change within the differences or ``D`` is singular."""
+    cols = [j - 3 for j in LEG_JOINTS[leg]]
+    D = np.empty((2, 2))
+    step = 1e-3  # [N m]: the accelerations are affine in the torques for a held contact set
+    for c, j in enumerate(cols):
+        e = np.zeros(len(u))
+        e[j] = step
+        fw = cd.forward(q, v, u + e, contacts)
+        if fw.contacts != fw0.contacts:
+            return None
+        D[:, c] = Jf @ (fw.a - fw0.a) / step
+    try:
+        du = np.linalg.solve(D, a_star - acc)
+    except np.linalg.LinAlgError:
+        return None
+    out = np.array(u, dtype=float)
+    out[cols] += du
+    return out
+
+
+def riser_clear_foothold(
+    terrain: Terrain, x: float, radius: float, margin: float, around: float | None = None, reach: float = 0.2
+) -> float:
+    """The point of a tread nearest ``x`` [m] whose foot (a sphere of ``radius`` [m]) is ``margin`` [m] clear of
+    the tread's risers.
+
+    The tread is the stretch around ``around`` (default ``x``: a plan's foothold) between the nearest
+    vertical faces (:meth:`Terrain.risers`, within ``reach`` [m]) behind it and ahead of it (a face
+    below 1 mm is not one). ``x`` is moved into the part of it at least ``radius + margin`` from both
+    faces (a tread too short to have one gives its middle). A foothold that clears is returned
+    unchanged (every foothold on flat ground).
+    """
+    c = x if around is None else around
+    faces = [f[0] for f in terrain.risers(c - reach, c + reach) if f[2] - f[1] > 1e-3]
+    left = max((f for f in faces if f <= c), default=-math.inf)
+    right = min((f for f in faces if f > c), default=math.inf)
+    d = radius + margin
+    lo, hi = left + d, right - d
+    if lo > hi:
+        return 0.5 * (left + right)
+    return min(max(x, lo), hi)
+
+
+class FootPlacement:
+    """The first foot down from a flight, placed on its planned tread clear of risers and timed to the
+    executed flight.
+
+    A plan's touchdown is where and when the plan's body put the foot down; the executed body, perturbed,
+    flies a different flight and lands earlier or later, and the plan's swing (tracked on its clock)
+    brings the foot down elsewhere, on the rough boards onto a riser's edge (the stumbles of
+    docs/experiments.md E5). Here, in flight, for the plan's landing foot of the tracked segment:
+
+    * **when**: the executed touchdown is predicted from the measured body's ballistic flight: the leg's
+      hip ``(x_h, z_h)`` moving at ``(x_h', z_h')`` falls until it is as high above the ground at the
+      plan's foothold ``(x*, z*)`` as the plan's hip was above its foot at its touchdown (``-dz``): the
+      later root ``T`` of ``z_h + z_h' T - g T^2 / 2 = z* - dz``;
+    * **where**: ``placement_target`` ``"hip"``: the plan's foothold relative to its hip, where the executed
+      hip will be then, ``x_h + x_h' T + dx`` (the plan's leg angle at touchdown kept); ``"plan"``: the
+      plan's foothold ``x*`` itself. Either is moved along the plan's tread (the one under ``x*``) to the
+      nearest point ``riser_margin`` clear of its risers (:func:`riser_clear_foothold`; the terrain read
+      through :meth:`Terrain.risers` and :meth:`Terrain.height`), on the ground there;
+    * **how**: once ``T`` is below ``placement_window`` and differs from the plan's time left on the
+      tracker's clock by more than ``placement_timing`` (or the target was moved off a riser), until the
+      touchdown servo takes over (``T`` below ``touchdown_window``), the foot's acceleration is the start
+      of the cubic from its measured position and velocity to the target at ``T``, arriving straight
+      down at the plan's landing speed ``v_t = (0, z_f')`` (``z_f'`` the foot's vertical velocity one
+      step before the plan's touchdown; a foot arriving with the plan's velocity along the ground, up to
+      0.9 m/s, went on over the servo's last 20 ms into the riser it had been placed clear of:
+      docs/experiments.md E5, round 6): ``p'' = (6 (p_t - p) - T (4 p' + 2 v_t)) / T^2`` (at most
+      ``placement_accel``), recomputed every step; its leg's joint torques are set to it
+      (:func:`_foot_acceleration_torques`), the other leg's kept. A segment once placed stays placed.
+
+    Attributes:
+        steps: Steps with a placed foot (a counter); ``moved``: steps whose target was moved off a riser.
+    """
+
+    def __init__(self, model: ContactDynamics, nominal: NominalTrajectory, options: ExecutionOptions) -> None:
+        import pinocchio as pin
+
+        self._pin = pin
+        self.model = model
+        self.nominal = nominal
+        self.options = options
+        self.data = model.model.createData()
+        self.gravity = -float(model.model.gravity.linear[2])
+        self._plans: dict[int, tuple[str, FloatArray, float, float, FloatArray] | None] = {}
+        self._placed: set[int] = set()
+        self.steps = 0
+        self.moved = 0
+
+    def planned(self, segment: int) -> tuple[str, FloatArray, float, float, FloatArray] | None:
+        """``(leg, foothold (x*, z*) [m], dx [m], dz [m], v_t [m/s])`` of the plan's touchdown that ends
+        ``segment`` (``(dx, dz)`` the foot from its hip then, ``v_t`` the arrival velocity), or None."""
+        if segment in self._plans:
+            return self._plans[segment]
+        nom, cd = self.nominal, self.model
+        a, b = nom.segments[segment]
+        leg = nom.steps[b - 1].landing
+        out = None
+        if leg:
+            n = cd.nv
+            cd.update_kinematics(nom.states[b][:n], nom.states[b][n:])
+            foot, hip = cd.foot_position(leg), cd.hip_position(leg)
+            cd.update_kinematics(nom.states[b - 1][:n], nom.states[b - 1][n:])
+            v_t = np.array((0.0, cd.foot_velocity(leg)[1]))  # the plan's speed down, none along the ground
+            out = (leg, foot, float(foot[0] - hip[0]), float(foot[1] - hip[1]), v_t)
+        self._plans[segment] = out
+        return out
+
+    def target(self, leg: str, foothold: FloatArray, dx: float, dz: float) -> tuple[float, FloatArray, bool]:
+        """``(T [s], target (x, z) [m], moved off a riser)`` (class docstring) at the state of the last
+        ``update_kinematics`` (``T`` 0: no later root)."""
+        cd = self.model
+        o = self.options
+        xh, zh = cd.hip_xz(leg)
+        vx, vz = cd.frame_velocity_xz(cd.hip_id[leg])
+        g = self.gravity
+        disc = vz * vz + 2.0 * g * (zh - (float(foothold[1]) - dz))
+        T = max((vz + math.sqrt(disc)) / g, 0.0) if disc >= 0.0 else 0.0
+        x0 = float(foothold[0])
+        x = xh + vx * T + dx if o.placement_target == "hip" else x0
+        r = cd.foot_radius
+        xt = riser_clear_foothold(cd.terrain, x, r, o.riser_margin, around=x0)
+        return T, np.array((xt, cd.terrain.height(xt) + r)), xt != x
+
+    def torques(
+        self, y: FloatArray, u: FloatArray, contacts: tuple[Contact, ...], segment: int, t_left: float
+    ) -> FloatArray | None:
+        """``u`` with the landing leg placing its foot (class docstring), or None (not now)."""
+        if contacts:
+            return None
+        plan = self.planned(segment)
+        if plan is None:
+            return None
+        leg, foothold, dx, dz, v_t = plan
+        pin = self._pin
+        cd = self.model
+        o = self.options
+        n = cd.nv
+        q, v = y[:n], y[n:]
+        cd.update_kinematics(q, v)
+        T, target, moved = self.target(leg, foothold, dx, dz)
+        if not o.touchdown_window < T <= o.placement_window:
+            return None
+        if segment not in self._placed:
+            if not moved and abs(T - t_left) <= o.placement_timing:
+                return None
+            self._placed.add(segment)
+        self.moved += moved
+        p, pv = cd.foot_position(leg), cd.foot_velocity(leg)
+        a_star = (6.0 * (target - p) - T * (4.0 * pv + 2.0 * v_t)) / (T * T)
+        norm = float(np.linalg.norm(a_star))
+        if norm > o.placement_accel:
+            a_star *= o.placement_accel / norm
+        model, data = cd.model, self.data
+        fw0 = cd.forward(q, v, u, contacts)
+        pin.forwardKinematics(model, data, q, v, fw0.a)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        rf = pin.LOCAL_WORLD_ALIGNED
+        fid = cd.foot_id[leg]
+        Jf = pin.getFrameJacobian(model, data, fid, rf)[0:3:2]
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, rf).linear[0:3:2]
+        out = _foot_acceleration_torques(cd, q, v, u, contacts, fw0, Jf, acc, leg, a_star)
+        if out is not None:
+            self.steps += 1
         return out
 
 
@@ -1455,10 +1999,14 @@ def execute(
     robot = perturbed_robot(problem.robot, error)
     if method == "open_loop":
         return execute_open_loop(problem, nominal, robot, options)
-    if method in ("tvlqr", "tvlqr_touchdown"):
+    if method in ("tvlqr", "tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement"):
         if gains is None:
             raise InvalidValueError("gains", None, "the plan's TVLQR gains (tracking_gains)")
-        run = execute_tvlqr if method == "tvlqr" else execute_tvlqr_touchdown
+        run = {
+            "tvlqr": execute_tvlqr,
+            "tvlqr_touchdown": execute_tvlqr_touchdown,
+            "tvlqr_stance": execute_tvlqr_stance,
+        }.get(method, execute_tvlqr_placement)
         return run(problem, nominal, gains, robot, perturbation, rng, options)
     if method == "primitives":
         return execute_primitives(problem, nominal, robot, perturbation, rng, options)

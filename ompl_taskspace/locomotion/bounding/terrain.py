@@ -197,6 +197,13 @@ class Terrain:
         vertex = np.where(between, self._za, -np.inf).max(axis=-1)
         return np.maximum(best, vertex)
 
+    def risers(self, x0: float, x1: float) -> list[tuple[float, float, float]]:
+        """The vertical faces (a step's riser, a gap's wall) at ``x0 <= x <= x1``: ``(x, z_low, z_high)`` [m],
+        in order of x (two consecutive vertices with the same x)."""
+        xs, zs = self._xs, self._zs
+        lo, hi = bisect.bisect_left(xs, x0), bisect.bisect_right(xs, x1)
+        return [(xs[k], min(zs[k - 1], zs[k]), max(zs[k - 1], zs[k])) for k in range(lo + 1, hi) if xs[k - 1] == xs[k]]
+
     def closest(self, px: float, pz: float, reach: float = 0.1) -> SurfacePoint:
         """Signed distance from ``(px, pz)`` to the surface, the nearest point and the normal.
 
