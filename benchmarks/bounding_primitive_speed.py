@@ -31,7 +31,9 @@ The primitive is the bounding problem's default, bounds that chain; ``--settle``
 hop-and-settle primitive (every bound ends at rest), the only one before issue 35: runs made
 before it (``baseline_75eb8f8`` among the committed results) timed that one, so compare with them
 with ``--settle``. The committed reports: ``SPEED.md`` (chaining) and ``settle/SPEED.md``, each
-beside a baseline run in ``baseline_<commit>/`` and ``baseline_<commit>_settle/``.
+beside a baseline run in ``baseline_<commit>/`` and ``baseline_<commit>_settle/``; and
+``control_every_dev/k<k>/`` (the development walk with the controller every ``k`` integration
+steps, beside ``k1``).
 
 Outcome statistics: ``speed.json`` keeps each timed primitive's status and duration and each valid
 one's end velocities, and beside a baseline that has them too ``SPEED.md`` compares the two runs'

@@ -44,7 +44,9 @@ class BoundOptions:
             the control period is ``control_every * integration_step`` [s], as a legged robot's
             controller runs at its own fixed rate while the physics goes on. A contact event (a
             touchdown, a liftoff) has the controller run again at the next step whatever the count
-            (torques computed for one contact mode are not held into another). 1: every step.
+            (torques computed for one contact mode are not held into another). 1 (the default):
+            every step. Held over 8 or 12 ms the torques change the bounds' outcomes (more slips at
+            touchdown, longer bounds ending with more pitch rate; docs/experiments.md E5, round 6).
         max_duration: Longest primitive [s]; a bound not over by then is invalid.
         collision_every: Terrain collision check every this many integration steps.
         r_lift: Stance-leg length at which the push ends [m] ...
