@@ -239,7 +239,7 @@ TIMING_KEYS = ("nearest neighbour", "controller", "propagation", "validity", "ta
 try:
     from numpy.linalg import _umath_linalg as _LAPACK
 except ImportError:  # pragma: no cover - every numpy 1.x and 2.x has it
-    _LAPACK = None
+    _LAPACK = None  # type: ignore[assignment]
 _EYES: dict[int, FloatArray] = {}
 
 
@@ -249,7 +249,7 @@ def _eigvalsh(A: FloatArray) -> FloatArray:
         w = _LAPACK.eigvalsh_lo(A, signature="d->d")
         if np.isfinite(w).all():
             return w
-    return np.linalg.eigvalsh(A)
+    return np.linalg.eigvalsh(A)  # type: ignore[return-value]
 
 
 def _solve(A: FloatArray, b: FloatArray) -> FloatArray:
@@ -258,7 +258,7 @@ def _solve(A: FloatArray, b: FloatArray) -> FloatArray:
         x = _LAPACK.solve1(A, b, signature="dd->d")
         if np.isfinite(x).all():
             return x
-    return np.linalg.solve(A, b)
+    return np.linalg.solve(A, b)  # type: ignore[return-value]
 
 
 def _eye(p: int) -> FloatArray:

@@ -60,7 +60,7 @@ class PlanarChain:
     #: (most recent first, at most :data:`MEMO_SIZE`), each ``[q, cos phi, sin phi, points, end effector,
     #: Jacobian]`` with the last three filled once asked for (:meth:`_single`)
     _memo: list = field(default_factory=list, init=False, repr=False, compare=False)
-    _base: FloatArray = field(default=None, init=False, repr=False, compare=False)  # type: ignore[assignment]
+    _base: FloatArray = field(default=None, init=False, repr=False, compare=False)  # type: ignore[arg-type]
 
     def __post_init__(self) -> None:
         lengths = np.asarray(self.lengths, dtype=float).reshape(-1)
