@@ -107,6 +107,33 @@ Shortening the sets of fast systems as well (an exploratory form without the flo
 acrobot member 0) grew 2-3 times the nodes there (seeds 11-13: 6840, 3695, 8549 against 3492,
 1883, 2567) and 1.7-3.1 times the CPU time, so the duration is only ever lengthened.
 
+Extrapolated reachable sets (``extrapolate_sets``). A node's set costs ``controls x K``
+propagations, most of them for points that are never used: on the ``rg-family`` double integrators
+(4 corners, 7-10 steps) a node paid 28-40 propagations for its set against about 6 propagations per
+node of ``control::RRT``, and only the one point a sample picks becomes a node. Where the motion
+under a constant control is a polynomial of degree two or less in time (a double integrator, whose
+exact step is ``p + v t + a t^2 / 2``; a kinematic point or a joint-velocity arm), a control's states
+after ``3 .. K`` steps are the quadratic through the node and its first two steps,
+``x_j = x + j d1 + j (j - 1) / 2 (d2 - d1)`` with ``d1 = x_1 - x``, ``d2 = x_2 - x_1``, equal to the
+propagated states to rounding. The planner does not assume it: the first
+:data:`EXTRAPOLATION_CHECKS` sets are propagated step by step as before and compared with their
+extrapolation (every valid state, per coordinate, to a relative :data:`EXTRAPOLATION_TOLERANCE`,
+angles the short way round); on a pendulum, an acrobot or a car the first set already disagrees,
+and nothing changes (the same trees and counts). When all agree, later sets propagate each control
+two steps and extrapolate the rest; the extrapolated points are checked for validity as propagated
+ones are (step by step, a control's path ending at its first invalid state), so the rejection rule
+sees the same points (to rounding) and decides as before. Only a point a sample picks is propagated (from its
+control's real second state, ``k - 2`` steps, each checked): the node is the propagated state, so
+every edge re-propagates exactly. A propagated state that differs from its extrapolation (or an
+invalid one) is an ``extrapolation miss``: the system is quadratic only in part (a drag, a
+saturation), and later sets are propagated again. Extrapolated paths are not taken over by a
+child (``reused path states``), since they are not propagated states. Measured on the ``rg-family``
+development double integrators 0-19, seeds 11-16, side by side with ``control::RRT`` under call
+budgets (``benchmarks/rg_variants.py``; docs/experiments.md E2, "Round 6"): the class's median
+propagations fell from 0.51 to 0.27 of RRT's and its median CPU time from 0.64 to 0.58 of RRT's
+(paired run by run, propagating every set took 1.85 times the propagations and 1.09 times the CPU
+time); the cars, pendulums and acrobots grew the same trees with the same counts.
+
 Implementation and cost. Nodes and reachable points live in one exact nearest-neighbour index
 (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`, a periodic k-d tree), so step
 2 is one query: the nearest entry is either a reachable point (use it) or a node (reject). Samples
@@ -189,7 +216,17 @@ PLANNER_COUNTERS = (
     "goal refills",
     "reused path states",
     "known extension stops",
+    "set propagations",
+    "extension propagations",
+    "extrapolated points",
+    "realized steps",
+    "extrapolation misses",
+    "invalid extension steps",
 )
+#: the first reachable sets compared with their extrapolation before later sets are extrapolated
+EXTRAPOLATION_CHECKS = 4
+#: an extrapolated state equals the propagated one when every coordinate is within this, relative [-]
+EXTRAPOLATION_TOLERANCE = 1e-9
 #: the reachable sets' duration when ``reachable_steps`` is None, before ``reachable_spread`` lengthens it [steps]
 DEFAULT_REACHABLE_STEPS = 5
 #: the profile categories of :attr:`RGRRT.timing` [s]
@@ -248,6 +285,15 @@ class RGRRTOptions:
             the full duration, so a sample between a node and its end points is not rejected
             (see "Reachable sets along the path" in the module docstring). False: the thesis's
             end points only.
+        extrapolate_sets: With ``path_points``: where the system's motion under a constant control
+            is measured to be quadratic in time (each of the first reachable sets, propagated step by
+            step, equals its extrapolation from the first two steps to rounding: a double integrator,
+            a kinematic point or joint-velocity arm), later sets propagate each control two steps
+            and extrapolate the rest, and a chosen extrapolated point is propagated only when it
+            becomes a node (see "Extrapolated reachable sets" in the module docstring). On any other
+            system the check fails on the first set and nothing changes. On the development double
+            integrators 0.51 -> 0.27 of ``control::RRT``'s median propagations, CPU time 0.64 -> 0.58 of
+            RRT's. False: every set propagated.
         lazy_reachable: Build a node's reachable set only when a sample first has the node as its
             nearest entry (the sample is then decided against the new points), instead of when the
             node is added. False (the default): see "Lazy reachable sets" in the module docstring.
@@ -274,6 +320,7 @@ class RGRRTOptions:
     normalize_metric: bool = False
     goal_check_reachable: bool = True
     path_points: bool = True
+    extrapolate_sets: bool = True
     lazy_reachable: bool = False
     goal_refill: int = 1
     batch_size: int = 64
@@ -291,6 +338,8 @@ class RGRRTOptions:
             raise InvalidValueError("normalize_metric", self.normalize_metric, "True or False")
         if not isinstance(self.path_points, bool):
             raise InvalidValueError("path_points", self.path_points, "True or False")
+        if not isinstance(self.extrapolate_sets, bool):
+            raise InvalidValueError("extrapolate_sets", self.extrapolate_sets, "True or False")
         if not isinstance(self.lazy_reachable, bool):
             raise InvalidValueError("lazy_reachable", self.lazy_reachable, "True or False")
         if not isinstance(self.extremes, bool):
@@ -464,6 +513,16 @@ class RGRRT(TreePlanner):
         # extension propagated past the node and did not keep, the node's first state of that control
         self._next_state: dict[int, tuple[FloatArray, bool, FloatArray]] = {}
         self._layouts: dict[int, tuple[NDArray[np.intp], NDArray[np.int64], NDArray[np.intp]]] = {}
+        # extrapolated sets: None while the first sets are compared with their extrapolation, then on or off
+        opts = self.options
+        check = opts.extrapolate_sets and opts.path_points and self.reach_steps >= 3
+        self._extrapolate: bool | None = None if check else False
+        self._checked_sets = 0
+        # node -> the states after two steps of each of its controls (a row per slot; NaN: the slot was propagated)
+        self._step2: dict[int, FloatArray] = {}
+        j = np.arange(3, self.reach_steps + 1, dtype=float)[:, None, None]  # steps 3 .. K
+        self._quadratic = (j, 0.5 * j * (j - 1.0))
+        self._angle_cols = [slice(int(a), int(a) + 1) for a in np.flatnonzero(self.metric.angle_mask)]
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self.samples = []
         self._goal_seen: Any = None
@@ -775,8 +834,15 @@ class RGRRT(TreePlanner):
         offset = 0 if old is None else old.shape[1]
         origin = self._origin.pop(node, None) if offset == 0 else None
         ahead = self._next_state.pop(node, None) if offset == 0 else None
-        if self.options.path_points:
+        predicted = self._extrapolate is True
+        p0 = sysm.propagations
+        if predicted:
+            seq, ok = self._extrapolated_path(x, U, K, ahead)
+        elif self.options.path_points:
             seq, ok = self._reuse_path(x, U, K, origin, ahead)
+            if self._extrapolate is None:
+                self._check_extrapolation(x, seq, ok)
+        if self.options.path_points:
             rows, steps, slot = self._path_layout(n_u)
             states = seq[rows].reshape(-1, sysm.dim)
             valid = ok[rows].reshape(-1)
@@ -788,6 +854,7 @@ class RGRRT(TreePlanner):
             steps = np.full(n_u, K, dtype=np.int64)
             slot = np.arange(offset, offset + n_u)
             controls = U
+        self.stats["set propagations"] += sysm.propagations - p0
         # a point equal to its own node reaches nothing (and would tie with it): drop it
         keep = valid & (states != x).any(axis=1)
         if not keep.all():
@@ -803,10 +870,161 @@ class RGRRT(TreePlanner):
                 table[:, :offset] = old
             table[steps, slot] = ids
             self._paths[node] = table
+            if predicted or node in self._step2:  # the real states after two steps, a row per slot
+                rows2 = seq[1] if predicted else np.full((n_u, sysm.dim), np.nan)
+                before = self._step2.get(node)
+                if before is None:
+                    before = np.full((offset, sysm.dim), np.nan)
+                self._step2[node] = np.vstack((before, rows2)) if len(before) else rows2.copy()
         if hit >= 0:
             self._use(int(ids[hit]))
-            return self._add_node(states[hit], node, controls[hit], int(steps[hit]), hit_d)
+            u, k = controls[hit], int(steps[hit])
+            row2 = self._step2_row(node, int(slot[hit])) if k > 2 else None
+            if row2 is None:
+                return self._add_node(states[hit], node, u, k, hit_d)
+            # an extrapolated point in the goal: propagate to it; a node only if the real state is there too
+            y, k_real, stop = self._realize(states[hit], row2, u, k)
+            gd = self._goal_distance(y)
+            child = self._add_node(y, node, u, k_real, gd)
+            if gd <= self._threshold:
+                return child
+            if stop is not None and self._reuse_ahead:
+                self._next_state[child] = (stop, False, u)
+            return -1 if self.options.lazy_reachable else self._expand(child)
         return -1
+
+    def _wrap(self, D: FloatArray) -> FloatArray:
+        """``D`` with its angle coordinates wrapped into ``[-pi, pi)`` (in place; returned)."""
+        for a in self._angle_cols:
+            D[..., a] = np.remainder(D[..., a] + math.pi, 2 * math.pi) - math.pi
+        return D
+
+    def _extrapolate_from(self, x: FloatArray, first: FloatArray, second: FloatArray) -> FloatArray:
+        """The states after steps ``3 .. K`` of each control, extrapolated from its first two ``(K - 2, k, n)``.
+
+        With ``d1 = x_1 - x`` and ``d2 = x_2 - x_1`` (angle differences wrapped), the quadratic through
+        the three states, ``x_j = x + j d1 + j (j - 1) / 2 (d2 - d1)``: exact when the motion under a
+        constant control is a polynomial of degree two or less in time (``p_j = p + v j t + a (j t)^2 / 2``
+        on a double integrator, ``q_j = q + j u t`` on a kinematic system), to rounding.
+        """
+        d1 = self._wrap(first - x)
+        dd = self._wrap(second - first) - d1
+        j, c = self._quadratic
+        return self._wrap(x + j * d1 + c * dd)
+
+    def _check_extrapolation(self, x: FloatArray, seq: FloatArray, ok: NDArray[np.bool_]) -> None:
+        """Compare a set propagated step by step with its extrapolation from the first two steps.
+
+        Every valid state after step 2 must equal its extrapolation to :data:`EXTRAPOLATION_TOLERANCE`
+        (relative, per coordinate, angles the short way round); one that does not turns extrapolation
+        off for this tree (a pendulum, a car, an acrobot: their first set already); after
+        :data:`EXTRAPOLATION_CHECKS` sets that each compared at least one state and all agreed, it is on.
+        """
+        cols = np.flatnonzero(ok[2])  # the controls with a valid third state (and so valid first two)
+        if cols.size == 0:
+            return
+        exact = seq[2:, cols]
+        pred = self._extrapolate_from(x, seq[0, cols], seq[1, cols])
+        mask = ok[2:, cols]
+        err = np.abs(self._wrap(pred[mask] - exact[mask]))
+        if not np.all(err <= EXTRAPOLATION_TOLERANCE * (1.0 + np.abs(exact[mask]))):
+            self._extrapolate = False
+            return
+        self._checked_sets += 1
+        if self._checked_sets >= EXTRAPOLATION_CHECKS:
+            self._extrapolate = True
+
+    def _extrapolated_path(
+        self, x: FloatArray, U: FloatArray, K: int, ahead: tuple[FloatArray, bool, FloatArray] | None
+    ) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """:meth:`_reuse_path`'s ``(states (K, k, n), valid (K, k))`` with steps ``3 .. K`` extrapolated.
+
+        Each control is propagated two steps (the first of the one in ``ahead``, the step an extension
+        propagated past the node, taken over), the later states extrapolated (:meth:`_extrapolate_from`),
+        and every state checked in *one* validity batch, a control's path valid up to its first invalid
+        state: two propagations per control instead of ``K``, and one validity call per set instead of
+        one per step (a few states past a path's first invalid one are checked for nothing).
+        """
+        sysm = self.system
+        assert sysm is not None
+        n_u, dim = len(U), sysm.dim
+        i = -1
+        if ahead is not None:
+            y, y_ok, u_ahead = ahead
+            i = self._row_of(U, u_ahead)
+        seq = np.full((K, n_u, dim), np.nan)
+        ok = np.zeros((K, n_u), dtype=bool)
+        clock = time.perf_counter
+        t0 = clock()
+        if i >= 0:
+            others = np.delete(np.arange(n_u), i)
+            if others.size:
+                seq[0, others] = sysm.propagate_batch(x, U[others])
+            seq[0, i] = y
+            self.stats["reused path states"] += 1
+            rows = np.arange(n_u) if y_ok else others
+        else:
+            seq[0] = sysm.propagate_batch(x, U)
+            rows = np.arange(n_u)
+        if rows.size:
+            seq[1, rows] = sysm.propagate_batch(seq[0, rows], U[rows])
+            seq[2:, rows] = self._extrapolate_from(x, seq[0, rows], seq[1, rows])
+            self.stats["extrapolated points"] += (K - 2) * int(rows.size)
+        t1 = clock()
+        if rows.size:
+            first = rows if i < 0 or not y_ok else others  # the ahead state's validity is known
+            flat = np.concatenate((seq[0, first], seq[1:, rows].reshape(-1, dim)))
+            v = np.asarray(sysm.is_valid_batch(flat), dtype=bool)
+            valid = np.zeros((K, n_u), dtype=bool)
+            if i >= 0 and y_ok:
+                valid[0, i] = True
+            valid[0, first] = v[: len(first)]
+            valid[1:, rows] = v[len(first) :].reshape(K - 1, len(rows))
+            ok = np.logical_and.accumulate(valid, axis=0)
+        self.timing["propagation"] += t1 - t0
+        self.timing["validity"] += clock() - t1
+        return seq, ok
+
+    def _step2_row(self, node: int, slot: int) -> FloatArray | None:
+        """The real state after two steps of ``node``'s control ``slot`` when its later points were extrapolated."""
+        rows = self._step2.get(node)
+        if rows is None or slot >= len(rows) or math.isnan(rows[slot, 0]):
+            return None
+        return rows[slot]
+
+    def _realize(
+        self, point: FloatArray, second: FloatArray, u: FloatArray, k: int
+    ) -> tuple[FloatArray, int, FloatArray | None]:
+        """Propagate to the extrapolated reachable point ``point`` at step ``k > 2`` of control ``u``.
+
+        From ``second``, the real state after two steps, ``k - 2`` steps are propagated and checked (in
+        one validity batch).
+        Returns the real state, its step (``k``, or the last valid step when the path left the
+        valid states on the way) and the first invalid state (None when all were valid). A state
+        that differs from the extrapolation (or an invalid one) is an extrapolation miss: the
+        motion is not quadratic after all, and later sets are propagated again.
+        """
+        sysm = self.system
+        assert sysm is not None
+        t0 = time.perf_counter()
+        path = sysm.propagate_steps(second, u[None], k - 2)[:, 0]  # (k - 2, n), then one validity batch
+        t1 = time.perf_counter()
+        checked = np.logical_and.accumulate(np.asarray(sysm.is_valid_batch(path), dtype=bool))
+        self.timing["propagation"] += t1 - t0
+        self.timing["validity"] += time.perf_counter() - t1
+        valid = int(checked.sum())
+        self.stats["realized steps"] += k - 2
+        if valid == k - 2:
+            y = path[-1].copy()
+            if np.all(np.abs(self._wrap(y - point)) <= EXTRAPOLATION_TOLERANCE * (1.0 + np.abs(y))):
+                return y, k, None
+            stop = None
+        else:
+            y = path[valid - 1].copy() if valid else second.copy()
+            stop = path[valid].copy()
+        self.stats["extrapolation misses"] += 1
+        self._extrapolate = False
+        return y, (k if stop is None else 2 + valid), stop
 
     def _path_layout(self, n_u: int) -> tuple[NDArray[np.intp], NDArray[np.int64], NDArray[np.intp]]:
         """Where a node's path points come from, for ``n_u`` controls (cached per ``n_u``).
@@ -936,11 +1154,16 @@ class RGRRT(TreePlanner):
         x = idx.states.view[reach].copy()
         slot = self._slot[reach]
         self._use(reach)
-        k_reached = k
         ahead: tuple[FloatArray, bool] | None = None  # a step of u past the new node, propagated and not kept
+        row2 = self._step2_row(owner, slot) if k > 2 else None
+        if row2 is not None:  # an extrapolated point: propagated now that it becomes a node
+            x, k, stop = self._realize(x, row2, u, k)
+            if stop is not None:
+                ahead = (stop, False)
+        k_reached = k
         timing = self.timing
         gd = self._goal_distance(x)
-        if k < self.max_steps and gd > self._threshold:
+        if k < self.max_steps and gd > self._threshold and ahead is None:
             pair = idx.embedding.pair
             d = pair(x, sample)
             # one more step of u from a path point at step k < K is the owner's stored path point at
@@ -955,12 +1178,14 @@ class RGRRT(TreePlanner):
                 k_stop = self.max_steps
             while k < k_stop:
                 t0 = time.perf_counter()
+                self.stats["extension propagations"] += 1
                 x1 = sysm.propagate(x, u)
                 t1 = time.perf_counter()
                 ok = sysm.is_valid(x1)
                 timing["propagation"] += t1 - t0
                 timing["validity"] += time.perf_counter() - t1
                 if not ok:
+                    self.stats["invalid extension steps"] += 1
                     ahead = (x1, False)
                     break
                 d1 = pair(x1, sample)
@@ -975,7 +1200,8 @@ class RGRRT(TreePlanner):
         node = self._add_node(x, owner, u, k, gd)
         if gd <= self._threshold:
             return node
-        if k == k_reached:  # the node is the reachable point itself: its parent's later states are its own
+        if k == k_reached and row2 is None:
+            # the node is the reachable point itself: its parent's later (propagated) states are its own
             self._origin[node] = (owner, slot, k)
         if ahead is not None and self._reuse_ahead:
             self._next_state[node] = (ahead[0], ahead[1], u)

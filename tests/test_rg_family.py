@@ -217,10 +217,11 @@ def test_a_child_takes_over_its_parents_later_path_states_exactly():
     """A node grown from step k of its parent's control u starts where that path was: the parent's
     states at steps k + 1 .. K are the node's first K - k states of u, so they are reused, not
     propagated again. On a user's own setup (si.propagate only): every reachable point is still
-    si.propagate of its owner with its control and duration, and the reused states are counted."""
+    si.propagate of its owner with its control and duration, and the reused states are counted (every set
+    propagated: extrapolated sets, tests/test_rg_extrapolation.py, are not taken over)."""
     ss, _ = double_integrator()
     si = ss.getSpaceInformation()
-    planner = RGRRT(si, RGRRTOptions(seed=6))
+    planner = RGRRT(si, RGRRTOptions(seed=6, extrapolate_sets=False))
     ss.setPlanner(planner)
     ss.setup()
     ss.solve(check_budget(300))

@@ -158,7 +158,8 @@ def _grow(make, budget, known_stops, monkeypatch, screen=True, reuse_ahead=True)
     from ompl_taskspace.planners import RGRRT, RGRRTOptions
 
     ss, _ = make()
-    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=SEED))
+    # every set propagated: these mechanisms reuse propagated paths (extrapolated sets: test_rg_extrapolation.py)
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=SEED, extrapolate_sets=False))
     with monkeypatch.context() as m:
         m.setattr(RGRRT, "_known_stops", known_stops)
         m.setattr(RGRRT, "_reuse_ahead", reuse_ahead)

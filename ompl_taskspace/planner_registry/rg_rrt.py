@@ -40,6 +40,12 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "normalize_metric": ("bool", "divide each coordinate's difference by its sampling range", None, None),
     "goal_check_reachable": ("bool", "make a reachable point inside the goal a node at once", None, None),
     "path_points": ("bool", "reachable points at every step of the reachable-set controls", None, None),
+    "extrapolate_sets": (
+        "bool",
+        "extrapolate reachable sets from two steps where the first sets are measured quadratic in time",
+        None,
+        None,
+    ),
     "lazy_reachable": ("bool", "build a node's reachable set when a sample first has the node nearest", None, None),
     "goal_refill": ("int", "random controls added to a node that would reject a goal sample", 0, 1000),
     "batch_size": ("int", "samples tested per vectorised batch", 1, 4096),
