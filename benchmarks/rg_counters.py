@@ -11,7 +11,15 @@ propagated because the stored next path point is no nearer) and reused path stat
 the accepted samples, the share whose chosen reachable point belongs to a node that is *not*
 the sample's nearest tree node (measured afterwards from the recorded samples against the
 nodes the tree had when each was decided: the share of the growth that a rule looking only at
-the nodes nearest to the samples, such as ``lazy_reachable``'s, cannot see).
+the nodes nearest to the samples, such as ``lazy_reachable``'s, cannot see). Where the propagations
+go, per node: the reachable sets' (``set propagations``, node sets and goal refills), the
+extensions' past the chosen point (``extension propagations``, of which ``invalid extension steps``
+ended on an invalid state), the steps that made chosen extrapolated points real (``realized
+steps``, with ``extrapolate_sets``) and the duration probe's 16; and the reachable-set points that
+were extrapolated instead of propagated. On ``CLASS:MEMBER`` cases OMPL's ``control::RRT`` runs
+under the same budget beside it (``--rrt``): its propagations per node of its tree.
+
+Options: ``--set KEY=VALUE`` gives RG-RRT an option (as in a benchmark config; repeatable).
 
 Cases: ``hand:SEED`` (the tests' ``hand_acrobot``, ``tests/control_setups.py``: plain OMPL, its own
 RK4 propagator and ``ob.GoalState``; the planner seeded with SEED) and ``CLASS:MEMBER``
@@ -21,6 +29,7 @@ Writes ``RESULTS.md`` and ``results.json`` to ``--out``. Nothing is typed by han
 
     python benchmarks/rg_counters.py
     python benchmarks/rg_counters.py --cases hand:1,car:0 --budget 3000
+    python benchmarks/rg_counters.py --cases double_integrator:0 --budget 200000 --rrt --set extrapolate_sets=false
 """
 
 from __future__ import annotations
@@ -37,7 +46,28 @@ HERE = Path(__file__).resolve().parent
 CASES = "hand:1,hand:2,pendulum:0,acrobot:0,acrobot:1,car:0,car:1,double_integrator:0,double_integrator:1"
 
 
-def run_case(case: str, budget: int) -> dict[str, Any]:
+def run_rrt(case: str, budget: int) -> dict[str, Any]:
+    """OMPL's ``control::RRT`` on a ``CLASS:MEMBER`` case under the same budget: nodes and propagations."""
+    from ompl import base as ob
+    from ompl import control as oc
+
+    from ompl_taskspace.problems import problem_spec
+    from ompl_taskspace.setup import make_setup
+
+    name, arg = case.split(":")
+    ss = make_setup(problem_spec("rg-family").make({"class": name, "member": arg}, where=case))
+    planner = oc.RRT(ss.getSpaceInformation())
+    ss.setPlanner(planner)
+    ss.setup()
+    planner.solve(call_count_condition(budget))
+    data = ob.PlannerData(ss.getSpaceInformation())
+    planner.getPlannerData(data)
+    nodes = int(data.numVertices())
+    propagations = int(ss.counters.propagations)
+    return {"rrt nodes": nodes, "rrt propagations": propagations, "rrt per node": propagations / max(1, nodes)}
+
+
+def run_case(case: str, budget: int, seed: int = 5, options: dict[str, str] | None = None) -> dict[str, Any]:
     """One case's counters."""
     import numpy as np
 
@@ -51,10 +81,13 @@ def run_case(case: str, budget: int) -> dict[str, Any]:
         from control_setups import hand_acrobot
 
         ss, _ = hand_acrobot()
-        planner: Any = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=int(arg), record_samples=True))
+        from ompl_taskspace.planner_registry import planner_spec
+
+        typed = planner_spec("rgrrt").parse(options or {}, where="--set")
+        planner: Any = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=int(arg), record_samples=True, **typed))
     else:
         ss = make_setup(problem_spec("rg-family").make({"class": name, "member": arg}, where=case))
-        planner = make_planner("rgrrt", ss, {"seed": "5", "record_samples": "true"})
+        planner = make_planner("rgrrt", ss, {"seed": str(seed), "record_samples": "true", **(options or {})})
     ss.setPlanner(planner)
     ss.setup()
     planner.solve(call_count_condition(budget))
@@ -84,6 +117,14 @@ def run_case(case: str, budget: int) -> dict[str, Any]:
         "extension steps": int(st["extension steps"]),
         "known extension stops": int(st["known extension stops"]),
         "reused path states": int(st["reused path states"]),
+        "reachable steps": int(planner.reach_steps),
+        "set propagations": int(st["set propagations"]),
+        "extension propagations": int(st["extension propagations"]),
+        "invalid extension steps": int(st["invalid extension steps"]),
+        "realized steps": int(st["realized steps"]),
+        "extrapolated points": int(st["extrapolated points"]),
+        "extrapolation misses": int(st["extrapolation misses"]),
+        "nodes extended": float(np.count_nonzero(extended)) / max(1, n),
     }
 
 
@@ -117,14 +158,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cases", default=CASES, help="comma-separated hand:SEED or CLASS:MEMBER")
     ap.add_argument("--budget", type=int, default=3000, help="termination-condition checks per run")
     ap.add_argument("--out", type=Path, default=HERE / "results" / "rg_counters")
+    ap.add_argument("--seed", type=int, default=5, help="RG-RRT's seed on CLASS:MEMBER cases")
+    ap.add_argument("--rrt", action="store_true", help="run control::RRT beside it on CLASS:MEMBER cases")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="an RG-RRT option (repeatable)")
     args = ap.parse_args(argv)
+    options = dict(item.split("=", 1) for item in args.set)
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_WARN)
     sys.path.insert(0, str(HERE.parent / "tests"))
     rows = []
     for case in [c.strip() for c in args.cases.split(",") if c.strip()]:
-        row = run_case(case, args.budget)
+        row = run_case(case, args.budget, args.seed, options)
+        if args.rrt and not case.startswith("hand:"):
+            row.update(run_rrt(case, args.budget))
         print(json.dumps(row), flush=True)
         rows.append(row)
     command = "python benchmarks/rg_counters.py " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -132,7 +179,8 @@ def main(argv: list[str] | None = None) -> int:
         "# Where RG-RRT's propagations go (its counters)",
         "",
         f"Made by `{command.strip()}` (`benchmarks/rg_counters.py`); RG-RRT's default options,",
-        f"{args.budget} termination-condition checks per case.",
+        f"{args.budget} termination-condition checks per case, planner seed {args.seed} on the rg-family cases"
+        + (f", options {', '.join(args.set)}." if args.set else "."),
         "",
         "| case | nodes | propagations | per node | rejected share | goal samples / refills | "
         "points per node | deactivated | nodes never extended | their points | extension steps | "
@@ -147,6 +195,28 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['nodes never extended']:.2f} | {r['points of nodes never extended']:.2f} | "
             f"{r['extension steps']} | {r['known extension stops']} | {r['reused path states']} | "
             f"{r['owner not nearest node']:.2f} |"
+        )
+    lines += [
+        "",
+        "Where the propagations go, per node of RG-RRT's tree: the reachable sets' (node sets and goal",
+        "refills), the steps that made chosen extrapolated points real, the extensions' past the chosen",
+        "point (in brackets: how many extensions ended on an invalid state), the duration probe's 16 spread",
+        "over the tree; the reachable-set points extrapolated instead of propagated (in brackets: the misses);",
+        "and control::RRT's propagations per node of its own tree under the same budget.",
+        "",
+        "| case | K | nodes | per node | sets | realized | extensions (invalid) | probe | extrapolated points "
+        "(misses) | RRT nodes | RRT per node |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        n = max(1, r["nodes"])
+        probe = r["propagations"] - r["set propagations"] - r["realized steps"] - r["extension propagations"]
+        rrt = f"{r['rrt nodes']} | {r['rrt per node']:.2f}" if "rrt nodes" in r else " | "
+        lines.append(
+            f"| {r['case']} | {r['reachable steps']} | {r['nodes']} | {r['propagations'] / n:.2f} | "
+            f"{r['set propagations'] / n:.2f} | {r['realized steps'] / n:.2f} | "
+            f"{r['extension propagations'] / n:.2f} ({r['invalid extension steps']}) | {probe / n:.2f} | "
+            f"{r['extrapolated points']} ({r['extrapolation misses']}) | {rrt} |"
         )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps({"command": command.strip(), "runs": rows}, indent=1) + "\n")

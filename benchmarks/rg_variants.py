@@ -16,11 +16,14 @@ set built only when a sample first has the node as its nearest entry), ``corners
 pairs; the same as the defaults for a 1-D control space), ``steps-K`` (a fixed duration,
 ``reachable_steps = K``, K = 2, 3, 8, 10, and ``max``: the setup's longest control duration),
 ``no-spread`` (``reachable_spread = 0``: 5 steps as they are, the defaults before issue 34's
-round 5), ``spread-F`` (``reachable_spread = F``), ``RRT``.
+round 5), ``no-extrapolation`` (``extrapolate_sets = False``: every reachable set propagated step by
+step, the defaults before issue 34's round 6), ``spread-F`` (``reachable_spread = F``), ``RRT``.
 
 The report has one row per case and variant and, below, one per class with every member and seed
 pooled (as the evaluation's targets are judged), each variant paired run by run with the
-defaults. Each RG-RRT run records the reachable sets' duration it used (``reachable steps``) and,
+defaults; with 95 % bootstrap intervals (2000 resamples, fixed seed): of a class's median over
+RRT's median, resampling each member's runs of both planners (stratified by member, as
+``rg_family_report.py`` does), and of the paired geometric mean, resampling the pairs. Each RG-RRT run records the reachable sets' duration it used (``reachable steps``) and,
 with ``reachable_spread``, the setup's measured one-step separation over the state space's median
 pair distance (``one-step separation``, in ``results.json``).
 
@@ -61,6 +64,7 @@ VARIANTS: dict[str, dict[str, str]] = {
     "steps-10": {"reachable_steps": "10"},
     "steps-max": {"reachable_steps": "1000"},
     "no-spread": {"reachable_spread": "0"},
+    "no-extrapolation": {"extrapolate_sets": "false"},
     "spread-0.25": {"reachable_spread": "0.25"},
     "spread-0.35": {"reachable_spread": "0.35"},
     "spread-0.5": {"reachable_spread": "0.5"},
@@ -108,6 +112,8 @@ def run(case: str, variant: str, seed: int, budget: int) -> dict[str, Any]:
         out["expanded nodes"] = int(st["expanded nodes"])
         out["rejected share"] = round(st["rejected samples"] / max(1, st["iterations"]), 4)
         out["reachable steps"] = int(planner.reach_steps)
+        out["extrapolated points"] = int(st["extrapolated points"])
+        out["extrapolation misses"] = int(st["extrapolation misses"])
         probe = planner.duration_probe
         if probe is not None:  # one step's median separation over the space's median pair distance
             out["one-step separation"] = round(probe["one-step separation"] / probe["pair distance"], 4)
@@ -153,6 +159,47 @@ def report(runs: list[dict[str, Any]], command: str, budget: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: bootstrap resamples of the class table's intervals (fixed seed: the same report from the same runs)
+RESAMPLES = 2000
+
+
+def _interval(values: list[float]) -> str:
+    """The 95 % interval of bootstrap estimates, as text."""
+    lo, hi = sorted(values)[int(0.025 * len(values))], sorted(values)[int(0.975 * len(values)) - 1]
+    return f"[{lo:.2f}, {hi:.2f}]"
+
+
+def median_ratio_interval(rows: list[dict[str, Any]], rrt: list[dict[str, Any]], key: str) -> str:
+    """95 % interval of median(rows[key]) / median(rrt[key]), both pooled over the class's members,
+    each member's runs resampled with replacement (stratified by member), the two planners independently."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+
+    def by_case(rs: list[dict[str, Any]]) -> list[Any]:
+        return [
+            np.array([r[key] for r in rs if r["case"] == c], dtype=float) for c in dict.fromkeys(r["case"] for r in rs)
+        ]
+
+    a, b = by_case(rows), by_case(rrt)
+    est = []
+    for _ in range(RESAMPLES):
+        ma = np.median(np.concatenate([g[rng.integers(len(g), size=len(g))] for g in a]))
+        mb = np.median(np.concatenate([g[rng.integers(len(g), size=len(g))] for g in b]))
+        est.append(float(ma / mb))
+    return _interval(est)
+
+
+def paired_interval(ratios: list[float]) -> str:
+    """95 % interval of the geometric mean of paired ratios, the pairs resampled with replacement."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    logs = np.log(np.asarray(ratios, dtype=float))
+    est = [float(np.exp(logs[rng.integers(len(logs), size=len(logs))].mean())) for _ in range(RESAMPLES)]
+    return _interval(est)
+
+
 def class_table(runs: list[dict[str, Any]], variants: list[str]) -> list[str]:
     """Per class (the case's name before ``:``), every member and seed pooled, as the evaluation's targets
     are judged: the median propagations and CPU time over the class's runs, each over RRT's, and each variant
@@ -162,7 +209,8 @@ def class_table(runs: list[dict[str, Any]], variants: list[str]) -> list[str]:
         "",
         "Per class, every member and seed pooled (as the evaluation's targets are judged); paired with the",
         "defaults (RGRRT) run by run (same case and seed): geometric mean of the ratios, runs with fewer / more",
-        "propagations.",
+        "propagations. In brackets 95 % bootstrap intervals: of the median ratio to RRT's, each member's runs",
+        "resampled (both planners); of the paired geometric mean, the pairs resampled.",
         "",
         "| class | variant | runs | median propagations / RRT's | median CPU time / RRT's | "
         "paired propagations / defaults | paired CPU time / defaults | fewer / more propagations |",
@@ -179,13 +227,20 @@ def class_table(runs: list[dict[str, Any]], variants: list[str]) -> list[str]:
                 continue
             p = statistics.median(r["propagations"] for r in rows)
             c = statistics.median(r["cpu time"] for r in rows)
-            p_rrt = f"{p / statistics.median(r['propagations'] for r in rrt):.2f}" if rrt else ""
-            c_rrt = f"{c / statistics.median(r['cpu time'] for r in rrt):.2f}" if rrt else ""
+            p_rrt = c_rrt = ""
+            if rrt:
+                p_rrt = f"{p / statistics.median(r['propagations'] for r in rrt):.2f}"
+                c_rrt = f"{c / statistics.median(r['cpu time'] for r in rrt):.2f}"
+                if v != "RRT":
+                    p_rrt += " " + median_ratio_interval(rows, rrt, "propagations")
+                    c_rrt += " " + median_ratio_interval(rows, rrt, "cpu time")
             pairs = [(r, base[(r["case"], r["seed"])]) for r in rows if (r["case"], r["seed"]) in base]
             paired_p = paired_c = counts = ""
             if pairs and v not in ("RGRRT", "RRT"):
-                paired_p = f"{statistics.geometric_mean(a['propagations'] / b['propagations'] for a, b in pairs):.2f}"
-                paired_c = f"{statistics.geometric_mean(a['cpu time'] / b['cpu time'] for a, b in pairs):.2f}"
+                rp = [a["propagations"] / b["propagations"] for a, b in pairs]
+                rc = [a["cpu time"] / b["cpu time"] for a, b in pairs]
+                paired_p = f"{statistics.geometric_mean(rp):.2f} {paired_interval(rp)}"
+                paired_c = f"{statistics.geometric_mean(rc):.2f} {paired_interval(rc)}"
                 fewer = sum(a["propagations"] < b["propagations"] for a, b in pairs)
                 more = sum(a["propagations"] > b["propagations"] for a, b in pairs)
                 counts = f"{fewer} / {more}"

@@ -66,10 +66,12 @@ def test_replay_script_writes_a_pendulum_replay(tmp_path):
 
 def test_counters_report_runs(tmp_path):
     counters = benchmark_script("rg_counters")
-    assert counters.main(["--cases", "hand:1,double_integrator:0", "--budget", "60", "--out", str(tmp_path)]) == 0
+    args = ["--cases", "hand:1,double_integrator:0", "--budget", "60", "--rrt", "--out", str(tmp_path)]
+    assert counters.main(args) == 0
     text = (tmp_path / "RESULTS.md").read_text()
     assert "| hand:1 |" in text and "| double_integrator:0 |" in text and "known stops" in text
     assert "accepted from a node not the nearest" in text
+    assert "| double_integrator:0 |" in text.split("Where the propagations go")[1] and "RRT per node" in text
 
 
 def test_variants_report_runs(tmp_path):
@@ -99,7 +101,12 @@ def test_variants_class_table_pools_members_and_pairs_runs_with_the_defaults():
     ]
     lines = variants.class_table(runs, ["RGRRT", "no-spread", "RRT"])
     rgrrt = next(line for line in lines if line.startswith("| car | RGRRT |"))
-    assert rgrrt.startswith("| car | RGRRT | 2 | 0.50 | 0.67 |")  # medians 200 / 400 and 2.0 / 3.0
+    # medians 200 / 400 and 2.0 / 3.0; one run per member, so resampling within members changes nothing
+    assert rgrrt.startswith("| car | RGRRT | 2 | 0.50 [0.50, 0.50] | 0.67 [0.67, 0.67] |")
     other = next(line for line in lines if line.startswith("| car | no-spread |"))
-    # paired: (200/100 * 150/300) ** 0.5 = 1.00, (1/1 * 6/3) ** 0.5 = 1.41; one run fewer, one more
-    assert other == "| car | no-spread | 2 | 0.44 | 1.17 | 1.00 | 1.41 | 1 / 1 |"
+    # paired: (200/100 * 150/300) ** 0.5 = 1.00, (1/1 * 6/3) ** 0.5 = 1.41, resampled pairs between the two
+    # ratios alone; one run fewer, one more
+    assert (
+        other
+        == "| car | no-spread | 2 | 0.44 [0.44, 0.44] | 1.17 [1.17, 1.17] | 1.00 [0.50, 2.00] | 1.41 [1.00, 2.00] | 1 / 1 |"
+    )
