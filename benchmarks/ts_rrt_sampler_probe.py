@@ -7,7 +7,8 @@ or not, the checks used, the best node's distance to the goal, the tree's size, 
 that tell the mechanisms apart (blocked commands, rejected samples, posture moves), with the CPU
 time of each solve (informative only: the machine is shared). A variant is a set of problem
 parameters (``task_sampler = uniform`` or ``free``, problems/free_space.py) and TSRRT
-parameters (``null_space = clearance``, controllers/kinematic.py).
+parameters (``null_space = clearance``, controllers/kinematic.py; round 6: ``task_visibility = true``, a
+sample to the nearest node whose hand sees it, planners/ts_rrt.py step 3; the round-5 variants have it off).
 
     python benchmarks/ts_rrt_sampler_probe.py --problem corridor --n-links 50 --seeds 1-6 --calls 8000 --variants 'uniform,free,uniform + clearance,free + clearance' --out benchmarks/results/ts_rrt_sampler_probe/corridor_50.md
 """
@@ -27,14 +28,20 @@ from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
 
 #: the variants compared: a name, the problem's parameters and TSRRT's parameters beside the seed
+#: (the round-5 variants without task-space visibility, round 6's ``visibility`` with it)
 VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
-    "uniform": ({"task_sampler": "uniform"}, {"null_space": "none"}),
-    "free": ({"task_sampler": "free"}, {"null_space": "none"}),
-    "uniform + clearance": ({"task_sampler": "uniform"}, {"null_space": "clearance"}),
-    "free + clearance": ({"task_sampler": "free"}, {"null_space": "clearance"}),
+    "uniform": ({"task_sampler": "uniform"}, {"null_space": "none", "task_visibility": "false"}),
+    "free": ({"task_sampler": "free"}, {"null_space": "none", "task_visibility": "false"}),
+    "uniform + clearance": ({"task_sampler": "uniform"}, {"null_space": "clearance", "task_visibility": "false"}),
+    "free + clearance": ({"task_sampler": "free"}, {"null_space": "clearance", "task_visibility": "false"}),
+    "free + visibility": ({"task_sampler": "free"}, {"null_space": "none", "task_visibility": "true"}),
+    "free + clearance + visibility": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "task_visibility": "true"},
+    ),
 }
 #: the counters written per run
-COUNTERS = ("blocked commands", "rejected samples", "posture moves")
+COUNTERS = ("blocked commands", "rejected samples", "hidden samples", "posture moves")
 
 
 def main(argv: list[str] | None = None) -> int:

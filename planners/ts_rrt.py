@@ -42,6 +42,21 @@ One iteration (``ptc`` is checked before every controller command):
    region behind it, nor, by shrinking, takes that region out of the search: the node nearest
    the goal that keeps failing toward it stops winning the goal samples after a few blocks and
    other nodes and postures get them, and in a confined scene the tree keeps growing.
+
+   *Visibility.* The task-space Voronoi bias measures straight through obstacles: in OMPL's
+   constricted problem the hands pressed under the thin plate are nearer to every point just above
+   it, the goal included, than the hands that went around the plate, so the samples there go to the
+   nodes under the plate (at N = 100, 4403 of 5314 nodes after 8000 checks, each taking a few goal
+   samples before its domain shuts), and the node above the plate 0.088 m from the goal was never
+   extended (``benchmarks/ts_rrt_stall_probe.py``). Given a ``task_visible`` hook (``fn(Y, y)``:
+   whether the straight task-space segment from each task value to ``y`` is free; the planar
+   problems give one, ``problems/free_space.py``) and with ``task_visibility`` (default off), a sample
+   goes to the nearest node that *sees* it, and the dynamic-domain rule above runs among those
+   nodes; a sample that no node sees is dropped (counter ``hidden samples``). The nodes are tested
+   nearest first, a batch at a time, so a sample that its nearest node sees costs one call. Without
+   a hook, or with the option off, nothing changes. It is off by default: in call-budget runs on
+   development seeds it solved more of the corridor's seeds at N = 50 and fewer of the constricted
+   problem's (docs/experiments.md E1, round 6).
 4. Extend from node ``i`` with up to ``max_extension_steps`` controller commands: each asks
    the controller for ``Command(u, steps) = controller(x, y_target)`` with
    ``y_target = y + min(1, task_step / ||y_rand - y||) (y_rand - y)`` (``y_rand`` itself
@@ -220,12 +235,15 @@ PLANNER_COUNTERS = (
     "window retries",
     "follow extensions",
     "detours",
+    "hidden samples",
     "controller refusals",
 )
 #: a node's shrunk dynamic domain is divided by this at each further failed extension from it and
 #: multiplied by it at each extension from it that adds a node (open again above 16
 #: ``domain_radius``) [-]
 DOMAIN_FACTOR = 2.0
+#: how many nodes, nearest first, one call of the ``task_visible`` hook tests (TSRRT._nearest_visible) [-]
+VISIBILITY_BATCH = 256
 #: the profile categories of :attr:`TSRRT.timing` [s]
 TIMING_KEYS = ("nearest neighbour", "controller", "propagation", "validity", "task projection", "goal", "total")
 
@@ -322,6 +340,10 @@ class TSRRTOptions:
             (blocked after its window retries, or stalled) is followed by a *detour*, an extension
             from that node toward a task point ``task_step`` away in a uniformly random direction,
             instead of the null-space posture move (module docstring, "Detours") [-]; 0 turns it off.
+        task_visibility: Whether a task sample goes to the nearest node whose task value *sees* it, when the
+            planner is given a ``task_visible`` hook (module docstring, step 3, "Visibility"); without a hook
+            it changes nothing. Default off: on development seeds it solved more of OMPL's corridor at N = 50
+            and fewer of the constricted problem (docs/experiments.md E1, round 6).
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -355,6 +377,7 @@ class TSRRTOptions:
     follow_fraction: float = 0.0
     follow_joints: int = 64
     detour_fraction: float = 0.0
+    task_visibility: bool = False
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
     null_space: str = "none"
@@ -401,6 +424,8 @@ class TSRRTOptions:
             raise InvalidValueError("follow_joints", self.follow_joints, "an integer >= 2")
         if not (0.0 <= self.detour_fraction <= 1.0):
             raise InvalidValueError("detour_fraction", self.detour_fraction, "a probability in [0, 1]")
+        if not isinstance(self.task_visibility, bool):
+            raise InvalidValueError("task_visibility", self.task_visibility, "True or False")
         if self.goal_point is not None:
             try:
                 point = tuple(float(v) for v in self.goal_point)
@@ -446,6 +471,10 @@ class TSRRT(TreePlanner):
         clearance: Optional ``fn(q) -> (U, dU/dq)``: the clearance potential [m^2] and its gradient
             [m^2/rad] of ``null_space = "clearance"`` (given to the default kinematic controller;
             required by that objective).
+        task_visible: Optional ``fn(Y, y) -> mask``: for task values ``Y`` ``(B, p)`` and a task sample ``y``
+            ``(p,)``, whether the straight task-space segment from each to ``y`` is free (``(B,)`` booleans);
+            with it (and ``task_visibility``) a sample goes to the nearest node that sees it (module
+            docstring, step 3).
         name: The planner's name.
 
     Attributes:
@@ -465,6 +494,7 @@ class TSRRT(TreePlanner):
         validity: Callable[[FloatArray], bool] | None = None,
         task_sampler: Callable[[np.random.Generator], Any] | None = None,
         clearance: Callable[[FloatArray], Any] | None = None,
+        task_visible: Callable[[FloatArray, FloatArray], Any] | None = None,
         name: str = "TSRRT",
     ) -> None:
         options = TSRRTOptions() if options is None else options
@@ -479,7 +509,11 @@ class TSRRT(TreePlanner):
             raise PlannerError(
                 f"the controller must be callable as controller(x, target); got {type(controller).__name__}"
             )
-        for what, fn, call in (("task_sampler", task_sampler, "fn(rng) -> y"), ("clearance", clearance, "fn(q)")):
+        for what, fn, call in (
+            ("task_sampler", task_sampler, "fn(rng) -> y"),
+            ("clearance", clearance, "fn(q)"),
+            ("task_visible", task_visible, "fn(Y, y) -> mask"),
+        ):
             if fn is not None and not callable(fn):
                 raise PlannerError(f"the {what} must be callable as {call}; got {type(fn).__name__}")
         super().__init__(si, name, options, dynamics, validity)
@@ -488,6 +522,7 @@ class TSRRT(TreePlanner):
         self._given_controller = controller
         self.task_sampler = task_sampler
         self.clearance = clearance
+        self.task_visible = task_visible
         self.controller: Any = controller
         self._own_controller: Any = None  # the default controller, once _setup has built it
         low, high = task_space.bounds
@@ -548,6 +583,7 @@ class TSRRT(TreePlanner):
         self._own_controller = self.controller if self._given_controller is None else None
         self._configuration_command = getattr(self.controller, "configuration_command", None)
         self._window_null_step = getattr(self.controller, "window_null_step", None)
+        self._visibility = self.task_visible is not None and self.options.task_visibility
         self._follow_ok = self._follow_applies()
         self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._detouring = False  # whether the running extension is a detour (module docstring, step 4)
@@ -587,6 +623,36 @@ class TSRRT(TreePlanner):
     def _nearest(self, y: FloatArray) -> tuple[int, float]:
         """The node nearest to the task value ``y`` and its distance."""
         return self.nn.nearest(y)
+
+    def _nearest_visible(self, y: FloatArray) -> tuple[int, float, int]:
+        """The nearest node whose task value sees ``y``, its distance, and the nearest such node whose
+        dynamic domain holds ``y`` (-1 when none; the first -1 when no node sees ``y``).
+
+        The nodes are tested in order of task distance, :data:`VISIBILITY_BATCH` at a time, through the
+        ``task_visible`` hook, until a seeing node with a domain holding ``y`` is found (module docstring,
+        step 3, "Visibility").
+        """
+        assert self.task_visible is not None
+        d = self.nn.distances(y)
+        order = np.argsort(d, kind="stable")
+        points, domain = self.nn.points.view, self.domain.view
+        i_near = i_open = -1
+        for start in range(0, len(order), VISIBILITY_BATCH):
+            idx = order[start : start + VISIBILITY_BATCH]
+            seen = np.asarray(self.task_visible(points[idx], y), dtype=bool).reshape(-1)
+            if seen.shape != idx.shape:
+                raise PlannerError(
+                    f"{self.getName()}: the task_visible hook returned {seen.size} values for {idx.size} task values"
+                )
+            vis = idx[seen]
+            if vis.size:
+                if i_near < 0:
+                    i_near = int(vis[0])
+                held = vis[d[vis] <= domain[vis]]
+                if held.size:
+                    i_open = int(held[0])
+                    break
+        return i_near, (float(d[i_near]) if i_near >= 0 else math.inf), i_open
 
     def _nearest_open(self, y: FloatArray) -> int:
         """The nearest node whose dynamic domain holds ``y``; -1 if no domain does.
@@ -742,12 +808,21 @@ class TSRRT(TreePlanner):
                 continue
             y_rand = self._sample_task()
             t0 = time.perf_counter()
-            i_near, d_near = self._nearest(y_rand)
+            i_open = None
+            if self._visibility:  # the nearest node that sees the sample (and the nearest whose domain holds it)
+                i_near, d_near, i_open = self._nearest_visible(y_rand)
+                if i_near < 0:  # no node sees it: the sample is dropped
+                    timing["nearest neighbour"] += time.perf_counter() - t0
+                    self.stats["hidden samples"] += 1
+                    continue
+            else:
+                i_near, d_near = self._nearest(y_rand)
             timing["nearest neighbour"] += time.perf_counter() - t0
             self.stats["nearest-neighbour queries"] += 1
             if d_near > self.domain[i_near]:
                 t0 = time.perf_counter()
-                i_open = self._nearest_open(y_rand)
+                if i_open is None:
+                    i_open = self._nearest_open(y_rand)
                 timing["nearest neighbour"] += time.perf_counter() - t0
                 if i_open < 0:  # no domain holds the sample: another posture for the nearest node
                     self.stats["rejected samples"] += 1

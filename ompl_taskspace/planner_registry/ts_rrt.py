@@ -7,7 +7,9 @@ numpy validity checker (the planner's fast paths). The parameter schema is
 
 From the problem's ``extras`` it also takes, when the problem has them: ``"task_sampler"`` (where
 TSRRT draws its task samples instead of uniformly in the task space's bounds, ``fn(rng) -> y``),
-``"clearance"`` (the potential of ``null_space = clearance``, ``fn(q) -> (U, dU/dq)``) and
+``"clearance"`` (the potential of ``null_space = clearance``, ``fn(q) -> (U, dU/dq)``),
+``"task_visible"`` (whether task-space segments are free, ``fn(Y, y) -> mask``: a sample goes to the
+nearest node that sees it) and
 ``"tsrrt_defaults"`` (:data:`PROBLEM_DEFAULTS`: the problem's own defaults of some options, which
 the parameters given override). Only OMPL's corridor and constricted problems set defaults
 (problems/planar_manipulator.py); every other problem's TSRRT is the one of the schema's defaults.
@@ -81,6 +83,12 @@ _DOCS = {
         0.0,
         1.0,
     ),
+    "task_visibility": (
+        "bool",
+        "a task sample goes to the nearest node whose task value sees it (with the problem's task_visible hook)",
+        None,
+        None,
+    ),
     "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
     "null_space": (
         "choice",
@@ -138,6 +146,7 @@ def _build(setup: Any, values: dict[str, Any]) -> TSRRT:
         validity=numpy_validity(setup),
         task_sampler=problem.extras.get("task_sampler"),
         clearance=problem.extras.get("clearance"),
+        task_visible=problem.extras.get("task_visible"),
     )
 
 

@@ -65,6 +65,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ompl_taskspace.core.collision import point_segment_distance, segment_rect_distance
 from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.core.world import World
 
@@ -78,6 +79,7 @@ class _PlanarObstacles:
         """Box centres ``(k, 2)``, half sizes ``(k, 2)`` and the cosines and sines of their yaws ``(k,)``; disc
         centres ``(m, 2)`` and radii ``(m,)`` [m, -]."""
         rects, circles = world.rects, world.circles
+        self._rect_rows = rects  # (u, w, half_u, half_w, yaw), the planar checker's rows
         self._rect_centres, self._rect_half = rects[:, :2], rects[:, 2:4]
         self._rect_cos, self._rect_sin = np.cos(rects[:, 4]), np.sin(rects[:, 4])
         self._circle_centres, self._circle_radii = circles[:, :2], circles[:, 2]
@@ -156,6 +158,23 @@ class FreeHandSampler(_PlanarObstacles):
         inside = np.all((Y >= self.low) & (Y <= self.high), axis=1)
         reach = ((Y - self.base) ** 2).sum(-1) <= self.reach * self.reach
         return inside & reach & (self.clearance(Y) > self.margin)
+
+    def visible(self, Y: FloatArray, y: FloatArray) -> NDArray[np.bool_]:
+        """Whether the straight segment from each point ``Y`` ``(B, 2)`` to ``y`` ``(2,)`` keeps more than the margin
+        from every obstacle [-] (TSRRT's ``task_visible`` hook: which tree nodes' hands see a task sample).
+
+        The segment-rectangle distances of the planar checker (``core/collision.py``), and for a disc
+        ``(c, rho)`` the distance from ``c`` to the segment minus ``rho``; ``O(B M)`` numpy.
+        """
+        Y = np.atleast_2d(np.asarray(Y, dtype=float))
+        y = np.asarray(y, dtype=float).reshape(1, 2)
+        ok = np.ones(len(Y), dtype=bool)
+        if len(self._rect_rows):
+            ok &= segment_rect_distance(Y, np.broadcast_to(y, Y.shape), self._rect_rows).min(axis=1) > self.margin
+        if len(self._circle_centres):
+            d = point_segment_distance(self._circle_centres[None], Y[:, None, :], y[None]) - self._circle_radii[None]
+            ok &= d.min(axis=1) > self.margin
+        return ok
 
     def __call__(self, rng: np.random.Generator) -> FloatArray:
         """One admissible point, uniform in the admissible set (rejection from the bounds)."""

@@ -53,6 +53,7 @@ from ompl_taskspace.core.params import Param
 from ompl_taskspace.core.problem import PROBLEMS, Problem, register_problem
 from ompl_taskspace.core.world import Obstacle
 from ompl_taskspace.problems.arm import arm_params, build_arm
+from ompl_taskspace.problems.free_space import FreeHandSampler
 
 #: the side of OMPL's world box [m]
 WORLD = 1.25
@@ -185,6 +186,9 @@ def _build(name: str, v: dict[str, Any], geometry: Any, half_width: Any) -> Prob
         values["clearance_distance"] = 0.5 * half_width(n)
     problem = build_arm(values, name, f"OMPL's PlanarManipulator {name} problem, {n} links")
     problem.extras[TSRRT_DEFAULTS_KEY] = dict(TSRRT_DEFAULTS)
+    sampler = problem.extras.get("task_sampler")
+    if isinstance(sampler, FreeHandSampler):  # which hands see a task sample (TSRRT's task_visible)
+        problem.extras["task_visible"] = sampler.visible
     return problem
 
 

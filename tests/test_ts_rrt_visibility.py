@@ -1,0 +1,139 @@
+"""Task-space visibility in TSRRT's choice of the node a sample extends (issue 33, round 6).
+
+Properties and invariants, with fixed seeds and call budgets:
+
+* the free-hand sampler's ``visible`` says whether a segment keeps the margin from every obstacle:
+  a visible segment's points all do, an invisible one comes within the margin somewhere (dense points);
+* with a ``task_visible`` hook every sample TSRRT extends goes to a node that sees it, and to the
+  nearest such node whose domain holds it; samples no node sees are dropped and counted; the tree is
+  valid, re-propagates through OMPL and repeats with the seed;
+* with ``task_visibility = False``, or without a hook, the tree is the one of the planner before (the
+  same arrays); a malformed hook is a clear error; the planar-manipulator problems give the hook;
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import check_budget
+
+from ompl_taskspace.core.collision import segment_rect_distance
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
+from ompl_taskspace.planner_registry import make_planner
+from ompl_taskspace.planners import TSRRT, TSRRTOptions
+from ompl_taskspace.problems import make_problem
+from ompl_taskspace.setup import make_setup
+
+
+@pytest.fixture(scope="module")
+def constricted20():
+    return make_problem("constricted", {"n_links": "20"})
+
+
+def test_visible_segments_keep_the_margin_and_hidden_ones_do_not(constricted20):
+    sampler = constricted20.extras["task_sampler"]
+    assert constricted20.extras["task_visible"] == sampler.visible
+    rng = np.random.default_rng(3)
+    Y = np.array([sampler(rng) for _ in range(120)])
+    y = sampler(rng)
+    seen = sampler.visible(Y, y)
+    assert seen.shape == (120,) and 0 < seen.sum() < 120  # the plate and the channel hide some, not all
+    t = np.linspace(0.0, 1.0, 401)[None, :, None]
+    P = Y[:, None, :] * (1 - t) + y[None, None, :] * t  # 401 points along each segment
+    flat = P.reshape(-1, 2)
+    clear = segment_rect_distance(flat, flat, constricted20.world.rects).min(axis=1).reshape(120, 401)
+    spacing = np.linalg.norm(Y - y, axis=1) / 400
+    assert np.all(clear[seen].min(axis=1) > sampler.margin)
+    assert np.all(clear[~seen].min(axis=1) <= sampler.margin + spacing[~seen])
+
+
+def _replays(setup, planner):
+    """Every edge of the planner's tree re-propagates through OMPL to its stored state, every state valid."""
+    si = setup.getSpaceInformation()
+    space, cspace = si.getStateSpace(), si.getControlSpace()
+    a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
+    sysm = planner.system
+    X, parent = planner.X.view, planner.parent.view
+    for k in range(1, planner.tree_size):
+        sysm.write(X[parent[k]], a)
+        sysm.write_control(planner.U[k], u)
+        si.propagate(a, u, int(planner.steps[k]), b)
+        np.testing.assert_allclose(sysm.read(b), X[k], rtol=0, atol=1e-12)
+        assert si.isValid(b)
+
+
+def _tree(setup, planner):
+    return planner.X.view.copy(), planner.parent.view.copy(), planner.U.view.copy()
+
+
+def test_every_extended_sample_goes_to_the_nearest_node_that_sees_it(constricted20):
+    setup = make_setup(constricted20)
+    assert not make_planner("tsrrt", setup, {"seed": "2"}).options.task_visibility  # off by default
+    planner = make_planner("tsrrt", setup, {"seed": "2", "task_visibility": "true"})
+    assert planner.task_visible is not None and planner.options.task_visibility
+    visible = planner.task_visible
+    chosen = []
+    extend = planner._extend
+
+    def record(i, y, ptc):
+        if not planner._detouring:
+            chosen.append((i, y.copy(), planner.nn.points.view.copy(), planner.domain.view.copy()))
+        return extend(i, y, ptc)
+
+    planner._extend = record
+    setup.setPlanner(planner)
+    setup.solve(check_budget(300))
+    assert planner.last_error is None and len(chosen) > 20
+    for i, y, Y, domain in chosen:
+        seen = visible(Y, y)
+        assert seen[i]
+        d = np.linalg.norm(Y - y, axis=1)
+        held = seen & (d <= domain)
+        assert held[i] and d[i] == d[held].min()  # the nearest seeing node whose domain holds the sample
+    assert planner.stats["hidden samples"] > 0
+    _replays(setup, planner)
+    again = make_planner("tsrrt", setup, {"seed": "2", "task_visibility": "true"})
+    setup.setPlanner(again)
+    setup.clear()
+    setup.solve(check_budget(300))
+    first = (planner.X.view, planner.parent.view)
+    assert all(np.array_equal(p, q) for p, q in zip(first, (again.X.view, again.parent.view), strict=True))
+
+
+def test_without_the_hook_or_switched_off_the_tree_is_the_planner_before(constricted20):
+    setup = make_setup(constricted20)
+    si = setup.getSpaceInformation()
+    trees = []
+    for hook, on in ((None, True), (constricted20.extras["task_visible"], False)):
+        options = TSRRTOptions(seed=5, task_visibility=on, null_space="clearance", null_gain=1.0)
+        planner = TSRRT(
+            si,
+            constricted20.task_space,
+            None,
+            options,
+            task_sampler=constricted20.extras["task_sampler"],
+            clearance=constricted20.extras["clearance"],
+            task_visible=hook,
+        )
+        setup.setPlanner(planner)
+        setup.clear()
+        setup.solve(check_budget(400))
+        assert planner.last_error is None and planner.stats["hidden samples"] == 0
+        trees.append(_tree(setup, planner))
+    assert all(np.array_equal(p, q) for p, q in zip(*trees, strict=True))
+
+
+def test_a_malformed_hook_and_option_are_clear_errors(constricted20):
+    setup = make_setup(constricted20)
+    si = setup.getSpaceInformation()
+    options = TSRRTOptions(seed=1, task_visibility=True)
+    bad = TSRRT(si, constricted20.task_space, None, options, task_visible=lambda Y, y: [True])
+    setup.setPlanner(bad)
+    setup.solve(check_budget(50))
+    assert "task_visible hook returned" in str(bad.last_error)
+    with pytest.raises(OmplTaskspaceError, match="task_visible must be callable"):
+        TSRRT(si, constricted20.task_space, None, TSRRTOptions(seed=1), task_visible=3)
+    with pytest.raises(InvalidValueError, match="task_visibility"):
+        TSRRTOptions(task_visibility="yes")  # type: ignore[arg-type]
+    arm = make_setup(make_problem("arm", {"n_links": "12"}))
+    assert make_planner("tsrrt", arm, {"seed": "1"}).task_visible is None
