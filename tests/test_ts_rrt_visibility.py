@@ -137,3 +137,17 @@ def test_a_malformed_hook_and_option_are_clear_errors(constricted20):
         TSRRTOptions(task_visibility="yes")  # type: ignore[arg-type]
     arm = make_setup(make_problem("arm", {"n_links": "12"}))
     assert make_planner("tsrrt", arm, {"seed": "1"}).task_visible is None
+
+
+def test_a_disc_hides_the_segments_that_pass_within_its_radius_and_the_margin():
+    from ompl_taskspace.core.world import Obstacle, World
+    from ompl_taskspace.problems.free_space import FreeHandSampler
+
+    world = World([Obstacle("circle", {"u": 0.5, "w": 0.0, "r": 0.2})])
+    sampler = FreeHandSampler([-1, -1], [1, 1], [0, 0], 1.0, world, 0.01)
+    # horizontal segments from x = 0 to x = 1 at heights h: through the disc, within the margin, clear
+    for h, seen in ((0.0, False), (0.205, False), (0.215, True), (-0.5, True)):
+        assert sampler.visible(np.array([[0.0, h]]), np.array([1.0, h])).tolist() == [seen], h
+    Y = np.array([[0.0, 0.3], [0.5, 0.3], [0.9, -0.25]])
+    assert sampler.visible(Y, np.array([1.0, 0.3])).tolist() == [True, True, True]
+    assert sampler.visible(Y, np.array([0.5, -0.3])).tolist() == [False, False, True]  # down through the disc
