@@ -72,7 +72,11 @@ only after its surplus has been spent; a chain that passes over the top with it 
 bottom of the swing with about ``E_g`` is what the swing-up needs, however fast its passive base turns there,
 and a joint-rate bound on that base (``rate_joints = unsteered``) cuts that swing for an arm with the torque
 to swing hard. :func:`energy_cap` gives the bound as ``E_g + margin |E_g - E_s|`` (``E_s`` the start's energy):
-``tsrrt_pfl``'s ``energy_margin``, which bounds the swing by the energy it carries and not by its rate.
+``tsrrt_pfl``'s ``energy_margin``, which bounds the swing by the energy it carries and not by its rate. Not
+the default: on development members of the E3 family (docs/experiments.md E3, round 6) the swings the rate
+bound on the base cuts carry more energy than the upright's (a swing-up that solved passed 1.37 times the
+swing-up's energy), so a margin of 0.25 cut the same swings, and the runs that missed the goal did so at about
+the upright's energy, their posture and joint rates off.
 
 **Torque budget** (``torque_ratio < inf``, off by default): the steering computes its torques
 within ``+-torque_ratio tau_hold``, cut from the robot's bounds, where ``tau_hold`` is the chain's

@@ -31,7 +31,10 @@ seeds 7-10 at 30000 planner calls it solved more member runs than the default at
 **Energy bound** (``energy_margin``, off by default): an extension ends before a state whose mechanical energy
 (the PFL model's: Pinocchio's kinetic plus potential energy) exceeds the goal state's by more than
 ``energy_margin`` times the energy the swing-up gains from the start (``planners/ts_rrt_pfl.py``, "Energy
-bound"): a bound on the swing by the energy it carries, not by the rate of its passive base.
+bound"): a bound on the swing by the energy it carries, not by the rate of its passive base. Not the default,
+no clear win: on development members at N = 5, 30000 planner calls, it solved 12 and 14 of 30 runs at margins
+0.25 and 0.5 against the default's 11 and ``held``'s 15 (``benchmarks/pfl_family_energy.py``;
+docs/experiments.md E3, round 6).
 
 **Torque budget** (``torque_ratio``, off by default): the steering's PFL computes its torques within
 ``torque_ratio`` times the chain's own holding torque (the largest static torque that holds the
