@@ -39,6 +39,10 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"task_sampler": "free"},
         {"null_space": "clearance", "task_visibility": "true"},
     ),
+    "free + clearance + goal visibility": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "goal_visibility": "true"},
+    ),
 }
 #: the counters written per run
 COUNTERS = ("blocked commands", "rejected samples", "hidden samples", "posture moves")

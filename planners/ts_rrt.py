@@ -56,7 +56,8 @@ One iteration (``ptc`` is checked before every controller command):
    nearest first, a batch at a time, so a sample that its nearest node sees costs one call. Without
    a hook, or with the option off, nothing changes. It is off by default: in call-budget runs on
    development seeds it solved more of the corridor's seeds at N = 50 and fewer of the constricted
-   problem's (docs/experiments.md E1, round 6).
+   problem's (docs/experiments.md E1, round 6). ``goal_visibility`` (default off) applies it to the
+   goal bias's samples alone, the target the shadowing took from the nodes around the plate.
 4. Extend from node ``i`` with up to ``max_extension_steps`` controller commands: each asks
    the controller for ``Command(u, steps) = controller(x, y_target)`` with
    ``y_target = y + min(1, task_step / ||y_rand - y||) (y_rand - y)`` (``y_rand`` itself
@@ -344,6 +345,8 @@ class TSRRTOptions:
             planner is given a ``task_visible`` hook (module docstring, step 3, "Visibility"); without a hook
             it changes nothing. Default off: on development seeds it solved more of OMPL's corridor at N = 50
             and fewer of the constricted problem (docs/experiments.md E1, round 6).
+        goal_visibility: The same for the goal bias's samples alone (the other samples go to their nearest
+            node as without a hook); ``task_visibility`` includes it. Default off.
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -378,6 +381,7 @@ class TSRRTOptions:
     follow_joints: int = 64
     detour_fraction: float = 0.0
     task_visibility: bool = False
+    goal_visibility: bool = False
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
     null_space: str = "none"
@@ -424,8 +428,9 @@ class TSRRTOptions:
             raise InvalidValueError("follow_joints", self.follow_joints, "an integer >= 2")
         if not (0.0 <= self.detour_fraction <= 1.0):
             raise InvalidValueError("detour_fraction", self.detour_fraction, "a probability in [0, 1]")
-        if not isinstance(self.task_visibility, bool):
-            raise InvalidValueError("task_visibility", self.task_visibility, "True or False")
+        for key in ("task_visibility", "goal_visibility"):
+            if not isinstance(getattr(self, key), bool):
+                raise InvalidValueError(key, getattr(self, key), "True or False")
         if self.goal_point is not None:
             try:
                 point = tuple(float(v) for v in self.goal_point)
@@ -584,6 +589,7 @@ class TSRRT(TreePlanner):
         self._configuration_command = getattr(self.controller, "configuration_command", None)
         self._window_null_step = getattr(self.controller, "window_null_step", None)
         self._visibility = self.task_visible is not None and self.options.task_visibility
+        self._goal_visibility = self.task_visible is not None and (self._visibility or self.options.goal_visibility)
         self._follow_ok = self._follow_applies()
         self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._detouring = False  # whether the running extension is a detour (module docstring, step 4)
@@ -809,7 +815,7 @@ class TSRRT(TreePlanner):
             y_rand = self._sample_task()
             t0 = time.perf_counter()
             i_open = None
-            if self._visibility:  # the nearest node that sees the sample (and the nearest whose domain holds it)
+            if self._visibility or (self._goal_visibility and self._goal_sampled):  # the nearest node that sees it
                 i_near, d_near, i_open = self._nearest_visible(y_rand)
                 if i_near < 0:  # no node sees it: the sample is dropped
                     timing["nearest neighbour"] += time.perf_counter() - t0

@@ -7,6 +7,7 @@ Properties and invariants, with fixed seeds and call budgets:
 * with a ``task_visible`` hook every sample TSRRT extends goes to a node that sees it, and to the
   nearest such node whose domain holds it; samples no node sees are dropped and counted; the tree is
   valid, re-propagates through OMPL and repeats with the seed;
+* with ``goal_visibility`` only the goal bias's samples are filtered so;
 * with ``task_visibility = False``, or without a hook, the tree is the one of the planner before (the
   same arrays); a malformed hook is a clear error; the planar-manipulator problems give the hook;
 """
@@ -135,6 +136,8 @@ def test_a_malformed_hook_and_option_are_clear_errors(constricted20):
         TSRRT(si, constricted20.task_space, None, TSRRTOptions(seed=1), task_visible=3)
     with pytest.raises(InvalidValueError, match="task_visibility"):
         TSRRTOptions(task_visibility="yes")  # type: ignore[arg-type]
+    with pytest.raises(InvalidValueError, match="goal_visibility"):
+        TSRRTOptions(goal_visibility=1)  # type: ignore[arg-type]
     arm = make_setup(make_problem("arm", {"n_links": "12"}))
     assert make_planner("tsrrt", arm, {"seed": "1"}).task_visible is None
 
@@ -151,3 +154,45 @@ def test_a_disc_hides_the_segments_that_pass_within_its_radius_and_the_margin():
     Y = np.array([[0.0, 0.3], [0.5, 0.3], [0.9, -0.25]])
     assert sampler.visible(Y, np.array([1.0, 0.3])).tolist() == [True, True, True]
     assert sampler.visible(Y, np.array([0.5, -0.3])).tolist() == [False, False, True]  # down through the disc
+
+
+def test_goal_visibility_filters_the_goal_samples_alone(constricted20):
+    setup = make_setup(constricted20)
+    params = {"seed": "3", "goal_visibility": "true", "goal_bias": "0.5"}
+    planner = make_planner("tsrrt", setup, params)
+    visible = planner.task_visible
+    chosen = []
+    extend = planner._extend
+
+    def record(i, y, ptc):
+        if not planner._detouring:
+            chosen.append((planner._goal_sampled, i, y.copy(), planner.nn.points.view.copy()))
+        return extend(i, y, ptc)
+
+    planner._extend = record
+    setup.setPlanner(planner)
+    setup.solve(check_budget(300))
+    assert planner.last_error is None
+    goal = [(i, y, Y) for g, i, y, Y in chosen if g]
+    other = [(i, y, Y) for g, i, y, Y in chosen if not g]
+    assert len(goal) > 5 and len(other) > 5
+    assert all(visible(Y, y)[i] for i, y, Y in goal)  # every goal sample to a node that sees it
+    assert not all(visible(Y, y)[i] for i, y, Y in other)  # the other samples are not filtered
+    _replays(setup, planner)
+
+
+def test_goal_visibility_solves_a_corridor_seed_the_planner_without_it_does_not():
+    """OMPL's corridor, N = 50, development seed 2 (benchmarks/ts_rrt_sampler_probe.py: solved in 3397 checks with
+    goal visibility, unsolved in 8000 without): 3600 checks."""
+    setup = make_setup(make_problem("corridor", {"n_links": "50"}))
+    solved = {}
+    for on in ("true", "false"):
+        planner = make_planner("tsrrt", setup, {"seed": "2", "goal_visibility": on})
+        setup.setPlanner(planner)
+        setup.clear()
+        setup.solve(check_budget(3600))
+        assert planner.last_error is None
+        solved[on] = setup.haveExactSolutionPath()
+        if on == "true":
+            _replays(setup, planner)
+    assert solved == {"true": True, "false": False}

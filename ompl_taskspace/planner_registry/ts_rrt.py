@@ -89,6 +89,12 @@ _DOCS = {
         None,
         None,
     ),
+    "goal_visibility": (
+        "bool",
+        "a goal sample goes to the nearest node whose task value sees it (with the problem's task_visible hook)",
+        None,
+        None,
+    ),
     "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
     "null_space": (
         "choice",
