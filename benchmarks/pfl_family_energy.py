@@ -42,6 +42,9 @@ the same seed grows the same tree, which the script checks on every run it has f
     python benchmarks/pfl_family_energy.py --n 10 --margin 0.5 --counter-seeds \\
         --earlier benchmarks/results/pfl_family_passive_rate/n10/PASSIVE_RATE.md \\
         --out benchmarks/results/pfl_family_energy/n10_margin0.5
+    python benchmarks/pfl_family_energy.py --n 20 --members 0 1 2 --seeds 5 --counter-seeds \\
+        --earlier benchmarks/results/pfl_family_passive_rate/n20/PASSIVE_RATE.md \\
+        --out benchmarks/results/pfl_family_energy/n20
 """
 
 from __future__ import annotations
