@@ -157,7 +157,8 @@ class KinematicTaskController:
         self.joint_high = np.full(n, np.inf) if joint_high is None else np.asarray(joint_high, dtype=float).reshape(n)
         self.angle_mask = np.zeros(n, dtype=bool) if angle_mask is None else np.asarray(angle_mask, dtype=bool)[:n]
         bounded = np.isfinite(self.joint_low) & np.isfinite(self.joint_high) & ~self.angle_mask
-        middle = np.where(bounded, 0.5 * (self.joint_low + self.joint_high), 0.0)
+        middle = np.zeros(n)  # the middle of each bounded joint's range (unbounded joints: 0)
+        middle[bounded] = 0.5 * (self.joint_low[bounded] + self.joint_high[bounded])
         self.posture = middle if posture is None else np.asarray(posture, dtype=float).reshape(n)
         # joint-limit objective: grad H_i = (q_i - qbar_i) / range_i^2, scaled by (2 pi)^2
         rng = np.where(bounded, self.joint_high - self.joint_low, np.inf)
