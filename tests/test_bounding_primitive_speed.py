@@ -268,23 +268,11 @@ def test_the_controller_runs_every_control_period_and_after_each_contact_event(s
     """With ``control_every = k`` the torques are held for k steps, or fewer when a contact event (a
     touchdown or a liftoff at the end of a step) comes first; the primitive still ends where its own
     re-simulation does (same start, same parameters, same bits)."""
-    from ompl_taskspace.locomotion.bounding.bound_simulation import BoundSimulator
-
     problem = make_problem("bounding", {"settle": settle, "control_every": str(every)})
     dyn = problem.dynamics
     assert dyn.options.control_every == every
     calls = _Calls(dyn.controller)
-    sim = BoundSimulator(
-        dyn.options,
-        dyn.contact,
-        calls,  # type: ignore[arg-type]
-        dyn.foot_targets,
-        dyn.checker,
-        dyn.state_low,
-        dyn.state_high,
-        dyn.control_low,
-        dyn.control_high,
-    )
+    sim = dyn.simulator_for(calls)  # type: ignore[arg-type]
     u = np.array([0.7, 0.4, 0.1])
     res = sim.run(problem.start, u, record=True)
     assert res.ok, res.status

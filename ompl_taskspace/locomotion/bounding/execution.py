@@ -100,7 +100,6 @@ from numpy.typing import NDArray
 from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError, UnknownNameError
 from ompl_taskspace.locomotion.bounding.bound_simulation import (
     ARM_CLEARANCE,
-    BoundSimulator,
     find_touchdown,
     land,
     touchdown_time,
@@ -623,17 +622,7 @@ def record_nominal(problem: Problem, states: Sequence[FloatArray], controls: Seq
             "plan", f"{len(states)} states, {len(controls)} controls", "K + 1 states, K >= 1 controls"
         )
     recorder = _TorqueRecorder(dyn.controller)
-    sim = BoundSimulator(
-        dyn.options,
-        dyn.contact,
-        recorder,  # type: ignore[arg-type]
-        dyn.foot_targets,
-        dyn.checker,
-        dyn.state_low,
-        dyn.state_high,
-        dyn.control_low,
-        dyn.control_high,
-    )
+    sim = dyn.simulator_for(recorder)  # type: ignore[arg-type]
     primitives: list[PrimitiveResult] = []
     torques: list[FloatArray] = []
     boundaries: list[int] = []
@@ -1935,17 +1924,7 @@ def execute_primitives(
     plant = Plant(dyn, robot)
     recorder = _TorqueRecorder(dyn.controller, _noise_source(perturbation, rng, plant.nq))
     targets = FootTargets(dyn.options, dyn.terrain, plant.contact, dyn.ik, dyn.q_low, dyn.q_high)
-    sim = BoundSimulator(
-        dyn.options,
-        plant.contact,
-        recorder,  # type: ignore[arg-type]
-        targets,
-        dyn.checker,
-        dyn.state_low,
-        dyn.state_high,
-        dyn.control_low,
-        dyn.control_high,
-    )
+    sim = dyn.simulator_for(recorder, plant.contact, targets)  # type: ignore[arg-type]
     reached = _goal_test(problem)
     x = np.asarray(nominal.states[0], dtype=float)
     times, states, modes = [0.0], [x.copy()], [nominal.primitives[0].modes[0]]

@@ -113,19 +113,35 @@ class BoundingDynamics(Dynamics):
         self.controller = TaskSpaceController(robot, self.contact, self.options)
         self.tau_max = self.controller.tau_max
         self.foot_targets = FootTargets(self.options, terrain, self.contact, self.ik, self.q_low, self.q_high)
-        self.simulator = BoundSimulator(
+        self.simulator = self.simulator_for(self.controller)
+        self.primitives = 0
+        self.outcomes: dict[str, int] = {}  # primitive results by status (diagnostics)
+
+    def simulator_for(
+        self,
+        controller: TaskSpaceController,
+        contact: ContactDynamics | None = None,
+        foot_targets: FootTargets | None = None,
+    ) -> BoundSimulator:
+        """A primitive simulator with these dynamics' options, checker and bounds around ``controller``.
+
+        Args:
+            controller: The controller the simulator asks for torques (this one's, or a wrapper of it that
+                records or perturbs them).
+            contact: The contact dynamics to integrate (None: these dynamics' own).
+            foot_targets: The footholds' search (None: these dynamics' own).
+        """
+        return BoundSimulator(
             self.options,
-            self.contact,
-            self.controller,
-            self.foot_targets,
-            checker,
+            self.contact if contact is None else contact,
+            controller,
+            self.foot_targets if foot_targets is None else foot_targets,
+            self.checker,
             self.state_low,
             self.state_high,
             self.control_low,
             self.control_high,
         )
-        self.primitives = 0
-        self.outcomes: dict[str, int] = {}  # primitive results by status (diagnostics)
 
     # ----------------------------------------------------------------- Dynamics API
     def propagate(self, x: FloatArray, u: FloatArray, duration: float) -> FloatArray:
