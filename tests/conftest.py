@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 from ompl import base as ob
 from ompl import util as ou
 
@@ -21,6 +22,23 @@ def check_budget(calls: int) -> ob.PlannerTerminationCondition:
     """A termination condition that allows ``calls`` checks: a solve limited by it does not depend on
     the machine's load, as a wall-clock limit would (``from conftest import check_budget``)."""
     return call_count_condition(calls)
+
+
+def assert_tree_replays(setup: object, planner: object) -> None:
+    """Every edge of a TSRRT-like planner's tree re-propagates through OMPL to its stored state and every
+    state is valid (``from conftest import assert_tree_replays``; the planner's ``system``, ``X``,
+    ``parent``, ``U``, ``steps`` and ``tree_size``)."""
+    si = setup.getSpaceInformation()  # type: ignore[attr-defined]
+    space, cspace = si.getStateSpace(), si.getControlSpace()
+    a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
+    sysm = planner.system  # type: ignore[attr-defined]
+    X, parent = planner.X.view, planner.parent.view  # type: ignore[attr-defined]
+    for k in range(1, planner.tree_size):  # type: ignore[attr-defined]
+        sysm.write(X[parent[k]], a)
+        sysm.write_control(planner.U[k], u)  # type: ignore[attr-defined]
+        si.propagate(a, u, int(planner.steps[k]), b)  # type: ignore[attr-defined]
+        np.testing.assert_allclose(sysm.read(b), X[k], rtol=0, atol=1e-12)
+        assert si.isValid(b)
 
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"

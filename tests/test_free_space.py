@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import check_budget
+from conftest import assert_tree_replays, check_budget
 
 from ompl_taskspace.controllers.kinematic import KinematicControllerOptions, KinematicTaskController
 from ompl_taskspace.core.collision import segment_rect_distance
@@ -209,21 +209,6 @@ def test_tsrrt_draws_its_task_samples_from_the_sampler_and_refuses_a_malformed_o
         TSRRT(si, corridor20.task_space, None, options, task_sampler=3)
 
 
-def _replays(setup, planner):
-    """Every edge of the planner's tree re-propagates through OMPL to its stored state, every state valid."""
-    si = setup.getSpaceInformation()
-    space, cspace = si.getStateSpace(), si.getControlSpace()
-    a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
-    sysm = planner.system
-    X, parent = planner.X.view, planner.parent.view
-    for i in range(1, planner.tree_size):
-        sysm.write(X[parent[i]], a)
-        sysm.write_control(planner.U[i], u)
-        si.propagate(a, u, int(planner.steps[i]), b)
-        np.testing.assert_allclose(sysm.read(b), X[i], rtol=0, atol=1e-12)
-        assert si.isValid(b)
-
-
 def test_free_samples_and_clearance_solve_a_constricted_seed_that_neither_alone_does():
     """OMPL's constricted problem, N = 50, development seed 6 (benchmarks/ts_rrt_sampler_probe.py): 900 checks."""
     results = {}
@@ -235,5 +220,5 @@ def test_free_samples_and_clearance_solve_a_constricted_seed_that_neither_alone_
         assert planner.last_error is None
         results[sampler, null_space] = setup.haveExactSolutionPath()
         if results[sampler, null_space]:
-            _replays(setup, planner)
+            assert_tree_replays(setup, planner)
     assert results == {("free", "clearance"): True, ("free", "none"): False, ("uniform", "clearance"): False}

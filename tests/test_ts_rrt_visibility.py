@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import check_budget
+from conftest import assert_tree_replays, check_budget
 
 from ompl_taskspace.core.collision import segment_rect_distance
 from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
@@ -48,21 +48,6 @@ def test_visible_segments_keep_the_margin_and_hidden_ones_do_not(constricted20):
     assert np.all(clear[~seen].min(axis=1) <= sampler.margin + spacing[~seen])
 
 
-def _replays(setup, planner):
-    """Every edge of the planner's tree re-propagates through OMPL to its stored state, every state valid."""
-    si = setup.getSpaceInformation()
-    space, cspace = si.getStateSpace(), si.getControlSpace()
-    a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
-    sysm = planner.system
-    X, parent = planner.X.view, planner.parent.view
-    for k in range(1, planner.tree_size):
-        sysm.write(X[parent[k]], a)
-        sysm.write_control(planner.U[k], u)
-        si.propagate(a, u, int(planner.steps[k]), b)
-        np.testing.assert_allclose(sysm.read(b), X[k], rtol=0, atol=1e-12)
-        assert si.isValid(b)
-
-
 def _tree(setup, planner):
     return planner.X.view.copy(), planner.parent.view.copy(), planner.U.view.copy()
 
@@ -92,7 +77,7 @@ def test_every_extended_sample_goes_to_the_nearest_node_that_sees_it(constricted
         held = seen & (d <= domain)
         assert held[i] and d[i] == d[held].min()  # the nearest seeing node whose domain holds the sample
     assert planner.stats["hidden samples"] > 0
-    _replays(setup, planner)
+    assert_tree_replays(setup, planner)
     again = make_planner("tsrrt", setup, {"seed": "2", "task_visibility": "true"})
     setup.setPlanner(again)
     setup.clear()
@@ -178,7 +163,7 @@ def test_goal_visibility_filters_the_goal_samples_alone(constricted20):
     assert len(goal) > 5 and len(other) > 5
     assert all(visible(Y, y)[i] for i, y, Y in goal)  # every goal sample to a node that sees it
     assert not all(visible(Y, y)[i] for i, y, Y in other)  # the other samples are not filtered
-    _replays(setup, planner)
+    assert_tree_replays(setup, planner)
 
 
 def test_goal_visibility_solves_a_corridor_seed_the_planner_without_it_does_not():
@@ -194,5 +179,5 @@ def test_goal_visibility_solves_a_corridor_seed_the_planner_without_it_does_not(
         assert planner.last_error is None
         solved[on] = setup.haveExactSolutionPath()
         if on == "true":
-            _replays(setup, planner)
+            assert_tree_replays(setup, planner)
     assert solved == {"true": True, "false": False}
