@@ -343,7 +343,7 @@ class TSRRTOptions:
             instead of the null-space posture move (module docstring, "Detours") [-]; 0 turns it off.
         task_visibility: Whether a task sample goes to the nearest node whose task value *sees* it, when the
             planner is given a ``task_visible`` hook (module docstring, step 3, "Visibility"); without a hook
-            it changes nothing. Default off: on development seeds it solved more of OMPL's corridor at N = 50
+            it changes nothing (a warning in OMPL's log says so at setup). Default off: on development seeds it solved more of OMPL's corridor at N = 50
             and fewer of the constricted problem (docs/experiments.md E1, round 6).
         goal_visibility: The same for the goal bias's samples alone (the other samples go to their nearest
             node as without a hook); ``task_visibility`` includes it. Default off.
@@ -590,6 +590,11 @@ class TSRRT(TreePlanner):
         self._window_null_step = getattr(self.controller, "window_null_step", None)
         self._visibility = self.task_visible is not None and self.options.task_visibility
         self._goal_visibility = self.task_visible is not None and (self._visibility or self.options.goal_visibility)
+        if self.task_visible is None and (self.options.task_visibility or self.options.goal_visibility):
+            ou.OMPL_WARN(
+                f"{self.getName()}: task_visibility/goal_visibility is on but the planner has no task_visible "
+                "hook (TSRRT(..., task_visible=fn)): every sample goes to its nearest node"
+            )
         self._follow_ok = self._follow_applies()
         self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._detouring = False  # whether the running extension is a detour (module docstring, step 4)

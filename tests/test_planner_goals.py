@@ -71,6 +71,21 @@ def test_plain_goal_region_warns_once_that_the_goal_bias_is_off(capfd):
     assert capfd.readouterr().err.count("the goal bias is off") == 1
 
 
+def test_visibility_without_a_hook_is_said_at_setup(capfd):
+    ss, si, task = arm_setup()
+    ss.setGoal(PlainDisc(si, [-0.3, 0.6], 0.05))
+    plain = TSRRT(si, task, None, TSRRTOptions(seed=3, goal_point=(-0.3, 0.6)))
+    solve(ss, plain, 300)
+    assert "task_visible" not in capfd.readouterr().err
+    tree = plain.X.view.copy()
+    ss.clear()
+    planner = TSRRT(si, task, None, TSRRTOptions(seed=3, goal_point=(-0.3, 0.6), goal_visibility=True))
+    solve(ss, planner, 300)
+    err = capfd.readouterr().err
+    assert err.count("TSRRT: task_visibility/goal_visibility is on but the planner has no task_visible hook") == 1, err
+    assert tree.shape[0] > 1 and np.array_equal(planner.X.view, tree)  # and nothing else changes
+
+
 def test_goal_point_option_biases_toward_the_point_with_a_plain_goal(capfd):
     ss, si, task = arm_setup()
     goal = PlainDisc(si, [-0.3, 0.6], 0.05)
