@@ -8,7 +8,8 @@ that tell the mechanisms apart (blocked commands, rejected samples, posture move
 time of each solve (informative only: the machine is shared). A variant is a set of problem
 parameters (``task_sampler = uniform`` or ``free``, problems/free_space.py) and TSRRT
 parameters (``null_space = clearance``, controllers/kinematic.py; round 6: ``task_visibility = true``, a
-sample to the nearest node whose hand sees it, planners/ts_rrt.py step 3; the round-5 variants have it off).
+sample to the nearest node whose hand sees it, planners/ts_rrt.py step 3; the round-5 variants have it off; round 7:
+``failure_radius``, failure regions, planners/ts_rrt.py step 3).
 
     python benchmarks/ts_rrt_sampler_probe.py --problem corridor --n-links 50 --seeds 1-6 --calls 8000 --variants 'uniform,free,uniform + clearance,free + clearance' --out benchmarks/results/ts_rrt_sampler_probe/corridor_50.md
 """
@@ -43,9 +44,18 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"task_sampler": "free"},
         {"null_space": "clearance", "goal_visibility": "true"},
     ),
+    # round 7 (constricted): failure regions of radius rho (planners/ts_rrt.py step 3, "Failure regions")
+    "free + clearance + regions 0.025": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "task_visibility": "false", "failure_radius": "0.025"},
+    ),
+    "free + clearance + regions 0.05": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "task_visibility": "false", "failure_radius": "0.05"},
+    ),
 }
 #: the counters written per run
-COUNTERS = ("blocked commands", "rejected samples", "hidden samples", "posture moves")
+COUNTERS = ("blocked commands", "rejected samples", "hidden samples", "posture moves", "region-held samples")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -276,6 +276,9 @@ def main(argv: list[str] | None = None) -> int:
         "posture moves",
         "detours",
         "follow extensions",
+        "hidden samples",
+        "region failures",
+        "region-held samples",
     ):
         lines.append(f"| {key} | {stats[key]} |")
     lines += ["", "| nodes added by | nodes |", "|---|---:|"]

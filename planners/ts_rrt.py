@@ -58,6 +58,28 @@ One iteration (``ptc`` is checked before every controller command):
    development seeds it solved more of the corridor's seeds at N = 50 and fewer of the constricted
    problem's (docs/experiments.md E1, round 6). ``goal_visibility`` (default off) applies it to the
    goal bias's samples alone, the target the shadowing took from the nodes around the plate.
+
+   *Failure regions.* A dynamic domain is a node's own: in OMPL's constricted problem thousands of
+   hands are pressed under the plate, each nearer to the goal than the hands that went around it,
+   and each must fail toward the goal a few times before its domain stops holding the goal samples;
+   the goal bias runs out of samples long before (benchmarks/ts_rrt_stall_probe.py). With
+   ``failure_radius = rho > 0`` a failure is also remembered for a *region*: an extension that
+   failed at the node ``i`` its sample ``y`` chose (blocked after its retries, or stalled, as for the
+   node's own domain) is recorded as a pair of balls of radius ``rho``, the *source* around ``y_i``
+   and the *target* around ``y`` (merged into the recorded pair whose source and target centres are
+   both within ``rho`` of ``y_i`` and ``y``, the nearest by the larger of the two distances, if
+   there is one), with a domain radius that follows the node domain's rule: ``domain_radius`` at the
+   first failure, halved at every further one, doubled at every extension from a node of the source
+   toward a sample of the target that adds a node (open again above ``16 domain_radius``). A node
+   ``j`` then holds a sample ``y'`` only if ``||y_j - y'||`` is within its own domain and within the
+   radius of every record whose source holds ``y_j`` and whose target holds ``y'``: a few failures
+   of the nodes of one neighbourhood toward one region shut the whole neighbourhood's domains for
+   samples there (nodes nearer to the sample than the record's radius keep it), and the samples go
+   to the nearest node outside it (counter ``region-held samples``: samples whose nearest node's own
+   domain held them and a record did not; ``region failures``: the failures recorded). The radius
+   rule is the dynamic domain's, so it cannot shut out a region for good: a record's radius only
+   ever excludes nodes farther from the sample than it, and a success from its source opens it
+   again. Detours do not record.
 4. Extend from node ``i`` with up to ``max_extension_steps`` controller commands: each asks
    the controller for ``Command(u, steps) = controller(x, y_target)`` with
    ``y_target = y + min(1, task_step / ||y_rand - y||) (y_rand - y)`` (``y_rand`` itself
@@ -237,6 +259,8 @@ PLANNER_COUNTERS = (
     "follow extensions",
     "detours",
     "hidden samples",
+    "region failures",
+    "region-held samples",
     "controller refusals",
 )
 #: a node's shrunk dynamic domain is divided by this at each further failed extension from it and
@@ -347,6 +371,11 @@ class TSRRTOptions:
             and fewer of the constricted problem (docs/experiments.md E1, round 6).
         goal_visibility: The same for the goal bias's samples alone (the other samples go to their nearest
             node as without a hook); ``task_visibility`` includes it. Default off.
+        failure_radius: Radius ``rho`` of the *failure regions* [task-space units]: a failed extension from a
+            node toward a sample shrinks, beside the node's own dynamic domain, the domain of every node whose
+            task value is within ``rho`` of the failed node's for the samples within ``rho`` of the failed sample
+            (module docstring, step 3, "Failure regions"); needs ``domain_radius > 0``; 0 turns it off (the
+            default: the trees of the planner without it).
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -382,6 +411,7 @@ class TSRRTOptions:
     detour_fraction: float = 0.0
     task_visibility: bool = False
     goal_visibility: bool = False
+    failure_radius: float = 0.0
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
     null_space: str = "none"
@@ -431,6 +461,13 @@ class TSRRTOptions:
         for key in ("task_visibility", "goal_visibility"):
             if not isinstance(getattr(self, key), bool):
                 raise InvalidValueError(key, getattr(self, key), "True or False")
+        if not (
+            isinstance(self.failure_radius, (int, float))
+            and not isinstance(self.failure_radius, bool)
+            and self.failure_radius >= 0
+            and math.isfinite(self.failure_radius)
+        ):
+            raise InvalidValueError("failure_radius", self.failure_radius, "a finite task-space radius >= 0 (0: off)")
         if self.goal_point is not None:
             try:
                 point = tuple(float(v) for v in self.goal_point)
@@ -595,6 +632,12 @@ class TSRRT(TreePlanner):
                 f"{self.getName()}: task_visibility/goal_visibility is on but the planner has no task_visible "
                 "hook (TSRRT(..., task_visible=fn)): every sample goes to its nearest node"
             )
+        self._regions = self.options.failure_radius > 0 and self.options.domain_radius > 0
+        if self.options.failure_radius > 0 and not self._regions:
+            ou.OMPL_WARN(
+                f"{self.getName()}: failure_radius is on but domain_radius is 0 (no dynamic domains): failures "
+                "are not remembered"
+            )
         self._follow_ok = self._follow_applies()
         self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._detouring = False  # whether the running extension is a detour (module docstring, step 4)
@@ -615,6 +658,10 @@ class TSRRT(TreePlanner):
         self.nn = NearestNeighbors(self.task_dim, None, 1024)
         self.domain = GrowingArray((), 1024)
         self.blocks = GrowingArray((), 1024, dtype=np.int64)  # blocked extensions per node
+        # failure regions (module docstring, step 3): source and target centres, and each record's domain radius
+        self._fail_from = GrowingArray(self.task_dim, 64)
+        self._fail_to = GrowingArray(self.task_dim, 64)
+        self._fail_radius = GrowingArray((), 64)
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self._goal_seen = None
 
@@ -635,18 +682,20 @@ class TSRRT(TreePlanner):
         """The node nearest to the task value ``y`` and its distance."""
         return self.nn.nearest(y)
 
-    def _nearest_visible(self, y: FloatArray) -> tuple[int, float, int]:
+    def _nearest_visible(self, y: FloatArray, domain: FloatArray | None = None) -> tuple[int, float, int]:
         """The nearest node whose task value sees ``y``, its distance, and the nearest such node whose
         dynamic domain holds ``y`` (-1 when none; the first -1 when no node sees ``y``).
 
         The nodes are tested in order of task distance, :data:`VISIBILITY_BATCH` at a time, through the
         ``task_visible`` hook, until a seeing node with a domain holding ``y`` is found (module docstring,
-        step 3, "Visibility").
+        step 3, "Visibility"); ``domain``: the nodes' domain radii for ``y`` (default their own domains).
         """
         assert self.task_visible is not None
         d = self.nn.distances(y)
         order = np.argsort(d, kind="stable")
-        points, domain = self.nn.points.view, self.domain.view
+        points = self.nn.points.view
+        if domain is None:
+            domain = self.domain.view
         i_near = i_open = -1
         for start in range(0, len(order), VISIBILITY_BATCH):
             idx = order[start : start + VISIBILITY_BATCH]
@@ -665,15 +714,16 @@ class TSRRT(TreePlanner):
                     break
         return i_near, (float(d[i_near]) if i_near >= 0 else math.inf), i_open
 
-    def _nearest_open(self, y: FloatArray) -> int:
+    def _nearest_open(self, y: FloatArray, domain: FloatArray | None = None) -> int:
         """The nearest node whose dynamic domain holds ``y``; -1 if no domain does.
 
         Asked only for a sample outside the domain of its nearest node (one more vectorised pass
         over the task values): the sample goes to the nearest node that accepts it, so a blocked
-        node hands its Voronoi region on instead of taking it out of the search.
+        node hands its Voronoi region on instead of taking it out of the search. ``domain``: the
+        nodes' domain radii for ``y`` (default their own domains; :meth:`_domains_for`).
         """
         d = self.nn.distances(y)
-        d[d > self.domain.view] = math.inf
+        d[d > (self.domain.view if domain is None else domain)] = math.inf
         i = int(np.argmin(d))
         return i if math.isfinite(d[i]) else -1
 
@@ -691,6 +741,56 @@ class TSRRT(TreePlanner):
         if math.isfinite(r):
             r *= DOMAIN_FACTOR
             self.domain.view[node] = math.inf if r > 16 * self.options.domain_radius else r
+
+    def _domains_for(self, y: FloatArray) -> FloatArray | None:
+        """The nodes' domain radii for the sample ``y`` with the failure regions (module docstring, step 3).
+
+        ``min(domain_j, r_k)`` over the records ``k`` whose target holds ``y`` (``||y - b_k|| <= rho``)
+        and whose source holds node ``j``'s task value (``||y_j - a_k|| <= rho``); None when no record's
+        target holds ``y`` (the nodes' own domains apply).
+        """
+        if not (self._regions and self._fail_to.size):
+            return None
+        rho2 = self.options.failure_radius**2
+        to = self._fail_to.view - y
+        near = np.flatnonzero(np.einsum("ij,ij->i", to, to) <= rho2)
+        if not near.size:
+            return None
+        Y = self.nn.points.view
+        src = Y[:, None, :] - self._fail_from.view[near][None, :, :]  # (n, m, p)
+        inside = np.einsum("ijk,ijk->ij", src, src) <= rho2
+        radii = np.where(inside, self._fail_radius.view[near][None, :], math.inf).min(axis=1)
+        return np.minimum(self.domain.view, radii)
+
+    def _region_records(self, a: FloatArray, b: FloatArray) -> NDArray[np.intp]:
+        """The records whose source holds ``a`` and whose target holds ``b``, the nearest (larger distance) first."""
+        rho2 = self.options.failure_radius**2
+        da, db = self._fail_from.view - a, self._fail_to.view - b
+        worst = np.maximum(np.einsum("ij,ij->i", da, da), np.einsum("ij,ij->i", db, db))
+        hits = np.flatnonzero(worst <= rho2)
+        return hits[np.argsort(worst[hits], kind="stable")]
+
+    def _region_failed(self, node: int, y: FloatArray) -> None:
+        """An extension from ``node`` toward ``y`` failed: its failure region's radius shrinks (or a record starts)."""
+        a = self.nn.points[node]
+        self.stats["region failures"] += 1
+        hits = self._region_records(a, y)
+        if not hits.size:
+            self._fail_from.append(a)
+            self._fail_to.append(y)
+            self._fail_radius.append(self.options.domain_radius)
+            return
+        k = int(hits[0])
+        r = float(self._fail_radius.view[k])
+        self._fail_radius.view[k] = self.options.domain_radius if math.isinf(r) else r / DOMAIN_FACTOR
+
+    def _region_extended(self, node: int, y: FloatArray) -> None:
+        """An extension from ``node`` toward ``y`` added a node: the records holding both double their radii."""
+        hits = self._region_records(self.nn.points[node], y)
+        if hits.size:
+            r = self._fail_radius.view[hits] * DOMAIN_FACTOR
+            r[r > 16 * self.options.domain_radius] = math.inf
+            self._fail_radius.view[hits] = r
 
     # ----------------------------------------------------------------- goal
     def _goal_functions(self, goal: Any) -> tuple[Callable[[FloatArray, FloatArray], float], float]:
@@ -820,8 +920,9 @@ class TSRRT(TreePlanner):
             y_rand = self._sample_task()
             t0 = time.perf_counter()
             i_open = None
+            domains = self._domains_for(y_rand) if self._regions else None  # None: the nodes' own domains
             if self._visibility or (self._goal_visibility and self._goal_sampled):  # the nearest node that sees it
-                i_near, d_near, i_open = self._nearest_visible(y_rand)
+                i_near, d_near, i_open = self._nearest_visible(y_rand, domains)
                 if i_near < 0:  # no node sees it: the sample is dropped
                     timing["nearest neighbour"] += time.perf_counter() - t0
                     self.stats["hidden samples"] += 1
@@ -830,10 +931,12 @@ class TSRRT(TreePlanner):
                 i_near, d_near = self._nearest(y_rand)
             timing["nearest neighbour"] += time.perf_counter() - t0
             self.stats["nearest-neighbour queries"] += 1
-            if d_near > self.domain[i_near]:
+            if d_near > (self.domain[i_near] if domains is None else domains[i_near]):
                 t0 = time.perf_counter()
+                if domains is not None and d_near <= self.domain[i_near]:  # its own domain holds it, a region not
+                    self.stats["region-held samples"] += 1
                 if i_open is None:
-                    i_open = self._nearest_open(y_rand)
+                    i_open = self._nearest_open(y_rand, domains)
                 timing["nearest neighbour"] += time.perf_counter() - t0
                 if i_open < 0:  # no domain holds the sample: another posture for the nearest node
                     self.stats["rejected samples"] += 1
@@ -1166,6 +1269,8 @@ class TSRRT(TreePlanner):
                     continue
                 self._blocked(node)
                 if node == i_near:  # blocked where the sample chose: a detour or another posture there
+                    if self._regions and not self._detouring:
+                        self._region_failed(node, y_rand)
                     return self._failed_at(node, ptc)
                 break
             t0 = time.perf_counter()
@@ -1182,11 +1287,15 @@ class TSRRT(TreePlanner):
                     self.stats["stalled commands"] += 1
                     if node == i_near:  # stalled where the sample chose: a failure there, a detour or posture
                         self._blocked(node)
+                        if self._regions and not self._detouring:
+                            self._region_failed(node, y_rand)
                         return self._failed_at(node, ptc)
                     break
             parent, node = node, self._add_node(x_new, y_new, node, cmd.control, k, d)
             if parent == i_near:
                 self._extended(parent)
+                if self._regions and not self._detouring:
+                    self._region_extended(parent, y_rand)
             if d <= self._threshold:
                 return node
             if k < cmd.steps:

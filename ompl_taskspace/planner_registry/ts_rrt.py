@@ -95,6 +95,13 @@ _DOCS = {
         None,
         None,
     ),
+    "failure_radius": (
+        "float",
+        "radius of the failure regions [m]: a failed extension also shrinks the domains of the nodes within it "
+        "of the failed node for the samples within it of the failed sample (0: off)",
+        0.0,
+        None,
+    ),
     "min_progress": ("float", "least task progress of a kept command, as a fraction of the step", 0.0, 0.999),
     "null_space": (
         "choice",
