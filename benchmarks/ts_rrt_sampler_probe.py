@@ -9,7 +9,8 @@ time of each solve (informative only: the machine is shared). A variant is a set
 parameters (``task_sampler = uniform`` or ``free``, problems/free_space.py) and TSRRT
 parameters (``null_space = clearance``, controllers/kinematic.py; round 6: ``task_visibility = true``, a
 sample to the nearest node whose hand sees it, planners/ts_rrt.py step 3; the round-5 variants have it off; round 7:
-``failure_radius``, failure regions, planners/ts_rrt.py step 3).
+``failure_radius``, failure regions, planners/ts_rrt.py step 3; ``fold_fraction``, fold moves in place of a share
+of the posture moves, planners/ts_rrt.py step 4).
 
     python benchmarks/ts_rrt_sampler_probe.py --problem corridor --n-links 50 --seeds 1-6 --calls 8000 --variants 'uniform,free,uniform + clearance,free + clearance' --out benchmarks/results/ts_rrt_sampler_probe/corridor_50.md
 """
@@ -44,6 +45,13 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"task_sampler": "free"},
         {"null_space": "clearance", "goal_visibility": "true"},
     ),
+    # round 7 (corridor): fold moves in place of a share of the posture moves (planners/ts_rrt.py, "Fold moves")
+    "free + clearance + fold": ({"task_sampler": "free"}, {"null_space": "clearance", "fold_fraction": "0.5"}),
+    "free + clearance + fold 1": ({"task_sampler": "free"}, {"null_space": "clearance", "fold_fraction": "1"}),
+    "free + clearance + fold + follow": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "follow_fraction": "1"},
+    ),
     # round 7 (constricted): failure regions of radius rho (planners/ts_rrt.py step 3, "Failure regions")
     "free + clearance + regions 0.025": (
         {"task_sampler": "free"},
@@ -55,7 +63,14 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
     ),
 }
 #: the counters written per run
-COUNTERS = ("blocked commands", "rejected samples", "hidden samples", "posture moves", "region-held samples")
+COUNTERS = (
+    "blocked commands",
+    "rejected samples",
+    "hidden samples",
+    "posture moves",
+    "region-held samples",
+    "fold moves",
+)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,6 +12,11 @@ checks (a call budget: the same tree on any machine) and writes, in Markdown:
   command's first propagation step), by kind of step (an extension toward a goal sample or another
   sample, a posture move, a configuration-space step) and by the link's place in the chain
   (tenths of the chain from the base);
+* how many of each kind of step were tried and how many added a node (the share of posture moves that
+  succeed), the kinds of step that added the nodes on the path to the node nearest the goal (the
+  solution's path when solved), and the shape of that node's chain: its total turning, how many links
+  head back (toward the base's side, ``cos theta < 0``) and how often the heading reverses (U-turns)
+  (issue 33, round 7: what a solved run does differently from an unsolved one);
 * the node nearest the goal: its chain drawn over the obstacles (a character map), and a *goal lift*
   from it: the default controller's commands toward the goal point, validity ignored, until the
   hand is within the goal's tolerance, and how many joints of the posture it ends in are inside an
@@ -45,8 +50,8 @@ RECT_NAMES = {
     "corridor": ["left box", "right box", *WALLS],
     "constricted": ["lower channel wall", "upper channel wall", "plate", *WALLS],
 }
-#: the kinds of step a blocked command can belong to
-KINDS = ("goal extension", "extension", "posture move", "configuration step")
+#: the kinds of step a blocked command can belong to (a fold move is made in place of a posture move)
+KINDS = ("goal extension", "extension", "posture move", "fold move", "configuration step")
 
 
 def regions(problem: str, n: int) -> tuple[list[str], Any]:
@@ -98,6 +103,9 @@ class Recorder:
         self.kind: list[str] = []
         self.blocked: Counter[tuple[str, int, str]] = Counter()
         self.added: Counter[str] = Counter()
+        self.node_kind: list[str] = []  # the kind of step that added each node, by node index
+        self.tried: Counter[str] = Counter()  # steps of each kind made
+        self.grew: Counter[str] = Counter()  # ... of which added at least one node
         n = problem.robot.chain.n_links
         names = RECT_NAMES.get(problem.name, [])
         original_propagate = planner._propagate_while_valid
@@ -123,26 +131,71 @@ class Recorder:
             return x_new, k
 
         def add_node(*args: Any) -> int:
-            self.added[self.kind[-1] if self.kind else "start"] += 1
+            kind = self.kind[-1] if self.kind else "start"
+            self.added[kind] += 1
+            self.node_kind.append(kind)
             return original_add(*args)
 
         planner._propagate_while_valid = propagate
         planner._add_node = add_node
-        for name, kind in (("_posture_move", "posture move"), ("_configuration_iteration", "configuration step")):
-            setattr(planner, name, self._wrap(getattr(planner, name), lambda kind=kind: kind))
+        steps = (
+            ("_posture_move", "posture move"),
+            ("_fold_move", "fold move"),
+            ("_configuration_iteration", "configuration step"),
+        )
+        for name, kind in steps:
+            if hasattr(planner, name):
+                setattr(planner, name, self._wrap(getattr(planner, name), lambda kind=kind: kind))
         planner._extend = self._wrap(
             planner._extend, lambda: "goal extension" if planner._goal_sampled else "extension"
         )
 
     def _wrap(self, fn: Any, kind: Any) -> Any:
         def wrapped(*args: Any) -> Any:
-            self.kind.append(kind())
+            name = kind()
+            self.kind.append(name)
+            self.tried[name] += 1
+            added = self.added[name]
+            result = None
             try:
-                return fn(*args)
+                result = fn(*args)
+                return result
             finally:
+                if result is None and name == "fold move":  # nothing to fold: the posture move was made
+                    self.tried[name] -= 1
                 self.kind.pop()
+                self.grew[name] += self.added[name] > added  # nodes added by this step itself, not by one it made
 
         return wrapped
+
+    def path_kinds(self, node: int) -> Counter[str]:
+        """The kinds of step that added the nodes on the path from the root to ``node`` (the root left out)."""
+        parent = self.planner.parent.view
+        out: Counter[str] = Counter()
+        while node >= 0 and parent[node] >= 0:
+            out[self.node_kind[node]] += 1
+            node = int(parent[node])
+        return out
+
+
+def chain_shape(points: np.ndarray, q: np.ndarray) -> dict[str, float]:
+    """The shape of a planar chain: joints ``points`` ``(N + 1, 2)``, relative joint angles ``q`` ``(N,)`` [m, rad].
+
+    ``turning``: the total turning ``sum_{j >= 1} |q_j|`` [rad] (the base joint left out); ``largest bend``:
+    ``max_{j >= 1} |q_j|`` [rad]; ``links heading back``: the links whose direction has a negative component
+    along the first link's; ``reversals``: how often that component changes sign along the chain (one per
+    U-turn); ``reach``: the hand's distance from the base [m].
+    """
+    links = np.diff(points, axis=0)
+    along = links @ links[0] / max(float(np.linalg.norm(links[0])), 1e-300)
+    sign = np.sign(along[np.abs(along) > 1e-12])
+    return {
+        "turning": float(np.abs(q[1:]).sum()),
+        "largest bend": float(np.abs(q[1:]).max(initial=0.0)),
+        "links heading back": int((along < 0).sum()),
+        "reversals": int((sign[1:] != sign[:-1]).sum()),
+        "reach": float(np.linalg.norm(points[-1] - points[0])),
+    }
 
 
 def char_map(problem: Any, points: np.ndarray, goal: np.ndarray, cols: int = 100, rows: int = 36) -> list[str]:
@@ -279,10 +332,33 @@ def main(argv: list[str] | None = None) -> int:
         "hidden samples",
         "region failures",
         "region-held samples",
+        "fold moves",
     ):
-        lines.append(f"| {key} | {stats[key]} |")
-    lines += ["", "| nodes added by | nodes |", "|---|---:|"]
-    lines += [f"| {k} | {v} |" for k, v in sorted(rec.added.items())]
+        lines.append(f"| {key} | {stats.get(key, 0)} |")
+    path = rec.path_kinds(best)
+    tried = Counter(rec.tried)
+    grew = Counter(rec.grew)
+    tried["posture move"] -= tried["fold move"]  # a fold move is made in place of a posture move
+    lines += [
+        "",
+        "Steps made, those that added a node, the nodes they added, and those on the path to the node nearest the "
+        + "goal (the solution's path when solved; a posture move that was a fold move counts as a fold move).",
+        "",
+        "| step | made | added a node | share | nodes added | nodes on the path |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for kind in ("goal extension", "extension", "posture move", "fold move", "configuration step"):
+        made = tried[kind]
+        share = f"{grew[kind] / made:.3f}" if made else "-"
+        lines.append(f"| {kind} | {made} | {grew[kind]} | {share} | {rec.added[kind]} | {path[kind]} |")
+    chain = problem.robot.chain
+    shape = chain_shape(np.asarray(chain.points(planner.X[best][:n])), planner.X[best][:n])
+    lines += [
+        "",
+        "The chain of the node nearest the goal: "
+        + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in shape.items())
+        + " (turning and bends [rad], reach [m]; chain_shape in the script).",
+    ]
     names, which = regions(args.problem, n)
     r = which(Y)
     lines += ["", "## Where the hands are", "", "| region | nodes | nearest to the goal [m] |", "|---|---:|---:|"]

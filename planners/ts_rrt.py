@@ -165,6 +165,19 @@ One iteration (``ptc`` is checked before every controller command):
    and 50 (5 of 6 and 4 of 10, against 2 of 6 and 2 of 10 with follow-the-leader alone), but it did
    not solve the development configs' runs at N = 50 or 100, nor change the constricted problem,
    whose hand near the plate's gap lies under the chain's own links (docs/experiments.md E1).
+
+   *Fold moves.* In OMPL's corridor at N = 100 the chain must fold about 0.4 m of its length into the strip
+   under the slot, 3.5 links high, for its hand to come back to the slot; every hand of the tree stayed in
+   the strip right of the slot and four of five posture moves were blocked (a random null-space posture in a
+   strip that narrow sweeps links into its floor and ceiling; ``benchmarks/ts_rrt_stall_probe.py``). A
+   *fold move* (with probability ``fold_fraction`` instead of a posture move; default 0: off;
+   :meth:`TSRRT._fold_move`) takes one link out of the chain at a random joint ``a`` of a window of the last
+   joints and adds one straight at the hand: the chain beyond ``a`` keeps its shape and slides back by link
+   ``a``, the hand advances one link along its own heading. A fold the chain has made behind its hand (a
+   U-turn in the strip) thus travels toward the base as the hand advances, the links behind the hand
+   following its path, and nothing in the chain's shape sweeps sideways; where the chain is straight from
+   ``a`` to the hand the move would change nothing, and the posture move is made. It needs only the joint order of a planar revolute chain
+   (read from the task Jacobian as for follow-the-leader commands; else off), no geometry.
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
@@ -254,6 +267,7 @@ PLANNER_COUNTERS = (
     "rejected samples",
     "reassigned samples",
     "posture moves",
+    "fold moves",
     "window extensions",
     "window retries",
     "follow extensions",
@@ -339,6 +353,11 @@ class TSRRTOptions:
             command was blocked (and from the node nearest a sample that no domain accepts),
             in OMPL's state distance [rad for a joint-space arm]; 0 turns posture moves off.
             Each move changes only a random window of the last joints (see ``window_fraction``).
+        fold_fraction: Probability that a posture move is a *fold move* instead: a link taken out of the
+            chain at a random joint ``a`` of a window of the last joints and added straight at the hand (the
+            relative joint angles behind ``a`` shifted one joint toward the base; module docstring, "Fold
+            moves") [-]. Needs a controller with ``configuration_command`` and a task Jacobian of a planar
+            chain of revolute joints ordered from its base (checked at setup; else off); 0 turns it off.
         window_fraction: Probability that an extension moves only a random *joint window*, the
             last ``L`` of the ``n_q`` joint coordinates with ``L`` uniform in ``p + 1 .. n_q``
             (the others held), instead of the controller's all-joint command [-]; needs a
@@ -404,6 +423,7 @@ class TSRRTOptions:
     config_step: float = 0.5
     domain_radius: float = 0.1
     posture_step: float = 0.5
+    fold_fraction: float = 0.0
     window_fraction: float = 0.5
     window_retries: int | None = 1
     follow_fraction: float = 0.0
@@ -440,6 +460,8 @@ class TSRRTOptions:
             raise InvalidValueError("domain_radius", self.domain_radius, "a finite radius >= 0 (0: off)")
         if not (self.posture_step >= 0 and math.isfinite(self.posture_step)):
             raise InvalidValueError("posture_step", self.posture_step, "a finite state distance >= 0 (0: off)")
+        if not (0.0 <= self.fold_fraction <= 1.0):
+            raise InvalidValueError("fold_fraction", self.fold_fraction, "a probability in [0, 1]")
         if not (0.0 <= self.window_fraction <= 1.0):
             raise InvalidValueError("window_fraction", self.window_fraction, "a probability in [0, 1]")
         if self.window_retries is not None and not (
@@ -639,6 +661,7 @@ class TSRRT(TreePlanner):
                 "are not remembered"
             )
         self._follow_ok = self._follow_applies()
+        self._fold_ok = self._fold_applies()
         self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._detouring = False  # whether the running extension is a detour (module docstring, step 4)
         self._metric: StateMetric | None = None
@@ -1142,6 +1165,57 @@ class TSRRT(TreePlanner):
         self.timing["controller"] += time.perf_counter() - t0
         return cmd
 
+    def _fold_applies(self) -> bool:
+        """Whether fold moves run: the option, ``configuration_command`` and a planar chain's Jacobian."""
+        if self.options.fold_fraction <= 0 or self._configuration_command is None:
+            return False
+        ok = self._planar_chain_jacobian()
+        if not ok:
+            log.info("%s: fold moves are off: the task Jacobian is not a planar revolute chain's", self.getName())
+        else:
+            self._fold_angle = state_bounds(self.system.space)[2]  # type: ignore[union-attr]
+        return ok
+
+    def _fold_move(self, node: int) -> int | None:
+        """A fold move from ``node``: link ``a`` taken out of the chain, a link added straight at the hand.
+
+        ``a`` is the first joint of a random joint window (:meth:`_window_start`), at most ``n_q - 3``.
+        With the relative joint angles ``q`` the target posture is
+        ``q'_a = q_a + q_{a+1}``, ``q'_j = q_{j+1}`` (``a < j < n_q - 1``), ``q'_{n_q-1} = 0``: in absolute
+        link angles ``theta'_j = theta_{j+1}`` for ``a <= j < n_q - 1`` and ``theta'_{n_q-1} = theta_{n_q-1}``.
+        So the chain beyond joint ``a`` keeps its shape and is translated back by link ``a``'s vector
+        ``-l_a e(theta_a)`` (exactly, for equal link lengths), and the hand, after it, advances one link
+        along its own heading: it moves by ``l (e(theta_{n_q-1}) - e(theta_a))``, twice a link's length
+        along its heading where the chain has turned back (a U-turn between ``a`` and the hand), nothing
+        where the chain is straight. A step toward that posture is taken as a configuration-space step
+        (:meth:`_configuration_step`, the controller's ``configuration_command``: the joints straight
+        toward ``q'``, its valid prefix kept); a bounded joint is clipped to its bounds, a wrapping one
+        wrapped. Blocked at its first step, the node's domain shrinks as after a blocked posture move.
+        Returns the index of a goal node or -1; None, and no step, where the target is the node's own
+        posture (to within 1e-9 rad: the chain straight from ``a`` to the hand), for the posture move
+        to be made instead.
+        """
+        size = self.tree_size
+        x = self.X[node].copy()
+        n_q = self.task_space.n_q
+        a = min(self._window_start(), n_q - 3)
+        q = x[:n_q]
+        target = x.copy()
+        target[a] = q[a] + q[a + 1]
+        target[a + 1 : n_q - 1] = q[a + 2 : n_q]
+        target[n_q - 1] = 0.0
+        angle = self._fold_angle[:n_q]
+        tq = target[:n_q]
+        tq[angle] = np.remainder(tq[angle] + math.pi, 2 * math.pi) - math.pi
+        np.clip(tq, self._state_low[:n_q], self._state_high[:n_q], out=tq)
+        if not float(np.max(np.abs(tq - q))) > 1e-9:
+            return None
+        self.stats["fold moves"] += 1
+        new = self._configuration_step(node, x, target)
+        if new < 0 and self.tree_size == size:  # blocked: a failure of the node
+            self._blocked(node)
+        return new
+
     def _narrower_window(self, first: int | None) -> int | None:
         """The window a blocked command is retried with: the last half of the joints it moved; None: none.
 
@@ -1393,6 +1467,11 @@ class TSRRT(TreePlanner):
         if self.options.posture_step <= 0 or self._metric is None:
             return -1
         self.stats["posture moves"] += 1
+        fold = self.options.fold_fraction
+        if self._fold_ok and (fold >= 1 or self.rng.random() < fold):  # no random draw at 0
+            new = self._fold_move(node)
+            if new is not None:
+                return new
         size = self.tree_size
         x = self.X[node].copy()
         n_q = self.task_space.n_q

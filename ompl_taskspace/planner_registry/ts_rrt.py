@@ -56,6 +56,13 @@ _DOCS = {
         0.0,
         None,
     ),
+    "fold_fraction": (
+        "float",
+        "probability that a posture move is a fold move: a link taken out of the chain at a random joint of a "
+        "window of the last joints and added straight at the hand (planar chains; 0: off)",
+        0.0,
+        1.0,
+    ),
     "window_fraction": (
         "float",
         "probability that an extension moves only a random window of the last joints (others held)",
