@@ -101,6 +101,41 @@ still rests on saturation.
 (:class:`~ompl_taskspace.controllers.lqr.EquilibriumLQR`) replaces the steering wherever its
 cost-to-go is below ``capture_cost``, the thesis's "swing up, then balance".
 
+**Goal capture rollouts** (``capture_time > 0``, off by default): the step from near the goal into it, made
+by the planner from the problem's own propagator, whatever the robot and controller (:class:`GoalCapture`).
+The search's steering reaches the goal's neighbourhood in its task space; the coordinates it does not
+steer (a swing-up's passive base, its hip, the rates of the held joints) miss the goal there. At the
+first solve on a goal with a state centre ``x_g`` (a ``center`` attribute of the state's size, as
+:class:`~ompl_taskspace.core.goals.StateRegionGoal` has, or an ``ob.GoalState``) the planner
+
+1. finds the control ``u_g`` that holds ``x_g`` (Gauss-Newton on ``f(x_g, u) = x_g``, ``f`` one control
+   step of the propagator; a goal no control holds, a moving one, gets no capture, said once in OMPL's log);
+2. linearizes the step there by central differences of the propagator itself,
+   ``A = df/dx``, ``B = df/du`` (``dx`` with angles the short way round): the integrator, its sub-steps and the
+   damping are in ``A`` and ``B`` as they are in every edge of the tree;
+3. solves the finite-horizon discrete LQR over ``H = capture_time`` that minimises the goal distance at the
+   horizon, in radii, plus the torque it costs: ``min ||W dx_H||^2 + sum_t du_t^T R du_t`` with Bryson's
+   weights from the goal itself, ``W = diag(w / r)`` (``w`` the goal's weights, ``r`` its radius) and
+   ``R = diag(1 / u_max)^2`` (``u_max`` the larger magnitude of each control's bounds): time-varying gains
+   ``K_t`` from the backward Riccati recursion, and the least cost ``V(x) = dx^T P_0 dx``.
+
+The horizon is short and the aim is the goal ball, not a balance: the infinite-horizon LQR (which
+:class:`GoalCapture` also makes, ``horizon = None``) spends the torque on the passive base's unstable mode,
+saturates, and throws the light links out of the ball (on the uniform 5-link passive arm at 3 N m it leaves
+the ball within 0.5 s from the upright with the base 0.05 rad off, where the capture's 0.1 s law keeps the
+state in it: ``tests/test_ts_rrt_pfl_capture.py``), while the goal ball admits the base ten times that far off
+at rest.
+After every extension, of the nodes it added whose goal distance is within ``capture_radius`` goal
+thresholds, the one with the least ``V`` starts a closed-loop rollout ``u_t = clip(u_g - K_t dx)``,
+``t = 0 .. H - 1``: one command per control step, each an ordinary edge (the control recorded as the tree's
+controls are: the rollout re-propagates through OMPL like any extension), every state checked as the
+extensions' are (the rate and energy bounds included), one termination-condition call per step. It ends
+in the goal (the solution), at an invalid state, once its goal distance is above twice the capture radius,
+or at the horizon; the tree keeps its states up to the one nearest the goal, if that is nearer than where
+it started, and none otherwise. No node starts two rollouts and rollout states start none. Counters:
+``capture rollouts``, ``capture steps`` (propagation steps of every rollout), ``capture states`` (kept)
+and ``capture goals`` (rollouts that ended in the goal).
+
 **Rank margins along the plan**: when a solution is added, the planner evaluates the
 controller's rank-condition margins along the path (every ``node_every``-th state and the last)
 and records them as run properties: ``plan rank margin min`` / ``median`` (``sigma_min`` of the steered task's ``A_i`` in
@@ -118,7 +153,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from ompl import base as ob
+from ompl import util as ou
 
+from ompl_taskspace.controllers.lqr import dare
 from ompl_taskspace.controllers.pfl import (
     PFLOptions,
     PFLTask,
@@ -127,8 +165,8 @@ from ompl_taskspace.controllers.pfl import (
     TaskSpacePFL,
 )
 from ompl_taskspace.controllers.pfl_steering import PFLSteeringController, PFLSteeringOptions
-from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
-from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, PlannerError
+from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
 from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
 from ompl_taskspace.spaces.com_task_space import PolarCom, nearest_actuated_joint
 from ompl_taskspace.spaces.joint_task_space import JointTaskSpace
@@ -149,10 +187,223 @@ PLAN_COUNTERS = (
     "approach commands",
     "rate-bound stops",
     "energy-bound stops",
+    "capture rollouts",
+    "capture steps",
+    "capture states",
+    "capture goals",
 )
 
 #: the counts among them (the others are margins and fractions: floats in the logs)
-_INT_COUNTERS = ("search nodes", "plan states", "approach commands", "rate-bound stops", "energy-bound stops")
+_INT_COUNTERS = (
+    "search nodes",
+    "plan states",
+    "approach commands",
+    "rate-bound stops",
+    "energy-bound stops",
+    "capture rollouts",
+    "capture steps",
+    "capture states",
+    "capture goals",
+)
+
+
+# ---------------------------------------------------------------------------- goal capture (module docstring)
+Step = Callable[[FloatArray, FloatArray], FloatArray]
+Difference = Callable[[FloatArray, FloatArray], FloatArray]
+
+
+def propagator_linearization(
+    step: Step,
+    x: FloatArray,
+    u: FloatArray,
+    difference: Difference,
+    eps: float = 1e-6,
+) -> tuple[FloatArray, FloatArray]:
+    """``(A, B) = (df/dx, df/du)`` of a discrete step ``x+ = f(x, u)`` at ``(x, u)``, by central differences.
+
+    ``A[:, j] = (f(x + e_j h) - f(x - e_j h)) / (2 h)`` with the difference of the two states taken by
+    ``difference`` (angles the short way round), so a state near an angle's wrap point linearizes as any other;
+    the error is ``O(h^2)`` of the third derivatives plus ``O(eps_machine / h)`` of rounding.
+
+    Args:
+        step: One step of the system, ``f(x, u) -> x+`` (e.g. the planner's propagator over one control step).
+        x: The state ``(n,)``.
+        u: The control ``(m,)``.
+        difference: ``a - b`` of two states.
+        eps: The step ``h`` of the differences [state and control units].
+
+    Returns:
+        ``A (n, n)`` and ``B (n, m)``.
+    """
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    n, m = x.size, u.size
+    A = np.empty((n, n))
+    B = np.empty((n, m))
+    for j in range(n):
+        d = np.zeros(n)
+        d[j] = eps
+        A[:, j] = difference(step(x + d, u), step(x - d, u)) / (2 * eps)
+    for j in range(m):
+        d = np.zeros(m)
+        d[j] = eps
+        B[:, j] = difference(step(x, u + d), step(x, u - d)) / (2 * eps)
+    return A, B
+
+
+def holding_control(
+    step: Step,
+    x: FloatArray,
+    difference: Difference,
+    low: FloatArray,
+    high: FloatArray,
+    iterations: int = 4,
+) -> tuple[FloatArray, FloatArray]:
+    """The control within ``[low, high]`` that holds ``x`` over a step, and what is left of ``f(x, u) - x``.
+
+    Gauss-Newton on the residual ``r(u) = f(x, u) - x`` from ``u = clip(0)``:
+    ``u <- clip(u - B^+ r(u))``, ``B = df/du`` by central differences, until ``||r|| <= 1e-12 max(1, ||x||)``.
+    An equilibrium that some control holds ends with ``r ~ 0``; a state no control holds (moving, or held only
+    beyond the bounds) leaves ``r``.
+
+    Args:
+        step: One step of the system, ``f(x, u) -> x+``.
+        x: The state to hold.
+        difference: ``a - b`` of two states.
+        low, high: The control bounds.
+        iterations: Gauss-Newton steps.
+
+    Returns:
+        ``(u, r(u))``.
+    """
+    low = np.asarray(low, dtype=float)
+    high = np.asarray(high, dtype=float)
+    u = np.clip(np.zeros(low.size), low, high)
+    r = difference(step(x, u), x)
+    small = 1e-12 * max(1.0, float(np.linalg.norm(x)))
+    for _ in range(iterations):
+        if float(np.linalg.norm(r)) <= small:
+            break
+        _, B = propagator_linearization(step, x, u, difference)
+        u = np.clip(u - np.linalg.lstsq(B, r, rcond=None)[0], low, high)
+        r = difference(step(x, u), x)
+    return u, r
+
+
+class GoalCapture:
+    """The discrete LQR toward a goal state from the system's own step (module docstring, "Goal capture rollouts").
+
+    Linear model ``dx+ = A dx + B du`` about the held goal (``dx = x - x_g``, ``du = u - u_g``), goal weights
+    ``W = diag(w / r)`` (the goal distance in radii), control weights ``R = diag(1 / u_max)^2``. With a horizon
+    of ``H`` steps the controller minimises ``||W dx_H||^2 + sum_t du_t^T R du_t``: the goal distance ``H`` steps
+    ahead, the torque it costs beside it; the backward Riccati recursion from ``P_H = W^2``,
+
+        K_t = (R + B^T P_{t+1} B)^-1 B^T P_{t+1} A,     P_t = A^T P_{t+1} (A - B K_t),
+
+    gives the time-varying gains, and ``dx_0^T P_0 dx_0`` is the least cost from ``dx_0``. Without a horizon it
+    is the infinite-horizon LQR of the stage cost ``||W dx||^2 + du^T R du`` (``P`` the stabilising solution of the
+    discrete algebraic Riccati equation, :func:`~ompl_taskspace.controllers.lqr.dare`; ``1e-6`` of ``W^2``'s
+    largest entry is added on its diagonal), one constant gain that balances at the goal.
+    The control is ``clip(u_g - K_t dx)`` (``K_t`` the last gain beyond the horizon).
+
+    Args:
+        step: One control step of the system, ``f(x, u) -> x+``.
+        x_goal: The goal state ``(n,)``.
+        difference: ``a - b`` of two states (angles the short way round).
+        weights: The goal distance's per-coordinate weights ``w`` (``(n,)``).
+        radius: The goal's radius ``r`` (its distance threshold).
+        low, high: The control bounds.
+        horizon: ``H`` in steps (None: the infinite-horizon LQR).
+        tolerance: The largest weighted residual ``||w (f(x_g, u_g) - x_g)||`` of the holding control, as a
+            fraction of ``radius``, at which ``x_goal`` counts as held.
+
+    Raises:
+        PlannerError: No control within the bounds holds ``x_goal`` (the message gives the residual), or
+            the weights, radius, bounds or horizon are unusable.
+
+    Attributes:
+        u_goal: The holding control ``u_g``.
+        A, B: The step's Jacobians at ``(x_g, u_g)``.
+        gains: ``K_t`` for ``t = 0 .. H - 1`` ``(H, m, n)`` (one gain without a horizon).
+        P: The cost-to-go matrix ``P_0`` ``(n, n)``.
+    """
+
+    def __init__(
+        self,
+        step: Step,
+        x_goal: FloatArray,
+        difference: Difference,
+        weights: FloatArray,
+        radius: float,
+        low: FloatArray,
+        high: FloatArray,
+        *,
+        horizon: int | None = None,
+        tolerance: float = 1e-3,
+    ) -> None:
+        self.x_goal = np.asarray(x_goal, dtype=float).reshape(-1)
+        self.difference = difference
+        self.low = np.asarray(low, dtype=float)
+        self.high = np.asarray(high, dtype=float)
+        w = np.asarray(weights, dtype=float).reshape(-1)
+        if w.size != self.x_goal.size or not (radius > 0 and math.isfinite(radius)):
+            raise PlannerError(
+                f"the goal capture needs {self.x_goal.size} goal weights and a positive radius, not {w.size} and {radius}"
+            )
+        if horizon is not None and not (isinstance(horizon, int) and horizon >= 1):
+            raise PlannerError(f"the goal capture's horizon must be a number of steps >= 1, not {horizon!r}")
+        u_max = np.maximum(np.abs(self.low), np.abs(self.high))
+        if u_max.size == 0 or np.any(~(u_max > 0)):
+            raise PlannerError("the goal capture needs control bounds that are not all zero")
+        u, r = holding_control(step, self.x_goal, difference, self.low, self.high)
+        residual = float(np.linalg.norm(w * r))
+        if not residual <= tolerance * radius:
+            raise PlannerError(
+                f"no control within the bounds holds the goal state (a step from it moves {residual:.3g} in the goal's "
+                f"distance, {residual / radius:.3g} of its radius): the goal capture needs an equilibrium"
+            )
+        self.u_goal = u
+        self.A, self.B = propagator_linearization(step, self.x_goal, u, difference)
+        A, B = self.A, self.B
+        W2 = np.diag((w / radius) ** 2)
+        R = np.diag(1.0 / u_max**2)
+        self.horizon = horizon
+        if horizon is None:
+            self.P = dare(A, B, W2 + 1e-6 * float(np.max(W2)) * np.eye(w.size), R)
+            self.gains = np.linalg.solve(R + B.T @ self.P @ B, B.T @ self.P @ A)[None]
+            return
+        P = W2
+        gains = np.empty((horizon, u.size, w.size))
+        for t in range(horizon - 1, -1, -1):
+            K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+            gains[t] = K
+            P = A.T @ P @ (A - B @ K)
+            P = 0.5 * (P + P.T)
+        self.gains = gains
+        self.P = P
+
+    @property
+    def K(self) -> FloatArray:
+        """The first gain ``K_0`` ``(m, n)``."""
+        return self.gains[0]
+
+    def closed_loop_eigenvalues(self, t: int = 0) -> NDArray[np.complex128]:
+        """The eigenvalues of ``A - B K_t`` (inside the unit circle: that gain stabilises the linear model)."""
+        return np.linalg.eigvals(self.A - self.B @ self.gains[min(t, len(self.gains) - 1)])
+
+    def error(self, x: FloatArray) -> FloatArray:
+        """``dx = x - x_g`` (angles the short way round); rows of a ``(k, n)`` array too."""
+        return self.difference(np.asarray(x, dtype=float), self.x_goal)
+
+    def cost(self, X: FloatArray) -> FloatArray:
+        """The least cost ``dx^T P_0 dx`` of the linear model from a state, or from each row of ``X``."""
+        dX = self.error(X)
+        return np.einsum("...i,ij,...j->...", dX, self.P, dX)
+
+    def __call__(self, x: FloatArray, t: int = 0) -> FloatArray:
+        """The saturated control ``clip(u_g - K_t dx)`` at ``x``, ``t`` steps into the horizon."""
+        K = self.gains[min(t, len(self.gains) - 1)]
+        return np.clip(self.u_goal - K @ self.error(x), self.low, self.high)
 
 
 class KinodynamicTSRRT(TSRRT):
@@ -174,6 +425,10 @@ class KinodynamicTSRRT(TSRRT):
         energy: ``x -> (kinetic, potential)`` energy of a state [J] (needed with a finite ``max_energy``).
         max_energy: Largest mechanical energy ``T + V`` of a state an extension may reach [J] (inf: no
             bound; module docstring, "Energy bound"; :func:`energy_cap`).
+        capture_time: The goal-capture rollouts' horizon ``H`` [s] (0: no rollouts; module docstring, "Goal
+            capture rollouts").
+        capture_radius: The goal distance within which an extension's nodes may start a rollout, in goal
+            thresholds [-].
     """
 
     def __init__(
@@ -193,6 +448,8 @@ class KinodynamicTSRRT(TSRRT):
         rate_joints: Sequence[int] | None = None,
         energy: Callable[[FloatArray], tuple[float, float]] | None = None,
         max_energy: float = math.inf,
+        capture_time: float = 0.0,
+        capture_radius: float = 2.0,
         name: str = "TSRRT+PFL",
     ) -> None:
         if not (isinstance(node_every, int) and node_every >= 1):
@@ -205,6 +462,15 @@ class KinodynamicTSRRT(TSRRT):
             raise InvalidValueError("max_energy", max_energy, "an energy [J] (inf: none)")
         if math.isfinite(max_energy) and energy is None:
             raise InvalidValueError("energy", None, "a function x -> (kinetic, potential) [J] with a finite max_energy")
+        if not (capture_time >= 0 and math.isfinite(capture_time)):
+            raise InvalidValueError("capture_time", capture_time, "a non-negative duration [s] (0: off)")
+        if not (capture_radius > 0 and math.isfinite(capture_radius)):
+            raise InvalidValueError("capture_radius", capture_radius, "a positive multiple of the goal threshold")
+        self.capture_time = float(capture_time)
+        self.capture_radius = float(capture_radius)
+        self.capture: GoalCapture | None = None  # the goal's LQR, made at the first solve on a goal
+        self._capture_goal: Any = None  # the (goal, threshold) it was made for
+        self._capture_seen = 0  # nodes below this index never start a rollout
         self.node_every = node_every
         self.max_state_rate = float(max_state_rate)
         self.energy = energy
@@ -225,6 +491,8 @@ class KinodynamicTSRRT(TSRRT):
         out["max_state_rate"] = str(self.max_state_rate)
         out["rate_joints"] = "all" if self.rate_joints is None else " ".join(str(int(j)) for j in self.rate_joints)
         out["max_energy"] = str(self.max_energy)
+        out["capture_time"] = str(self.capture_time)
+        out["capture_radius"] = str(self.capture_radius)
         lead = getattr(getattr(self.approach, "options", None), "lead_time", None)
         if lead is not None:
             out["approach lead_time"] = str(lead)
@@ -249,6 +517,7 @@ class KinodynamicTSRRT(TSRRT):
         self._search_nn = NearestNeighbors(self.task_dim, None, 1024)
         self._search = GrowingArray((), 1024, dtype=np.int64)
         self.stats["search nodes"] = 0
+        self._capture_seen = 0
 
     def _reset_counters(self) -> None:
         super()._reset_counters()
@@ -286,6 +555,116 @@ class KinodynamicTSRRT(TSRRT):
             self.stats["energy-bound stops"] += 1
             return False
         return super()._state_ok(x)
+
+    # ----------------------------------------------------------------- goal capture
+    def _extend(self, i_near: int, y_rand: FloatArray, ptc: Any) -> int:
+        first = self.tree_size
+        out = super()._extend(i_near, y_rand, ptc)
+        if out >= 0 or self.capture_time <= 0:
+            return out
+        return self._capture_after(max(first, self._capture_seen), ptc)
+
+    def _capture_law(self) -> GoalCapture | None:
+        """The goal's LQR (made once per goal and threshold; None, said once in OMPL's log, when the goal has no
+        held state)."""
+        goal = self.getProblemDefinition().getGoal()
+        key = (goal, float(self._threshold))  # a new goal, or its threshold set again between solves
+        if self._capture_goal is not None and key[0] is self._capture_goal[0] and key[1] == self._capture_goal[1]:
+            return self.capture
+        self._capture_goal, self.capture = key, None
+        sysm = self.system
+        assert sysm is not None
+        center = getattr(goal, "center", None)
+        if center is None and isinstance(goal, ob.GoalState):
+            center = sysm.read(goal.getState())
+        if center is None or np.size(center) != sysm.dim:
+            ou.OMPL_WARN(
+                f"{self.getName()}: capture_time is set but the goal has no state centre (a StateRegionGoal's "
+                "center or an ob.GoalState): no goal capture"
+            )
+            return None
+        weights = np.asarray(getattr(goal, "weights", np.ones(sysm.dim)), dtype=float).reshape(-1)
+        metric = StateMetric(sysm.space)
+        hold = max(1, sysm.min_steps)
+
+        def step(x: FloatArray, u: FloatArray) -> FloatArray:
+            for _ in range(hold):
+                x = sysm.propagate(x, u)
+            return x
+
+        try:
+            self.capture = GoalCapture(
+                step,
+                np.asarray(center, dtype=float),
+                metric.difference,
+                weights,
+                float(self._threshold),
+                sysm.control_low,
+                sysm.control_high,
+                horizon=self._capture_steps(),
+            )
+        except (PlannerError, ControllerError, np.linalg.LinAlgError) as exc:
+            ou.OMPL_WARN(f"{self.getName()}: no goal capture: {exc}")
+        return self.capture
+
+    def _capture_steps(self) -> int:
+        """The rollout's horizon in control steps (of ``max(1, min_steps)`` propagation steps each)."""
+        sysm = self.system
+        assert sysm is not None
+        return max(1, int(math.ceil(self.capture_time / (max(1, sysm.min_steps) * sysm.step) - 1e-9)))
+
+    def _capture_after(self, first: int, ptc: Any) -> int:
+        """A rollout from the best node of ``first..`` within the capture radius (module docstring); a goal node or -1."""
+        last = self.tree_size
+        self._capture_seen = last
+        d = self.goal_dist.view[first:last]
+        near = np.flatnonzero(d <= self.capture_radius * self._threshold)
+        if near.size == 0:
+            return -1
+        law = self._capture_law()
+        if law is None:
+            return -1
+        nodes = first + near
+        start = int(nodes[int(np.argmin(law.cost(self.X.view[nodes])))])
+        out = self._capture_rollout(law, start, ptc)
+        self._capture_seen = self.tree_size
+        return out
+
+    def _capture_rollout(self, law: GoalCapture, node: int, ptc: Any) -> int:
+        """The closed-loop LQR rollout from ``node``; the tree keeps it up to its state nearest the goal."""
+        sysm = self.system
+        assert sysm is not None
+        self.stats["capture rollouts"] += 1
+        hold = max(1, sysm.min_steps)
+        project = self._memo_task.project
+        leave = 2.0 * self.capture_radius * self._threshold
+        x = self.X[node].copy()
+        best_d, best = float(self.goal_dist[node]), -1
+        run: list[tuple[FloatArray, FloatArray, FloatArray, float]] = []
+        for t in range(len(law.gains)):
+            if ptc():
+                break
+            u = law(x, t)
+            x_new, k = self._propagate_while_valid(x, u, hold)
+            self.stats["capture steps"] += k
+            if k < hold:
+                break
+            y_new = np.asarray(project(x_new), dtype=float)
+            d = self._dist(x_new, y_new)
+            run.append((x_new, y_new, u, d))
+            if d < best_d:
+                best_d, best = d, len(run) - 1
+            if d <= self._threshold or d > leave:
+                break
+            x = x_new
+        parent = node
+        for x_new, y_new, u, d in run[: best + 1]:
+            parent = self._add_node(x_new, y_new, parent, u, hold, d)
+            self.stats["capture states"] += 1
+        if best >= 0 and best_d <= self._threshold:
+            self.stats["capture goals"] += 1
+            return parent
+        return -1
 
     # ----------------------------------------------------------------- goal approach
     def _extension_command(self, node: int, x: FloatArray, target: FloatArray) -> Any:

@@ -36,6 +36,15 @@ no clear win: on development members at N = 5, 30000 planner calls, it solved 12
 0.25 and 0.5 against the default's 11 and ``held``'s 15 (``benchmarks/pfl_family_energy.py``;
 docs/experiments.md E3, round 6).
 
+**Goal capture rollouts** (``capture_time``, off by default; ``capture_radius``): after each extension, the
+node it added within ``capture_radius`` goal radii of the goal with the least LQR cost starts a rollout of
+the saturated finite-horizon discrete LQR that minimises the goal distance ``capture_time`` ahead, linearized
+about the goal state by finite differences of the problem's own propagator, kept in the tree as ordinary
+edges up to its state nearest the goal
+(``planners/ts_rrt_pfl.py``, "Goal capture rollouts"): the step from near the goal into it, in the coordinates
+the task-space steering leaves alone. Unlike ``capture_cost`` (the steering's own LQR takeover within its
+basin, toward any sample) it is the planner's, from the propagator alone.
+
 **Torque budget** (``torque_ratio``, off by default): the steering's PFL computes its torques within
 ``torque_ratio`` times the chain's own holding torque (the largest static torque that holds the
 straight chain out horizontally, from the model's gravity torques), cut from the robot's bounds:
@@ -163,6 +172,22 @@ _PARAMS: tuple[Param, ...] = (
         "LQR capture about the goal state where its cost-to-go is below this (0: off)",
         low=0.0,
     ),
+    Param(
+        "capture_time",
+        "float",
+        0.0,
+        "horizon of the goal-capture rollouts [s]: after each extension, its node within capture_radius of the goal "
+        "with the least LQR cost runs the saturated finite-horizon LQR toward the goal state (linearized by finite "
+        "differences of the propagator) as tree edges (0: off)",
+        low=0.0,
+    ),
+    Param(
+        "capture_radius",
+        "float",
+        2.0,
+        "goal distance within which an extension's nodes may start a goal-capture rollout, in goal radii",
+        low=1e-9,
+    ),
     Param("seed", "int", None, "seed of the planner's random generator (default: from OMPL's seed)", low=0),
 )
 
@@ -235,6 +260,8 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
         rate_joints=rate_joints(pfl, problem.robot.actuated, str(values.get("rate_joints", "unsteered"))),
         energy=pfl.model.energy if math.isfinite(max_energy) else None,
         max_energy=max_energy,
+        capture_time=float(values.get("capture_time", 0.0)),
+        capture_radius=float(values.get("capture_radius", 2.0)),
     )
 
 
