@@ -43,6 +43,14 @@ velocities; per terrain and pooled; scipy): for a change that keeps the behaviou
 (``--control-every``, the controller's rate), where the two runs' walks part after the first
 primitive that ends otherwise and "same results" says no.
 
+Side by side: ``--against REV`` (a git revision of this checkout, checked out in a temporary ``git
+worktree`` for the run, or the folder of a checkout) starts a worker process running this script with
+that version's package first on ``PYTHONPATH`` and has it time the same primitives (this run's walk) in turn with this run, each
+primitive by both before the next, the order alternating, so that both versions see the same load
+on a shared machine; ``SPEED.md`` then has both versions' CPU times per terrain, the CPU speed-up
+(ratio of medians, and the median of the per-primitive ratios with its interval) and whether every
+primitive ended the same in both, bit for bit. The worker inherits ``PYTHONHASHSEED``.
+
 Seeds: the default ``--seed 1000`` is the evaluation walk; the primitives the simulation was
 optimised on, and the control period chosen on, came from other seeds (the development walk,
 ``--seed 2000``).
@@ -64,6 +72,7 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from collections import Counter
 from pathlib import Path
@@ -137,10 +146,12 @@ def time_terrain(
     settle: bool = False,
     repeats: int = 1,
     control_every: int | None = None,
+    against: Against | None = None,
 ) -> dict[str, Any]:
     """Time ``primitives`` primitives of the walk on ``terrain`` (module docstring; ``settle``: hop-and-settle;
     ``repeats``: the fastest of that many runs of each primitive; ``control_every``: the problem's
-    ``control_every``, None for its default)."""
+    ``control_every``, None for its default; ``against``: the same primitives timed by another version
+    in turn, its record under ``"against"``)."""
     params = {"terrain": terrain, "settle": "true" if settle else "false"}
     if control_every is not None:
         params["control_every"] = str(control_every)
@@ -159,27 +170,31 @@ def time_terrain(
     durations: list[float] = []
     end_velocities: list[list[float]] = []  # (x', z', pitch') at the end of each valid primitive
     control0 = getattr(sim, "control_steps", None)  # a counter older versions do not have
-    clock, cpu_clock = time.perf_counter, time.thread_time
+    other: dict[str, Any] | None = None  # the side-by-side worker's times and results of the same primitives
+    if against is not None:
+        other = against.start(terrain, settle, control_every, warmup, pairs)
     ref = [reference_ms(problem.robot)]
     cpu0 = time.process_time()
-    for x, u in pairs[warmup:]:
-        elapsed, used = math.inf, math.inf
-        for _ in range(repeats):
-            c0 = cpu_clock()
-            t0 = clock()
-            res = dyn.simulate(x, u)
-            t1 = clock()
-            c1 = cpu_clock()
-            elapsed, used = min(elapsed, t1 - t0), min(used, c1 - c0)
-        ms.append(1e3 * elapsed)
-        cpu_ms.append(1e3 * used)
+    cpu_other = 0.0  # this process's CPU time while it waited for the worker (not this version's)
+    for i, (x, u) in enumerate(pairs[warmup:], start=warmup):
+        if against is not None and other is not None and i % 2 == 1:  # the order alternates, neither always first
+            c0 = time.process_time()
+            against.time(other, i, repeats)
+            cpu_other += time.process_time() - c0
+        elapsed, used, res = time_primitive(dyn, x, u, repeats)
+        if against is not None and other is not None and i % 2 == 0:
+            c0 = time.process_time()
+            against.time(other, i, repeats)
+            cpu_other += time.process_time() - c0
+        ms.append(elapsed)
+        cpu_ms.append(used)
         outcomes[res.status] += 1
-        digest.update(f"{res.status} {res.duration.hex()} ".encode() + np.asarray(res.x, dtype=float).tobytes())
+        digest.update(result_bytes(res))
         statuses.append(res.status)
         durations.append(float(res.duration))
         if res.ok:
             end_velocities.append([float(c) for c in res.x[7:10]])
-    cpu = time.process_time() - cpu0
+    cpu = time.process_time() - cpu0 - cpu_other
     ref.append(reference_ms(problem.robot))
     lo, hi = median_interval(ms)
     clo, chi = median_interval(cpu_ms)
@@ -208,7 +223,161 @@ def time_terrain(
         "statuses": statuses,
         "durations": durations,
         "end_velocities": end_velocities,
+        **({} if against is None or other is None else {"against": against.summary(other)}),
     }
+
+
+def time_primitive(dyn: Any, x: np.ndarray, u: np.ndarray, repeats: int) -> tuple[float, float, Any]:
+    """Elapsed and CPU (thread) milliseconds of one primitive, the fastest of ``repeats`` runs, and its result."""
+    clock, cpu_clock = time.perf_counter, time.thread_time
+    elapsed, used = math.inf, math.inf
+    for _ in range(repeats):
+        c0 = cpu_clock()
+        t0 = clock()
+        res = dyn.simulate(x, u)
+        t1 = clock()
+        c1 = cpu_clock()
+        elapsed, used = min(elapsed, t1 - t0), min(used, c1 - c0)
+    return 1e3 * elapsed, 1e3 * used, res
+
+
+def result_bytes(res: Any) -> bytes:
+    """What ``results_sha256`` hashes of one primitive: its status, duration and end state, bit for bit."""
+    return f"{res.status} {res.duration.hex()} ".encode() + np.asarray(res.x, dtype=float).tobytes()
+
+
+# ------------------------------------------------------------------------------ side by side (--against)
+def worker() -> None:
+    """Time primitives for a parent run (``--against``): JSON jobs on stdin, one JSON line answered each.
+
+    ``{"terrain", "settle", "control_every", "warmup", "pairs"}`` builds the terrain's problem with
+    this process's package, simulates the ``warmup`` first pairs untimed and answers with the
+    package's commit; ``{"i", "repeats"}`` times pair ``i`` (:func:`time_primitive`) and answers with
+    its elapsed and CPU milliseconds and :func:`result_bytes` (hex).
+    """
+    dyn: Any = None
+    pairs: list[tuple[np.ndarray, np.ndarray]] = []
+    for line in sys.stdin:
+        job = json.loads(line)
+        if "terrain" in job:
+            params = {"terrain": job["terrain"], "settle": "true" if job["settle"] else "false"}
+            if job["control_every"] is not None:
+                params["control_every"] = str(job["control_every"])
+            dyn = make_problem("bounding", params).dynamics
+            pairs = [(np.array(x, dtype=float), np.array(u, dtype=float)) for x, u in job["pairs"]]
+            for x, u in pairs[: job["warmup"]]:
+                dyn.simulate(x, u)
+            out: dict[str, Any] = {"commit": machine()["commit"]}
+        else:
+            x, u = pairs[job["i"]]
+            elapsed, used, res = time_primitive(dyn, x, u, int(job["repeats"]))
+            out = {"ms": elapsed, "cpu_ms": used, "result": result_bytes(res).hex(), "status": res.status}
+        sys.stdout.write(json.dumps(out) + "\n")
+        sys.stdout.flush()
+    os._exit(0)  # the parent closed the jobs: no interpreter teardown (the bindings' exit reports are noise)
+
+
+class Against:
+    """A worker process (:func:`worker`) running this script with the package of ``tree`` first on ``PYTHONPATH``:
+    the same primitives timed by the two versions in turn, in one run (``--against``)."""
+
+    def __init__(self, tree: Path, label: str) -> None:
+        self.tree = tree
+        self.label = label  # the --against argument (a revision or a folder), for the report
+        env = dict(os.environ, PYTHONPATH=str(tree))
+        self.proc = subprocess.Popen(
+            [sys.executable, str(Path(__file__).resolve()), "--worker"],
+            cwd=tree,
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+
+    def _ask(self, job: dict[str, Any]) -> dict[str, Any]:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(json.dumps(job) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError(f"the worker with the package of {self.tree} stopped (exit {self.proc.poll()})")
+        return dict(json.loads(line))
+
+    def start(
+        self, terrain: str, settle: bool, control_every: int | None, warmup: int, pairs: list[tuple[Any, Any]]
+    ) -> dict[str, Any]:
+        """Hand the worker a terrain's primitives; the record its timings go into."""
+        job = {"terrain": terrain, "settle": settle, "control_every": control_every, "warmup": warmup}
+        job["pairs"] = [[x.tolist(), u.tolist()] for x, u in pairs]
+        answer = self._ask(job)
+        return {"commit": answer["commit"], "ms": [], "cpu_ms": [], "results": [], "statuses": []}
+
+    def time(self, record: dict[str, Any], i: int, repeats: int) -> None:
+        """The worker times pair ``i`` into ``record``."""
+        answer = self._ask({"i": i, "repeats": repeats})
+        record["ms"].append(answer["ms"])
+        record["cpu_ms"].append(answer["cpu_ms"])
+        record["results"].append(answer["result"])
+        record["statuses"].append(answer["status"])
+
+    def summary(self, record: dict[str, Any]) -> dict[str, Any]:
+        """The worker's side of a terrain, as ``speed.json`` keeps it."""
+        digest = hashlib.sha256()
+        for hexed in record["results"]:
+            digest.update(bytes.fromhex(hexed))
+        clo, chi = median_interval(record["cpu_ms"])
+        return {
+            "against": self.label,
+            "commit": record["commit"],
+            "ms": record["ms"],
+            "cpu_ms": record["cpu_ms"],
+            "cpu_ms_median": float(np.median(record["cpu_ms"])),
+            "cpu_ms_median_ci95": [clo, chi],
+            "outcomes": dict(Counter(record["statuses"]).most_common()),
+            "results_sha256": digest.hexdigest(),
+        }
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.wait(timeout=60)
+
+
+def _against_section(results: list[dict[str, Any]]) -> list[str]:
+    """The lines of ``SPEED.md`` for a side-by-side run (``--against``): the same primitives, both versions."""
+    rows = [r for r in results if "against" in r]
+    if not rows:
+        return []
+    a0 = rows[0]["against"]
+    lines = [
+        "",
+        f"## Side by side with `--against {a0['against']}` (the package at commit {a0['commit']})",
+        "",
+        "The same primitives timed by both versions in one run, in turn (the other version in a worker process, "
+        "each primitive by both before the next, the order alternating), so that both see the same load. "
+        "CPU ms per primitive: median [95 % interval] of each; the CPU speed-up, the ratio of the medians (the "
+        "other version's over this one's) with the lowest and highest ratio the two intervals allow, and the "
+        "median of the per-primitive ratios with its distribution-free 95 % interval. Same results: every "
+        "primitive ended the same, bit for bit (status, end state, duration).",
+        "",
+        "| terrain | other CPU ms median [95 %] | this run CPU ms median [95 %] | CPU speed-up [interval] |"
+        " per-primitive CPU ratio: median [95 %] | outcomes other | same results |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        a = r["against"]
+        olo, ohi = a["cpu_ms_median_ci95"]
+        lo, hi = r["cpu_ms_median_ci95"]
+        ratios = [b / c for b, c in zip(a["cpu_ms"], r["cpu_ms"], strict=True) if c > 0]
+        rlo, rhi = median_interval(ratios)
+        outcomes = ", ".join(f"{k} {v}" for k, v in a["outcomes"].items())
+        same = "yes" if a["results_sha256"] == r["results_sha256"] else "no"
+        lines.append(
+            f"| {r['terrain']} | {a['cpu_ms_median']:.2f} [{olo:.2f}, {ohi:.2f}] | {r['cpu_ms_median']:.2f} "
+            f"[{lo:.2f}, {hi:.2f}] | {a['cpu_ms_median'] / r['cpu_ms_median']:.2f} [{olo / hi:.2f}, {ohi / lo:.2f}] | "
+            f"{float(np.median(ratios)):.2f} [{rlo:.2f}, {rhi:.2f}] | {outcomes} | {same} |"
+        )
+    return lines
 
 
 def machine() -> dict[str, Any]:
@@ -318,6 +487,7 @@ def write_report(
         )
     if isinstance(baseline, dict):
         baseline = [(str(meta.get("baseline", "")), baseline)]
+    lines += _against_section(results)
     for path, run in baseline or []:
         lines += _baseline_section(results, path, run)
         lines += _outcome_section(results, path, run)
@@ -458,6 +628,43 @@ def _same_results(b: dict[str, Any], r: dict[str, Any]) -> str:
     return "yes" if b["results_sha256"] == r["results_sha256"] else "no"
 
 
+def git(*args: str) -> str:
+    """``git -C <this checkout> args``' output."""
+    return subprocess.run(["git", "-C", str(HERE.parent), *args], check=True, capture_output=True, text=True).stdout
+
+
+def _checkout(against: str, tmp: Path) -> Path:
+    """The folder of ``--against``: the checkout it names, or a temporary worktree at ``tmp`` of the revision."""
+    if (Path(against) / "ompl_taskspace" / "__init__.py").is_file():
+        return Path(against).resolve()
+    git("worktree", "add", "--detach", str(tmp), against)
+    return tmp
+
+
+def _run_terrains(args: Any, terrains: list[str], against: Against | None, results: list[dict[str, Any]]) -> None:
+    """Time every terrain of the run (printing each) into ``results``."""
+    for terrain in terrains:
+        r = time_terrain(
+            terrain, args.primitives, args.seed, args.warmup, args.settle, args.repeats, args.control_every, against
+        )
+        results.append(r)
+        _print_terrain(r)
+
+
+def _print_terrain(r: dict[str, Any]) -> None:
+    lo, hi = r["ms_median_ci95"]
+    clo, chi = r["cpu_ms_median_ci95"]
+    line = (
+        f"{r['terrain']}: {r['primitives']} primitives, {r['ms_median']:.2f} ms median [{lo:.2f}, {hi:.2f}], "
+        f"CPU {r['cpu_ms_median']:.2f} ms median [{clo:.2f}, {chi:.2f}]"
+    )
+    if "against" in r:
+        a = r["against"]
+        same = "same" if a["results_sha256"] == r["results_sha256"] else "other"
+        line += f"; side by side {a['commit']}: CPU {a['cpu_ms_median']:.2f} ms median, {same} results"
+    print(line)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--primitives", type=int, default=300, help="timed primitives per terrain")
@@ -476,7 +683,26 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="integration steps per control step of the primitives (default: the problem's default)",
     )
+    parser.add_argument(
+        "--against",
+        default=None,
+        help="another version, a git revision of this checkout or a checkout's folder: its package times the "
+        "same primitives in turn, side by side",
+    )
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.worker:
+        worker()
+        return 0
+    if args.against is not None and not (Path(args.against) / "ompl_taskspace" / "__init__.py").is_file():
+        try:
+            git("rev-parse", "--verify", "--quiet", f"{args.against}^{{commit}}")
+        except (OSError, subprocess.CalledProcessError):
+            print(
+                f"error: --against {args.against}: neither a checkout of this project nor a git revision of it",
+                file=sys.stderr,
+            )
+            return 2
     baselines: list[tuple[str, dict[str, Any]]] = []
     for path in args.baseline or []:
         try:
@@ -496,18 +722,19 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    results = []
-    for terrain in terrains:
-        r = time_terrain(
-            terrain, args.primitives, args.seed, args.warmup, args.settle, args.repeats, args.control_every
+    results: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory(prefix="bounding_primitive_speed_") as tmp:
+        against = (
+            None if args.against is None else Against(_checkout(args.against, Path(tmp) / "against"), args.against)
         )
-        lo, hi = r["ms_median_ci95"]
-        clo, chi = r["cpu_ms_median_ci95"]
-        print(
-            f"{terrain}: {r['primitives']} primitives, {r['ms_median']:.2f} ms median [{lo:.2f}, {hi:.2f}], "
-            f"CPU {r['cpu_ms_median']:.2f} ms median [{clo:.2f}, {chi:.2f}]"
-        )
-        results.append(r)
+        try:
+            _run_terrains(args, terrains, against, results)
+        finally:
+            if against is not None:
+                against.close()
+                if against.tree.parent == Path(tmp):  # a revision's temporary worktree
+                    git("worktree", "remove", "--force", str(against.tree))
+                    git("worktree", "prune")
     cmd = "python benchmarks/bounding_primitive_speed.py " + " ".join(argv if argv is not None else sys.argv[1:])
     meta = {
         "command": cmd.strip(),
@@ -519,6 +746,8 @@ def main(argv: list[str] | None = None) -> int:
     }
     if baselines:
         meta["baseline"] = [path for path, _ in baselines]
+    if args.against is not None:
+        meta["against"] = str(args.against)
     write_report(args.out, results, meta, baselines)
     print(f"wrote {args.out / 'SPEED.md'} and {args.out / 'speed.json'}")
     return 0

@@ -14,6 +14,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -340,3 +341,91 @@ def test_speed_report_compares_outcome_statistics_with_a_baseline() -> None:
     assert ", 1.00" not in flat.split(" | ")[3] and ", 0.00 | " in flat  # the counts and the end x' differ
     old = {"terrains": [{k: v for k, v in r.items() if k != "statuses"} for r in base["terrains"]]}
     assert speed._outcome_section([run("flat", mix, 0.0)], "old.json", old) == []
+
+
+def test_a_step_from_a_given_forward_result_is_the_step() -> None:
+    """ContactDynamics.step with its forward result given (the touchdown search's part steps) gives the
+    step's numbers bit for bit, in flight, in single and in double stance, for any step length."""
+    problem = make_problem("bounding", {})
+    cd = problem.dynamics.contact
+    rng = np.random.default_rng(11)
+    q0, v0 = problem.start[:7], problem.start[7:]
+    contacts = cd.contacts_of(q0, v0)
+    assert len(contacts) == 2
+    for k in range(30):
+        q = q0 + rng.normal(scale=1e-3, size=7)
+        v = v0 + rng.normal(scale=0.2, size=7)
+        tau = rng.uniform(-3.0, 3.0, 4)
+        subset = (contacts, contacts[:1], contacts[1:], ())[k % 4]
+        h = float(rng.uniform(0.0, 0.004))
+        fw = cd.forward(q, v, tau, subset)
+        q1, v1, fw1 = cd.step(q, v, tau, subset, h)
+        q2, v2, fw2 = cd.step(q, v, tau, subset, h, fw)
+        assert q1.tobytes() == q2.tobytes() and v1.tobytes() == v2.tobytes()
+        assert fw1.a.tobytes() == fw2.a.tobytes() and fw1.contacts == fw2.contacts
+
+
+def test_the_touchdown_search_takes_the_steps_forward_result(monkeypatch) -> None:
+    """touchdown_time given the full step's forward result finds the touchdown it finds alone, bit for bit
+    (checked at every touchdown of a few primitives, at the simulator's own calls)."""
+    import ompl_taskspace.locomotion.bounding.bound_simulation as bs
+
+    original = bs.touchdown_time
+    calls = []
+
+    def both(cd, h, q, v, tau, before, leg, g_lo, g_hi, forward=None):
+        alone = original(cd, h, q, v, tau, before, leg, g_lo, g_hi)
+        given = original(cd, h, q, v, tau, before, leg, g_lo, g_hi, forward)
+        assert forward is not None
+        assert alone[0].tobytes() == given[0].tobytes() and alone[1].tobytes() == given[1].tobytes()
+        assert alone[2] == given[2]
+        calls.append(leg)
+        return given
+
+    monkeypatch.setattr(bs, "touchdown_time", both)
+    problem = make_problem("bounding", {})
+    dyn = problem.dynamics
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        dyn.simulate(problem.start, rng.uniform(dyn.control_low, dyn.control_high))
+    assert calls
+
+
+def test_speed_script_side_by_side(tmp_path) -> None:
+    """--against times the same primitives with another checkout's package in a worker process, in turn:
+    beside this checkout itself, the same results, bit for bit; what is neither a checkout nor a revision
+    is refused."""
+    repo = Path(__file__).resolve().parents[1]
+    speed = benchmark_script("bounding_primitive_speed")
+    args = ["--primitives", "3", "--warmup", "1", "--terrains", "flat", "--out", str(tmp_path)]
+    assert speed.main([*args, "--against", str(repo)]) == 0
+    (r,) = json.loads((tmp_path / "speed.json").read_text())["terrains"]
+    a = r["against"]
+    assert len(a["cpu_ms"]) == len(r["cpu_ms"]) == 3 and a["results_sha256"] == r["results_sha256"]
+    assert a["outcomes"] == r["outcomes"]
+    text = (tmp_path / "SPEED.md").read_text()
+    assert "## Side by side with `--against" in text
+    row = next(line for line in text.splitlines() if line.startswith("| flat |") and line.endswith("| yes |"))
+    assert row.count("|") == 8
+    assert speed.main([*args, "--against", str(tmp_path)]) == 2  # neither a checkout nor a revision
+    assert speed.main([*args, "--against", "no-such-revision"]) == 2
+
+
+@pytest.mark.parametrize("name", ["flat", "steps", "rough"])
+def test_closest_keeps_its_answers(name: str) -> None:
+    """Terrain.closest answers a repeated query from its memo with the computed answer, on random
+    points asked in a random order with repeats, and the memo stays small."""
+    from ompl_taskspace.locomotion.bounding.terrain import CLOSEST_MEMO
+
+    terrain = make_problem("bounding", {"terrain": name}).dynamics.terrain
+    rng = np.random.default_rng(8)
+    xs = terrain.vertices[:, 0]
+    points = [
+        (float(x), float(z))
+        for x, z in zip(rng.uniform(xs[0] - 0.3, xs[-1] + 0.3, 60), rng.uniform(-0.1, 0.2, 60), strict=True)
+    ]
+    points += [(float(x), 0.0) for x in xs] + [(0.0, 0.05)]
+    for k in rng.integers(0, len(points), 400):
+        px, pz = points[k]
+        assert terrain.closest(px, pz) == terrain._closest(px, pz, 0.1)
+        assert len(terrain._closest_memo) <= CLOSEST_MEMO

@@ -267,7 +267,7 @@ class BoundSimulator:
                         return self._finish(res, q, v, t, contacts)
                 continue
             leg, g_hi = hit
-            q_td, v_td, frac, _ = touchdown_time(cd, h, q, v, tau, before, leg, max(gaps[leg], 0.0), g_hi)
+            q_td, v_td, frac, _ = touchdown_time(cd, h, q, v, tau, before, leg, max(gaps[leg], 0.0), g_hi, fw)
             t += h * frac
             if not armed[leg]:
                 return self._fail(res, "scuff", t)  # a lifted foot fell back before it cleared the terrain
@@ -376,6 +376,7 @@ def touchdown_time(
     leg: str,
     g_lo: float,
     g_hi: float,
+    forward: Forward | None = None,
 ) -> tuple[FloatArray, FloatArray, float, Forward]:
     """The state at touchdown of ``leg`` within the step of length ``h`` from ``(q, v)``: its gap's root.
 
@@ -396,10 +397,16 @@ def touchdown_time(
     millimetres inside the terrain). A foot already in the terrain at ``(q, v)`` (``g(0) <= 0``)
     touches down there (``frac = 0``).
 
+    Every part step starts from ``(q, v)`` with the same torques and contacts, so the contact
+    dynamics' accelerations and forces (:meth:`ContactDynamics.forward`) are the same for every
+    ``frac``: they are computed once (or taken from ``forward``, the caller's full step's answer),
+    and each part step only integrates and projects.
+
     Returns:
         ``(q, v)`` at touchdown, the fraction of the step it took, and the contact dynamics' answer
         for that part step (its contact set is the one the part step ran with).
     """
+    fw0 = cd.forward(q, v, tau, before) if forward is None else forward
     cd.update_kinematics(q, v)
     g_lo = max(cd.gap(leg)[0], 0.0)  # the caller's record may be stale (docstring)
     lo, hi = 0.0, 1.0
@@ -407,7 +414,7 @@ def touchdown_time(
     kept = 0  # +k: the low end kept k steps in a row, -k: the high end
     for k in range(TOUCHDOWN_STEPS):
         frac = lo + (hi - lo) * g_lo / (g_lo - g_hi) if g_lo != g_hi else hi
-        q_td, v_td, fw = cd.step(q, v, tau, before, h * frac)
+        q_td, v_td, fw = cd.step(q, v, tau, before, h * frac, fw0)
         cd.update_kinematics(q_td, v_td)
         g = cd.gap(leg)[0]
         if abs(g) < 1e-8 or (k >= 3 and abs(g) <= TOUCHDOWN_TOLERANCE) or g_lo == 0.0:

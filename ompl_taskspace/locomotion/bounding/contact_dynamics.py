@@ -388,10 +388,21 @@ class ContactDynamics:
         return Forward(a, tuple(active), forces, released, slipping)
 
     def step(
-        self, q: FloatArray, v: FloatArray, tau: FloatArray, contacts: Sequence[Contact], h: float
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        tau: FloatArray,
+        contacts: Sequence[Contact],
+        h: float,
+        forward: Forward | None = None,
     ) -> tuple[FloatArray, FloatArray, Forward]:
-        """One semi-implicit Euler step of ``h`` [s]: ``(q+, v+, forward result)``."""
-        fw = self.forward(q, v, tau, contacts)
+        """One semi-implicit Euler step of ``h`` [s]: ``(q+, v+, forward result)``.
+
+        ``forward``: :meth:`forward` of ``(q, v, tau, contacts)`` if already computed (a step from the
+        same state with the same torques and contacts, of another length ``h``: the touchdown search's
+        part steps); its accelerations and contact set are used as they are.
+        """
+        fw = self.forward(q, v, tau, contacts) if forward is None else forward
         v1 = v + h * fw.a
         if not fw.contacts:
             return q + h * v1, v1, fw
@@ -421,7 +432,9 @@ class ContactDynamics:
                 el += (x - c.anchor[0], z - c.anchor[1])
             e = np.array(el)
         q1 = q1 - J.T @ solve(J @ J.T, e)
-        models, datas, data = self._last_set  # forward's last contact set: these contacts, anchored
+        # forward's last contact set: these contacts, anchored (looked up again for a given forward result,
+        # whose contact set another call may have re-anchored since)
+        models, datas, data = self._last_set if forward is None else self._contact_set(contacts)
         # impulseDynamics returns a new array (not a view of the data)
         v1 = pin.impulseDynamics(model, data, q1, v1, models, datas, 0.0, self.prox)
         return q1, v1, fw

@@ -33,6 +33,9 @@ from ompl_taskspace.core.exceptions import InvalidValueError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
 
+#: answers of :meth:`Terrain.closest` kept (the memo is emptied when full)
+CLOSEST_MEMO = 8
+
 
 class SurfacePoint(NamedTuple):
     """The result of :meth:`Terrain.closest`.
@@ -78,6 +81,7 @@ class Terrain:
     _has_faces: bool = field(init=False, repr=False, compare=False)
     _segments: list[tuple[float, float, float, float, float]] = field(init=False, repr=False, compare=False)
     _ends: tuple[tuple[float, float, float, float, float], ...] = field(init=False, repr=False, compare=False)
+    _closest_memo: dict[tuple[float, float, float], SurfacePoint] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
@@ -120,6 +124,7 @@ class Terrain:
         )
         object.__setattr__(self, "_segments", segments)
         object.__setattr__(self, "_ends", ends)
+        object.__setattr__(self, "_closest_memo", {})
 
     @staticmethod
     def _direction(ax: float, az: float, cx: float, cz: float) -> tuple[float, float, float]:
@@ -209,8 +214,23 @@ class Terrain:
 
         Only segments within ``reach`` of ``px`` along x are examined (enough for any point
         closer than ``reach`` to the surface); a point farther away gets its vertical distance
-        to the surface at ``px``.
+        to the surface at ``px``. The last few answers are kept (a primitive's step asks about
+        the same foot twice: the touchdown search, then the landing foot's controller).
         """
+        key = (px, pz, reach)
+        memo = self._closest_memo
+        found = memo.get(key)
+        if found is not None:
+            return found
+        found = self._closest(px, pz, reach)
+        if px != 0.0 and pz != 0.0:  # (a signed zero shares its key with the other zero)
+            if len(memo) >= CLOSEST_MEMO:
+                memo.clear()
+            memo[key] = found
+        return found
+
+    def _closest(self, px: float, pz: float, reach: float) -> SurfacePoint:
+        """:meth:`closest`, computed."""
         xs = self._xs
         n = len(xs)
         lo = max(bisect.bisect_left(xs, px - reach) - 1, 0)
