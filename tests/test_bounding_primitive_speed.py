@@ -429,3 +429,26 @@ def test_closest_keeps_its_answers(name: str) -> None:
         px, pz = points[k]
         assert terrain.closest(px, pz) == terrain._closest(px, pz, 0.1)
         assert len(terrain._closest_memo) <= CLOSEST_MEMO
+
+
+@pytest.mark.parametrize("name", ["slope", "rough"])
+def test_the_checkers_faces_and_extents_keep_its_answers(name: str) -> None:
+    """TerrainChecker's broad phase (each shape's exact extents against the pieces' upper faces) passes
+    over only pairs coal finds apart: the same answers as Pinocchio's computeCollisions over every pair,
+    on configurations near the terrain (about a fifth of them touching it), on ramps and boards."""
+    problem = make_problem("bounding", {"terrain": name})
+    dyn = problem.dynamics
+    checker, terrain = dyn.checker, dyn.terrain
+    rng = np.random.default_rng(12)
+    xs = terrain.vertices[:, 0]
+    touching = 0
+    for _ in range(300):
+        q = problem.start[:7].copy()
+        q[0] = rng.uniform(xs[0] - 0.2, xs[-1] + 0.2)
+        q[1] = terrain.height(float(q[0])) + rng.uniform(0.05, 0.3)
+        q[2:] += rng.uniform(-1.5, 1.5, 5)
+        q = np.clip(q, dyn.q_low, dyn.q_high)
+        free = checker.is_free(q)
+        touching += not free
+        assert free == checker.is_free_reference(q)
+    assert 20 < touching < 150

@@ -6,16 +6,18 @@ listed in ``exclude`` are left out: the feet of a legged robot, whose ground con
 dynamics' business (:mod:`ompl_taskspace.locomotion.bounding.contact_dynamics`), not a collision.
 
 :meth:`TerrainChecker.is_free` skips the narrow phase for pairs that cannot touch: a shape whose
-bounding sphere lies above the highest point of every piece it overlaps along x. A shape whose
-sphere is above the terrain's highest point is passed over with one comparison; for the others,
-the pieces are contiguous along x and sorted, so the ones the sphere overlaps along x are an
-index range found by bisection. The test suite checks it against
+lowest point lies above the upper face of every piece it overlaps along x, over the part of the
+face below the shape (the shape's exact extents along world x and z from its placement: spheres,
+cylinders and boxes). A shape whose bounding sphere is above the terrain's highest point is passed
+over with one comparison; for the others, the pieces are contiguous along x and sorted, so the ones
+the shape overlaps along x are an index range found by bisection. The test suite checks it against
 :meth:`TerrainChecker.is_free_reference`, which runs Pinocchio's ``computeCollisions`` over
 every pair.
 """
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_left, bisect_right
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -29,6 +31,10 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 
+#: a piece whose upper face is this far below a shape's lowest point is not tested [m] (coal's answer
+#: would be no contact; the margin keeps a shape barely above the face for coal to decide)
+BROAD_MARGIN = 1e-6
+
 
 def _bounding_radius(geom: Any) -> float:
     import coal
@@ -41,6 +47,24 @@ def _bounding_radius(geom: Any) -> float:
         return float(np.linalg.norm(geom.halfSide))
     geom.computeLocalAABB()
     return float(geom.aabb_radius + np.linalg.norm(geom.aabb_center))
+
+
+def _planar_extent(geom: Any, radius: float) -> tuple[str, tuple[float, ...]]:
+    """How a shape's extents along world x and z are computed from its placement (:meth:`TerrainChecker._extents`).
+
+    ``("sphere", (r,))``, ``("cylinder", (half length, r))`` (axis the placement's z column),
+    ``("box", (hx, hy, hz))``, or ``("bound", (radius,))``: the bounding sphere of other shapes.
+    """
+    import coal
+
+    if isinstance(geom, coal.Sphere):
+        return "sphere", (float(geom.radius),)
+    if isinstance(geom, coal.Cylinder):
+        return "cylinder", (float(geom.halfLength), float(geom.radius))
+    if isinstance(geom, coal.Box):
+        hx, hy, hz = (float(c) for c in geom.halfSide)
+        return "box", (hx, hy, hz)
+    return "bound", (radius,)
 
 
 def foot_sphere_filter(foot_radius: float) -> Callable[[Any], bool]:
@@ -88,6 +112,10 @@ class TerrainChecker:
         self._x0s, self._x1s, self._tops = (self.extents[:, c].tolist() for c in range(3))
         self._top = max(self._tops)
         self._radii = self.radius.tolist()
+        # the pieces' upper faces, the segment from (x0, z0) to (x1, z1) (the solid below it), and
+        # how each shape's extents along x and z follow from its placement
+        self._z0s, self._z1s = self._faces(terrain)
+        self._kinds = [_planar_extent(g, r) for g, r in zip(self.shapes, self._radii, strict=True)]
         self._request = coal.CollisionRequest()
         self._result = coal.CollisionResult()
         # Pinocchio returns the placements' rotation and translation as views of geometry_data's
@@ -110,19 +138,72 @@ class TerrainChecker:
         self._placements(q)
         return self._free_at_placements()
 
+    @staticmethod
+    def _faces(terrain: Terrain) -> tuple[list[float], list[float]]:
+        """The heights ``(z0, z1)`` at both ends of each piece's upper face (:meth:`Terrain.coal_pieces`' order)."""
+        xs, zs = terrain.vertices[:, 0].tolist(), terrain.vertices[:, 1].tolist()
+        z0s, z1s = [zs[0]], [zs[0]]
+        for k in range(len(xs) - 1):
+            if xs[k + 1] != xs[k]:
+                z0s.append(zs[k])
+                z1s.append(zs[k + 1])
+        z0s.append(zs[-1])
+        z1s.append(zs[-1])
+        return z0s, z1s
+
+    def _extents(self, k: int) -> tuple[float, float]:
+        """Half extents ``(e_x, e_z)`` of shape ``k`` along world x and z at its placement [m].
+
+        A sphere's are its radius; a cylinder's, with ``a`` its axis (unit) and ``h``, ``r`` its half
+        length and radius, ``h |a_i| + r sqrt(1 - a_i^2)`` along axis ``i`` (the end discs' rims); a
+        box's, with ``R`` its rotation and ``s`` its half sides, ``sum_j s_j |R_ij|``.
+        """
+        kind, p = self._kinds[k]
+        if kind == "sphere" or kind == "bound":
+            return p[0], p[0]
+        R = self._rotations[k].tolist()
+        if kind == "cylinder":
+            h, r = p
+            ax, az = R[0][2], R[2][2]
+            return h * abs(ax) + r * math.sqrt(max(1.0 - ax * ax, 0.0)), h * abs(az) + r * math.sqrt(
+                max(1.0 - az * az, 0.0)
+            )
+        hx, hy, hz = p
+        (r00, r01, r02), _, (r20, r21, r22) = R
+        return hx * abs(r00) + hy * abs(r01) + hz * abs(r02), hx * abs(r20) + hy * abs(r21) + hz * abs(r22)
+
     def _free_at_placements(self) -> bool:
-        """The narrow phase (coal) on the pairs whose shape's bounding sphere (centre ``(x, z)``,
-        radius ``r``) overlaps the piece along x (``x0 <= x + r`` and ``x1 >= x - r``) and is not
-        above its top (``top >= z - r``), shape by shape, pieces in order along x."""
+        """The narrow phase (coal) on the pairs a shape can touch, shape by shape, pieces in order along x.
+
+        A shape whose bounding sphere (centre ``(x, z)``, radius ``r``) is above the terrain's highest
+        point is passed over. For the others, with the shape's exact half extents ``(e_x, e_z)`` along
+        world x and z (:meth:`_extents`; at most ``r``), the pieces it overlaps along x (``x0 <= x + e_x``
+        and ``x1 >= x - e_x``) are tested whose upper face, over the part ``[max(x0, x - e_x), min(x1,
+        x + e_x)]`` of it the shape spans, reaches up to the shape's lowest point ``z - e_z`` (within
+        ``BROAD_MARGIN``): the face is a segment, so its highest point there is an end of that part.
+        Every other piece lies below the shape: coal's answer for it would be no contact.
+        """
         coal = self._coal
-        top, x0s, x1s, tops = self._top, self._x0s, self._x1s, self._tops
+        top, x0s, x1s, tops, z0s, z1s = self._top, self._x0s, self._x1s, self._tops, self._z0s, self._z1s
         for k, r in enumerate(self._radii):
             x, _, z = self._translations[k].tolist()
-            low = z - r
-            if low > top:  # above the whole terrain
+            if z - r > top:  # above the whole terrain
                 continue
-            for j in range(bisect_left(x1s, x - r), bisect_right(x0s, x + r)):
+            ex, ez = self._extents(k)
+            low = z - ez
+            if low > top:
+                continue
+            for j in range(bisect_left(x1s, x - ex), bisect_right(x0s, x + ex)):
                 if tops[j] < low:
+                    continue
+                z0, z1 = z0s[j], z1s[j]
+                if z0 != z1:  # a ramp: its face's height at the higher end of the part under the shape
+                    x0, x1 = x0s[j], x1s[j]
+                    at = min(x1, x + ex) if z1 > z0 else max(x0, x - ex)
+                    face = z0 + (z1 - z0) * (at - x0) / (x1 - x0)
+                else:
+                    face = z0
+                if face + BROAD_MARGIN < low:
                     continue
                 self.narrow_phase += 1
                 self._result.clear()
