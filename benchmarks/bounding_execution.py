@@ -1,5 +1,5 @@
 """Bounding plans run under model error and sensor noise: open loop, TVLQR (+ touchdown servo, + stance solve,
-+ foot placement), primitives.
++ foot placement, + landing correction, + swing clearance), primitives.
 
 Issue 35's execution target (docs/experiments.md E5): plans of BoundingRRT, each executed on ``--draws``
 perturbed robots (body mass +-10 %, each leg link's inertia +-20 %, measurement noise; the
@@ -9,7 +9,9 @@ the plan's torques open loop, the torques with time-varying LQR feedback along t
 with the stance feet kept and the landing foot servoed into an impact inside the friction cone,
 the same with the stance torques solved again on the executed state (``tvlqr_stance``) and with the
 first foot down from a flight placed clear of risers at the executed flight's touchdown time
-(``tvlqr_placement``), and the plan's primitives re-run by their own task-space controller
+(``tvlqr_placement``), the same with the servo replaced by the landing's velocity at contact predicted and
+corrected into the friction cone (``tvlqr_landing``) and with the swing feet lifted over the risers before
+their treads as well (``tvlqr_clearance``), and the plan's primitives re-run by their own task-space controller
 (:mod:`ompl_taskspace.locomotion.bounding.execution`). A run crosses when the body reaches the
 goal and nothing failed until the plan's duration was over.
 
@@ -197,6 +199,8 @@ def execute_plan(
                     "kept_releases": run.kept_releases,
                     "unsolved_steps": run.unsolved_steps,
                     "placed_steps": run.placed_steps,
+                    "landing_steps": run.landing_steps,
+                    "lifted_steps": run.lifted_steps,
                     "fail_leg": run.failure_leg,
                     "fail_time_s": run.failure_time,
                     "fail_bound": failure_bound(nominal, run.failure_time),
@@ -460,6 +464,7 @@ def main(argv: list[str] | None = None) -> int:
         *paired_rows(all_rows),
         "",
         *([] if "tvlqr_touchdown" not in methods else [*paired_rows(all_rows, "tvlqr_touchdown"), ""]),
+        *([] if "tvlqr_placement" not in methods else [*paired_rows(all_rows, "tvlqr_placement"), ""]),
         "## Failures",
         "",
         "Every failed run by what failed and which foot (none for collisions and bounds; the primitives re-run "

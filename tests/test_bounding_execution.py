@@ -110,6 +110,12 @@ def test_no_perturbation_and_no_noise_reproduce_the_plan_exactly(plan, gains):
             assert run.servo_steps > 0 and np.array_equal(run.states[:first], nominal.states[:first])
             assert 0.0 < run.tracking_max < 0.01
             continue
+        if method in ("tvlqr_landing", "tvlqr_clearance"):
+            # the plan's first landing is outside impact_cone's cone: corrected in the 40 ms before it
+            first = next(k for k, s in enumerate(nominal.steps) if s.landing) - 11
+            assert run.landing_steps > 0 and np.array_equal(run.states[:first], nominal.states[:first])
+            assert 0.0 < run.tracking_max < 0.01
+            continue
         assert len(run.states) >= n and np.array_equal(run.states[:n], nominal.states), method
         assert run.tracking_max == 0.0
 
@@ -471,7 +477,9 @@ def test_stance_safe_torque_keeps_a_stance_foot_the_feedforward_keeps(plan):
     assert released >= 1
 
 
-@pytest.mark.parametrize("method", ["tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement"])
+@pytest.mark.parametrize(
+    "method", ["tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement", "tvlqr_landing", "tvlqr_clearance"]
+)
 def test_tvlqr_touchdown_runs_are_valid_simulations_and_reproducible(plan, gains, method):
     problem, _, _, nominal = plan
     pert = ex.Perturbation()
@@ -480,7 +488,11 @@ def test_tvlqr_touchdown_runs_are_valid_simulations_and_reproducible(plan, gains
     run = runs[0]
     assert run.method == method
     assert np.array_equal(runs[1].states, run.states) and runs[1].status == run.status
-    assert run.servo_steps > 0
+    assert (
+        run.servo_steps > 0
+        if method in ("tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement")
+        else run.landing_steps > 0
+    )
     if method != "tvlqr_touchdown":
         assert run.releases >= 1  # the plan's push-offs, solved
     plant = ex.Plant(problem.dynamics, ex.perturbed_robot(problem.robot, error))
@@ -885,3 +897,191 @@ def test_the_placed_foot_lands_clear_of_a_riser_at_the_predicted_flight_time(pla
         assert where == "hip" or placer.moved == checked  # the plan's foothold is always too near the riser
     with pytest.raises(UnknownNameError, match="placement target"):
         ex.ExecutionOptions(placement_target="foot")
+
+
+def _fly(cd, x, torque, k0, steps=60):
+    """A flight of the hybrid dynamics from ``x`` (no stance foot) under ``torque(k, x)``, the plant's touchdown
+    search and impact: ``(leg, status, impact, states)`` of the first touchdown (None, ...) if none within ``steps``."""
+    from ompl_taskspace.locomotion.bounding.bound_simulation import ARM_CLEARANCE, find_touchdown, land, touchdown_time
+
+    h = 0.004
+    q, v = x[:7].copy(), x[7:].copy()
+    cd.update_kinematics(q, v)
+    gaps = {leg: cd.gap(leg)[0] for leg in ("back", "front")}
+    armed = {leg: g > ARM_CLEARANCE for leg, g in gaps.items()}
+    states = [np.concatenate([q, v])]
+    for k in range(k0, k0 + steps):
+        u = torque(k, states[-1])
+        q1, v1, _ = cd.step(q, v, u, (), h)
+        hit, sunk = find_touchdown(cd, q1, v1, (), armed, gaps)
+        assert not sunk
+        if hit is not None:
+            leg, g_hi = hit
+            q_td, v_td, _, _ = touchdown_time(cd, h, q, v, u, (), leg, max(gaps[leg], 0.0), g_hi)
+            status, imp = land(cd, q_td, v_td, (), (), leg)
+            return leg, status, imp, states
+        q, v = q1, v1
+        states.append(np.concatenate([q, v]))
+    return None, "", None, states
+
+
+def _impulse_share(imp, leg, normal, mu):
+    """``|Lambda . t| / (mu Lambda . n)`` of a landing's impulse (1: on the friction cone's side)."""
+    lx, lz = imp.impulses[leg]
+    ln, lt = lx * normal[0] + lz * normal[1], lx * normal[1] - lz * normal[0]
+    return abs(lt) / (mu * ln)
+
+
+def test_contact_time_is_the_first_root_of_the_gap():
+    for g, s, a in ((0.02, 0.5, 0.0), (0.02, 0.5, 9.81), (0.02, 0.5, -4.0), (0.01, -0.3, 30.0)):
+        t = ex.contact_time(g, s, a)
+        assert s * t + 0.5 * a * t * t == pytest.approx(g, abs=1e-12)
+        earlier = np.linspace(0.0, t, 50, endpoint=False)
+        assert np.all(s * earlier + 0.5 * a * earlier**2 < g)
+    assert ex.contact_time(0.02, 0.1, -1.0) == np.inf  # braking before the ground
+    assert ex.contact_time(0.02, -0.1, 0.0) == np.inf  # rising
+    assert ex.contact_time(-0.001, 0.1, 0.0) == 0.0  # in the ground, moving in
+    assert ex.contact_time(0.0, -0.3, 10.0) == pytest.approx(0.06)  # lifting off: back 2 * 0.3 / 10 s later
+    assert ex.contact_time(0.0, -0.3, -1.0) == np.inf
+
+
+def test_the_landing_correction_puts_a_landings_impulse_in_the_cone_and_leaves_an_admissible_one_alone(plan):
+    """The plan's first landing from a flight, flown from 40 ms before it (a hand-built landing). With the body
+    0.5 m/s slower, the plan's torques land the foot moving back along the ground and the impulse would pull (a
+    slip at touchdown); with the correction it is inside the friction cone, near the half of it aimed at. The plan's own
+    landing, inside a cone of 0.9 of the friction coefficient, is left alone by a correction into that cone:
+    every step's torques are the plan's."""
+    problem, _, _, nominal = plan
+    cd = ex.Plant(problem.dynamics, problem.robot).contact
+    k_td = next(k for k, s in enumerate(nominal.steps) if s.landing and not s.start)
+    leg = nominal.steps[k_td].landing
+    k0 = k_td - 10
+    assert not nominal.steps[k0].start  # in flight
+    mu = cd.friction
+    feed = lambda k, x: nominal.torques[k]  # noqa: E731
+    runs = {}
+    for slower, cone in ((0.5, 0.5), (0.0, 0.9)):
+        o = ex.ExecutionOptions(impact_cone=cone)
+        x = nominal.states[k0].copy()
+        x[7] -= slower
+        lander = ex.AdmissibleLanding(cd, o, problem.dynamics.options.touchdown_speed, 0.004)
+        calls = []
+
+        def corrected(k, y, lander=lander, calls=calls):
+            u = feed(k, y)
+            out = lander.torques(y, u, ())
+            calls.append(out is not None)
+            return u if out is None else np.clip(out, -nominal.tau_max, nominal.tau_max)
+
+        runs[slower] = (_fly(cd, x, feed, k0), _fly(cd, x, corrected, k0), lander, calls)
+    got, fixed, lander, calls = runs[0.5]
+    assert got[0] == leg and got[1] == "slip at touchdown"
+    assert fixed[0] == leg and fixed[1] == "ok" and lander.steps > 0
+    # inside the friction cone, near the half aimed at (the prediction holds the torques' acceleration to contact)
+    assert _impulse_share(fixed[2], leg, (0.0, 1.0), mu) < 0.7
+    got, fixed, lander, calls = runs[0.0]
+    assert got[0] == leg and got[1] == "ok" and _impulse_share(got[2], leg, (0.0, 1.0), mu) < 0.9
+    assert lander.steps == 0 and lander.admissible > 0 and not any(calls)  # due, admissible, left alone
+    assert len(got[3]) == len(fixed[3]) and all(np.array_equal(a, b) for a, b in zip(got[3], fixed[3], strict=True))
+    with pytest.raises(InvalidValueError, match="landing_window"):
+        ex.ExecutionOptions(landing_window=0.0)
+
+
+def test_the_swing_clearance_lifts_a_foot_over_a_riser_it_would_clip(plan):
+    """A riser put under the path of the plan's first flight's landing foot, between the foot and its planned
+    foothold (a hand-built terrain), 1 cm into the foot's sphere where it passes: flown with the plan's torques
+    the foot meets the riser's face or corner (a stumble); with the swing lifted it passes over the riser's
+    corner about ``clearance_margin`` clear of it (the plan's torques alone do not bring it down again: the
+    other foot lands first)."""
+    from ompl_taskspace.locomotion.bounding.contact_dynamics import ContactDynamics
+    from ompl_taskspace.locomotion.bounding.terrain import steps
+
+    problem, _, _, nominal = plan
+    cd0 = ex.Plant(problem.dynamics, problem.robot).contact
+    seg = next(
+        i for i, (a, b) in enumerate(nominal.segments) if not nominal.steps[a].start and nominal.steps[b - 1].landing
+    )
+    a, b = nominal.segments[seg]
+    leg = nominal.steps[b - 1].landing
+    x_star = ex.next_foothold(nominal, cd0, leg, seg, 3)
+    path = []
+    for k in range(a, b):
+        cd0.update_kinematics(nominal.states[k][:7], nominal.states[k][7:])
+        path.append(cd0.foot_position(leg))
+    path = np.array(path)
+    r = cd0.foot_radius
+    # the riser where the foot is half way through the flight, its top 1 cm into the foot's sphere there
+    k_r = len(path) // 2
+    x_r = float(path[k_r, 0])
+    z_r = float(path[k_r, 1]) - r + 0.01
+    assert z_r > 0.005 and x_r < x_star - r - 0.02
+    terrain = steps([x_r], [z_r])
+    cd = ContactDynamics(problem.robot, terrain, cd0.friction)
+    o = ex.ExecutionOptions()
+    lifter = ex.SwingClearance(cd, nominal, o)
+    assert lifter.tread(leg, seg) == pytest.approx(x_star)  # clear of the riser: the plan's foothold
+    assert lifter.corner(float(path[0, 0]), x_star) == (x_r, z_r)
+    feed = lambda k, x: nominal.torques[k]  # noqa: E731
+
+    def lifted(k, y):
+        u = feed(k, y)
+        out = lifter.torques(y, u, (), seg)
+        return u if out is None else np.clip(out, -nominal.tau_max, nominal.tau_max)
+
+    got = _fly(cd, nominal.states[a], feed, a, b - a + 5)
+    assert got[0] == leg and got[1] == "stumble"
+    fixed = _fly(cd, nominal.states[a], lifted, a, b - a + 25)
+    assert lifter.steps > 0 and fixed[1] == "ok"  # the flight ends in a landing (the other foot's, first)
+    clear = []
+    for y in fixed[3]:
+        cd.update_kinematics(y[:7], y[7:])
+        clear.append((float(cd.foot_position(leg)[0]), cd.gap(leg)[0]))
+    assert max(x for x, _ in clear) > x_r + r  # over the riser
+    assert min(g for x, g in clear if x > x_r - r - o.clearance_margin) > 0.5 * o.clearance_margin  # clear of it
+    with pytest.raises(InvalidValueError, match="clearance_margin"):
+        ex.ExecutionOptions(clearance_margin=-0.01)
+
+
+def test_the_landing_target_is_the_nearest_admissible_velocity_that_lands_on_the_tread(plan):
+    """For random inverse inertias, velocities at contact and treads ahead of or behind the foot: the target's
+    impulse is inside the cone, its speed into the ground at least the minimum, the foot lands within the
+    tread's bounds, and no sampled velocity meeting all three is nearer; a landing meeting them is kept (None)."""
+    problem, _, _, _ = plan
+    cd = ex.Plant(problem.dynamics, problem.robot).contact
+    o = ex.ExecutionOptions()
+    lander = ex.AdmissibleLanding(cd, o, 0.3, 0.004)
+    mu = o.impact_cone * cd.friction
+    rng = np.random.default_rng(12)
+    kept = moved = 0
+    for _ in range(200):
+        L = rng.normal(size=(2, 2))
+        G = L @ L.T + 0.05 * np.eye(2)
+        w = np.array((rng.normal(0.0, 1.0), -abs(rng.normal(0.5, 0.3))))
+        x_f, v_x, tc = 0.0, float(rng.normal(0.0, 0.5)), float(rng.uniform(0.004, 0.04))
+        lo, hi = sorted(rng.uniform(-0.03, 0.03, 2))
+        where = (x_f, v_x, tc, float(lo), float(hi))
+
+        def ok(v, slack=1e-9, G=G, where=where, w=w):
+            lam = -np.linalg.solve(G, v)
+            land = where[0] + 0.5 * (where[1] + v[0]) * where[2]
+            return (
+                abs(lam[0]) <= mu * lam[1] + slack
+                and -v[1] >= min(0.3, -w[1]) - slack
+                and where[3] - slack <= land <= where[4] + slack
+            )
+
+        got = lander.target(G, (0.0, 1.0), w, where)
+        if ok(w, 0.0):
+            kept += 1
+            assert got is None
+            continue
+        assert got is not None
+        if not ok(got):  # no common point: the cone's alone
+            assert np.allclose(got, ex.impact_cone_velocity(G, (0.0, 1.0), w, mu, min(0.3, -w[1])))
+            continue
+        moved += 1
+        for _ in range(50):
+            c = w + rng.normal(0.0, 1.0, 2) * np.linalg.norm(got - w)
+            if ok(c, 0.0):
+                assert np.linalg.norm(c - w) >= np.linalg.norm(got - w) - 1e-9
+    assert kept >= 5 and moved >= 20

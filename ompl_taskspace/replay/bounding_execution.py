@@ -45,6 +45,8 @@ METHOD_COLORS = {
     "tvlqr_touchdown": (60, 90, 220),
     "tvlqr_stance": (150, 60, 200),
     "tvlqr_placement": (40, 170, 70),
+    "tvlqr_landing": (230, 120, 170),
+    "tvlqr_clearance": (120, 80, 40),
     "primitives": (200, 150, 30),
     "nominal": (60, 60, 60),
 }

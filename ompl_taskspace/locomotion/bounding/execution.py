@@ -1,5 +1,6 @@
 """A bounding plan executed on a perturbed robot: open-loop torques, time-varying LQR (with or without a
-touchdown servo, stance torques solved on the executed state and foot placement), or the primitives re-run.
+touchdown servo, stance torques solved on the executed state, foot placement, a landing correction and swing
+clearance), or the primitives re-run.
 
 Shkolnik, Levashov, Manchester & Tedrake (IJRR 2011, sec. 7) stabilise planned bounds with a
 feedback controller, since a plan made on a model is executed on a robot that differs from it.
@@ -26,7 +27,7 @@ model with those inertias. The controllers measure ``y = x + n`` with Gaussian n
 (``position_noise`` on the seven positions, ``velocity_noise`` on the seven velocities) drawn
 anew every integration step; contact events (touchdowns, liftoffs) are sensed exactly.
 
-**Six ways to execute a plan** on the perturbed plant, each from the plan's start state:
+**Eight ways to execute a plan** on the perturbed plant, each from the plan's start state:
 
 * **open loop** (:func:`execute_open_loop`): ``u(t) = u*_k`` with ``t_k <= t < t_{k+1}`` on the
   nominal time grid (no measurement at all);
@@ -66,6 +67,13 @@ anew every integration step; contact events (touchdowns, liftoffs) are sensed ex
 * **with foot placement as well** (:func:`execute_tvlqr_placement`): the first foot down from a flight
   aimed at the plan's foothold moved clear of risers, at the touchdown time the executed body's
   ballistic flight predicts (:class:`FootPlacement`), until the touchdown servo takes over;
+* **with the landing made admissible** (:func:`execute_tvlqr_landing`): the placement's method with the
+  touchdown servo replaced: the landing foot's velocity at contact, predicted from its gap, speed and
+  acceleration under the present torques, is moved into the friction cone over the time left to contact,
+  and a landing already admissible is left alone (:class:`AdmissibleLanding`);
+* **with swing clearance as well** (:func:`execute_tvlqr_clearance`): a swing foot whose path at its present
+  speed would pass the next riser's corner before its landing tread less than a margin clear is lifted
+  over it (:class:`SwingClearance`);
 * **primitives re-run** (:func:`execute_primitives`): each primitive of the plan, with its
   parameters, run by its own task-space controller (on the nominal model, from noisy
   measurements) on the perturbed plant from the state the last one left: the primitive's own
@@ -122,7 +130,26 @@ LEG_LINKS = ("back_hip", "back_knee", "front_hip", "front_knee")
 #: where :class:`FootPlacement` aims a landing foot before clearing it of risers
 PLACEMENT_TARGETS = ("hip", "plan")
 #: the execution methods, by name
-METHODS = ("open_loop", "tvlqr", "tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement", "primitives")
+METHODS = (
+    "open_loop",
+    "tvlqr",
+    "tvlqr_touchdown",
+    "tvlqr_stance",
+    "tvlqr_placement",
+    "tvlqr_landing",
+    "tvlqr_clearance",
+    "primitives",
+)
+#: the TVLQR methods, by name: (touchdown servo or landing correction, stance solve, placement, landing
+#: correction instead of the servo, swing clearance)
+TRACKERS = {
+    "tvlqr": (False, False, False, False, False),
+    "tvlqr_touchdown": (True, False, False, False, False),
+    "tvlqr_stance": (True, True, False, False, False),
+    "tvlqr_placement": (True, True, True, False, False),
+    "tvlqr_landing": (True, True, True, True, False),
+    "tvlqr_clearance": (True, True, True, True, True),
+}
 #: how far a re-simulated edge may end from the plan's stored state [m, rad, m/s, rad/s]: the
 #: simulation is deterministic, but a plan made in another process can differ in the last bits
 REPROPAGATION_TOLERANCE = 1e-8
@@ -301,6 +328,9 @@ class Execution:
         releases, kept_releases, unsolved_steps: ``tvlqr_stance``: push-offs solved, push-offs refused (the
             feet kept that step), steps without a torque inside the cone (:class:`StanceSolver`).
         placed_steps: ``tvlqr_placement``: steps with a placed landing foot (:class:`FootPlacement`).
+        landing_steps: ``tvlqr_landing``: steps whose landing foot's velocity at contact was corrected
+            (:class:`AdmissibleLanding`); ``lifted_steps``: ``tvlqr_clearance``: steps with a swing foot lifted
+            over a riser (:class:`SwingClearance`).
         failure_leg: The foot a failure came from (a slip, a landing, chatter, a foot sinking in), or ""
             (collision, bounds, a crossing; the primitives re-run do not report the foot).
         failure_time: When the failure happened [s] (NaN for a run that did not fail).
@@ -324,6 +354,8 @@ class Execution:
     kept_releases: int = 0
     unsolved_steps: int = 0
     placed_steps: int = 0
+    landing_steps: int = 0
+    lifted_steps: int = 0
     failure_leg: str = ""
     failure_time: float = math.nan
 
@@ -809,6 +841,16 @@ class ExecutionOptions:
         placement_accel: The largest foot acceleration the placement commands [m/s^2].
         placement_target: ``"hip"`` (the plan's foothold relative to its hip, at the executed hip) or ``"plan"``
             (the plan's foothold itself), before it is cleared of risers (:class:`FootPlacement`).
+        landing_window: ``tvlqr_landing``: a free foot's velocity at contact is predicted and corrected once its
+            contact, predicted from its gap, speed and acceleration, is less than this far ahead [s]
+            (:class:`AdmissibleLanding`; the cone is ``impact_cone``'s, the acceleration at most ``touchdown_accel``).
+        landing_servo: ``tvlqr_landing``: keep the touchdown servo as well, the correction made on its torques
+            (where the landing it leaves is predicted outside the cone); False: the correction instead of it.
+        landing_feet: How many of the feet due are corrected at once (1: the first due; 2: both, the second
+            with the first one's impact and the first foot held: :class:`AdmissibleLanding`).
+        clearance_window: ``tvlqr_clearance``: a swing foot is checked against the next riser's corner once it is
+            less than this far ahead at the foot's present speed [s] (:class:`SwingClearance`).
+        clearance_margin: How far the foot's sphere is to clear the corner [m].
     """
 
     extra_time: float = 0.5
@@ -824,6 +866,11 @@ class ExecutionOptions:
     placement_timing: float = 0.005
     placement_accel: float = 200.0
     placement_target: str = "hip"
+    landing_window: float = 0.04
+    landing_servo: bool = False
+    landing_feet: int = 1
+    clearance_window: float = 0.15
+    clearance_margin: float = 0.01
 
     def __post_init__(self) -> None:
         if not (self.extra_time >= 0 and math.isfinite(self.extra_time)):
@@ -832,15 +879,25 @@ class ExecutionOptions:
             raise InvalidValueError("lookahead", self.lookahead, "a number of segments >= 1")
         if self.friction_margin is not None and not 0 < self.friction_margin <= 1:
             raise InvalidValueError("friction_margin", self.friction_margin, "a share in (0, 1]")
-        for key in ("touchdown_window", "touchdown_gain", "touchdown_accel", "placement_window", "placement_accel"):
+        for key in (
+            "touchdown_window",
+            "touchdown_gain",
+            "touchdown_accel",
+            "placement_window",
+            "placement_accel",
+            "landing_window",
+            "clearance_window",
+        ):
             value = getattr(self, key)
             if not (value > 0 and math.isfinite(value)):
                 raise InvalidValueError(key, value, "a positive number")
         if not (self.force_margin >= 0 and math.isfinite(self.force_margin)):
             raise InvalidValueError("force_margin", self.force_margin, "a force >= 0 [N]")
+        if self.landing_feet not in (1, 2):
+            raise InvalidValueError("landing_feet", self.landing_feet, "1 or 2 feet")
         if self.placement_target not in PLACEMENT_TARGETS:
             raise UnknownNameError("placement target", self.placement_target, PLACEMENT_TARGETS)
-        for key in ("riser_margin", "placement_timing"):
+        for key in ("riser_margin", "placement_timing", "clearance_margin"):
             if not (getattr(self, key) >= 0 and math.isfinite(getattr(self, key))):
                 raise InvalidValueError(key, getattr(self, key), "a number >= 0 [m or s]")
         if not 0 < self.impact_cone <= 1:
@@ -1037,6 +1094,36 @@ def execute_tvlqr_placement(
     return _track(problem, nominal, gains, robot, perturbation, rng, o, touchdown=True, stance=True, placement=True)
 
 
+def execute_tvlqr_landing(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    gains: TrackingGains,
+    robot: Robot | ExecutionRobot,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """:func:`execute_tvlqr_placement` with the touchdown servo replaced by the landing's velocity at contact
+    predicted and corrected into the cone (:class:`AdmissibleLanding`)."""
+    o = options or ExecutionOptions()
+    return _track(problem, nominal, gains, robot, perturbation, rng, o, True, True, True, landing=True)
+
+
+def execute_tvlqr_clearance(
+    problem: Problem,
+    nominal: NominalTrajectory,
+    gains: TrackingGains,
+    robot: Robot | ExecutionRobot,
+    perturbation: Perturbation,
+    rng: np.random.Generator,
+    options: ExecutionOptions | None = None,
+) -> Execution:
+    """:func:`execute_tvlqr_landing` with the swing feet lifted over the risers before their treads
+    (:class:`SwingClearance`)."""
+    o = options or ExecutionOptions()
+    return _track(problem, nominal, gains, robot, perturbation, rng, o, True, True, True, landing=True, clearance=True)
+
+
 def _track(
     problem: Problem,
     nominal: NominalTrajectory,
@@ -1048,10 +1135,16 @@ def _track(
     touchdown: bool,
     stance: bool = False,
     placement: bool = False,
+    landing: bool = False,
+    clearance: bool = False,
 ) -> Execution:
     """TVLQR along ``nominal``; ``touchdown``: with :class:`TouchdownServo` and the stance feet kept;
     ``stance``: the stance torques from :class:`StanceSolver` (after the servo), :func:`stance_safe_torque`
-    only where it finds none; ``placement``: with :class:`FootPlacement` (before the servo)."""
+    only where it finds none; ``placement``: with :class:`FootPlacement` (before the servo); ``landing``:
+    :class:`AdmissibleLanding` instead of the servo; ``clearance``: :class:`SwingClearance` (after the
+    placement, before the landing)."""
+    flags = (touchdown, stance, placement, landing, clearance)
+    method = next(name for name, f in TRACKERS.items() if f == flags)
     plant = Plant(_dynamics(problem), robot)
     stop = _Stop(problem, nominal.duration, o.extra_time)
     tracker = _ModeTracker(nominal, o.lookahead)
@@ -1063,9 +1156,12 @@ def _track(
     mu = margin * model.friction
     n = plant.nq
     scaled = [0]
-    servo = TouchdownServo(model, o, problem.dynamics.options.touchdown_speed) if touchdown else None  # type: ignore[attr-defined]
+    speed = problem.dynamics.options.touchdown_speed  # type: ignore[attr-defined]
+    servo = TouchdownServo(model, o, speed) if touchdown and (o.landing_servo or not landing) else None
+    lander = AdmissibleLanding(model, o, speed, plant.options.integration_step) if landing else None
     solver = StanceSolver(model, mu, o.force_margin, plant.tau_max) if stance else None
     placer = FootPlacement(model, nominal, o) if placement else None
+    lifter = SwingClearance(model, nominal, o) if clearance else None
 
     def torque(k: int, t: float, x: FloatArray, contacts: tuple[Contact, ...]) -> FloatArray:
         i, same = tracker.index(t, contacts)
@@ -1087,10 +1183,18 @@ def _track(
             placed = placer.torques(y, u, contacts, tracker.segment, tracker.time_left(t))
             if placed is not None:
                 u = np.clip(placed, -plant.tau_max, plant.tau_max)
+        if lifter is not None and tracker.matched:
+            lifted = lifter.torques(y, u, contacts, tracker.segment)
+            if lifted is not None:
+                u = np.clip(lifted, -plant.tau_max, plant.tau_max)
         if servo is not None:
             leg = servo.landing_leg(y, contacts, *tracker.landing(t))
             if leg:
                 u = np.clip(servo.torques(y, u, contacts, leg), -plant.tau_max, plant.tau_max)
+        if lander is not None:
+            landed = lander.torques(y, u, contacts)
+            if landed is not None:
+                u = np.clip(landed, -plant.tau_max, plant.tau_max)
         if contacts and solver is not None:
             step = nominal.steps[i]
             held = {c.leg for c in step.contacts}
@@ -1106,9 +1210,7 @@ def _track(
         torque,
         reanchor=_time_boundaries(starts),
         stop=stop,
-        method=("tvlqr_placement" if placement else "tvlqr_stance" if stance else "tvlqr_touchdown")
-        if touchdown
-        else "tvlqr",
+        method=method,
     )
     run.scaled_steps = scaled[0]
     if servo is not None:
@@ -1117,6 +1219,10 @@ def _track(
         run.releases, run.kept_releases, run.unsolved_steps = solver.releases, solver.kept, solver.failures
     if placer is not None:
         run.placed_steps = placer.steps
+    if lander is not None:
+        run.landing_steps = lander.steps
+    if lifter is not None:
+        run.lifted_steps = lifter.steps
     return _finish(run, stop, nominal)
 
 
@@ -1760,6 +1866,395 @@ class FootPlacement:
         return out
 
 
+def contact_time(gap: float, speed: float, accel: float) -> float:
+    """The first time ``t > 0`` [s] at which a foot ``gap`` [m] above the ground, moving into it at ``speed``
+    [m/s] and accelerating into it at ``accel`` [m/s^2], reaches it: the smaller positive root of
+    ``gap = speed t + accel t^2 / 2``, written ``t = 2 gap / (speed + sqrt(speed^2 + 2 accel gap))`` (no
+    cancellation for either sign of ``accel``); inf when it does not reach it (``speed^2 + 2 accel gap < 0``, or
+    moving away without accelerating back). A foot at or in the ground (``gap <= 0``) reaches it at once when it
+    moves into it, and when it moves out (a foot lifting off) when it is back, ``-2 speed / accel`` later."""
+    if gap <= 0.0:
+        if speed > 0.0:
+            return 0.0
+        return -2.0 * speed / accel if accel > 0.0 else math.inf
+    disc = speed * speed + 2.0 * accel * gap
+    if disc < 0.0:
+        return math.inf
+    den = speed + math.sqrt(disc)
+    return 2.0 * gap / den if den > 0.0 else math.inf
+
+
+def _foot_state(
+    cd: ContactDynamics, data: Any, q: FloatArray, v: FloatArray, u: FloatArray, contacts: tuple[Contact, ...]
+) -> Any:
+    """The forward dynamics of ``u`` with ``contacts`` held, and the kinematics of ``data`` at ``(q, v)`` with their
+    accelerations (frame Jacobians, placements): the feet's classical accelerations under ``u``."""
+    pin = cd._pin
+    fw0 = cd.forward(q, v, u, contacts)
+    pin.forwardKinematics(cd.model, data, q, v, fw0.a)
+    pin.computeJointJacobians(cd.model, data, q)
+    pin.updateFramePlacements(cd.model, data)
+    return fw0
+
+
+class AdmissibleLanding:
+    """Landing feet's velocities at contact predicted under the present torques and moved into the friction
+    cone, on their tread, over the time left to contact (the primitive's landing,
+    :meth:`TaskSpaceController._touchdown_rows`, on the executed robot).
+
+    **When.** Each free foot's contact is predicted from its own state: with its clearance ``g`` above the
+    terrain (:meth:`Terrain.closest` at the foot, the normal ``n`` there), its speed into the ground
+    ``s = -p_f' . n`` and its acceleration into it under the present torques ``a = -p_f'' . n``, the contact
+    time ``t_c`` is the first root of ``g = s t + a t^2 / 2`` (:func:`contact_time`); the feet due within
+    ``landing_window`` are corrected (the first due, or ``landing_feet`` of them in the order they land).
+
+    **What.** A foot's velocity at contact under the present torques is ``w = p_f' + p_f'' t_c`` (``t_c`` at
+    least one integration step, over which the torques are held), and the impact impulse it would get is
+    ``Lambda = -G^-1 w`` (``G`` the foot's inverse inertia on the controller's nominal model at the measured
+    state, the stance feet held: :func:`inverse_inertia`), where it lands ``x_f + (x_f' + w_x) t_c / 2``. A
+    landing whose impulse lies in the cone of ``impact_cone`` times the friction coefficient, on the part of
+    its tread ``riser_margin`` clear of the risers (:meth:`tread`), is left alone. Otherwise ``w`` is replaced
+    by the nearest velocity that meets both, at least ``min(touchdown_speed, s_w)`` into the ground (``s_w``
+    the speed of ``w``; :meth:`target`), and the foot's acceleration becomes ``p_f'' + (w* - w) / t_c`` (at
+    most ``touchdown_accel``): the correction reaches ``w*`` at the predicted contact, recomputed every step
+    (a time-to-go law). The legs' joints take it (:func:`_feet_acceleration_torques`; a foot not corrected
+    keeps its acceleration).
+
+    **Two feet due** (``landing_feet`` 2). The second foot lands after the first foot's impact has changed the velocities and with
+    that foot held: its ``w`` gets the jump ``J_2 dv`` of the first impact (``dv = -M^-1 J^T K^-1 (0, w_1*)``,
+    the feet before it held) and its ``G`` the first foot held.
+
+    Unlike :class:`TouchdownServo`, which drives the foot's present velocity toward the cone at a fixed gain
+    (and to a standstill of its acceleration when it is admissible), the prediction includes the acceleration
+    the torques give until contact (the body's rotation and the leg's swing both move the foot), and what is
+    left of the correction is spread over the time that is left. With ``landing_servo`` the servo runs first
+    and the correction is made on its torques.
+
+    Attributes:
+        steps: Steps whose torques the correction changed (a counter); ``admissible``: steps with a foot due
+            whose predicted landing was left alone.
+    """
+
+    def __init__(self, model: ContactDynamics, options: ExecutionOptions, speed: float, step: float) -> None:
+        self.model = model
+        self.options = options
+        self.speed = float(speed)
+        self.step = float(step)
+        self.data = model.model.createData()
+        self.steps = 0
+        self.admissible = 0
+
+    def due(self, contacts: tuple[Contact, ...]) -> list[tuple[float, str, Any]]:
+        """``(t_c [s], leg, surface point)`` of each free foot that reaches the ground (class docstring), the
+        first first; the kinematics of :attr:`data` (with the accelerations) and of the model as the last
+        :func:`_foot_state` and ``update_kinematics`` left them."""
+        cd, data = self.model, self.data
+        pin = cd._pin
+        down = {c.leg for c in contacts}
+        out = []
+        for leg in LEGS:
+            if leg in down:
+                continue
+            g, s = cd.gap(leg)
+            fid = cd.foot_id[leg]
+            vf = pin.getFrameVelocity(cd.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[0:3:2]
+            acc = pin.getFrameClassicalAcceleration(cd.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[0:3:2]
+            nx, nz = s.normal
+            tc = contact_time(g, -(vf[0] * nx + vf[1] * nz), -(acc[0] * nx + acc[1] * nz))
+            if tc < math.inf:
+                out.append((tc, leg, s))
+        return sorted(out, key=lambda e: e[0])
+
+    def tread(self, x: float) -> tuple[float, float]:
+        """``(lo, hi)`` [m]: where on the tread under ``x`` [m] a foot's centre is ``riser_margin`` clear of its
+        risers (:meth:`Terrain.risers` within 0.2 m, faces below 1 mm none; the sphere's radius and the margin
+        from each face); ``(-inf, inf)`` without risers near."""
+        cd = self.model
+        faces = [f[0] for f in cd.terrain.risers(x - 0.2, x + 0.2) if f[2] - f[1] > 1e-3]
+        d = cd.foot_radius + self.options.riser_margin
+        return max((f for f in faces if f <= x), default=-math.inf) + d, min(
+            (f for f in faces if f > x), default=math.inf
+        ) - d
+
+    def target(
+        self,
+        G: FloatArray,
+        normal: tuple[float, float],
+        w: FloatArray,
+        where: tuple[float, float, float, float, float] | None = None,
+    ) -> FloatArray | None:
+        """The velocity at contact to aim at instead of ``w`` (class docstring), or None: ``w``'s impulse
+        ``-G^-1 w`` is inside the cone already (and the foot lands inside ``where``'s bounds).
+
+        ``where``: ``(x_f, x_f', t_c, lo, hi)``, the foot's position and speed along x now, the time to contact
+        and where its centre may land (:meth:`tread`): under a constant acceleration the foot lands at
+        ``x_f + (x_f' + w_x) t_c / 2``, a half-plane of ``w`` on each side. The target is then the nearest
+        velocity inside the cone, at least the minimum speed into the ground and landing within the bounds
+        (a least-distance problem in the plane: :func:`_project` over those half-planes), or the cone's alone
+        (:func:`impact_cone_velocity`) when they have no common point.
+        """
+        mu = self.options.impact_cone * self.model.friction
+        Gi = np.linalg.inv(G)
+        lam = -Gi @ w
+        n = np.array(normal, dtype=float)
+        tg = np.array((n[1], -n[0]))
+        landing = math.nan if where is None else where[0] + 0.5 * (where[1] + float(w[0])) * where[2]
+        on_tread = where is None or not (landing < where[3] or landing > where[4])
+        if abs(float(lam @ tg)) <= mu * float(lam @ n) and on_tread:
+            return None
+        into = -float(w @ n)
+        speed = min(self.speed, into) if into > 0.0 else self.speed
+        if where is not None:
+            # half-planes a + g . dw <= 0 of the change dw = w* - w
+            rows_a, rows_g = [], []
+            for side in (tg - mu * n, -tg - mu * n):  # side . Lambda <= 0, Lambda = -G^-1 (w + dw)
+                rows_a.append(float(side @ lam))
+                rows_g.append(-(side @ Gi))
+            rows_a.append(float(w @ n) + speed)  # -(w + dw) . n >= speed
+            rows_g.append(n)
+            half = 0.5 * where[2]
+            for bound, sign in ((where[3], -1.0), (where[4], 1.0)):
+                if math.isfinite(bound):
+                    rows_a.append(sign * (landing - bound))
+                    rows_g.append(np.array((sign * half, 0.0)))
+            dw = _project(np.array(rows_a), np.array(rows_g))
+            if dw is not None:
+                return w + dw
+        return impact_cone_velocity(G, normal, w, mu, speed)
+
+    def torques(self, y: FloatArray, u: FloatArray, contacts: tuple[Contact, ...]) -> FloatArray | None:
+        """``u`` with the landing legs' joints correcting their feet's velocities at contact (class docstring),
+        or None (no foot due, every landing due admissible, or the contact set would change within the
+        differences)."""
+        cd, data, o = self.model, self.data, self.options
+        pin = cd._pin
+        n = cd.nv
+        q, v = y[:n], y[n:]
+        fw0 = _foot_state(cd, data, q, v, u, contacts)
+        cd.update_kinematics(q, v)
+        due = [e for e in self.due(contacts) if e[0] < o.landing_window][: o.landing_feet]
+        if not due:
+            return None
+        rf = pin.LOCAL_WORLD_ALIGNED
+        M = pin.crba(cd.model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        held = [np.asarray(pin.getFrameJacobian(cd.model, data, cd.foot_id[c.leg], rf)[0:3:2]) for c in fw0.contacts]
+        legs, accels, targets, rows = [], [], [], []
+        jump = np.zeros(n)  # the velocity change of the impacts before (the first foot's, for the second)
+        changed = False
+        for tc, leg, surface in due:
+            fid = cd.foot_id[leg]
+            Jf = np.asarray(pin.getFrameJacobian(cd.model, data, fid, rf)[0:3:2])
+            acc = pin.getFrameClassicalAcceleration(cd.model, data, fid, rf).linear[0:3:2]
+            vf = pin.getFrameVelocity(cd.model, data, fid, rf).linear[0:3:2]
+            pf = data.oMf[fid].translation[0:3:2]
+            tc = max(tc, self.step)
+            w = vf + acc * tc + Jf @ jump
+            G = inverse_inertia(M, Jf, np.vstack(held) if held else None)
+            lo, hi = self.tread(float(pf[0]))
+            w_star = self.target(G, surface.normal, w, (float(pf[0]), float(vf[0]), tc, lo, hi))
+            a_star = np.array(acc, dtype=float)
+            if w_star is not None:
+                changed = True
+                a_star = a_star + (w_star - w) / tc
+                norm = float(np.linalg.norm(a_star))
+                if norm > o.touchdown_accel:
+                    a_star *= o.touchdown_accel / norm
+            else:
+                w_star = w
+            legs.append(leg)
+            accels.append(np.array(acc, dtype=float))
+            targets.append(a_star)
+            rows.append(Jf)
+            # the impact of this foot, at w*, with the feet before it held: v+ = v- + M^-1 J^T Lambda
+            J = np.vstack([*held, Jf])
+            K = J @ np.linalg.solve(M, J.T)
+            rhs = np.concatenate([np.zeros(2 * len(held)), w_star])
+            jump = jump - np.linalg.solve(M, J.T @ np.linalg.solve(K, rhs))
+            held.append(Jf)
+        if not changed:
+            self.admissible += 1
+            return None
+        out = _feet_acceleration_torques(cd, q, v, u, contacts, fw0, legs, rows, accels, targets)
+        if out is not None:
+            self.steps += 1
+        return out
+
+
+def _feet_acceleration_torques(
+    cd: ContactDynamics,
+    q: FloatArray,
+    v: FloatArray,
+    u: FloatArray,
+    contacts: tuple[Contact, ...],
+    fw0: Any,
+    legs: Sequence[str],
+    Jf: Sequence[FloatArray],
+    accels: Sequence[FloatArray],
+    a_star: Sequence[FloatArray],
+) -> FloatArray | None:
+    """:func:`_foot_acceleration_torques` for one or more feet at once: the joints of ``legs`` changed so that
+    their feet's accelerations (rows ``Jf``, ``accels`` under ``u``) are ``a_star``, all with the contact set
+    held (one forward solve per joint, 1e-3 N m apart, and one square solve), or None (the contact set
+    changes, or the solve is singular)."""
+    acc = np.concatenate(accels)
+    J = np.vstack(Jf)
+    cols = [j - 3 for leg in legs for j in LEG_JOINTS[leg]]
+    D = np.empty((len(cols), len(cols)))
+    step = 1e-3  # [N m]: the accelerations are affine in the torques for a held contact set
+    for c, j in enumerate(cols):
+        e = np.zeros(len(u))
+        e[j] = step
+        fw = cd.forward(q, v, u + e, contacts)
+        if fw.contacts != fw0.contacts:
+            return None
+        D[:, c] = J @ (fw.a - fw0.a) / step
+    try:
+        du = np.linalg.solve(D, np.concatenate(a_star) - acc)
+    except np.linalg.LinAlgError:
+        return None
+    out = np.array(u, dtype=float)
+    out[cols] += du
+    return out
+
+
+def next_foothold(
+    nominal: NominalTrajectory, model: ContactDynamics, leg: str, segment: int, lookahead: int
+) -> float | None:
+    """The x [m] of the plan's next touchdown of ``leg`` that ends ``segment`` or one of the ``lookahead``
+    segments after it (the foot's centre at the touchdown), or None."""
+    n = model.nv
+    for s in range(segment, min(segment + lookahead, len(nominal.segments) - 1) + 1):
+        b = nominal.segments[s][1]
+        if nominal.steps[b - 1].landing == leg:
+            model.update_kinematics(nominal.states[b][:n], nominal.states[b][n:])
+            return float(model.foot_position(leg)[0])
+    return None
+
+
+class SwingClearance:
+    """A swing foot lifted over the next riser's corner between it and its landing tread.
+
+    The plan's swing clears the terrain on the plan's clock; the executed foot, tracked on that clock from
+    a body that flies a different flight, passes a riser lower or sooner and clips its top corner (the
+    front feet's stumbles in flight on the rough boards: docs/experiments.md E5, round 6). Here, for every
+    free foot, through the terrain's own queries only (:meth:`Terrain.risers`, :meth:`Terrain.height`):
+
+    * **which riser**: the foot's landing tread is the one of the plan's next touchdown of that leg
+      (:func:`next_foothold`, moved along its tread clear of risers by :func:`riser_clear_foothold`, as
+      :class:`FootPlacement` aims it); the riser is the first vertical face (taller than 1 mm) strictly
+      between the foot's centre ``x_f`` and that tread, in the direction the foot moves toward it. A foot that
+      does not move toward its tread, or has no riser before it, is left alone;
+    * **the check**: at its present horizontal speed ``x_f'`` the foot reaches the corner ``(x_r, z_r)``
+      (``z_r`` the face's top) in ``T = (x_r - x_f) / x_f'``; its sphere (radius ``r``) clears the corner by
+      ``clearance_margin`` ``d`` when its centre passes above the circle of radius ``r + d`` about the corner:
+      at the three points of it ``x_r - (r + d)``, ``x_r - (r + d) / sqrt 2`` and ``x_r`` the centre must be at
+      least ``z_r``, ``z_r + (r + d) / sqrt 2`` and ``z_r + r + d`` high. With its present vertical velocity and
+      acceleration under the present torques the centre is at ``z_f + z_f' T_i + z_f'' T_i^2 / 2`` at each
+      point's time ``T_i``;
+    * **the lift**: once the corner is less than ``clearance_window`` ahead (``T``), when a point ahead is
+      missed, the foot's vertical acceleration is raised to the least one that meets every point ahead,
+      ``max_i 2 (z_i - z_f - z_f' T_i) / T_i^2``, its horizontal acceleration kept (at most
+      ``placement_accel`` in all); the leg's joints take it (:func:`_foot_acceleration_torques`), the other
+      leg keeps its torques. A foot that clears is left alone.
+
+    Attributes:
+        steps: Steps with a lifted foot (a counter).
+    """
+
+    def __init__(self, model: ContactDynamics, nominal: NominalTrajectory, options: ExecutionOptions) -> None:
+        self.model = model
+        self.nominal = nominal
+        self.options = options
+        self.data = model.model.createData()
+        self.steps = 0
+        self._treads: dict[tuple[str, int], float | None] = {}
+
+    def tread(self, leg: str, segment: int) -> float | None:
+        """The x [m] of ``leg``'s landing target on its next planned tread (class docstring), or None."""
+        key = (leg, segment)
+        if key not in self._treads:
+            cd = self.model
+            x = next_foothold(self.nominal, cd, leg, segment, self.options.lookahead)
+            self._treads[key] = (
+                None if x is None else riser_clear_foothold(cd.terrain, x, cd.foot_radius, self.options.riser_margin)
+            )
+        return self._treads[key]
+
+    def corner(self, x_f: float, x_t: float) -> tuple[float, float] | None:
+        """``(x_r, z_r)`` of the first riser strictly between ``x_f`` and ``x_t`` [m] in the direction from one
+        to the other (its top), or None."""
+        faces = [f for f in self.model.terrain.risers(min(x_f, x_t), max(x_f, x_t)) if f[2] - f[1] > 1e-3]
+        faces = [f for f in faces if min(x_f, x_t) < f[0] < max(x_f, x_t)]
+        if not faces:
+            return None
+        f = faces[0] if x_t > x_f else faces[-1]
+        return float(f[0]), float(f[2])
+
+    def lift(self, p: FloatArray, pv: FloatArray, acc: FloatArray, x_t: float) -> float | None:
+        """The vertical acceleration [m/s^2] that clears the next corner (class docstring), or None (clear, or
+        nothing to clear within ``clearance_window``)."""
+        o = self.options
+        c = self.corner(float(p[0]), x_t)
+        if c is None:
+            return None
+        x_r, z_r = c
+        sgn = 1.0 if x_t > p[0] else -1.0
+        speed = sgn * float(pv[0])
+        if speed <= 0.0 or sgn * (x_r - float(p[0])) > o.clearance_window * speed:
+            return None
+        d = self.model.foot_radius + o.clearance_margin
+        s2 = d / math.sqrt(2.0)
+        need = -math.inf
+        for ahead, height in ((d, z_r), (s2, z_r + s2), (0.0, z_r + d)):
+            T = contact_time(sgn * (x_r - sgn * ahead - float(p[0])), speed, sgn * float(acc[0]))
+            if not 0.0 < T < math.inf:
+                continue
+            if float(p[1]) + float(pv[1]) * T + 0.5 * float(acc[1]) * T * T >= height:
+                continue
+            need = max(need, 2.0 * (height - float(p[1]) - float(pv[1]) * T) / (T * T))
+        return None if need == -math.inf else need
+
+    def torques(self, y: FloatArray, u: FloatArray, contacts: tuple[Contact, ...], segment: int) -> FloatArray | None:
+        """``u`` with a swing foot lifted over its next riser (class docstring), or None (no foot to lift)."""
+        cd, data, o = self.model, self.data, self.options
+        pin = cd._pin
+        n = cd.nv
+        q, v = y[:n], y[n:]
+        down = {c.leg for c in contacts}
+        free = [leg for leg in LEGS if leg not in down]
+        targets = {leg: self.tread(leg, segment) for leg in free}
+        if all(x is None for x in targets.values()):
+            return None
+        fw0 = None
+        out = None
+        rf = pin.LOCAL_WORLD_ALIGNED
+        for leg in free:
+            x_t = targets[leg]
+            if x_t is None:
+                continue
+            if fw0 is None:
+                fw0 = _foot_state(cd, data, q, v, u, contacts)
+            fid = cd.foot_id[leg]
+            p = data.oMf[fid].translation[0:3:2]
+            pv = pin.getFrameVelocity(cd.model, data, fid, rf).linear[0:3:2]
+            acc = pin.getFrameClassicalAcceleration(cd.model, data, fid, rf).linear[0:3:2]
+            az = self.lift(p, pv, acc, x_t)
+            if az is None:
+                continue
+            a_star = np.array((float(acc[0]), az))
+            norm = float(np.linalg.norm(a_star))
+            if norm > o.placement_accel:
+                a_star *= o.placement_accel / norm
+            Jf = pin.getFrameJacobian(cd.model, data, fid, rf)[0:3:2]
+            lifted = _foot_acceleration_torques(cd, q, v, u, contacts, fw0, Jf, acc, leg, a_star)
+            if lifted is not None:
+                u, out = lifted, lifted
+                fw0 = None  # the other foot's accelerations under the new torques
+                self.steps += 1
+        return out
+
+
 def friction_safe_share(
     model: ContactDynamics,
     q: FloatArray,
@@ -1978,14 +2473,16 @@ def execute(
     robot = perturbed_robot(problem.robot, error)
     if method == "open_loop":
         return execute_open_loop(problem, nominal, robot, options)
-    if method in ("tvlqr", "tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement"):
+    if method in TRACKERS:
         if gains is None:
             raise InvalidValueError("gains", None, "the plan's TVLQR gains (tracking_gains)")
         run = {
             "tvlqr": execute_tvlqr,
             "tvlqr_touchdown": execute_tvlqr_touchdown,
             "tvlqr_stance": execute_tvlqr_stance,
-        }.get(method, execute_tvlqr_placement)
+            "tvlqr_placement": execute_tvlqr_placement,
+            "tvlqr_landing": execute_tvlqr_landing,
+        }.get(method, execute_tvlqr_clearance)
         return run(problem, nominal, gains, robot, perturbation, rng, options)
     if method == "primitives":
         return execute_primitives(problem, nominal, robot, perturbation, rng, options)
