@@ -48,6 +48,10 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
     # round 7 (corridor): fold moves in place of a share of the posture moves (planners/ts_rrt.py, "Fold moves")
     "free + clearance + fold": ({"task_sampler": "free"}, {"null_space": "clearance", "fold_fraction": "0.5"}),
     "free + clearance + fold 1": ({"task_sampler": "free"}, {"null_space": "clearance", "fold_fraction": "1"}),
+    "free + clearance + fold on block": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_on_block": "1"},
+    ),
     "free + clearance + fold + follow": (
         {"task_sampler": "free"},
         {"null_space": "clearance", "fold_fraction": "0.5", "follow_fraction": "1"},

@@ -176,7 +176,9 @@ One iteration (``ptc`` is checked before every controller command):
    ``a``, the hand advances one link along its own heading. A fold the chain has made behind its hand (a
    U-turn in the strip) thus travels toward the base as the hand advances, the links behind the hand
    following its path, and nothing in the chain's shape sweeps sideways; where the chain is straight from
-   ``a`` to the hand the move would change nothing, and the posture move is made. It needs only the joint order of a planar revolute chain
+   ``a`` to the hand the move would change nothing, and the posture move is made. With ``fold_on_block``
+   (default 0: off) a fold move follows, instead, a posture move blocked at its first step: the fold where the
+   null space has no room for another posture. It needs only the joint order of a planar revolute chain
    (read from the task Jacobian as for follow-the-leader commands; else off), no geometry.
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
@@ -358,6 +360,9 @@ class TSRRTOptions:
             relative joint angles behind ``a`` shifted one joint toward the base; module docstring, "Fold
             moves") [-]. Needs a controller with ``configuration_command`` and a task Jacobian of a planar
             chain of revolute joints ordered from its base (checked at setup; else off); 0 turns it off.
+        fold_on_block: Probability that a posture move blocked at its first step is followed by a fold move from
+            the same node (the posture's null space has no room there: a random posture in a passage a few links
+            wide sweeps links into its walls) [-]; the same needs as ``fold_fraction``; 0 turns it off.
         window_fraction: Probability that an extension moves only a random *joint window*, the
             last ``L`` of the ``n_q`` joint coordinates with ``L`` uniform in ``p + 1 .. n_q``
             (the others held), instead of the controller's all-joint command [-]; needs a
@@ -424,6 +429,7 @@ class TSRRTOptions:
     domain_radius: float = 0.1
     posture_step: float = 0.5
     fold_fraction: float = 0.0
+    fold_on_block: float = 0.0
     window_fraction: float = 0.5
     window_retries: int | None = 1
     follow_fraction: float = 0.0
@@ -462,6 +468,8 @@ class TSRRTOptions:
             raise InvalidValueError("posture_step", self.posture_step, "a finite state distance >= 0 (0: off)")
         if not (0.0 <= self.fold_fraction <= 1.0):
             raise InvalidValueError("fold_fraction", self.fold_fraction, "a probability in [0, 1]")
+        if not (0.0 <= self.fold_on_block <= 1.0):
+            raise InvalidValueError("fold_on_block", self.fold_on_block, "a probability in [0, 1]")
         if not (0.0 <= self.window_fraction <= 1.0):
             raise InvalidValueError("window_fraction", self.window_fraction, "a probability in [0, 1]")
         if self.window_retries is not None and not (
@@ -1167,7 +1175,7 @@ class TSRRT(TreePlanner):
 
     def _fold_applies(self) -> bool:
         """Whether fold moves run: the option, ``configuration_command`` and a planar chain's Jacobian."""
-        if self.options.fold_fraction <= 0 or self._configuration_command is None:
+        if max(self.options.fold_fraction, self.options.fold_on_block) <= 0 or self._configuration_command is None:
             return False
         ok = self._planar_chain_jacobian()
         if not ok:
@@ -1492,6 +1500,11 @@ class TSRRT(TreePlanner):
             return -1
         new = self._configuration_step(node, x, x + dx * (self.options.posture_step / norm))
         if new < 0 and self.tree_size == size:  # blocked too: a failure of the node
+            after = self.options.fold_on_block
+            if self._fold_ok and after > 0 and (after >= 1 or self.rng.random() < after):  # a fold move instead
+                folded = self._fold_move(node)
+                if folded is not None:
+                    return folded
             self._blocked(node)
         return new
 

@@ -1,6 +1,7 @@
 """TS-RRT's fold moves (issue 33, round 7), tested by properties and invariants with fixed seeds and call budgets.
 
-* the option is validated, and off by default (no fold move, no random draw for one);
+* the options are validated, and off by default (no fold move, no random draw for one);
+* with ``fold_on_block`` a fold move follows only a posture move blocked at its first step;
 * the target of a fold move is the chain with link ``a`` taken out and a straight link added at the
   hand: the chain beyond joint ``a`` translated back by link ``a``'s vector, the hand one link further
   along its heading (the chain's joint positions, by forward kinematics);
@@ -44,11 +45,12 @@ def _solve(setup, params, budget):
     return planner
 
 
-def test_fold_fraction_is_validated():
-    for bad in (-0.1, 1.5, math.nan):
-        with pytest.raises(InvalidValueError, match="fold_fraction"):
-            TSRRTOptions(fold_fraction=bad)
-    assert TSRRTOptions().fold_fraction == 0.0
+def test_fold_options_are_validated():
+    for key in ("fold_fraction", "fold_on_block"):
+        for bad in (-0.1, 1.5, math.nan):
+            with pytest.raises(InvalidValueError, match=key):
+                TSRRTOptions(**{key: bad})
+    assert TSRRTOptions().fold_fraction == 0.0 and TSRRTOptions().fold_on_block == 0.0
 
 
 def test_fold_moves_are_off_by_default(corridor20):
@@ -94,9 +96,39 @@ def test_a_fold_move_takes_link_a_out_and_adds_a_straight_link_at_the_hand(corri
     assert checked >= 30
 
 
+def test_a_fold_on_block_follows_only_a_blocked_posture_move(corridor20):
+    _, setup = corridor20
+    planner = _planner(setup, {"seed": 4, "fold_on_block": "1"})
+    events = []  # ("step", added a node) of every configuration-space step, ("fold",) of every fold move asked
+    step, fold = planner._configuration_step, planner._fold_move
+
+    def recorded_step(parent, x, target):
+        size = planner.tree_size
+        out = step(parent, x, target)
+        events.append(("step", planner.tree_size > size))
+        return out
+
+    def recorded_fold(node):
+        events.append(("fold",))
+        return fold(node)
+
+    planner._configuration_step, planner._fold_move = recorded_step, recorded_fold
+    setup.solve(check_budget(300))
+    assert planner.last_error is None and planner.stats["fold moves"] > 0
+    folds = [k for k, e in enumerate(events) if e[0] == "fold"]
+    assert all(events[k - 1] == ("step", False) for k in folds)  # right after the posture move's blocked step
+    blocked_postures = sum(1 for k, e in enumerate(events[:-1]) if e == ("step", False) and events[k + 1] == ("fold",))
+    assert blocked_postures == len(folds) >= planner.stats["fold moves"]
+    assert_tree_replays(setup, planner)
+
+
 def test_fold_moves_are_off_without_a_planar_chain(corridor20):
     _, setup = corridor20
     planner = _planner(setup, {"seed": 3, "fold_fraction": "1"})
+    planner._planar_chain_jacobian = lambda: False
+    setup.solve(check_budget(200))
+    assert not planner._fold_ok and planner.stats["fold moves"] == 0 and planner.stats["posture moves"] > 0
+    planner = _planner(setup, {"seed": 3, "fold_on_block": "1"})
     planner._planar_chain_jacobian = lambda: False
     setup.solve(check_budget(200))
     assert not planner._fold_ok and planner.stats["fold moves"] == 0 and planner.stats["posture moves"] > 0
@@ -112,3 +144,17 @@ def test_fold_moves_grow_a_valid_tree_that_re_propagates_and_repeats(corridor20)
         trees.append((planner.X.view.copy(), planner.parent.view.copy(), planner.U.view.copy()))
     for x, y in zip(trees[0], trees[1], strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def test_fold_moves_solve_a_corridor_seed_the_planner_without_them_does_not():
+    """OMPL's corridor, N = 50, development seed 2 (benchmarks/ts_rrt_sampler_probe.py: solved in 665 checks with
+    fold_fraction = 0.5, unsolved in 8000 without, the best node 0.117 m from the goal): 1000 checks."""
+    setup = make_setup(make_problem("corridor", {"n_links": "50"}))
+    solved = {}
+    for fold in ("0.5", "0"):
+        planner = _solve(setup, {"seed": "2", "fold_fraction": fold}, 1000)
+        solved[fold] = setup.haveExactSolutionPath()
+        if fold != "0":
+            assert planner.stats["fold moves"] > 0
+            assert_tree_replays(setup, planner)
+    assert solved == {"0.5": True, "0": False}

@@ -63,6 +63,12 @@ _DOCS = {
         0.0,
         1.0,
     ),
+    "fold_on_block": (
+        "float",
+        "probability that a posture move blocked at its first step is followed by a fold move (planar chains; 0: off)",
+        0.0,
+        1.0,
+    ),
     "window_fraction": (
         "float",
         "probability that an extension moves only a random window of the last joints (others held)",
