@@ -143,6 +143,9 @@ class EmbeddedMetric:
             if not octagon:
                 self.tree_period[col : col + b - a] = self.period[a:b]
         self._tree_angles = np.flatnonzero(self.tree_period > 0)
+        #: the k-d tree's ``boxsize``: None without a periodic coordinate (scipy's periodic query, with a
+        #: period of 0 on every axis, takes the same neighbours about a third slower on a double integrator)
+        self.tree_boxsize = self.tree_period if self._tree_angles.size else None
         self._parts = [
             [(c, abs(float(scale[c])), bool(self.periodic[c])) for c in range(p.start, p.stop)] for p in metric.parts
         ]
@@ -370,7 +373,7 @@ class KDNearestNeighbors:
             return
         data = self.embedding.tree_coords(self._w.view[ids])
         self._tree = _KDTree(
-            data, leafsize=16, balanced_tree=False, compact_nodes=False, boxsize=self.embedding.tree_period
+            data, leafsize=16, balanced_tree=False, compact_nodes=False, boxsize=self.embedding.tree_boxsize
         )
         self._tree_ids = ids
         self.rebuilds += 1
@@ -471,7 +474,8 @@ class KDNearestNeighbors:
             cand = (
                 ids
                 if not math.isfinite(radius)
-                else ids[np.asarray(self._tree.query_ball_point(Zq[q], radius, p=1), dtype=np.intp)]
+                # sorted: scipy leaves a single point's ball unsorted, and argmin below needs index order
+                else ids[np.sort(np.asarray(self._tree.query_ball_point(Zq[q], radius, p=1), dtype=np.intp))]
             )
             if cand.size == 0:
                 continue

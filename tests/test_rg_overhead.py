@@ -129,6 +129,25 @@ def test_ties_go_to_the_lowest_index_whatever_the_rebuild_rule(rule):
     assert kd.rebuilds >= 1
 
 
+def test_ties_in_a_ball_search_go_to_the_lowest_index():
+    """A query the tree cannot certify with its candidates is settled by a ball search: scipy returns a
+    single point's ball unsorted, so of the points stored six times over the lowest index must still win."""
+    pytest.importorskip("scipy")
+    em, lo, hi = _acrobot_metric()
+    kd = KDNearestNeighbors(em, candidates=1, min_tail=0, tail_factor=0.01, rebuild_rule="sqrt")
+    rng = np.random.default_rng(SEED)
+    pts = rng.uniform(lo, hi, (400, 4))
+    copies = np.vstack([pts[rng.permutation(len(pts))] for _ in range(6)])  # each point at six indices
+    kd.extend(copies)
+    kd.nearest_many(pts[:1])  # builds the tree over every point (too many points for the small brute force)
+    assert kd.rebuilds == 1
+    idx, dist = kd.nearest_many(pts)
+    assert kd.ball_searches > 0
+    D = em.distance(copies[None], pts[:, None])
+    np.testing.assert_array_equal(idx, np.argmin(D, axis=1))  # the first (lowest) index of the equal copies
+    np.testing.assert_array_equal(dist, 0.0)
+
+
 def test_work_rule_rebuilds_by_the_queries_it_pays_for():
     """Few queries per stored point: fewer rebuilds than the sqrt rule; many: it still rebuilds."""
     pytest.importorskip("scipy")
