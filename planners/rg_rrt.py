@@ -513,6 +513,7 @@ class RGRRT(TreePlanner):
         # extension propagated past the node and did not keep, the node's first state of that control
         self._next_state: dict[int, tuple[FloatArray, bool, FloatArray]] = {}
         self._layouts: dict[int, tuple[NDArray[np.intp], NDArray[np.int64], NDArray[np.intp]]] = {}
+        self._other_rows: dict[tuple[int, int], NDArray[np.intp]] = {}
         # extrapolated sets: None while the first sets are compared with their extrapolation, then on or off
         opts = self.options
         check = opts.extrapolate_sets and opts.path_points and self.reach_steps >= 3
@@ -843,9 +844,20 @@ class RGRRT(TreePlanner):
             if self._extrapolate is None:
                 self._check_extrapolation(x, seq, ok)
         if self.options.path_points:
-            rows, steps, slot = self._path_layout(n_u)
-            states = seq[rows].reshape(-1, sysm.dim)
-            valid = ok[rows].reshape(-1)
+            self.stats["set propagations"] += sysm.propagations - p0
+            # the layout's points (path_layout) that are valid and differ from the node, gathered in one go
+            # from the (steps, controls) rows: a point equal to its own node reaches nothing (and would tie
+            # with it), so it is dropped
+            flat, steps, slot = self._path_layout(n_u)
+            S = seq.reshape(-1, sysm.dim)
+            keep = (ok.reshape(-1) & (S != x).any(axis=1))[flat]
+            if keep.all():
+                states = S[flat]
+            else:
+                sel = np.flatnonzero(keep)
+                if sel.size == 0:
+                    return -1
+                states, steps, slot = S[flat[sel]], steps[sel], slot[sel]
             controls = U[slot]
             if offset:
                 slot = slot + offset
@@ -854,13 +866,13 @@ class RGRRT(TreePlanner):
             steps = np.full(n_u, K, dtype=np.int64)
             slot = np.arange(offset, offset + n_u)
             controls = U
-        self.stats["set propagations"] += sysm.propagations - p0
-        # a point equal to its own node reaches nothing (and would tie with it): drop it
-        keep = valid & (states != x).any(axis=1)
-        if not keep.all():
-            if not keep.any():
-                return -1
-            states, controls, steps, slot = states[keep], controls[keep], steps[keep], slot[keep]
+            self.stats["set propagations"] += sysm.propagations - p0
+            # a point equal to its own node reaches nothing (and would tie with it): drop it
+            keep = valid & (states != x).any(axis=1)
+            if not keep.all():
+                if not keep.any():
+                    return -1
+                states, controls, steps, slot = states[keep], controls[keep], steps[keep], slot[keep]
         hit, hit_d = self._goal_hit(states) if self.options.goal_check_reachable else (-1, math.inf)
         ids = self.index.add_reachable(node, states, controls, steps)
         self._slot.extend(slot.tolist())
@@ -873,9 +885,9 @@ class RGRRT(TreePlanner):
             if predicted or node in self._step2:  # the real states after two steps, a row per slot
                 rows2 = seq[1] if predicted else np.full((n_u, sysm.dim), np.nan)
                 before = self._step2.get(node)
-                if before is None:
+                if before is None and offset:
                     before = np.full((offset, sysm.dim), np.nan)
-                self._step2[node] = np.vstack((before, rows2)) if len(before) else rows2.copy()
+                self._step2[node] = rows2.copy() if before is None or not len(before) else np.vstack((before, rows2))
         if hit >= 0:
             self._use(int(ids[hit]))
             u, k = controls[hit], int(steps[hit])
@@ -952,35 +964,43 @@ class RGRRT(TreePlanner):
         if ahead is not None:
             y, y_ok, u_ahead = ahead
             i = self._row_of(U, u_ahead)
-        seq = np.full((K, n_u, dim), np.nan)
-        ok = np.zeros((K, n_u), dtype=bool)
+        seq = np.empty((K, n_u, dim))
         clock = time.perf_counter
         t0 = clock()
-        if i >= 0:
-            others = np.delete(np.arange(n_u), i)
-            if others.size:
+        stats = self.stats
+        if i < 0:  # the usual case: every control two steps from the node, its states checked in step order
+            seq[0] = sysm.propagate_batch(x, U)
+            seq[1] = sysm.propagate_batch(seq[0], U)
+            seq[2:] = self._extrapolate_from(x, seq[0], seq[1])
+            stats["extrapolated points"] += (K - 2) * n_u
+            t1 = clock()
+            v = np.asarray(sysm.is_valid_batch(seq.reshape(-1, dim)), dtype=bool)
+            ok = np.logical_and.accumulate(v.reshape(K, n_u), axis=0)
+        else:  # row i's first state is the ahead state: the others propagated, row i from it when it is valid
+            others = self._others(n_u, i)
+            if n_u > 1:
                 seq[0, others] = sysm.propagate_batch(x, U[others])
             seq[0, i] = y
-            self.stats["reused path states"] += 1
-            rows = np.arange(n_u) if y_ok else others
-        else:
-            seq[0] = sysm.propagate_batch(x, U)
-            rows = np.arange(n_u)
-        if rows.size:
-            seq[1, rows] = sysm.propagate_batch(seq[0, rows], U[rows])
-            seq[2:, rows] = self._extrapolate_from(x, seq[0, rows], seq[1, rows])
-            self.stats["extrapolated points"] += (K - 2) * int(rows.size)
-        t1 = clock()
-        if rows.size:
-            first = rows if i < 0 or not y_ok else others  # the ahead state's validity is known
-            flat = np.concatenate((seq[0, first], seq[1:, rows].reshape(-1, dim)))
-            v = np.asarray(sysm.is_valid_batch(flat), dtype=bool)
-            valid = np.zeros((K, n_u), dtype=bool)
-            if i >= 0 and y_ok:
-                valid[0, i] = True
-            valid[0, first] = v[: len(first)]
-            valid[1:, rows] = v[len(first) :].reshape(K - 1, len(rows))
-            ok = np.logical_and.accumulate(valid, axis=0)
+            stats["reused path states"] += 1
+            rows: Any = slice(None) if y_ok else others  # the controls propagated a second step
+            n_rows = n_u if y_ok else n_u - 1
+            if not y_ok:
+                seq[1:, i] = np.nan  # not propagated (see _step2_row)
+            if n_rows:
+                seq[1, rows] = sysm.propagate_batch(seq[0, rows], U[rows])
+                seq[2:, rows] = self._extrapolate_from(x, seq[0, rows], seq[1, rows])
+                stats["extrapolated points"] += (K - 2) * n_rows
+            t1 = clock()
+            ok = np.zeros((K, n_u), dtype=bool)
+            if n_rows:
+                # the ahead state's validity is known: the others' first states, then steps 2 .. K of the rows
+                flat = np.concatenate((seq[0, others], seq[1:, rows].reshape(-1, dim)))
+                v = np.asarray(sysm.is_valid_batch(flat), dtype=bool)
+                valid = np.zeros((K, n_u), dtype=bool)
+                valid[0, i] = y_ok
+                valid[0, others] = v[: n_u - 1]
+                valid[1:, rows] = v[n_u - 1 :].reshape(K - 1, n_rows)
+                ok = np.logical_and.accumulate(valid, axis=0)
         self.timing["propagation"] += t1 - t0
         self.timing["validity"] += clock() - t1
         return seq, ok
@@ -1031,9 +1051,10 @@ class RGRRT(TreePlanner):
 
         The points are the states after ``K`` steps of every control first (so the first points
         of a node are its thesis set when valid), then after ``first .. K - 1`` steps (``first``:
-        the setup's minimum control duration; shorter edges would break its bounds). Returns the
-        rows of :func:`propagate_reachable_path`'s ``(steps, controls)`` output in that order, each
-        point's duration [steps] and its control's slot ``0 .. n_u - 1``.
+        the setup's minimum control duration; shorter edges would break its bounds). Returns each
+        point's row in :func:`propagate_reachable_path`'s ``(steps, controls)`` output flattened to
+        ``(steps * controls, n)`` (step ``j``, control ``i``: row ``(j - 1) n_u + i``), in that order, its
+        duration [steps] and its control's slot ``0 .. n_u - 1``.
         """
         layout = self._layouts.get(n_u)
         if layout is None:
@@ -1042,7 +1063,8 @@ class RGRRT(TreePlanner):
             K = self.reach_steps
             first = min(max(sysm.min_steps, 1), K)
             order = np.array([K, *range(first, K)], dtype=np.int64)
-            layout = (order - 1, np.repeat(order, n_u), np.tile(np.arange(n_u), len(order)))
+            flat = ((order - 1)[:, None] * n_u + np.arange(n_u)).reshape(-1).astype(np.intp)
+            layout = (flat, np.repeat(order, n_u), np.tile(np.arange(n_u), len(order)))
             for a in layout:
                 a.flags.writeable = False  # shared by every node with n_u controls
             self._layouts[n_u] = layout
@@ -1070,6 +1092,20 @@ class RGRRT(TreePlanner):
         if rest is not None:
             seq[:, rest], ok[:, rest] = paths[0]
         return seq, ok, (paths[-1] if tail_steps > 0 else None)
+
+    def _others(self, n_u: int, i: int) -> Any:
+        """The rows ``0 .. n_u - 1`` but ``i``: a slice when ``i`` is the first or the last (a view, no index
+        array), otherwise an index array cached per ``(n_u, i)``."""
+        if i == 0:
+            return slice(1, n_u)
+        if i == n_u - 1:
+            return slice(0, n_u - 1)
+        key = (n_u, i)
+        rows = self._other_rows.get(key)
+        if rows is None:
+            rows = self._other_rows[key] = np.delete(np.arange(n_u), i)
+            rows.flags.writeable = False
+        return rows
 
     def _row_of(self, U: FloatArray, u: FloatArray) -> int:
         """The first row of ``U`` equal to ``u`` (-1: none); the node controls' rows from a dictionary."""
