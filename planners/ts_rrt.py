@@ -70,9 +70,13 @@ One iteration (``ptc`` is checked before every controller command):
    both within ``rho`` of ``y_i`` and ``y``, the nearest by the larger of the two distances, if
    there is one), with a domain radius that follows the node domain's rule: ``domain_radius`` at the
    first failure, halved at every further one, doubled at every extension from a node of the source
-   toward a sample of the target that adds a node (open again above ``16 domain_radius``). A node
+   toward a sample of the target that ends at a node holding the sample (open again above
+   ``16 domain_radius``); an extension that adds nodes but ends where the regions shut the sample out
+   (a hand sliding along the obstacle it is pressed against) is a failure of its start. A node
    ``j`` then holds a sample ``y'`` only if ``||y_j - y'||`` is within its own domain and within the
-   radius of every record whose source holds ``y_j`` and whose target holds ``y'``: a few failures
+   radius of every record whose source holds ``y_j`` and whose target holds ``y'`` (with a
+   ``task_visible`` hook a source holds only the nodes that see its centre: a ball wider than a thin
+   obstacle does not reach behind it): a few failures
    of the nodes of one neighbourhood toward one region shut the whole neighbourhood's domains for
    samples there (nodes nearer to the sample than the record's radius keep it), and the samples go
    to the nearest node outside it (counter ``region-held samples``: samples whose nearest node's own
@@ -397,9 +401,11 @@ class TSRRTOptions:
             node as without a hook); ``task_visibility`` includes it. Default off.
         failure_radius: Radius ``rho`` of the *failure regions* [task-space units]: a failed extension from a
             node toward a sample shrinks, beside the node's own dynamic domain, the domain of every node whose
-            task value is within ``rho`` of the failed node's for the samples within ``rho`` of the failed sample
-            (module docstring, step 3, "Failure regions"); needs ``domain_radius > 0``; 0 turns it off (the
-            default: the trees of the planner without it).
+            task value is within ``rho`` of the failed node's (and sees it, with a ``task_visible`` hook) for the
+            samples within ``rho`` of the failed sample (module docstring, step 3, "Failure regions"); needs
+            ``domain_radius > 0``; 0 turns it off (the default: the trees of the planner without it). Off by
+            default: on OMPL's constricted problem it solved no more development seeds (docs/experiments.md E1,
+            round 7).
         goal_point: The task-space point sampled by the goal bias [task-space units]; None: from
             the goal (see the module docstring, "Goals").
         min_progress: A command that brings the task value closer to the sample by less than
@@ -777,19 +783,32 @@ class TSRRT(TreePlanner):
         """The nodes' domain radii for the sample ``y`` with the failure regions (module docstring, step 3).
 
         ``min(domain_j, r_k)`` over the records ``k`` whose target holds ``y`` (``||y - b_k|| <= rho``)
-        and whose source holds node ``j``'s task value (``||y_j - a_k|| <= rho``); None when no record's
-        target holds ``y`` (the nodes' own domains apply).
+        and whose source holds node ``j``'s task value (``||y_j - a_k|| <= rho`` and, with a ``task_visible``
+        hook, the segment from ``y_j`` to ``a_k`` free); None when no record's target holds ``y`` (the nodes'
+        own domains apply).
         """
         if not (self._regions and self._fail_to.size):
             return None
         rho2 = self.options.failure_radius**2
         to = self._fail_to.view - y
-        near = np.flatnonzero(np.einsum("ij,ij->i", to, to) <= rho2)
-        if not near.size:
+        near = np.flatnonzero((np.einsum("ij,ij->i", to, to) <= rho2) & np.isfinite(self._fail_radius.view))
+        if not near.size:  # (an open record bounds nothing)
             return None
         Y = self.nn.points.view
-        src = Y[:, None, :] - self._fail_from.view[near][None, :, :]  # (n, m, p)
+        centres = self._fail_from.view[near]
+        src = Y[:, None, :] - centres[None, :, :]  # (n, m, p)
         inside = np.einsum("ijk,ijk->ij", src, src) <= rho2
+        if self.task_visible is not None:  # a source holds only the nodes that see its centre
+            for k in range(len(near)):
+                idx = np.flatnonzero(inside[:, k])
+                if idx.size:
+                    seen = np.asarray(self.task_visible(Y[idx], centres[k]), dtype=bool).reshape(-1)
+                    if seen.shape != idx.shape:
+                        raise PlannerError(
+                            f"{self.getName()}: the task_visible hook returned {seen.size} values for {idx.size} "
+                            "task values"
+                        )
+                    inside[idx[~seen], k] = False
         radii = np.where(inside, self._fail_radius.view[near][None, :], math.inf).min(axis=1)
         return np.minimum(self.domain.view, radii)
 
@@ -814,6 +833,22 @@ class TSRRT(TreePlanner):
         k = int(hits[0])
         r = float(self._fail_radius.view[k])
         self._fail_radius.view[k] = self.options.domain_radius if math.isinf(r) else r / DOMAIN_FACTOR
+
+    def _region_judged(self, start: int, end: int, y: FloatArray) -> None:
+        """An extension from ``start`` toward ``y`` added nodes and ended at ``end``: a success of the start's
+        regions if ``end`` holds ``y`` (its own domain and the failure regions), else a failure.
+
+        An extension that slides a hand along the obstacle it is pressed against adds a node (its first steps
+        are valid) and ends among the nodes whose regions are shut for ``y``: for the region it failed, and a
+        node that keeps doing so must stop winning ``y``'s region as a node whose extensions are blocked does.
+        """
+        domains = self._domains_for(y)
+        held = float(self.domain[end]) if domains is None else float(domains[end])
+        gap = self.nn.points[end] - y
+        if math.sqrt(float(gap @ gap)) <= held:
+            self._region_extended(start, y)
+        else:
+            self._region_failed(start, y)
 
     def _region_extended(self, node: int, y: FloatArray) -> None:
         """An extension from ``node`` toward ``y`` added a node: the records holding both double their radii."""
@@ -1376,13 +1411,13 @@ class TSRRT(TreePlanner):
             parent, node = node, self._add_node(x_new, y_new, node, cmd.control, k, d)
             if parent == i_near:
                 self._extended(parent)
-                if self._regions and not self._detouring:
-                    self._region_extended(parent, y_rand)
             if d <= self._threshold:
                 return node
             if k < cmd.steps:
                 break  # truncated by an obstacle
             x, y = x_new, y_new
+        if node != i_near and self._regions and not self._detouring:
+            self._region_judged(i_near, node, y_rand)
         return -1
 
     def _failed_at(self, node: int, ptc: Any) -> int:

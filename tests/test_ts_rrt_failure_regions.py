@@ -137,11 +137,12 @@ def test_every_extended_sample_goes_to_the_nearest_node_its_domain_and_regions_h
     setup.solve(check_budget(500))
     assert planner.last_error is None and len(chosen) > 50
     moved = 0
+    visible = planner.task_visible
     for i, y, Y, domain, A, B, R in chosen:
         held = domain.copy()
         for a, b, r in zip(A, B, R, strict=True):  # every record, one at a time
             if np.linalg.norm(y - b) <= rho:
-                inside = np.linalg.norm(Y - a, axis=1) <= rho
+                inside = (np.linalg.norm(Y - a, axis=1) <= rho) & visible(Y, a)  # the nodes that see its centre
                 held[inside] = np.minimum(held[inside], r)
         d = np.linalg.norm(Y - y, axis=1)
         ok = d <= held
@@ -152,3 +153,48 @@ def test_every_extended_sample_goes_to_the_nearest_node_its_domain_and_regions_h
     assert_tree_replays(setup, planner)
     again = _solve(setup, params, 500)
     assert all(np.array_equal(p, q) for p, q in zip(_tree(planner), _tree(again), strict=True))
+
+
+def test_an_extension_ending_where_the_regions_shut_the_sample_out_is_a_failure(constricted20):
+    _, setup = constricted20
+    planner = _solve(setup, {"seed": "1", "failure_radius": "0.05"}, 0)
+    r0 = planner.options.domain_radius
+    base = planner.nn.points[0].copy()
+    u = np.zeros(planner.system.control_dim)
+    for k in (1, 2, 5):  # nodes 1, 2, 3 at 0.03, 0.06 and 0.15 from node 0
+        planner._add_node(planner.X[0].copy(), base + np.array([0.03 * k, 0.0]), 0, u, 1, 1.0)
+    y = base + np.array([0.0, 0.08])
+    for _ in range(3):
+        planner._region_failed(0, y)  # node 0's neighbourhood (nodes 0 and 1) shut for y: radius r0 / 4
+    assert planner._fail_radius.view.tolist() == [r0 / 4]
+    # from node 2 (outside that source) an extension ending at node 1 (inside it, 0.085 from y): a failure
+    planner._region_judged(2, 1, y)
+    assert len(planner._fail_radius) == 2 and planner._fail_radius[1] == r0 and planner.stats["region failures"] == 4
+    planner._region_judged(2, 1, y)
+    assert planner._fail_radius[1] == r0 / 2
+    # ending at node 3 (no record's source holds it, its own domain open): a success, the record doubles
+    planner._region_judged(2, 3, y)
+    assert planner._fail_radius.view.tolist() == [r0 / 4, r0] and planner.stats["region failures"] == 5
+    planner.domain.view[3] = 0.05  # its own domain shut below its distance to y: a failure again
+    planner._region_judged(2, 3, y)
+    assert planner._fail_radius.view.tolist() == [r0 / 4, r0 / 2]
+
+
+def test_with_a_visibility_hook_a_source_holds_only_the_nodes_that_see_its_centre(constricted20):
+    problem, setup = constricted20
+    planner = _solve(setup, {"seed": "1", "failure_radius": "0.1"}, 0)
+    r0 = planner.options.domain_radius
+    u = np.zeros(planner.system.control_dim)
+    # the plate is [0.63, 1.0] x [0.065, 0.13] (base coordinates, N = 20): node 1 under it, node 2 above it
+    # (0.095 from node 1, within rho, behind the plate), node 3 beside node 1 (0.05 away, in sight)
+    for y in ((0.8, 0.05), (0.8, 0.145), (0.85, 0.05)):
+        planner._add_node(planner.X[0].copy(), np.array(y), 0, u, 1, 1.0)
+    hook = planner.task_visible
+    assert hook(planner.nn.points.view[2:4], planner.nn.points[1]).tolist() == [False, True]
+    target = np.array([0.8, 0.2])
+    for _ in range(3):
+        planner._region_failed(1, target)
+    dom = planner._domains_for(target)
+    assert dom[1] == dom[3] == r0 / 4 and np.isinf(dom[2])
+    planner.task_visible = None  # without the hook the ball alone: node 2 is held too
+    assert planner._domains_for(target)[2] == r0 / 4
