@@ -33,7 +33,8 @@ before it (``baseline_75eb8f8`` among the committed results) timed that one, so 
 with ``--settle``. The committed reports: ``SPEED.md`` (chaining) and ``settle/SPEED.md``, each
 beside a baseline run in ``baseline_<commit>/`` and ``baseline_<commit>_settle/``; and
 ``control_every_dev/k<k>/`` (the development walk with the controller every ``k`` integration
-steps, beside ``k1``).
+steps, beside ``k1``); ``side_by_side_<commit>/`` and ``side_by_side_<commit>_settle/`` (``--against``
+that commit).
 
 Outcome statistics: ``speed.json`` keeps each timed primitive's status and duration and each valid
 one's end velocities, and beside a baseline that has them too ``SPEED.md`` compares the two runs'
