@@ -152,8 +152,9 @@ def main(argv: list[str] | None = None) -> int:
     ou.setLogLevel(ou.LOG_WARN)
     baseline = load_baseline(args.baseline)
     rev = git("rev-parse", "--short", args.baseline).strip()
+    own = [f"planners/{name}.py" for name in MODULES]  # uncommitted edits of other planners are not RG-RRT's
     head = git("rev-parse", "--short", "HEAD").strip() + (
-        " + edits" if git("status", "--porcelain", "planners").strip() else ""
+        " + edits" if git("status", "--porcelain", *own).strip() else ""
     )
     seeds = [int(s) for s in args.seeds.split(",")]
     rows = []
