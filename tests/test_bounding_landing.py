@@ -6,16 +6,26 @@ itself when it is admissible and otherwise no farther from it than any admissibl
 dense sample; bounds whose landing foot slipped at touchdown before the landing correction
 (:meth:`TaskSpaceController._touchdown_rows`) are valid: a hind foot landing in flight on the
 rising ramp, overdue and swinging forward at 2 m/s onto it, and a front foot on the flat board.
+A chaining bound's body keeps the ground's pitch (``BoundPhases.pitch``): the ground's median slope
+(``FootTargets.ground_slope``) is an even ramp's and 0 beside a riser or a gap; a bound from the
+ramp whose front hip passed its 2.4 rad bound with the body held level is valid.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from ompl_taskspace.core.exceptions import InvalidValueError
+from ompl_taskspace.locomotion.bounding.bound_options import BoundOptions
+from ompl_taskspace.locomotion.bounding.bound_phases import BoundPhases
+from ompl_taskspace.locomotion.bounding.foot_targets import FootTargets
+from ompl_taskspace.locomotion.bounding.primitives import BoundingDynamics
 from ompl_taskspace.locomotion.bounding.task_space_control import impact_cone_velocity
+from ompl_taskspace.locomotion.bounding.terrain import gaps, slope, steps
 from ompl_taskspace.problems import make_problem
 
 
@@ -75,12 +85,90 @@ SLIPPED = [
 ]  # fmt: skip
 
 
+def _level_body(dyn: BoundingDynamics) -> BoundingDynamics:
+    """The same dynamics with the body's pitch target level (``ground_pitch`` false), as before the ground's pitch."""
+    return BoundingDynamics(
+        dyn.robot,
+        dyn.terrain,
+        dyn.checker,
+        dataclasses.replace(dyn.options, ground_pitch=False),
+        friction=dyn.contact.friction,
+        state_low=dyn.state_low,
+        state_high=dyn.state_high,
+    )
+
+
 @pytest.mark.parametrize(("terrain", "state", "u"), SLIPPED, ids=[c[0] for c in SLIPPED])
 def test_fast_landings_that_slipped_are_valid(terrain, state, u):
-    """The bound is valid: every touchdown's impulse inside the friction cone (the simulation's check)."""
-    dyn = make_problem("bounding", {"terrain": terrain}).dynamics
+    """The bound is valid: every touchdown's impulse inside the friction cone (the simulation's check).
+
+    With the body level, as the states were reached (the slope's hind foot lands from a level start; with
+    the ground's pitch the body pitching up by the ramp's 0.26 rad in the launch lands it again too fast).
+    """
+    dyn = _level_body(make_problem("bounding", {"terrain": terrain}).dynamics)
     x = np.array(state)
     assert dyn.contact.contacts_of(x[:7], x[7:]), "the state is a boundary state (feet on the ground)"
     res = dyn.simulate(x, np.array(u))
     assert res.status == "ok", res.status
     assert sum(kind == "touchdown" for _, kind, _ in res.events) == 2
+
+
+@pytest.mark.parametrize("angle", [-0.2, 0.1, math.radians(15.0), 0.4])
+def test_ground_slope_is_an_even_ramps_and_level_beside_a_riser_or_a_gap(angle):
+    base = make_problem("bounding", {"terrain": "flat"}).dynamics.foot_targets
+    ft = FootTargets(base.options, slope(0.2, 0.6, angle), base.contact, base.ik, base.q_low, base.q_high)
+    rng = np.random.default_rng(7)
+    for x0 in rng.uniform(0.2, 0.45, 20):  # windows on the ramp alone, 0.1-0.35 m long
+        assert ft.ground_slope(float(x0), float(x0) + rng.uniform(0.1, 0.35)) == pytest.approx(
+            math.tan(angle), abs=1e-9
+        )
+    assert ft.ground_slope(-0.4, 0.1) == 0.0  # the flat before the ramp
+    for terrain in (steps([0.5], [0.06]), steps([0.5], [-0.04]), gaps([0.5], [0.05])):
+        ft = FootTargets(base.options, terrain, base.contact, base.ik, base.q_low, base.q_high)
+        for x0 in np.arange(0.2, 0.5, 0.01):  # windows of 0.3 m with the riser or the gap inside
+            assert ft.ground_slope(float(x0), float(x0) + 0.3) == 0.0
+
+
+def _phases_pitch(terrain: str, state: list[float], settle: bool) -> float:
+    dyn = make_problem("bounding", {"terrain": terrain, "settle": "true" if settle else "false"}).dynamics
+    x = np.array(state)
+    contacts = dyn.contact.contacts_of(x[:7], x[7:])  # (updates the kinematics)
+    gaps_ = {leg: dyn.contact.gap(leg)[0] for leg in ("back", "front")}
+    phases = BoundPhases(dyn.options, dyn.contact, dyn.foot_targets, np.array((0.5, 0.5, 0.0)), contacts, gaps_)
+    return phases.pitch
+
+
+#: a boundary state on the ramp (the end of a valid chaining bound of a development walk, the body held level,
+#: its front hip at 1.73 rad 0.05 m lower above the ground than the hind one) and the parameters of a bound
+#: from it whose front hip passed its 2.4 rad bound in the double stance after the landing, the body held level
+FOLDED = (
+    [0.38779918003872155, 0.13141979434767484, -0.08477346468754555, -0.9069688751386794, 2.0490053881770893,
+     1.7333112942626838, -2.04329574825708, 0.2693569637744896, -0.0721453310103556, 0.035789015835551774,
+     1.9261269041575069, 0.6744308506703669, 1.4694346384530235, 1.2484723263694895],
+    [0.4279325413670974, 0.39717256115903754, 0.03382270165426024],
+)  # fmt: skip
+
+
+def test_a_chaining_bound_keeps_the_grounds_pitch():
+    state = FOLDED[0]
+    assert _phases_pitch("slope", state, settle=False) == pytest.approx(-math.radians(15.0), abs=1e-9)
+    assert _phases_pitch("slope", state, settle=True) == 0.0  # hop-and-settle bounds: level
+    flat_state = [0.0, state[1] - 0.0721, *state[2:]]  # (any state on level ground: level)
+    assert _phases_pitch("flat", flat_state, settle=False) == 0.0
+
+
+def test_a_bound_from_the_ramp_whose_front_hip_left_its_bound_is_valid():
+    """Valid with the ground's pitch; with the body level over the ramp the front hip passes its 2.4 rad bound."""
+    dyn = make_problem("bounding", {"terrain": "slope"}).dynamics
+    x, u = np.array(FOLDED[0]), np.array(FOLDED[1])
+    res = dyn.simulate(x, u, record=True)
+    assert res.status == "ok", res.status
+    assert max(s[5] for s in res.states) < dyn.q_high[5]
+    assert res.x[2] < -0.1  # the body pitched up toward the ramp's -0.26 rad
+    level = _level_body(dyn)
+    assert level.simulate(x, u).status == "out of bounds"
+
+
+def test_ground_pitch_is_validated():
+    with pytest.raises(InvalidValueError, match="ground_pitch"):
+        BoundOptions(ground_pitch=1)

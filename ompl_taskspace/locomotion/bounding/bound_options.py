@@ -91,6 +91,10 @@ class BoundOptions:
             ``x_hip + x' stance_time / 2 + placement_gain (x' - x'_d) + r_touchdown sin(u[2])`` of the
             hip at touchdown, ``x'_d = u[0] sin u[1]`` the bound's forward speed [s, s]: the stance
             leg sweeps about the vertical instead of braking (``u[2]`` shifts the foothold).
+        ground_pitch: Chaining bounds: the body's pitch target is the ground's (``-atan`` of its median
+            slope under and ahead of the body, :attr:`~ompl_taskspace.locomotion.bounding.bound_phases.BoundPhases.pitch`),
+            so that on a ramp both hips stand as high above the ground as on level ground; False: level
+            (0), as hop-and-settle bounds always are. On level ground, steps, gaps and boards the same.
         settle_speed, min_settle, max_settle: After both feet are down the bound ends once the
             body's vertical speed is below ``settle_speed`` [m/s] (with ``settle`` also its forward
             speed below twice that), at least ``min_settle``, at most ``max_settle`` [s] after the
@@ -138,6 +142,7 @@ class BoundOptions:
     touchdown_speed: float = 0.3
     stance_time: float = 0.08
     placement_gain: float = 0.03
+    ground_pitch: bool = True
     settle_speed: float = 0.08
     min_settle: float = 0.01
     max_settle: float = 0.15
@@ -162,8 +167,9 @@ class BoundOptions:
                 raise InvalidValueError(key, getattr(self, key), "a number >= 0")
         if not self.catch_pitch_weight >= 0:
             raise InvalidValueError("catch_pitch_weight", self.catch_pitch_weight, "a number >= 0")
-        if not isinstance(self.settle, bool):
-            raise InvalidValueError("settle", self.settle, "true or false")
+        for key in ("settle", "ground_pitch"):
+            if not isinstance(getattr(self, key), bool):
+                raise InvalidValueError(key, getattr(self, key), "true or false")
         if isinstance(self.control_every, bool) or not isinstance(self.control_every, int) or self.control_every < 1:
             raise InvalidValueError("control_every", self.control_every, "a positive whole number of integration steps")
         if self.collision_every < 1:

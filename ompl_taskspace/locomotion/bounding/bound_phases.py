@@ -7,8 +7,9 @@ which role and gives, every control step, the commands of the task-space control
 (:class:`~ompl_taskspace.locomotion.bounding.task_space_control.TaskSpaceController`):
 
 1. **launch** (both feet on the ground, fully actuated): the body velocity is driven to ``u[0]``
-   along the direction ``u[1]`` from the vertical (forward positive) and the pitch to level, with
-   body accelerations bounded so that the net ground force stays inside the friction cone. When a
+   along the direction ``u[1]`` from the vertical (forward positive) and the pitch to the ground's
+   (:attr:`BoundPhases.pitch`: chaining bounds keep the body parallel to the ground under and
+   ahead of it, hop-and-settle bounds level), with body accelerations bounded so that the net ground force stays inside the friction cone. When a
    leg has extended (to ``r_lift``, or ``min_stroke`` beyond its start length) and the body rises,
    or after ``max_push``, the push ends (:meth:`BoundPhases.end_push`): each foot first lifts
    straight up (``lift_height``, fast tracking, high enough to clear what is ahead of it; for
@@ -92,6 +93,7 @@ class Command(NamedTuple):
         touchdown: Chaining bounds: landing feet tracked in the world along a line into their
             touchdown point, ``leg -> (x [m], z [m], time left [s], ground normal)``
             (:meth:`~ompl_taskspace.locomotion.bounding.task_space_control.TaskSpaceController.torques`).
+        pitch: The body pitch the stance outputs track [rad] (:attr:`BoundPhases.pitch`).
     """
 
     stance: tuple[Contact, ...]
@@ -102,6 +104,7 @@ class Command(NamedTuple):
     fast: frozenset[str]
     forward: float | None = None
     touchdown: dict[str, tuple[float, float, float, tuple[float, float]]] | None = None
+    pitch: float = 0.0
 
 
 class BoundPhases:
@@ -125,6 +128,18 @@ class BoundPhases:
             foot's planned touchdown (:meth:`~ompl_taskspace.locomotion.bounding.foot_targets.FootTargets.touchdown`).
         lift_length: Leg length at which the push ends [m] (set at the first control step).
         settle: ``(time, forward speed)`` when both feet were down, or None before.
+        pitch: The body pitch the bound's stances track [rad] (positive nose down). Hop-and-settle
+            bounds (and ``ground_pitch`` false): 0 (level). Chaining bounds: the ground's, ``-atan(s)`` with ``s`` the ground's
+            median slope (:meth:`~ompl_taskspace.locomotion.bounding.foot_targets.FootTargets.ground_slope`)
+            from the hind hip to one hip spacing ahead of the front hip at the start (the ground the
+            bound stands and lands on), so that both hips stand as high above the ground as on level
+            ground. With the body level over a ramp rising at ``s`` the front hip stood ``2 a s`` lower
+            than the hind one (``2 a`` the hips' spacing: 0.054 m on a 15 degree ramp) and its leg
+            was folded: the front hip of the slope's boundary states was 0.05-0.09 m above the ground
+            at 1.6-2.2 rad (flat board: 0.08-0.12 m at 1.1-1.9 rad), the lift raised the foot behind it
+            to 2.2-2.3 rad, and the landing foot, swung forward under the falling hip, passed the
+            joint's 2.4 rad bound. On level ground, steps, gaps and boards (the median of a window's
+            rises is 0 beside a riser) ``s`` is 0 and the pitch 0 as before.
     """
 
     def __init__(
@@ -153,6 +168,12 @@ class BoundPhases:
         self.touchdowns: dict[str, tuple[float, float, float, tuple[float, float]]] = {}
         self.lift_length: float | None = None
         self.settle: tuple[float, float] | None = None
+        self.pitch = 0.0
+        if not o.settle and o.ground_pitch:
+            # the ground's pitch (attribute docstring): both hips as high above the ground as on level ground
+            x_back, x_front = contact.hip_xz("back")[0], contact.hip_xz("front")[0]
+            slope = foot_targets.ground_slope(x_back, x_front + (x_front - x_back))
+            self.pitch = -math.atan(slope) + 0.0  # (+ 0.0: a level ground's pitch 0.0, not -0.0)
         in_contact = {c.leg for c in contacts}
         for leg in LEGS:  # a foot that starts close to the terrain first lifts straight up
             if leg not in in_contact and gaps[leg] < o.lift_height:
@@ -260,7 +281,9 @@ class BoundPhases:
         fast = set(lifting)
         # the feet held still in the world: landing and lifting (chaining bounds: landing) feet
         fixed = landing | set(lifting) if o.settle else landing
-        return Command(stance, targets, push, body, frozenset(fixed), frozenset(fast), forward, touchdown or None)
+        return Command(
+            stance, targets, push, body, frozenset(fixed), frozenset(fast), forward, touchdown or None, self.pitch
+        )
 
     def _catch_speed(self, leg: str, hip: tuple[float, float]) -> float:
         """Chaining bounds: the extension speed a catching leg tracks [m/s] (negative: it yields).

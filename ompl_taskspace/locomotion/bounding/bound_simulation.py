@@ -222,7 +222,7 @@ class BoundSimulator:
             if hold == 0:  # a control step: the phases' commands and the controller's torques
                 c = phases.command(q, v, contacts, t, current)
                 tau, lengths = controller.torques(
-                    q, v, c.stance, c.targets, c.push, 0.0, c.fixed, c.body, c.fast, c.forward, c.touchdown
+                    q, v, c.stance, c.targets, c.push, c.pitch, c.fixed, c.body, c.fast, c.forward, c.touchdown
                 )
                 phases.end_push(lengths, contacts, v, t)
                 hold = every

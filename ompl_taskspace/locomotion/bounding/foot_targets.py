@@ -17,6 +17,8 @@ the hip; the body frame's angle is the world angle plus the pitch (positive pitc
   ``r_min <= |p - hip| <= r_max`` below the hip;
 * **joint targets** (:meth:`FootTargets.joint_targets`): the IK of a foot target, kept just
   inside the joint limits.
+* **ground slope** (:meth:`FootTargets.ground_slope`): the ground's median slope under a span
+  (the pitch a chaining bound's body keeps, :attr:`~ompl_taskspace.locomotion.bounding.bound_phases.BoundPhases.pitch`).
 """
 
 from __future__ import annotations
@@ -214,6 +216,20 @@ class FootTargets:
         if pz - rf >= top + margin:
             return z_td
         return max(z_td, top + rf + margin)
+
+    def ground_slope(self, x0: float, x1: float) -> float:
+        """The ground's slope over ``[x0, x1]`` [m/m]: the median rise per metre between samples ``FOOTHOLD_STEP`` apart.
+
+        The median (a ramp's slope; 0 over level pieces beside a step's riser or a gap's wall, whose
+        jumps are a few of the window's differences) rather than the line between the ends, which a
+        riser between them would tilt. Fewer than three differences: 0. Read through
+        :meth:`Terrain.heights` only.
+        """
+        xs = np.arange(x0, x1 + 0.5 * FOOTHOLD_STEP, FOOTHOLD_STEP)
+        if len(xs) < 4:
+            return 0.0
+        heights = self.terrain.heights(xs)
+        return _median(heights[1:] - heights[:-1]) / FOOTHOLD_STEP
 
     def _excess(self, x: float, lo: float, hi: float) -> float:
         """How far the terrain over ``[x + lo, x + hi]`` rises above the ground line through the foothold [m].
