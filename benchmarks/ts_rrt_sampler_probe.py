@@ -66,6 +66,9 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"null_space": "clearance", "task_visibility": "false", "failure_radius": "0.05"},
     ),
 }
+#: TSRRT's parameters of every variant beneath its own: fold moves off unless the variant names them (the corridor's
+#: TSRRT default since round 7 is fold_fraction = 0.5; the earlier variants are the planners they were)
+BENEATH: dict[str, str] = {"fold_fraction": "0"}
 #: the counters written per run
 COUNTERS = (
     "blocked commands",
@@ -121,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         + "; ".join(f"{n}: {VARIANTS[n][0]}; {VARIANTS[n][1]}" for n in names)
         + (f"; every variant: {extra_problem}; {extra_planner}" if extra_problem or extra_planner else "")
         + (f"; TSRRT's defaults on this problem: {own}" if own else "")
+        + f"; beneath every variant's own TSRRT parameters: {BENEATH}"
         + ".",
         "",
         "| variant | exact | seeds solved | median best [m] |",
@@ -133,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         setup = setups[tuple(sorted({"n_links": str(args.n_links), **extra_problem, **problem_params}.items()))]
         solved, bests = [], []
         for seed in seeds:
-            r = solve(setup, {"seed": str(seed), **extra_planner, **planner_params}, args.calls, COUNTERS)
+            r = solve(setup, {"seed": str(seed), **BENEATH, **extra_planner, **planner_params}, args.calls, COUNTERS)
             print(name, seed, r, flush=True)
             solved += [seed] if r["exact"] else []
             bests.append(r["best"])

@@ -183,7 +183,10 @@ One iteration (``ptc`` is checked before every controller command):
    ``a`` to the hand the move would change nothing, and the posture move is made. With ``fold_on_block``
    (default 0: off) a fold move follows, instead, a posture move blocked at its first step: the fold where the
    null space has no room for another posture. It needs only the joint order of a planar revolute chain
-   (read from the task Jacobian as for follow-the-leader commands; else off), no geometry.
+   (read from the task Jacobian as for follow-the-leader commands; else off), no geometry. Off in TSRRT's own
+   defaults; OMPL's corridor problem gives ``fold_fraction = 0.5`` as its default: in call-budget runs on 12
+   development seeds it solved the corridor at N = 100 ten times, the planner without it never
+   (docs/experiments.md E1, round 7).
 5. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 

@@ -34,7 +34,7 @@ from ompl_taskspace.planner_registry.ts_rrt import PROBLEM_DEFAULTS
 from ompl_taskspace.planners import TSRRT, TSRRTOptions
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.problems.free_space import ChainClearance, FreeHandSampler
-from ompl_taskspace.problems.planar_manipulator import TSRRT_DEFAULTS, TSRRT_DEFAULTS_KEY
+from ompl_taskspace.problems.planar_manipulator import CORRIDOR_TSRRT_DEFAULTS, TSRRT_DEFAULTS, TSRRT_DEFAULTS_KEY
 from ompl_taskspace.setup import make_setup
 
 
@@ -164,7 +164,11 @@ def test_problems_give_the_callbacks():
     assert (planner.options.null_space, planner.options.null_gain) == ("clearance", 1.0)
     given = make_planner("tsrrt", corridor, {"seed": "1", "null_space": "none", "null_gain": "0.3"})
     assert (given.options.null_space, given.options.null_gain) == ("none", 0.3)  # the parameters given win
-    assert PROBLEM_DEFAULTS == TSRRT_DEFAULTS_KEY and corridor.problem.extras[PROBLEM_DEFAULTS] == TSRRT_DEFAULTS
+    assert PROBLEM_DEFAULTS == TSRRT_DEFAULTS_KEY
+    assert corridor.problem.extras[PROBLEM_DEFAULTS] == CORRIDOR_TSRRT_DEFAULTS
+    assert CORRIDOR_TSRRT_DEFAULTS == {**TSRRT_DEFAULTS, "fold_fraction": 0.5} and planner.options.fold_fraction == 0.5
+    constricted = make_setup(make_problem("constricted", {"n_links": "12"}))
+    assert constricted.problem.extras[PROBLEM_DEFAULTS] == TSRRT_DEFAULTS
     arm = make_setup(make_problem("arm", {"n_links": "12"}))
     planner = make_planner("tsrrt", arm, {"seed": "1"})
     assert planner.task_sampler is None and planner.options.null_space == "none"

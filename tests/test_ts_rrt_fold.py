@@ -1,6 +1,7 @@
 """TS-RRT's fold moves (issue 33, round 7), tested by properties and invariants with fixed seeds and call budgets.
 
-* the options are validated, and off by default (no fold move, no random draw for one);
+* the options are validated, and off by default (no fold move, no random draw for one); OMPL's corridor
+  problem turns ``fold_fraction`` on (0.5);
 * with ``fold_on_block`` a fold move follows only a posture move blocked at its first step;
 * the target of a fold move is the chain with link ``a`` taken out and a straight link added at the
   hand: the chain beyond joint ``a`` translated back by link ``a``'s vector, the hand one link further
@@ -53,11 +54,14 @@ def test_fold_options_are_validated():
     assert TSRRTOptions().fold_fraction == 0.0 and TSRRTOptions().fold_on_block == 0.0
 
 
-def test_fold_moves_are_off_by_default(corridor20):
-    _, setup = corridor20
+def test_fold_moves_are_off_by_default_and_on_in_the_corridor(corridor20):
+    setup = make_setup(make_problem("constricted", {"n_links": "20"}))  # TSRRT's own default: off
     planner = _solve(setup, {"seed": 2}, 300)
     stats = planner.progress()
-    assert stats["fold moves"] == 0 and stats["posture moves"] > 0
+    assert planner.options.fold_fraction == 0 and stats["fold moves"] == 0 and stats["posture moves"] > 0
+    _, setup = corridor20  # the corridor's default (problems/planar_manipulator.py): fold_fraction = 0.5
+    planner = _solve(setup, {"seed": 2}, 300)
+    assert planner.options.fold_fraction == 0.5 and planner.stats["fold moves"] > 0
 
 
 def test_a_fold_move_takes_link_a_out_and_adds_a_straight_link_at_the_hand(corridor20):
@@ -98,7 +102,7 @@ def test_a_fold_move_takes_link_a_out_and_adds_a_straight_link_at_the_hand(corri
 
 def test_a_fold_on_block_follows_only_a_blocked_posture_move(corridor20):
     _, setup = corridor20
-    planner = _planner(setup, {"seed": 4, "fold_on_block": "1"})
+    planner = _planner(setup, {"seed": 4, "fold_on_block": "1", "fold_fraction": "0"})
     events = []  # ("step", added a node) of every configuration-space step, ("fold",) of every fold move asked
     step, fold = planner._configuration_step, planner._fold_move
 

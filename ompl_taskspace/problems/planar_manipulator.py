@@ -40,7 +40,11 @@ middle half of the passage), and with ``task_sampler = free`` (the default here;
 (:data:`TSRRT_DEFAULTS`, which the parameters given override): ``null_space = clearance`` with
 ``null_gain = 1`` (the null-space step removes, to first order, the whole clearance potential the
 task step alone would leave). Chosen on development seeds by call-budget runs
-(``benchmarks/ts_rrt_sampler_probe.py``, docs/experiments.md E1, round 5).
+(``benchmarks/ts_rrt_sampler_probe.py``, docs/experiments.md E1, round 5). The corridor adds
+``fold_fraction = 0.5`` (:data:`CORRIDOR_TSRRT_DEFAULTS`: a fold move, a link taken out of the chain and one
+added straight at the hand, in place of half of the posture moves; planners/ts_rrt.py, "Fold moves"), chosen
+the same way (docs/experiments.md E1, round 7: corridor N = 100 solved on 10 of 12 development seeds in
+8000 checks, none without).
 """
 
 from __future__ import annotations
@@ -107,6 +111,9 @@ def constricted_geometry(n: int) -> tuple[list[tuple[float, float, float, float]
 #: TSRRT's defaults on these problems (the planner registry applies them beneath the parameters given; module
 #: docstring, "TSRRT on these problems")
 TSRRT_DEFAULTS: dict[str, Any] = {"null_space": "clearance", "null_gain": 1.0}
+#: the corridor's TSRRT defaults: those of both problems and fold moves in place of half of the posture moves
+#: (module docstring, "TSRRT on these problems")
+CORRIDOR_TSRRT_DEFAULTS: dict[str, Any] = {**TSRRT_DEFAULTS, "fold_fraction": 0.5}
 #: the key of ``Problem.extras`` the registry reads them from (``planner_registry.ts_rrt.PROBLEM_DEFAULTS``)
 TSRRT_DEFAULTS_KEY = "tsrrt_defaults"
 
@@ -199,7 +206,9 @@ def _build(name: str, v: dict[str, Any], geometry: Any, half_width: Any) -> Prob
 )
 def build_corridor(v: dict[str, Any]) -> Problem:
     """OMPL's corridor problem (module docstring) for ``v["n_links"]`` links."""
-    return _build("corridor", v, corridor_geometry, corridor_half_width)
+    problem = _build("corridor", v, corridor_geometry, corridor_half_width)
+    problem.extras[TSRRT_DEFAULTS_KEY] = dict(CORRIDOR_TSRRT_DEFAULTS)
+    return problem
 
 
 @register_problem(
