@@ -2145,14 +2145,15 @@ class SwingClearance:
       :class:`FootPlacement` aims it); the riser is the first vertical face (taller than 1 mm) strictly
       between the foot's centre ``x_f`` and that tread, in the direction the foot moves toward it. A foot that
       does not move toward its tread, or has no riser before it, is left alone;
-    * **the check**: at its present horizontal speed ``x_f'`` the foot reaches the corner ``(x_r, z_r)``
-      (``z_r`` the face's top) in ``T = (x_r - x_f) / x_f'``; its sphere (radius ``r``) clears the corner by
+    * **the check**: at its present horizontal speed ``x_f'`` and acceleration ``x_f''`` (under the present
+      torques) the foot reaches the corner ``(x_r, z_r)`` (``z_r`` the face's top) after ``T``, the first root of
+      ``x_r - x_f = x_f' T + x_f'' T^2 / 2`` (:func:`contact_time`); its sphere (radius ``r``) clears the corner by
       ``clearance_margin`` ``d`` when its centre passes above the circle of radius ``r + d`` about the corner:
       at the three points of it ``x_r - (r + d)``, ``x_r - (r + d) / sqrt 2`` and ``x_r`` the centre must be at
       least ``z_r``, ``z_r + (r + d) / sqrt 2`` and ``z_r + r + d`` high. With its present vertical velocity and
-      acceleration under the present torques the centre is at ``z_f + z_f' T_i + z_f'' T_i^2 / 2`` at each
-      point's time ``T_i``;
-    * **the lift**: once the corner is less than ``clearance_window`` ahead (``T``), when a point ahead is
+      acceleration the centre is at ``z_f + z_f' T_i + z_f'' T_i^2 / 2`` at each point's time ``T_i``;
+    * **the lift**: once the corner is less than ``clearance_window`` ahead at the present speed (its distance
+      over ``x_f'``), when a point ahead is
       missed, the foot's vertical acceleration is raised to the least one that meets every point ahead,
       ``max_i 2 (z_i - z_f - z_f' T_i) / T_i^2``, its horizontal acceleration kept (at most
       ``placement_accel`` in all); the leg's joints take it (:func:`_foot_acceleration_torques`), the other
