@@ -59,9 +59,14 @@ def plan_uniform(n: int, calls: int, params: dict[str, Any]) -> tuple[Any, Any, 
     return _solve(problem, planner_settings, calls, params)
 
 
+#: ``tsrrt_pfl``'s defaults before issue 34's round 7, beneath the config's settings: the reports of rounds 2-6
+#: were planned with them (the same seed grows the same tree), and round 7's script gives every variant's own
+PRE_ROUND7 = {"rate_joints": "unsteered", "capture_time": "0"}
+
+
 def _solve(problem: Any, planner_settings: dict[str, str], calls: int, params: dict[str, Any]) -> tuple[Any, Any, Any]:
     setup = make_setup(problem)
-    merged = {**planner_settings, **{k: str(v) for k, v in params.items()}}
+    merged = {**PRE_ROUND7, **planner_settings, **{k: str(v) for k, v in params.items()}}
     planner = make_planner("tsrrt_pfl", setup, merged)
     setup.setPlanner(planner)
     setup.solve(call_count_condition(calls))

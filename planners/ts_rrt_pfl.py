@@ -101,7 +101,8 @@ still rests on saturation.
 (:class:`~ompl_taskspace.controllers.lqr.EquilibriumLQR`) replaces the steering wherever its
 cost-to-go is below ``capture_cost``, the thesis's "swing up, then balance".
 
-**Goal capture rollouts** (``capture_time > 0``, off by default): the step from near the goal into it, made
+**Goal capture rollouts** (``capture_time > 0``; off in :class:`KinodynamicTSRRT` by default, 0.1 s in
+``tsrrt_pfl``, whose default it is since docs/experiments.md E3's round 7): the step from near the goal into it, made
 by the planner from the problem's own propagator, whatever the robot and controller (:class:`GoalCapture`).
 The search's steering reaches the goal's neighbourhood in its task space; the coordinates it does not
 steer (a swing-up's passive base, its hip, the rates of the held joints) miss the goal there. At the

@@ -277,13 +277,14 @@ def test_state_rate_bound_keeps_every_tree_state_within_it_and_inf_changes_nothi
     assert same.progress()["rate-bound stops"] == 0
 
 
-@pytest.mark.parametrize(("which", "bounded"), [("unsteered", [0, 2]), ("held", [2])])
+@pytest.mark.parametrize(("which", "bounded"), [("unsteered", [0, 2]), ("held", [2]), (None, [2])])
 def test_state_rate_bound_leaves_the_hip_free_by_default(arm3, which, bounded):
-    """``rate_joints``: the bound holds on the joints it names (default every joint but the hip, joint 1
-    of the 3-link arm), and the hip, whose rate the COM-angle steering sets, passes it."""
+    """``rate_joints``: the bound holds on the joints it names (unsteered: every joint but the hip, joint 1
+    of the 3-link arm; held, the default: the held joint 2 alone), and the hip, whose rate the COM-angle
+    steering sets, passes it."""
     _, setup = arm3
     params = {"seed": 4, "max_extension_steps": 60, "max_state_rate": 3.0}
-    planner, _ = _solve(setup, params if which == "unsteered" else {**params, "rate_joints": which}, 240)
+    planner, _ = _solve(setup, params if which is None else {**params, "rate_joints": which}, 240)
     assert planner.last_error is None, planner.last_error
     assert planner.parameters()["rate_joints"] == " ".join(map(str, bounded))
     rates = np.abs(planner.X.view[:, 3:])
@@ -325,7 +326,15 @@ def test_a_development_family_member_the_bound_on_every_joint_stopped_now_swings
     and the plan's hip passes the bound the other joints keep (docs/experiments.md E3)."""
     problem = make_problem("passive-arm-family", {"member": 0, **_FAMILY_N5})
     setup = make_setup(problem)
-    params = {"seed": 5, "max_extension_steps": 150, "node_every": 2, "max_state_rate": 12.0}
+    # the mechanism of round 2 alone: the bound on every joint but the hip, no goal capture
+    params = {
+        "seed": 5,
+        "max_extension_steps": 150,
+        "node_every": 2,
+        "max_state_rate": 12.0,
+        "rate_joints": "unsteered",
+        "capture_time": 0.0,
+    }
     planner, status = _solve(setup, params, 8000)
     assert planner.last_error is None, planner.last_error
     assert setup.getProblemDefinition().hasExactSolution(), planner.progress()
@@ -450,7 +459,7 @@ def test_a_member_the_bound_on_the_passive_base_held_at_the_bottom_swings_up_wit
         },
     )
     setup = make_setup(problem)
-    params = {"seed": 5, "max_extension_steps": 300, "node_every": 4, "max_state_rate": 12.0}
+    params = {"seed": 5, "max_extension_steps": 300, "node_every": 4, "max_state_rate": 12.0, "capture_time": 0.0}
     planner, _ = _solve(setup, {**params, "rate_joints": "held"}, 9500)
     assert planner.last_error is None, planner.last_error
     assert setup.getProblemDefinition().hasExactSolution(), planner.progress()
@@ -459,7 +468,7 @@ def test_a_member_the_bound_on_the_passive_base_held_at_the_bottom_swings_up_wit
     held = [int(j) for j in planner.controller.pfl.tasks[0].space.indices]
     rates = np.abs(planner.X.view[:, 10:])
     assert np.max(rates[:, held]) <= 12.0 < np.max(rates[:, 0])  # the passive base used the freedom
-    default, _ = _solve(setup, params, 9500)  # the base bounded too: no plan
+    default, _ = _solve(setup, {**params, "rate_joints": "unsteered"}, 9500)  # the base bounded too: no plan
     assert not setup.getProblemDefinition().hasExactSolution()
     assert default.progress()["rate-bound stops"] > 0
 
@@ -518,7 +527,7 @@ def test_energy_bound_stops_an_extension_exactly_at_the_first_state_above_it(arm
     np.testing.assert_array_equal(bounded.X.view[:first], tree[:first])
     assert bounded.parameters()["max_energy"] == str(cap)
     assert plain.progress()["energy-bound stops"] == 0
-    same = make_planner("tsrrt_pfl", setup, {**params, "energy_margin": math.inf})
+    same = make_planner("tsrrt_pfl", setup, {**params, "energy_margin": math.inf, "capture_time": 0.0})
     assert same.max_energy == math.inf
     _run(setup, same, 120)
     np.testing.assert_array_equal(same.X.view, tree)

@@ -299,22 +299,36 @@ def test_rollout_edges_re_propagate_to_their_stored_states_and_reach_the_goal(ne
         np.testing.assert_allclose(planner.U[k], law(planner.X[int(planner.parent[k])], t), rtol=0, atol=1e-12)
 
 
-def test_capture_off_grows_the_default_tree_and_on_it_grows_it_up_to_the_first_rollout(near):
+def test_capture_off_grows_the_tree_without_rollouts_and_on_it_grows_it_up_to_the_first_rollout(near):
+    """``capture_time = 0``: no rollout, and the tree of a KinodynamicTSRRT built without the option; the default
+    (``capture_time = 0.1``) grows that tree up to its first rollout."""
     problem, _ = near
     params = {"seed": 3, "max_extension_steps": 40}
     setup = make_setup(problem)
-    default = make_planner("tsrrt_pfl", setup, params)
-    _run(setup, default, 300)
-    tree, controls = default.X.view, default.U.view
-    setup = make_setup(problem)
     off = make_planner("tsrrt_pfl", setup, {**params, "capture_time": 0.0})
     _run(setup, off, 300)
-    np.testing.assert_array_equal(off.X.view, tree)
-    np.testing.assert_array_equal(off.U.view, controls)
+    tree, controls = off.X.view, off.U.view
     assert off.capture is None and off.progress()["capture rollouts"] == 0
+    setup = make_setup(problem)
+    base = make_planner("tsrrt_pfl", setup, {**params, "capture_time": 0.0})
+    plain = KinodynamicTSRRT(
+        setup.getSpaceInformation(),
+        problem.task_space,
+        base.controller,
+        base.options,
+        node_every=base.node_every,
+        dynamics=problem.dynamics,
+        validity=base.validity,
+        max_state_rate=base.max_state_rate,
+        rate_joints=base.rate_joints,
+    )
+    _run(setup, plain, 300)
+    np.testing.assert_array_equal(plain.X.view, tree)
+    np.testing.assert_array_equal(plain.U.view, controls)
     starts: list[int] = []
     setup = make_setup(problem)
-    on = make_planner("tsrrt_pfl", setup, {**params, "capture_time": 0.1})
+    on = make_planner("tsrrt_pfl", setup, params)
+    assert on.capture_time == 0.1
     inner = on._capture_rollout
 
     def rollout(law, node, ptc):

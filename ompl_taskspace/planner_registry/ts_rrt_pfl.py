@@ -14,8 +14,9 @@ task value barely moves) and no posture moves (``posture_step = 0``: a kinematic
 means nothing to a swinging chain). An extension ends within ``arrival_tolerance = 1`` of its sample, in the
 phase's units, or after ``max_extension_steps`` propagation steps.
 
-**Rate bound** (``max_state_rate``, off by default): by default (``rate_joints = unsteered``) it
-bounds every joint but the hip, the joint through which the PFL steers the COM angle: the hip's
+**Rate bound** (``max_state_rate``, off by default): by default (``rate_joints = held``, since issue 34's
+round 7; ``unsteered`` before) it bounds the joints the shape task holds straight. ``unsteered`` bounds every
+joint but the hip, the joint through which the PFL steers the COM angle: the hip's
 rate is what the steering asks of it, about the COM rate over ``Hbar``, which follows from each
 arm's masses and lengths and not from the bound a setting was chosen at. On
 ``passive-arm-family`` development member 1 at N = 5 (docs/experiments.md E3) a bound of 12 rad/s
@@ -24,9 +25,11 @@ had the hip's as their largest rate, and the best goal distance after 30000 plan
 (``benchmarks/pfl_family_rate_joints.py``). ``held`` bounds the held joints alone (not the passive base),
 ``all`` every joint. The passive base's rate is the swing's: on development members at N = 10 with torque
 to spare, the default's bound on it ended most extensions near the bottom, and ``held`` let those runs leave
-it (``benchmarks/pfl_family_passive_rate.py``; docs/experiments.md E3, round 4). Not the default: on development
-seeds 7-10 at 30000 planner calls it solved more member runs than the default at N = 5 and 10 but not clearly
-(paired, runs solved by one choice only: 7 against 3 and 5 against 3), and the uniform arm fewer (E3, round 4b).
+it (``benchmarks/pfl_family_passive_rate.py``; docs/experiments.md E3, round 4). Alone it was no clear win: on
+development seeds 7-10 at 30000 planner calls it solved more member runs than ``unsteered`` at N = 5 and 10 but
+not clearly (paired, runs solved by one choice only: 7 against 3 and 5 against 3), and the uniform arm fewer
+(E3, round 4b). With the goal capture it is the default: the runs it takes away from the bottom are the ones
+the capture then brings into the goal (E3, round 7).
 
 **Energy bound** (``energy_margin``, off by default): an extension ends before a state whose mechanical energy
 (the PFL model's: Pinocchio's kinetic plus potential energy) exceeds the goal state's by more than
@@ -36,14 +39,17 @@ no clear win: on development members at N = 5, 30000 planner calls, it solved 12
 0.25 and 0.5 against the default's 11 and ``held``'s 15 (``benchmarks/pfl_family_energy.py``;
 docs/experiments.md E3, round 6).
 
-**Goal capture rollouts** (``capture_time``, off by default; ``capture_radius``): after each extension, the
+**Goal capture rollouts** (``capture_time``, default 0.1 s; 0: off; ``capture_radius``): after each extension, the
 node it added within ``capture_radius`` goal radii of the goal with the least LQR cost starts a rollout of
 the saturated finite-horizon discrete LQR that minimises the goal distance ``capture_time`` ahead, linearized
 about the goal state by finite differences of the problem's own propagator, kept in the tree as ordinary
 edges up to its state nearest the goal
 (``planners/ts_rrt_pfl.py``, "Goal capture rollouts"): the step from near the goal into it, in the coordinates
 the task-space steering leaves alone. Unlike ``capture_cost`` (the steering's own LQR takeover within its
-basin, toward any sample) it is the planner's, from the propagator alone.
+basin, toward any sample) it is the planner's, from the propagator alone. The default since issue 34's round 7:
+on development members of ``passive-arm-family`` (30000 planner calls, seeds 5-10, paired run by run) with
+``rate_joints = held`` it solved 28 of 30 runs at N = 5 and 25 of 30 at N = 10, against 11 and 8 with the
+defaults before it (``benchmarks/pfl_family_capture.py``; docs/experiments.md E3, round 7).
 
 **Torque budget** (``torque_ratio``, off by default): the steering's PFL computes its torques within
 ``torque_ratio`` times the chain's own holding torque (the largest static torque that holds the
@@ -134,9 +140,9 @@ _PARAMS: tuple[Param, ...] = (
     Param(
         "rate_joints",
         "choice",
-        "unsteered",
-        "the joints max_state_rate bounds: unsteered (every joint but the hip, through which the COM angle is "
-        "steered), held (the joints the shape task holds straight) or all",
+        "held",
+        "the joints max_state_rate bounds: held (the joints the shape task holds straight), unsteered (those and the "
+        "passive joints: every joint but the hip, through which the COM angle is steered) or all",
         choices=RATE_JOINTS,
     ),
     Param(
@@ -175,7 +181,7 @@ _PARAMS: tuple[Param, ...] = (
     Param(
         "capture_time",
         "float",
-        0.0,
+        0.1,
         "horizon of the goal-capture rollouts [s]: after each extension, its node within capture_radius of the goal "
         "with the least LQR cost runs the saturated finite-horizon LQR toward the goal state (linearized by finite "
         "differences of the propagator) as tree edges (0: off)",
@@ -257,10 +263,10 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
         approach=approach,
         approach_distance=approach_distance,
         max_state_rate=float(values.get("max_state_rate", math.inf)),
-        rate_joints=rate_joints(pfl, problem.robot.actuated, str(values.get("rate_joints", "unsteered"))),
+        rate_joints=rate_joints(pfl, problem.robot.actuated, str(values.get("rate_joints", "held"))),
         energy=pfl.model.energy if math.isfinite(max_energy) else None,
         max_energy=max_energy,
-        capture_time=float(values.get("capture_time", 0.0)),
+        capture_time=float(values.get("capture_time", 0.1)),
         capture_radius=float(values.get("capture_radius", 2.0)),
     )
 

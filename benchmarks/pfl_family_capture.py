@@ -1,0 +1,381 @@
+"""E3 on development members: TSRRT+PFL's step from near the goal into it, the goal capture rollouts (issue 34, round 7).
+
+The runs TSRRT+PFL leaves unsolved on development members of ``passive-arm-family`` end near the upright's
+energy, their best nodes off the goal in the coordinates the COM-angle steering does not steer: the passive
+base, the hip, the rates of the light joints (docs/experiments.md E3, round 6). ``capture_time`` (off by
+default) makes the step into the goal from the problem's own propagator: after each extension, its node within
+``capture_radius`` goal radii of the goal with the least LQR cost starts a rollout of the finite-horizon LQR
+that minimises the goal distance ``capture_time`` ahead (``planners/ts_rrt_pfl.py``, "Goal capture rollouts").
+
+This script plans DEVELOPMENT members (and, with ``--uniform``, the uniform ``passive-arm`` of the same N at its
+3 N m) with the problem and TSRRT+PFL settings of ``pfl_family_dev_n<N>.cfg`` (``max_state_rate = 12``), once per
+variant and seed, each run limited by a count of termination-condition calls (not a clock: the figures depend on
+the seed alone; a rollout's steps call it as an extension's do):
+
+* ``unsteered``: the defaults before round 7 (the rate bound on the held joints and the passive base, no capture);
+* ``held``: the rate bound on the held joints alone;
+* ``capture``: the default with ``capture_time = T`` (``--capture-time``);
+* ``capture-held``: ``held`` with it (``tsrrt_pfl``'s defaults since round 7).
+
+Each run's counters: solved, tree states, the best goal distance and where its best node misses the goal (the
+passive base's angle from the upright, the hip's angle, the largest held-joint angle [rad], the largest joint
+rate [rad/s], and the share of the squared goal distance in the rates), the tree states within twice the goal
+radius, the extensions that started within it and how many of them came nearer the goal than where they started,
+the capture rollouts (rollouts, propagation steps, states kept, rollouts that ended in the goal), and the solve's
+CPU time [s] (the process's, in this one process; a machine shared with other jobs makes it noisy). Runs are
+appended to ``runs.jsonl`` in the output folder as they finish (``--resume`` skips the runs it holds). With
+``--earlier`` the outcomes of ``unsteered`` and ``held`` at runs not planned here are read from reports of
+``pfl_family_passive_rate.py`` (same problem, settings, seeds and calls: the same seed grows the same tree,
+which the script checks on every run it has from both). The report ends with the solved counts per variant with
+Wilson's 95 % interval and the capture variants paired run by run (member and seed) with the others: solved by
+one only, by both, by neither, and the exact two-sided sign test of the discordant pairs.
+
+The reports in ``benchmarks/results/pfl_family_capture/`` (each planned by its command without ``--report-only``,
+in parts with ``--resume``; ``R`` = ``benchmarks/results/pfl_family_passive_rate``,
+``O`` = ``benchmarks/results/pfl_family_capture``)::
+
+    python benchmarks/pfl_family_capture.py --n 5 --seeds 5 6 --variants unsteered held capture capture-held \
+        --report-only --earlier R/n5/PASSIVE_RATE.md --out O/n5
+    python benchmarks/pfl_family_capture.py --n 5 --seeds 7 8 9 10 --variants unsteered held capture-held \
+        --verify 0 --report-only --earlier R/n5_seeds7-10/PASSIVE_RATE.md --out O/n5_seeds7-10_held
+    python benchmarks/pfl_family_capture.py --n 5 --seeds 7 8 9 10 --variants unsteered held capture \
+        --verify 0 --report-only --earlier R/n5_seeds7-10/PASSIVE_RATE.md --out O/n5_seeds7-10
+    python benchmarks/pfl_family_capture.py --n 10 --seeds 5 6 --variants unsteered held capture \
+        --report-only --earlier R/n10/PASSIVE_RATE.md --out O/n10
+    python benchmarks/pfl_family_capture.py --n 10 --seeds 5 6 --variants unsteered held capture-held \
+        --verify 0 --report-only --earlier R/n10/PASSIVE_RATE.md --out O/n10_held
+    python benchmarks/pfl_family_capture.py --n 10 --seeds 7 8 9 10 --variants unsteered held capture-held \
+        --verify 0 --report-only --earlier R/n10_seeds7-10/PASSIVE_RATE.md --out O/n10_seeds7-10_held
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pfl_family_dev import development_member, plan_member, plan_uniform, write_report
+from pfl_family_energy import earlier_outcomes
+from pfl_family_passive_rate import sign_test
+
+from ompl_taskspace.benchmark.stats import format_rate
+from ompl_taskspace.planners.ts_rrt import TSRRT
+from ompl_taskspace.problems.passive_arm_family import family_arm
+
+HERE = Path(__file__).resolve().parent
+NS = (5, 10, 20)
+MEMBERS = (0, 1, 2, 3, 4)
+SEEDS = (5, 6)
+RATE = 12.0
+CALLS = 30000
+CAPTURE_TIME = 0.1
+VARIANTS = ("unsteered", "held", "capture", "capture-held")
+#: the variants whose outcomes earlier reports of pfl_family_passive_rate.py hold
+EARLIER = ("unsteered", "held")
+
+
+def variant_params(which: str, capture_time: float) -> dict[str, Any]:
+    """The TSRRT+PFL parameters of a variant on top of the development config's."""
+    joints = {"unsteered": "unsteered", "held": "held", "capture": "unsteered", "capture-held": "held"}
+    if which not in joints:
+        raise ValueError(f"unknown variant {which!r}: one of {', '.join(VARIANTS)}")
+    return {
+        "max_state_rate": RATE,
+        "rate_joints": joints[which],
+        "capture_time": capture_time if which.startswith("capture") else 0.0,
+    }
+
+
+class _Extensions:
+    """Records, for every extension, its start node's goal distance and the least goal distance of the nodes it
+    added (inf: none) (wraps ``TSRRT._extend``, below the capture's own override)."""
+
+    def __init__(self) -> None:
+        self.record: list[tuple[float, float]] = []
+        self._extend = TSRRT._extend
+
+    def __enter__(self) -> _Extensions:
+        record, extend = self.record, self._extend
+
+        def extended(planner: Any, i_near: int, y_rand: Any, ptc: Any) -> int:
+            d0 = float(planner.goal_dist[i_near])
+            size = planner.tree_size
+            out = extend(planner, i_near, y_rand, ptc)
+            new = planner.goal_dist.view[size:]
+            record.append((d0, float(new.min()) if new.size else math.inf))
+            return out
+
+        TSRRT._extend = extended  # type: ignore[method-assign]
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        TSRRT._extend = self._extend  # type: ignore[method-assign]
+
+
+def run(n: int, member: int | None, which: str, seed: int, calls: int, capture_time: float) -> dict[str, Any]:
+    """One run of TSRRT+PFL on ``member`` (None: the uniform arm) with variant ``which``; its counters."""
+    params = {"seed": seed, **variant_params(which, capture_time)}
+    with _Extensions() as extensions:
+        t0 = time.process_time()
+        if member is None:
+            problem, setup, planner = plan_uniform(n, calls, params)
+        else:
+            problem, setup, planner = plan_member(n, member, calls, params)
+        cpu = time.process_time() - t0
+    goal = setup.goal
+    radius = float(goal.radius)
+    near = [(d0, d1) for d0, d1 in extensions.record if d0 <= 2 * radius]
+    d = planner.goal_dist.view
+    best = int(np.argmin(d))
+    xb = planner.X.view[best]
+    diff = goal.layout.difference(xb, goal.center) * goal.weights
+    held = [int(j) for j in planner.controller.pfl.tasks[0].space.indices]
+    hip = int(problem.task_space.task.parts[1].indices[0])
+    stats = planner.progress()
+    return {
+        "solved": bool(setup.haveExactSolutionPath()),
+        "states": int(planner.tree_size),
+        "best": float(d[best]),
+        "best base": float(abs(diff[0])),
+        "best hip": float(abs(diff[hip])),
+        "best held": float(np.max(np.abs(diff[held]))) if held else 0.0,
+        "best rate": float(np.max(np.abs(xb[n:]))),
+        "rate share": float(diff[n:] @ diff[n:] / max(diff @ diff, 1e-300)),
+        "near states": int(np.sum(d <= 2 * radius)),
+        "near extensions": len(near),
+        "nearer": sum(1 for d0, d1 in near if d1 < d0),
+        "rollouts": int(stats["capture rollouts"]),
+        "capture steps": int(stats["capture steps"]),
+        "capture states": int(stats["capture states"]),
+        "capture goals": int(stats["capture goals"]),
+        "cpu": cpu,
+    }
+
+
+def _key(label: str, which: str, seed: int) -> str:
+    return f"{label}/{which}/{seed}"
+
+
+def summary_lines(
+    n: int, outcomes: dict[str, dict[str, Any]], labels: list[str], variants: list[str], seeds: list[int]
+) -> list[str]:
+    """Solved counts with Wilson 95 % intervals, and each capture variant paired with every other variant.
+
+    Args:
+        n: Chain length (for the labels).
+        outcomes: The runs by ``label/variant/seed`` (at least ``solved``); runs missing from it are left out of
+            the counts and pairs they would enter.
+        labels: The member labels (``"uniform"``: the uniform arm).
+        variants: The variants, in order.
+        seeds: The planner seeds.
+
+    Returns:
+        Markdown lines.
+    """
+    groups = {"members": [x for x in labels if x != "uniform"], "uniform arm": [x for x in labels if x == "uniform"]}
+    groups = {k: v for k, v in groups.items() if v}
+    lines = [
+        f"Solved runs at N = {n} (seeds {', '.join(map(str, seeds))}), with Wilson's 95 % interval:",
+        "",
+        "| group | " + " | ".join(variants) + " |",
+        "|---|" + "---|" * len(variants),
+    ]
+    for name, group in groups.items():
+        cells = []
+        for v in variants:
+            runs = [outcomes[k] for x in group for s in seeds if (k := _key(x, v, s)) in outcomes]
+            k = sum(bool(r["solved"]) for r in runs)
+            cells.append(f"{k} of {len(runs)}, {format_rate(k, len(runs))}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    pairs_of = [(a, b) for a in variants if a.startswith("capture") for b in variants if b != a]
+    if not pairs_of:
+        return lines
+    lines += [
+        "",
+        "Paired by (member, seed): runs solved by the first variant only, by the second only, by both and by "
+        "neither; *p*: the exact two-sided sign (McNemar) test of the discordant pairs.",
+        "",
+        "| group | variant | against | first only | second only | both | neither | p |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, group in groups.items():
+        for a, b in pairs_of:
+            pairs = [
+                (bool(outcomes[ka]["solved"]), bool(outcomes[kb]["solved"]))
+                for x in group
+                for s in seeds
+                if (ka := _key(x, a, s)) in outcomes and (kb := _key(x, b, s)) in outcomes
+            ]
+            if not pairs:
+                continue
+            only_a = sum(1 for u, v in pairs if u and not v)
+            only_b = sum(1 for u, v in pairs if v and not u)
+            both = sum(1 for u, v in pairs if u and v)
+            neither = len(pairs) - only_a - only_b - both
+            lines.append(
+                f"| {name} | {a} | {b} | {only_a} | {only_b} | {both} | {neither} | {sign_test(only_a, only_b):.3f} |"
+            )
+    return lines
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_capture")
+    parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
+    parser.add_argument("--n", type=int, default=5, choices=NS, help="chain length (5, 10, 20)")
+    parser.add_argument("--members", type=development_member, nargs="*", default=list(MEMBERS))
+    parser.add_argument("--uniform", action="store_true", help="also the uniform passive-arm (3 N m)")
+    parser.add_argument("--seeds", type=int, nargs="*", default=list(SEEDS), help="planner seeds (development)")
+    parser.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=VARIANTS)
+    parser.add_argument("--capture-time", type=float, default=CAPTURE_TIME, help="capture_time of the capture variants")
+    parser.add_argument("--resume", action="store_true", help="skip the runs the output folder's runs.jsonl holds")
+    parser.add_argument(
+        "--verify", type=int, default=1, help="plan this many of the runs --earlier holds, to check they agree"
+    )
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="plan nothing: the report of the runs the output folder's runs.jsonl holds (with --resume's journal)",
+    )
+    parser.add_argument(
+        "--earlier",
+        type=Path,
+        nargs="*",
+        default=[],
+        help="PASSIVE_RATE.md reports: the outcomes of unsteered and held where they hold the run (not planned here)",
+    )
+    args = parser.parse_args()
+    n = args.n
+    command = f"--n {n}"
+    if args.members != list(MEMBERS):
+        command += " --members " + " ".join(map(str, args.members))
+    if args.uniform:
+        command += " --uniform"
+    if args.seeds != list(SEEDS):
+        command += " --seeds " + " ".join(map(str, args.seeds))
+    if args.variants != list(VARIANTS):
+        command += " --variants " + " ".join(args.variants)
+    if args.capture_time != CAPTURE_TIME:
+        command += f" --capture-time {args.capture_time:g}"
+    if args.calls != CALLS:
+        command += f" --calls {args.calls}"
+    if args.verify != 1:
+        command += f" --verify {args.verify}"
+    planned = ""  # with --report-only: which runs the journal held
+    if args.report_only:
+        command += " --report-only"
+    if args.earlier:
+        command += " --earlier " + " ".join(
+            str(p.relative_to(HERE.parent)) if p.is_absolute() else str(p) for p in args.earlier
+        )
+    earlier = {k: v for k, v in earlier_outcomes(args.earlier).items() if k.split("/")[1] in EARLIER}
+    setting = {"n": n, "calls": args.calls, "capture_time": args.capture_time}
+    journal = args.out / "runs.jsonl"
+    runs: dict[str, dict[str, Any]] = {}
+    if (args.resume or args.report_only) and journal.exists():
+        for line in journal.read_text(encoding="utf-8").splitlines():
+            rec = json.loads(line)
+            if rec["setting"] == setting:
+                runs[rec["key"]] = rec["run"]
+    elif journal.exists():
+        journal.unlink()
+    args.out.mkdir(parents=True, exist_ok=True)
+    members: list[int | None] = [*args.members, *([None] if args.uniform else [])]
+    labels = ["uniform" if m is None else str(m) for m in members]
+    wanted = [
+        (seed, member, label, which)
+        for seed in args.seeds  # seed by seed: a run cut short leaves whole (member, seed) pairs
+        for member, label in zip(members, labels, strict=True)
+        for which in args.variants
+    ]
+    verify = {_key(label, which, seed) for seed, _, label, which in wanted if _key(label, which, seed) in earlier}
+    verify = set(sorted(verify)[: max(0, args.verify)])
+    for seed, member, label, which in wanted:
+        key = _key(label, which, seed)
+        if key in runs or (key in earlier and key not in verify) or args.report_only:
+            continue
+        runs[key] = run(n, member, which, seed, args.calls, args.capture_time)
+        with journal.open("a", encoding="utf-8") as f:
+            f.write(json.dumps({"key": key, "setting": setting, "run": runs[key]}) + "\n")
+        print(key, runs[key], flush=True)
+    mismatches = [
+        k
+        for k, r in runs.items()
+        if k in earlier and (r["solved"], r["states"]) != (earlier[k]["solved"], earlier[k]["states"])
+    ]
+    if mismatches:
+        raise SystemExit(
+            f"error: the earlier reports disagree with this script's runs {mismatches}: not the same trees"
+        )
+    outcomes = {**earlier, **runs}
+    if args.report_only:
+        missing = [_key(label, which, seed) for seed, _, label, which in wanted]
+        missing = [k for k in missing if k not in outcomes]
+        planned = (
+            f" Report of the runs planned before (`--report-only`); not planned, and left out of every count and "
+            f"pair below: {', '.join(missing) if missing else 'none'}."
+        )
+    lines = [
+        f"# E3 development members, N = {n}: TSRRT+PFL's goal capture rollouts",
+        "",
+        f"Generated by `python benchmarks/pfl_family_capture.py {command}` on {datetime.now(UTC):%Y-%m-%d} "
+        "(never edit by hand).",
+        "",
+        "DEVELOPMENT members of `passive-arm-family`"
+        + (" and the uniform `passive-arm` (member *uniform*, its 3 N m)" if args.uniform else "")
+        + f", the problem and TSRRT+PFL settings of `pfl_family_dev_n{n}.cfg`, `max_state_rate = {RATE:g}`, seeds "
+        f"{', '.join(map(str, args.seeds))}, {args.calls} termination-condition calls per run. Variants: *unsteered* "
+        "(the rate bound on the held joints and the passive base, no capture: the default before round 7), *held* (on "
+        f"the held joints alone), *capture* and *capture-held* (those with `capture_time = {args.capture_time:g}`; "
+        "capture-held: the default since round 7). *Best node*: the tree "
+        "node nearest the goal: its weighted miss in the passive base, the hip and the largest held joint [rad], its "
+        "largest joint rate [rad/s], and the share of its squared goal distance in the rates. *Near*: tree states "
+        "within twice the goal radius; extensions that started within it / those that came nearer the goal. "
+        "*Rollouts*: capture rollouts / their propagation steps / states kept / rollouts that ended in the goal. "
+        "*CPU*: the solve's process time [s]." + planned,
+        "",
+        "| member | drawn ratio | variant | seed | solved | tree states | best goal distance "
+        "| best node: base, hip, held, rate, rate share | near states | near extensions | rollouts | CPU [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for member, label in zip(members, labels, strict=True):
+        drawn = "-" if member is None else f"{family_arm(n, member).torque_ratio:.2f}"
+        for which in args.variants:
+            for seed in args.seeds:
+                r = runs.get(_key(label, which, seed))
+                if r is None:
+                    continue
+                lines.append(
+                    f"| {label} | {drawn} | {which} | {seed} | {'yes' if r['solved'] else 'no'} | {r['states']} | "
+                    f"{r['best']:.3f} | {r['best base']:.2f}, {r['best hip']:.2f}, {r['best held']:.2f}, "
+                    f"{r['best rate']:.1f}, {r['rate share']:.2f} | {r['near states']} | "
+                    f"{r['near extensions']} / {r['nearer']} | {r['rollouts']} / {r['capture steps']} / "
+                    f"{r['capture states']} / {r['capture goals']} | {r['cpu']:.1f} |"
+                )
+    if earlier:
+        used = sorted(k for k in earlier if k not in runs)
+        lines += [
+            "",
+            f"Outcomes read from the earlier reports {', '.join(f'`{p.parent.name}/{p.name}`' for p in args.earlier)} "
+            f"(same problem, settings, seeds and calls; not planned here, so not in the table above): {len(used)} runs"
+            + (
+                f"; the {both} runs planned both here and there agree in solved and tree states."
+                if (both := len([k for k in runs if k in earlier]))
+                else "."
+            ),
+        ]
+    lines += ["", *summary_lines(n, outcomes, labels, args.variants, args.seeds), ""]
+    write_report(args.out, "CAPTURE.md", lines)
+    return 0
+
+
+if __name__ == "__main__":
+    from ompl_taskspace.core.exit_noise import silence_exit_noise
+
+    silence_exit_noise()  # nanobind's leak report at exit is noise
+    raise SystemExit(main())
