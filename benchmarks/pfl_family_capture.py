@@ -46,6 +46,8 @@ in parts with ``--resume``; ``R`` = ``benchmarks/results/pfl_family_passive_rate
         --verify 0 --report-only --earlier R/n10/PASSIVE_RATE.md --out O/n10_held
     python benchmarks/pfl_family_capture.py --n 10 --seeds 7 8 9 10 --variants unsteered held capture-held \
         --verify 0 --report-only --earlier R/n10_seeds7-10/PASSIVE_RATE.md --out O/n10_seeds7-10_held
+    python benchmarks/pfl_family_capture.py --n 20 --members 0 1 2 --seeds 5 --variants unsteered held capture-held \
+        --verify 0 --earlier R/n20/PASSIVE_RATE.md --out O/n20
 """
 
 from __future__ import annotations
