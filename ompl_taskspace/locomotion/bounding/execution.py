@@ -1654,13 +1654,9 @@ class TouchdownServo:
         model, data = cd.model, self.data
         n = cd.nv
         q, v = y[:n], y[n:]
-        fw0 = cd.forward(q, v, u, contacts)
-        pin.forwardKinematics(model, data, q, v, fw0.a)
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
+        fw0 = _foot_state(cd, data, q, v, u, contacts)
         rf = pin.LOCAL_WORLD_ALIGNED
-        M = pin.crba(model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        M = _mass_matrix(cd, data, q)
         Jc = None
         if fw0.contacts:
             Jc = np.vstack([pin.getFrameJacobian(model, data, cd.foot_id[c.leg], rf)[0:3:2] for c in fw0.contacts])
@@ -1671,50 +1667,19 @@ class TouchdownServo:
         vf = pin.getFrameVelocity(model, data, fid, rf).linear[0:3:2]
         _, s = cd.gap(leg)
         target = impact_cone_velocity(inverse_inertia(M, Jf, Jc), s.normal, vf, o.impact_cone * cd.friction, self.speed)
-        a_star = o.touchdown_gain * (target - vf)
-        norm = float(np.linalg.norm(a_star))
-        if norm > o.touchdown_accel:
-            a_star *= o.touchdown_accel / norm
-        out = _foot_acceleration_torques(cd, q, v, u, contacts, fw0, Jf, acc, leg, a_star)
+        a_star = _at_most(o.touchdown_gain * (target - vf), o.touchdown_accel)
+        out = _feet_acceleration_torques(cd, q, v, u, contacts, fw0, [leg], [Jf], [acc], [a_star])
         if out is None:
             return u
         self.steps += 1
         return out
 
 
-def _foot_acceleration_torques(
-    cd: ContactDynamics,
-    q: FloatArray,
-    v: FloatArray,
-    u: FloatArray,
-    contacts: tuple[Contact, ...],
-    fw0: Any,
-    Jf: FloatArray,
-    acc: FloatArray,
-    leg: str,
-    a_star: FloatArray,
-) -> FloatArray | None:
-    """``u`` with the two joints ``L`` of ``leg`` changed so that its foot's acceleration is ``a_star``: with the
-    contact set held the foot's acceleration ``J_f v' + a_f`` is affine in the torques, ``acc + D du_L`` (``acc``
-    under ``u``, ``fw0`` the forward dynamics under ``u``; ``D`` 2 x 2 from one forward solve per joint,
-    1e-3 N m apart). None when the contact set would change within the differences or ``D`` is singular."""
-    cols = [j - 3 for j in LEG_JOINTS[leg]]
-    D = np.empty((2, 2))
-    step = 1e-3  # [N m]: the accelerations are affine in the torques for a held contact set
-    for c, j in enumerate(cols):
-        e = np.zeros(len(u))
-        e[j] = step
-        fw = cd.forward(q, v, u + e, contacts)
-        if fw.contacts != fw0.contacts:
-            return None
-        D[:, c] = Jf @ (fw.a - fw0.a) / step
-    try:
-        du = np.linalg.solve(D, a_star - acc)
-    except np.linalg.LinAlgError:
-        return None
-    out = np.array(u, dtype=float)
-    out[cols] += du
-    return out
+def _tread_faces(terrain: Terrain, x: float, reach: float) -> tuple[float, float]:
+    """``(left, right)`` [m]: the nearest vertical faces of ``terrain`` (:meth:`Terrain.risers` within ``reach``
+    [m]; a face below 1 mm is none) at or behind ``x`` [m] and ahead of it, -inf / inf where there is none."""
+    faces = [f[0] for f in terrain.risers(x - reach, x + reach) if f[2] - f[1] > 1e-3]
+    return max((f for f in faces if f <= x), default=-math.inf), min((f for f in faces if f > x), default=math.inf)
 
 
 def riser_clear_foothold(
@@ -1729,10 +1694,7 @@ def riser_clear_foothold(
     faces (a tread too short to have one gives its middle). A foothold that clears is returned
     unchanged (every foothold on flat ground).
     """
-    c = x if around is None else around
-    faces = [f[0] for f in terrain.risers(c - reach, c + reach) if f[2] - f[1] > 1e-3]
-    left = max((f for f in faces if f <= c), default=-math.inf)
-    right = min((f for f in faces if f > c), default=math.inf)
+    left, right = _tread_faces(terrain, x if around is None else around, reach)
     d = radius + margin
     lo, hi = left + d, right - d
     if lo > hi:
@@ -1767,7 +1729,7 @@ class FootPlacement:
       0.9 m/s, went on over the servo's last 20 ms into the riser it had been placed clear of:
       docs/experiments.md E5, round 6): ``p'' = (6 (p_t - p) - T (4 p' + 2 v_t)) / T^2`` (at most
       ``placement_accel``), recomputed every step; its leg's joint torques are set to it
-      (:func:`_foot_acceleration_torques`), the other leg's kept. A segment once placed stays placed.
+      (:func:`_feet_acceleration_torques`), the other leg's kept. A segment once placed stays placed.
 
     Attributes:
         steps: Steps with a placed foot (a counter); ``moved``: steps whose target was moved off a riser.
@@ -1847,20 +1809,14 @@ class FootPlacement:
             self._placed.add(segment)
         self.moved += moved
         p, pv = cd.foot_position(leg), cd.foot_velocity(leg)
-        a_star = (6.0 * (target - p) - T * (4.0 * pv + 2.0 * v_t)) / (T * T)
-        norm = float(np.linalg.norm(a_star))
-        if norm > o.placement_accel:
-            a_star *= o.placement_accel / norm
+        a_star = _at_most((6.0 * (target - p) - T * (4.0 * pv + 2.0 * v_t)) / (T * T), o.placement_accel)
         model, data = cd.model, self.data
-        fw0 = cd.forward(q, v, u, contacts)
-        pin.forwardKinematics(model, data, q, v, fw0.a)
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
+        fw0 = _foot_state(cd, data, q, v, u, contacts)
         rf = pin.LOCAL_WORLD_ALIGNED
         fid = cd.foot_id[leg]
         Jf = pin.getFrameJacobian(model, data, fid, rf)[0:3:2]
         acc = pin.getFrameClassicalAcceleration(model, data, fid, rf).linear[0:3:2]
-        out = _foot_acceleration_torques(cd, q, v, u, contacts, fw0, Jf, acc, leg, a_star)
+        out = _feet_acceleration_torques(cd, q, v, u, contacts, fw0, [leg], [Jf], [acc], [a_star])
         if out is not None:
             self.steps += 1
         return out
@@ -1895,6 +1851,21 @@ def _foot_state(
     pin.computeJointJacobians(cd.model, data, q)
     pin.updateFramePlacements(cd.model, data)
     return fw0
+
+
+def _mass_matrix(cd: ContactDynamics, data: Any, q: FloatArray) -> FloatArray:
+    """The joint-space inertia ``M(q)`` of ``cd``'s model, symmetric (Pinocchio's ``crba`` fills ``data``'s upper
+    triangle only)."""
+    M = cd._pin.crba(cd.model, data, q)
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def _at_most(a: FloatArray, limit: float) -> FloatArray:
+    """``a`` scaled down, in place, to the Euclidean norm ``limit`` where it is longer (its direction kept)."""
+    norm = float(np.linalg.norm(a))
+    if norm > limit:
+        a *= limit / norm
+    return a
 
 
 class AdmissibleLanding:
@@ -1970,11 +1941,9 @@ class AdmissibleLanding:
         risers (:meth:`Terrain.risers` within 0.2 m, faces below 1 mm none; the sphere's radius and the margin
         from each face); ``(-inf, inf)`` without risers near."""
         cd = self.model
-        faces = [f[0] for f in cd.terrain.risers(x - 0.2, x + 0.2) if f[2] - f[1] > 1e-3]
+        left, right = _tread_faces(cd.terrain, x, 0.2)
         d = cd.foot_radius + self.options.riser_margin
-        return max((f for f in faces if f <= x), default=-math.inf) + d, min(
-            (f for f in faces if f > x), default=math.inf
-        ) - d
+        return left + d, right - d
 
     def target(
         self,
@@ -2036,8 +2005,7 @@ class AdmissibleLanding:
         if not due:
             return None
         rf = pin.LOCAL_WORLD_ALIGNED
-        M = pin.crba(cd.model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        M = _mass_matrix(cd, data, q)
         held = [np.asarray(pin.getFrameJacobian(cd.model, data, cd.foot_id[c.leg], rf)[0:3:2]) for c in fw0.contacts]
         legs, accels, targets, rows = [], [], [], []
         jump = np.zeros(n)  # the velocity change of the impacts before (the first foot's, for the second)
@@ -2056,10 +2024,7 @@ class AdmissibleLanding:
             a_star = np.array(acc, dtype=float)
             if w_star is not None:
                 changed = True
-                a_star = a_star + (w_star - w) / tc
-                norm = float(np.linalg.norm(a_star))
-                if norm > o.touchdown_accel:
-                    a_star *= o.touchdown_accel / norm
+                a_star = _at_most(a_star + (w_star - w) / tc, o.touchdown_accel)
             else:
                 w_star = w
             legs.append(leg)
@@ -2093,10 +2058,14 @@ def _feet_acceleration_torques(
     accels: Sequence[FloatArray],
     a_star: Sequence[FloatArray],
 ) -> FloatArray | None:
-    """:func:`_foot_acceleration_torques` for one or more feet at once: the joints of ``legs`` changed so that
-    their feet's accelerations (rows ``Jf``, ``accels`` under ``u``) are ``a_star``, all with the contact set
-    held (one forward solve per joint, 1e-3 N m apart, and one square solve), or None (the contact set
-    changes, or the solve is singular)."""
+    """``u`` with the two joints ``L`` of each leg of ``legs`` changed so that their feet's accelerations are
+    ``a_star`` (one target [m/s^2] per leg; a single foot is the list of one leg).
+
+    With the contact set held the constrained dynamics are affine in the torques, and so is a foot's
+    acceleration ``J_f v' + a_f``: ``acc + D du_L`` (``acc`` the stacked ``accels`` under ``u``, rows ``Jf`` the
+    feet's Jacobians, ``fw0`` the forward dynamics under ``u``; ``D`` square, ``2 len(legs)`` on a side, from
+    one forward solve per joint, 1e-3 N m apart), and ``du_L = D^-1 (a* - acc)``. None when the contact set
+    would change within the differences or ``D`` is singular."""
     acc = np.concatenate(accels)
     J = np.vstack(Jf)
     cols = [j - 3 for leg in legs for j in LEG_JOINTS[leg]]
@@ -2156,7 +2125,7 @@ class SwingClearance:
       over ``x_f'``), when a point ahead is
       missed, the foot's vertical acceleration is raised to the least one that meets every point ahead,
       ``max_i 2 (z_i - z_f - z_f' T_i) / T_i^2``, its horizontal acceleration kept (at most
-      ``placement_accel`` in all); the leg's joints take it (:func:`_foot_acceleration_torques`), the other
+      ``placement_accel`` in all); the leg's joints take it (:func:`_feet_acceleration_torques`), the other
       leg keeps its torques. A foot that clears is left alone.
 
     Attributes:
@@ -2243,12 +2212,9 @@ class SwingClearance:
             az = self.lift(p, pv, acc, x_t)
             if az is None:
                 continue
-            a_star = np.array((float(acc[0]), az))
-            norm = float(np.linalg.norm(a_star))
-            if norm > o.placement_accel:
-                a_star *= o.placement_accel / norm
+            a_star = _at_most(np.array((float(acc[0]), az)), o.placement_accel)
             Jf = pin.getFrameJacobian(cd.model, data, fid, rf)[0:3:2]
-            lifted = _foot_acceleration_torques(cd, q, v, u, contacts, fw0, Jf, acc, leg, a_star)
+            lifted = _feet_acceleration_torques(cd, q, v, u, contacts, fw0, [leg], [Jf], [acc], [a_star])
             if lifted is not None:
                 u, out = lifted, lifted
                 fw0 = None  # the other foot's accelerations under the new torques
