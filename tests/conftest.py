@@ -41,6 +41,26 @@ def assert_tree_replays(setup: object, planner: object) -> None:
         assert si.isValid(b)
 
 
+def tsrrt_planner(setup: object, params: dict[str, object]) -> object:
+    """A TSRRT made by the planner registry from ``params`` (its parameter names and values), set on the
+    OMPL ``setup`` and the setup cleared, not yet solved (``from conftest import tsrrt_planner``)."""
+    from ompl_taskspace.planner_registry import make_planner
+
+    planner = make_planner("tsrrt", setup, params)  # type: ignore[arg-type]
+    setup.setPlanner(planner)  # type: ignore[attr-defined]
+    setup.clear()  # type: ignore[attr-defined]
+    return planner
+
+
+def solve_tsrrt(setup: object, params: dict[str, object], budget: int) -> object:
+    """:func:`tsrrt_planner` solved within ``budget`` termination checks (:func:`check_budget`), asserted to
+    have ended without an error (``from conftest import solve_tsrrt``)."""
+    planner = tsrrt_planner(setup, params)
+    setup.solve(check_budget(budget))  # type: ignore[attr-defined]
+    assert planner.last_error is None  # type: ignore[attr-defined]
+    return planner
+
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 

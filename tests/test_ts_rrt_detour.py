@@ -13,10 +13,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import check_budget
+from conftest import check_budget, solve_tsrrt, tsrrt_planner
 
 from ompl_taskspace.core.exceptions import InvalidValueError
-from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners import TSRRTOptions
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
@@ -28,20 +27,6 @@ def corridor20():
     return problem, make_setup(problem)
 
 
-def _planner(setup, params):
-    planner = make_planner("tsrrt", setup, params)
-    setup.setPlanner(planner)
-    setup.clear()
-    return planner
-
-
-def _solve(setup, params, budget):
-    planner = _planner(setup, params)
-    setup.solve(check_budget(budget))
-    assert planner.last_error is None
-    return planner
-
-
 def test_detour_fraction_is_validated():
     for bad in (-0.1, 1.5, math.nan):
         with pytest.raises(InvalidValueError, match="detour_fraction"):
@@ -51,14 +36,14 @@ def test_detour_fraction_is_validated():
 
 def test_detours_are_off_by_default(corridor20):
     _, setup = corridor20
-    planner = _solve(setup, {"seed": 2}, 300)
+    planner = solve_tsrrt(setup, {"seed": 2}, 300)
     stats = planner.progress()
     assert stats["detours"] == 0 and stats["blocked commands"] > 0 and stats["posture moves"] > 0
 
 
 def test_a_detour_leaves_the_failed_node_one_task_step_away_and_does_not_recurse(corridor20):
     _, setup = corridor20
-    planner = _planner(setup, {"seed": 2, "detour_fraction": "1", "follow_fraction": "1", "goal_bias": "0.3"})
+    planner = tsrrt_planner(setup, {"seed": 2, "detour_fraction": "1", "follow_fraction": "1", "goal_bias": "0.3"})
     extend = type(planner)._extend
     calls = []  # (depth, node, its task value, target, goal sampled during the call)
 
@@ -95,7 +80,7 @@ def test_detours_grow_a_valid_tree_that_re_propagates_and_repeats(corridor20):
     a, b, u = space.allocState(), space.allocState(), cspace.allocControl()
     trees = []
     for _ in range(2):
-        planner = _solve(setup, {"seed": 4, "detour_fraction": "0.5", "follow_fraction": "1"}, 300)
+        planner = solve_tsrrt(setup, {"seed": 4, "detour_fraction": "0.5", "follow_fraction": "1"}, 300)
         assert planner.stats["detours"] > 0 and planner.tree_size > 20
         sysm = planner.system
         X, parent = planner.X.view, planner.parent.view

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import assert_tree_replays, check_budget
+from conftest import assert_tree_replays, check_budget, solve_tsrrt
 
 from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.planner_registry import make_planner
@@ -31,15 +31,6 @@ from ompl_taskspace.setup import make_setup
 def constricted20():
     problem = make_problem("constricted", {"n_links": "20"})
     return problem, make_setup(problem)
-
-
-def _solve(setup, params, budget):
-    planner = make_planner("tsrrt", setup, params)
-    setup.setPlanner(planner)
-    setup.clear()
-    setup.solve(check_budget(budget))
-    assert planner.last_error is None
-    return planner
 
 
 def _tree(planner):
@@ -62,7 +53,7 @@ def test_off_or_without_domains_the_tree_is_the_planners_own(constricted20, capf
         ("no domains", {"seed": "4", "domain_radius": "0"}),
         ("no domains, radius", {"seed": "4", "domain_radius": "0", "failure_radius": "0.05"}),
     ):
-        planner = _solve(setup, params, 300)
+        planner = solve_tsrrt(setup, params, 300)
         assert planner.stats["region failures"] == planner.stats["region-held samples"] == 0
         trees[key] = _tree(planner)
     err = capfd.readouterr().err
@@ -73,7 +64,7 @@ def test_off_or_without_domains_the_tree_is_the_planners_own(constricted20, capf
 
 def test_the_region_rule_on_given_records(constricted20):
     _, setup = constricted20
-    planner = _solve(setup, {"seed": "1", "failure_radius": "0.05"}, 0)  # set up: the start node alone
+    planner = solve_tsrrt(setup, {"seed": "1", "failure_radius": "0.05"}, 0)  # set up: the start node alone
     r0 = planner.options.domain_radius
     assert planner.tree_size == 1 and len(planner._fail_radius) == 0
     # five nodes on a line 0.03 apart: 0 and 1 within 0.05 of node 0's task value, 2-4 not
@@ -151,13 +142,13 @@ def test_every_extended_sample_goes_to_the_nearest_node_its_domain_and_regions_h
     assert planner.stats["region failures"] > 10 and len(planner._fail_radius) <= planner.stats["region failures"]
     assert moved > 0 and planner.stats["region-held samples"] > 0
     assert_tree_replays(setup, planner)
-    again = _solve(setup, params, 500)
+    again = solve_tsrrt(setup, params, 500)
     assert all(np.array_equal(p, q) for p, q in zip(_tree(planner), _tree(again), strict=True))
 
 
 def test_an_extension_ending_where_the_regions_shut_the_sample_out_is_a_failure(constricted20):
     _, setup = constricted20
-    planner = _solve(setup, {"seed": "1", "failure_radius": "0.05"}, 0)
+    planner = solve_tsrrt(setup, {"seed": "1", "failure_radius": "0.05"}, 0)
     r0 = planner.options.domain_radius
     base = planner.nn.points[0].copy()
     u = np.zeros(planner.system.control_dim)
@@ -182,7 +173,7 @@ def test_an_extension_ending_where_the_regions_shut_the_sample_out_is_a_failure(
 
 def test_with_a_visibility_hook_a_source_holds_only_the_nodes_that_see_its_centre(constricted20):
     problem, setup = constricted20
-    planner = _solve(setup, {"seed": "1", "failure_radius": "0.1"}, 0)
+    planner = solve_tsrrt(setup, {"seed": "1", "failure_radius": "0.1"}, 0)
     r0 = planner.options.domain_radius
     u = np.zeros(planner.system.control_dim)
     # the plate is [0.63, 1.0] x [0.065, 0.13] (base coordinates, N = 20): node 1 under it, node 2 above it

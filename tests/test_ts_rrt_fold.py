@@ -17,10 +17,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import assert_tree_replays, check_budget
+from conftest import assert_tree_replays, check_budget, solve_tsrrt, tsrrt_planner
 
 from ompl_taskspace.core.exceptions import InvalidValueError
-from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners import TSRRTOptions
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
@@ -30,20 +29,6 @@ from ompl_taskspace.setup import make_setup
 def corridor20():
     problem = make_problem("corridor", {"n_links": "20"})
     return problem, make_setup(problem)
-
-
-def _planner(setup, params):
-    planner = make_planner("tsrrt", setup, params)
-    setup.setPlanner(planner)
-    setup.clear()
-    return planner
-
-
-def _solve(setup, params, budget):
-    planner = _planner(setup, params)
-    setup.solve(check_budget(budget))
-    assert planner.last_error is None
-    return planner
 
 
 def test_fold_options_are_validated():
@@ -56,11 +41,11 @@ def test_fold_options_are_validated():
 
 def test_fold_moves_are_off_by_default_and_on_in_the_corridor(corridor20):
     setup = make_setup(make_problem("constricted", {"n_links": "20"}))  # TSRRT's own default: off
-    planner = _solve(setup, {"seed": 2}, 300)
+    planner = solve_tsrrt(setup, {"seed": 2}, 300)
     stats = planner.progress()
     assert planner.options.fold_fraction == 0 and stats["fold moves"] == 0 and stats["posture moves"] > 0
     _, setup = corridor20  # the corridor's default (problems/planar_manipulator.py): fold_fraction = 0.5
-    planner = _solve(setup, {"seed": 2}, 300)
+    planner = solve_tsrrt(setup, {"seed": 2}, 300)
     assert planner.options.fold_fraction == 0.5 and planner.stats["fold moves"] > 0
 
 
@@ -68,7 +53,7 @@ def test_a_fold_move_takes_link_a_out_and_adds_a_straight_link_at_the_hand(corri
     problem, setup = corridor20
     chain = problem.robot.chain
     n = chain.n_links
-    planner = _planner(setup, {"seed": 3, "fold_fraction": "1"})
+    planner = tsrrt_planner(setup, {"seed": 3, "fold_fraction": "1"})
     setup.solve(check_budget(1))  # the planner set up, its tree holds the start
     assert planner._fold_ok
     rng = np.random.default_rng(5)
@@ -102,7 +87,7 @@ def test_a_fold_move_takes_link_a_out_and_adds_a_straight_link_at_the_hand(corri
 
 def test_a_fold_on_block_follows_only_a_blocked_posture_move(corridor20):
     _, setup = corridor20
-    planner = _planner(setup, {"seed": 4, "fold_on_block": "1", "fold_fraction": "0"})
+    planner = tsrrt_planner(setup, {"seed": 4, "fold_on_block": "1", "fold_fraction": "0"})
     events = []  # ("step", added a node) of every configuration-space step, ("fold",) of every fold move asked
     step, fold = planner._configuration_step, planner._fold_move
 
@@ -128,11 +113,11 @@ def test_a_fold_on_block_follows_only_a_blocked_posture_move(corridor20):
 
 def test_fold_moves_are_off_without_a_planar_chain(corridor20):
     _, setup = corridor20
-    planner = _planner(setup, {"seed": 3, "fold_fraction": "1"})
+    planner = tsrrt_planner(setup, {"seed": 3, "fold_fraction": "1"})
     planner._planar_chain_jacobian = lambda: False
     setup.solve(check_budget(200))
     assert not planner._fold_ok and planner.stats["fold moves"] == 0 and planner.stats["posture moves"] > 0
-    planner = _planner(setup, {"seed": 3, "fold_on_block": "1"})
+    planner = tsrrt_planner(setup, {"seed": 3, "fold_on_block": "1"})
     planner._planar_chain_jacobian = lambda: False
     setup.solve(check_budget(200))
     assert not planner._fold_ok and planner.stats["fold moves"] == 0 and planner.stats["posture moves"] > 0
@@ -142,7 +127,7 @@ def test_fold_moves_grow_a_valid_tree_that_re_propagates_and_repeats(corridor20)
     _, setup = corridor20
     trees = []
     for _ in range(2):
-        planner = _solve(setup, {"seed": 4, "fold_fraction": "0.5"}, 300)
+        planner = solve_tsrrt(setup, {"seed": 4, "fold_fraction": "0.5"}, 300)
         assert planner.stats["fold moves"] > 0 and planner.tree_size > 20
         assert_tree_replays(setup, planner)
         trees.append((planner.X.view.copy(), planner.parent.view.copy(), planner.U.view.copy()))
@@ -156,7 +141,7 @@ def test_fold_moves_solve_a_corridor_seed_the_planner_without_them_does_not():
     setup = make_setup(make_problem("corridor", {"n_links": "50"}))
     solved = {}
     for fold in ("0.5", "0"):
-        planner = _solve(setup, {"seed": "2", "fold_fraction": fold}, 1000)
+        planner = solve_tsrrt(setup, {"seed": "2", "fold_fraction": fold}, 1000)
         solved[fold] = setup.haveExactSolutionPath()
         if fold != "0":
             assert planner.stats["fold moves"] > 0

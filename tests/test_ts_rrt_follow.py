@@ -18,10 +18,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import check_budget
+from conftest import check_budget, solve_tsrrt
 
 from ompl_taskspace.core.exceptions import InvalidValueError
-from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners import TSRRT, TSRRTOptions
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.setup import make_setup
@@ -32,15 +31,6 @@ from ompl_taskspace.spaces.task_space import FunctionTaskSpace
 def corridor20():
     problem = make_problem("corridor", {"n_links": "20"})
     return problem, make_setup(problem)
-
-
-def _solve(setup, params, budget):
-    planner = make_planner("tsrrt", setup, params)
-    setup.setPlanner(planner)
-    setup.clear()
-    setup.solve(check_budget(budget))
-    assert planner.last_error is None
-    return planner
 
 
 def test_follow_options_are_validated():
@@ -54,8 +44,8 @@ def test_follow_options_are_validated():
 
 def test_follow_commands_run_only_on_a_planar_chain_jacobian(corridor20):
     problem, setup = corridor20
-    assert _solve(setup, {"seed": 1, "follow_fraction": "1"}, 20)._follow_ok
-    assert not _solve(setup, {"seed": 1}, 20)._follow_ok  # off by default
+    assert solve_tsrrt(setup, {"seed": 1, "follow_fraction": "1"}, 20)._follow_ok
+    assert not solve_tsrrt(setup, {"seed": 1}, 20)._follow_ok  # off by default
     chain, task = problem.robot.chain, problem.task_space
 
     def project(x):  # the hand plus a point that moves with the first joint: no fixed base
@@ -89,7 +79,7 @@ def _objective(chain, q, dq, first, s):
 
 def test_a_follow_command_moves_the_hand_and_slides_the_joints_along_their_links(corridor20):
     problem, setup = corridor20
-    planner = _solve(setup, {"seed": 6}, 60)
+    planner = solve_tsrrt(setup, {"seed": 6}, 60)
     chain = problem.robot.chain
     n_q = chain.n_links
     dt = setup.getSpaceInformation().getPropagationStepSize()
@@ -125,7 +115,7 @@ def test_follow_extensions_grow_a_valid_tree_that_re_propagates_and_repeats(corr
     _, setup = corridor20
     trees = []
     for _ in range(2):
-        planner = _solve(setup, {"seed": 6, "follow_fraction": "1", "goal_bias": "0.5"}, 150)
+        planner = solve_tsrrt(setup, {"seed": 6, "follow_fraction": "1", "goal_bias": "0.5"}, 150)
         stats = planner.progress()
         assert stats["follow extensions"] > 0 and planner.tree_size > 20
         # only a blocked extension toward a goal sample follows, at most once per extension

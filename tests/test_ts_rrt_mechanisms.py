@@ -27,11 +27,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import check_budget
+from conftest import solve_tsrrt
 from test_ts_rrt import check_plan
 
 from ompl_taskspace.core.exceptions import InvalidValueError
-from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners import TSRRTOptions
 from ompl_taskspace.planners.ts_rrt import DOMAIN_FACTOR
 from ompl_taskspace.problems import make_problem
@@ -44,15 +43,6 @@ BEHIND = {
     "goal_position": "0.6 0.4",
     "goal_radius": "0.01",
 }
-
-
-def _solve(setup, params, budget):
-    planner = make_planner("tsrrt", setup, params)
-    setup.setPlanner(planner)
-    setup.clear()
-    setup.solve(check_budget(budget))
-    assert planner.last_error is None
-    return planner
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +60,7 @@ def test_posture_step_is_validated():
 
 def test_domain_halves_at_each_failure_and_grows_back_at_each_success(behind20):
     _, setup = behind20
-    planner = _solve(setup, {"seed": 1}, 50)
+    planner = solve_tsrrt(setup, {"seed": 1}, 50)
     radius = planner.options.domain_radius
     node = 0
     planner.domain.view[node] = math.inf
@@ -87,7 +77,7 @@ def test_domain_halves_at_each_failure_and_grows_back_at_each_success(behind20):
 
 def test_a_sample_outside_its_nearest_domain_goes_to_the_nearest_node_that_holds_it(behind20):
     _, setup = behind20
-    planner = _solve(setup, {"seed": 2}, 400)
+    planner = solve_tsrrt(setup, {"seed": 2}, 400)
     n = planner.tree_size
     assert n > 20
     rng = np.random.default_rng(7)
@@ -111,7 +101,7 @@ def test_posture_move_keeps_the_task_value_to_first_order(behind20):
     si = setup.getSpaceInformation()
     moved = []
     for length in (0.02, 0.01):
-        planner = _solve(setup, {"seed": 3, "posture_step": length}, 30)
+        planner = solve_tsrrt(setup, {"seed": 3, "posture_step": length}, 30)
         node = planner.tree_size - 1
         size = planner.tree_size
         planner.rng = np.random.default_rng(11)  # the same random posture for both lengths
@@ -135,7 +125,7 @@ def test_the_stuck_near_the_goal_scene_is_solved_within_a_call_budget(behind20):
     problem, setup = behind20
     si = setup.getSpaceInformation()
     for seed in (3, 4):
-        planner = _solve(setup, {"seed": seed}, 5000)
+        planner = solve_tsrrt(setup, {"seed": seed}, 5000)
         assert setup.haveExactSolutionPath(), seed
         check_plan(si, setup.getSolutionPath(), problem.start, setup.goal.distance, 0.01)
         stats = planner.progress()
@@ -147,7 +137,7 @@ def test_same_seed_grows_the_same_tree_with_posture_moves(behind20):
     _, setup = behind20
     trees = []
     for _ in range(2):
-        planner = _solve(setup, {"seed": 5}, 600)
+        planner = solve_tsrrt(setup, {"seed": 5}, 600)
         assert planner.stats["posture moves"] > 0
         trees.append((planner.X.view.copy(), planner.parent.view.copy(), planner.domain.view.copy()))
     for a, b in zip(trees[0], trees[1], strict=True):
@@ -156,7 +146,7 @@ def test_same_seed_grows_the_same_tree_with_posture_moves(behind20):
 
 def test_posture_step_zero_turns_posture_moves_off(behind20):
     _, setup = behind20
-    planner = _solve(setup, {"seed": 5, "posture_step": 0.0}, 600)
+    planner = solve_tsrrt(setup, {"seed": 5, "posture_step": 0.0}, 600)
     assert planner.stats["posture moves"] == 0
 
 
@@ -180,7 +170,7 @@ def test_window_fraction_is_validated():
 
 def test_a_window_command_moves_only_the_window_toward_the_target(behind20):
     _, setup = behind20
-    planner = _solve(setup, {"seed": 3}, 30)
+    planner = solve_tsrrt(setup, {"seed": 3}, 30)
     node = planner.tree_size - 1
     x = planner.X[node].copy()
     y = planner.nn.points[node].copy()
@@ -202,7 +192,7 @@ def test_a_window_command_moves_only_the_window_toward_the_target(behind20):
 
 def test_a_posture_move_changes_only_a_window_of_the_last_joints(behind20):
     _, setup = behind20
-    planner = _solve(setup, {"seed": 3}, 30)
+    planner = solve_tsrrt(setup, {"seed": 3}, 30)
     node = planner.tree_size - 1
     firsts = []
     for rng_seed in range(8):
@@ -220,7 +210,7 @@ def test_a_posture_move_changes_only_a_window_of_the_last_joints(behind20):
 
 def test_the_corridor_all_joint_extensions_failed_is_solved_within_a_call_budget(corridor20):
     problem, setup = corridor20
-    planner = _solve(setup, {"seed": 6, "window_retries": "0", "follow_fraction": "0"}, 2000)  # the windows alone
+    planner = solve_tsrrt(setup, {"seed": 6, "window_retries": "0", "follow_fraction": "0"}, 2000)  # the windows alone
     assert setup.haveExactSolutionPath()
     check_plan(setup.getSpaceInformation(), setup.getSolutionPath(), problem.start, setup.goal.distance, 1e-3)
     stats = planner.progress()
@@ -229,7 +219,7 @@ def test_the_corridor_all_joint_extensions_failed_is_solved_within_a_call_budget
 
 def test_a_blocked_command_is_retried_on_the_last_half_of_the_joints_it_moved(corridor20):
     _, setup = corridor20
-    planner = _solve(setup, {"seed": 6}, 5)
+    planner = solve_tsrrt(setup, {"seed": 6}, 5)
     n_q, p = planner.task_space.n_q, planner.task_dim
     first, windows = None, []
     while (first := planner._narrower_window(first)) is not None:
@@ -238,12 +228,12 @@ def test_a_blocked_command_is_retried_on_the_last_half_of_the_joints_it_moved(co
     assert windows == [10, 15] and n_q == 20
     for a, b in zip([0, *windows], windows, strict=False):
         assert b == a + (n_q - a) // 2 and n_q - b > p + 1
-    off = _solve(setup, {"seed": 6, "window_retries": "0"}, 300)
+    off = solve_tsrrt(setup, {"seed": 6, "window_retries": "0"}, 300)
     assert off.stats["window retries"] == 0 and off.stats["blocked commands"] > 0
-    once = _solve(setup, {"seed": 6, "window_retries": "1"}, 300)
+    once = solve_tsrrt(setup, {"seed": 6, "window_retries": "1"}, 300)
     assert 0 < once.stats["window retries"] <= once.stats["blocked commands"]
     # in the corridor the retries happen, and the tree they grow is valid and re-propagates
-    planner = _solve(setup, {"seed": 6}, 300)
+    planner = solve_tsrrt(setup, {"seed": 6}, 300)
     assert planner.stats["window retries"] > 0
     sysm = planner.system
     X, parent = planner.X.view, planner.parent.view
@@ -259,7 +249,7 @@ def test_same_seed_grows_the_same_tree_with_joint_windows(corridor20):
     _, setup = corridor20
     trees = []
     for _ in range(2):
-        planner = _solve(setup, {"seed": 6}, 150)
+        planner = solve_tsrrt(setup, {"seed": 6}, 150)
         assert planner.stats["window extensions"] > 0
         trees.append((planner.X.view.copy(), planner.parent.view.copy(), planner.U.view.copy()))
     for a, b in zip(trees[0], trees[1], strict=True):
