@@ -1040,88 +1040,70 @@ class _ModeTracker:
         return (leg, self.time_left(t)) if leg else ("", math.inf)
 
 
-def execute_tvlqr(
-    problem: Problem,
-    nominal: NominalTrajectory,
-    gains: TrackingGains,
-    robot: Robot | ExecutionRobot,
-    perturbation: Perturbation,
-    rng: np.random.Generator,
-    options: ExecutionOptions | None = None,
-) -> Execution:
-    """The plan's torques with TVLQR feedback on noisy measurements, on ``robot`` (module docstring)."""
-    return _track(problem, nominal, gains, robot, perturbation, rng, options or ExecutionOptions(), touchdown=False)
+class TrackingMethod:
+    """A TVLQR execution method (:data:`TRACKERS`), called as a function: ``execute_<name>(problem, nominal,
+    gains, robot, perturbation, rng, options=None)``, :func:`_track` with the method's flags.
+
+    Attributes:
+        name: The method's name (a key of :data:`TRACKERS`).
+        flags: Its flags there (touchdown servo, stance solve, placement, landing correction, swing clearance).
+    """
+
+    def __init__(self, name: str, doc: str) -> None:
+        self.name = name
+        self.flags = TRACKERS[name]
+        self.__name__ = self.__qualname__ = f"execute_{name}"
+        self.__doc__ = doc
+
+    def __call__(
+        self,
+        problem: Problem,
+        nominal: NominalTrajectory,
+        gains: TrackingGains,
+        robot: Robot | ExecutionRobot,
+        perturbation: Perturbation,
+        rng: np.random.Generator,
+        options: ExecutionOptions | None = None,
+    ) -> Execution:
+        """One run of ``nominal`` with the TVLQR ``gains`` on ``robot`` under ``perturbation``'s sensor noise
+        (drawn from ``rng``), with ``options`` (default :class:`ExecutionOptions`)."""
+        return _track(problem, nominal, gains, robot, perturbation, rng, options or ExecutionOptions(), *self.flags)
 
 
-def execute_tvlqr_touchdown(
-    problem: Problem,
-    nominal: NominalTrajectory,
-    gains: TrackingGains,
-    robot: Robot | ExecutionRobot,
-    perturbation: Perturbation,
-    rng: np.random.Generator,
-    options: ExecutionOptions | None = None,
-) -> Execution:
-    """TVLQR with the stance feet kept and the landing feet servoed into an in-cone impact (module docstring)."""
-    return _track(problem, nominal, gains, robot, perturbation, rng, options or ExecutionOptions(), touchdown=True)
-
-
-def execute_tvlqr_stance(
-    problem: Problem,
-    nominal: NominalTrajectory,
-    gains: TrackingGains,
-    robot: Robot | ExecutionRobot,
-    perturbation: Perturbation,
-    rng: np.random.Generator,
-    options: ExecutionOptions | None = None,
-) -> Execution:
-    """TVLQR with the touchdown servo and the stance torques solved on the executed state (:class:`StanceSolver`)."""
-    o = options or ExecutionOptions()
-    return _track(problem, nominal, gains, robot, perturbation, rng, o, touchdown=True, stance=True)
-
-
-def execute_tvlqr_placement(
-    problem: Problem,
-    nominal: NominalTrajectory,
-    gains: TrackingGains,
-    robot: Robot | ExecutionRobot,
-    perturbation: Perturbation,
-    rng: np.random.Generator,
-    options: ExecutionOptions | None = None,
-) -> Execution:
-    """:func:`execute_tvlqr_stance` with the first foot down from a flight placed (:class:`FootPlacement`)."""
-    o = options or ExecutionOptions()
-    return _track(problem, nominal, gains, robot, perturbation, rng, o, touchdown=True, stance=True, placement=True)
-
-
-def execute_tvlqr_landing(
-    problem: Problem,
-    nominal: NominalTrajectory,
-    gains: TrackingGains,
-    robot: Robot | ExecutionRobot,
-    perturbation: Perturbation,
-    rng: np.random.Generator,
-    options: ExecutionOptions | None = None,
-) -> Execution:
+execute_tvlqr = TrackingMethod(
+    "tvlqr", "The plan's torques with TVLQR feedback on noisy measurements, on ``robot`` (module docstring)."
+)
+execute_tvlqr_touchdown = TrackingMethod(
+    "tvlqr_touchdown",
+    "TVLQR with the stance feet kept and the landing feet servoed into an in-cone impact (module docstring).",
+)
+execute_tvlqr_stance = TrackingMethod(
+    "tvlqr_stance",
+    "TVLQR with the touchdown servo and the stance torques solved on the executed state (:class:`StanceSolver`).",
+)
+execute_tvlqr_placement = TrackingMethod(
+    "tvlqr_placement",
+    ":func:`execute_tvlqr_stance` with the first foot down from a flight placed (:class:`FootPlacement`).",
+)
+execute_tvlqr_landing = TrackingMethod(
+    "tvlqr_landing",
     """:func:`execute_tvlqr_placement` with the touchdown servo replaced by the landing's velocity at contact
-    predicted and corrected into the cone (:class:`AdmissibleLanding`)."""
-    o = options or ExecutionOptions()
-    return _track(problem, nominal, gains, robot, perturbation, rng, o, True, True, True, landing=True)
-
-
-def execute_tvlqr_clearance(
-    problem: Problem,
-    nominal: NominalTrajectory,
-    gains: TrackingGains,
-    robot: Robot | ExecutionRobot,
-    perturbation: Perturbation,
-    rng: np.random.Generator,
-    options: ExecutionOptions | None = None,
-) -> Execution:
+    predicted and corrected into the cone (:class:`AdmissibleLanding`).""",
+)
+execute_tvlqr_clearance = TrackingMethod(
+    "tvlqr_clearance",
     """:func:`execute_tvlqr_landing` with the swing feet lifted over the risers before their treads
-    (:class:`SwingClearance`)."""
-    o = options or ExecutionOptions()
-    return _track(problem, nominal, gains, robot, perturbation, rng, o, True, True, True, landing=True, clearance=True)
+    (:class:`SwingClearance`).""",
+)
+#: the TVLQR execution methods by name (as :data:`TRACKERS`)
+TRACKING_METHODS: dict[str, TrackingMethod] = {
+    "tvlqr": execute_tvlqr,
+    "tvlqr_touchdown": execute_tvlqr_touchdown,
+    "tvlqr_stance": execute_tvlqr_stance,
+    "tvlqr_placement": execute_tvlqr_placement,
+    "tvlqr_landing": execute_tvlqr_landing,
+    "tvlqr_clearance": execute_tvlqr_clearance,
+}
 
 
 def _track(
@@ -2443,14 +2425,7 @@ def execute(
     if method in TRACKERS:
         if gains is None:
             raise InvalidValueError("gains", None, "the plan's TVLQR gains (tracking_gains)")
-        run = {
-            "tvlqr": execute_tvlqr,
-            "tvlqr_touchdown": execute_tvlqr_touchdown,
-            "tvlqr_stance": execute_tvlqr_stance,
-            "tvlqr_placement": execute_tvlqr_placement,
-            "tvlqr_landing": execute_tvlqr_landing,
-        }.get(method, execute_tvlqr_clearance)
-        return run(problem, nominal, gains, robot, perturbation, rng, options)
+        return TRACKING_METHODS[method](problem, nominal, gains, robot, perturbation, rng, options)
     if method == "primitives":
         return execute_primitives(problem, nominal, robot, perturbation, rng, options)
     raise UnknownNameError("execution method", method, METHODS)
