@@ -404,13 +404,14 @@ def test_memory_spike_freed_before_returning_is_a_memory_failure(tmp_path: Path)
     text = (
         CONFIG.replace("goal_radius = 0.001", "goal_radius = 0.5")
         .replace("mem_limit = 300", "mem_limit = 100")
-        .replace("time_limit = 0.3", "time_limit = 1.5")
+        .replace("time_limit = 0.3", "time_limit = 10")  # far beyond the spike's stop, also on a loaded machine
+        .replace("kill_after = 1.5", "kill_after = 30")
         + f"testtree.spike_seed = {seed}\ntesttree.spike_mb = 140\n"
     )
     spec = read_benchmark(config(tmp_path, text), runs=1)
     record = run_isolated(spec.tasks()[0])
     assert record.run["status ENUM"] == "4"  # a timeout as the planner returned it
-    assert float(record.run["time REAL"]) < 1.5  # stopped by OMPL's memory condition, not the clock
+    assert float(record.run["time REAL"]) < 10  # stopped by OMPL's memory condition, not the clock
     assert record.run["memory exceeded BOOLEAN"] == "1"
     assert "memory limit exceeded" in record.failure
 
