@@ -194,18 +194,10 @@ PLAN_COUNTERS = (
     "capture goals",
 )
 
-#: the counts among them (the others are margins and fractions: floats in the logs)
-_INT_COUNTERS = (
-    "search nodes",
-    "plan states",
-    "approach commands",
-    "rate-bound stops",
-    "energy-bound stops",
-    "capture rollouts",
-    "capture steps",
-    "capture states",
-    "capture goals",
-)
+#: the margins and fractions among them (floats in the logs)
+_FLOAT_COUNTERS = ("plan rank margin min", "plan rank margin median", "plan hbar margin min", "plan saturated fraction")
+#: the counts among them: every other counter
+_INT_COUNTERS = tuple(name for name in PLAN_COUNTERS if name not in _FLOAT_COUNTERS)
 
 
 # ---------------------------------------------------------------------------- goal capture (module docstring)
