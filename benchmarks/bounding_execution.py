@@ -28,6 +28,11 @@ its executions of the first draw in ``<out>/replays/``
     python benchmarks/bounding_execution.py --terrains flat,rough --settle false,true --seeds 1,2 --draws 10
 
 ``--methods`` runs some of the methods only (a reduced development run; the default is all of them).
+``--problem-set KEY=VALUE,...`` plans and executes on the bounding problem with these parameters as well, for
+example the robust plans' margins (``robust_landing=0.1,robust_clearance=0.003``: docs/experiments.md E5, round
+8); its plans are saved under names that carry the parameters, beside the default problem's. ``--compare
+FILE`` pairs each method with the same method of an earlier run (its ``execution.json``) on the same terrain,
+primitive, seed and draw: the same perturbation and noise, each run on its own plans.
 
 Development seeds only (planner seeds 1-9, terrain seed 0, draw seeds from ``--draw-seed``).
 """
@@ -54,11 +59,26 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_OUT = HERE / "results" / "bounding_execution"
 
 
-def problem_overrides(terrain: str, settle: bool, terrain_seed: int) -> dict[str, str]:
-    return {"terrain": terrain, "settle": "true" if settle else "false", "terrain_seed": str(terrain_seed)}
+def problem_overrides(
+    terrain: str, settle: bool, terrain_seed: int, extra: dict[str, str] | None = None
+) -> dict[str, str]:
+    """The bounding problem's parameters of one plan: the terrain, the primitive, and ``extra`` (``--problem-set``)."""
+    return {
+        "terrain": terrain,
+        "settle": "true" if settle else "false",
+        "terrain_seed": str(terrain_seed),
+        **(extra or {}),
+    }
 
 
-def plan_once(terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float) -> dict[str, object]:
+def plan_tag(extra: dict[str, str] | None) -> str:
+    """The part of a saved plan's file name that names ``extra``'s parameters ("" for none)."""
+    return "".join(f"_{key}{value}" for key, value in sorted((extra or {}).items()))
+
+
+def plan_once(
+    terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float, extra: dict[str, str] | None = None
+) -> dict[str, object]:
     """One BoundingRRT plan: ``{"exact", "states", "controls", "plan_time"}``."""
     from ompl import base as ob
 
@@ -66,7 +86,7 @@ def plan_once(terrain: str, settle: bool, terrain_seed: int, seed: int, time_lim
     from ompl_taskspace.setup import make_setup
     from ompl_taskspace.trajectory import Trajectory
 
-    problem = make_problem("bounding", problem_overrides(terrain, settle, terrain_seed))
+    problem = make_problem("bounding", problem_overrides(terrain, settle, terrain_seed, extra))
     ss = make_setup(problem)
     planner = make_planner("bounding_rrt", ss, {"seed": str(seed)})
     ss.setPlanner(planner)
@@ -81,11 +101,19 @@ def plan_once(terrain: str, settle: bool, terrain_seed: int, seed: int, time_lim
 
 
 def load_or_plan(
-    out: Path, terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float, replan: bool = False
+    out: Path,
+    terrain: str,
+    settle: bool,
+    terrain_seed: int,
+    seed: int,
+    time_limit: float,
+    replan: bool = False,
+    extra: dict[str, str] | None = None,
 ) -> dict[str, object]:
     """The plan saved in ``out/plans`` for this problem and seed, or a new one (saved); ``replan``: a new
-    one in any case (it replaces the saved one)."""
-    path = out / "plans" / f"{terrain}_ts{terrain_seed}_{'settle' if settle else 'chain'}_seed{seed}.npz"
+    one in any case (it replaces the saved one); ``extra``: the problem's further parameters (``--problem-set``)."""
+    name = f"{terrain}_ts{terrain_seed}_{'settle' if settle else 'chain'}_seed{seed}{plan_tag(extra)}.npz"
+    path = out / "plans" / name
     if path.exists() and not replan:
         data = np.load(path)
         exact = bool(data["exact"])
@@ -98,7 +126,7 @@ def load_or_plan(
             "file": path,
             "source": "saved",
         }
-    plan = plan_once(terrain, settle, terrain_seed, seed, time_limit)
+    plan = plan_once(terrain, settle, terrain_seed, seed, time_limit, extra)
     path.parent.mkdir(parents=True, exist_ok=True)
     empty = np.zeros((0, 0))
     np.savez(
@@ -116,7 +144,14 @@ def load_or_plan(
 
 
 def nominal_of(
-    out: Path, terrain: str, settle: bool, terrain_seed: int, seed: int, time_limit: float, problem: object
+    out: Path,
+    terrain: str,
+    settle: bool,
+    terrain_seed: int,
+    seed: int,
+    time_limit: float,
+    problem: object,
+    extra: dict[str, str] | None = None,
 ) -> tuple[dict[str, object], ex.NominalTrajectory | None]:
     """The saved (or new) plan and its nominal trajectory (None for no exact plan).
 
@@ -124,7 +159,7 @@ def nominal_of(
     :class:`~ompl_taskspace.locomotion.bounding.execution.ExecutionError`) is planned again with the
     same seed and time limit, and replaces the saved one (``plan["source"] == "replanned"``).
     """
-    plan = load_or_plan(out, terrain, settle, terrain_seed, seed, time_limit)
+    plan = load_or_plan(out, terrain, settle, terrain_seed, seed, time_limit, extra=extra)
     for again in (False, True):
         if not plan["exact"]:
             return plan, None
@@ -134,7 +169,7 @@ def nominal_of(
             if again or plan["source"] != "saved":
                 raise
             print(f"  the saved plan no longer re-propagates ({exc}): planning again", flush=True)
-            plan = load_or_plan(out, terrain, settle, terrain_seed, seed, time_limit, replan=True)
+            plan = load_or_plan(out, terrain, settle, terrain_seed, seed, time_limit, replan=True, extra=extra)
             continue
         return plan, nominal
     raise AssertionError("unreachable")
@@ -317,6 +352,57 @@ def paired_rows(rows: list[dict[str, object]], base: str = "tvlqr") -> list[str]
     return lines
 
 
+def sign_test(a: int, b: int) -> float:
+    """Exact two-sided sign test of ``a`` against ``b`` discordant pairs (each side 1/2 under the null): the
+    probability of a split at least this uneven, ``min(1, 2 sum_{k <= min(a, b)} C(a + b, k) / 2^(a + b))``."""
+    n = a + b
+    if n == 0:
+        return 1.0
+    return min(1.0, 2.0 * sum(math.comb(n, k) for k in range(min(a, b) + 1)) / 2.0**n)
+
+
+def compared_rows(rows: list[dict[str, object]], earlier: list[dict[str, object]], label: str) -> list[str]:
+    """Each method of this run against the same method of an earlier run (``--compare``), paired on the same
+    terrain, primitive, planner seed and draw (the same perturbation and noise; the plans are the earlier run's
+    own), per group of plans and in all: crossed by both, by this run only, by the earlier only, and the sign
+    test of the two one-sided counts."""
+
+    def key(r: dict[str, object]) -> tuple[object, ...]:
+        seed, draw = int(r["seed"]), int(r["draw"])  # type: ignore[call-overload]
+        return (r["terrain"], bool(r["settle"]), seed, draw, r["method"])
+
+    theirs = {key(r): r["status"] == "crossed" for r in earlier}
+    pairs: dict[tuple[str, str], list[tuple[bool, bool]]] = {}
+    for r in rows:
+        k = key(r)
+        if k not in theirs:
+            continue
+        group = f"{r['terrain']}, {'settle' if r['settle'] else 'chain'}"
+        for g in (group, "all"):
+            pairs.setdefault((g, str(r["method"])), []).append((r["status"] == "crossed", theirs[k]))
+    lines = [
+        f"Against {label}, the same method on the same terrain, primitive, seed and draw (its own plans):",
+        "",
+        "| plans | method | this run | earlier | crossed by both | this run only | earlier only | sign test p |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    groups = sorted({g for g, _ in pairs}, key=lambda g: (g == "all", g))
+    for g in groups:
+        for method in ex.METHODS:
+            got = pairs.get((g, method))
+            if not got:
+                continue
+            n = len(got)
+            mine, old = sum(a for a, _ in got), sum(b for _, b in got)
+            both = sum(a and b for a, b in got)
+            only_mine, only_old = mine - both, old - both
+            lines.append(
+                f"| {g} | {method} | {mine}/{n} | {old}/{n} | {both} | {only_mine} | {only_old} "
+                f"| {sign_test(only_mine, only_old):.3f} |"
+            )
+    return [*lines, ""]
+
+
 def median(values: list[float]) -> float:
     finite = [v for v in values if math.isfinite(v)]
     return float(np.median(finite)) if finite else math.nan
@@ -365,6 +451,17 @@ def main(argv: list[str] | None = None) -> int:
         "--no-replays", dest="replays", action="store_false", help="no Rerun replay of each group's first plan"
     )
     parser.add_argument("--methods", default=",".join(ex.METHODS), help="execution methods (all by default)")
+    parser.add_argument(
+        "--compare",
+        default=None,
+        help="an earlier run's execution.json: each method paired with its runs on the same seeds and draws",
+    )
+    parser.add_argument(
+        "--problem-set",
+        default="",
+        help="further bounding problem parameters KEY=VALUE,... for planning and execution "
+        "(e.g. robust_landing=0.1,robust_clearance=0.003)",
+    )
     args = parser.parse_args(argv)
     try:
         terrains = [t.strip() for t in args.terrains.split(",") if t.strip()]
@@ -372,6 +469,22 @@ def main(argv: list[str] | None = None) -> int:
         seeds = [int(s) for s in args.seeds.split(",")]
     except (KeyError, ValueError) as exc:
         print(f"bounding_execution.py: error: bad list argument ({exc})", file=sys.stderr)
+        return 2
+    extra: dict[str, str] = {}
+    for item in (i.strip() for i in args.problem_set.split(",")):
+        if not item:
+            continue
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip() or not value.strip():
+            print(f"bounding_execution.py: error: --problem-set item {item!r} is not KEY=VALUE", file=sys.stderr)
+            return 2
+        extra[key.strip()] = value.strip()
+    if any(key in extra for key in ("terrain", "settle", "terrain_seed")):
+        print(
+            "bounding_execution.py: error: --problem-set cannot set terrain, settle or terrain_seed "
+            "(use --terrains, --settle, --terrain-seed)",
+            file=sys.stderr,
+        )
         return 2
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     unknown = [m for m in methods if m not in ex.METHODS]
@@ -385,6 +498,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.draws < 1 or not (args.time > 0):
         print("bounding_execution.py: error: --draws must be >= 1 and --time > 0", file=sys.stderr)
         return 2
+    earlier = None
+    if args.compare is not None:
+        try:
+            earlier = json.loads(Path(args.compare).read_text())["runs"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            print(
+                f"bounding_execution.py: error: --compare {args.compare}: not an execution.json ({exc})",
+                file=sys.stderr,
+            )
+            return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/bounding_execution.py " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -395,8 +518,9 @@ def main(argv: list[str] | None = None) -> int:
         for ti, terrain in enumerate(terrains):
             for settle in settles:
                 for seed in seeds:
-                    problem = make_problem("bounding", problem_overrides(terrain, settle, args.terrain_seed))
-                    plan, nominal = nominal_of(out, terrain, settle, args.terrain_seed, seed, args.time, problem)
+                    overrides = problem_overrides(terrain, settle, args.terrain_seed, extra)
+                    problem = make_problem("bounding", overrides)
+                    plan, nominal = nominal_of(out, terrain, settle, args.terrain_seed, seed, args.time, problem, extra)
                     label = f"{terrain}, {'settle' if settle else 'chain'}"
                     entry: dict[str, object] = {
                         "terrain": terrain,
@@ -439,12 +563,18 @@ def main(argv: list[str] | None = None) -> int:
     if len(groups) > 1:
         groups_all["all"] = [r for rows in groups.values() for r in rows]
     pert = ex.Perturbation()
+    compared = [] if earlier is None else compared_rows(all_rows, earlier, f"`{args.compare}`")
     lines = [
         "# Bounding plans executed under model error and sensor noise",
         "",
         f"Generated by `{command}` on {platform.node() or 'this machine'} ({platform.processor() or platform.machine()}), "
         f"{time.strftime('%Y-%m-%d %H:%M')}. Development set: planner seeds {', '.join(map(str, seeds))}, "
-        f"terrain seed {args.terrain_seed}, draw seed {args.draw_seed}.",
+        f"terrain seed {args.terrain_seed}, draw seed {args.draw_seed}."
+        + (
+            " Bounding problem parameters: " + ", ".join(f"`{k} = {v}`" for k, v in sorted(extra.items())) + "."
+            if extra
+            else ""
+        ),
         "",
         f"Perturbation per draw: body mass x (1 +- U({pert.body_mass:g})), each leg link's inertia about its joint "
         f"x (1 +- U({pert.leg_inertia:g})); measured state noise {pert.position_noise:g} m or rad (positions), "
@@ -461,10 +591,10 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "Paired on the same plans and draws:",
         "",
-        *paired_rows(all_rows),
-        "",
+        *([] if "tvlqr" not in methods else [*paired_rows(all_rows), ""]),
         *([] if "tvlqr_touchdown" not in methods else [*paired_rows(all_rows, "tvlqr_touchdown"), ""]),
         *([] if "tvlqr_placement" not in methods else [*paired_rows(all_rows, "tvlqr_placement"), ""]),
+        *([] if earlier is None else compared),
         "## Failures",
         "",
         "Every failed run by what failed and which foot (none for collisions and bounds; the primitives re-run "
@@ -502,7 +632,8 @@ def main(argv: list[str] | None = None) -> int:
     lines += summary_rows(per_plan)
     (out / "EXECUTION.md").write_text("\n".join(lines) + "\n")
     (out / "execution.json").write_text(
-        json.dumps({"command": command, "plans": plans, "runs": all_rows}, indent=1, default=str) + "\n"
+        json.dumps({"command": command, "problem": extra, "plans": plans, "runs": all_rows}, indent=1, default=str)
+        + "\n"
     )
     print(f"wrote {out / 'EXECUTION.md'}")
     return 0

@@ -516,7 +516,7 @@ def test_a_saved_plan_that_no_longer_repropagates_is_planned_again(plan, monkeyp
     stale[1][0] += 1e-3
     calls = []
 
-    def fake(out, terrain, settle, terrain_seed, seed, time_limit, replan=False):
+    def fake(out, terrain, settle, terrain_seed, seed, time_limit, replan=False, extra=None):
         calls.append(replan)
         return {
             "exact": True,

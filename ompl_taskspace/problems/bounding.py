@@ -100,6 +100,20 @@ def standing_state(robot: Any, dynamics: BoundingDynamics, x: float = 0.0, groun
             False,
             "end each bound at rest (the hop-and-settle primitive); default: bounds chain, the body moving on",
         ),
+        Param(
+            "robust_landing",
+            "float",
+            BoundOptions.robust_landing,
+            "robust plans: every touchdown's foot velocity this far inside the friction-admissible set [m/s] (0: none)",
+            low=0.0,
+        ),
+        Param(
+            "robust_clearance",
+            "float",
+            BoundOptions.robust_clearance,
+            "robust plans: free feet this far clear of every riser's top corner [m] (0: no margin)",
+            low=0.0,
+        ),
         Param("body_speed", "float", 3.0, "bound on the body's x and z speeds in the state space [m/s]", low=1e-3),
         Param("pitch_rate", "float", 15.0, "bound on the pitch rate [rad/s]", low=1e-3),
         Param("joint_speed", "float", 40.0, "bound on the leg joint rates [rad/s]", low=1e-3),
@@ -129,6 +143,8 @@ def _bounding(v: dict[str, Any]) -> Problem:
         max_duration=v["max_duration"],
         settle=bool(v["settle"]),
         control_every=int(v["control_every"]),
+        robust_landing=float(v["robust_landing"]),
+        robust_clearance=float(v["robust_clearance"]),
     )
     dynamics = BoundingDynamics(
         robot, terrain, checker, options, v["friction"], state_low=layout.low, state_high=layout.high

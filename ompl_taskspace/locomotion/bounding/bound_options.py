@@ -20,6 +20,7 @@ phase controllers and the simulation of one bound.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,6 +108,17 @@ class BoundOptions:
         push_gain, push_accel: The push ``r'' = sat(push_gain (u[0] - r'), push_accel)`` [1/s, m/s^2]:
             a bounded leg acceleration keeps the push's pitching moment within what the stance
             hip can balance (the hips are 0.1 m from the COM).
+        robust_landing: Robust plans (docs/experiments.md E5, round 8): a primitive is valid only if every
+            touchdown's foot velocity lies at least this far [m/s] inside the set of velocities whose impact
+            impulse is inside the friction cone
+            (:func:`~ompl_taskspace.locomotion.bounding.bound_simulation.landing_margin`): an executed robot lands with another velocity than the plan's (other inertias, its feedback), and a
+            planned landing at the cone's edge, or a gentle one near the set's apex, leaves it no room.
+            0 (the default): no margin (the impulse's own friction check only).
+        robust_clearance: Robust plans: a free foot must stay this much clear of every riser's top corner [m]
+            (the foot sphere's distance to the corner, checked every integration step; the corners are those of
+            :meth:`~ompl_taskspace.locomotion.bounding.terrain.Terrain.risers`, a step's or a gap's edge): a swing
+            that passes a riser by a few millimetres, or a foothold at the very edge of a tread, stumbles when
+            the executed foot is a little lower or later. 0 (the default): no margin (contact itself is checked).
         push_speed: ``(low, high)`` of ``u[0]``, the launch's body speed (a single stance leg's
             extension speed) [m/s].
         launch: ``(low, high)`` of ``u[1]``, the launch direction from the vertical [rad].
@@ -152,6 +164,8 @@ class BoundOptions:
     lift_omega: float = 60.0
     push_gain: float = 40.0
     push_accel: float = 12.0
+    robust_landing: float = 0.0
+    robust_clearance: float = 0.0
     push_speed: tuple[float, float] = (0.3, 1.2)
     launch: tuple[float, float] = (0.2, 0.8)
     angle: tuple[float, float] = (-0.15, 0.3)
@@ -165,6 +179,10 @@ class BoundOptions:
         for key in ("stance_time", "placement_gain"):
             if not getattr(self, key) >= 0:
                 raise InvalidValueError(key, getattr(self, key), "a number >= 0")
+        if not (self.robust_landing >= 0 and math.isfinite(self.robust_landing)):
+            raise InvalidValueError("robust_landing", self.robust_landing, "a velocity margin >= 0 [m/s]")
+        if not (self.robust_clearance >= 0 and math.isfinite(self.robust_clearance)):
+            raise InvalidValueError("robust_clearance", self.robust_clearance, "a clearance >= 0 [m]")
         if not self.catch_pitch_weight >= 0:
             raise InvalidValueError("catch_pitch_weight", self.catch_pitch_weight, "a number >= 0")
         for key in ("settle", "ground_pitch"):

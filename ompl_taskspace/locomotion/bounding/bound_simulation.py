@@ -31,9 +31,12 @@ scuffs, sinks into the terrain (``PENETRATION``) without moving into it, when bo
 the terrain (coal, checked every ``collision_every`` integration steps and at the end), a joint
 leaves its limits or the state leaves the planning bounds, contacts change without time passing
 (chatter), a foot loses its footing while the body settles, a foot ends lower than
-``end_clearance``, or the bound does not end within ``max_duration``. It ends (``"ok"``) in
-double stance once the body's fall is absorbed (vertical speed below ``settle_speed``; the body
-moving on at the launch's forward speed: the state the next bound launches from, so bounds
+``end_clearance``, or the bound does not end within ``max_duration``. Robust plans (the options
+``robust_landing`` and ``robust_clearance``, off by default) also need every touchdown's foot velocity a margin
+inside the velocities whose impulse the friction cone admits (``"landing margin"``, :func:`landing_margin`) and
+every free foot clear of the risers' top corners by a margin (``"clearance margin"``,
+:func:`corner_clearance`). It ends (``"ok"``) in double stance once the body's fall is absorbed (vertical speed
+below ``settle_speed``; the body moving on at the launch's forward speed: the state the next bound launches from, so bounds
 chain), or with the option ``settle`` once the body is still; at the latest ``max_settle`` after
 the second foot landed.
 """
@@ -43,13 +46,14 @@ from __future__ import annotations
 import math
 import operator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ompl_taskspace.locomotion.bounding.bound_phases import BoundPhases
 from ompl_taskspace.locomotion.bounding.contact_dynamics import IMPULSE_SLACK, Contact, mode_name
+from ompl_taskspace.locomotion.bounding.task_space_control import landing_inertia
 from ompl_taskspace.robots.bounding_dog import LEGS
 
 if TYPE_CHECKING:
@@ -113,6 +117,9 @@ class BoundSimulator:
         checker: Terrain collision checker (body and legs), or None.
         state_low, state_high: Planning-state bounds (14,): a primitive passing outside is invalid.
         control_low, control_high: The box the primitive parameters are clipped to.
+        margins: Apply the robust plans' margins of ``options`` (``robust_landing``, ``robust_clearance``); False:
+            only the physical checks (a primitive re-run on an executed robot fails where the robot does, not
+            where a plan would have been refused).
 
     Attributes:
         debug: Print the coordinates that leave the state bounds.
@@ -131,6 +138,7 @@ class BoundSimulator:
         state_high: FloatArray,
         control_low: FloatArray,
         control_high: FloatArray,
+        margins: bool = True,
     ) -> None:
         self.options = options
         self.contact = contact
@@ -142,6 +150,9 @@ class BoundSimulator:
         self.control_low = control_low
         self.control_high = control_high
         self.nq = contact.nv
+        self.robust_landing = options.robust_landing if margins and options.robust_landing > 0.0 else None
+        self._margin_data = contact.model.createData() if self.robust_landing is not None else None
+        self.robust_clearance = options.robust_clearance if margins and options.robust_clearance > 0.0 else None
         self.debug = False
         self.integration_steps = 0
         self.control_steps = 0
@@ -254,6 +265,12 @@ class BoundSimulator:
                 steps += 1
                 if not self._state_ok(q, v):
                     return self._fail(res, "out of bounds", t)
+                if (
+                    self.robust_clearance is not None
+                    and current
+                    and corner_clearance(cd, contacts, self.robust_clearance) < self.robust_clearance
+                ):
+                    return self._fail(res, "clearance margin", t)
                 if self.checker is not None and steps % o.collision_every == 0 and not self.checker.is_free(q):
                     return self._fail(res, "collision", t)
                 if record:
@@ -274,6 +291,11 @@ class BoundSimulator:
             status, imp = land(cd, q_td, v_td, before, contacts, leg)
             if imp is None:
                 return self._fail(res, status, t)
+            if (
+                self.robust_landing is not None
+                and landing_margin(cd, self._margin_data, q_td, v_td, imp, leg) < self.robust_landing
+            ):
+                return self._fail(res, "landing margin", t)
             q, v = q_td, imp.v
             contacts = imp.contacts
             res.events.append((t, "touchdown", leg))
@@ -314,6 +336,72 @@ class BoundSimulator:
         res.duration = t
         res.landing = leg
         return res
+
+
+# ---------------------------------------------------------------- the robust plans' margins
+
+
+def landing_margin(cd: ContactDynamics, data: Any, q: FloatArray, v: FloatArray, imp: Impact, leg: str) -> float:
+    """How far [m/s] the landing foot's velocity lies inside the velocities whose impact impulse is admissible.
+
+    The perfectly inelastic impact stops the foot of ``leg`` (its velocity ``v_f = J_f v`` at ``(q, v)``, just
+    before the impact) with the impulse ``Lambda = -G^-1 v_f``, ``G`` its inverse inertia with the impact's other
+    contacts held (:func:`~ompl_taskspace.locomotion.bounding.task_space_control.landing_inertia`). ``Lambda``
+    lies in the friction cone spanned by ``n + mu t`` and ``n - mu t`` exactly when ``v_f`` lies in the cone
+    spanned by ``w+ = -G (n + mu t)`` and ``w- = -G (n - mu t)`` (the image of a cone under a linear map). The
+    margin is the Euclidean distance from ``v_f`` to that cone's boundary (its two edge rays, or the apex where
+    ``v_f`` projects behind one): the largest error of the landing velocity that keeps the impulse admissible.
+    Outside the cone it is minus the distance to it. ``mu`` is the contact dynamics' friction coefficient;
+    ``data``: a Pinocchio ``Data`` of ``cd``'s model to compute in (not ``cd.data``, whose kinematics the
+    simulation keeps).
+    """
+    pin = cd._pin
+    model = cd.model
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    rows = {}
+    for c in imp.contacts:
+        J = pin.getFrameJacobian(model, data, cd.foot_id[c.leg], pin.LOCAL_WORLD_ALIGNED)
+        rows[c.leg] = J[[0, 2], :]
+    Jf = rows.pop(leg)
+    Jc = np.vstack(list(rows.values())) if rows else None
+    G = landing_inertia(M, Jf, Jc)
+    vf = Jf @ v
+    n = np.array(next(c.normal for c in imp.contacts if c.leg == leg), dtype=float)
+    tg = np.array((n[1], -n[0]))
+    mu = cd.friction
+    edges = [-G @ (n + mu * tg), -G @ (n - mu * tg)]
+
+    def to_ray(w: FloatArray) -> float:
+        k = float(vf @ w) / float(w @ w)
+        return float(np.linalg.norm(vf - max(k, 0.0) * w))
+
+    ab = np.linalg.solve(np.column_stack(edges), vf)
+    distance = min(to_ray(w) for w in edges)
+    return distance if ab.min() >= 0.0 else -distance
+
+
+def corner_clearance(cd: ContactDynamics, contacts: tuple[Contact, ...], reach: float) -> float:
+    """The smallest distance [m] of a free foot's sphere to a riser's top corner near it (inf: none within reach).
+
+    A corner is ``(x, z_high)`` of a vertical face of the terrain
+    (:meth:`~ompl_taskspace.locomotion.bounding.terrain.Terrain.risers`: a step's riser, a gap's wall); the
+    foot's distance to it is ``|p_f - corner| - r``, ``r`` the foot's radius. Only corners within ``r + reach``
+    of a foot along ``x`` are looked at (any other is farther than ``reach``). The feet of ``contacts`` are not
+    free. The kinematics of ``cd`` must be at the state (as :func:`find_touchdown` leaves them).
+    """
+    down = [c.leg for c in contacts]
+    r = cd.foot_radius
+    best = math.inf
+    for leg in LEGS:
+        if leg in down:
+            continue
+        px, pz = cd.foot_xz(leg)
+        for x, _, z in cd.terrain.risers(px - r - reach, px + r + reach):
+            best = min(best, math.hypot(px - x, pz - z) - r)
+    return best
 
 
 # ---------------------------------------------------------------- the events of a step, shared with the execution

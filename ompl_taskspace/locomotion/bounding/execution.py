@@ -2368,7 +2368,8 @@ def execute_primitives(
     plant = Plant(dyn, robot)
     recorder = _TorqueRecorder(dyn.controller, _noise_source(perturbation, rng, plant.nq))
     targets = FootTargets(dyn.options, dyn.terrain, plant.contact, dyn.ik, dyn.q_low, dyn.q_high)
-    sim = dyn.simulator_for(recorder, plant.contact, targets)  # type: ignore[arg-type]
+    # the physical checks only: a re-run primitive fails where the executed robot does, not at a plan's margin
+    sim = dyn.simulator_for(recorder, plant.contact, targets, margins=False)  # type: ignore[arg-type]
     reached = _goal_test(problem)
     x = np.asarray(nominal.states[0], dtype=float)
     times, states, modes = [0.0], [x.copy()], [nominal.primitives[0].modes[0]]

@@ -122,6 +122,7 @@ class BoundingDynamics(Dynamics):
         controller: TaskSpaceController,
         contact: ContactDynamics | None = None,
         foot_targets: FootTargets | None = None,
+        margins: bool = True,
     ) -> BoundSimulator:
         """A primitive simulator with these dynamics' options, checker and bounds around ``controller``.
 
@@ -130,6 +131,8 @@ class BoundingDynamics(Dynamics):
                 records or perturbs them).
             contact: The contact dynamics to integrate (None: these dynamics' own).
             foot_targets: The footholds' search (None: these dynamics' own).
+            margins: Apply the robust plans' margins of the options (``robust_landing``, ``robust_clearance``);
+                False: the physical checks only (:class:`BoundSimulator`).
         """
         return BoundSimulator(
             self.options,
@@ -141,6 +144,7 @@ class BoundingDynamics(Dynamics):
             self.state_high,
             self.control_low,
             self.control_high,
+            margins,
         )
 
     # ----------------------------------------------------------------- Dynamics API
