@@ -16,8 +16,13 @@ go, per node: the reachable sets' (``set propagations``, node sets and goal refi
 extensions' past the chosen point (``extension propagations``, of which ``invalid extension steps``
 ended on an invalid state), the steps that made chosen extrapolated points real (``realized
 steps``, with ``extrapolate_sets``) and the duration probe's 16; and the reachable-set points that
-were extrapolated instead of propagated. On ``CLASS:MEMBER`` cases OMPL's ``control::RRT`` runs
-under the same budget beside it (``--rrt``): its propagations per node of its tree.
+were extrapolated instead of propagated. Where the validity checks go, per node: the reachable sets'
+when they are built (``set checks``), the checks of chosen points not checked yet (``point checks``,
+with ``lazy_validity``; in brackets the chosen points found invalid, dropped and their samples decided
+again), the rest (extensions, realized points, the start); and the reachable points that ever won a
+sample (``chosen points``: one per node grown from a set) against the set states checked. On
+``CLASS:MEMBER`` cases OMPL's ``control::RRT`` runs under the same budget beside it (``--rrt``): its
+propagations and validity checks per node of its tree.
 
 Options: ``--set KEY=VALUE`` gives RG-RRT an option (as in a benchmark config; repeatable).
 
@@ -30,6 +35,7 @@ Writes ``RESULTS.md`` and ``results.json`` to ``--out``. Nothing is typed by han
     python benchmarks/rg_counters.py
     python benchmarks/rg_counters.py --cases hand:1,car:0 --budget 3000
     python benchmarks/rg_counters.py --cases double_integrator:0 --budget 200000 --rrt --set extrapolate_sets=false
+    python benchmarks/rg_counters.py --cases double_integrator:0 --budget 200000 --rrt --set lazy_validity=true
 """
 
 from __future__ import annotations
@@ -64,7 +70,12 @@ def run_rrt(case: str, budget: int) -> dict[str, Any]:
     planner.getPlannerData(data)
     nodes = int(data.numVertices())
     propagations = int(ss.counters.propagations)
-    return {"rrt nodes": nodes, "rrt propagations": propagations, "rrt per node": propagations / max(1, nodes)}
+    return {
+        "rrt nodes": nodes,
+        "rrt propagations": propagations,
+        "rrt per node": propagations / max(1, nodes),
+        "rrt checks": int(ss.counters.validity_checks),
+    }
 
 
 def run_case(case: str, budget: int, seed: int = 5, options: dict[str, str] | None = None) -> dict[str, Any]:
@@ -125,6 +136,11 @@ def run_case(case: str, budget: int, seed: int = 5, options: dict[str, str] | No
         "extrapolated points": int(st["extrapolated points"]),
         "extrapolation misses": int(st["extrapolation misses"]),
         "nodes extended": float(np.count_nonzero(extended)) / max(1, n),
+        "validity checks": int(st["collision checks"]),
+        "set checks": int(st["set checks"]),
+        "point checks": int(st["point checks"]),
+        "invalid chosen points": int(st["invalid chosen points"]),
+        "chosen points": int(st["chosen points"]),
     }
 
 
@@ -217,6 +233,32 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['set propagations'] / n:.2f} | {r['realized steps'] / n:.2f} | "
             f"{r['extension propagations'] / n:.2f} ({r['invalid extension steps']}) | {probe / n:.2f} | "
             f"{r['extrapolated points']} ({r['extrapolation misses']}) | {rrt} |"
+        )
+    lines += [
+        "",
+        "Where the validity checks go, per node of RG-RRT's tree: all of them, the reachable sets' when they",
+        "are built, the chosen points' checked when chosen (lazy_validity; in brackets: found invalid and",
+        "dropped), the rest (extensions, realized points, the start); per propagation; the reachable points",
+        "that ever won a sample (or lay in the goal) over the set states checked; control::RRT's checks per",
+        "node and per propagation under the same budget.",
+        "",
+        "| case | checks per node | sets | chosen points (invalid) | rest | per propagation | "
+        "chosen / set checks | RRT per node | RRT per propagation |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        n = max(1, r["nodes"])
+        rest = r["validity checks"] - r["set checks"] - r["point checks"]
+        rrt = (
+            f"{r['rrt checks'] / max(1, r['rrt nodes']):.2f} | {r['rrt checks'] / max(1, r['rrt propagations']):.2f}"
+            if "rrt checks" in r
+            else " | "
+        )
+        lines.append(
+            f"| {r['case']} | {r['validity checks'] / n:.2f} | {r['set checks'] / n:.2f} | "
+            f"{r['point checks'] / n:.2f} ({r['invalid chosen points']}) | {rest / n:.2f} | "
+            f"{r['validity checks'] / max(1, r['propagations']):.2f} | "
+            f"{r['chosen points']} / {r['set checks']} = {r['chosen points'] / max(1, r['set checks']):.3f} | {rrt} |"
         )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps({"command": command.strip(), "runs": rows}, indent=1) + "\n")

@@ -9,6 +9,10 @@ in turn (the order alternating), under a call budget (termination-condition chec
 depend on the seeds alone; each pair must give the same nodes, propagations and reachable points
 (a hash of the tree and of the index), and the process CPU time of each solve is recorded.
 
+With ``--set KEY=VALUE`` the working tree's planner runs with that option (an option the baseline may
+not have, e.g. one that must grow the same trees by other means): then the pairs must give the same
+tree (states, parents, controls, durations), and the index may differ.
+
 The report has, per class (members and seeds pooled), the CPU time summed over the runs for both,
 their ratio, the geometric mean of the paired per-run ratios with a 95 % interval (normal
 approximation over the log-ratios) and the CPU time per propagation. Writes ``RESULTS.md`` and
@@ -16,6 +20,7 @@ approximation over the log-ratios) and the CPU time per propagation. Writes ``RE
 
     python benchmarks/rg_cpu_ab.py --baseline 4a15aa1
     python benchmarks/rg_cpu_ab.py --baseline 4a15aa1 --cases double_integrator:0,car:0 --repeats 1
+    python benchmarks/rg_cpu_ab.py --baseline HEAD --cases double_integrator:0 --set lazy_validity=true
 """
 
 from __future__ import annotations
@@ -70,30 +75,39 @@ def load_baseline(rev: str) -> Any:
     return module
 
 
-def solve(module: Any, case: str, seed: int, budget: int) -> dict[str, Any]:
-    """One RG-RRT solve (defaults, seeded) of an rg-family member with ``module``'s planner."""
+def solve(module: Any, case: str, seed: int, budget: int, options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One RG-RRT solve (defaults and ``options``, seeded) of an rg-family member with ``module``'s planner."""
     from ompl_taskspace.core.termination import call_count_condition
     from ompl_taskspace.problems import problem_spec
     from ompl_taskspace.setup import make_setup, numpy_validity
 
     name, member = case.split(":")
     ss = make_setup(problem_spec("rg-family").make({"class": name, "member": member}, where=case))
-    options = module.RGRRTOptions(seed=seed)
-    planner = module.RGRRT(ss.getSpaceInformation(), options, dynamics=ss.problem.dynamics, validity=numpy_validity(ss))
+    planner = module.RGRRT(
+        ss.getSpaceInformation(),
+        module.RGRRTOptions(seed=seed, **(options or {})),
+        dynamics=ss.problem.dynamics,
+        validity=numpy_validity(ss),
+    )
     ss.setPlanner(planner)
     ss.setup()
     c0 = time.process_time()
     planner.solve(call_count_condition(budget))
     cpu = time.process_time() - c0
     h = hashlib.sha256()
-    for a in (planner.X.view, planner.parent.view, planner.U.view, planner.index.states.view, planner.index.nn.active):
+    for a in (planner.X.view, planner.parent.view, planner.U.view, planner.steps.view):
+        h.update(np.ascontiguousarray(a).tobytes())
+    tree = h.hexdigest()[:16]
+    for a in (planner.index.states.view, planner.index.nn.active):
         h.update(np.ascontiguousarray(a).tobytes())
     st = planner.progress()
     return {
         "cpu time": cpu,
         "propagations": int(st["propagations"]),
         "nodes": int(st["graph states"]),
+        "validity checks": int(st["collision checks"]),
         "hash": h.hexdigest()[:16],
+        "tree hash": tree,
     }
 
 
@@ -114,8 +128,8 @@ def report(rows: list[dict[str, Any]], command: str, rev: str, head: str) -> str
         "# RG-RRT's CPU time against an earlier commit's, same trees, one process",
         "",
         f"Made by `{command}` (`benchmarks/rg_cpu_ab.py`): RG-RRT's modules at {rev} (baseline) beside the",
-        f"working tree's at {head} (current), each case and seed solved by both in turn, same nodes,",
-        "propagations and reachable points asserted run by run. CPU time: process CPU time of the solves.",
+        f"working tree's at {head} (current), each case and seed solved by both in turn, the same trees",
+        "(a hash) asserted run by run. CPU time: process CPU time of the solves.",
         "",
         "| class | runs | baseline CPU [s] | current CPU [s] | current / baseline (sums) | paired geometric mean "
         "[95 % interval] | baseline / current CPU per propagation [us] |",
@@ -131,8 +145,27 @@ def report(rows: list[dict[str, Any]], command: str, rev: str, head: str) -> str
             f"| {cls} | {len(of)} | {base:.3f} | {cur:.3f} | {cur / base:.3f} | {g:.3f} [{lo:.3f}, {hi:.3f}] | "
             f"{1e6 * base / props:.1f} / {1e6 * cur / props:.1f} |"
         )
-    same = all(r["baseline"]["hash"] == r["current"]["hash"] for r in rows)
+    key = "tree hash" if any(r.get("options") for r in rows) else "hash"
+    same = all(r["baseline"][key] == r["current"][key] for r in rows)
     lines += ["", f"Same trees in every pair: {'yes' if same else 'NO'}.", ""]
+    if key == "tree hash":
+        lines[-2] = (
+            f"Same trees in every pair: {'yes' if same else 'NO'} (states, parents, controls, durations; the current"
+            f" side with {', '.join(f'{k}={v}' for k, v in rows[0]['options'].items())}, so its index may differ)."
+        )
+    if all("validity checks" in r["current"] for r in rows):
+        lines += [
+            "| class | baseline / current validity checks | per propagation, baseline / current |",
+            "|---|---:|---:|",
+        ]
+        for cls in dict.fromkeys(r["case"].split(":")[0] for r in rows):
+            of = [r for r in rows if r["case"].split(":")[0] == cls]
+            cb = sum(r["baseline"]["validity checks"] for r in of)
+            cc = sum(r["current"]["validity checks"] for r in of)
+            pb = sum(r["baseline"]["propagations"] for r in of)
+            pc = sum(r["current"]["propagations"] for r in of)
+            lines.append(f"| {cls} | {cb} / {cc} | {cb / max(1, pb):.2f} / {cc / max(1, pc):.2f} |")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -144,6 +177,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=2, help="solves of each case and seed per side (default 2)")
     ap.add_argument("--budget", type=int, default=200000, help="termination-condition checks per run")
     ap.add_argument("--out", type=Path, default=HERE / "results" / "rg_cpu_ab")
+    ap.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="an option of the current side (repeatable)"
+    )
     args = ap.parse_args(argv)
     from ompl import util as ou
 
@@ -157,6 +193,11 @@ def main(argv: list[str] | None = None) -> int:
         " + edits" if git("status", "--porcelain", *own).strip() else ""
     )
     seeds = [int(s) for s in args.seeds.split(",")]
+    from ompl_taskspace.planner_registry import planner_spec
+
+    given = dict(item.split("=", 1) for item in args.set)
+    options = {k: v for k, v in planner_spec("rgrrt").parse(given, where="--set").items() if k in given}
+    key = "tree hash" if options else "hash"
     rows = []
     for r in range(args.repeats):
         for case in [c.strip() for c in args.cases.split(",") if c.strip()]:
@@ -164,10 +205,10 @@ def main(argv: list[str] | None = None) -> int:
                 order = [("baseline", baseline), ("current", current)]
                 if (r + seed) % 2:
                     order.reverse()
-                row: dict[str, Any] = {"case": case, "seed": seed, "repeat": r}
+                row: dict[str, Any] = {"case": case, "seed": seed, "repeat": r, "options": given}
                 for side, module in order:
-                    row[side] = solve(module, case, seed, args.budget)
-                if row["baseline"]["hash"] != row["current"]["hash"]:
+                    row[side] = solve(module, case, seed, args.budget, options if side == "current" else None)
+                if row["baseline"][key] != row["current"][key]:
                     raise SystemExit(
                         f"rg_cpu_ab: {case} seed {seed}: the trees differ ({row['baseline']} / {row['current']})"
                     )

@@ -15,7 +15,8 @@ set built only when a sample first has the node as its nearest entry), ``corners
 ``corners-3`` (``corners``: 2 or 3 of the control box's corners per node, drawn in antipodal
 pairs; the same as the defaults for a 1-D control space), ``steps-K`` (a fixed duration,
 ``reachable_steps = K``, K = 2, 3, 8, 10, and ``max``: the setup's longest control duration),
-``no-spread`` (``reachable_spread = 0``: 5 steps as they are, the defaults before issue 34's
+``lazy-validity`` (``lazy_validity``: an extrapolated set's states inside the bounds checked only
+when a sample chooses one, the same trees), ``no-spread`` (``reachable_spread = 0``: 5 steps as they are, the defaults before issue 34's
 round 5), ``no-extrapolation`` (``extrapolate_sets = False``: every reachable set propagated step by
 step, the defaults before issue 34's round 6), ``spread-F`` (``reachable_spread = F``), ``RRT``.
 
@@ -65,6 +66,7 @@ VARIANTS: dict[str, dict[str, str]] = {
     "steps-max": {"reachable_steps": "1000"},
     "no-spread": {"reachable_spread": "0"},
     "no-extrapolation": {"extrapolate_sets": "false"},
+    "lazy-validity": {"lazy_validity": "true"},
     "spread-0.25": {"reachable_spread": "0.25"},
     "spread-0.35": {"reachable_spread": "0.35"},
     "spread-0.5": {"reachable_spread": "0.5"},
@@ -88,6 +90,7 @@ def run(case: str, variant: str, seed: int, budget: int) -> dict[str, Any]:
     else:
         ss = make_setup(problem_spec("rg-family").make({"class": name, "member": arg}, where=case))
         count = lambda: int(ss.counters.propagations)  # noqa: E731
+        checks = lambda: int(ss.counters.validity_checks)  # noqa: E731
     if variant == "RRT":
         planner: Any = oc.RRT(ss.getSpaceInformation())
     else:
@@ -105,6 +108,8 @@ def run(case: str, variant: str, seed: int, budget: int) -> dict[str, Any]:
         "cpu time": round(cpu, 4),
         "propagations": count(),
     }
+    if variant == "RRT" and name != "hand":
+        out["validity checks"] = checks()
     if variant != "RRT":
         st = planner.progress()
         out["propagations"] = int(st["propagations"])  # its own count: batch dynamics bypass the setup's propagator
@@ -114,10 +119,58 @@ def run(case: str, variant: str, seed: int, budget: int) -> dict[str, Any]:
         out["reachable steps"] = int(planner.reach_steps)
         out["extrapolated points"] = int(st["extrapolated points"])
         out["extrapolation misses"] = int(st["extrapolation misses"])
+        out["validity checks"] = int(st["collision checks"])
+        out["tree hash"] = _tree_hash(planner)
         probe = planner.duration_probe
         if probe is not None:  # one step's median separation over the space's median pair distance
             out["one-step separation"] = round(probe["one-step separation"] / probe["pair distance"], 4)
     return out
+
+
+def _tree_hash(planner: Any) -> str:
+    """A hash of an RG-RRT tree: its states, parents, controls and durations (the same tree, the same hash)."""
+    import hashlib
+
+    import numpy as np
+
+    h = hashlib.sha256()
+    for a in (planner.X.view, planner.parent.view, planner.U.view, planner.steps.view):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+def checks_table(runs: list[dict[str, Any]], variants: list[str]) -> list[str]:
+    """Per class and variant: the median validity checks per propagation, and for each RG-RRT variant how many
+    of its runs grew the defaults' tree (same case and seed, the same tree hash)."""
+    if not all("validity checks" in r for r in runs):
+        return []
+    lines = [
+        "",
+        "Validity checks (the setup's counter for RRT, the planner's own for RG-RRT), median per propagation over",
+        "a class's runs, and the runs whose tree is the defaults' tree (same case and seed, states, parents,",
+        "controls and durations hashed):",
+        "",
+        "| class | variant | runs | median checks per propagation | median checks / RRT's | same tree as RGRRT |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for cls in dict.fromkeys(r["case"].split(":")[0] for r in runs):
+        of = [r for r in runs if r["case"].split(":")[0] == cls]
+        rrt = [r for r in of if r["variant"] == "RRT"]
+        base = {(r["case"], r["seed"]): r for r in of if r["variant"] == "RGRRT"}
+        for v in variants:
+            rows = [r for r in of if r["variant"] == v]
+            if not rows:
+                continue
+            per = statistics.median(r["validity checks"] / max(1, r["propagations"]) for r in rows)
+            ratio = ""
+            if rrt and v != "RRT":
+                ratio = f"{statistics.median(r['validity checks'] for r in rows) / statistics.median(r['validity checks'] for r in rrt):.2f}"
+            same = ""
+            if v != "RRT" and "tree hash" in rows[0]:
+                pairs = [(r, base.get((r["case"], r["seed"]))) for r in rows]
+                same = f"{sum(b is not None and r['tree hash'] == b['tree hash'] for r, b in pairs)}/{len(rows)}"
+            lines.append(f"| {cls} | {v} | {len(rows)} | {per:.2f} | {ratio} | {same} |")
+    return lines
 
 
 def report(runs: list[dict[str, Any]], command: str, budget: int) -> str:
@@ -156,6 +209,7 @@ def report(runs: list[dict[str, Any]], command: str, budget: int) -> str:
                 f"{c_ratio} | {nodes} | {expanded} |"
             )
     lines += class_table(runs, variants)
+    lines += checks_table(runs, variants)
     return "\n".join(lines) + "\n"
 
 

@@ -768,6 +768,14 @@ class PendingSamples:
         self.pos = j
         return j, -1, ref
 
+    def revisit(self, j: int) -> None:
+        """Put back sample ``j``, returned by :meth:`next_decision` with a reachable point and consumed: it is
+        decided again (after :meth:`sync`), e.g. when that point turned out to be no valid entry and was
+        deactivated. The samples before it stay decided."""
+        if not self.pos - 1 == j:
+            raise ValueError(f"sample {j} is not the last one decided ({self.pos - 1})")
+        self.pos = j
+
     def sync(self) -> None:
         """Bring the pending samples' nearest entries up to date after the index changed.
 

@@ -134,6 +134,24 @@ propagations fell from 0.51 to 0.27 of RRT's and its median CPU time from 0.64 t
 (paired run by run, propagating every set took 1.85 times the propagations and 1.09 times the CPU
 time); the cars, pendulums and acrobots grew the same trees with the same counts.
 
+Lazy validity (``lazy_validity``, off by default). An extrapolated set's states are all checked for
+validity when the set is built (4 controls x 7-10 steps on a double integrator), while a node uses one
+or two of them: on the ``rg-family`` development double integrators about 3 checks per propagation
+against ``control::RRT``'s one, for a check that costs both planners the same. With the option the
+states of an extrapolated set that lie inside the state bounds enter the index unchecked (those
+outside are checked at once: a bounds test in the package's checkers, and a path ends at its first
+invalid state, so most of them never enter), and a point is checked, with the unchecked states before
+it on its control's path, only when it is the nearest entry of a pending sample. The rule, exactly: a
+sample's nearest entry is decided only once it is a node or a point known valid; an unchecked one is
+checked (all pending samples' at once, in one batch); if its path leaves the valid states at step
+``f``, the control's points at steps ``f ..`` are deactivated and the samples that had them are searched
+again. The nearest entry that survives is the nearest of the points a set checked when built would have
+held (the same states; ties go to the lowest index, and the order of the valid entries is the same), so
+a sample is rejected, as in the thesis, exactly when its nearest entry is a node, and every decision and
+tree is the eager one: the option changes which states are checked and when, never what is decided.
+Its cost is the index: unchecked invalid points stay in it until a sample reaches them, and each one
+reached is a search again (see docs/experiments.md E2, "Round 8").
+
 Implementation and cost. Nodes and reachable points live in one exact nearest-neighbour index
 (:class:`~ompl_taskspace.planners.reachability.ReachabilityIndex`, a periodic k-d tree), so step
 2 is one query: the nearest entry is either a reachable point (use it) or a node (reject). Samples
@@ -201,7 +219,7 @@ from ompl_taskspace.planners.reachability import (
     space_bounds,
     spread_duration,
 )
-from ompl_taskspace.planners.tree import StateMetric, Tree, TreePlanner
+from ompl_taskspace.planners.tree import GrowingArray, StateMetric, Tree, TreePlanner
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace.planners")
@@ -222,6 +240,10 @@ PLANNER_COUNTERS = (
     "realized steps",
     "extrapolation misses",
     "invalid extension steps",
+    "set checks",
+    "chosen points",
+    "point checks",
+    "invalid chosen points",
 )
 #: the first reachable sets compared with their extrapolation before later sets are extrapolated
 EXTRAPOLATION_CHECKS = 4
@@ -294,6 +316,13 @@ class RGRRTOptions:
             system the check fails on the first set and nothing changes. On the development double
             integrators 0.51 -> 0.27 of ``control::RRT``'s median propagations, CPU time 0.64 -> 0.58 of
             RRT's. False: every set propagated.
+        lazy_validity: With ``extrapolate_sets`` (once the sets are extrapolated): an extrapolated set's
+            states enter the nearest-neighbour index unchecked, and a state is checked for validity
+            (with the states before it on its control's path) only when a sample chooses it or it lies in
+            the goal; an invalid one is dropped with its control's later points and the sample decided
+            again, so every decision and every tree is the one of checking each state when its set is
+            built (see "Lazy validity" in the module docstring). Fewer validity checks, more index
+            entries. False (the default): every state of a set checked when the set is built.
         lazy_reachable: Build a node's reachable set only when a sample first has the node as its
             nearest entry (the sample is then decided against the new points), instead of when the
             node is added. False (the default): see "Lazy reachable sets" in the module docstring.
@@ -321,6 +350,7 @@ class RGRRTOptions:
     goal_check_reachable: bool = True
     path_points: bool = True
     extrapolate_sets: bool = True
+    lazy_validity: bool = False
     lazy_reachable: bool = False
     goal_refill: int = 1
     batch_size: int = 64
@@ -340,6 +370,8 @@ class RGRRTOptions:
             raise InvalidValueError("path_points", self.path_points, "True or False")
         if not isinstance(self.extrapolate_sets, bool):
             raise InvalidValueError("extrapolate_sets", self.extrapolate_sets, "True or False")
+        if not isinstance(self.lazy_validity, bool):
+            raise InvalidValueError("lazy_validity", self.lazy_validity, "True or False")
         if not isinstance(self.lazy_reachable, bool):
             raise InvalidValueError("lazy_reachable", self.lazy_reachable, "True or False")
         if not isinstance(self.extremes, bool):
@@ -521,6 +553,11 @@ class RGRRT(TreePlanner):
         self._checked_sets = 0
         # node -> the states after two steps of each of its controls (a row per slot; NaN: the slot was propagated)
         self._step2: dict[int, FloatArray] = {}
+        # lazy_validity: node -> (its set's states (K, slots, n), per slot the steps 1 .. c checked and valid,
+        # per slot its first step known invalid (K + 1: none)) while some of its set's states are unchecked
+        self._unchecked: dict[int, tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]] = {}
+        self._lazy_checks = opts.lazy_validity
+        self._known = GrowingArray((), 4096, dtype=np.bool_)  # reachable id -> known valid (False: unchecked)
         j = np.arange(3, self.reach_steps + 1, dtype=float)[:, None, None]  # steps 3 .. K
         self._quadratic = (j, 0.5 * j * (j - 1.0))
         self._angle_cols = [slice(int(a), int(a) + 1) for a in np.flatnonzero(self.metric.angle_mask)]
@@ -748,9 +785,17 @@ class RGRRT(TreePlanner):
                 t0 = time.perf_counter()
                 pending.fill(batch, goal_picks if self.options.goal_refill > 0 else None)
                 timing["nearest neighbour"] += time.perf_counter() - t0
+            if self._unchecked:
+                self._confirm_pending()
             start = pending.pos
             j, reach, lazy = pending.next_decision()
             rejected = pending.rejected_last
+            # lazy_validity: a chosen point not checked yet is checked now; an invalid one goes (with its
+            # control's later points) and the sample is decided again against the index without it
+            dropped = reach >= 0 and bool(self._unchecked) and not self._confirm(reach)
+            if dropped:
+                pending.revisit(j)
+                j = reach = -1
             stats["rejected samples"] += rejected
             stats["iterations"] += rejected + (1 if reach >= 0 else 0)
             if record:
@@ -759,6 +804,11 @@ class RGRRT(TreePlanner):
                     self.samples.append((pending.samples[i].copy(), -1, n_nodes, n_entries))
                 if reach >= 0:
                     self.samples.append((pending.samples[j].copy(), reach, n_nodes, n_entries))
+            if dropped:
+                t0 = time.perf_counter()
+                pending.sync()
+                timing["nearest neighbour"] += time.perf_counter() - t0
+                continue
             if j < 0:
                 continue
             if lazy >= 0 and not self.index.expanded[lazy]:
@@ -836,15 +886,19 @@ class RGRRT(TreePlanner):
         origin = self._origin.pop(node, None) if offset == 0 else None
         ahead = self._next_state.pop(node, None) if offset == 0 else None
         predicted = self._extrapolate is True
-        p0 = sysm.propagations
+        lazy = predicted and self._lazy_checks
+        p0, c0 = sysm.propagations, sysm.validity_checks
         if predicted:
-            seq, ok = self._extrapolated_path(x, U, K, ahead)
+            seq, ok = self._extrapolated_path(x, U, K, ahead, check=not lazy)
+            if lazy:
+                ok = self._check_outside(seq, ok)
         elif self.options.path_points:
             seq, ok = self._reuse_path(x, U, K, origin, ahead)
             if self._extrapolate is None:
                 self._check_extrapolation(x, seq, ok)
         if self.options.path_points:
             self.stats["set propagations"] += sysm.propagations - p0
+            self.stats["set checks"] += sysm.validity_checks - c0
             # the layout's points (path_layout) that are valid and differ from the node, gathered in one go
             # from the (steps, controls) rows: a point equal to its own node reaches nothing (and would tie
             # with it), so it is dropped
@@ -867,6 +921,7 @@ class RGRRT(TreePlanner):
             slot = np.arange(offset, offset + n_u)
             controls = U
             self.stats["set propagations"] += sysm.propagations - p0
+            self.stats["set checks"] += sysm.validity_checks - c0
             # a point equal to its own node reaches nothing (and would tie with it): drop it
             keep = valid & (states != x).any(axis=1)
             if not keep.all():
@@ -876,6 +931,7 @@ class RGRRT(TreePlanner):
         hit, hit_d = self._goal_hit(states) if self.options.goal_check_reachable else (-1, math.inf)
         ids = self.index.add_reachable(node, states, controls, steps)
         self._slot.extend(slot.tolist())
+        self._known.extend(np.full(len(ids), not lazy))
         if self.options.path_points:
             table = np.full((K + 1, offset + n_u), -1, dtype=np.int64)
             if old is not None:
@@ -888,7 +944,12 @@ class RGRRT(TreePlanner):
                 if before is None and offset:
                     before = np.full((offset, sysm.dim), np.nan)
                 self._step2[node] = rows2.copy() if before is None or not len(before) else np.vstack((before, rows2))
+            if lazy or node in self._unchecked:
+                self._record_unchecked(node, offset, (seq, ok) if lazy else None, U, ahead)
+            if hit >= 0 and node in self._unchecked:
+                hit, hit_d = self._valid_goal_hit(states, ids, hit, hit_d)
         if hit >= 0:
+            self.stats["chosen points"] += 1
             self._use(int(ids[hit]))
             u, k = controls[hit], int(steps[hit])
             row2 = self._step2_row(node, int(slot[hit])) if k > 2 else None
@@ -947,7 +1008,12 @@ class RGRRT(TreePlanner):
             self._extrapolate = True
 
     def _extrapolated_path(
-        self, x: FloatArray, U: FloatArray, K: int, ahead: tuple[FloatArray, bool, FloatArray] | None
+        self,
+        x: FloatArray,
+        U: FloatArray,
+        K: int,
+        ahead: tuple[FloatArray, bool, FloatArray] | None,
+        check: bool = True,
     ) -> tuple[FloatArray, NDArray[np.bool_]]:
         """:meth:`_reuse_path`'s ``(states (K, k, n), valid (K, k))`` with steps ``3 .. K`` extrapolated.
 
@@ -955,7 +1021,9 @@ class RGRRT(TreePlanner):
         propagated past the node, taken over), the later states extrapolated (:meth:`_extrapolate_from`),
         and every state checked in *one* validity batch, a control's path valid up to its first invalid
         state: two propagations per control instead of ``K``, and one validity call per set instead of
-        one per step (a few states past a path's first invalid one are checked for nothing).
+        one per step (a few states past a path's first invalid one are checked for nothing). With
+        ``check`` False (``lazy_validity``) nothing is checked: ``valid`` is then True but where a state
+        is known invalid (the rows of an invalid ahead state).
         """
         sysm = self.system
         assert sysm is not None
@@ -974,8 +1042,11 @@ class RGRRT(TreePlanner):
             seq[2:] = self._extrapolate_from(x, seq[0], seq[1])
             stats["extrapolated points"] += (K - 2) * n_u
             t1 = clock()
-            v = np.asarray(sysm.is_valid_batch(seq.reshape(-1, dim)), dtype=bool)
-            ok = np.logical_and.accumulate(v.reshape(K, n_u), axis=0)
+            if check:
+                v = np.asarray(sysm.is_valid_batch(seq.reshape(-1, dim)), dtype=bool)
+                ok = np.logical_and.accumulate(v.reshape(K, n_u), axis=0)
+            else:
+                ok = np.ones((K, n_u), dtype=bool)
         else:  # row i's first state is the ahead state: the others propagated, row i from it when it is valid
             others = self._others(n_u, i)
             if n_u > 1:
@@ -992,7 +1063,10 @@ class RGRRT(TreePlanner):
                 stats["extrapolated points"] += (K - 2) * n_rows
             t1 = clock()
             ok = np.zeros((K, n_u), dtype=bool)
-            if n_rows:
+            if not check:
+                ok[:] = True
+                ok[:, i] = y_ok
+            elif n_rows:
                 # the ahead state's validity is known: the others' first states, then steps 2 .. K of the rows
                 flat = np.concatenate((seq[0, others], seq[1:, rows].reshape(-1, dim)))
                 v = np.asarray(sysm.is_valid_batch(flat), dtype=bool)
@@ -1004,6 +1078,172 @@ class RGRRT(TreePlanner):
         self.timing["propagation"] += t1 - t0
         self.timing["validity"] += clock() - t1
         return seq, ok
+
+    def _record_unchecked(
+        self,
+        node: int,
+        offset: int,
+        lazy: tuple[FloatArray, NDArray[np.bool_]] | None,
+        U: FloatArray,
+        ahead: tuple[FloatArray, bool, FloatArray] | None,
+    ) -> None:
+        """Keep the states of node ``node``'s new slots ``offset ..`` for :meth:`_confirm` (``lazy_validity``).
+
+        ``lazy``: the new slots' ``(K, controls, n)`` states and ``(K, controls)`` mask of the states not
+        known invalid (:meth:`_check_outside`; an ahead state's validity is known: a valid one is step 1
+        known valid); None: the new slots were checked when they were built (steps ``1 .. K`` known).
+        """
+        sysm = self.system
+        assert sysm is not None
+        K, n_u = self.reach_steps, len(U)
+        checked = np.zeros(n_u, dtype=np.int64)
+        if lazy is None:
+            seq = np.full((K, n_u, sysm.dim), np.nan)
+            checked[:] = K
+            bad = np.full(n_u, K + 1, dtype=np.int64)
+        else:
+            seq, ok = lazy
+            # the first step known invalid (K + 1: none)
+            bad = np.where(ok.all(axis=0), K + 1, ok.argmin(axis=0) + 1).astype(np.int64)
+            if ahead is not None and offset == 0 and ahead[1]:
+                i = self._row_of(U, ahead[2])
+                if i >= 0:
+                    checked[i] = 1
+        before = self._unchecked.get(node)
+        if before is None and offset:  # the node's earlier slots were checked when they were built
+            before = (
+                np.full((K, offset, sysm.dim), np.nan),
+                np.full(offset, K, dtype=np.int64),
+                np.full(offset, K + 1),
+            )
+        if before is not None:
+            seq = np.concatenate((before[0], seq), axis=1)
+            checked = np.concatenate((before[1], checked))
+            bad = np.concatenate((before[2], bad))
+        self._unchecked[node] = (seq, checked, bad)
+
+    def _check_outside(self, seq: FloatArray, ok: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """``lazy_validity``: check the states of an unchecked set that lie outside the state bounds, now.
+
+        A set's states beyond the state space's bounds are checked when the set is built (in the
+        package's checkers a bounds test, no collision call; on a user's checker a check as any other),
+        and a control's path ends at its first invalid one (``ok`` False from there), so those points
+        never enter the index; the states inside the bounds stay unchecked until a sample chooses them.
+        Returns ``ok`` updated.
+        """
+        S = seq.reshape(-1, seq.shape[-1])
+        outside = ((S < self.low) | (S > self.high)).any(axis=1) & ok.reshape(-1)
+        if not outside.any():
+            return ok
+        sysm = self.system
+        assert sysm is not None
+        t0 = time.perf_counter()
+        invalid = np.zeros(len(S), dtype=bool)
+        invalid[outside] = ~np.asarray(sysm.is_valid_batch(S[outside]), dtype=bool)
+        self.timing["validity"] += time.perf_counter() - t0
+        return ok & ~np.logical_or.accumulate(invalid.reshape(ok.shape), axis=0)
+
+    def _confirm(self, reach: int) -> bool:
+        """Whether reachable point ``reach`` is valid (:meth:`_confirm_many` when it is not known yet)."""
+        if not self._known.view[reach]:
+            self._confirm_many(np.array([reach], dtype=np.int64))
+        return bool(self._known.view[reach])
+
+    def _confirm_many(self, reach: NDArray[np.int64]) -> bool:
+        """Check reachable points ``reach`` whose validity is not known, in one validity batch; True if one was invalid.
+
+        ``lazy_validity``: a point at step ``k`` of its control is valid when the control's states after
+        steps ``1 .. k`` all are (the rule of a set checked when it is built: a path ends at its first
+        invalid state). Per control, the states not checked yet up to the latest of its points asked
+        (``c + 1 .. k`` after the ``c`` known valid) are checked; the points up to the last valid state
+        are known valid from then on, and when a state is invalid (step ``f``) the control's points at
+        steps ``f ..`` are deactivated: they were never valid points of the set.
+        """
+        idx = self.index
+        known = self._known.view
+        reach = reach[~known[reach]]
+        if not reach.size:
+            return False
+        wanted: dict[tuple[int, int], int] = {}  # (owner, slot) -> the latest step asked
+        slots = self._slot
+        dropped = False
+        for r, o, k in zip(reach.tolist(), idx.owner.view[reach].tolist(), idx.steps.view[reach].tolist(), strict=True):
+            slot = slots[r]
+            _, checked, bad = self._unchecked[o]
+            if k <= checked[slot]:  # its path is known valid up to it (an ahead state)
+                known[r] = True
+            elif k >= bad[slot]:  # its path is known to end before it
+                idx.use(r)
+                dropped = True
+            elif wanted.get((o, slot), 0) < k:
+                wanted[(o, slot)] = k
+        if not wanted:
+            return dropped
+        parts, jobs = [], []
+        for (o, slot), k in wanted.items():
+            seq, checked, _ = self._unchecked[o]
+            c = int(checked[slot])
+            parts.append(seq[c:k, slot])
+            jobs.append((o, slot, c, k))
+        sysm = self.system
+        assert sysm is not None
+        t0 = time.perf_counter()
+        v = np.asarray(sysm.is_valid_batch(parts[0] if len(parts) == 1 else np.concatenate(parts)), dtype=bool)
+        self.timing["validity"] += time.perf_counter() - t0
+        self.stats["point checks"] += len(v)
+        at = 0
+        for o, slot, c, k in jobs:
+            good = int(np.count_nonzero(np.logical_and.accumulate(v[at : at + k - c])))
+            at += k - c
+            _, checked, bad = self._unchecked[o]
+            checked[slot] = c + good
+            column = self._paths[o][:, slot]
+            ok = column[c + 1 : c + good + 1]
+            known[ok[ok >= 0]] = True
+            if good < k - c:  # the control's path leaves the valid states at step f
+                f = c + good + 1
+                bad[slot] = f
+                gone = column[f:]
+                idx.use_many(gone[gone >= 0])
+                self.stats["invalid chosen points"] += 1
+                dropped = True
+        return dropped
+
+    def _confirm_pending(self) -> None:
+        """Check the pending samples' nearest entries that are unchecked points (``lazy_validity``), together.
+
+        Before a decision every pending sample's nearest entry is a node or a valid point: an invalid
+        one is deactivated (:meth:`_confirm_many`), the samples that had it are searched again in one go
+        (:meth:`PendingSamples.sync`), and their new nearest entries are checked in turn. Checking
+        points that a later decision may not use changes no decision (it only removes entries that are
+        no valid points); it spares a search of the index per invalid point.
+        """
+        pending = self.pending
+        idx = self.index
+        known = self._known.view
+        while len(pending):
+            best = pending.best[pending.pos :]
+            if best.size and best.min() < 0:
+                best = best[best >= 0]
+            points = idx.ref.view[best[idx.kind.view[best] == ReachabilityIndex.REACHABLE]]
+            points = points[~known[points]]
+            if not points.size or not self._confirm_many(np.unique(points)):
+                return
+            t0 = time.perf_counter()
+            pending.sync()
+            self.timing["nearest neighbour"] += time.perf_counter() - t0
+
+    def _valid_goal_hit(self, states: FloatArray, ids: NDArray[np.int64], hit: int, d: float) -> tuple[int, float]:
+        """:meth:`_goal_hit`'s answer among a new set's valid points (``lazy_validity``): the hit confirmed
+        (:meth:`_confirm`), or, when it is invalid, the goal's nearest of the points still active, again."""
+        idx = self.index
+        while hit >= 0 and not self._confirm(int(ids[hit])):
+            live = np.flatnonzero(idx.nn.active[idx.entry.view[ids]])
+            if live.size == 0:
+                return -1, math.inf
+            h, d = self._goal_hit(states[live])
+            hit = int(live[h]) if h >= 0 else -1
+        return hit, d
 
     def _step2_row(self, node: int, slot: int) -> FloatArray | None:
         """The real state after two steps of ``node``'s control ``slot`` when its later points were extrapolated."""
@@ -1136,7 +1376,7 @@ class RGRRT(TreePlanner):
         """
         sysm = self.system
         assert sysm is not None
-        if origin is not None:
+        if origin is not None and origin[0] not in self._unchecked:  # (unchecked states are no path to take over)
             parent, slot, k = origin
             table = self._paths.get(parent)
             if table is not None and k < K and slot < table.shape[1]:
@@ -1190,6 +1430,7 @@ class RGRRT(TreePlanner):
         x = idx.states.view[reach].copy()
         slot = self._slot[reach]
         self._use(reach)
+        self.stats["chosen points"] += 1
         ahead: tuple[FloatArray, bool] | None = None  # a step of u past the new node, propagated and not kept
         row2 = self._step2_row(owner, slot) if k > 2 else None
         if row2 is not None:  # an extrapolated point: propagated now that it becomes a node

@@ -43,3 +43,16 @@ def test_report_pools_a_class_and_says_whether_the_trees_were_the_same():
     assert "Same trees in every pair: yes." in text
     rows[0]["current"] = {**rows[0]["current"], "hash": "other"}
     assert "Same trees in every pair: NO." in ab.report(rows, "c", "abc", "def")
+
+
+def test_an_option_of_the_current_side_is_compared_on_the_tree_alone():
+    """--set: the current side with lazy_validity grows HEAD's tree (the same tree hash) with another index
+    (unchecked points in it) and fewer validity checks."""
+    from ompl_taskspace.planners import rg_rrt
+
+    ab = _script()
+    baseline = ab.load_baseline("HEAD")
+    a = ab.solve(baseline, "double_integrator:0", 11, 3000)
+    b = ab.solve(rg_rrt, "double_integrator:0", 11, 3000, {"lazy_validity": True})
+    assert a["tree hash"] == b["tree hash"] and a["nodes"] == b["nodes"] > 1
+    assert a["hash"] != b["hash"] and b["validity checks"] < a["validity checks"]

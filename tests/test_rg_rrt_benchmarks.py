@@ -110,3 +110,26 @@ def test_variants_class_table_pools_members_and_pairs_runs_with_the_defaults():
         other
         == "| car | no-spread | 2 | 0.44 [0.44, 0.44] | 1.17 [1.17, 1.17] | 1.00 [0.50, 2.00] | 1.41 [1.00, 2.00] | 1 / 1 |"
     )
+
+
+def test_variants_checks_table_counts_checks_and_the_runs_that_grew_the_defaults_tree():
+    variants = benchmark_script("rg_variants")
+
+    def row(variant, seed, props, checks, tree=None):
+        r = {"case": "double_integrator:0", "variant": variant, "seed": seed, "propagations": props}
+        r |= {"cpu time": 1.0, "validity checks": checks}
+        return r | ({"tree hash": tree} if tree else {})
+
+    runs = [
+        row("RGRRT", 1, 100, 300, "a"),
+        row("RGRRT", 2, 100, 300, "b"),
+        row("lazy-validity", 1, 100, 150, "a"),
+        row("lazy-validity", 2, 100, 100, "c"),
+        row("RRT", 1, 400, 400),
+        row("RRT", 2, 400, 400),
+    ]
+    text = "\n".join(variants.checks_table(runs, ["RGRRT", "lazy-validity", "RRT"]))
+    assert "| double_integrator | RGRRT | 2 | 3.00 | 0.75 | 2/2 |" in text
+    assert "| double_integrator | lazy-validity | 2 | 1.25 | 0.31 | 1/2 |" in text
+    assert "| double_integrator | RRT | 2 | 1.00 |  |  |" in text
+    assert variants.checks_table([{k: v for k, v in r.items() if k != "validity checks"} for r in runs], []) == []

@@ -46,6 +46,12 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         None,
         None,
     ),
+    "lazy_validity": (
+        "bool",
+        "check an extrapolated set's states for validity only when a sample chooses one (the same trees)",
+        None,
+        None,
+    ),
     "lazy_reachable": ("bool", "build a node's reachable set when a sample first has the node nearest", None, None),
     "goal_refill": ("int", "random controls added to a node that would reject a goal sample", 0, 1000),
     "batch_size": ("int", "samples tested per vectorised batch", 1, 4096),
