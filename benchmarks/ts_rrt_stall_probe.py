@@ -17,6 +17,9 @@ checks (a call budget: the same tree on any machine) and writes, in Markdown:
   solution's path when solved), and the shape of that node's chain: its total turning, how many links
   head back (toward the base's side, ``cos theta < 0``) and how often the heading reverses (U-turns)
   (issue 33, round 7: what a solved run does differently from an unsolved one);
+* which way each node's chain first turned back (counterclockwise, clockwise, not at all), by region of its
+  hand (issue 33, round 8: in OMPL's corridor the unsolved runs' hands came back along the floor, under the
+  chain's own way out across the slot's entrance);
 * the node nearest the goal: its chain drawn over the obstacles (a character map), and a *goal lift*
   from it: the default controller's commands toward the goal point, validity ignored, until the
   hand is within the goal's tolerance, and how many joints of the posture it ends in are inside an
@@ -198,6 +201,21 @@ def chain_shape(points: np.ndarray, q: np.ndarray) -> dict[str, float]:
     }
 
 
+def first_turn(Q: np.ndarray) -> np.ndarray:
+    """Which way each chain first turns back: ``+1`` counterclockwise, ``-1`` clockwise, ``0`` never (``(B,)``).
+
+    ``Q`` ``(B, N)``: relative joint angles [rad]. A link heads back where its heading relative to the first
+    link's, ``theta_j - theta_0 = q_1 + ... + q_j`` (unwrapped), has a negative cosine; the sign of that heading at
+    the first such link says which way the chain turned to get there (a U-turn to the left or to the right of
+    its way out). In a strip a few links high the way back is then the upper or the lower layer.
+    """
+    heading = np.cumsum(Q, axis=1) - Q[:, :1]
+    back = np.cos(heading) < 0
+    first = np.argmax(back, axis=1)
+    turn = np.sign(heading[np.arange(len(Q)), first])
+    return np.where(back.any(axis=1), turn, 0).astype(int)
+
+
 def char_map(problem: Any, points: np.ndarray, goal: np.ndarray, cols: int = 100, rows: int = 36) -> list[str]:
     """The chain's joints ``points`` (base coordinates) over the obstacles in the window around the chain's
     second half and the goal: ``#`` obstacle, ``0``-``9`` joints by tenth of the chain, ``H`` hand, ``G`` goal."""
@@ -361,11 +379,31 @@ def main(argv: list[str] | None = None) -> int:
     ]
     names, which = regions(args.problem, n)
     r = which(Y)
-    lines += ["", "## Where the hands are", "", "| region | nodes | nearest to the goal [m] |", "|---|---:|---:|"]
+    turn = first_turn(np.asarray(planner.X.view)[:, :n])
+    gd = planner.goal_dist.view
+
+    def nearest(sel: np.ndarray) -> str:
+        return f"{float(gd[sel].min()):.4f}" if sel.any() else "-"
+
+    lines += [
+        "",
+        "## Where the hands are",
+        "",
+        "By region of the hand, and by which way the chain first turned back (first_turn in the script: "
+        + "counterclockwise, clockwise, or not at all); the node nearest the goal first turned "
+        + {1: "counterclockwise", -1: "clockwise", 0: "not at all"}[int(turn[best])]
+        + ".",
+        "",
+        "| region | nodes | nearest to the goal [m] | counterclockwise | nearest [m] | clockwise | nearest [m] |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
     for i, name in enumerate(names):
         sel = r == i
-        near = f"{float(planner.goal_dist.view[sel].min()):.4f}" if sel.any() else "-"
-        lines.append(f"| {name} | {int(sel.sum())} | {near} |")
+        ccw, cw = sel & (turn > 0), sel & (turn < 0)
+        lines.append(
+            f"| {name} | {int(sel.sum())} | {nearest(sel)} | {int(ccw.sum())} | {nearest(ccw)} | {int(cw.sum())} "
+            f"| {nearest(cw)} |"
+        )
     lines += [
         "",
         "## What blocked the commands",
