@@ -242,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
         "that ever won a sample (or lay in the goal) over the set states checked; control::RRT's checks per",
         "node and per propagation under the same budget.",
         "",
-        "| case | checks per node | sets | chosen points (invalid) | rest | per propagation | "
+        "| case | checks per node | sets | when chosen (invalid) | rest | per propagation | "
         "chosen / set checks | RRT per node | RRT per propagation |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]

@@ -557,7 +557,8 @@ class RGRRT(TreePlanner):
         # per slot its first step known invalid (K + 1: none)) while some of its set's states are unchecked
         self._unchecked: dict[int, tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]] = {}
         self._lazy_checks = opts.lazy_validity
-        self._known = GrowingArray((), 4096, dtype=np.bool_)  # reachable id -> known valid (False: unchecked)
+        # reachable id -> known valid (False: unchecked), kept with lazy_validity only
+        self._known = GrowingArray((), 4096 if opts.lazy_validity else 1, dtype=np.bool_)
         j = np.arange(3, self.reach_steps + 1, dtype=float)[:, None, None]  # steps 3 .. K
         self._quadratic = (j, 0.5 * j * (j - 1.0))
         self._angle_cols = [slice(int(a), int(a) + 1) for a in np.flatnonzero(self.metric.angle_mask)]
@@ -931,7 +932,8 @@ class RGRRT(TreePlanner):
         hit, hit_d = self._goal_hit(states) if self.options.goal_check_reachable else (-1, math.inf)
         ids = self.index.add_reachable(node, states, controls, steps)
         self._slot.extend(slot.tolist())
-        self._known.extend(np.full(len(ids), not lazy))
+        if self._lazy_checks:
+            self._known.extend(np.full(len(ids), not lazy))
         if self.options.path_points:
             table = np.full((K + 1, offset + n_u), -1, dtype=np.int64)
             if old is not None:
