@@ -55,6 +55,9 @@ def solve(setup, params: dict[str, str], calls: int, counters: tuple[str, ...] =
         raise RuntimeError(planner.last_error)
     stats = planner.progress()
     best = float(np.min(planner.goal_dist.view))
+    aside = getattr(planner, "_set_aside", None)  # the path kept from the trees a restart set aside
+    if aside is not None:
+        best = min(best, float(aside[0]))
     return {
         "exact": bool(setup.haveExactSolutionPath()),
         "checks": min(count[0], calls),

@@ -56,6 +56,15 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"task_sampler": "free"},
         {"null_space": "clearance", "fold_fraction": "0.5", "follow_fraction": "1"},
     ),
+    # round 8 (corridor): a new tree after a stretch without progress (planners/ts_rrt.py, "Restarts")
+    "free + clearance + fold + restarts 250": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "restart_patience": "250"},
+    ),
+    "free + clearance + fold + restarts 500": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "restart_patience": "500"},
+    ),
     # round 7 (constricted): failure regions of radius rho (planners/ts_rrt.py step 3, "Failure regions")
     "free + clearance + regions 0.025": (
         {"task_sampler": "free"},
@@ -77,6 +86,7 @@ COUNTERS = (
     "posture moves",
     "region-held samples",
     "fold moves",
+    "restarts",
 )
 
 
@@ -125,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         + (f"; every variant: {extra_problem}; {extra_planner}" if extra_problem or extra_planner else "")
         + (f"; TSRRT's defaults on this problem: {own}" if own else "")
         + f"; beneath every variant's own TSRRT parameters: {BENEATH}"
-        + ".",
+        + ". With restarts (planners/ts_rrt.py, 'Restarts') the best distance is that of every tree grown, the nodes "
+        + "those of the last.",
         "",
         "| variant | exact | seeds solved | median best [m] |",
         "|---|---:|---|---:|",

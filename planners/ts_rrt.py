@@ -187,7 +187,22 @@ One iteration (``ptc`` is checked before every controller command):
    defaults; OMPL's corridor problem gives ``fold_fraction = 0.5`` as its default: in call-budget runs on 12
    development seeds it solved the corridor at N = 100 ten times, the planner without it never
    (docs/experiments.md E1, round 7).
-5. A node inside the goal region ends the search with an exact solution; on timeout the node
+5. *Restarts* (Wedge & Branicky, "On heavy-tailed runtimes and restarts in rapidly-exploring random trees",
+   AAAI workshop 2008). A tree commits early to a way around an obstacle that its task-space Voronoi bias cannot
+   tell from another: in OMPL's corridor the straight start must turn back on itself to bring its hand to the
+   slot, counterclockwise (the way back above the way out) or clockwise (the way back below it, under its own
+   links across the slot's entrance); every later node descends from the first such turn, and in the unsolved
+   development runs every node that had turned back had turned clockwise (docs/experiments.md E1, round 8).
+   Such a run ends in a long stretch without progress, a heavy tail of the run time that no local step
+   removes. With ``restart_patience = m > 0`` (default 0: off) the planner notes the iteration of the tree's
+   last progress (a node whose goal distance is below :data:`RESTART_GAIN` times the tree's best at the last
+   progress) and, once ``max(m 2^k, t)`` iterations have passed without one (``t`` the iterations the tree
+   took to that progress, ``k`` the restarts made so far), sets the tree aside and grows a new one from the
+   same start states, with the same random stream going on (counter ``restarts``). A tree is thus given at
+   least as long again as it took to get where it is, and the least patience doubles with every restart, so
+   that no run length is cut off for good. The path nearest the goal of the trees set aside is kept and
+   returned as the approximate solution when it ends nearer the goal than the last tree's.
+6. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
 Goals. The goal is any ``ob.GoalRegion``: the search ends at a node with
@@ -277,6 +292,7 @@ PLANNER_COUNTERS = (
     "reassigned samples",
     "posture moves",
     "fold moves",
+    "restarts",
     "window extensions",
     "window retries",
     "follow extensions",
@@ -290,6 +306,9 @@ PLANNER_COUNTERS = (
 #: multiplied by it at each extension from it that adds a node (open again above 16
 #: ``domain_radius``) [-]
 DOMAIN_FACTOR = 2.0
+#: a tree's best goal distance has progressed when it falls below this fraction of its value at the last progress
+#: (``restart_patience``, module docstring, "Restarts") [-]
+RESTART_GAIN = 0.9
 #: how many nodes, nearest first, one call of the ``task_visible`` hook tests (TSRRT._nearest_visible) [-]
 VISIBILITY_BATCH = 256
 #: the profile categories of :attr:`TSRRT.timing` [s]
@@ -370,6 +389,10 @@ class TSRRTOptions:
         fold_on_block: Probability that a posture move blocked at its first step is followed by a fold move from
             the same node (the posture's null space has no room there: a random posture in a passage a few links
             wide sweeps links into its walls) [-]; the same needs as ``fold_fraction``; 0 turns it off.
+        restart_patience: Least number of iterations without progress after which the tree is set aside and a
+            new one grown from the start states (module docstring, "Restarts"): the tree's best goal distance not
+            :data:`RESTART_GAIN` times closer for ``max(restart_patience * 2^k, t)`` iterations, ``t`` the
+            iterations the tree took to reach its best and ``k`` the restarts made; 0 turns it off (the default).
         window_fraction: Probability that an extension moves only a random *joint window*, the
             last ``L`` of the ``n_q`` joint coordinates with ``L`` uniform in ``p + 1 .. n_q``
             (the others held), instead of the controller's all-joint command [-]; needs a
@@ -439,6 +462,7 @@ class TSRRTOptions:
     posture_step: float = 0.5
     fold_fraction: float = 0.0
     fold_on_block: float = 0.0
+    restart_patience: int = 0
     window_fraction: float = 0.5
     window_retries: int | None = 1
     follow_fraction: float = 0.0
@@ -479,6 +503,12 @@ class TSRRTOptions:
             raise InvalidValueError("fold_fraction", self.fold_fraction, "a probability in [0, 1]")
         if not (0.0 <= self.fold_on_block <= 1.0):
             raise InvalidValueError("fold_on_block", self.fold_on_block, "a probability in [0, 1]")
+        if not (
+            isinstance(self.restart_patience, int)
+            and not isinstance(self.restart_patience, bool)
+            and self.restart_patience >= 0
+        ):
+            raise InvalidValueError("restart_patience", self.restart_patience, "an integer >= 0 (0: off)")
         if not (0.0 <= self.window_fraction <= 1.0):
             raise InvalidValueError("window_fraction", self.window_fraction, "a probability in [0, 1]")
         if self.window_retries is not None and not (
@@ -679,6 +709,8 @@ class TSRRT(TreePlanner):
             )
         self._follow_ok = self._follow_applies()
         self._fold_ok = self._fold_applies()
+        self._restart_on = self.options.restart_patience > 0
+        self._restarts = 0  # restarts made since the planner was cleared
         self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._detouring = False  # whether the running extension is a detour (module docstring, step 4)
         self._metric: StateMetric | None = None
@@ -704,6 +736,9 @@ class TSRRT(TreePlanner):
         self._fail_radius = GrowingArray((), 64)
         self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
         self._goal_seen = None
+        self._set_aside: tuple[float, Any, Any, Any] | None = None  # the best path of the trees set aside (restarts)
+        self._tree_best = math.inf  # the tree's best goal distance at its last progress (restarts)
+        self._tree_start = self._progress_at = int(self.stats.get("iterations", 0))
 
     # ----------------------------------------------------------------- tree
     def tree_task_points(self) -> FloatArray:
@@ -716,7 +751,47 @@ class TSRRT(TreePlanner):
         self.nn.add(y)
         self.domain.append(math.inf)
         self.blocks.append(0)
+        if d < RESTART_GAIN * self._tree_best:  # the tree's progress toward the goal (restarts)
+            self._tree_best = d
+            self._progress_at = int(self.stats["iterations"])
         return node
+
+    # ----------------------------------------------------------------- restarts
+    def _stalled(self) -> bool:
+        """Whether the tree has made no progress for ``max(restart_patience * 2^k, t)`` iterations (restarts)."""
+        since = int(self.stats["iterations"]) - self._progress_at
+        return since > max(self.options.restart_patience * 2**self._restarts, self._progress_at - self._tree_start)
+
+    def _restart(self) -> None:
+        """Set the tree aside (its path nearest the goal kept, if nearer than the kept one) and grow a new one from
+        the old tree's roots (module docstring, "Restarts"); the counters and timing go on."""
+        tree = self._the_tree()
+        node = tree.nearest_to_goal()
+        aside = self._set_aside
+        if node >= 0 and (aside is None or float(tree.goal_dist[node]) < aside[0]):
+            aside = (float(tree.goal_dist[node]), *tree.path_to(node))
+        roots = np.flatnonzero(self.parent.view < 0)
+        starts = [(self.X[i].copy(), self.nn.points[i].copy(), float(self.goal_dist[i])) for i in roots]
+        timing, goal_seen = self.timing, self._goal_seen
+        self._reset_tree()
+        self.timing, self._goal_seen, self._set_aside = timing, goal_seen, aside
+        self._restarts += 1
+        self.stats["restarts"] += 1
+        for x, y, d in starts:
+            self._add_node(x, y, -1, None, 0, d)
+
+    def _finish_best(self, solution: int) -> Any:
+        """:meth:`_finish`, with the path of a tree set aside by a restart when no tree reached the goal and that
+        path ends nearer the goal than the current tree's nearest node."""
+        aside = self._set_aside
+        if solution < 0 and aside is not None:
+            node = self._the_tree().nearest_to_goal()
+            if node < 0 or float(self.goal_dist[node]) > aside[0]:
+                difference, states, controls, steps = aside
+                self.add_solution(states, controls, steps, True, difference)
+                log.info("%s: approximate solution of a tree set aside, %.4g from the goal", self.getName(), difference)
+                return ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION)
+        return self._finish(solution)
 
     def _nearest(self, y: FloatArray) -> tuple[int, float]:
         """The node nearest to the task value ``y`` and its distance."""
@@ -968,6 +1043,7 @@ class TSRRT(TreePlanner):
         self._dist, self._threshold = dist, threshold
         if goal is not self._goal_seen:  # a new goal (ss.setGoal): the tree's distances are stale
             self._goal_seen = goal
+            self._set_aside, self._tree_best = None, math.inf  # (measured against the old goal)
             if self.tree_size:
                 self._remeasure()
         project = self._memo_task.project
@@ -983,6 +1059,8 @@ class TSRRT(TreePlanner):
         timing = self.timing
         while solution < 0 and not ptc():
             self.stats["iterations"] += 1
+            if self._restart_on and self._stalled():  # no progress for long: a new tree (module docstring)
+                self._restart()
             if self.config_fraction > 0 and rng.random() < self.config_fraction:
                 solution = self._configuration_iteration()
                 continue
@@ -1014,7 +1092,7 @@ class TSRRT(TreePlanner):
                 self.stats["reassigned samples"] += 1
                 i_near = i_open
             solution = self._extend(i_near, y_rand, ptc)
-        status = self._finish(solution)
+        status = self._finish_best(solution)
         timing["total"] += time.perf_counter() - t_start
         self._sync_counters()
         log.info("%s: created %d states (%d iterations)", self.getName(), self.tree_size, self.stats["iterations"])

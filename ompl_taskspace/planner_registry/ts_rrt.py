@@ -69,6 +69,13 @@ _DOCS = {
         0.0,
         1.0,
     ),
+    "restart_patience": (
+        "int",
+        "least iterations without progress toward the goal after which a new tree is grown from the start "
+        "(doubled per restart; 0: off)",
+        0,
+        None,
+    ),
     "window_fraction": (
         "float",
         "probability that an extension moves only a random window of the last joints (others held)",
