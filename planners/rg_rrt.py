@@ -322,7 +322,10 @@ class RGRRTOptions:
             the goal; an invalid one is dropped with its control's later points and the sample decided
             again, so every decision and every tree is the one of checking each state when its set is
             built (see "Lazy validity" in the module docstring). Fewer validity checks, more index
-            entries. False (the default): every state of a set checked when the set is built.
+            entries and searches: on the development double integrators (``benchmarks/rg_variants.py``,
+            members 0-9, seeds 11-16) 1.97 checks per propagation instead of 3.16, the same trees, and 1.53
+            times the CPU time, so it is off. False (the default): every state of a set checked when the
+            set is built.
         lazy_reachable: Build a node's reachable set only when a sample first has the node as its
             nearest entry (the sample is then decided against the new points), instead of when the
             node is added. False (the default): see "Lazy reachable sets" in the module docstring.
