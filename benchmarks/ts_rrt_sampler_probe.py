@@ -75,9 +75,10 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"null_space": "clearance", "task_visibility": "false", "failure_radius": "0.05"},
     ),
 }
-#: TSRRT's parameters of every variant beneath its own: fold moves off unless the variant names them (the corridor's
-#: TSRRT default since round 7 is fold_fraction = 0.5; the earlier variants are the planners they were)
-BENEATH: dict[str, str] = {"fold_fraction": "0"}
+#: TSRRT's parameters of every variant beneath its own: fold moves and restarts off unless the variant names them (the
+#: corridor's TSRRT defaults since round 7 and 8 are fold_fraction = 0.5 and restart_patience = 500; the earlier
+#: variants are the planners they were)
+BENEATH: dict[str, str] = {"fold_fraction": "0", "restart_patience": "0"}
 #: the counters written per run
 COUNTERS = (
     "blocked commands",

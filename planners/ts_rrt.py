@@ -201,7 +201,10 @@ One iteration (``ptc`` is checked before every controller command):
    same start states, with the same random stream going on (counter ``restarts``). A tree is thus given at
    least as long again as it took to get where it is, and the least patience doubles with every restart, so
    that no run length is cut off for good. The path nearest the goal of the trees set aside is kept and
-   returned as the approximate solution when it ends nearer the goal than the last tree's.
+   returned as the approximate solution when it ends nearer the goal than the last tree's. Off in TSRRT's own
+   defaults; OMPL's corridor problem gives ``restart_patience = 500`` as its default (in call-budget runs on
+   development seeds it solved 65 of 72 corridor runs at N = 10 to 100 against 59 without; docs/experiments.md
+   E1, round 8).
 6. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 

@@ -166,7 +166,8 @@ def test_problems_give_the_callbacks():
     assert (given.options.null_space, given.options.null_gain) == ("none", 0.3)  # the parameters given win
     assert PROBLEM_DEFAULTS == TSRRT_DEFAULTS_KEY
     assert corridor.problem.extras[PROBLEM_DEFAULTS] == CORRIDOR_TSRRT_DEFAULTS
-    assert CORRIDOR_TSRRT_DEFAULTS == {**TSRRT_DEFAULTS, "fold_fraction": 0.5} and planner.options.fold_fraction == 0.5
+    assert CORRIDOR_TSRRT_DEFAULTS == {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "restart_patience": 500}
+    assert planner.options.fold_fraction == 0.5 and planner.options.restart_patience == 500
     constricted = make_setup(make_problem("constricted", {"n_links": "12"}))
     assert constricted.problem.extras[PROBLEM_DEFAULTS] == TSRRT_DEFAULTS
     arm = make_setup(make_problem("arm", {"n_links": "12"}))

@@ -1,6 +1,7 @@
 """TS-RRT's restarts (issue 33, round 8), tested by properties and invariants with fixed seeds and call budgets.
 
-* the option is validated, off by default, and reaches the planner through the registry;
+* the option is validated, off in TSRRT's own defaults and on in the corridor's (500), and reaches the planner
+  through the registry;
 * the stall rule: no progress for ``max(restart_patience * 2^k, t)`` iterations, ``t`` the iterations the tree
   took to its last progress, ``k`` the restarts made;
 * a restart grows a new tree from the start state: one root, the start; every edge re-propagates through OMPL
@@ -39,9 +40,11 @@ def test_restart_option_is_validated_and_off_by_default(corridor20):
         with pytest.raises(InvalidValueError, match="restart_patience"):
             TSRRTOptions(restart_patience=bad)  # type: ignore[arg-type]
     assert TSRRTOptions().restart_patience == 0
-    _, setup = corridor20
+    setup = make_setup(make_problem("constricted", {"n_links": "20"}))  # TSRRT's own default: off
     planner = solve_tsrrt(setup, {"seed": "2"}, 100)
     assert planner.options.restart_patience == 0 and planner.stats["restarts"] == 0
+    _, setup = corridor20  # the corridor's default (problems/planar_manipulator.py)
+    assert tsrrt_planner(setup, {"seed": "2"}).options.restart_patience == 500
     planner = tsrrt_planner(setup, {"seed": "2", "restart_patience": "300"})
     assert planner.options.restart_patience == 300
 
@@ -98,7 +101,7 @@ def test_a_restart_grows_a_new_tree_from_the_start(corridor50):
 
 def test_restarts_solve_a_corridor_run_whose_tree_turned_back_the_wrong_way(corridor50):
     _, setup = corridor50
-    without = solve_tsrrt(setup, {"seed": "22"}, 2000)
+    without = solve_tsrrt(setup, {"seed": "22", "restart_patience": "0"}, 2000)
     assert not setup.haveExactSolutionPath() and without.stats["restarts"] == 0
     planner = solve_tsrrt(setup, {"seed": "22", "restart_patience": "500"}, 2000)
     assert setup.haveExactSolutionPath() and planner.stats["restarts"] >= 1

@@ -168,11 +168,14 @@ def test_goal_visibility_filters_the_goal_samples_alone(constricted20):
 
 def test_goal_visibility_solves_a_corridor_seed_the_planner_without_it_does_not():
     """OMPL's corridor, N = 50, development seed 2 (benchmarks/ts_rrt_sampler_probe.py: solved in 3397 checks with
-    goal visibility, unsolved in 8000 without; fold moves off, the corridor's default since round 7): 3600 checks."""
+    goal visibility, unsolved in 8000 without; fold moves and restarts off, the corridor's defaults since rounds 7
+    and 8): 3600 checks."""
     setup = make_setup(make_problem("corridor", {"n_links": "50"}))
     solved = {}
     for on in ("true", "false"):
-        planner = make_planner("tsrrt", setup, {"seed": "2", "goal_visibility": on, "fold_fraction": "0"})
+        planner = make_planner(
+            "tsrrt", setup, {"seed": "2", "goal_visibility": on, "fold_fraction": "0", "restart_patience": "0"}
+        )
         setup.setPlanner(planner)
         setup.clear()
         setup.solve(check_budget(3600))

@@ -44,7 +44,12 @@ task step alone would leave). Chosen on development seeds by call-budget runs
 ``fold_fraction = 0.5`` (:data:`CORRIDOR_TSRRT_DEFAULTS`: a fold move, a link taken out of the chain and one
 added straight at the hand, in place of half of the posture moves; planners/ts_rrt.py, "Fold moves"), chosen
 the same way (docs/experiments.md E1, round 7: corridor N = 100 solved on 10 of 12 development seeds in
-8000 checks, none without).
+8000 checks, none without), and ``restart_patience = 500`` (a new tree from the start after at least 500
+iterations without progress toward the goal; planners/ts_rrt.py, "Restarts"): the corridor's chain must turn
+back on itself, and a tree whose chain turned back clockwise comes back along the floor, its hand under its own
+links across the slot's entrance, and never gets there (docs/experiments.md E1, round 8: over 24 development
+seeds in 8000 checks N = 50 solved 23 times against 20, N = 100 19 against 17, over 12 N = 10 12 against 11 and
+N = 20 the same trees; N = 100 in 24000 checks 12 of 12 against 10).
 """
 
 from __future__ import annotations
@@ -111,9 +116,9 @@ def constricted_geometry(n: int) -> tuple[list[tuple[float, float, float, float]
 #: TSRRT's defaults on these problems (the planner registry applies them beneath the parameters given; module
 #: docstring, "TSRRT on these problems")
 TSRRT_DEFAULTS: dict[str, Any] = {"null_space": "clearance", "null_gain": 1.0}
-#: the corridor's TSRRT defaults: those of both problems and fold moves in place of half of the posture moves
-#: (module docstring, "TSRRT on these problems")
-CORRIDOR_TSRRT_DEFAULTS: dict[str, Any] = {**TSRRT_DEFAULTS, "fold_fraction": 0.5}
+#: the corridor's TSRRT defaults: those of both problems, fold moves in place of half of the posture moves and
+#: restarts after 500 iterations without progress (module docstring, "TSRRT on these problems")
+CORRIDOR_TSRRT_DEFAULTS: dict[str, Any] = {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "restart_patience": 500}
 #: the key of ``Problem.extras`` the registry reads them from (``planner_registry.ts_rrt.PROBLEM_DEFAULTS``)
 TSRRT_DEFAULTS_KEY = "tsrrt_defaults"
 
