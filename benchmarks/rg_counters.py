@@ -169,6 +169,15 @@ def _owner_not_nearest(planner: Any) -> float:
     return other / len(accepted)
 
 
+def seed_set(rows: list[dict[str, Any]]) -> str:
+    """``development``, ``evaluation`` or ``mixed``: the rg-family members of the cases (``hand:SEED``: development)."""
+    sets = {
+        "evaluation" if not r["case"].startswith("hand:") and int(r["case"].split(":")[1]) >= 1000 else "development"
+        for r in rows
+    }
+    return sets.pop() if len(sets) == 1 else "mixed"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cases", default=CASES, help="comma-separated hand:SEED or CLASS:MEMBER")
@@ -197,6 +206,9 @@ def main(argv: list[str] | None = None) -> int:
         f"Made by `{command.strip()}` (`benchmarks/rg_counters.py`); RG-RRT's default options,",
         f"{args.budget} termination-condition checks per case, planner seed {args.seed} on the rg-family cases"
         + (f", options {', '.join(args.set)}." if args.set else "."),
+        f"Seed set: {seed_set(rows)} (rg-family members below 1000 are development members, 1000 and up",
+        "evaluation ones; hand:SEED is the tests' own acrobot); one run per case, its counts fixed by the seed",
+        "and the call budget (no interval).",
         "",
         "| case | nodes | propagations | per node | rejected share | goal samples / refills | "
         "points per node | deactivated | nodes never extended | their points | extension steps | "

@@ -123,6 +123,12 @@ def interval(ratios: list[float]) -> tuple[float, float, float]:
     return math.exp(mean), math.exp(mean - half), math.exp(mean + half)
 
 
+def seed_set(rows: list[dict[str, Any]]) -> str:
+    """``development``, ``evaluation`` or ``mixed``: the rg-family members of the runs."""
+    sets = {"evaluation" if int(r["case"].split(":")[1]) >= 1000 else "development" for r in rows}
+    return sets.pop() if len(sets) == 1 else "mixed"
+
+
 def report(rows: list[dict[str, Any]], command: str, rev: str, head: str) -> str:
     lines = [
         "# RG-RRT's CPU time against an earlier commit's, same trees, one process",
@@ -130,6 +136,8 @@ def report(rows: list[dict[str, Any]], command: str, rev: str, head: str) -> str
         f"Made by `{command}` (`benchmarks/rg_cpu_ab.py`): RG-RRT's modules at {rev} (baseline) beside the",
         f"working tree's at {head} (current), each case and seed solved by both in turn, the same trees",
         "(a hash) asserted run by run. CPU time: process CPU time of the solves.",
+        f"Seed set: {seed_set(rows)} (rg-family members below 1000 are development members, 1000 and up",
+        "evaluation ones).",
         "",
         "| class | runs | baseline CPU [s] | current CPU [s] | current / baseline (sums) | paired geometric mean "
         "[95 % interval] | baseline / current CPU per propagation [us] |",

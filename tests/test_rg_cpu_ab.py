@@ -41,6 +41,8 @@ def test_report_pools_a_class_and_says_whether_the_trees_were_the_same():
     text = ab.report(rows, "python benchmarks/rg_cpu_ab.py --baseline X", "abc", "def")
     assert "| pendulum | 3 | 0.600 | 0.300 | 0.500 | 0.500 [0.500, 0.500] | 200.0 / 100.0 |" in text
     assert "Same trees in every pair: yes." in text
+    assert "Seed set: development (rg-family members below 1000" in text
+    assert "Seed set: mixed" in ab.report([*rows, {**rows[0], "case": "pendulum:1000"}], "c", "abc", "def")
     rows[0]["current"] = {**rows[0]["current"], "hash": "other"}
     assert "Same trees in every pair: NO." in ab.report(rows, "c", "abc", "def")
 

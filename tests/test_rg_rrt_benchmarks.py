@@ -71,6 +71,7 @@ def test_counters_report_runs(tmp_path):
     text = (tmp_path / "RESULTS.md").read_text()
     assert "| hand:1 |" in text and "| double_integrator:0 |" in text and "known stops" in text
     assert "accepted from a node not the nearest" in text
+    assert "Seed set: development (" in text and "Where the validity checks go" in text
     assert "| double_integrator:0 |" in text.split("Where the propagations go")[1] and "RRT per node" in text
 
 
