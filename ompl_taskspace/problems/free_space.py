@@ -65,7 +65,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ompl_taskspace.core.collision import point_segment_distance, segment_rect_distance
+from ompl_taskspace.core.collision import point_segment_distance, segment_rect_pair_distance
 from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.core.world import World
 
@@ -164,13 +164,32 @@ class FreeHandSampler(_PlanarObstacles):
         from every obstacle [-] (TSRRT's ``task_visible`` hook: which tree nodes' hands see a task sample).
 
         The segment-rectangle distances of the planar checker (``core/collision.py``), and for a disc
-        ``(c, rho)`` the distance from ``c`` to the segment minus ``rho``; ``O(B M)`` numpy.
+        ``(c, rho)`` the distance from ``c`` to the segment minus ``rho``; ``O(B M)`` numpy. A broad phase
+        first: a segment can come within the margin of a rectangle only if its bounding box, in the
+        rectangle's frame, overlaps the rectangle grown by the margin (plus ``1e-9`` m for rounding), so the
+        exact distance is computed for those (segment, rectangle) pairs alone
+        (``segment_rect_pair_distance``, the same arithmetic element by element): the same answers as the
+        exact distances of every pair, at a fraction of their cost where most segments pass far from most
+        rectangles.
         """
         Y = np.atleast_2d(np.asarray(Y, dtype=float))
         y = np.asarray(y, dtype=float).reshape(1, 2)
         ok = np.ones(len(Y), dtype=bool)
         if len(self._rect_rows):
-            ok &= segment_rect_distance(Y, np.broadcast_to(y, Y.shape), self._rect_rows).min(axis=1) > self.margin
+            c, s = self._rect_cos, self._rect_sin
+            dA = Y[:, None, :] - self._rect_centres[None]  # (B, M, 2)
+            dB = y[:, None, :] - self._rect_centres[None]  # (1, M, 2)
+            grown = self._rect_half + (self.margin + 1e-9)
+            overlap = np.ones((len(Y), len(self._rect_rows)), dtype=bool)
+            for u, v, h in ((c, s, grown[:, 0]), (-s, c, grown[:, 1])):  # the rectangle's two axes
+                a, b = u * dA[..., 0] + v * dA[..., 1], u * dB[..., 0] + v * dB[..., 1]
+                overlap &= (np.minimum(a, b) <= h) & (np.maximum(a, b) >= -h)
+            i, k = np.nonzero(overlap)
+            if i.size:
+                d = segment_rect_pair_distance(
+                    Y[i], np.broadcast_to(y, (i.size, 2)), self._rect_rows[k], self._rect_cos[k], self._rect_sin[k]
+                )
+                ok[i[d <= self.margin]] = False
         if len(self._circle_centres):
             d = point_segment_distance(self._circle_centres[None], Y[:, None, :], y[None]) - self._circle_radii[None]
             ok &= d.min(axis=1) > self.margin
