@@ -15,7 +15,10 @@ the seed alone; a rollout's steps call it as an extension's do):
 * ``unsteered``: the defaults before round 7 (the rate bound on the held joints and the passive base, no capture);
 * ``held``: the rate bound on the held joints alone;
 * ``capture``: the default with ``capture_time = T`` (``--capture-time``);
-* ``capture-held``: ``held`` with it (``tsrrt_pfl``'s defaults since round 7).
+* ``capture-held``: ``held`` with it (``tsrrt_pfl``'s defaults since round 7);
+* ``capture-wide``: ``capture-held`` with ``capture_radius = R`` (``--wide-radius``; the default's is 2 goal radii):
+  rollouts may start from nodes farther from the goal (round 8: at N = 20 some trees end just outside 2 radii
+  with nodes from which the rollouts reach the goal).
 
 Each run's counters: solved, tree states, the best goal distance and where its best node misses the goal (the
 passive base's angle from the upright, the hip's angle, the largest held-joint angle [rad], the largest joint
@@ -48,6 +51,26 @@ in parts with ``--resume``; ``R`` = ``benchmarks/results/pfl_family_passive_rate
         --verify 0 --report-only --earlier R/n10_seeds7-10/PASSIVE_RATE.md --out O/n10_seeds7-10_held
     python benchmarks/pfl_family_capture.py --n 20 --members 0 1 2 --seeds 5 --variants unsteered held capture-held \
         --verify 0 --earlier R/n20/PASSIVE_RATE.md --out O/n20
+
+Round 8 (the new defaults at N = 2 and 20, and ``capture-wide``; ``--resume`` on a folder into which the journal
+named in brackets was copied, so that only the new variant is planned and the pairs are of the same trees)::
+
+    python benchmarks/pfl_family_capture.py --n 2 --variants held capture-held --out O/n2
+    python benchmarks/pfl_family_capture.py --n 20 --variants capture-held --out O/n20_r8
+    python benchmarks/pfl_family_capture.py --n 2 --variants held capture-held capture-wide --resume \
+        --out O/n2_wide                                                                   # [O/n2]
+    python benchmarks/pfl_family_capture.py --n 20 --variants capture-held capture-wide --resume \
+        --out O/n20_r8_wide                                                               # [O/n20_r8]
+    python benchmarks/pfl_family_capture.py --n 5 --variants capture-held capture-wide --resume \
+        --out O/n5_wide                                                   # [O/n5, its capture-held runs]
+    python benchmarks/pfl_family_capture.py --n 10 --variants capture-held capture-wide --resume \
+        --out O/n10_wide                                                  # [O/n10_held]
+    python benchmarks/pfl_family_capture.py --n 5 --seeds 7 8 9 10 --variants capture-held capture-wide --resume \
+        --out O/n5_seeds7-10_wide                                         # [O/n5_seeds7-10_held]
+    python benchmarks/pfl_family_capture.py --n 20 --seeds 7 --variants capture-held capture-wide \
+        --out O/n20_seed7_wide
+    python benchmarks/pfl_family_capture.py --n 20 --variants capture-held capture-wide --report-only \
+        --out O/n20_r8_wide                                               # (its report, after the run above)
 """
 
 from __future__ import annotations
@@ -67,30 +90,115 @@ from pfl_family_passive_rate import sign_test
 
 from ompl_taskspace.benchmark.stats import format_rate
 from ompl_taskspace.planners.ts_rrt import TSRRT
+from ompl_taskspace.planners.ts_rrt_pfl import KinodynamicTSRRT
 from ompl_taskspace.problems.passive_arm_family import family_arm
 
 HERE = Path(__file__).resolve().parent
-NS = (5, 10, 20)
+NS = (2, 5, 10, 20)
 MEMBERS = (0, 1, 2, 3, 4)
 SEEDS = (5, 6)
 RATE = 12.0
 CALLS = 30000
 CAPTURE_TIME = 0.1
-VARIANTS = ("unsteered", "held", "capture", "capture-held")
+WIDE_RADIUS = 3.0
+VARIANTS = ("unsteered", "held", "capture", "capture-held", "capture-wide")
 #: the variants whose outcomes earlier reports of pfl_family_passive_rate.py hold
 EARLIER = ("unsteered", "held")
 
 
-def variant_params(which: str, capture_time: float) -> dict[str, Any]:
-    """The TSRRT+PFL parameters of a variant on top of the development config's."""
-    joints = {"unsteered": "unsteered", "held": "held", "capture": "unsteered", "capture-held": "held"}
+def variant_params(which: str, capture_time: float, wide_radius: float = WIDE_RADIUS) -> dict[str, Any]:
+    """The TSRRT+PFL parameters of a variant on top of the development config's.
+
+    Args:
+        which: The variant (one of :data:`VARIANTS`).
+        capture_time: ``capture_time`` of the capture variants [s].
+        wide_radius: ``capture_radius`` of ``capture-wide`` [goal radii].
+    """
+    joints = {
+        "unsteered": "unsteered",
+        "held": "held",
+        "capture": "unsteered",
+        "capture-held": "held",
+        "capture-wide": "held",
+    }
     if which not in joints:
         raise ValueError(f"unknown variant {which!r}: one of {', '.join(VARIANTS)}")
-    return {
+    params: dict[str, Any] = {
         "max_state_rate": RATE,
         "rate_joints": joints[which],
         "capture_time": capture_time if which.startswith("capture") else 0.0,
     }
+    if which == "capture-wide":
+        params["capture_radius"] = wide_radius
+    return params
+
+
+#: how a capture rollout ended (the order of the report's column)
+ENDS = ("goal", "horizon", "left", "rate bound", "invalid", "budget")
+
+
+class _Rollouts:
+    """Records how every capture rollout ended and how many of its commands the control bounds cut (wraps
+    ``KinodynamicTSRRT._capture_rollout``).
+
+    A rollout ends in the goal, at its horizon, once its goal distance is above twice the capture radius (*left*),
+    at a state the planner's rate bound stops (*rate bound*) or that is otherwise invalid (*invalid*), or when the
+    termination condition ends it (*budget*). *Saturated*: commands whose linear law ``u_g - K_t dx`` left the
+    control bounds before the clip.
+    """
+
+    def __init__(self) -> None:
+        self.ends = dict.fromkeys(ENDS, 0)
+        self.commands = 0
+        self.saturated = 0
+        self._rollout = KinodynamicTSRRT._capture_rollout
+
+    def __enter__(self) -> _Rollouts:
+        record, inner = self, self._rollout
+
+        def rollout(planner: Any, law: Any, node: int, ptc: Any) -> int:
+            steps: list[tuple[bool, bool]] = []  # per command: cut short, by the rate bound
+            dists: list[float] = []
+            propagate, dist = planner._propagate_while_valid, planner._dist
+
+            def propagated(x: Any, u: Any, k: int) -> Any:
+                stops = planner.stats["rate-bound stops"]
+                out = propagate(x, u, k)
+                raw = law.u_goal - law.gains[min(len(steps), len(law.gains) - 1)] @ law.error(x)
+                steps.append((out[1] < k, planner.stats["rate-bound stops"] > stops))
+                record.commands += 1
+                record.saturated += int(np.any((raw < law.low) | (raw > law.high)))
+                return out
+
+            def measured(x: Any, y: Any) -> float:
+                dists.append(float(dist(x, y)))
+                return dists[-1]
+
+            planner._propagate_while_valid, planner._dist = propagated, measured
+            try:
+                out = inner(planner, law, node, ptc)
+            finally:
+                del planner._propagate_while_valid  # the class's method again
+                planner._dist = dist
+            threshold = planner._threshold
+            if steps and steps[-1][0]:
+                end = "rate bound" if steps[-1][1] else "invalid"
+            elif dists and dists[-1] <= threshold:
+                end = "goal"
+            elif dists and dists[-1] > 2.0 * planner.capture_radius * threshold:
+                end = "left"
+            elif len(dists) == len(law.gains):
+                end = "horizon"
+            else:
+                end = "budget"
+            record.ends[end] += 1
+            return out
+
+        KinodynamicTSRRT._capture_rollout = rollout  # type: ignore[method-assign]
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        KinodynamicTSRRT._capture_rollout = self._rollout  # type: ignore[method-assign]
 
 
 class _Extensions:
@@ -119,10 +227,12 @@ class _Extensions:
         TSRRT._extend = self._extend  # type: ignore[method-assign]
 
 
-def run(n: int, member: int | None, which: str, seed: int, calls: int, capture_time: float) -> dict[str, Any]:
+def run(
+    n: int, member: int | None, which: str, seed: int, calls: int, capture_time: float, wide_radius: float = WIDE_RADIUS
+) -> dict[str, Any]:
     """One run of TSRRT+PFL on ``member`` (None: the uniform arm) with variant ``which``; its counters."""
-    params = {"seed": seed, **variant_params(which, capture_time)}
-    with _Extensions() as extensions:
+    params = {"seed": seed, **variant_params(which, capture_time, wide_radius)}
+    with _Extensions() as extensions, _Rollouts() as rollouts:
         t0 = time.process_time()
         if member is None:
             problem, setup, planner = plan_uniform(n, calls, params)
@@ -136,7 +246,9 @@ def run(n: int, member: int | None, which: str, seed: int, calls: int, capture_t
     best = int(np.argmin(d))
     xb = planner.X.view[best]
     diff = goal.layout.difference(xb, goal.center) * goal.weights
-    held = [int(j) for j in planner.controller.pfl.tasks[0].space.indices]
+    # the joints the shape task holds straight (none at N = 2: the hip is the only actuated joint)
+    shape = [t for t in planner.controller.pfl.tasks if t.name == "shape"]
+    held = [int(j) for j in shape[0].space.indices] if shape else []
     hip = int(problem.task_space.task.parts[1].indices[0])
     stats = planner.progress()
     return {
@@ -155,8 +267,22 @@ def run(n: int, member: int | None, which: str, seed: int, calls: int, capture_t
         "capture steps": int(stats["capture steps"]),
         "capture states": int(stats["capture states"]),
         "capture goals": int(stats["capture goals"]),
+        "rollout ends": rollouts.ends,
+        "rollout saturated": rollouts.saturated,
+        "rollout commands": rollouts.commands,
         "cpu": cpu,
     }
+
+
+def rollout_ends(r: dict[str, Any]) -> str:
+    """The report's *ends* cell of run ``r``: the rollouts' ends that occurred, and the saturated share."""
+    ends = r.get("rollout ends")
+    if ends is None:
+        return "-"
+    if not r.get("rollout commands"):
+        return "none"
+    counts = ", ".join(f"{k} {ends[k]}" for k in ENDS if ends.get(k))
+    return f"{counts}; saturated {r['rollout saturated'] / r['rollout commands']:.2f}"
 
 
 def _key(label: str, which: str, seed: int) -> str:
@@ -164,25 +290,36 @@ def _key(label: str, which: str, seed: int) -> str:
 
 
 def summary_lines(
-    n: int, outcomes: dict[str, dict[str, Any]], labels: list[str], variants: list[str], seeds: list[int]
+    n: int | str,
+    outcomes: dict[str, dict[str, Any]],
+    labels: list[str],
+    variants: list[str],
+    seeds: list[int],
+    groups: dict[str, list[str]] | None = None,
 ) -> list[str]:
     """Solved counts with Wilson 95 % intervals, and each capture variant paired with every other variant.
 
     Args:
-        n: Chain length (for the labels).
+        n: Chain length (for the labels), or the problem's name.
         outcomes: The runs by ``label/variant/seed`` (at least ``solved``); runs missing from it are left out of
             the counts and pairs they would enter.
         labels: The member labels (``"uniform"``: the uniform arm).
         variants: The variants, in order.
         seeds: The planner seeds.
+        groups: The report's groups of labels (default: *members*, and *uniform arm* for ``"uniform"``).
 
     Returns:
         Markdown lines.
     """
-    groups = {"members": [x for x in labels if x != "uniform"], "uniform arm": [x for x in labels if x == "uniform"]}
+    if groups is None:
+        groups = {
+            "members": [x for x in labels if x != "uniform"],
+            "uniform arm": [x for x in labels if x == "uniform"],
+        }
     groups = {k: v for k, v in groups.items() if v}
     lines = [
-        f"Solved runs at N = {n} (seeds {', '.join(map(str, seeds))}), with Wilson's 95 % interval:",
+        f"Solved runs {f'at N = {n}' if isinstance(n, int) else f'on {n}'} (seeds {', '.join(map(str, seeds))}), "
+        "with Wilson's 95 % interval:",
         "",
         "| group | " + " | ".join(variants) + " |",
         "|---|" + "---|" * len(variants),
@@ -229,12 +366,15 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results" / "pfl_family_capture")
     parser.add_argument("--calls", type=int, default=CALLS, help="termination-condition calls per run")
-    parser.add_argument("--n", type=int, default=5, choices=NS, help="chain length (5, 10, 20)")
+    parser.add_argument("--n", type=int, default=5, choices=NS, help="chain length (2, 5, 10, 20)")
     parser.add_argument("--members", type=development_member, nargs="*", default=list(MEMBERS))
     parser.add_argument("--uniform", action="store_true", help="also the uniform passive-arm (3 N m)")
     parser.add_argument("--seeds", type=int, nargs="*", default=list(SEEDS), help="planner seeds (development)")
     parser.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=VARIANTS)
     parser.add_argument("--capture-time", type=float, default=CAPTURE_TIME, help="capture_time of the capture variants")
+    parser.add_argument(
+        "--wide-radius", type=float, default=WIDE_RADIUS, help="capture_radius of capture-wide [goal radii]"
+    )
     parser.add_argument("--resume", action="store_true", help="skip the runs the output folder's runs.jsonl holds")
     parser.add_argument(
         "--verify", type=int, default=1, help="plan this many of the runs --earlier holds, to check they agree"
@@ -264,6 +404,8 @@ def main() -> int:
         command += " --variants " + " ".join(args.variants)
     if args.capture_time != CAPTURE_TIME:
         command += f" --capture-time {args.capture_time:g}"
+    if args.wide_radius != WIDE_RADIUS:
+        command += f" --wide-radius {args.wide_radius:g}"
     if args.calls != CALLS:
         command += f" --calls {args.calls}"
     if args.verify != 1:
@@ -277,12 +419,17 @@ def main() -> int:
         )
     earlier = {k: v for k, v in earlier_outcomes(args.earlier).items() if k.split("/")[1] in EARLIER}
     setting = {"n": n, "calls": args.calls, "capture_time": args.capture_time}
+
+    def setting_of(which: str) -> dict[str, Any]:
+        # capture-wide's runs also depend on its radius (the other variants' journals stay as they were)
+        return {**setting, "capture_radius": args.wide_radius} if which == "capture-wide" else setting
+
     journal = args.out / "runs.jsonl"
     runs: dict[str, dict[str, Any]] = {}
     if (args.resume or args.report_only) and journal.exists():
         for line in journal.read_text(encoding="utf-8").splitlines():
             rec = json.loads(line)
-            if rec["setting"] == setting:
+            if rec["setting"] == setting_of(rec["key"].split("/")[1]):
                 runs[rec["key"]] = rec["run"]
     elif journal.exists():
         journal.unlink()
@@ -301,9 +448,9 @@ def main() -> int:
         key = _key(label, which, seed)
         if key in runs or (key in earlier and key not in verify) or args.report_only:
             continue
-        runs[key] = run(n, member, which, seed, args.calls, args.capture_time)
+        runs[key] = run(n, member, which, seed, args.calls, args.capture_time, args.wide_radius)
         with journal.open("a", encoding="utf-8") as f:
-            f.write(json.dumps({"key": key, "setting": setting, "run": runs[key]}) + "\n")
+            f.write(json.dumps({"key": key, "setting": setting_of(which), "run": runs[key]}) + "\n")
         print(key, runs[key], flush=True)
     mismatches = [
         k
@@ -334,16 +481,19 @@ def main() -> int:
         f"{', '.join(map(str, args.seeds))}, {args.calls} termination-condition calls per run. Variants: *unsteered* "
         "(the rate bound on the held joints and the passive base, no capture: the default before round 7), *held* (on "
         f"the held joints alone), *capture* and *capture-held* (those with `capture_time = {args.capture_time:g}`; "
-        "capture-held: the default since round 7). *Best node*: the tree "
+        "capture-held: the default since round 7), *capture-wide* (capture-held with `capture_radius = "
+        f"{args.wide_radius:g}`, the default's 2). *Best node*: the tree "
         "node nearest the goal: its weighted miss in the passive base, the hip and the largest held joint [rad], its "
         "largest joint rate [rad/s], and the share of its squared goal distance in the rates. *Near*: tree states "
         "within twice the goal radius; extensions that started within it / those that came nearer the goal. "
         "*Rollouts*: capture rollouts / their propagation steps / states kept / rollouts that ended in the goal. "
-        "*CPU*: the solve's process time [s]." + planned,
+        "*Ends*: how the rollouts ended (" + ", ".join(ENDS) + "; *left*: beyond twice the capture radius, *budget*: "
+        "the termination condition), and the share of their commands the control bounds cut (-: not recorded, "
+        "runs journaled before round 8). *CPU*: the solve's process time [s]." + planned,
         "",
         "| member | drawn ratio | variant | seed | solved | tree states | best goal distance "
-        "| best node: base, hip, held, rate, rate share | near states | near extensions | rollouts | CPU [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| best node: base, hip, held, rate, rate share | near states | near extensions | rollouts | ends | CPU [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for member, label in zip(members, labels, strict=True):
         drawn = "-" if member is None else f"{family_arm(n, member).torque_ratio:.2f}"
@@ -357,7 +507,7 @@ def main() -> int:
                     f"{r['best']:.3f} | {r['best base']:.2f}, {r['best hip']:.2f}, {r['best held']:.2f}, "
                     f"{r['best rate']:.1f}, {r['rate share']:.2f} | {r['near states']} | "
                     f"{r['near extensions']} / {r['nearer']} | {r['rollouts']} / {r['capture steps']} / "
-                    f"{r['capture states']} / {r['capture goals']} | {r['cpu']:.1f} |"
+                    f"{r['capture states']} / {r['capture goals']} | {rollout_ends(r)} | {r['cpu']:.1f} |"
                 )
     if earlier:
         used = sorted(k for k in earlier if k not in runs)

@@ -7,6 +7,7 @@ script says they are.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from conftest import benchmark_script
 
@@ -30,6 +31,13 @@ def test_variants_are_the_rate_bound_choices_with_and_without_the_capture() -> N
         "rate_joints": "held",
         "capture_time": 0.2,
     }
+    assert script.variant_params("capture-wide", 0.1, 2.5) == {
+        "max_state_rate": 12.0,
+        "rate_joints": "held",
+        "capture_time": 0.1,
+        "capture_radius": 2.5,
+    }
+    assert script.variant_params("capture-wide", 0.1)["capture_radius"] == script.WIDE_RADIUS
     with pytest.raises(ValueError, match="unknown variant"):
         script.variant_params("none", 0.1)
 
@@ -59,3 +67,50 @@ def test_summary_pairs_each_capture_run_with_the_others_and_leaves_missing_runs_
     assert by_other["held"] == ["1", "1", "1", "0", "1.000"]  # the missing pair (member 1, seed 5) left out
     uniform = [line for line in lines if line.startswith("| uniform arm | capture |")]
     assert [c.strip() for c in uniform[0].split("|")[4:-1]] == ["0", "0", "0", "2", "1.000"]
+
+
+def test_the_rollout_recorder_counts_every_rollout_once_and_leaves_the_tree_as_it_was() -> None:
+    """On a 3-link passive arm started near the upright (the capture tests' case) the recorder's ends add up to the
+    planner's rollouts, its goal ends to the planner's capture goals, and the tree is the one grown without it."""
+    from conftest import check_budget
+
+    from ompl_taskspace.planner_registry import make_planner
+    from ompl_taskspace.problems import make_problem
+    from ompl_taskspace.setup import make_setup
+
+    problem = make_problem(
+        "passive-arm",
+        {
+            "n_links": 3,
+            "effort_limit": 3.0,
+            "damping": 0.005,
+            "integrator": "semi_implicit_euler",
+            "integration_step": 0.002,
+            "propagation_step": 0.01,
+            "task_space": "com_hip",
+            "start": "2.75 0.3 -0.25 1.0 -2.0 2.5",
+        },
+    )
+
+    def solve(record: bool):
+        setup = make_setup(problem)
+        planner = make_planner("tsrrt_pfl", setup, {"seed": 2, "capture_time": 0.1, "max_extension_steps": 40})
+        setup.setPlanner(planner)
+        if record:
+            with script._Rollouts() as rollouts:
+                setup.solve(check_budget(400))
+            return planner, rollouts
+        setup.solve(check_budget(400))
+        return planner, None
+
+    planner, rollouts = solve(True)
+    plain, _ = solve(False)
+    stats = planner.progress()
+    assert stats["capture rollouts"] >= 1, "no rollout: the case does not test the count"
+    assert sum(rollouts.ends.values()) == stats["capture rollouts"]
+    assert rollouts.ends["goal"] == stats["capture goals"] == 1
+    assert stats["capture rollouts"] <= rollouts.commands <= stats["capture steps"]
+    np.testing.assert_array_equal(planner.X.view, plain.X.view)
+    run = {"rollout ends": rollouts.ends, "rollout saturated": rollouts.saturated, "rollout commands": 4}
+    assert script.rollout_ends(run).startswith("goal 1")
+    assert script.rollout_ends({}) == "-"
