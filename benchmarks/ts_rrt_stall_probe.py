@@ -141,6 +141,14 @@ class Recorder:
 
         planner._propagate_while_valid = propagate
         planner._add_node = add_node
+        if hasattr(planner, "_restart"):  # a restart grows a new tree: its node indices start again
+            original_restart = planner._restart
+
+            def restart() -> None:
+                self.node_kind.clear()
+                original_restart()
+
+            planner._restart = restart
         steps = (
             ("_posture_move", "posture move"),
             ("_fold_move", "fold move"),
@@ -326,7 +334,13 @@ def main(argv: list[str] | None = None) -> int:
         f"termination checks: {'exact' if setup.haveExactSolutionPath() else 'not solved'}, {planner.tree_size} nodes, "
         f"the node nearest the goal {float(planner.goal_dist[best]):.4f} m from it (goal tolerance "
         f"{problem.goal.radius:g} m), hand at ({Y[best, 0]:.4f}, {Y[best, 1]:.4f}), goal at ({goal[0]:.4f}, "
-        f"{goal[1]:.4f}) (base coordinates).",
+        f"{goal[1]:.4f}) (base coordinates)."
+        + (
+            f" After {stats['restarts']} restarts (planners/ts_rrt.py, 'Restarts') the tables below are those of the "
+            "last tree, the counters those of the whole solve."
+            if stats.get("restarts", 0)
+            else ""
+        ),
         "",
         "## What the iterations did",
         "",
@@ -351,6 +365,7 @@ def main(argv: list[str] | None = None) -> int:
         "region failures",
         "region-held samples",
         "fold moves",
+        "restarts",
     ):
         lines.append(f"| {key} | {stats.get(key, 0)} |")
     path = rec.path_kinds(best)
