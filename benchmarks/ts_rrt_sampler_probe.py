@@ -74,6 +74,25 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"task_sampler": "free"},
         {"null_space": "clearance", "task_visibility": "false", "failure_radius": "0.05"},
     ),
+    # round 8 (constricted): fold moves with the goal bias's samples to the nodes that see them
+    "free + clearance + fold + goal visibility": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true"},
+    ),
+    "free + clearance + fold + goal waypoints": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true", "goal_waypoints": "32"},
+    ),
+    "free + clearance + fold + goal waypoints + follow": (
+        {"task_sampler": "free"},
+        {
+            "null_space": "clearance",
+            "fold_fraction": "0.5",
+            "goal_visibility": "true",
+            "goal_waypoints": "32",
+            "follow_fraction": "1",
+        },
+    ),
 }
 #: TSRRT's parameters of every variant beneath its own: fold moves and restarts off unless the variant names them (the
 #: corridor's TSRRT defaults since round 7 and 8 are fold_fraction = 0.5 and restart_patience = 500; the earlier

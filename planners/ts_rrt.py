@@ -59,6 +59,18 @@ One iteration (``ptc`` is checked before every controller command):
    problem's (docs/experiments.md E1, round 6). ``goal_visibility`` (default off) applies it to the
    goal bias's samples alone, the target the shadowing took from the nodes around the plate.
 
+   *Goal waypoints.* With goal visibility a goal sample that no node sees is dropped, and in OMPL's constricted
+   problem no node sees the goal until a hand is above the plate: the goal bias then says nothing about the
+   way there, up the narrow gap between the channel's end and the plate, which almost no uniform sample
+   asks for (the hands pressed under the plate are nearer to the samples above it). With ``goal_waypoints =
+   K > 0`` (default 0: off) such a goal sample is replaced by a *waypoint*: of ``K`` candidates drawn as the
+   non-goal samples are (the task sampler, else uniformly), the first that sees the goal point and that some
+   node sees (:meth:`TSRRT._goal_waypoint`; one hook call for the ``K`` candidates, at most two of them tried
+   against the nodes), and the sample goes to the nearest node that sees the waypoint (counter ``goal
+   waypoints``). A waypoint is one visibility step from the goal and one from the tree: in the constricted
+   problem, a point above the plate in the cone the gap opens to the hands below it, so the hands in the gap
+   are asked to rise through it. Only the task space and the ``task_visible`` hook are used.
+
    *Failure regions.* A dynamic domain is a node's own: in OMPL's constricted problem thousands of
    hands are pressed under the plate, each nearer to the goal than the hands that went around it,
    and each must fail toward the goal a few times before its domain stops holding the goal samples;
@@ -301,6 +313,7 @@ PLANNER_COUNTERS = (
     "follow extensions",
     "detours",
     "hidden samples",
+    "goal waypoints",
     "region failures",
     "region-held samples",
     "controller refusals",
@@ -428,6 +441,11 @@ class TSRRTOptions:
             and fewer of the constricted problem (docs/experiments.md E1, round 6).
         goal_visibility: The same for the goal bias's samples alone (the other samples go to their nearest
             node as without a hook); ``task_visibility`` includes it. Default off.
+        goal_waypoints: With ``goal_visibility`` (or ``task_visibility``) and a ``task_visible`` hook: how many
+            candidate points a goal sample that no node sees is replaced by a *waypoint* from, a candidate
+            (drawn as the non-goal task samples are) that sees the goal point and that some node sees, the sample
+            then going to the nearest node that sees the waypoint (module docstring, step 3, "Goal waypoints");
+            0 (the default): such a goal sample is dropped.
         failure_radius: Radius ``rho`` of the *failure regions* [task-space units]: a failed extension from a
             node toward a sample shrinks, beside the node's own dynamic domain, the domain of every node whose
             task value is within ``rho`` of the failed node's (and sees it, with a ``task_visible`` hook) for the
@@ -473,6 +491,7 @@ class TSRRTOptions:
     detour_fraction: float = 0.0
     task_visibility: bool = False
     goal_visibility: bool = False
+    goal_waypoints: int = 0
     failure_radius: float = 0.0
     goal_point: tuple[float, ...] | None = None
     min_progress: float = 0.1
@@ -530,6 +549,12 @@ class TSRRTOptions:
             raise InvalidValueError("follow_joints", self.follow_joints, "an integer >= 2")
         if not (0.0 <= self.detour_fraction <= 1.0):
             raise InvalidValueError("detour_fraction", self.detour_fraction, "a probability in [0, 1]")
+        if not (
+            isinstance(self.goal_waypoints, int)
+            and not isinstance(self.goal_waypoints, bool)
+            and self.goal_waypoints >= 0
+        ):
+            raise InvalidValueError("goal_waypoints", self.goal_waypoints, "an integer >= 0 (0: off)")
         for key in ("task_visibility", "goal_visibility"):
             if not isinstance(getattr(self, key), bool):
                 raise InvalidValueError(key, getattr(self, key), "True or False")
@@ -713,7 +738,6 @@ class TSRRT(TreePlanner):
         self._follow_ok = self._follow_applies()
         self._fold_ok = self._fold_applies()
         self._restart_on = self.options.restart_patience > 0
-        self._restarts = 0  # restarts made since the planner was cleared
         self._goal_sampled = False  # whether the last task-space sample was a goal point
         self._detouring = False  # whether the running extension is a detour (module docstring, step 4)
         self._metric: StateMetric | None = None
@@ -763,7 +787,8 @@ class TSRRT(TreePlanner):
     def _stalled(self) -> bool:
         """Whether the tree has made no progress for ``max(restart_patience * 2^k, t)`` iterations (restarts)."""
         since = int(self.stats["iterations"]) - self._progress_at
-        return since > max(self.options.restart_patience * 2**self._restarts, self._progress_at - self._tree_start)
+        least = self.options.restart_patience * 2 ** int(self.stats["restarts"])  # (restarts since the last clear)
+        return since > max(least, self._progress_at - self._tree_start)
 
     def _restart(self) -> None:
         """Set the tree aside (its path nearest the goal kept, if nearer than the kept one) and grow a new one from
@@ -778,7 +803,6 @@ class TSRRT(TreePlanner):
         timing, goal_seen = self.timing, self._goal_seen
         self._reset_tree()
         self.timing, self._goal_seen, self._set_aside = timing, goal_seen, aside
-        self._restarts += 1
         self.stats["restarts"] += 1
         for x, y, d in starts:
             self._add_node(x, y, -1, None, 0, d)
@@ -831,6 +855,34 @@ class TSRRT(TreePlanner):
                     i_open = int(held[0])
                     break
         return i_near, (float(d[i_near]) if i_near >= 0 else math.inf), i_open
+
+    def _goal_waypoint(
+        self, y_goal: FloatArray, i_near: int, d_near: float, i_open: int
+    ) -> tuple[FloatArray, int, float, int, FloatArray | None]:
+        """A waypoint for the goal sample ``y_goal`` that no node sees (module docstring, step 3, "Goal waypoints").
+
+        Draws ``goal_waypoints`` candidates as the non-goal task samples are drawn (the task sampler, else
+        uniformly in the bounds), keeps those that see ``y_goal`` (one call of the hook), and takes the first
+        of them that some node sees (:meth:`_nearest_visible`, at most two candidates tried). Returns the
+        sample to extend toward, the nearest node that sees it, its distance, the nearest seeing node whose
+        domain holds it, and the domains to apply (failure regions), or the arguments unchanged (and the
+        goal sample's domains) when no candidate qualifies.
+        """
+        assert self.task_visible is not None
+        rng, k = self.rng, self.options.goal_waypoints
+        if self.task_sampler is None:
+            C = rng.uniform(self.task_low, self.task_high, size=(k, self.task_dim))
+        else:
+            C = np.array([np.asarray(self.task_sampler(rng), dtype=float).reshape(-1) for _ in range(k)])
+        seen = np.asarray(self.task_visible(C, y_goal), dtype=bool).reshape(-1)
+        for c in C[seen][:2]:
+            domains = self._domains_for(c) if self._regions else None
+            j, d, j_open = self._nearest_visible(c, domains)
+            if j >= 0:
+                self.stats["goal waypoints"] += 1
+                self._goal_sampled = False  # an extension toward a waypoint, not toward the goal
+                return c, j, d, j_open, domains
+        return y_goal, i_near, d_near, i_open, self._domains_for(y_goal) if self._regions else None
 
     def _nearest_open(self, y: FloatArray, domain: FloatArray | None = None) -> int:
         """The nearest node whose dynamic domain holds ``y``; -1 if no domain does.
@@ -1073,6 +1125,8 @@ class TSRRT(TreePlanner):
             domains = self._domains_for(y_rand) if self._regions else None  # None: the nodes' own domains
             if self._visibility or (self._goal_visibility and self._goal_sampled):  # the nearest node that sees it
                 i_near, d_near, i_open = self._nearest_visible(y_rand, domains)
+                if i_near < 0 and self._goal_sampled and self.options.goal_waypoints > 0:  # a point that sees it
+                    y_rand, i_near, d_near, i_open, domains = self._goal_waypoint(y_rand, i_near, d_near, i_open)
                 if i_near < 0:  # no node sees it: the sample is dropped
                     timing["nearest neighbour"] += time.perf_counter() - t0
                     self.stats["hidden samples"] += 1

@@ -115,6 +115,13 @@ _DOCS = {
         None,
         None,
     ),
+    "goal_waypoints": (
+        "int",
+        "with goal_visibility: candidates a goal sample no node sees is replaced by a waypoint from, a point that "
+        "sees the goal and that some node sees (0: the sample is dropped)",
+        0,
+        None,
+    ),
     "failure_radius": (
         "float",
         "radius of the failure regions [m]: a failed extension also shrinks the domains of the nodes within it "
