@@ -52,7 +52,7 @@ def test_restart_option_is_validated_and_off_by_default(corridor20):
 def test_the_stall_rule(corridor20):
     _, setup = corridor20
     planner = solve_tsrrt(setup, {"seed": "1", "restart_patience": "50"}, 1)
-    planner._tree_start, planner._progress_at, planner._restarts = 0, 100, 0
+    planner._tree_start, planner._progress_at, planner.stats["restarts"] = 0, 100, 0
     for iterations, stalled in ((200, False), (201, True)):  # t = 100 > 50: 100 iterations more
         planner.stats["iterations"] = iterations
         assert planner._stalled() is stalled
@@ -60,7 +60,7 @@ def test_the_stall_rule(corridor20):
     for iterations, stalled in ((60, False), (61, True)):  # t = 10 < 50: the patience
         planner.stats["iterations"] = iterations
         assert planner._stalled() is stalled
-    planner._restarts = 2  # the patience doubled twice: 200
+    planner.stats["restarts"] = 2  # the patience doubled twice: 200
     for iterations, stalled in ((210, False), (211, True)):
         planner.stats["iterations"] = iterations
         assert planner._stalled() is stalled
@@ -93,10 +93,13 @@ def test_a_restart_grows_a_new_tree_from_the_start(corridor50):
     difference = setup.getProblemDefinition().getSolutionDifference()
     assert difference == pytest.approx(min(kept, ours), abs=1e-12)
     # the same seed: the same trees
+    restarts, X = planner.stats["restarts"], planner.X.view.copy()
     again = solve_tsrrt(setup, {"seed": "1", "restart_patience": "20"}, 1000)
-    assert again.stats["restarts"] == planner.stats["restarts"]
-    np.testing.assert_array_equal(again.X.view, planner.X.view)
+    assert again.stats["restarts"] == restarts
+    np.testing.assert_array_equal(again.X.view, X)
     assert again._set_aside[0] == kept
+    planner.clear()  # the restarts (and the patience's doublings) start again from none
+    assert planner.stats["restarts"] == 0 and planner._set_aside is None
 
 
 def test_restarts_solve_a_corridor_run_whose_tree_turned_back_the_wrong_way(corridor50):
