@@ -67,6 +67,8 @@ named in brackets was copied, so that only the new variant is planned and the pa
         --out O/n10_wide                                                  # [O/n10_held]
     python benchmarks/pfl_family_capture.py --n 5 --seeds 7 8 9 10 --variants capture-held capture-wide --resume \
         --out O/n5_seeds7-10_wide                                         # [O/n5_seeds7-10_held]
+    python benchmarks/pfl_family_capture.py --n 10 --seeds 7 8 9 10 --variants capture-held capture-wide --resume \
+        --out O/n10_seeds7-10_wide                                        # [O/n10_seeds7-10_held]
     python benchmarks/pfl_family_capture.py --n 20 --seeds 7 --variants capture-held capture-wide \
         --out O/n20_seed7_wide
     python benchmarks/pfl_family_capture.py --n 20 --variants capture-held capture-wide --report-only \
