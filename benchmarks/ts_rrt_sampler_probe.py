@@ -94,10 +94,11 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         },
     ),
 }
-#: TSRRT's parameters of every variant beneath its own: fold moves and restarts off unless the variant names them (the
-#: corridor's TSRRT defaults since round 7 and 8 are fold_fraction = 0.5 and restart_patience = 500; the earlier
-#: variants are the planners they were)
-BENEATH: dict[str, str] = {"fold_fraction": "0", "restart_patience": "0"}
+#: TSRRT's parameters of every variant beneath its own: fold moves, restarts and goal visibility off unless the variant
+#: names them (the corridor's TSRRT defaults since round 7 and 8 are fold_fraction = 0.5 and restart_patience = 500,
+#: the constricted problem's since round 8 fold_fraction = 0.5 and goal_visibility = true; the earlier variants are the
+#: planners they were)
+BENEATH: dict[str, str] = {"fold_fraction": "0", "restart_patience": "0", "goal_visibility": "false"}
 #: the counters written per run
 COUNTERS = (
     "blocked commands",

@@ -34,7 +34,12 @@ from ompl_taskspace.planner_registry.ts_rrt import PROBLEM_DEFAULTS
 from ompl_taskspace.planners import TSRRT, TSRRTOptions
 from ompl_taskspace.problems import make_problem
 from ompl_taskspace.problems.free_space import ChainClearance, FreeHandSampler
-from ompl_taskspace.problems.planar_manipulator import CORRIDOR_TSRRT_DEFAULTS, TSRRT_DEFAULTS, TSRRT_DEFAULTS_KEY
+from ompl_taskspace.problems.planar_manipulator import (
+    CONSTRICTED_TSRRT_DEFAULTS,
+    CORRIDOR_TSRRT_DEFAULTS,
+    TSRRT_DEFAULTS,
+    TSRRT_DEFAULTS_KEY,
+)
 from ompl_taskspace.setup import make_setup
 
 
@@ -169,7 +174,11 @@ def test_problems_give_the_callbacks():
     assert CORRIDOR_TSRRT_DEFAULTS == {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "restart_patience": 500}
     assert planner.options.fold_fraction == 0.5 and planner.options.restart_patience == 500
     constricted = make_setup(make_problem("constricted", {"n_links": "12"}))
-    assert constricted.problem.extras[PROBLEM_DEFAULTS] == TSRRT_DEFAULTS
+    assert constricted.problem.extras[PROBLEM_DEFAULTS] == CONSTRICTED_TSRRT_DEFAULTS
+    assert CONSTRICTED_TSRRT_DEFAULTS == {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "goal_visibility": True}
+    planner = make_planner("tsrrt", constricted, {"seed": "1"})
+    assert planner.options.fold_fraction == 0.5 and planner.options.goal_visibility
+    assert planner.options.goal_waypoints == 0 and planner.options.restart_patience == 0
     arm = make_setup(make_problem("arm", {"n_links": "12"}))
     planner = make_planner("tsrrt", arm, {"seed": "1"})
     assert planner.task_sampler is None and planner.options.null_space == "none"
@@ -219,7 +228,8 @@ def test_free_samples_and_clearance_solve_a_constricted_seed_that_neither_alone_
     results = {}
     for sampler, null_space in (("free", "clearance"), ("free", "none"), ("uniform", "clearance")):
         setup = make_setup(make_problem("constricted", {"n_links": "50", "task_sampler": sampler}))
-        planner = make_planner("tsrrt", setup, {"seed": "6", "null_space": null_space})
+        params = {"seed": "6", "null_space": null_space, "fold_fraction": "0", "goal_visibility": "false"}
+        planner = make_planner("tsrrt", setup, params)  # round 5's planner (the constricted defaults since round 8 off)
         setup.setPlanner(planner)
         setup.solve(check_budget(900))
         assert planner.last_error is None

@@ -101,7 +101,7 @@ def test_the_region_rule_on_given_records(constricted20):
 
 def test_every_extended_sample_goes_to_the_nearest_node_its_domain_and_regions_hold(constricted20):
     _, setup = constricted20
-    params = {"seed": "2", "failure_radius": "0.05", "goal_bias": "0.3"}
+    params = {"seed": "2", "failure_radius": "0.05", "goal_bias": "0.3", "goal_visibility": "false"}
     planner = make_planner("tsrrt", setup, params)
     rho = planner.options.failure_radius
     chosen = []

@@ -40,8 +40,8 @@ def test_fold_options_are_validated():
 
 
 def test_fold_moves_are_off_by_default_and_on_in_the_corridor(corridor20):
-    setup = make_setup(make_problem("constricted", {"n_links": "20"}))  # TSRRT's own default: off
-    planner = solve_tsrrt(setup, {"seed": 2}, 300)
+    setup = make_setup(make_problem("constricted", {"n_links": "20"}))  # (its own default since round 8: 0.5)
+    planner = solve_tsrrt(setup, {"seed": 2, "fold_fraction": TSRRTOptions().fold_fraction}, 300)  # TSRRT's: off
     stats = planner.progress()
     assert planner.options.fold_fraction == 0 and stats["fold moves"] == 0 and stats["posture moves"] > 0
     _, setup = corridor20  # the corridor's default (problems/planar_manipulator.py): fold_fraction = 0.5

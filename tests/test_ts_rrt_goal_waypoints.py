@@ -61,7 +61,7 @@ def test_off_a_hidden_goal_sample_is_dropped_as_before(constricted20):
 
 def test_a_hidden_goal_sample_goes_to_the_nearest_node_that_sees_a_waypoint_that_sees_the_goal(constricted20):
     setup = make_setup(constricted20)
-    params = {"seed": "4", "goal_visibility": "true", "goal_bias": "0.5", "goal_waypoints": "16"}
+    params = {"seed": "4", "goal_visibility": "true", "goal_bias": "0.5", "goal_waypoints": "16", "fold_fraction": "0"}
     planner = make_planner("tsrrt", setup, params)
     visible = planner.task_visible
     goal = np.asarray(constricted20.goal.center, dtype=float)

@@ -49,7 +49,13 @@ iterations without progress toward the goal; planners/ts_rrt.py, "Restarts"): th
 back on itself, and a tree whose chain turned back clockwise comes back along the floor, its hand under its own
 links across the slot's entrance, and never gets there (docs/experiments.md E1, round 8: over 24 development
 seeds in 8000 checks N = 50 solved 23 times against 20, N = 100 19 against 17, over 12 N = 10 12 against 11 and
-N = 20 the same trees; N = 100 in 24000 checks 12 of 12 against 10).
+N = 20 the same trees; N = 100 in 24000 checks 12 of 12 against 10). The constricted problem adds fold moves
+and ``goal_visibility = True`` (:data:`CONSTRICTED_TSRRT_DEFAULTS`: a goal sample goes to the nearest node whose
+hand sees the goal and is dropped while none does, so that the goal bias stops feeding the hands pressed under the
+plate, none of which can reach it; planners/ts_rrt.py step 3, "Visibility"), chosen the same way
+(docs/experiments.md E1, round 8: over 12 development seeds in 8000 checks N = 100 solved 6 times against once
+with the round-5 defaults and 4 times with fold moves alone, N = 50 9 times against 7, N = 20 10 against 9, N = 10
+12 against 12).
 """
 
 from __future__ import annotations
@@ -119,6 +125,9 @@ TSRRT_DEFAULTS: dict[str, Any] = {"null_space": "clearance", "null_gain": 1.0}
 #: the corridor's TSRRT defaults: those of both problems, fold moves in place of half of the posture moves and
 #: restarts after 500 iterations without progress (module docstring, "TSRRT on these problems")
 CORRIDOR_TSRRT_DEFAULTS: dict[str, Any] = {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "restart_patience": 500}
+#: the constricted problem's TSRRT defaults: those of both problems, fold moves in place of half of the posture moves,
+#: and the goal bias's samples to the nodes that see the goal (module docstring, "TSRRT on these problems")
+CONSTRICTED_TSRRT_DEFAULTS: dict[str, Any] = {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "goal_visibility": True}
 #: the key of ``Problem.extras`` the registry reads them from (``planner_registry.ts_rrt.PROBLEM_DEFAULTS``)
 TSRRT_DEFAULTS_KEY = "tsrrt_defaults"
 
@@ -223,4 +232,6 @@ def build_corridor(v: dict[str, Any]) -> Problem:
 )
 def build_constricted(v: dict[str, Any]) -> Problem:
     """OMPL's constricted problem (module docstring) for ``v["n_links"]`` links."""
-    return _build("constricted", v, constricted_geometry, constricted_half_width)
+    problem = _build("constricted", v, constricted_geometry, constricted_half_width)
+    problem.extras[TSRRT_DEFAULTS_KEY] = dict(CONSTRICTED_TSRRT_DEFAULTS)
+    return problem
