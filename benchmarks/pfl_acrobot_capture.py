@@ -25,15 +25,14 @@ The report in ``benchmarks/results/pfl_acrobot_capture/`` (round 8)::
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_capture import _Rollouts, rollout_ends, summary_lines, variant_params
-from pfl_family_dev import _solve, write_report
+from pfl_family_capture import _Rollouts, capture_counters, rollout_ends, summary_lines, variant_params
+from pfl_family_dev import _solve, journal_run, read_journal, write_report
 
 from ompl_taskspace.benchmark.spec import read_benchmark
 from ompl_taskspace.problems import make_problem
@@ -71,7 +70,6 @@ def run(which: str, seed: int, calls: int) -> dict[str, Any]:
     xb = planner.X.view[best]
     diff = goal.layout.difference(xb, goal.center) * goal.weights
     n = xb.size // 2
-    stats = planner.progress()
     return {
         "solved": bool(setup.haveExactSolutionPath()),
         "states": int(planner.tree_size),
@@ -81,13 +79,7 @@ def run(which: str, seed: int, calls: int) -> dict[str, Any]:
         "best rate": float(np.max(np.abs(xb[n:]))),
         "rate share": float(diff[n:] @ diff[n:] / max(diff @ diff, 1e-300)),
         "near states": int(np.sum(d <= 2 * radius)),
-        "rollouts": int(stats["capture rollouts"]),
-        "capture steps": int(stats["capture steps"]),
-        "capture states": int(stats["capture states"]),
-        "capture goals": int(stats["capture goals"]),
-        "rollout ends": rollouts.ends,
-        "rollout saturated": rollouts.saturated,
-        "rollout commands": rollouts.commands,
+        **capture_counters(planner, rollouts),
         "cpu": cpu,
     }
 
@@ -111,14 +103,7 @@ def main() -> int:
         command += f" --calls {args.calls}"
     setting = {"config": CONFIG.name, "calls": args.calls}
     journal = args.out / "runs.jsonl"
-    runs: dict[str, dict[str, Any]] = {}
-    if args.resume and journal.exists():
-        for line in journal.read_text(encoding="utf-8").splitlines():
-            rec = json.loads(line)
-            if rec["setting"] == setting:
-                runs[rec["key"]] = rec["run"]
-    elif journal.exists():
-        journal.unlink()
+    runs = read_journal(journal, setting, args.resume)
     args.out.mkdir(parents=True, exist_ok=True)
     for seed in args.seeds:
         for which in args.variants:
@@ -126,9 +111,7 @@ def main() -> int:
             if key in runs:
                 continue
             runs[key] = run(which, seed, args.calls)
-            with journal.open("a", encoding="utf-8") as f:
-                f.write(json.dumps({"key": key, "setting": setting, "run": runs[key]}) + "\n")
-            print(key, runs[key], flush=True)
+            journal_run(journal, key, setting, runs[key])
     lines = [
         "# E3 on the acrobot: TSRRT+PFL with and without the goal capture rollouts",
         "",

@@ -78,7 +78,6 @@ named in brackets was copied, so that only the new variant is planned and the pa
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 from datetime import UTC, datetime
@@ -86,9 +85,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import development_member, plan_member, plan_uniform, write_report
+from pfl_family_dev import development_member, journal_run, plan_member, plan_uniform, read_journal, write_report
 from pfl_family_energy import earlier_outcomes
-from pfl_family_passive_rate import sign_test
+from pfl_family_passive_rate import paired_cells
 
 from ompl_taskspace.benchmark.stats import format_rate
 from ompl_taskspace.planners.ts_rrt import TSRRT
@@ -252,7 +251,6 @@ def run(
     shape = [t for t in planner.controller.pfl.tasks if t.name == "shape"]
     held = [int(j) for j in shape[0].space.indices] if shape else []
     hip = int(problem.task_space.task.parts[1].indices[0])
-    stats = planner.progress()
     return {
         "solved": bool(setup.haveExactSolutionPath()),
         "states": int(planner.tree_size),
@@ -265,6 +263,16 @@ def run(
         "near states": int(np.sum(d <= 2 * radius)),
         "near extensions": len(near),
         "nearer": sum(1 for d0, d1 in near if d1 < d0),
+        **capture_counters(planner, rollouts),
+        "cpu": cpu,
+    }
+
+
+def capture_counters(planner: KinodynamicTSRRT, rollouts: _Rollouts) -> dict[str, Any]:
+    """A run's capture counters: the planner's (rollouts, propagation steps, states kept, rollouts that ended in the
+    goal) and the recorder's (how the rollouts ended, commands the control bounds cut, commands)."""
+    stats = planner.progress()
+    return {
         "rollouts": int(stats["capture rollouts"]),
         "capture steps": int(stats["capture steps"]),
         "capture states": int(stats["capture states"]),
@@ -272,7 +280,6 @@ def run(
         "rollout ends": rollouts.ends,
         "rollout saturated": rollouts.saturated,
         "rollout commands": rollouts.commands,
-        "cpu": cpu,
     }
 
 
@@ -354,13 +361,7 @@ def summary_lines(
             ]
             if not pairs:
                 continue
-            only_a = sum(1 for u, v in pairs if u and not v)
-            only_b = sum(1 for u, v in pairs if v and not u)
-            both = sum(1 for u, v in pairs if u and v)
-            neither = len(pairs) - only_a - only_b - both
-            lines.append(
-                f"| {name} | {a} | {b} | {only_a} | {only_b} | {both} | {neither} | {sign_test(only_a, only_b):.3f} |"
-            )
+            lines.append(f"| {name} | {a} | {b} | {paired_cells(pairs)} |")
     return lines
 
 
@@ -427,14 +428,7 @@ def main() -> int:
         return {**setting, "capture_radius": args.wide_radius} if which == "capture-wide" else setting
 
     journal = args.out / "runs.jsonl"
-    runs: dict[str, dict[str, Any]] = {}
-    if (args.resume or args.report_only) and journal.exists():
-        for line in journal.read_text(encoding="utf-8").splitlines():
-            rec = json.loads(line)
-            if rec["setting"] == setting_of(rec["key"].split("/")[1]):
-                runs[rec["key"]] = rec["run"]
-    elif journal.exists():
-        journal.unlink()
+    runs = read_journal(journal, lambda key: setting_of(key.split("/")[1]), args.resume or args.report_only)
     args.out.mkdir(parents=True, exist_ok=True)
     members: list[int | None] = [*args.members, *([None] if args.uniform else [])]
     labels = ["uniform" if m is None else str(m) for m in members]
@@ -451,9 +445,7 @@ def main() -> int:
         if key in runs or (key in earlier and key not in verify) or args.report_only:
             continue
         runs[key] = run(n, member, which, seed, args.calls, args.capture_time, args.wide_radius)
-        with journal.open("a", encoding="utf-8") as f:
-            f.write(json.dumps({"key": key, "setting": setting_of(which), "run": runs[key]}) + "\n")
-        print(key, runs[key], flush=True)
+        journal_run(journal, key, setting_of(which), runs[key])
     mismatches = [
         k
         for k, r in runs.items()

@@ -12,7 +12,9 @@ clock: the figures depend on the seed alone. The scripts import this module as `
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +86,41 @@ def development_member(text: str) -> int:
             f"{member} is not a development member ({DEVELOPMENT.start}-{DEVELOPMENT.stop - 1})"
         )
     return member
+
+
+def read_journal(
+    journal: Path, setting: dict[str, Any] | Callable[[str], dict[str, Any]], keep: bool
+) -> dict[str, dict[str, Any]]:
+    """The runs a script's journal holds for this setting, by key; with ``keep`` false, none (the journal deleted).
+
+    The journal (``runs.jsonl``) holds one JSON record a line, ``{"key", "setting", "run"}``, appended by
+    :func:`journal_run` as each run finishes; a record is kept only if its setting is this invocation's, so a
+    resumed script never mixes runs of other calls, radii or configs into its report.
+
+    Args:
+        journal: The journal file (it need not exist).
+        setting: The setting the runs must have been planned with, or a function of a record's key giving it.
+        keep: Read the journal (``--resume``); false: delete it, the runs start afresh.
+
+    Returns:
+        The kept records' runs by key, in the journal's order (a later record of a key replaces an earlier one).
+    """
+    runs: dict[str, dict[str, Any]] = {}
+    if keep and journal.exists():
+        for line in journal.read_text(encoding="utf-8").splitlines():
+            rec = json.loads(line)
+            if rec["setting"] == (setting(rec["key"]) if callable(setting) else setting):
+                runs[rec["key"]] = rec["run"]
+    elif journal.exists():
+        journal.unlink()
+    return runs
+
+
+def journal_run(journal: Path, key: str, setting: dict[str, Any], run: dict[str, Any]) -> None:
+    """Append run ``key`` (planned with ``setting``) to the journal and echo it (:func:`read_journal` reads it)."""
+    with journal.open("a", encoding="utf-8") as f:
+        f.write(json.dumps({"key": key, "setting": setting, "run": run}) + "\n")
+    print(key, run, flush=True)
 
 
 def write_report(folder: Path, name: str, lines: list[str]) -> Path:

@@ -50,15 +50,14 @@ the same seed grows the same tree, which the script checks on every run it has f
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import development_member, plan_member, plan_uniform, write_report
-from pfl_family_passive_rate import sign_test
+from pfl_family_dev import development_member, journal_run, plan_member, plan_uniform, read_journal, write_report
+from pfl_family_passive_rate import paired_cells
 
 from ompl_taskspace.benchmark.stats import format_rate
 from ompl_taskspace.planners.ts_rrt import TSRRT
@@ -277,13 +276,7 @@ def summary_lines(
     for name, group in groups.items():
         for other in others:
             pairs = [(solved(x, "energy", s), solved(x, other, s)) for x in group for s in seeds]
-            only_a = sum(1 for u, v in pairs if u and not v)
-            only_b = sum(1 for u, v in pairs if v and not u)
-            both = sum(1 for u, v in pairs if u and v)
-            neither = len(pairs) - only_a - only_b - both
-            lines.append(
-                f"| {name} | {other} | {only_a} | {only_b} | {both} | {neither} | {sign_test(only_a, only_b):.3f} |"
-            )
+            lines.append(f"| {name} | {other} | {paired_cells(pairs)} |")
     return lines
 
 
@@ -328,14 +321,7 @@ def main() -> int:
     earlier = earlier_outcomes(args.earlier)
     setting = {"n": n, "calls": args.calls, "margin": args.margin}
     journal = args.out / "runs.jsonl"
-    runs: dict[str, dict[str, Any]] = {}
-    if args.resume and journal.exists():
-        for line in journal.read_text(encoding="utf-8").splitlines():
-            rec = json.loads(line)
-            if rec["setting"] == setting:
-                runs[rec["key"]] = rec["run"]
-    elif journal.exists():
-        journal.unlink()
+    runs = read_journal(journal, setting, args.resume)
     args.out.mkdir(parents=True, exist_ok=True)
     members: list[int | None] = [*args.members, *([None] if args.uniform else [])]
     labels = ["uniform" if m is None else str(m) for m in members]
@@ -347,9 +333,7 @@ def main() -> int:
                 if key in runs or not counted:
                     continue
                 runs[key] = run(n, member, which, seed, args.calls, args.margin)
-                with journal.open("a", encoding="utf-8") as f:
-                    f.write(json.dumps({"key": key, "setting": setting, "run": runs[key]}) + "\n")
-                print(key, runs[key], flush=True)
+                journal_run(journal, key, setting, runs[key])
     mismatches = [
         k
         for k, r in runs.items()

@@ -98,6 +98,22 @@ def sign_test(only_a: int, only_b: int) -> float:
     return min(1.0, 2.0 * tail)
 
 
+def paired_cells(pairs: list[tuple[bool, bool]]) -> str:
+    """A paired table's counting cells: ``first only | second only | both | neither | p``.
+
+    Args:
+        pairs: Whether the first and the second variant solved, one pair per (member, seed).
+
+    Returns:
+        The five cells joined by `` | `` (no outer bars); *p* is :func:`sign_test` of the discordant pairs.
+    """
+    only_a = sum(1 for u, v in pairs if u and not v)
+    only_b = sum(1 for u, v in pairs if v and not u)
+    both = sum(1 for u, v in pairs if u and v)
+    neither = len(pairs) - only_a - only_b - both
+    return f"{only_a} | {only_b} | {both} | {neither} | {sign_test(only_a, only_b):.3f}"
+
+
 def paired_lines(n: int, solved: dict[tuple[str, str, int], bool], choices: list[str], seeds: list[int]) -> list[str]:
     """The summary: solved counts with Wilson 95 % intervals and the paired comparison of the first two choices.
 
@@ -145,11 +161,7 @@ def paired_lines(n: int, solved: dict[tuple[str, str, int], bool], choices: list
         if not group:
             continue
         pairs = [(solved[(x, a, s)], solved[(x, b, s)]) for x in group for s in seeds]
-        only_a = sum(1 for u, v in pairs if u and not v)
-        only_b = sum(1 for u, v in pairs if v and not u)
-        both = sum(1 for u, v in pairs if u and v)
-        neither = len(pairs) - only_a - only_b - both
-        lines.append(f"| {name} | {only_a} | {only_b} | {both} | {neither} | {sign_test(only_a, only_b):.3f} |")
+        lines.append(f"| {name} | {paired_cells(pairs)} |")
     return lines
 
 

@@ -12,6 +12,7 @@ import pytest
 from conftest import benchmark_script
 
 script = benchmark_script("pfl_family_capture")
+sign_test = benchmark_script("pfl_family_passive_rate").sign_test
 
 
 def test_variants_are_the_rate_bound_choices_with_and_without_the_capture() -> None:
@@ -63,7 +64,7 @@ def test_summary_pairs_each_capture_run_with_the_others_and_leaves_missing_runs_
     assert [c.split(",")[0] for c in cells] == ["2 of 4", "2 of 3", "2 of 4"]
     rows = [line for line in lines if line.startswith("| members | capture |")]
     by_other = {r.split("|")[3].strip(): [c.strip() for c in r.split("|")[4:-1]] for r in rows}
-    assert by_other["unsteered"] == ["1", "1", "1", "1", f"{script.sign_test(1, 1):.3f}"]
+    assert by_other["unsteered"] == ["1", "1", "1", "1", f"{sign_test(1, 1):.3f}"]
     assert by_other["held"] == ["1", "1", "1", "0", "1.000"]  # the missing pair (member 1, seed 5) left out
     uniform = [line for line in lines if line.startswith("| uniform arm | capture |")]
     assert [c.strip() for c in uniform[0].split("|")[4:-1]] == ["0", "0", "0", "2", "1.000"]

@@ -10,6 +10,7 @@ import pytest
 from conftest import benchmark_script
 
 script = benchmark_script("pfl_family_energy")
+sign_test = benchmark_script("pfl_family_passive_rate").sign_test
 
 
 def test_variants_are_the_rate_bound_on_the_base_or_not_and_the_energy_bound() -> None:
@@ -39,7 +40,7 @@ def test_summary_pairs_each_run_with_the_energy_variant_once() -> None:
     assert [c.split(",")[0] for c in cells] == ["2 of 4", "2 of 4", "2 of 4"]
     rows = [line for line in lines if line.startswith("| members | ")][1:]
     by_other = {r.split("|")[2].strip(): [c.strip() for c in r.split("|")[3:-1]] for r in rows}
-    assert by_other["unsteered"] == ["1", "1", "1", "1", f"{script.sign_test(1, 1):.3f}"]
+    assert by_other["unsteered"] == ["1", "1", "1", "1", f"{sign_test(1, 1):.3f}"]
     assert by_other["held"] == ["1", "1", "1", "1", "1.000"]
     uniform = [line for line in lines if line.startswith("| uniform arm | ")][1:]
     assert [c.strip() for c in uniform[0].split("|")[3:-1]] == ["0", "0", "0", "2", "1.000"]

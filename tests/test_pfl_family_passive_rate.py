@@ -61,3 +61,9 @@ def test_paired_lines_count_each_pair_once() -> None:
     assert [c.strip() for c in paired.split("|")[2:-1]] == ["1", "2", "1", "2", f"{script.sign_test(1, 2):.3f}"]
     uniform = [line for line in lines if line.startswith("| uniform arm |")][1]
     assert [c.strip() for c in uniform.split("|")[2:-1]] == ["0", "0", "3", "0", "1.000"]
+
+
+def test_paired_cells_count_each_pair_in_its_column() -> None:
+    pairs = [(True, False), (False, True), (False, True), (True, True), (False, False)]
+    assert script.paired_cells(pairs).split(" | ") == ["1", "2", "1", "1", f"{script.sign_test(1, 2):.3f}"]
+    assert script.paired_cells([]) == "0 | 0 | 0 | 0 | 1.000"
