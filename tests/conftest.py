@@ -61,6 +61,27 @@ def solve_tsrrt(setup: object, params: dict[str, object], budget: int) -> object
     return planner
 
 
+def passive_arm_settings(**overrides: object) -> dict[str, object]:
+    """The TSRRT+PFL tests' ``passive-arm`` problem keys: a 3-link arm at a 10 ms control step (the benchmark's
+    physical settings: 3 N m, semi-implicit Euler at 2 ms), with ``overrides`` added after them, a fresh dict each
+    call (``from conftest import passive_arm_settings``)."""
+    return {
+        "n_links": 3,
+        "effort_limit": 3.0,
+        "damping": 0.005,
+        "integrator": "semi_implicit_euler",
+        "integration_step": 0.002,
+        "propagation_step": 0.01,
+        **overrides,
+    }
+
+
+def near_upright_settings() -> dict[str, object]:
+    """:func:`passive_arm_settings` in the ``com_hip`` task space started near the upright, the goal at its default
+    radius 0.5: the first extensions end near the goal, not in it (the capture rollouts' case)."""
+    return passive_arm_settings(task_space="com_hip", start="2.75 0.3 -0.25 1.0 -2.0 2.5")
+
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 

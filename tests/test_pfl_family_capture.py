@@ -73,25 +73,13 @@ def test_summary_pairs_each_capture_run_with_the_others_and_leaves_missing_runs_
 def test_the_rollout_recorder_counts_every_rollout_once_and_leaves_the_tree_as_it_was() -> None:
     """On a 3-link passive arm started near the upright (the capture tests' case) the recorder's ends add up to the
     planner's rollouts, its goal ends to the planner's capture goals, and the tree is the one grown without it."""
-    from conftest import check_budget
+    from conftest import check_budget, near_upright_settings
 
     from ompl_taskspace.planner_registry import make_planner
     from ompl_taskspace.problems import make_problem
     from ompl_taskspace.setup import make_setup
 
-    problem = make_problem(
-        "passive-arm",
-        {
-            "n_links": 3,
-            "effort_limit": 3.0,
-            "damping": 0.005,
-            "integrator": "semi_implicit_euler",
-            "integration_step": 0.002,
-            "propagation_step": 0.01,
-            "task_space": "com_hip",
-            "start": "2.75 0.3 -0.25 1.0 -2.0 2.5",
-        },
-    )
+    problem = make_problem("passive-arm", near_upright_settings())
 
     def solve(record: bool):
         setup = make_setup(problem)

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import check_budget
+from conftest import check_budget, passive_arm_settings
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
@@ -19,15 +19,7 @@ from ompl_taskspace.spaces.conversions import Buffer
 
 #: a 3-link passive arm at a 10 ms control step (the benchmark's physical settings), with a goal
 #: loose enough to be reached in a few extensions: invariants, not performance
-PROBLEM = {
-    "n_links": 3,
-    "effort_limit": 3.0,
-    "damping": 0.005,
-    "integrator": "semi_implicit_euler",
-    "integration_step": 0.002,
-    "propagation_step": 0.01,
-    "goal_radius": 2.4,
-}
+PROBLEM = passive_arm_settings(goal_radius=2.4)
 
 
 def _solve(setup, params: dict, calls: int):

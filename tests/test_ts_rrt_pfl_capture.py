@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import assert_tree_replays, check_budget
+from conftest import assert_tree_replays, check_budget, near_upright_settings
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
@@ -157,23 +157,10 @@ def test_a_state_no_control_holds_gets_no_capture():
     assert np.max(np.abs(r)) < 1e-9
 
 
-#: a 3-link passive arm (the TSRRT+PFL tests' physical settings), started near the upright with the goal's
-#: default radius 0.5: the first extensions end near the goal, not in it
-NEAR_UPRIGHT = {
-    "n_links": 3,
-    "effort_limit": 3.0,
-    "damping": 0.005,
-    "integrator": "semi_implicit_euler",
-    "integration_step": 0.002,
-    "propagation_step": 0.01,
-    "task_space": "com_hip",
-    "start": "2.75 0.3 -0.25 1.0 -2.0 2.5",
-}
-
-
 @pytest.fixture(scope="module")
 def near():
-    problem = make_problem("passive-arm", NEAR_UPRIGHT)
+    """A 3-link passive arm started near the upright (``conftest.near_upright_settings``) and its setup."""
+    problem = make_problem("passive-arm", near_upright_settings())
     return problem, make_setup(problem)
 
 
