@@ -11,7 +11,8 @@ the same with the stance torques solved again on the executed state (``tvlqr_sta
 first foot down from a flight placed clear of risers at the executed flight's touchdown time
 (``tvlqr_placement``), the same with the servo replaced by the landing's velocity at contact predicted and
 corrected into the friction cone (``tvlqr_landing``) and with the swing feet lifted over the risers before
-their treads as well (``tvlqr_clearance``), and the plan's primitives re-run by their own task-space controller
+their treads as well (``tvlqr_clearance``), the placement's method with the reference indexed by the plan's contact
+phase and the executed progress within it (``tvlqr_phase``), and the plan's primitives re-run by their own task-space controller
 (:mod:`ompl_taskspace.locomotion.bounding.execution`). A run crosses when the body reaches the
 goal and nothing failed until the plan's duration was over.
 
@@ -32,7 +33,9 @@ its executions of the first draw in ``<out>/replays/``
 example the robust plans' margins (``robust_landing=0.1,robust_clearance=0.003``: docs/experiments.md E5, round
 8); its plans are saved under names that carry the parameters, beside the default problem's. ``--compare
 FILE`` pairs each method with the same method of an earlier run (its ``execution.json``) on the same terrain,
-primitive, seed and draw: the same perturbation and noise, each run on its own plans.
+primitive, seed and draw: the same perturbation and noise, each run on its own plans. ``--options KEY=VALUE,...``
+sets fields of :class:`~ompl_taskspace.locomotion.bounding.execution.ExecutionOptions` for every method (e.g.
+``phase_advance=always``).
 
 Development seeds only (planner seeds 1-9, terrain seed 0, draw seeds from ``--draw-seed``).
 """
@@ -40,6 +43,7 @@ Development seeds only (planner seeds 1-9, terrain seed 0, draw seeds from ``--d
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import platform
@@ -183,8 +187,10 @@ def execute_plan(
     key: tuple[int, ...],
     replay: Path | None = None,
     methods: tuple[str, ...] = ex.METHODS,
+    options: ex.ExecutionOptions | None = None,
 ) -> tuple[list[dict[str, object]], dict[str, float]]:
-    """Each of ``methods`` on ``draws`` perturbations of one plan (same draw and noise seeds for each method);
+    """Each of ``methods`` on ``draws`` perturbations of one plan (same draw and noise seeds for each method),
+    with ``options`` (default :class:`~ompl_taskspace.locomotion.bounding.execution.ExecutionOptions`);
     ``replay``: write the plan and its executions of the first draw there."""
     pert = ex.Perturbation()
     t0 = time.process_time()
@@ -214,6 +220,7 @@ def execute_plan(
                 pert,
                 np.random.default_rng([draw_seed, *key, i, 1]),
                 gains,  # type: ignore[arg-type]
+                options,
             )
             runs.append(run)
             rows.append(
@@ -236,6 +243,8 @@ def execute_plan(
                     "placed_steps": run.placed_steps,
                     "landing_steps": run.landing_steps,
                     "lifted_steps": run.lifted_steps,
+                    "phase_steps": run.phase_steps,
+                    "phase_lag_m": run.phase_lag,
                     "fail_leg": run.failure_leg,
                     "fail_time_s": run.failure_time,
                     "fail_bound": failure_bound(nominal, run.failure_time),
@@ -328,10 +337,11 @@ def run_rows(rows: list[dict[str, object]]) -> list[str]:
 
 
 def paired_rows(rows: list[dict[str, object]], base: str = "tvlqr") -> list[str]:
-    """Each method against ``base`` on the same plans and draws: runs crossed by both, by one only."""
+    """Each method against ``base`` on the same plans and draws: runs crossed by both, by one only, and the sign
+    test of the two one-sided counts (:func:`sign_test`)."""
     lines = [
-        f"| method | crossed by both | by the method only | by {base} only | by neither |",
-        "|---|---|---|---|---|",
+        f"| method | crossed by both | by the method only | by {base} only | by neither | sign test p |",
+        "|---|---|---|---|---|---|",
     ]
     outcome = {(r["terrain"], r["settle"], r["seed"], r["draw"], r["method"]): r["status"] == "crossed" for r in rows}
     keys = sorted({k[:4] for k in outcome}, key=str)
@@ -348,8 +358,38 @@ def paired_rows(rows: list[dict[str, object]], base: str = "tvlqr") -> list[str]
         both = sum(a and b for a, b in pairs)
         mine = sum(a and not b for a, b in pairs)
         theirs = sum(b and not a for a, b in pairs)
-        lines.append(f"| {method} | {both} | {mine} | {theirs} | {len(pairs) - both - mine - theirs} |")
+        lines.append(
+            f"| {method} | {both} | {mine} | {theirs} | {len(pairs) - both - mine - theirs} "
+            f"| {sign_test(mine, theirs):.3f} |"
+        )
     return lines
+
+
+def phase_rows(rows: list[dict[str, object]]) -> list[str]:
+    """``tvlqr_phase``'s counters per group of plans: the steps whose reference was not the clock's, and the body's
+    largest distance along x from the plan's at the start of a segment, ``|x_e - x*_a|`` (medians over the runs,
+    and the largest)."""
+    mine = [r for r in rows if r["method"] == "tvlqr_phase"]
+    if not mine:
+        return []
+    lines = [
+        "`tvlqr_phase`: steps whose reference was not the clock's (median over the runs, range), the body's largest "
+        "distance along x from the plan's at an executed event, |x_e - x*_a| (median, largest):",
+        "",
+        "| plans | runs | steps off the clock | body x off the plan at an event [mm] |",
+        "|---|---|---|---|",
+    ]
+    groups: dict[str, list[dict[str, object]]] = {}
+    for r in mine:
+        groups.setdefault(f"{r['terrain']}, {'settle' if r['settle'] else 'chain'}", []).append(r)
+    for label, rs in groups.items():
+        steps = [int(r["phase_steps"]) for r in rs]  # type: ignore[call-overload]
+        lags = [1000.0 * float(r["phase_lag_m"]) for r in rs]  # type: ignore[arg-type]
+        lines.append(
+            f"| {label} | {len(rs)} | {int(np.median(steps))} ({min(steps)}-{max(steps)}) "
+            f"| {np.median(lags):.1f} ({max(lags):.1f}) |"
+        )
+    return [*lines, ""]
 
 
 def sign_test(a: int, b: int) -> float:
@@ -437,6 +477,33 @@ def summary_rows(groups: dict[str, list[dict[str, object]]]) -> list[str]:
     return lines
 
 
+def execution_options(text: str) -> ex.ExecutionOptions:
+    """:class:`~ompl_taskspace.locomotion.bounding.execution.ExecutionOptions` with the ``KEY=VALUE,...`` of
+    ``text`` (each value converted to its field's type; ``ValueError`` naming a bad item or unknown key)."""
+    fields = {f.name: f for f in dataclasses.fields(ex.ExecutionOptions)}
+    values: dict[str, object] = {}
+    for item in (i.strip() for i in text.split(",")):
+        if not item:
+            continue
+        key, eq, value = (part.strip() for part in item.partition("="))
+        if not eq or not key or not value:
+            raise ValueError(f"item {item!r} is not KEY=VALUE")
+        if key not in fields:
+            raise ValueError(f"unknown execution option {key!r} (valid: {', '.join(fields)})")
+        default = fields[key].default
+        if isinstance(default, bool):
+            if value.lower() not in ("true", "false"):
+                raise ValueError(f"{key} = {value!r} is not true or false")
+            values[key] = value.lower() == "true"
+        elif isinstance(default, int):
+            values[key] = int(value)
+        elif isinstance(default, float) or default is None:
+            values[key] = float(value)
+        else:
+            values[key] = value
+    return ex.ExecutionOptions(**values)  # type: ignore[arg-type]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--terrains", default="flat,rough")
@@ -462,6 +529,12 @@ def main(argv: list[str] | None = None) -> int:
         help="further bounding problem parameters KEY=VALUE,... for planning and execution "
         "(e.g. robust_landing=0.1,robust_clearance=0.003)",
     )
+    parser.add_argument(
+        "--options",
+        default="",
+        help="execution options KEY=VALUE,... (fields of ExecutionOptions, for every method; "
+        "e.g. phase_advance=always)",
+    )
     args = parser.parse_args(argv)
     try:
         terrains = [t.strip() for t in args.terrains.split(",") if t.strip()]
@@ -485,6 +558,11 @@ def main(argv: list[str] | None = None) -> int:
             "(use --terrains, --settle, --terrain-seed)",
             file=sys.stderr,
         )
+        return 2
+    try:
+        options = execution_options(args.options)
+    except (ValueError, OmplTaskspaceError) as exc:
+        print(f"bounding_execution.py: error: --options: {exc}", file=sys.stderr)
         return 2
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     unknown = [m for m in methods if m not in ex.METHODS]
@@ -547,6 +625,7 @@ def main(argv: list[str] | None = None) -> int:
                         key,
                         out / "replays" / name if first and args.replays else None,
                         methods,
+                        options,
                     )
                     entry.update(info)
                     for r in rows:
@@ -589,12 +668,14 @@ def main(argv: list[str] | None = None) -> int:
         "",
         *summary_rows(groups_all),
         "",
+        *([f"Execution options: {args.options}.", ""] if args.options.strip() else []),
         "Paired on the same plans and draws:",
         "",
         *([] if "tvlqr" not in methods else [*paired_rows(all_rows), ""]),
         *([] if "tvlqr_touchdown" not in methods else [*paired_rows(all_rows, "tvlqr_touchdown"), ""]),
         *([] if "tvlqr_placement" not in methods else [*paired_rows(all_rows, "tvlqr_placement"), ""]),
         *([] if earlier is None else compared),
+        *phase_rows(all_rows),
         "## Failures",
         "",
         "Every failed run by what failed and which foot (none for collisions and bounds; the primitives re-run "

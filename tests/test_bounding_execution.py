@@ -104,7 +104,7 @@ def test_no_perturbation_and_no_noise_reproduce_the_plan_exactly(plan, gains):
         run = ex.execute(method, problem, nominal, ex.ModelError(), none, np.random.default_rng(1), gains)
         assert run.crossed, (method, run.status)
         assert run.work > 0
-        if method in ("tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement"):
+        if method in ("tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement", "tvlqr_phase"):
             # the servo replaces the plan's leg torques before each touchdown: near the plan, not on it
             first = next(k for k, s in enumerate(nominal.steps) if s.landing) - 6  # 24 ms before the first landing
             assert run.servo_steps > 0 and np.array_equal(run.states[:first], nominal.states[:first])
@@ -690,7 +690,7 @@ def test_the_benchmark_tables_pair_the_methods_and_list_every_run_by_failure_foo
                 | {"fail_bound": -1 if status == "crossed" else 2, "fail_mode": "flight"}
             )
     paired = next(line for line in script.paired_rows(rows) if line.startswith("| tvlqr_touchdown |"))
-    assert paired == "| tvlqr_touchdown | 1 | 1 | 1 | 1 |"  # both, the method only, tvlqr only, neither
+    assert paired == "| tvlqr_touchdown | 1 | 1 | 1 | 1 | 1.000 |"  # both, the method only, tvlqr only, neither, p
     table = script.run_rows(rows)
     mine = next(line for line in table if "| tvlqr_touchdown |" in line)
     assert mine == "| flat, chain, seed 1 | tvlqr_touchdown | ok | ok | stumble F 0.87 | slip B 1.50 |"

@@ -27,7 +27,7 @@ model with those inertias. The controllers measure ``y = x + n`` with Gaussian n
 (``position_noise`` on the seven positions, ``velocity_noise`` on the seven velocities) drawn
 anew every integration step; contact events (touchdowns, liftoffs) are sensed exactly.
 
-**Eight ways to execute a plan** on the perturbed plant, each from the plan's start state:
+**Nine ways to execute a plan** on the perturbed plant, each from the plan's start state:
 
 * **open loop** (:func:`execute_open_loop`): ``u(t) = u*_k`` with ``t_k <= t < t_{k+1}`` on the
   nominal time grid (no measurement at all);
@@ -74,6 +74,13 @@ anew every integration step; contact events (touchdowns, liftoffs) are sensed ex
 * **with swing clearance as well** (:func:`execute_tvlqr_clearance`): a swing foot whose path at its present
   speed would pass the next riser's corner before its landing tread less than a margin clear is lifted
   over it (:class:`SwingClearance`);
+* **phase-indexed TVLQR** (:func:`execute_tvlqr_phase`): the placement's method with the reference indexed by the
+  plan's contact phase and the executed progress within it instead of the time since the phase began
+  (:class:`_PhaseTracker`): the executed contact mode selects the segment as above, and within it the reference
+  is the step whose body advance since the segment's start, ``x*_k - x*_a``, reaches the executed body's advance
+  since the executed event, ``x - x_e``; the reference's body ``x`` is shifted by the executed lag at that event,
+  ``x_e - x*_a``, so a robot that touched down late is neither pulled along the plan's clock nor towards the
+  plan's absolute position, and the TVLQR gains of that step are used;
 * **primitives re-run** (:func:`execute_primitives`): each primitive of the plan, with its
   parameters, run by its own task-space controller (on the nominal model, from noisy
   measurements) on the perturbed plant from the state the last one left: the primitive's own
@@ -138,17 +145,19 @@ METHODS = (
     "tvlqr_placement",
     "tvlqr_landing",
     "tvlqr_clearance",
+    "tvlqr_phase",
     "primitives",
 )
 #: the TVLQR methods, by name: (touchdown servo or landing correction, stance solve, placement, landing
-#: correction instead of the servo, swing clearance)
+#: correction instead of the servo, swing clearance, phase-indexed reference)
 TRACKERS = {
-    "tvlqr": (False, False, False, False, False),
-    "tvlqr_touchdown": (True, False, False, False, False),
-    "tvlqr_stance": (True, True, False, False, False),
-    "tvlqr_placement": (True, True, True, False, False),
-    "tvlqr_landing": (True, True, True, True, False),
-    "tvlqr_clearance": (True, True, True, True, True),
+    "tvlqr": (False, False, False, False, False, False),
+    "tvlqr_touchdown": (True, False, False, False, False, False),
+    "tvlqr_stance": (True, True, False, False, False, False),
+    "tvlqr_placement": (True, True, True, False, False, False),
+    "tvlqr_landing": (True, True, True, True, False, False),
+    "tvlqr_clearance": (True, True, True, True, True, False),
+    "tvlqr_phase": (True, True, True, False, False, True),
 }
 #: how far a re-simulated edge may end from the plan's stored state [m, rad, m/s, rad/s]: the
 #: simulation is deterministic, but a plan made in another process can differ in the last bits
@@ -156,6 +165,11 @@ REPROPAGATION_TOLERANCE = 1e-8
 #: more than this many touchdowns within CHATTER_WINDOW [s] is contact chatter (a foot bouncing on
 #: the ground in ever shorter steps would otherwise keep a run going without time passing)
 CHATTER_TOUCHDOWNS, CHATTER_WINDOW = 6, 0.01
+#: which plan segments :class:`_PhaseTracker` indexes by the body's advance (the others by the clock since
+#: their event): the flights, every segment, none
+PHASE_ADVANCE = ("flight", "always", "never")
+#: :class:`_PhaseTracker`: steps of the plan whose body advances differ by less than this are a flat stretch [m]
+PHASE_TOLERANCE = 1e-9
 
 
 class ExecutionError(OmplTaskspaceError):
@@ -331,6 +345,9 @@ class Execution:
         landing_steps: ``tvlqr_landing``: steps whose landing foot's velocity at contact was corrected
             (:class:`AdmissibleLanding`); ``lifted_steps``: ``tvlqr_clearance``: steps with a swing foot lifted
             over a riser (:class:`SwingClearance`).
+        phase_steps: ``tvlqr_phase``: steps whose reference step is not the clock's (:class:`_PhaseTracker`);
+            ``phase_lag``: the body's largest distance along x from the plan's at an executed event (the
+            segment's start), ``|x_e - x*_a|`` [m], ahead or behind.
         failure_leg: The foot a failure came from (a slip, a landing, chatter, a foot sinking in), or ""
             (collision, bounds, a crossing; the primitives re-run do not report the foot).
         failure_time: When the failure happened [s] (NaN for a run that did not fail).
@@ -356,6 +373,8 @@ class Execution:
     placed_steps: int = 0
     landing_steps: int = 0
     lifted_steps: int = 0
+    phase_steps: int = 0
+    phase_lag: float = 0.0
     failure_leg: str = ""
     failure_time: float = math.nan
 
@@ -851,6 +870,13 @@ class ExecutionOptions:
         clearance_window: ``tvlqr_clearance``: a swing foot is checked against the next riser's corner once it is
             less than this far ahead at the foot's present speed [s] (:class:`SwingClearance`).
         clearance_margin: How far the foot's sphere is to clear the corner [m].
+        phase_min_advance: ``tvlqr_phase``: a plan segment whose body advances less than this is followed by
+            the time since its event, as the other trackers do (its body's ``x`` says nothing of its phase) [m].
+        phase_advance: ``tvlqr_phase``: which segments are indexed by the body's advance (:data:`PHASE_ADVANCE`):
+            ``"flight"`` the flights (the stances by the clock since their event), ``"always"`` every segment,
+            ``"never"`` none (the clock's index, the lag at the events still not fed back).
+        phase_gain: ``tvlqr_phase``: the gain in (0, 1] of the measured position in the filter of the body's
+            advance (:class:`_PhaseTracker`; 1: the measured position alone).
     """
 
     extra_time: float = 0.5
@@ -871,6 +897,9 @@ class ExecutionOptions:
     landing_feet: int = 1
     clearance_window: float = 0.15
     clearance_margin: float = 0.01
+    phase_min_advance: float = 0.01
+    phase_advance: str = "flight"
+    phase_gain: float = 0.1
 
     def __post_init__(self) -> None:
         if not (self.extra_time >= 0 and math.isfinite(self.extra_time)):
@@ -897,9 +926,13 @@ class ExecutionOptions:
             raise InvalidValueError("landing_feet", self.landing_feet, "1 or 2 feet")
         if self.placement_target not in PLACEMENT_TARGETS:
             raise UnknownNameError("placement target", self.placement_target, PLACEMENT_TARGETS)
-        for key in ("riser_margin", "placement_timing", "clearance_margin"):
+        for key in ("riser_margin", "placement_timing", "clearance_margin", "phase_min_advance"):
             if not (getattr(self, key) >= 0 and math.isfinite(getattr(self, key))):
                 raise InvalidValueError(key, getattr(self, key), "a number >= 0 [m or s]")
+        if self.phase_advance not in PHASE_ADVANCE:
+            raise UnknownNameError("phase advance", self.phase_advance, PHASE_ADVANCE)
+        if not 0 < self.phase_gain <= 1:
+            raise InvalidValueError("phase_gain", self.phase_gain, "a filter gain in (0, 1]")
         if not 0 < self.impact_cone <= 1:
             raise InvalidValueError("impact_cone", self.impact_cone, "a share of the friction coefficient in (0, 1]")
 
@@ -1001,8 +1034,9 @@ class _ModeTracker:
         self.legs = nominal.steps[0].start
         self.matched = True
 
-    def index(self, t: float, contacts: tuple[Contact, ...]) -> tuple[int, bool]:
-        """``(nominal step, whether the execution's mode is that step's)`` at time ``t`` [s]."""
+    def index(self, t: float, contacts: tuple[Contact, ...], y: FloatArray | None = None) -> tuple[int, bool]:
+        """``(nominal step, whether the execution's mode is that step's)`` at time ``t`` [s] (the measured
+        state ``y`` is not used: :class:`_PhaseTracker` reads it)."""
         nom = self.nominal
         legs = tuple(c.leg for c in contacts)
         if legs != self.legs:  # a contact event
@@ -1039,6 +1073,111 @@ class _ModeTracker:
         leg = nom.steps[nom.segments[self.segment][1] - 1].landing
         return (leg, self.time_left(t)) if leg else ("", math.inf)
 
+    def reference(self, i: int) -> FloatArray:
+        """The state the feedback tracks at nominal step ``i``: the plan's."""
+        return self.nominal.states[i]
+
+
+class _PhaseTracker(_ModeTracker):
+    """The nominal step indexed by the plan's contact phase and the executed progress within it.
+
+    The segment is :class:`_ModeTracker`'s (the executed contact mode selects the next plan segment of that
+    mode, at most ``lookahead`` on; a mode the plan has not got next falls back to the time index, without
+    feedback). Within the segment ``[a, b)`` the progress is the body's advance, not the clock: at the event
+    that started it (and at the run's start) the measured body ``x_e`` is recorded and the advance ``s`` set
+    to 0, then estimated by a complementary filter of the measured body velocity and position,
+    ``s <- s + x' dt``, ``s <- s + g ((x - x_e) - s)`` with the gain ``g`` (``phase_gain``): a step's position
+    noise, 1 mm, is as large as the body's advance over one step in stance, 0.1-1 mm, and the filter leaves
+    ``sqrt(g / (2 - g))`` of it (0.23 for 0.1), while the velocity alone drifts from the position where the
+    stance constraints project the positions (0.1-1 % of the advance). At every step the reference is the
+    step ``k`` whose ``c_k`` is nearest ``s``, where ``c_k = max_{a <= j <= k} (x*_j - x*_a)`` is the plan's
+    body advance since the segment began (made monotone). Where ``c`` is flat (the plan's body not
+    advancing: equal ``c_k`` over a stretch of steps) the clock since the event picks the step within the
+    stretch; the reference never moves back within a segment, and holds the segment's last step once the executed advance
+    passes the plan's. A segment whose body advances less than ``min_advance`` [m] in all is indexed by the
+    clock (:class:`_ModeTracker`). The reference state's body ``x`` is the plan's shifted by the lag at the
+    event, ``d = x_e - x*_a``, so the feedback does not pull the body towards the plan's absolute position
+    either: a late touchdown re-synchronises the reference instead of leaving it a phase ahead. The time
+    left in the segment (:meth:`time_left`, the placement's and the servo's clock) is the plan's from the
+    reference on, ``t*_b - t_ref``, with ``t_ref`` interpolated in the reference step by the advance.
+    """
+
+    def __init__(
+        self, nominal: NominalTrajectory, lookahead: int, min_advance: float, gain: float, advance: str = "flight"
+    ) -> None:
+        super().__init__(nominal, lookahead)
+        x = nominal.states[:, 0]
+        #: ``c`` of each segment over its states ``a .. b`` (the end state included)
+        self.advance = [np.maximum.accumulate(x[a : b + 1] - x[a]) for a, b in nominal.segments]
+        self.min_advance = float(min_advance)
+        self.gain = float(gain)
+        self.which = advance
+        self.synced = -1  # the segment whose event the origin was recorded at
+        self.origin = 0.0  # the measured body x at that event [m]
+        self.offset = 0.0  # x_e - x*_a [m]
+        self.progress = 0.0  # s, the body's advance since that event, integrated from its measured velocity [m]
+        self.last = 0.0  # the time of the last call [s]
+        self.step = 0  # the reference step
+        self.ref_time = 0.0  # the reference's time on the plan's clock [s]
+        self.by_clock = False
+        self.off_clock = 0  # steps whose reference is not the clock's (a counter)
+        self.lag = 0.0  # the largest |offset| [m]
+
+    def index(self, t: float, contacts: tuple[Contact, ...], y: FloatArray | None = None) -> tuple[int, bool]:
+        k, same = super().index(t, contacts)
+        if not self.matched or y is None:
+            return k, same
+        nom = self.nominal
+        a, b = nom.segments[self.segment]
+        c = self.advance[self.segment]
+        if self.synced != self.segment:  # an executed event (or the start): re-synchronise
+            self.synced = self.segment
+            self.origin = float(y[0])
+            self.offset = self.origin - float(nom.states[a, 0])
+            self.lag = max(self.lag, abs(self.offset))
+            self.progress, self.last = 0.0, t
+            self.step = a
+            flight = not nom.steps[a].start
+            by_advance = self.which == "always" or (self.which == "flight" and flight)
+            self.by_clock = not by_advance or bool(c[-1] < self.min_advance)
+        if self.by_clock:
+            self.step, self.ref_time = k, nom.times[a] + (t - self.since)
+            return k, True
+        n = len(y) // 2
+        s = self.progress + float(y[n]) * (t - self.last)
+        s += self.gain * (float(y[0]) - self.origin - s)
+        self.progress, self.last = s, t
+        last = b - 1 - a
+        j = min(max(int(np.searchsorted(c, s, side="right")) - 1, 0), last)  # c_j <= s, or the first
+        if j < last and c[j + 1] - s < s - c[j]:
+            j += 1  # the nearest
+        # a flat stretch of c (the plan's body not advancing): the clock picks the step within it
+        lo = int(np.searchsorted(c, c[j] - PHASE_TOLERANCE, side="left"))
+        hi = min(int(np.searchsorted(c, c[j] + PHASE_TOLERANCE, side="right")) - 1, last)
+        j = min(max(k - a, lo), hi)
+        j = max(j, self.step - a)
+        self.off_clock += a + j != k
+        self.step = a + j
+        t0, t1 = float(nom.times[a + j]), float(nom.times[a + j + 1])
+        dc = float(c[j + 1] - c[j])
+        frac = min(max((s - float(c[j])) / dc, 0.0), 1.0) if dc > 0.0 else 0.0
+        self.ref_time = t0 + frac * (t1 - t0)
+        return self.step, True
+
+    def time_left(self, t: float) -> float:
+        """How long the plan goes on in the current segment from the reference [s] (inf: no matched segment)."""
+        if not self.matched:
+            return math.inf
+        return float(self.nominal.times[self.nominal.segments[self.segment][1]] - self.ref_time)
+
+    def reference(self, i: int) -> FloatArray:
+        """The plan's state at step ``i`` with its body ``x`` shifted by the lag at the segment's event."""
+        if not self.matched or self.offset == 0.0:
+            return self.nominal.states[i]
+        ref = self.nominal.states[i].copy()
+        ref[0] += self.offset
+        return ref
+
 
 class TrackingMethod:
     """A TVLQR execution method (:data:`TRACKERS`), called as a function: ``execute_<name>(problem, nominal,
@@ -1046,7 +1185,8 @@ class TrackingMethod:
 
     Attributes:
         name: The method's name (a key of :data:`TRACKERS`).
-        flags: Its flags there (touchdown servo, stance solve, placement, landing correction, swing clearance).
+        flags: Its flags there (touchdown servo, stance solve, placement, landing correction, swing clearance,
+            phase-indexed reference).
     """
 
     def __init__(self, name: str, doc: str) -> None:
@@ -1095,6 +1235,11 @@ execute_tvlqr_clearance = TrackingMethod(
     """:func:`execute_tvlqr_landing` with the swing feet lifted over the risers before their treads
     (:class:`SwingClearance`).""",
 )
+execute_tvlqr_phase = TrackingMethod(
+    "tvlqr_phase",
+    """:func:`execute_tvlqr_placement` with the reference indexed by the plan's contact phase and the executed
+    body's advance within it, re-synchronised at each executed contact event (:class:`_PhaseTracker`).""",
+)
 #: the TVLQR execution methods by name (as :data:`TRACKERS`)
 TRACKING_METHODS: dict[str, TrackingMethod] = {
     "tvlqr": execute_tvlqr,
@@ -1103,6 +1248,7 @@ TRACKING_METHODS: dict[str, TrackingMethod] = {
     "tvlqr_placement": execute_tvlqr_placement,
     "tvlqr_landing": execute_tvlqr_landing,
     "tvlqr_clearance": execute_tvlqr_clearance,
+    "tvlqr_phase": execute_tvlqr_phase,
 }
 
 
@@ -1119,17 +1265,23 @@ def _track(
     placement: bool = False,
     landing: bool = False,
     clearance: bool = False,
+    phase: bool = False,
 ) -> Execution:
     """TVLQR along ``nominal``; ``touchdown``: with :class:`TouchdownServo` and the stance feet kept;
     ``stance``: the stance torques from :class:`StanceSolver` (after the servo), :func:`stance_safe_torque`
     only where it finds none; ``placement``: with :class:`FootPlacement` (before the servo); ``landing``:
     :class:`AdmissibleLanding` instead of the servo; ``clearance``: :class:`SwingClearance` (after the
-    placement, before the landing)."""
-    flags = (touchdown, stance, placement, landing, clearance)
+    placement, before the landing); ``phase``: the reference indexed by the executed progress within the
+    plan's contact phase (:class:`_PhaseTracker`) instead of the time since its event."""
+    flags = (touchdown, stance, placement, landing, clearance, phase)
     method = next(name for name, f in TRACKERS.items() if f == flags)
     plant = Plant(_dynamics(problem), robot)
     stop = _Stop(problem, nominal.duration, o.extra_time)
-    tracker = _ModeTracker(nominal, o.lookahead)
+    tracker = (
+        _PhaseTracker(nominal, o.lookahead, o.phase_min_advance, o.phase_gain, o.phase_advance)
+        if phase
+        else _ModeTracker(nominal, o.lookahead)
+    )
     noise = _noise_source(perturbation, rng, plant.nq)
     starts = nominal.boundary_times[1:]
 
@@ -1146,12 +1298,12 @@ def _track(
     lifter = SwingClearance(model, nominal, o) if clearance else None
 
     def torque(k: int, t: float, x: FloatArray, contacts: tuple[Contact, ...]) -> FloatArray:
-        i, same = tracker.index(t, contacts)
         y = x + noise()
+        i, same = tracker.index(t, contacts, y)
         u0 = np.clip(nominal.torques[i], -plant.tau_max, plant.tau_max)
         if not same:
             return u0
-        u1 = np.clip(u0 - gains.K[i] @ (y - nominal.states[i]), -plant.tau_max, plant.tau_max)
+        u1 = np.clip(u0 - gains.K[i] @ (y - tracker.reference(i)), -plant.tau_max, plant.tau_max)
         u, changed = u1, False
         if contacts and solver is None:
             if servo is not None:
@@ -1205,6 +1357,8 @@ def _track(
         run.landing_steps = lander.steps
     if lifter is not None:
         run.lifted_steps = lifter.steps
+    if isinstance(tracker, _PhaseTracker):
+        run.phase_steps, run.phase_lag = tracker.off_clock, tracker.lag
     return _finish(run, stop, nominal)
 
 
