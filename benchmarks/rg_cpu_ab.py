@@ -129,6 +129,19 @@ def seed_set(rows: list[dict[str, Any]]) -> str:
     return sets.pop() if len(sets) == 1 else "mixed"
 
 
+def _by_class(rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """The runs by class (a case's name before ``:``), classes and runs in the runs' order."""
+    classes: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        classes.setdefault(r["case"].split(":")[0], []).append(r)
+    return classes
+
+
+def _total(rows: list[dict[str, Any]], side: str, key: str) -> float:
+    """The sum of counter ``key`` of one ``side`` (``baseline`` or ``current``) over ``rows``."""
+    return sum(r[side][key] for r in rows)
+
+
 def report(rows: list[dict[str, Any]], command: str, rev: str, head: str) -> str:
     lines = [
         "# RG-RRT's CPU time against an earlier commit's, same trees, one process",
@@ -143,11 +156,9 @@ def report(rows: list[dict[str, Any]], command: str, rev: str, head: str) -> str
         "[95 % interval] | baseline / current CPU per propagation [us] |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
-    for cls in dict.fromkeys(r["case"].split(":")[0] for r in rows):
-        of = [r for r in rows if r["case"].split(":")[0] == cls]
-        base = sum(r["baseline"]["cpu time"] for r in of)
-        cur = sum(r["current"]["cpu time"] for r in of)
-        props = sum(r["current"]["propagations"] for r in of)
+    for cls, of in _by_class(rows).items():
+        base, cur = _total(of, "baseline", "cpu time"), _total(of, "current", "cpu time")
+        props = _total(of, "current", "propagations")
         g, lo, hi = interval([r["current"]["cpu time"] / r["baseline"]["cpu time"] for r in of])
         lines.append(
             f"| {cls} | {len(of)} | {base:.3f} | {cur:.3f} | {cur / base:.3f} | {g:.3f} [{lo:.3f}, {hi:.3f}] | "
@@ -166,12 +177,9 @@ def report(rows: list[dict[str, Any]], command: str, rev: str, head: str) -> str
             "| class | baseline / current validity checks | per propagation, baseline / current |",
             "|---|---:|---:|",
         ]
-        for cls in dict.fromkeys(r["case"].split(":")[0] for r in rows):
-            of = [r for r in rows if r["case"].split(":")[0] == cls]
-            cb = sum(r["baseline"]["validity checks"] for r in of)
-            cc = sum(r["current"]["validity checks"] for r in of)
-            pb = sum(r["baseline"]["propagations"] for r in of)
-            pc = sum(r["current"]["propagations"] for r in of)
+        for cls, of in _by_class(rows).items():
+            cb, cc = _total(of, "baseline", "validity checks"), _total(of, "current", "validity checks")
+            pb, pc = _total(of, "baseline", "propagations"), _total(of, "current", "propagations")
             lines.append(f"| {cls} | {cb} / {cc} | {cb / max(1, pb):.2f} / {cc / max(1, pc):.2f} |")
         lines.append("")
     return "\n".join(lines)
