@@ -46,6 +46,7 @@ import json
 import statistics
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -139,6 +140,21 @@ def _tree_hash(planner: Any) -> str:
     return h.hexdigest()[:16]
 
 
+def _class_variants(
+    runs: list[dict[str, Any]], variants: list[str]
+) -> Iterator[tuple[str, str, list[dict[str, Any]], list[dict[str, Any]], dict[tuple[str, int], dict[str, Any]]]]:
+    """Per class (a case's name before ``:``, in the runs' order) and variant that ran in it: ``(class, variant,
+    its runs, the class's RRT runs, the class's defaults' (RGRRT) runs by (case, seed))``."""
+    for cls in dict.fromkeys(r["case"].split(":")[0] for r in runs):
+        of = [r for r in runs if r["case"].split(":")[0] == cls]
+        rrt = [r for r in of if r["variant"] == "RRT"]
+        base = {(r["case"], r["seed"]): r for r in of if r["variant"] == "RGRRT"}
+        for v in variants:
+            rows = [r for r in of if r["variant"] == v]
+            if rows:
+                yield cls, v, rows, rrt, base
+
+
 def checks_table(runs: list[dict[str, Any]], variants: list[str]) -> list[str]:
     """Per class and variant: the median validity checks per propagation, and for each RG-RRT variant how many
     of its runs grew the defaults' tree (same case and seed, the same tree hash)."""
@@ -153,23 +169,16 @@ def checks_table(runs: list[dict[str, Any]], variants: list[str]) -> list[str]:
         "| class | variant | runs | median checks per propagation | median checks / RRT's | same tree as RGRRT |",
         "|---|---|---:|---:|---:|---:|",
     ]
-    for cls in dict.fromkeys(r["case"].split(":")[0] for r in runs):
-        of = [r for r in runs if r["case"].split(":")[0] == cls]
-        rrt = [r for r in of if r["variant"] == "RRT"]
-        base = {(r["case"], r["seed"]): r for r in of if r["variant"] == "RGRRT"}
-        for v in variants:
-            rows = [r for r in of if r["variant"] == v]
-            if not rows:
-                continue
-            per = statistics.median(r["validity checks"] / max(1, r["propagations"]) for r in rows)
-            ratio = ""
-            if rrt and v != "RRT":
-                ratio = f"{statistics.median(r['validity checks'] for r in rows) / statistics.median(r['validity checks'] for r in rrt):.2f}"
-            same = ""
-            if v != "RRT" and "tree hash" in rows[0]:
-                pairs = [(r, base.get((r["case"], r["seed"]))) for r in rows]
-                same = f"{sum(b is not None and r['tree hash'] == b['tree hash'] for r, b in pairs)}/{len(rows)}"
-            lines.append(f"| {cls} | {v} | {len(rows)} | {per:.2f} | {ratio} | {same} |")
+    for cls, v, rows, rrt, base in _class_variants(runs, variants):
+        per = statistics.median(r["validity checks"] / max(1, r["propagations"]) for r in rows)
+        ratio = ""
+        if rrt and v != "RRT":
+            ratio = f"{statistics.median(r['validity checks'] for r in rows) / statistics.median(r['validity checks'] for r in rrt):.2f}"
+        same = ""
+        if v != "RRT" and "tree hash" in rows[0]:
+            pairs = [(r, base.get((r["case"], r["seed"]))) for r in rows]
+            same = f"{sum(b is not None and r['tree hash'] == b['tree hash'] for r, b in pairs)}/{len(rows)}"
+        lines.append(f"| {cls} | {v} | {len(rows)} | {per:.2f} | {ratio} | {same} |")
     return lines
 
 
@@ -270,35 +279,27 @@ def class_table(runs: list[dict[str, Any]], variants: list[str]) -> list[str]:
         "paired propagations / defaults | paired CPU time / defaults | fewer / more propagations |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
-    classes = list(dict.fromkeys(r["case"].split(":")[0] for r in runs))
-    for cls in classes:
-        of = [r for r in runs if r["case"].split(":")[0] == cls]
-        rrt = [r for r in of if r["variant"] == "RRT"]
-        base = {(r["case"], r["seed"]): r for r in of if r["variant"] == "RGRRT"}
-        for v in variants:
-            rows = [r for r in of if r["variant"] == v]
-            if not rows:
-                continue
-            p = statistics.median(r["propagations"] for r in rows)
-            c = statistics.median(r["cpu time"] for r in rows)
-            p_rrt = c_rrt = ""
-            if rrt:
-                p_rrt = f"{p / statistics.median(r['propagations'] for r in rrt):.2f}"
-                c_rrt = f"{c / statistics.median(r['cpu time'] for r in rrt):.2f}"
-                if v != "RRT":
-                    p_rrt += " " + median_ratio_interval(rows, rrt, "propagations")
-                    c_rrt += " " + median_ratio_interval(rows, rrt, "cpu time")
-            pairs = [(r, base[(r["case"], r["seed"])]) for r in rows if (r["case"], r["seed"]) in base]
-            paired_p = paired_c = counts = ""
-            if pairs and v not in ("RGRRT", "RRT"):
-                rp = [a["propagations"] / b["propagations"] for a, b in pairs]
-                rc = [a["cpu time"] / b["cpu time"] for a, b in pairs]
-                paired_p = f"{statistics.geometric_mean(rp):.2f} {paired_interval(rp)}"
-                paired_c = f"{statistics.geometric_mean(rc):.2f} {paired_interval(rc)}"
-                fewer = sum(a["propagations"] < b["propagations"] for a, b in pairs)
-                more = sum(a["propagations"] > b["propagations"] for a, b in pairs)
-                counts = f"{fewer} / {more}"
-            lines.append(f"| {cls} | {v} | {len(rows)} | {p_rrt} | {c_rrt} | {paired_p} | {paired_c} | {counts} |")
+    for cls, v, rows, rrt, base in _class_variants(runs, variants):
+        p = statistics.median(r["propagations"] for r in rows)
+        c = statistics.median(r["cpu time"] for r in rows)
+        p_rrt = c_rrt = ""
+        if rrt:
+            p_rrt = f"{p / statistics.median(r['propagations'] for r in rrt):.2f}"
+            c_rrt = f"{c / statistics.median(r['cpu time'] for r in rrt):.2f}"
+            if v != "RRT":
+                p_rrt += " " + median_ratio_interval(rows, rrt, "propagations")
+                c_rrt += " " + median_ratio_interval(rows, rrt, "cpu time")
+        pairs = [(r, base[(r["case"], r["seed"])]) for r in rows if (r["case"], r["seed"]) in base]
+        paired_p = paired_c = counts = ""
+        if pairs and v not in ("RGRRT", "RRT"):
+            rp = [a["propagations"] / b["propagations"] for a, b in pairs]
+            rc = [a["cpu time"] / b["cpu time"] for a, b in pairs]
+            paired_p = f"{statistics.geometric_mean(rp):.2f} {paired_interval(rp)}"
+            paired_c = f"{statistics.geometric_mean(rc):.2f} {paired_interval(rc)}"
+            fewer = sum(a["propagations"] < b["propagations"] for a, b in pairs)
+            more = sum(a["propagations"] > b["propagations"] for a, b in pairs)
+            counts = f"{fewer} / {more}"
+        lines.append(f"| {cls} | {v} | {len(rows)} | {p_rrt} | {c_rrt} | {paired_p} | {paired_c} | {counts} |")
     return lines
 
 
