@@ -153,3 +153,12 @@ def test_replay_script_plans_chaining_bounds_unless_settle_is_asked(
     monkeypatch.setattr(replay, "plan_and_write", fake)
     assert replay_main(["--terrain", "flat", "--out", "x.rrd", *flag]) == 0
     assert seen["settle"] is settle and "wrote x.rrd" in capsys.readouterr().out
+
+
+def test_every_execution_method_has_its_own_colour_in_the_replay() -> None:
+    from ompl_taskspace.locomotion.bounding.execution import METHODS
+    from ompl_taskspace.replay.bounding_execution import METHOD_COLORS
+
+    assert set(METHODS) <= set(METHOD_COLORS)
+    colours = [METHOD_COLORS[m] for m in METHODS]
+    assert len(set(colours)) == len(colours)

@@ -47,6 +47,7 @@ METHOD_COLORS = {
     "tvlqr_placement": (40, 170, 70),
     "tvlqr_landing": (230, 120, 170),
     "tvlqr_clearance": (120, 80, 40),
+    "tvlqr_phase": (20, 110, 200),
     "primitives": (200, 150, 30),
     "nominal": (60, 60, 60),
 }
