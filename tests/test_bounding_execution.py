@@ -1085,3 +1085,9 @@ def test_the_landing_target_is_the_nearest_admissible_velocity_that_lands_on_the
             if ok(c, 0.0):
                 assert np.linalg.norm(c - w) >= np.linalg.norm(got - w) - 1e-9
     assert kept >= 5 and moved >= 20
+
+
+def test_every_tvlqr_tracker_is_an_execution_method_by_its_own_name() -> None:
+    assert set(ex.TRACKING_METHODS) == set(ex.TRACKERS)
+    assert all(m.name == name for name, m in ex.TRACKING_METHODS.items())
+    assert ex.METHODS == ("open_loop", *ex.TRACKERS, "primitives")

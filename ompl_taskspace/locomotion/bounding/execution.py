@@ -136,18 +136,6 @@ FloatArray = NDArray[np.float64]
 LEG_LINKS = ("back_hip", "back_knee", "front_hip", "front_knee")
 #: where :class:`FootPlacement` aims a landing foot before clearing it of risers
 PLACEMENT_TARGETS = ("hip", "plan")
-#: the execution methods, by name
-METHODS = (
-    "open_loop",
-    "tvlqr",
-    "tvlqr_touchdown",
-    "tvlqr_stance",
-    "tvlqr_placement",
-    "tvlqr_landing",
-    "tvlqr_clearance",
-    "tvlqr_phase",
-    "primitives",
-)
 #: the TVLQR methods, by name: (touchdown servo or landing correction, stance solve, placement, landing
 #: correction instead of the servo, swing clearance, phase-indexed reference)
 TRACKERS = {
@@ -159,6 +147,8 @@ TRACKERS = {
     "tvlqr_clearance": (True, True, True, True, True, False),
     "tvlqr_phase": (True, True, True, False, False, True),
 }
+#: the execution methods, by name: the open loop, the TVLQR trackers, the primitives re-run
+METHODS = ("open_loop", *TRACKERS, "primitives")
 #: how far a re-simulated edge may end from the plan's stored state [m, rad, m/s, rad/s]: the
 #: simulation is deterministic, but a plan made in another process can differ in the last bits
 REPROPAGATION_TOLERANCE = 1e-8
@@ -1242,13 +1232,16 @@ execute_tvlqr_phase = TrackingMethod(
 )
 #: the TVLQR execution methods by name (as :data:`TRACKERS`)
 TRACKING_METHODS: dict[str, TrackingMethod] = {
-    "tvlqr": execute_tvlqr,
-    "tvlqr_touchdown": execute_tvlqr_touchdown,
-    "tvlqr_stance": execute_tvlqr_stance,
-    "tvlqr_placement": execute_tvlqr_placement,
-    "tvlqr_landing": execute_tvlqr_landing,
-    "tvlqr_clearance": execute_tvlqr_clearance,
-    "tvlqr_phase": execute_tvlqr_phase,
+    m.name: m
+    for m in (
+        execute_tvlqr,
+        execute_tvlqr_touchdown,
+        execute_tvlqr_stance,
+        execute_tvlqr_placement,
+        execute_tvlqr_landing,
+        execute_tvlqr_clearance,
+        execute_tvlqr_phase,
+    )
 }
 
 
