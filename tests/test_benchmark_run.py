@@ -214,6 +214,7 @@ def test_smoke_outputs_exist_and_agree(smoke: tuple[int, Path]) -> None:
     assert "ompl-taskspace bench" in text and "--set benchmark.target.rrt.success=0" in text  # the command
     assert "[planner]\nrrt =\nrrt.goal_bias = 0.05\nkpiece =" in text  # the config
     assert re.search(r"\| machine \| .+: \d+ \(\d+ usable\) cores, ", text)
+    assert f"| source | ompl-taskspace revision {summary['machine']['source']} |" in text  # the code that ran
     for seed in {r["seed INTEGER"] for p in parsed["planners"].values() for r in p["runs"]}:
         assert f"| {seed} |" in text
     # targets: met / MISSED

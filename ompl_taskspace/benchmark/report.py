@@ -181,6 +181,8 @@ def write_report(result: BenchmarkResult, machine: dict[str, str], path: Path | 
         f"ompl-taskspace {machine['ompl-taskspace']}, numpy {machine['numpy']}, pin {machine['pin']}, "
         f"coal {machine['coal']} |"
     )
+    if "source" in machine:  # summaries written before the revision was recorded have none
+        w(f"| source | ompl-taskspace revision {machine['source']} |")
     w(f"| wall time | {result.elapsed:.1f} s |")
     if result.interrupted:
         w("| **interrupted** | the benchmark was stopped: only the finished runs are reported |")
