@@ -215,6 +215,9 @@ def test_smoke_outputs_exist_and_agree(smoke: tuple[int, Path]) -> None:
     assert "[planner]\nrrt =\nrrt.goal_bias = 0.05\nkpiece =" in text  # the config
     assert re.search(r"\| machine \| .+: \d+ \(\d+ usable\) cores, ", text)
     assert f"| source | ompl-taskspace revision {summary['machine']['source']} |" in text  # the code that ran
+    # the journal (ignored by git: it records the checkout's path) is named, not linked: committed reports link
+    # only files committed beside them
+    assert ".journal.jsonl`, beside this report" in text and ".journal.jsonl](" not in text
     for seed in {r["seed INTEGER"] for p in parsed["planners"].values() for r in p["runs"]}:
         assert f"| {seed} |" in text
     # targets: met / MISSED

@@ -328,7 +328,10 @@ def write_report(result: BenchmarkResult, machine: dict[str, str], path: Path | 
     w(f"- numbers for scripts: [{_rel(result.summary, out)}]({_rel(result.summary, out)})")
     if result.journal is not None:
         j = _rel(result.journal, out)
-        w(f"- journal of the finished runs (one JSON line per run; `bench --resume` continues it): [{j}]({j})")
+        w(
+            f"- journal of the finished runs (one JSON line per run; `bench --resume` continues it): `{j}`, beside "
+            "this report where the benchmark ran (not a result to commit: it records the checkout's path)"
+        )
     w("")
     w("## Config")
     w("")
