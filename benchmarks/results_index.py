@@ -13,6 +13,8 @@ Reads every ``summary.json`` that ``ompl-taskspace bench`` wrote (one per benchm
   config's text; comments and the ``seed_set`` label are not compared): a run whose config changed since is
   **stale**: its figures describe another
   setting and must be regenerated with its command before they are quoted;
+* the source revision the run recorded (the package's git commit: which code it measured; a config
+  that did not change says nothing of the code's defaults);
 * per experiment and planner the exact solutions ``k/n`` with Wilson's 95 % score interval
   (:func:`ompl_taskspace.benchmark.stats.format_rate`) and the median time.
 
@@ -117,6 +119,7 @@ def _bench_section(summary_path: Path, results: Path, roots: tuple[Path, ...]) -
         f"- command: `{summary.get('command', '?')}`",
         f"- seed {summary.get('seed', '?')}, seed set: {seed_set}",
         f"- config: {state}",
+        f"- source revision: {summary.get('machine', {}).get('source') or 'not recorded (run before revisions were)'}",
         "",
         *_experiment_rows(summary),
         "",

@@ -22,6 +22,7 @@ def _run(folder: Path, config: str, embedded: str, seed_set: str | None, solved:
     }
     if seed_set is not None:
         summary["seed_set"] = seed_set
+        summary["machine"] = {"source": "0123abcd4567"}  # runs that record a seed set here also record their code
     (folder / "summary.json").write_text(json.dumps(summary))
     (folder / "RESULTS.md").write_text(f"# x\n\n## Config\n\n`{config}`:\n\n```ini\n{embedded}```\n")
 
@@ -46,6 +47,10 @@ def test_index_states_seed_set_interval_and_staleness(tmp_path: Path) -> None:
     assert "| n=5 | RRT | 9/10 | 90% [60%, 98%] |" in text  # Wilson's interval of 9 of 10
     assert "| n=5 | RRT | 0/4 | 0% [0%, 49%] |" in text
     assert "3 benchmark runs; 1 recorded no seed set" in text and "1 are stale" in text
+    # the code a run measured, where it recorded it
+    a, b = text.split("### [a](a/RESULTS.md)")[1], text.split("### [b/n5](b/n5/RESULTS.md)")[1]
+    assert a.split("###")[0].count("- source revision: not recorded") == 1
+    assert "- source revision: 0123abcd4567" in b.split("###")[0]
 
 
 def test_unreadable_summary_is_listed_not_fatal(tmp_path: Path) -> None:
