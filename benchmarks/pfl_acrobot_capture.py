@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 from pfl_family_capture import _Rollouts, capture_counters, rollout_ends, summary_lines, variant_params
-from pfl_family_dev import _solve, journal_run, read_journal, write_report
+from pfl_family_dev import _solve, changed_options, journal_run, read_journal, write_report
 
 from ompl_taskspace.benchmark.spec import read_benchmark
 from ompl_taskspace.problems import make_problem
@@ -94,13 +94,7 @@ def main() -> int:
     args = parser.parse_args()
     if args.calls < 1:
         parser.error(f"--calls must be at least 1, not {args.calls}")
-    command = ""
-    if args.seeds != list(SEEDS):
-        command += " --seeds " + " ".join(map(str, args.seeds))
-    if args.variants != list(VARIANTS):
-        command += " --variants " + " ".join(args.variants)
-    if args.calls != CALLS:
-        command += f" --calls {args.calls}"
+    command = changed_options(parser, args, "seeds", "variants", "calls")
     setting = {"config": CONFIG.name, "calls": args.calls}
     journal = args.out / "runs.jsonl"
     runs = read_journal(journal, setting, args.resume)

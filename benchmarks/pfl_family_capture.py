@@ -85,7 +85,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import development_member, journal_run, plan_member, plan_uniform, read_journal, write_report
+from pfl_family_dev import (
+    changed_options,
+    development_member,
+    journal_run,
+    plan_member,
+    plan_uniform,
+    read_journal,
+    write_report,
+)
 from pfl_family_energy import earlier_outcomes
 from pfl_family_passive_rate import paired_cells
 
@@ -396,23 +404,9 @@ def main() -> int:
     )
     args = parser.parse_args()
     n = args.n
-    command = f"--n {n}"
-    if args.members != list(MEMBERS):
-        command += " --members " + " ".join(map(str, args.members))
-    if args.uniform:
-        command += " --uniform"
-    if args.seeds != list(SEEDS):
-        command += " --seeds " + " ".join(map(str, args.seeds))
-    if args.variants != list(VARIANTS):
-        command += " --variants " + " ".join(args.variants)
-    if args.capture_time != CAPTURE_TIME:
-        command += f" --capture-time {args.capture_time:g}"
-    if args.wide_radius != WIDE_RADIUS:
-        command += f" --wide-radius {args.wide_radius:g}"
-    if args.calls != CALLS:
-        command += f" --calls {args.calls}"
-    if args.verify != 1:
-        command += f" --verify {args.verify}"
+    command = f"--n {n}" + changed_options(
+        parser, args, "members", "uniform", "seeds", "variants", "capture_time", "wide_radius", "calls", "verify"
+    )
     planned = ""  # with --report-only: which runs the journal held
     if args.report_only:
         command += " --report-only"

@@ -75,6 +75,30 @@ def _solve(problem: Any, planner_settings: dict[str, str], calls: int, params: d
     return problem, setup, planner
 
 
+def changed_options(parser: argparse.ArgumentParser, args: argparse.Namespace, *dests: str) -> str:
+    """The options among ``dests`` whose value is not the parser's default, as typed on a command line.
+
+    For a report's reproducing command: in the order given, each as its first option string, a flag
+    alone when true, a list's items after it, a float in ``:g`` form.
+    """
+    actions = {a.dest: a for a in parser._actions}
+    out = ""
+    for dest in dests:
+        value, action = getattr(args, dest), actions[dest]
+        if value == action.default:
+            continue
+        flag = action.option_strings[0]
+        if value is True:
+            out += f" {flag}"
+        elif isinstance(value, list | tuple):
+            out += f" {flag} " + " ".join(map(str, value))
+        elif isinstance(value, float):
+            out += f" {flag} {value:g}"
+        else:
+            out += f" {flag} {value}"
+    return out
+
+
 def development_member(text: str) -> int:
     """An argparse type: a development member of the family (settings are chosen here, never on evaluation members)."""
     try:

@@ -56,7 +56,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import development_member, journal_run, plan_member, plan_uniform, read_journal, write_report
+from pfl_family_dev import (
+    changed_options,
+    development_member,
+    journal_run,
+    plan_member,
+    plan_uniform,
+    read_journal,
+    write_report,
+)
 from pfl_family_passive_rate import paired_cells
 
 from ompl_taskspace.benchmark.stats import format_rate
@@ -299,19 +307,7 @@ def main() -> int:
     )
     args = parser.parse_args()
     n = args.n
-    command = f"--n {n}"
-    if args.members != list(MEMBERS):
-        command += " --members " + " ".join(map(str, args.members))
-    if args.uniform:
-        command += " --uniform"
-    if args.seeds != list(SEEDS):
-        command += " --seeds " + " ".join(map(str, args.seeds))
-    if args.variants != list(VARIANTS):
-        command += " --variants " + " ".join(args.variants)
-    if args.margin != MARGIN:
-        command += f" --margin {args.margin:g}"
-    if args.calls != CALLS:
-        command += f" --calls {args.calls}"
+    command = f"--n {n}" + changed_options(parser, args, "members", "uniform", "seeds", "variants", "margin", "calls")
     if args.counter_seeds is not None:
         command += " --counter-seeds" + "".join(f" {seed}" for seed in args.counter_seeds)
     if args.earlier:

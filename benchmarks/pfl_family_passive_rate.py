@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pfl_family_dev import development_member, plan_member, plan_uniform, write_report
+from pfl_family_dev import changed_options, development_member, plan_member, plan_uniform, write_report
 
 from ompl_taskspace.benchmark.stats import format_rate
 from ompl_taskspace.planner_registry.ts_rrt_pfl import RATE_JOINTS
@@ -196,15 +196,7 @@ def main() -> int:
     )
     args = parser.parse_args()
     n = args.n
-    command = f"--n {n}"
-    if args.members != list(MEMBERS):
-        command += " --members " + " ".join(map(str, args.members))
-    if args.seeds != list(SEEDS):
-        command += " --seeds " + " ".join(map(str, args.seeds))
-    if args.rate_joints != ["unsteered", "held"]:
-        command += " --rate-joints " + " ".join(args.rate_joints)
-    if args.calls != CALLS:
-        command += f" --calls {args.calls}"
+    command = f"--n {n}" + changed_options(parser, args, "members", "seeds", "rate_joints", "calls")
     lines = [
         f"# E3 development members, N = {n}: TSRRT+PFL's rate bound with and without the passive base",
         "",

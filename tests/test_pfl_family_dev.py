@@ -30,3 +30,21 @@ def test_the_journal_keeps_the_runs_of_this_setting_and_is_deleted_without_resum
     }
     assert script.read_journal(journal, {"calls": 5}, False) == {}
     assert not journal.exists()
+
+
+def test_changed_options_types_only_what_differs_from_the_defaults() -> None:
+    """The reproducing command of a report: the options off their defaults, in the order asked, as typed."""
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--members", type=int, nargs="*", default=[0, 1, 2])
+    parser.add_argument("--uniform", action="store_true")
+    parser.add_argument("--variants", nargs="*", default=["held", "capture-held"])
+    parser.add_argument("--capture-time", type=float, default=0.1)
+    parser.add_argument("--calls", type=int, default=30000)
+    order = ("members", "uniform", "variants", "capture_time", "calls")
+    assert script.changed_options(parser, parser.parse_args([]), *order) == ""
+    args = parser.parse_args(["--calls", "500", "--uniform", "--capture-time", "0.25", "--members", "3", "4"])
+    assert script.changed_options(parser, args, *order) == " --members 3 4 --uniform --capture-time 0.25 --calls 500"
+    args = parser.parse_args(["--variants", "held", "--capture-time", "0.1"])  # a default typed again: not repeated
+    assert script.changed_options(parser, args, *order) == " --variants held"
