@@ -79,6 +79,11 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"task_sampler": "free"},
         {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true"},
     ),
+    # round 9 (constricted): the constricted defaults with the corridor's restarts
+    "free + clearance + fold + goal visibility + restarts 500": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true", "restart_patience": "500"},
+    ),
     "free + clearance + fold + goal waypoints": (
         {"task_sampler": "free"},
         {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true", "goal_waypoints": "32"},
