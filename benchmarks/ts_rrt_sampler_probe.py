@@ -84,6 +84,10 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
         {"task_sampler": "free"},
         {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true", "restart_patience": "500"},
     ),
+    "free + clearance + fold + goal visibility + hidden 200": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true", "hidden_patience": "200"},
+    ),
     "free + clearance + fold + goal waypoints": (
         {"task_sampler": "free"},
         {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true", "goal_waypoints": "32"},

@@ -217,6 +217,13 @@ One iteration (``ptc`` is checked before every controller command):
    defaults; OMPL's corridor problem gives ``restart_patience = 500`` as its default (in call-budget runs on
    development seeds it solved 65 of 72 corridor runs at N = 10 to 100 against 59 without; docs/experiments.md
    E1, round 8).
+   A tree can also go round the wrong way without stalling in goal distance: in OMPL's constricted problem
+   a tree whose chain turned down on leaving the channel grows under the plate for good, its hands never in
+   sight of the goal, while the trees that find the way up the gap make no progress in goal distance either
+   until a hand is over the plate (the way round leads away from the goal first), so the stall rule cannot
+   tell the two apart. With goal visibility the planner can: ``hidden_patience = h > 0`` (default 0: off)
+   sets the tree aside, as above, once ``h 2^k`` goal samples in a row were seen by no node of it (the
+   counter ``hidden samples`` counts them), and a goal sample that some node sees starts the count again.
 6. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
@@ -409,6 +416,11 @@ class TSRRTOptions:
             new one grown from the start states (module docstring, "Restarts"): the tree's best goal distance not
             :data:`RESTART_GAIN` times closer for ``max(restart_patience * 2^k, t)`` iterations, ``t`` the
             iterations the tree took to reach its best and ``k`` the restarts made; 0 turns it off (the default).
+        hidden_patience: Least number of goal samples in a row that no node sees (with ``goal_visibility`` or
+            ``task_visibility`` and a ``task_visible`` hook) after which the tree is set aside and a new one grown
+            from the start states, ``hidden_patience * 2^k`` with ``k`` the restarts made (module docstring,
+            "Restarts": a tree none of whose hands ever came in sight of the goal went round the obstacles the
+            wrong way); 0 turns it off (the default).
         window_fraction: Probability that an extension moves only a random *joint window*, the
             last ``L`` of the ``n_q`` joint coordinates with ``L`` uniform in ``p + 1 .. n_q``
             (the others held), instead of the controller's all-joint command [-]; needs a
@@ -484,6 +496,7 @@ class TSRRTOptions:
     fold_fraction: float = 0.0
     fold_on_block: float = 0.0
     restart_patience: int = 0
+    hidden_patience: int = 0
     window_fraction: float = 0.5
     window_retries: int | None = 1
     follow_fraction: float = 0.0
@@ -531,6 +544,12 @@ class TSRRTOptions:
             and self.restart_patience >= 0
         ):
             raise InvalidValueError("restart_patience", self.restart_patience, "an integer >= 0 (0: off)")
+        if not (
+            isinstance(self.hidden_patience, int)
+            and not isinstance(self.hidden_patience, bool)
+            and self.hidden_patience >= 0
+        ):
+            raise InvalidValueError("hidden_patience", self.hidden_patience, "an integer >= 0 (0: off)")
         if not (0.0 <= self.window_fraction <= 1.0):
             raise InvalidValueError("window_fraction", self.window_fraction, "a probability in [0, 1]")
         if self.window_retries is not None and not (
@@ -766,6 +785,7 @@ class TSRRT(TreePlanner):
         self._set_aside: tuple[float, Any, Any, Any] | None = None  # the best path of the trees set aside (restarts)
         self._tree_best = math.inf  # the tree's best goal distance at its last progress (restarts)
         self._tree_start = self._progress_at = int(self.stats.get("iterations", 0))
+        self._hidden_run = 0  # goal samples in a row that no node of this tree saw (hidden_patience)
 
     # ----------------------------------------------------------------- tree
     def tree_task_points(self) -> FloatArray:
@@ -789,6 +809,12 @@ class TSRRT(TreePlanner):
         since = int(self.stats["iterations"]) - self._progress_at
         least = self.options.restart_patience * 2 ** int(self.stats["restarts"])  # (restarts since the last clear)
         return since > max(least, self._progress_at - self._tree_start)
+
+    def _hidden_stalled(self) -> bool:
+        """Count a goal sample that no node saw; whether ``hidden_patience * 2^k`` of them came in a row."""
+        self._hidden_run += 1
+        patience = self.options.hidden_patience
+        return patience > 0 and self._hidden_run >= patience * 2 ** int(self.stats["restarts"])
 
     def _restart(self) -> None:
         """Set the tree aside (its path nearest the goal kept, if nearer than the kept one) and grow a new one from
@@ -1130,7 +1156,11 @@ class TSRRT(TreePlanner):
                 if i_near < 0:  # no node sees it: the sample is dropped
                     timing["nearest neighbour"] += time.perf_counter() - t0
                     self.stats["hidden samples"] += 1
+                    if self._goal_sampled and self._hidden_stalled():  # the goal long out of every hand's sight
+                        self._restart()
                     continue
+                if self._goal_sampled:
+                    self._hidden_run = 0
             else:
                 i_near, d_near = self._nearest(y_rand)
             timing["nearest neighbour"] += time.perf_counter() - t0

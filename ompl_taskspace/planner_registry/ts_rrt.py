@@ -76,6 +76,13 @@ _DOCS = {
         0,
         None,
     ),
+    "hidden_patience": (
+        "int",
+        "least goal samples in a row that no node sees (goal or task visibility) after which a new tree is grown "
+        "from the start (doubled per restart; 0: off)",
+        0,
+        None,
+    ),
     "window_fraction": (
         "float",
         "probability that an extension moves only a random window of the last joints (others held)",
