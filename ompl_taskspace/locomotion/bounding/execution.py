@@ -2402,6 +2402,13 @@ def friction_safe_share(
     return max(share, 0.0)
 
 
+#: how far outside the friction cone's side [N] predicted forces still count as inside it in
+#: :func:`friction_safe_torque`: a plan's torques put its forces on the side of the cone it was planned in (the
+#: primitive's own margin), and whether the forward solve's rounding then lands them 1e-15 N in or out differs
+#: between machines' linear-algebra kernels; a nanonewton is far below what the model resolves
+CONE_ROUNDING = 1e-9
+
+
 def friction_safe_torque(
     model: ContactDynamics,
     q: FloatArray,
@@ -2416,7 +2423,7 @@ def friction_safe_torque(
     """The torques closest to ``u1`` whose predicted ground forces stay inside the friction cone.
 
     ``u1`` (the LQR's torques) is kept when the model's forces under it lie inside the cone of
-    coefficient ``mu`` (a contact the model releases has no force and cannot slip). Otherwise,
+    coefficient ``mu``, up to :data:`CONE_ROUNDING` (a contact the model releases has no force and cannot slip). Otherwise,
     with the contact set the model keeps under ``u1``, the forces are affine in the torques,
     ``f(u) = f(u1) + L (u - u1)`` (``L`` from one forward solve per joint, 1e-3 N m apart), each cone side is a
     half-space ``g_i . (u - u1) <= -a_i`` of the torques, and ``u`` is the Euclidean projection of
@@ -2436,7 +2443,7 @@ def friction_safe_torque(
         The torques and whether they differ from ``u1``.
     """
     f1 = model.forward(q, v, u1, contacts)
-    if _cone_rows(f1, mu, margin).max(initial=-1.0) <= 0.0:
+    if _cone_rows(f1, mu, margin).max(initial=-1.0) <= CONE_ROUNDING:
         return u1, False
     kept = f1.contacts
     a = _cone_rows(f1, mu, margin)
