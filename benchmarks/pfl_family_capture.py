@@ -18,7 +18,9 @@ the seed alone; a rollout's steps call it as an extension's do):
 * ``capture-held``: ``held`` with it (``tsrrt_pfl``'s defaults since round 7);
 * ``capture-wide``: ``capture-held`` with ``capture_radius = R`` (``--wide-radius``; the default's is 2 goal radii):
   rollouts may start from nodes farther from the goal (round 8: at N = 20 some trees end just outside 2 radii
-  with nodes from which the rollouts reach the goal).
+  with nodes from which the rollouts reach the goal);
+* ``capture-rate``: ``capture-held`` with ``capture_rate_weight = c`` (``--rate-weight``): the rollouts' LQR also pays
+  for the rates the planner bounds on the way (round 10: at N = 20 most rollouts ended at the rate bound).
 
 Each run's counters: solved, tree states, the best goal distance and where its best node misses the goal (the
 passive base's angle from the upright, the hip's angle, the largest held-joint angle [rad], the largest joint
@@ -110,18 +112,22 @@ RATE = 12.0
 CALLS = 30000
 CAPTURE_TIME = 0.1
 WIDE_RADIUS = 3.0
-VARIANTS = ("unsteered", "held", "capture", "capture-held", "capture-wide")
+RATE_WEIGHT = 1.0
+VARIANTS = ("unsteered", "held", "capture", "capture-held", "capture-wide", "capture-rate")
 #: the variants whose outcomes earlier reports of pfl_family_passive_rate.py hold
 EARLIER = ("unsteered", "held")
 
 
-def variant_params(which: str, capture_time: float, wide_radius: float = WIDE_RADIUS) -> dict[str, Any]:
+def variant_params(
+    which: str, capture_time: float, wide_radius: float = WIDE_RADIUS, rate_weight: float = RATE_WEIGHT
+) -> dict[str, Any]:
     """The TSRRT+PFL parameters of a variant on top of the development config's.
 
     Args:
         which: The variant (one of :data:`VARIANTS`).
         capture_time: ``capture_time`` of the capture variants [s].
         wide_radius: ``capture_radius`` of ``capture-wide`` [goal radii].
+        rate_weight: ``capture_rate_weight`` of ``capture-rate``.
     """
     joints = {
         "unsteered": "unsteered",
@@ -129,6 +135,7 @@ def variant_params(which: str, capture_time: float, wide_radius: float = WIDE_RA
         "capture": "unsteered",
         "capture-held": "held",
         "capture-wide": "held",
+        "capture-rate": "held",
     }
     if which not in joints:
         raise ValueError(f"unknown variant {which!r}: one of {', '.join(VARIANTS)}")
@@ -139,6 +146,8 @@ def variant_params(which: str, capture_time: float, wide_radius: float = WIDE_RA
     }
     if which == "capture-wide":
         params["capture_radius"] = wide_radius
+    if which == "capture-rate":
+        params["capture_rate_weight"] = rate_weight
     return params
 
 
@@ -237,10 +246,17 @@ class _Extensions:
 
 
 def run(
-    n: int, member: int | None, which: str, seed: int, calls: int, capture_time: float, wide_radius: float = WIDE_RADIUS
+    n: int,
+    member: int | None,
+    which: str,
+    seed: int,
+    calls: int,
+    capture_time: float,
+    wide_radius: float = WIDE_RADIUS,
+    rate_weight: float = RATE_WEIGHT,
 ) -> dict[str, Any]:
     """One run of TSRRT+PFL on ``member`` (None: the uniform arm) with variant ``which``; its counters."""
-    params = {"seed": seed, **variant_params(which, capture_time, wide_radius)}
+    params = {"seed": seed, **variant_params(which, capture_time, wide_radius, rate_weight)}
     with _Extensions() as extensions, _Rollouts() as rollouts:
         t0 = time.process_time()
         if member is None:
@@ -386,6 +402,7 @@ def main() -> int:
     parser.add_argument(
         "--wide-radius", type=float, default=WIDE_RADIUS, help="capture_radius of capture-wide [goal radii]"
     )
+    parser.add_argument("--rate-weight", type=float, default=RATE_WEIGHT, help="capture_rate_weight of capture-rate")
     parser.add_argument("--resume", action="store_true", help="skip the runs the output folder's runs.jsonl holds")
     parser.add_argument(
         "--verify", type=int, default=1, help="plan this many of the runs --earlier holds, to check they agree"
@@ -405,7 +422,17 @@ def main() -> int:
     args = parser.parse_args()
     n = args.n
     command = f"--n {n}" + changed_options(
-        parser, args, "members", "uniform", "seeds", "variants", "capture_time", "wide_radius", "calls", "verify"
+        parser,
+        args,
+        "members",
+        "uniform",
+        "seeds",
+        "variants",
+        "capture_time",
+        "wide_radius",
+        "rate_weight",
+        "calls",
+        "verify",
     )
     planned = ""  # with --report-only: which runs the journal held
     if args.report_only:
@@ -418,8 +445,13 @@ def main() -> int:
     setting = {"n": n, "calls": args.calls, "capture_time": args.capture_time}
 
     def setting_of(which: str) -> dict[str, Any]:
-        # capture-wide's runs also depend on its radius (the other variants' journals stay as they were)
-        return {**setting, "capture_radius": args.wide_radius} if which == "capture-wide" else setting
+        # capture-wide's runs also depend on its radius, capture-rate's on its weight (the other variants'
+        # journals stay as they were)
+        if which == "capture-wide":
+            return {**setting, "capture_radius": args.wide_radius}
+        if which == "capture-rate":
+            return {**setting, "capture_rate_weight": args.rate_weight}
+        return setting
 
     journal = args.out / "runs.jsonl"
     runs = read_journal(journal, lambda key: setting_of(key.split("/")[1]), args.resume or args.report_only)
@@ -438,7 +470,7 @@ def main() -> int:
         key = _key(label, which, seed)
         if key in runs or (key in earlier and key not in verify) or args.report_only:
             continue
-        runs[key] = run(n, member, which, seed, args.calls, args.capture_time, args.wide_radius)
+        runs[key] = run(n, member, which, seed, args.calls, args.capture_time, args.wide_radius, args.rate_weight)
         journal_run(journal, key, setting_of(which), runs[key])
     mismatches = [
         k
@@ -470,7 +502,8 @@ def main() -> int:
         "(the rate bound on the held joints and the passive base, no capture: the default before round 7), *held* (on "
         f"the held joints alone), *capture* and *capture-held* (those with `capture_time = {args.capture_time:g}`; "
         "capture-held: the default since round 7), *capture-wide* (capture-held with `capture_radius = "
-        f"{args.wide_radius:g}`, the default's 2). *Best node*: the tree "
+        f"{args.wide_radius:g}`, the default's 2), *capture-rate* (capture-held with `capture_rate_weight = "
+        f"{args.rate_weight:g}`: the rollouts' LQR also charged for the bounded rates on the way). *Best node*: the tree "
         "node nearest the goal: its weighted miss in the passive base, the hip and the largest held joint [rad], its "
         "largest joint rate [rad/s], and the share of its squared goal distance in the rates. *Near*: tree states "
         "within twice the goal radius; extensions that started within it / those that came nearer the goal. "

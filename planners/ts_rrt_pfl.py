@@ -137,6 +137,14 @@ it started, and none otherwise. No node starts two rollouts and rollout states s
 ``capture rollouts``, ``capture steps`` (propagation steps of every rollout), ``capture states`` (kept)
 and ``capture goals`` (rollouts that ended in the goal).
 
+*The rates on the way* (``capture_rate_weight = c > 0``, off by default; needs a finite ``max_state_rate``): the
+law above is charged only for where it ends, so on a long chain it may drive the light links past the
+planner's rate bound before the horizon, where the rollout is cut as at any invalid state. With ``c`` the LQR
+also pays a running cost ``sum_t dx_t^T Q dx_t`` over the horizon, ``Q`` diagonal with ``(c / max_state_rate)^2 / H``
+on each rate the bound covers (``rate_joints``) and 0 elsewhere: a rollout that holds one joint at the bound
+for the whole horizon pays ``c^2``, as much as ending ``c`` goal radii away (Bryson's rule again, the bound as
+the largest acceptable rate). The same weights enter ``V``, so a node already at high rates is a worse start.
+
 **Rank margins along the plan**: when a solution is added, the planner evaluates the
 controller's rank-condition margins along the path (every ``node_every``-th state and the last)
 and records them as run properties: ``plan rank margin min`` / ``median`` (``sigma_min`` of the steered task's ``A_i`` in
@@ -293,7 +301,8 @@ class GoalCapture:
 
         K_t = (R + B^T P_{t+1} B)^-1 B^T P_{t+1} A,     P_t = A^T P_{t+1} (A - B K_t),
 
-    gives the time-varying gains, and ``dx_0^T P_0 dx_0`` is the least cost from ``dx_0``. Without a horizon it
+    gives the time-varying gains, and ``dx_0^T P_0 dx_0`` is the least cost from ``dx_0``. A running cost
+    ``sum_t dx_t^T Q dx_t`` (``stage_weights``) adds ``Q`` to each ``P_t``. Without a horizon it
     is the infinite-horizon LQR of the stage cost ``||W dx||^2 + du^T R du`` (``P`` the stabilising solution of the
     discrete algebraic Riccati equation, :func:`~ompl_taskspace.controllers.lqr.dare`; ``1e-6`` of ``W^2``'s
     largest entry is added on its diagonal), one constant gain that balances at the goal.
@@ -307,6 +316,10 @@ class GoalCapture:
         radius: The goal's radius ``r`` (its distance threshold).
         low, high: The control bounds.
         horizon: ``H`` in steps (None: the infinite-horizon LQR).
+        stage_weights: A running cost ``sum_t dx_t^T Q dx_t`` over the horizon's steps ``t = 0 .. H - 1`` beside the
+            goal distance at its end, ``Q = diag(stage_weights)`` (``(n,)``, non-negative; None: none, the law
+            above). The planner puts its rate bound here (``capture_rate_weight``): a law that aims only at the
+            goal ``H`` steps ahead may whip light links past rates the planner rejects on the way.
         tolerance: The largest weighted residual ``||w (f(x_g, u_g) - x_g)||`` of the holding control, as a
             fraction of ``radius``, at which ``x_goal`` counts as held.
 
@@ -332,6 +345,7 @@ class GoalCapture:
         high: FloatArray,
         *,
         horizon: int | None = None,
+        stage_weights: FloatArray | None = None,
         tolerance: float = 1e-3,
     ) -> None:
         self.x_goal = np.asarray(x_goal, dtype=float).reshape(-1)
@@ -348,6 +362,11 @@ class GoalCapture:
         u_max = np.maximum(np.abs(self.low), np.abs(self.high))
         if u_max.size == 0 or np.any(~(u_max > 0)):
             raise PlannerError("the goal capture needs control bounds that are not all zero")
+        Q = np.zeros(w.size) if stage_weights is None else np.asarray(stage_weights, dtype=float).reshape(-1)
+        if Q.size != w.size or np.any(~(Q >= 0)) or np.any(~np.isfinite(Q)):
+            raise PlannerError(
+                f"the goal capture's stage weights must be {w.size} finite values >= 0, not {Q.tolist()}"
+            )
         u, r = holding_control(step, self.x_goal, difference, self.low, self.high)
         residual = float(np.linalg.norm(w * r))
         if not residual <= tolerance * radius:
@@ -362,7 +381,7 @@ class GoalCapture:
         R = np.diag(1.0 / u_max**2)
         self.horizon = horizon
         if horizon is None:
-            self.P = dare(A, B, W2 + 1e-6 * float(np.max(W2)) * np.eye(w.size), R)
+            self.P = dare(A, B, W2 + np.diag(Q) + 1e-6 * float(np.max(W2)) * np.eye(w.size), R)
             self.gains = np.linalg.solve(R + B.T @ self.P @ B, B.T @ self.P @ A)[None]
             return
         P = W2
@@ -371,6 +390,8 @@ class GoalCapture:
             K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
             gains[t] = K
             P = A.T @ P @ (A - B @ K)
+            if stage_weights is not None:
+                P[np.diag_indices_from(P)] += Q
             P = 0.5 * (P + P.T)
         self.gains = gains
         self.P = P
@@ -422,6 +443,8 @@ class KinodynamicTSRRT(TSRRT):
             capture rollouts").
         capture_radius: The goal distance within which an extension's nodes may start a rollout, in goal
             thresholds [-].
+        capture_rate_weight: ``c`` of the rollouts' running cost on the joint rates ``max_state_rate`` bounds
+            (module docstring, "Goal capture rollouts"; 0: none; needs a finite ``max_state_rate``).
     """
 
     def __init__(
@@ -443,6 +466,7 @@ class KinodynamicTSRRT(TSRRT):
         max_energy: float = math.inf,
         capture_time: float = 0.0,
         capture_radius: float = 2.0,
+        capture_rate_weight: float = 0.0,
         name: str = "TSRRT+PFL",
     ) -> None:
         if not (isinstance(node_every, int) and node_every >= 1):
@@ -459,8 +483,15 @@ class KinodynamicTSRRT(TSRRT):
             raise InvalidValueError("capture_time", capture_time, "a non-negative duration [s] (0: off)")
         if not (capture_radius > 0 and math.isfinite(capture_radius)):
             raise InvalidValueError("capture_radius", capture_radius, "a positive multiple of the goal threshold")
+        if not (capture_rate_weight >= 0 and math.isfinite(capture_rate_weight)):
+            raise InvalidValueError("capture_rate_weight", capture_rate_weight, "a non-negative weight (0: none)")
+        if capture_rate_weight > 0 and not math.isfinite(max_state_rate):
+            raise InvalidValueError(
+                "capture_rate_weight", capture_rate_weight, "0 without a finite max_state_rate (the rates it weighs)"
+            )
         self.capture_time = float(capture_time)
         self.capture_radius = float(capture_radius)
+        self.capture_rate_weight = float(capture_rate_weight)
         self.capture: GoalCapture | None = None  # the goal's LQR, made at the first solve on a goal
         self._capture_goal: Any = None  # the (goal, threshold) it was made for
         self._capture_seen = 0  # nodes below this index never start a rollout
@@ -486,6 +517,7 @@ class KinodynamicTSRRT(TSRRT):
         out["max_energy"] = str(self.max_energy)
         out["capture_time"] = str(self.capture_time)
         out["capture_radius"] = str(self.capture_radius)
+        out["capture_rate_weight"] = str(self.capture_rate_weight)
         lead = getattr(getattr(self.approach, "options", None), "lead_time", None)
         if lead is not None:
             out["approach lead_time"] = str(lead)
@@ -595,10 +627,23 @@ class KinodynamicTSRRT(TSRRT):
                 sysm.control_low,
                 sysm.control_high,
                 horizon=self._capture_steps(),
+                stage_weights=self._capture_stage_weights(),
             )
         except (PlannerError, ControllerError, np.linalg.LinAlgError) as exc:
             ou.OMPL_WARN(f"{self.getName()}: no goal capture: {exc}")
         return self.capture
+
+    def _capture_stage_weights(self) -> FloatArray | None:
+        """The rollouts' running cost on the bounded rates: ``(c / max_state_rate)^2 / H`` on each (None: c = 0)."""
+        if self.capture_rate_weight <= 0:
+            return None
+        sysm = self.system
+        assert sysm is not None
+        half = sysm.dim // 2
+        joints = np.arange(sysm.dim - half) if self.rate_joints is None else self.rate_joints
+        q = np.zeros(sysm.dim)
+        q[half + joints] = (self.capture_rate_weight / self.max_state_rate) ** 2 / self._capture_steps()
+        return q
 
     def _capture_steps(self) -> int:
         """The rollout's horizon in control steps (of ``max(1, min_steps)`` propagation steps each)."""

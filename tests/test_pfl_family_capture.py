@@ -39,6 +39,12 @@ def test_variants_are_the_rate_bound_choices_with_and_without_the_capture() -> N
         "capture_radius": 2.5,
     }
     assert script.variant_params("capture-wide", 0.1)["capture_radius"] == script.WIDE_RADIUS
+    assert script.variant_params("capture-rate", 0.1, rate_weight=2.0) == {
+        "max_state_rate": 12.0,
+        "rate_joints": "held",
+        "capture_time": 0.1,
+        "capture_rate_weight": 2.0,
+    }
     with pytest.raises(ValueError, match="unknown variant"):
         script.variant_params("none", 0.1)
 

@@ -341,3 +341,75 @@ def test_capture_options_are_checked(near):
         KinodynamicTSRRT(si, problem.task_space, base.controller, capture_time=1.0, capture_radius=0.0)
     with pytest.raises(InvalidValueError, match="capture_time"):
         make_planner("tsrrt_pfl", setup, {"capture_time": -0.5})
+
+
+def test_a_running_cost_is_attained_by_the_law_and_lowers_the_rates_it_pays_for():
+    """With ``stage_weights`` the finite-horizon law run on the linear model ends with the cost
+    ``||W dx_H||^2 + sum_t (dx_t^T Q dx_t + du_t^T R du_t) = dx_0^T P_0 dx_0``, below the law without the running
+    cost's under that cost; and the rates' share of it, ``sum_t dx_t^T Q dx_t``, is no larger than the law
+    without it gives (each law is optimal for its own cost: adding the two inequalities leaves this one).
+    Zero weights are the law without them, bit for bit."""
+    args = (_pendulum_step, np.array([math.pi, 0.0]), _difference, np.array([1.0, 0.1]), 0.5, [-50.0], [50.0])
+    W2 = np.diag(np.array([1.0, 0.1]) ** 2 / 0.5**2)
+    R = np.diag([1 / 50.0**2])
+    Q = np.diag([0.0, 0.2])
+    plain = GoalCapture(*args, horizon=15)
+    rated = GoalCapture(*args, horizon=15, stage_weights=np.diag(Q))
+    zero = GoalCapture(*args, horizon=15, stage_weights=np.zeros(2))
+    np.testing.assert_array_equal(zero.gains, plain.gains)
+    np.testing.assert_array_equal(zero.P, plain.P)
+    A, B = rated.A, rated.B
+
+    def costs(dx: np.ndarray, gains: np.ndarray) -> tuple[float, float]:
+        total = rates = 0.0
+        for K in gains:
+            du = -K @ dx
+            rates += float(dx @ Q @ dx)
+            total += float(du @ R @ du)
+            dx = A @ dx + B @ du
+        return total + float(dx @ W2 @ dx) + rates, rates
+
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        dx0 = rng.normal(size=2) * [0.3, 2.0]
+        best, best_rates = costs(dx0, rated.gains)
+        assert best == pytest.approx(float(dx0 @ rated.P @ dx0), rel=1e-9)
+        other, other_rates = costs(dx0, plain.gains)
+        assert best <= other + 1e-12
+        assert best_rates <= other_rates + 1e-12
+    assert not np.allclose(rated.gains, plain.gains)
+    with pytest.raises(PlannerError, match="stage weights"):
+        GoalCapture(*args, horizon=15, stage_weights=np.array([0.0, -1.0]))
+    with pytest.raises(PlannerError, match="stage weights"):
+        GoalCapture(*args, horizon=15, stage_weights=np.ones(3))
+
+
+def test_capture_rate_weight_charges_the_bounded_rates_over_the_horizon(near):
+    """``capture_rate_weight = c`` puts ``(c / max_state_rate)^2 / H`` on each rate the bound covers and nothing
+    elsewhere; the rollouts still re-propagate and the option needs a rate bound."""
+    problem, _ = near
+    setup = make_setup(problem)
+    params = {"seed": 2, "capture_time": 0.1, "max_extension_steps": 40, "max_state_rate": 12.0}
+    planner = make_planner("tsrrt_pfl", setup, {**params, "capture_rate_weight": 2.0})
+    assert planner.parameters()["capture_rate_weight"] == "2.0"
+    _run(setup, planner, 400)
+    assert planner.last_error is None, planner.last_error
+    q = planner._capture_stage_weights()
+    n = problem.layout.dim
+    half = n // 2
+    expected = np.zeros(n)
+    expected[half + planner.rate_joints] = (2.0 / 12.0) ** 2 / planner._capture_steps()
+    np.testing.assert_array_equal(q, expected)
+    assert planner.rate_joints.size >= 1 and np.count_nonzero(q) == planner.rate_joints.size
+    assert planner.progress()["capture rollouts"] >= 1
+    assert_tree_replays(setup, planner)
+    setup = make_setup(problem)
+    off = make_planner("tsrrt_pfl", setup, params)
+    _run(setup, off, 20)
+    assert off._capture_stage_weights() is None
+    assert not np.allclose(off.capture.P, planner.capture.P)
+    si = setup.getSpaceInformation()
+    with pytest.raises(InvalidValueError, match="capture_rate_weight"):
+        KinodynamicTSRRT(si, problem.task_space, off.controller, capture_time=0.1, capture_rate_weight=1.0)
+    with pytest.raises(InvalidValueError, match="capture_rate_weight"):
+        make_planner("tsrrt_pfl", setup, {"max_state_rate": 12.0, "capture_rate_weight": -1.0})

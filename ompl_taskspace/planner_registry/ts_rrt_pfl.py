@@ -194,6 +194,15 @@ _PARAMS: tuple[Param, ...] = (
         "goal distance within which an extension's nodes may start a goal-capture rollout, in goal radii",
         low=1e-9,
     ),
+    Param(
+        "capture_rate_weight",
+        "float",
+        0.0,
+        "running cost of the goal-capture rollouts on the rates max_state_rate bounds: holding one of them at the "
+        "bound for the whole horizon costs as much as ending this many goal radii away (0: none; needs a finite "
+        "max_state_rate)",
+        low=0.0,
+    ),
     Param("seed", "int", None, "seed of the planner's random generator (default: from OMPL's seed)", low=0),
 )
 
@@ -268,6 +277,7 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
         max_energy=max_energy,
         capture_time=float(values.get("capture_time", 0.1)),
         capture_radius=float(values.get("capture_radius", 2.0)),
+        capture_rate_weight=float(values.get("capture_rate_weight", 0.0)),
     )
 
 
