@@ -75,6 +75,26 @@ named in brackets was copied, so that only the new variant is planned and the pa
         --out O/n20_seed7_wide
     python benchmarks/pfl_family_capture.py --n 20 --variants capture-held capture-wide --report-only \
         --out O/n20_r8_wide                                               # (its report, after the run above)
+
+Round 10 (``capture-rate``, the rollouts' running cost on the bounded rates, ``--rate-weight 1``; ``--resume`` on a
+copy of the journal in brackets, so that only ``capture-rate`` is planned)::
+
+    python benchmarks/pfl_family_capture.py --n 20 --members 0 4 --variants capture-held capture-rate --resume \
+        --out O/n20_r8_rate                                                              # [O/n20_r8]
+    python benchmarks/pfl_family_capture.py --n 20 --members 1 2 3 --seeds 5 6 --variants capture-held \
+        capture-rate --calls 150000 --verify 0 --resume --out O/n20_150k_rate            # [O/n20_150k]
+    python benchmarks/pfl_family_capture.py --n 20 --seeds 7 --variants capture-held capture-rate --calls 150000 \
+        --out O/n20_seed7_150k_rate
+    python benchmarks/pfl_family_capture.py --n 10 --variants capture-held capture-rate --resume \
+        --out O/n10_rate                                                                 # [O/n10_wide]
+    python benchmarks/pfl_family_capture.py --n 10 --seeds 7 8 9 10 --variants capture-held capture-rate --resume \
+        --out O/n10_seeds7-10_rate                                          # [O/n10_seeds7-10_wide]
+    python benchmarks/pfl_family_capture.py --n 5 --variants capture-held capture-rate --resume \
+        --out O/n5_rate                                                                  # [O/n5_wide]
+    python benchmarks/pfl_family_capture.py --n 5 --seeds 7 8 9 10 --variants capture-held capture-rate --resume \
+        --out O/n5_seeds7-10_rate                                           # [O/n5_seeds7-10_wide]
+    python benchmarks/pfl_family_capture.py --n 2 --variants capture-held capture-rate --resume \
+        --out O/n2_rate                                                                  # [O/n2_wide]
 """
 
 from __future__ import annotations

@@ -49,7 +49,10 @@ the task-space steering leaves alone. Unlike ``capture_cost`` (the steering's ow
 basin, toward any sample) it is the planner's, from the propagator alone. The default since issue 34's round 7:
 on development members of ``passive-arm-family`` (30000 planner calls, seeds 5-10, paired run by run) with
 ``rate_joints = held`` it solved 28 of 30 runs at N = 5 and 25 of 30 at N = 10, against 11 and 8 with the
-defaults before it (``benchmarks/pfl_family_capture.py``; docs/experiments.md E3, round 7).
+defaults before it (``benchmarks/pfl_family_capture.py``; docs/experiments.md E3, round 7). ``capture_rate_weight``
+(off by default) makes the rollouts' LQR pay for the rates ``max_state_rate`` bounds on the way: on development
+members at N = 20 the rollouts that ended at the rate bound went from 33 to 0 (round 10; the N = 20 evaluation
+config sets it).
 
 **Torque budget** (``torque_ratio``, off by default): the steering's PFL computes its torques within
 ``torque_ratio`` times the chain's own holding torque (the largest static torque that holds the
