@@ -20,7 +20,10 @@ the seed alone; a rollout's steps call it as an extension's do):
   rollouts may start from nodes farther from the goal (round 8: at N = 20 some trees end just outside 2 radii
   with nodes from which the rollouts reach the goal);
 * ``capture-rate``: ``capture-held`` with ``capture_rate_weight = c`` (``--rate-weight``): the rollouts' LQR also pays
-  for the rates the planner bounds on the way (round 10: at N = 20 most rollouts ended at the rate bound).
+  for the rates the planner bounds on the way (round 10: at N = 20 most rollouts ended at the rate bound);
+* ``capture-chain``: ``capture-rate`` with ``capture_segments = k`` (``--segments``): a rollout that reached its
+  horizon nearer the goal runs the law again from there, up to ``k`` horizons (round 10: the base far off the
+  upright at low rates, which one 0.1 s horizon does not bring in).
 
 Each run's counters: solved, tree states, the best goal distance and where its best node misses the goal (the
 passive base's angle from the upright, the hip's angle, the largest held-joint angle [rad], the largest joint
@@ -133,13 +136,18 @@ CALLS = 30000
 CAPTURE_TIME = 0.1
 WIDE_RADIUS = 3.0
 RATE_WEIGHT = 1.0
-VARIANTS = ("unsteered", "held", "capture", "capture-held", "capture-wide", "capture-rate")
+SEGMENTS = 4
+VARIANTS = ("unsteered", "held", "capture", "capture-held", "capture-wide", "capture-rate", "capture-chain")
 #: the variants whose outcomes earlier reports of pfl_family_passive_rate.py hold
 EARLIER = ("unsteered", "held")
 
 
 def variant_params(
-    which: str, capture_time: float, wide_radius: float = WIDE_RADIUS, rate_weight: float = RATE_WEIGHT
+    which: str,
+    capture_time: float,
+    wide_radius: float = WIDE_RADIUS,
+    rate_weight: float = RATE_WEIGHT,
+    segments: int = SEGMENTS,
 ) -> dict[str, Any]:
     """The TSRRT+PFL parameters of a variant on top of the development config's.
 
@@ -147,7 +155,8 @@ def variant_params(
         which: The variant (one of :data:`VARIANTS`).
         capture_time: ``capture_time`` of the capture variants [s].
         wide_radius: ``capture_radius`` of ``capture-wide`` [goal radii].
-        rate_weight: ``capture_rate_weight`` of ``capture-rate``.
+        rate_weight: ``capture_rate_weight`` of ``capture-rate`` and ``capture-chain``.
+        segments: ``capture_segments`` of ``capture-chain``.
     """
     joints = {
         "unsteered": "unsteered",
@@ -156,6 +165,7 @@ def variant_params(
         "capture-held": "held",
         "capture-wide": "held",
         "capture-rate": "held",
+        "capture-chain": "held",
     }
     if which not in joints:
         raise ValueError(f"unknown variant {which!r}: one of {', '.join(VARIANTS)}")
@@ -166,8 +176,10 @@ def variant_params(
     }
     if which == "capture-wide":
         params["capture_radius"] = wide_radius
-    if which == "capture-rate":
+    if which in ("capture-rate", "capture-chain"):
         params["capture_rate_weight"] = rate_weight
+    if which == "capture-chain":
+        params["capture_segments"] = segments
     return params
 
 
@@ -202,7 +214,7 @@ class _Rollouts:
             def propagated(x: Any, u: Any, k: int) -> Any:
                 stops = planner.stats["rate-bound stops"]
                 out = propagate(x, u, k)
-                raw = law.u_goal - law.gains[min(len(steps), len(law.gains) - 1)] @ law.error(x)
+                raw = law.u_goal - law.gains[len(steps) % len(law.gains)] @ law.error(x)
                 steps.append((out[1] < k, planner.stats["rate-bound stops"] > stops))
                 record.commands += 1
                 record.saturated += int(np.any((raw < law.low) | (raw > law.high)))
@@ -225,7 +237,7 @@ class _Rollouts:
                 end = "goal"
             elif dists and dists[-1] > 2.0 * planner.capture_radius * threshold:
                 end = "left"
-            elif len(dists) == len(law.gains):
+            elif dists and len(dists) % len(law.gains) == 0:  # a horizon's end (with capture_segments: the last's)
                 end = "horizon"
             else:
                 end = "budget"
@@ -274,9 +286,10 @@ def run(
     capture_time: float,
     wide_radius: float = WIDE_RADIUS,
     rate_weight: float = RATE_WEIGHT,
+    segments: int = SEGMENTS,
 ) -> dict[str, Any]:
     """One run of TSRRT+PFL on ``member`` (None: the uniform arm) with variant ``which``; its counters."""
-    params = {"seed": seed, **variant_params(which, capture_time, wide_radius, rate_weight)}
+    params = {"seed": seed, **variant_params(which, capture_time, wide_radius, rate_weight, segments)}
     with _Extensions() as extensions, _Rollouts() as rollouts:
         t0 = time.process_time()
         if member is None:
@@ -422,7 +435,10 @@ def main() -> int:
     parser.add_argument(
         "--wide-radius", type=float, default=WIDE_RADIUS, help="capture_radius of capture-wide [goal radii]"
     )
-    parser.add_argument("--rate-weight", type=float, default=RATE_WEIGHT, help="capture_rate_weight of capture-rate")
+    parser.add_argument(
+        "--rate-weight", type=float, default=RATE_WEIGHT, help="capture_rate_weight of capture-rate and capture-chain"
+    )
+    parser.add_argument("--segments", type=int, default=SEGMENTS, help="capture_segments of capture-chain")
     parser.add_argument("--resume", action="store_true", help="skip the runs the output folder's runs.jsonl holds")
     parser.add_argument(
         "--verify", type=int, default=1, help="plan this many of the runs --earlier holds, to check they agree"
@@ -451,6 +467,7 @@ def main() -> int:
         "capture_time",
         "wide_radius",
         "rate_weight",
+        "segments",
         "calls",
         "verify",
     )
@@ -471,6 +488,8 @@ def main() -> int:
             return {**setting, "capture_radius": args.wide_radius}
         if which == "capture-rate":
             return {**setting, "capture_rate_weight": args.rate_weight}
+        if which == "capture-chain":
+            return {**setting, "capture_rate_weight": args.rate_weight, "capture_segments": args.segments}
         return setting
 
     journal = args.out / "runs.jsonl"
@@ -490,7 +509,9 @@ def main() -> int:
         key = _key(label, which, seed)
         if key in runs or (key in earlier and key not in verify) or args.report_only:
             continue
-        runs[key] = run(n, member, which, seed, args.calls, args.capture_time, args.wide_radius, args.rate_weight)
+        runs[key] = run(
+            n, member, which, seed, args.calls, args.capture_time, args.wide_radius, args.rate_weight, args.segments
+        )
         journal_run(journal, key, setting_of(which), runs[key])
     mismatches = [
         k
@@ -523,7 +544,9 @@ def main() -> int:
         f"the held joints alone), *capture* and *capture-held* (those with `capture_time = {args.capture_time:g}`; "
         "capture-held: the default since round 7), *capture-wide* (capture-held with `capture_radius = "
         f"{args.wide_radius:g}`, the default's 2), *capture-rate* (capture-held with `capture_rate_weight = "
-        f"{args.rate_weight:g}`: the rollouts' LQR also charged for the bounded rates on the way). *Best node*: the tree "
+        f"{args.rate_weight:g}`: the rollouts' LQR also charged for the bounded rates on the way), *capture-chain* "
+        f"(capture-rate with `capture_segments = {args.segments}`: a rollout that came nearer runs further horizons). "
+        "*Best node*: the tree "
         "node nearest the goal: its weighted miss in the passive base, the hip and the largest held joint [rad], its "
         "largest joint rate [rad/s], and the share of its squared goal distance in the rates. *Near*: tree states "
         "within twice the goal radius; extensions that started within it / those that came nearer the goal. "

@@ -145,6 +145,12 @@ on each rate the bound covers (``rate_joints``) and 0 elsewhere: a rollout that 
 for the whole horizon pays ``c^2``, as much as ending ``c`` goal radii away (Bryson's rule again, the bound as
 the largest acceptable rate). The same weights enter ``V``, so a node already at high rates is a worse start.
 
+*More than one horizon* (``capture_segments = k > 1``, off by default): a rollout that reaches its horizon nearer
+the goal than where it started runs the law again from where it ended (its gains from ``t = 0``: a receding
+horizon, re-started every ``H`` steps), up to ``k`` horizons in all, each only after one that came nearer; for a
+state the 0.1 s law moves toward the goal but cannot bring in within it (a passive base far off the upright at
+low rates). The counter ``capture segments`` counts the horizons started after the first.
+
 **Rank margins along the plan**: when a solution is added, the planner evaluates the
 controller's rank-condition margins along the path (every ``node_every``-th state and the last)
 and records them as run properties: ``plan rank margin min`` / ``median`` (``sigma_min`` of the steered task's ``A_i`` in
@@ -200,6 +206,7 @@ PLAN_COUNTERS = (
     "capture steps",
     "capture states",
     "capture goals",
+    "capture segments",
 )
 
 #: the margins and fractions among them (floats in the logs)
@@ -445,6 +452,8 @@ class KinodynamicTSRRT(TSRRT):
             thresholds [-].
         capture_rate_weight: ``c`` of the rollouts' running cost on the joint rates ``max_state_rate`` bounds
             (module docstring, "Goal capture rollouts"; 0: none; needs a finite ``max_state_rate``).
+        capture_segments: Most horizons a rollout runs, the law started again from where the last one ended
+            as long as each came nearer the goal (module docstring; 1: one horizon).
     """
 
     def __init__(
@@ -467,6 +476,7 @@ class KinodynamicTSRRT(TSRRT):
         capture_time: float = 0.0,
         capture_radius: float = 2.0,
         capture_rate_weight: float = 0.0,
+        capture_segments: int = 1,
         name: str = "TSRRT+PFL",
     ) -> None:
         if not (isinstance(node_every, int) and node_every >= 1):
@@ -492,6 +502,9 @@ class KinodynamicTSRRT(TSRRT):
         self.capture_time = float(capture_time)
         self.capture_radius = float(capture_radius)
         self.capture_rate_weight = float(capture_rate_weight)
+        if not (isinstance(capture_segments, int | np.integer) and capture_segments >= 1):
+            raise InvalidValueError("capture_segments", capture_segments, "an integer >= 1 (1: one horizon)")
+        self.capture_segments = int(capture_segments)
         self.capture: GoalCapture | None = None  # the goal's LQR, made at the first solve on a goal
         self._capture_goal: Any = None  # the (goal, threshold) it was made for
         self._capture_seen = 0  # nodes below this index never start a rollout
@@ -518,6 +531,7 @@ class KinodynamicTSRRT(TSRRT):
         out["capture_time"] = str(self.capture_time)
         out["capture_radius"] = str(self.capture_radius)
         out["capture_rate_weight"] = str(self.capture_rate_weight)
+        out["capture_segments"] = str(self.capture_segments)
         lead = getattr(getattr(self.approach, "options", None), "lead_time", None)
         if lead is not None:
             out["approach lead_time"] = str(lead)
@@ -679,7 +693,15 @@ class KinodynamicTSRRT(TSRRT):
         x = self.X[node].copy()
         best_d, best = float(self.goal_dist[node]), -1
         run: list[tuple[FloatArray, FloatArray, FloatArray, float]] = []
-        for t in range(len(law.gains)):
+        horizon = len(law.gains)
+        segment_start = best_d  # the best goal distance when the current segment started
+        for step in range(horizon * self.capture_segments):
+            t = step % horizon
+            if t == 0 and step > 0:  # a further segment only after one that came nearer the goal
+                if not best_d < segment_start:
+                    break
+                segment_start = best_d
+                self.stats["capture segments"] += 1
             if ptc():
                 break
             u = law(x, t)

@@ -45,6 +45,13 @@ def test_variants_are_the_rate_bound_choices_with_and_without_the_capture() -> N
         "capture_time": 0.1,
         "capture_rate_weight": 2.0,
     }
+    assert script.variant_params("capture-chain", 0.1, segments=3) == {
+        "max_state_rate": 12.0,
+        "rate_joints": "held",
+        "capture_time": 0.1,
+        "capture_rate_weight": script.RATE_WEIGHT,
+        "capture_segments": 3,
+    }
     with pytest.raises(ValueError, match="unknown variant"):
         script.variant_params("none", 0.1)
 

@@ -413,3 +413,57 @@ def test_capture_rate_weight_charges_the_bounded_rates_over_the_horizon(near):
         KinodynamicTSRRT(si, problem.task_space, off.controller, capture_time=0.1, capture_rate_weight=1.0)
     with pytest.raises(InvalidValueError, match="capture_rate_weight"):
         make_planner("tsrrt_pfl", setup, {"max_state_rate": 12.0, "capture_rate_weight": -1.0})
+
+
+def test_capture_segments_restart_the_law_only_after_a_horizon_that_came_nearer(monkeypatch):
+    """``capture_segments = k``: a rollout's commands are the law at ``t = 0 .. H - 1`` again and again, at most
+    ``k`` horizons, a further one only after a horizon whose states came nearer the goal than where it started;
+    the counter counts the horizons after the first, and every edge re-propagates. The near-upright arm with a
+    goal of half the radius and a horizon of 2 steps, too short to bring it in: the rollout runs on."""
+    problem = make_problem("passive-arm", {**near_upright_settings(), "goal_radius": 0.25})
+    setup = make_setup(problem)
+    params = {"seed": 2, "capture_time": 0.02, "capture_radius": 3.0, "max_extension_steps": 40, "capture_segments": 3}
+    planner = make_planner("tsrrt_pfl", setup, params)
+    assert planner.parameters()["capture_segments"] == "3"
+    calls: list[list[int]] = []
+    dists: list[list[float]] = []
+    inner, law_call = planner._capture_rollout, GoalCapture.__call__
+
+    def rollout(law, node, ptc):
+        calls.append([])
+        dists.append([float(planner.goal_dist[node])])
+        dist = planner._dist
+
+        def measured(x, y):  # the goal distance of each state the rollout reaches
+            dists[-1].append(float(dist(x, y)))
+            return dists[-1][-1]
+
+        planner._dist = measured
+        try:
+            return inner(law, node, ptc)
+        finally:
+            planner._dist = dist
+
+    def recorded(self, x, t=0):
+        calls[-1].append(int(t))
+        return law_call(self, x, t)
+
+    monkeypatch.setattr(GoalCapture, "__call__", recorded)
+    planner._capture_rollout = rollout
+    _run(setup, planner, 1500)
+    assert setup.getProblemDefinition().hasExactSolution()
+    assert planner.last_error is None, planner.last_error
+    H = planner._capture_steps()
+    assert H == 2 and calls
+    restarts = 0
+    for ts, ds in zip(calls, dists, strict=True):
+        assert len(ts) <= 3 * H
+        assert ts == [j % H for j in range(len(ts))]
+        for s in range(1, (len(ts) - 1) // H + 1):  # horizon s started: horizon s - 1 came nearer
+            restarts += 1
+            assert min(ds[: s * H + 1]) < min(ds[: (s - 1) * H + 1])
+    assert restarts >= 1, "no rollout ran a second horizon: the case does not test the restarts"
+    assert planner.progress()["capture segments"] == restarts
+    assert_tree_replays(setup, planner)
+    with pytest.raises(InvalidValueError, match="capture_segments"):
+        make_planner("tsrrt_pfl", setup, {"capture_segments": 0})

@@ -206,6 +206,14 @@ _PARAMS: tuple[Param, ...] = (
         "max_state_rate)",
         low=0.0,
     ),
+    Param(
+        "capture_segments",
+        "int",
+        1,
+        "most horizons a goal-capture rollout runs: the law started again from where a horizon ended, as long as "
+        "each came nearer the goal (1: one horizon)",
+        low=1,
+    ),
     Param("seed", "int", None, "seed of the planner's random generator (default: from OMPL's seed)", low=0),
 )
 
@@ -281,6 +289,7 @@ def _build(setup: Any, values: dict[str, Any]) -> KinodynamicTSRRT:
         capture_time=float(values.get("capture_time", 0.1)),
         capture_radius=float(values.get("capture_radius", 2.0)),
         capture_rate_weight=float(values.get("capture_rate_weight", 0.0)),
+        capture_segments=int(values.get("capture_segments", 1)),
     )
 
 
