@@ -98,6 +98,10 @@ copy of the journal in brackets, so that only ``capture-rate`` is planned)::
         --out O/n5_seeds7-10_rate                                           # [O/n5_seeds7-10_wide]
     python benchmarks/pfl_family_capture.py --n 2 --variants capture-held capture-rate --resume \
         --out O/n2_rate                                                                  # [O/n2_wide]
+    python benchmarks/pfl_family_capture.py --n 20 --members 1 2 3 --seeds 5 6 --variants capture-rate \
+        capture-chain --calls 150000 --verify 0 --resume --out O/n20_150k_chain          # [O/n20_150k_rate]
+    python benchmarks/pfl_family_capture.py --n 20 --seeds 7 --variants capture-rate capture-chain --calls 150000 \
+        --resume --out O/n20_seed7_150k_chain                                   # [O/n20_seed7_150k_rate]
 """
 
 from __future__ import annotations

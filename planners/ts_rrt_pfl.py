@@ -149,7 +149,9 @@ the largest acceptable rate). The same weights enter ``V``, so a node already at
 the goal than where it started runs the law again from where it ended (its gains from ``t = 0``: a receding
 horizon, re-started every ``H`` steps), up to ``k`` horizons in all, each only after one that came nearer; for a
 state the 0.1 s law moves toward the goal but cannot bring in within it (a passive base far off the upright at
-low rates). The counter ``capture segments`` counts the horizons started after the first.
+low rates). The counter ``capture segments`` counts the horizons started after the first. Not the default: on
+development members at N = 20 it solved none of the runs left unsolved with ``capture_rate_weight``, its further
+horizons coming no nearer (docs/experiments.md E3, round 10).
 
 **Rank margins along the plan**: when a solution is added, the planner evaluates the
 controller's rank-condition margins along the path (every ``node_every``-th state and the last)
