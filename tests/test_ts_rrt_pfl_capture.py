@@ -378,6 +378,12 @@ def test_a_running_cost_is_attained_by_the_law_and_lowers_the_rates_it_pays_for(
         assert best <= other + 1e-12
         assert best_rates <= other_rates + 1e-12
     assert not np.allclose(rated.gains, plain.gains)
+    # without a horizon the running cost joins the stage cost of the Riccati equation
+    balance = GoalCapture(*args, stage_weights=np.diag(Q))
+    P, K = balance.P, balance.K
+    stage = W2 + Q + np.eye(2) * 1e-6 * W2.max()
+    np.testing.assert_allclose(P, A.T @ P @ A - A.T @ P @ B @ K + stage, rtol=1e-9, atol=1e-9)
+    assert np.max(np.abs(balance.closed_loop_eigenvalues())) < 1.0
     with pytest.raises(PlannerError, match="stage weights"):
         GoalCapture(*args, horizon=15, stage_weights=np.array([0.0, -1.0]))
     with pytest.raises(PlannerError, match="stage weights"):
