@@ -55,6 +55,9 @@ IntArray = NDArray[np.intp]
 #: Largest fixed control set of a node (each is propagated for every new node): 2^20 corners are
 #: already seconds per node; high-dimensional control spaces use sampled controls instead.
 MAX_FIXED_CONTROLS = 1 << 20
+#: the most corners a node's reachable set takes by default (``corners = 0``): all ``2^m`` up to ``m = 12``; above,
+#: this many drawn per node (a 19-D control space has 524288 corners, minutes of propagation for one node)
+MAX_ALL_CORNERS = 1 << 12
 
 
 class ControlSet:
@@ -73,6 +76,8 @@ class ControlSet:
         corners: With ``extremes`` and ``0 < corners < 2^m``: instead of all the corners, each node
             draws ``corners`` distinct ones at random (:meth:`draw`), ``corners // 2`` antipodal
             pairs ``(c, low + high - c)`` and one more when odd; the ``2^m`` corners are not listed.
+            0: all of them while ``2^m <= MAX_ALL_CORNERS`` (4096), else ``MAX_ALL_CORNERS`` drawn per node
+            (``auto_corners`` says so).
     """
 
     def __init__(
@@ -95,11 +100,19 @@ class ControlSet:
                 "grid_points/sampled/corners", (grid_points, sampled, corners), "non-negative counts"
             )
         m = self.low.size
-        # corners < 2^m: a random subset of the corners per node, drawn in antipodal pairs (see draw)
+        # corners < 2^m: a random subset of the corners per node, drawn in antipodal pairs (see draw); by default
+        # all of them up to MAX_ALL_CORNERS, a subset of that size above
+        self.auto_corners = bool(extremes and corners == 0 and 2**m > MAX_ALL_CORNERS)
+        if self.auto_corners:
+            corners = MAX_ALL_CORNERS
         self.corners = corners if extremes and 0 < corners < 2**m else 0
         count = (2**m if extremes and not self.corners else 0) + (grid_points**m if grid_points > 0 else 0)
         if count > MAX_FIXED_CONTROLS:
-            terms = " + ".join(t for t, on in (("2^m corners", extremes), ("grid_points^m", grid_points > 0)) if on)
+            terms = " + ".join(
+                t
+                for t, on in (("2^m corners", extremes and not self.corners), ("grid_points^m", grid_points > 0))
+                if on
+            )
             raise InvalidValueError(
                 "reachable-set controls",
                 count,

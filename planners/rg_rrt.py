@@ -269,7 +269,9 @@ class RGRRTOptions:
             controls: at most 2^20 fixed controls per node are accepted).
         corners: With ``extremes``: each node's reachable set takes ``corners`` of the ``2^m``
             corners, drawn at random per node in antipodal pairs ``(c, -c)`` (one more random
-            corner when odd), instead of all of them (0, the default, or ``>= 2^m``: all). Fewer
+            corner when odd), instead of all of them (``>= 2^m``: all; 0, the default: all up to
+            ``m = 12``, 4096 drawn per node above, where all of them would cost minutes of propagation
+            for one node). Fewer
             propagations per node for a control space of 2 or more dimensions, but more nodes: on
             the development double integrators and cars (``benchmarks/rg_variants.py``, seeds
             11-16) 2 corners of 4 grew 1.4-2.7 times the nodes and took more CPU time everywhere;
@@ -496,6 +498,15 @@ class RGRRT(TreePlanner):
         self.controls = ControlSet(
             sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes, opts.corners
         )
+        if self.controls.auto_corners:
+            log.info(
+                "%s: the %d-D control box has 2^%d corners: each node's reachable set takes %d of them at random "
+                "(corners; set it, or extremes = false with sampled_controls, to choose)",
+                self.getName(),
+                len(sysm.control_low),
+                len(sysm.control_low),
+                self.controls.corners,
+            )
         # the fixed node controls (drawn as this very array when there are no random ones): row of each
         self._fixed_controls = self.controls.fixed
         self._fixed_rows: dict[tuple[float, ...], int] = {}

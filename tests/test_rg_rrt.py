@@ -91,10 +91,13 @@ def test_control_set_extremes_grid_and_samples():
 
 
 def test_control_set_of_a_high_dimensional_control_space():
-    """2^m corners are refused with a way out for large m; sampled controls alone work for any m."""
+    """A grid of grid_points^m controls is refused with a way out for large m (the 2^m corners are drawn, below);
+    sampled controls alone work for any m."""
     m = 24
-    with pytest.raises(InvalidValueError, match=r"2\^m corners.*extremes = False and sampled_controls"):
-        ControlSet(-np.ones(m), np.ones(m))
+    with pytest.raises(InvalidValueError, match=r"grid_points\^m for a 24-D.*extremes = False and sampled_controls"):
+        ControlSet(-np.ones(m), np.ones(m), grid_points=2)
+    with pytest.raises(InvalidValueError, match=r"2\^m corners \+ grid_points\^m"):
+        ControlSet(-np.ones(m), np.ones(m), grid_points=2, corners=1 << m)
     cs = ControlSet(-np.ones(m), np.ones(m), sampled=16, extremes=False)
     U = cs.draw(np.random.default_rng(0))
     assert U.shape == (16, m) and np.all(np.abs(U) <= 1.0)
@@ -128,6 +131,33 @@ def test_control_set_corner_subsets_are_antipodal_pairs_of_distinct_corners():
     assert U.shape == (4, 30) and np.all(np.abs(U) == 1.0)
     with pytest.raises(InvalidValueError):
         RGRRTOptions(corners=-1)
+
+
+def test_by_default_a_large_control_box_gives_each_node_a_bounded_random_set_of_its_corners():
+    """``corners = 0`` (the default) lists all ``2^m`` corners up to ``MAX_ALL_CORNERS`` and draws that many per node
+    above it, in antipodal pairs, instead of half a million controls per node for a 19-D control space; a grid
+    or an explicit ``corners`` still decide."""
+    from ompl_taskspace.planners.reachability import MAX_ALL_CORNERS
+
+    assert MAX_ALL_CORNERS == 4096
+    m_all = MAX_ALL_CORNERS.bit_length() - 1  # 12: 2^12 corners, all listed
+    cs = ControlSet(-np.ones(m_all), np.ones(m_all))
+    assert not cs.auto_corners and cs.size == len(cs.fixed) == MAX_ALL_CORNERS
+    rng = np.random.default_rng(SEED)
+    for m in (m_all + 1, 19):
+        cs = ControlSet(-np.ones(m), 2.0 * np.ones(m))
+        assert cs.auto_corners and cs.size == MAX_ALL_CORNERS and len(cs.fixed) == 0
+        U = cs.draw(rng)
+        assert U.shape == (MAX_ALL_CORNERS, m) and np.all((U == -1.0) | (U == 2.0))
+        assert len({tuple(r) for r in U}) == MAX_ALL_CORNERS
+        half = MAX_ALL_CORNERS // 2
+        np.testing.assert_array_equal(U[:half] + U[half:], np.ones((half, m)))
+        assert {tuple(r) for r in cs.draw(rng)} != {tuple(r) for r in U}  # drawn again for the next node
+    cs = ControlSet(-np.ones(19), np.ones(19), corners=6)
+    assert not cs.auto_corners and cs.size == 6
+    cs = ControlSet(-np.ones(19), np.ones(19), grid_points=1)  # the centre beside the drawn corners
+    assert cs.auto_corners and cs.size == MAX_ALL_CORNERS + 1 and len(cs.fixed) == 1
+    assert not ControlSet(-np.ones(19), np.ones(19), extremes=False, sampled=8).auto_corners
 
 
 def test_corner_subsets_keep_the_invariants_on_a_hand_built_double_integrator():
