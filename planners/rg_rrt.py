@@ -209,6 +209,7 @@ from ompl import base as ob
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planners.nearest import EmbeddedMetric
 from ompl_taskspace.planners.reachability import (
+    MAX_FIXED_CONTROLS,
     ControlSet,
     PendingSamples,
     ReachabilityIndex,
@@ -271,7 +272,7 @@ class RGRRTOptions:
             corners, drawn at random per node in antipodal pairs ``(c, -c)`` (one more random
             corner when odd), instead of all of them (``>= 2^m``: all; 0, the default: all up to
             ``m = 12``, 4096 drawn per node above, where all of them would cost minutes of propagation
-            for one node). Fewer
+            for one node; at most 2^20, the cap of a fixed control set). Fewer
             propagations per node for a control space of 2 or more dimensions, but more nodes: on
             the development double integrators and cars (``benchmarks/rg_variants.py``, seeds
             11-16) 2 corners of 4 grew 1.4-2.7 times the nodes and took more CPU time everywhere;
@@ -365,10 +366,16 @@ class RGRRTOptions:
     def __post_init__(self) -> None:
         if not (isinstance(self.goal_bias, int | float) and 0.0 <= self.goal_bias <= 1.0):
             raise InvalidValueError("goal_bias", self.goal_bias, "a probability in [0, 1]")
-        for key in ("grid_points", "sampled_controls", "goal_refill", "corners"):
+        # corners: up to the fixed-set cap (the automatic choice above m = 12 draws 4096 per node)
+        for key, top in (
+            ("grid_points", 1000),
+            ("sampled_controls", 1000),
+            ("goal_refill", 1000),
+            ("corners", MAX_FIXED_CONTROLS),
+        ):
             value = getattr(self, key)
-            if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 1000):
-                raise InvalidValueError(key, value, "an integer in [0, 1000]")
+            if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= top):
+                raise InvalidValueError(key, value, f"an integer in [0, {top}]")
         if not isinstance(self.normalize_metric, bool):
             raise InvalidValueError("normalize_metric", self.normalize_metric, "True or False")
         if not isinstance(self.path_points, bool):

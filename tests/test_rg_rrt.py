@@ -131,6 +131,10 @@ def test_control_set_corner_subsets_are_antipodal_pairs_of_distinct_corners():
     assert U.shape == (4, 30) and np.all(np.abs(U) == 1.0)
     with pytest.raises(InvalidValueError):
         RGRRTOptions(corners=-1)
+    # an explicit count may go past the automatic 4096, up to the fixed-set cap
+    assert RGRRTOptions(corners=8192).corners == 8192
+    with pytest.raises(InvalidValueError, match=r"\[0, 1048576\]"):
+        RGRRTOptions(corners=(1 << 20) + 1)
 
 
 def test_by_default_a_large_control_box_gives_each_node_a_bounded_random_set_of_its_corners():
