@@ -29,6 +29,8 @@ PLUGIN = Path(__file__).resolve().parent / "bench_planners.py"
 SEED = 5
 
 # the Python planner's misbehaving runs, by seed: experiment 0 runs 1 and 2, experiment 1 run 0
+# (time_limit 10: the healthy runs solve in well under a second, but on a loaded machine a starved
+# worker needed more than 3 s)
 CRASH, ABORT, HOG = run_seed(SEED, 0, 1), run_seed(SEED, 0, 2), run_seed(SEED, 1, 0)
 PY_CONFIG = f"""\
 [problem]
@@ -38,7 +40,7 @@ goal_radius = 0.5
 
 [benchmark]
 name = py
-time_limit = 3
+time_limit = 10
 mem_limit = 300
 run_count = 3
 seed = {SEED}

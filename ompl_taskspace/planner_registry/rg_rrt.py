@@ -22,7 +22,12 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
     "grid_points": ("int", "reachable-set controls: grid values per control axis besides the extremes", 0, 1000),
     "sampled_controls": ("int", "reachable-set controls: random controls per node", 0, 1000),
     "extremes": ("bool", "reachable-set controls: the 2^m corners of the control box", None, None),
-    "corners": ("int", "reachable-set controls: random corners per node, in antipodal pairs (0: all 2^m)", 0, 1000),
+    "corners": (
+        "int",
+        "reachable-set controls: random corners per node, in antipodal pairs (0: all 2^m up to m = 12, 4096 above)",
+        0,
+        1 << 20,
+    ),
     "reachable_steps": (
         "int",
         "duration of the reachable-set controls [propagation steps] (default: 5, lengthened by reachable_spread)",
