@@ -292,7 +292,23 @@ class PlannerBase(ob.Planner):
             self.system.validity_checks = 0
         self._clear()
 
-    def solve(self, ptc: Any) -> Any:  # noqa: D102 (OMPL's method)
+    def solve(self, ptc: Any) -> Any:
+        """Plan until ``ptc`` (an ``ob.PlannerTerminationCondition``, or any callable returning True to
+        stop) says stop; a number is a time limit in seconds, as C++'s ``Planner::solve(double)``.
+
+        Anything else raises ``TypeError`` before planning; an exception while planning is logged,
+        kept in :attr:`last_error` and reported as ``PlannerStatus.CRASH`` (one escaping ``solve``
+        would abort ``ompl.tools.Benchmark``).
+        """
+        if isinstance(ptc, int | float) and not isinstance(ptc, bool):
+            if not math.isfinite(ptc) or ptc < 0:
+                raise ValueError(f"{self.getName()}.solve: the time limit must be a finite number >= 0 s, not {ptc!r}")
+            ptc = ob.timedPlannerTerminationCondition(float(ptc))
+        elif not callable(ptc):
+            raise TypeError(
+                f"{self.getName()}.solve takes an ob.PlannerTerminationCondition or a time limit in seconds, "
+                f"not {type(ptc).__name__}"
+            )
         try:
             if self.system is None:
                 self.setup()

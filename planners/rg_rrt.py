@@ -226,6 +226,10 @@ FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace.planners")
 
 #: RGRRT's own counters in :attr:`RGRRT.stats` (next to the standard ones)
+#: Controls of a node's reachable set built in one go; a larger set is built this many at a time with the
+#: termination condition read in between (:meth:`RGRRT._expand`)
+SET_CHUNK = 512
+
 PLANNER_COUNTERS = (
     "rejected samples",
     "goal samples",
@@ -466,6 +470,7 @@ class RGRRT(TreePlanner):
         self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
         self.duration_probe: dict[str, Any] | None = None
         self.samples: list[tuple[FloatArray, int, int, int]] = []
+        self._ptc: Any = None  # the termination condition of the solve under way
         self._reset_counters()
 
     # ----------------------------------------------------------------- lifecycle
@@ -754,6 +759,13 @@ class RGRRT(TreePlanner):
 
     # ----------------------------------------------------------------- solve
     def _solve(self, ptc: Any) -> Any:
+        self._ptc = ptc  # read between the chunks of a large reachable set (_expand)
+        try:
+            return self._plan(ptc)
+        finally:
+            self._ptc = None
+
+    def _plan(self, ptc: Any) -> Any:
         t_start = time.perf_counter()
         sysm = self.system
         assert sysm is not None
@@ -893,13 +905,42 @@ class RGRRT(TreePlanner):
 
     def _expand(self, node: int, U: FloatArray | None = None) -> int:
         """Compute node ``node``'s reachable set (or, with controls ``U``, add their points to it);
-        return a goal node made from it, or -1."""
-        sysm = self.system
-        assert sysm is not None
+        return a goal node made from it, or -1.
+
+        A set of more than :data:`SET_CHUNK` controls is built :data:`SET_CHUNK` controls at a time, in
+        their order, the termination condition read between two chunks: a 13-D control box's 4096 corners
+        are seconds of propagation through a Python propagator, and ``solve`` returns near its time limit.
+        A set cut short keeps the points made (the node is not expanded again). Each chunk's points are
+        added as a goal refill's are, so a large set's points are stored chunk by chunk and a goal hit is
+        the nearest of its chunk; sets of at most :data:`SET_CHUNK` controls are built in one go, as before.
+        """
         if U is None:
             self.index.mark_expanded(node)
             self.stats["expanded nodes"] += 1
             U = self.controls.draw(self.control_rng)
+        if len(U) <= SET_CHUNK:
+            return self._expand_controls(node, U)
+        ptc = self._ptc
+        for lo in range(0, len(U), SET_CHUNK):
+            if lo and ptc is not None and ptc():
+                log.info(
+                    "%s: node %d's reachable set cut by the termination condition after %d of its %d controls",
+                    self.getName(),
+                    node,
+                    lo,
+                    len(U),
+                )
+                break
+            found = self._expand_controls(node, U[lo : lo + SET_CHUNK])
+            if found >= 0:
+                return found
+        return -1
+
+    def _expand_controls(self, node: int, U: FloatArray) -> int:
+        """Add the points of controls ``U`` to node ``node``'s reachable set; return a goal node made
+        from them, or -1 (:meth:`_expand`)."""
+        sysm = self.system
+        assert sysm is not None
         x = self.tree.X.view[node]
         K = self.reach_steps
         n_u = len(U)

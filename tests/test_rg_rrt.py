@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import check_budget
 from control_setups import check_path, double_integrator, read_double_integrator
 from ompl import base as ob
+from plain_setups import single_integrator
 
 from ompl_taskspace.core.exceptions import InvalidValueError
 from ompl_taskspace.planner_registry import make_planner
@@ -32,10 +34,12 @@ SEED = 2009
 
 
 # ---------------------------------------------------------------------------- helpers
-def _solve(setup, planner, seconds=20.0):
+def _solve(setup, planner, calls=100_000):
+    """Solve under a budget of ``calls`` termination checks (not a wall-clock limit: the same outcome on a
+    loaded machine; the solves below end at their exact solution long before it)."""
     setup.setPlanner(planner)
     setup.setup()
-    status = setup.solve(seconds)
+    status = setup.solve(check_budget(calls))
     return status
 
 
@@ -316,7 +320,7 @@ def test_rejection_rule_sample_by_sample():
     ss.setup()
     planner.index.nn.min_tail = 32  # exercise the k-d tree, not only the brute-force tail
     planner.index.nn.tail_factor = 1.0
-    ss.solve(20.0)
+    ss.solve(check_budget(100_000))
     idx = planner.index
     metric = planner.metric  # the planner's own distance (OMPL's; with normalize_metric divided by the ranges)
     X = planner.X.view
@@ -376,7 +380,7 @@ def test_car_with_obstacles_invariants_and_registry():
     planner = make_planner("rgrrt", ss, {"seed": "5", "reachable_steps": "4", "grid_points": "3"})
     assert isinstance(planner, RGRRT) and planner.dynamics is ss.problem.dynamics
     assert planner.parameters()["grid_points"] == "3"
-    assert _solve(ss, planner, 30.0) == ob.PlannerStatus.EXACT_SOLUTION
+    assert _solve(ss, planner) == ob.PlannerStatus.EXACT_SOLUTION
     check_path(ss.getSpaceInformation(), ss.goal, ss.getSolutionPath(), ss.layout.to_numpy)
 
 
@@ -412,7 +416,7 @@ def test_hand_built_double_integrator_setup():
     ss, goal = double_integrator()
     planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2"})
     assert planner.dynamics is None and planner.validity is None  # si.propagate / si.isValid
-    status = _solve(ss, planner, 30.0)
+    status = _solve(ss, planner)
     assert status == ob.PlannerStatus.EXACT_SOLUTION
     si = ss.getSpaceInformation()
     space = si.getStateSpace()
@@ -430,15 +434,15 @@ def test_a_tree_without_valid_reachable_points_stops_with_a_warning(caplog):
     planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2"})
     t0 = time.perf_counter()
     with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
-        status = _solve(ss, planner, 600.0)
-    assert time.perf_counter() - t0 < 300.0  # it stopped by itself, long before the time limit
+        status = _solve(ss, planner)
+    assert time.perf_counter() - t0 < 300.0  # it stopped by itself, long before the budget
     assert status == ob.PlannerStatus.TIMEOUT and planner.tree_size == 1
     assert planner.stats["iterations"] == 0
     assert any("no tree node has an unused valid reachable point" in r.getMessage() for r in caplog.records)
     # with controls small enough to stay valid for a step (the grid of 5 values has +-0.5: |v| = 0.05), it plans
     planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2", "grid_points": "5"})
     ss.clear()
-    status = _solve(ss, planner, 5.0)
+    status = _solve(ss, planner, 2000)
     assert planner.tree_size > 1
 
 
@@ -452,7 +456,7 @@ def test_a_new_goal_is_measured_on_the_existing_tree():
     other = StateRegionGoal(ss.getSpaceInformation(), ss.layout, [1.0, 0.0], 0.2, [1.0, 0.25])
     ss.setGoal(other)
     ss._keep.append(other)
-    assert ss.solve(20.0) == ob.PlannerStatus.EXACT_SOLUTION
+    assert ss.solve(check_budget(100_000)) == ob.PlannerStatus.EXACT_SOLUTION
     last = ss.layout.to_numpy(ss.getSolutionPath().getState(ss.getSolutionPath().getStateCount() - 1))
     assert other.distance(last) <= 0.2 and planner.tree_size >= n
 
@@ -481,3 +485,72 @@ def test_numpy_validity_and_its_batch_equal_the_checker_definition(name):
     for x in X[:100]:
         layout.from_numpy(x, state)
         assert si.isValid(state) == valid(x)
+
+
+# ---------------------------------------------------------------------------- termination and solve's argument
+def test_a_large_reachable_set_is_built_in_chunks_and_cut_by_the_termination_condition():
+    """A 13-D control box: 4096 corners per node, built SET_CHUNK at a time with the termination condition read
+    in between, so a solve stopped during the first node's set stops after one chunk, not after all 4096
+    controls (seconds through a Python propagator); without a stop the whole set is built."""
+    from ompl_taskspace.planners.rg_rrt import SET_CHUNK
+
+    ss = single_integrator(3, 13)
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=1, reachable_steps=2))
+    ss.setPlanner(planner)
+    ss.setup()
+    assert planner.controls.size == 4096 > SET_CHUNK
+    planner.solve(ob.PlannerTerminationCondition(lambda: True))  # stop at once: the start's set, one chunk
+    assert planner.index.n_reachable == 2 * SET_CHUNK and planner.tree_size == 1
+    planner.clear()
+    ss.getProblemDefinition().clearSolutionPaths()
+    calls = iter(range(8))  # the start's set reads it 7 times (between its 8 chunks), then the loop once
+    planner.solve(ob.PlannerTerminationCondition(lambda: next(calls, 99) >= 7))
+    assert planner.stats["expanded nodes"] == 1 and planner.index.n_reachable == 2 * 4096
+
+
+def test_solve_takes_a_time_limit_or_a_termination_condition_and_refuses_anything_else():
+    ss = single_integrator(2, 2)
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=1))
+    ss.setPlanner(planner)
+    ss.setup()
+    status = planner.solve(2.0)  # a number: seconds, as Planner::solve(double)
+    assert status in (ob.PlannerStatus.EXACT_SOLUTION, ob.PlannerStatus.APPROXIMATE_SOLUTION, ob.PlannerStatus.TIMEOUT)
+    assert planner.last_error is None
+    with pytest.raises(TypeError, match="PlannerTerminationCondition or a time limit"):
+        planner.solve("2")
+    for bad in (-1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match="finite number >= 0"):
+            planner.solve(bad)
+
+
+def test_a_plain_ompl_setup_imports_no_robot_model_while_solving():
+    """The planners' lazy imports (the state-space layout, through the robots package) load no robot model,
+    yourdfpy or trimesh: a first solve on a user's plain-OMPL setup spends its time limit planning."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+from ompl import base as ob
+from plain_setups import single_integrator
+from ompl_taskspace.planners import RGRRT, RGRRTOptions
+ss = single_integrator(2, 2)
+planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=1))
+ss.setPlanner(planner)
+ss.setup()
+before = set(sys.modules)
+calls = iter(range(100))
+planner.solve(ob.PlannerTerminationCondition(lambda: next(calls, 100) >= 50))
+new = sorted(set(sys.modules) - before)
+heavy = [m for m in sys.modules if m.split(".")[0] in ("yourdfpy", "trimesh", "pinocchio", "coal")]
+heavy += [m for m in sys.modules if m.startswith(("ompl_taskspace.robots.", "ompl_taskspace.problems."))
+          and not m.endswith((".robot", ".planar_kinematics"))]
+print(len(new), heavy)
+"""
+    here = str(Path(__file__).resolve().parent)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=here, check=True, timeout=300
+    ).stdout.split("\n")[-2]
+    count, heavy = out.split(" ", 1)
+    assert heavy == "[]", heavy
+    assert int(count) <= 10, out
