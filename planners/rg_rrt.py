@@ -225,11 +225,11 @@ from ompl_taskspace.planners.tree import GrowingArray, StateMetric, Tree, TreePl
 FloatArray = NDArray[np.float64]
 log = logging.getLogger("ompl_taskspace.planners")
 
-#: RGRRT's own counters in :attr:`RGRRT.stats` (next to the standard ones)
 #: Controls of a node's reachable set built in one go; a larger set is built this many at a time with the
 #: termination condition read in between (:meth:`RGRRT._expand`)
 SET_CHUNK = 512
 
+#: RGRRT's own counters in :attr:`RGRRT.stats` (next to the standard ones)
 PLANNER_COUNTERS = (
     "rejected samples",
     "goal samples",
@@ -918,8 +918,6 @@ class RGRRT(TreePlanner):
             self.index.mark_expanded(node)
             self.stats["expanded nodes"] += 1
             U = self.controls.draw(self.control_rng)
-        if len(U) <= SET_CHUNK:
-            return self._expand_controls(node, U)
         ptc = self._ptc
         for lo in range(0, len(U), SET_CHUNK):
             if lo and ptc is not None and ptc():

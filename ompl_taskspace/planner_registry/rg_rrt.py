@@ -13,6 +13,7 @@ from typing import Any
 
 from ompl_taskspace.core.params import Param
 from ompl_taskspace.planner_registry.spec import PlannerSpec
+from ompl_taskspace.planners.reachability import MAX_FIXED_CONTROLS
 from ompl_taskspace.planners.rg_rrt import RGRRT, RGRRTOptions
 from ompl_taskspace.setup import TaskspaceSetup, numpy_validity
 
@@ -26,7 +27,7 @@ _DOCS: dict[str, tuple[str, str, float | None, float | None]] = {
         "int",
         "reachable-set controls: random corners per node, in antipodal pairs (0: all 2^m up to m = 12, 4096 above)",
         0,
-        1 << 20,
+        MAX_FIXED_CONTROLS,
     ),
     "reachable_steps": (
         "int",
