@@ -14,7 +14,9 @@ from ompl_taskspace.benchmark.journal import read_journal
 ROOT = Path(__file__).resolve().parents[1]
 JOURNALS = ROOT / "benchmarks" / "journals"
 #: a row of the README's table: file, config, commit, output folder, runs
-ROW = re.compile(r"^\| `([^`]+\.journal\.jsonl)` \| `([^`]+\.cfg)` \| ([0-9a-f]{7,40}) \| `([^`]+)` \| (\d+) / (\d+) \|$")
+ROW = re.compile(
+    r"^\| `([^`]+\.journal\.jsonl)` \| `([^`]+\.cfg)` \| ([0-9a-f]{7,40}) \| `([^`]+)` \| (\d+) / (\d+) \|$"
+)
 
 
 def table() -> list[tuple[str, str, str, str, int, int]]:
