@@ -63,6 +63,11 @@ STANDARD_COUNTERS = (
 )
 
 
+class PropagationInterrupted(Exception):
+    """Raised by :meth:`System.propagate_batch` when :attr:`System.interrupt` says stop (a planner's
+    own signal to leave a long batch of propagations; it never escapes the planner)."""
+
+
 class System:
     """Numpy access to an ``oc.SpaceInformation``: conversions, propagation, validity.
 
@@ -109,6 +114,9 @@ class System:
         self.validity = validity
         self.propagations = 0
         self.validity_checks = 0
+        #: read before every batch step of :meth:`propagate_batch` when set: True raises
+        #: :class:`PropagationInterrupted` (RG-RRT's reachable sets under a time limit)
+        self.interrupt: Callable[[], bool] | None = None
 
     # ----------------------------------------------------------------- conversions
     def read(self, state: Any) -> FloatArray:
@@ -141,6 +149,8 @@ class System:
     def propagate_batch(self, X: FloatArray, U: FloatArray) -> FloatArray:
         """One step from every row of ``X`` (or from one state) under every row of ``U``."""
         U = np.atleast_2d(U)
+        if self.interrupt is not None and self.interrupt():
+            raise PropagationInterrupted
         self.propagations += U.shape[0]
         batch = getattr(self.dynamics, "propagate_batch", None)
         if batch is not None:
@@ -235,6 +245,11 @@ class PlannerBase(ob.Planner):
         dynamics: PlannerDynamics | None = None,
         validity: PlannerValidity | Callable[[FloatArray], bool] | None = None,
     ) -> None:
+        if not callable(getattr(si, "getControlSpace", None)):
+            raise PlannerError(
+                f"{name} plans with controls: it needs an ompl.control.SpaceInformation "
+                f"(oc.SimpleSetup(control_space).getSpaceInformation()), not {type(si).__name__}"
+            )
         check_dynamics(dynamics, name)
         check_validity(validity, name)
         super().__init__(si, name)

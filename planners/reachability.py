@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
-from ompl_taskspace.planners.base import System
+from ompl_taskspace.planners.base import PropagationInterrupted, System
 from ompl_taskspace.planners.nearest import EmbeddedMetric, KDNearestNeighbors
 from ompl_taskspace.planners.tree import GrowingArray, StateMetric
 
@@ -435,7 +435,8 @@ def _path_through_ompl(
     finiteness test :meth:`System.is_valid` makes). Writing a read state back is exact
     (serialisation copies the doubles), so the states, the validity answers and the counts of
     propagations and checks equal the batch form's; only the order of the propagator's calls
-    differs (control by control instead of step by step).
+    differs (control by control instead of step by step), and :attr:`System.interrupt` is read
+    before each control instead of before each step.
     """
     scratch = system.__dict__.get("_path_scratch")
     if scratch is None:
@@ -455,7 +456,12 @@ def _path_through_ompl(
     clock = time.perf_counter
     t_prop = t_valid = 0.0
     n_prop = n_check = 0
+    interrupt = system.interrupt
     for i in range(len(controls)):
+        if interrupt is not None and interrupt():  # as propagate_batch before each of its steps
+            system.propagations += n_prop
+            system.validity_checks += n_check
+            raise PropagationInterrupted
         write_u(controls[i], u_state)
         for j in range(steps):
             src, dst = chain[j]
@@ -482,6 +488,14 @@ def _path_through_ompl(
         timing["propagation"] += t_prop
         timing["validity"] += t_valid
     return out, ok
+
+
+def _probe(system: Any, x: FloatArray, u: FloatArray) -> FloatArray:
+    """One probe propagation of :func:`spread_duration`; NaN where the propagator raises."""
+    try:
+        return np.asarray(system.propagate_batch(x, u[None, :]), dtype=float).reshape(-1)
+    except Exception:
+        return np.full(len(x), np.nan)
 
 
 def spread_duration(
@@ -515,7 +529,9 @@ def spread_duration(
     integrator, a car or a pendulum, less than linearly where the motion turns back within a few
     steps (an acrobot), where the rule then keeps ``k_0``. So the probe costs ``probes``
     propagations whatever the number of controls (counted like any other; no validity checks: a
-    state's motion does not depend on whether it is valid). It draws from its own generator seeded
+    state's motion does not depend on whether it is valid; a propagation that raises, as a user's
+    propagator defined on the valid states only may there, counts as one that reached no finite
+    state, and the others are measured). It draws from its own generator seeded
     with ``seed``, so ``K`` depends on the system alone.
 
     Args:
@@ -540,7 +556,11 @@ def spread_duration(
     extent = float(np.median(embedding.distance(A, B)))
     X = low + rng.random((probes, len(low))) * span
     U = np.array([u[rng.integers(len(u))] for u in (controls.draw(rng) for _ in range(probes))])
-    d = embedding.distance(system.propagate_batch(X, U), X)
+    try:
+        Y = system.propagate_batch(X, U)
+    except Exception:  # a propagator defined on the valid states only: probe the states one by one
+        Y = np.stack([_probe(system, x, u) for x, u in zip(X, U, strict=True)])
+    d = embedding.distance(Y, X)
     d = d[np.isfinite(d)]
     k_0 = min(max(system.min_steps, shortest, 1), system.max_steps)
     if d.size == 0:  # no probe state propagated to a finite state: nothing measured, nothing lengthened
@@ -621,6 +641,12 @@ class ReachabilityIndex:
         if not self.expanded[node]:
             self.expanded.view[node] = True
             self.unexpanded -= 1
+
+    def mark_unexpanded(self, node: int) -> None:
+        """Record that node ``node``'s reachable set is still to be built (its building was cut off)."""
+        if self.expanded[node]:
+            self.expanded.view[node] = False
+            self.unexpanded += 1
 
     def add_reachable(self, owner: int, states: FloatArray, controls: FloatArray, steps: IntArray | int) -> IntArray:
         """Add reachable points of node ``owner``; return their reachable ids."""

@@ -207,6 +207,7 @@ from numpy.typing import NDArray
 from ompl import base as ob
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.planners.base import PropagationInterrupted
 from ompl_taskspace.planners.nearest import EmbeddedMetric
 from ompl_taskspace.planners.reachability import (
     MAX_FIXED_CONTROLS,
@@ -228,6 +229,10 @@ log = logging.getLogger("ompl_taskspace.planners")
 #: Controls of a node's reachable set built in one go; a larger set is built this many at a time with the
 #: termination condition read in between (:meth:`RGRRT._expand`)
 SET_CHUNK = 512
+#: Seconds a reachable set may propagate before the termination condition is read between its propagation
+#: steps too (:meth:`RGRRT._expand`): a set of long durations through a slow propagator is seconds even
+#: within one chunk. Sets that are quicker read it as before (a condition counting its reads sees the same).
+SET_READ_AFTER = 0.25
 
 #: RGRRT's own counters in :attr:`RGRRT.stats` (next to the standard ones)
 PLANNER_COUNTERS = (
@@ -510,6 +515,13 @@ class RGRRT(TreePlanner):
         self.controls = ControlSet(
             sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes, opts.corners
         )
+        if np.all(sysm.control_low == sysm.control_high):
+            log.warning(
+                "%s: the control space's bounds admit one control only (low == high = %s in every coordinate): "
+                "were they set (RealVectorControlSpace.setBounds)?",
+                self.getName(),
+                sysm.control_low.tolist(),
+            )
         if self.controls.auto_corners:
             log.info(
                 "%s: the %d-D control box has 2^%d corners: each node's reachable set takes %d of them at random "
@@ -804,16 +816,28 @@ class RGRRT(TreePlanner):
         stats = self.stats
         timing = self.timing
         record = self.options.record_samples
+        # goal samples give their nearest node new random controls (goal_refill): the tree can still grow
+        # when no node has a reachable point left, as control::RRT's does from its goal samples
+        refills = self.options.goal_refill > 0 and self.options.goal_bias > 0 and self._goal_sampler is not None
+        told = False
         while solution < 0 and not ptc():
-            if self.index.active_reachable == 0 and self.index.unexpanded == 0:
-                # the nearest entry of any sample is a node: every sample would be rejected until ptc
-                log.warning(
-                    "%s: no tree node has an unused valid reachable point (every reachable-set control "
-                    "leaves the valid states, or all were used), so every sample would be rejected; "
-                    "stopping. Try shorter reachable_steps or more controls (grid_points, sampled_controls)",
+            if self.index.active_reachable == 0 and self.index.unexpanded == 0 and not told:
+                # the nearest entry of any sample is a node: every uniform sample is rejected until ptc
+                told = True
+                if not refills:
+                    log.warning(
+                        "%s: no tree node has an unused valid reachable point (every reachable-set control "
+                        "leaves the valid states, or all were used), so every sample would be rejected; "
+                        "stopping. Try shorter reachable_steps or more controls (grid_points, sampled_controls)",
+                        self.getName(),
+                    )
+                    break
+                log.info(
+                    "%s: no tree node has an unused valid reachable point; the tree grows from goal samples "
+                    "alone (goal_refill) until one does. Shorter reachable_steps or more controls (grid_points, "
+                    "sampled_controls) may help",
                     self.getName(),
                 )
-                break
             if len(pending) == 0:
                 batch, goal_picks = self._draw(self.options.batch_size)
                 t0 = time.perf_counter()
@@ -913,26 +937,48 @@ class RGRRT(TreePlanner):
         A set cut short keeps the points made (the node is not expanded again). Each chunk's points are
         added as a goal refill's are, so a large set's points are stored chunk by chunk and a goal hit is
         the nearest of its chunk; sets of at most :data:`SET_CHUNK` controls are built in one go, as before.
+        A set that has propagated for more than :data:`SET_READ_AFTER` seconds also reads the condition
+        before each of its propagation steps (a few controls of 200 steps through a slow propagator are
+        seconds); a chunk it stops adds no points, and a node left without any is marked unexpanded again,
+        so a later sample that meets it builds its set.
         """
-        if U is None:
+        own = U is None
+        if own:
             self.index.mark_expanded(node)
             self.stats["expanded nodes"] += 1
             U = self.controls.draw(self.control_rng)
         ptc = self._ptc
-        for lo in range(0, len(U), SET_CHUNK):
-            if lo and ptc is not None and ptc():
-                log.info(
-                    "%s: node %d's reachable set cut by the termination condition after %d of its %d controls",
-                    self.getName(),
-                    node,
-                    lo,
-                    len(U),
-                )
-                break
-            found = self._expand_controls(node, U[lo : lo + SET_CHUNK])
-            if found >= 0:
-                return found
+        sysm = self.system
+        assert sysm is not None
+        outer = sysm.interrupt
+        if ptc is not None and outer is None:
+            began = time.perf_counter()
+            sysm.interrupt = lambda: time.perf_counter() - began > SET_READ_AFTER and bool(ptc())
+        lo = 0
+        try:
+            for lo in range(0, len(U), SET_CHUNK):
+                if lo and ptc is not None and ptc():
+                    self._log_cut(node, lo, len(U))
+                    break
+                found = self._expand_controls(node, U[lo : lo + SET_CHUNK])
+                if found >= 0:
+                    return found
+        except PropagationInterrupted:
+            self._log_cut(node, lo, len(U))
+            if own and lo == 0:
+                self.index.mark_unexpanded(node)
+        finally:
+            sysm.interrupt = outer
         return -1
+
+    def _log_cut(self, node: int, done: int, size: int) -> None:
+        log.info(
+            "%s: node %d's reachable set cut by the termination condition after %d of its %d controls",
+            self.getName(),
+            node,
+            done,
+            size,
+        )
 
     def _expand_controls(self, node: int, U: FloatArray) -> int:
         """Add the points of controls ``U`` to node ``node``'s reachable set; return a goal node made

@@ -293,7 +293,7 @@ from ompl_taskspace.controllers.kinematic import (
     KinematicTaskController,
     state_bounds,
 )
-from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, MalformedCommandError, PlannerError
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric, Tree, TreePlanner
 from ompl_taskspace.spaces.task_space import TaskSpace
 
@@ -773,6 +773,7 @@ class TSRRT(TreePlanner):
         sysm = self.system
         assert sysm is not None
         self.tree = Tree(sysm.dim, sysm.control_dim, 1024)
+        self._first_refusal: str | None = None  # the first refusal's message (a warning when all are)
         self.nn = NearestNeighbors(self.task_dim, None, 1024)
         self.domain = GrowingArray((), 1024)
         self.blocks = GrowingArray((), 1024, dtype=np.int64)  # blocked extensions per node
@@ -1182,6 +1183,14 @@ class TSRRT(TreePlanner):
         status = self._finish_best(solution)
         timing["total"] += time.perf_counter() - t_start
         self._sync_counters()
+        commands = self.stats["controller commands"]
+        if commands and self.stats["controller refusals"] >= commands:
+            log.warning(
+                "%s: the controller refused all %d of its commands%s",
+                self.getName(),
+                commands,
+                f" (the first: {self._first_refusal})" if self._first_refusal else "",
+            )
         log.info("%s: created %d states (%d iterations)", self.getName(), self.tree_size, self.stats["iterations"])
         return status
 
@@ -1206,7 +1215,8 @@ class TSRRT(TreePlanner):
             cmd = self._as_command(given(x, target), given)
         except ControllerError as exc:  # the controller refuses (e.g. a rank condition fails)
             self.stats["controller refusals"] += 1
-            if self.stats["controller refusals"] == 1:
+            if self._first_refusal is None:
+                self._first_refusal = str(exc)
                 log.info("%s: the controller refused a command: %s", self.getName(), exc)
             cmd = None
         self.timing["controller"] += time.perf_counter() - t0
@@ -1223,16 +1233,19 @@ class TSRRT(TreePlanner):
             return result
         sysm = self.system
         assert sysm is not None
-        return as_command(
-            result,
-            sysm.min_steps,
-            sysm.control_dim,
-            sysm.control_low,
-            sysm.control_high,
-            sysm.min_steps,
-            sysm.max_steps,
-            f"{self.getName()}'s controller {type(controller).__name__}",
-        )
+        try:
+            return as_command(
+                result,
+                sysm.min_steps,
+                sysm.control_dim,
+                sysm.control_low,
+                sysm.control_high,
+                sysm.min_steps,
+                sysm.max_steps,
+                f"{self.getName()}'s controller {type(controller).__name__}",
+            )
+        except MalformedCommandError as exc:  # no command at all: the controller's defect, not a refusal
+            raise PlannerError(f"{exc} (no command at all: the planner stops)") from exc
 
     def _extension_command(self, node: int, x: FloatArray, target: FloatArray) -> Command | None:
         """The command an extension applies at its node ``node`` (state ``x``) toward ``target``."""

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import importlib.util
+import math
 import sys
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
+import pytest
 from ompl import base as ob
 from ompl import util as ou
 
@@ -16,6 +18,17 @@ from ompl_taskspace.core.termination import call_count_condition
 
 # OMPL's informational messages would drown pytest's output; warnings and errors still show.
 ou.setLogLevel(ou.LOG_WARN)
+
+
+@pytest.fixture(autouse=True)
+def _reachable_sets_read_the_condition_by_count_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """RG-RRT also reads the termination condition inside a reachable set once the set has propagated for
+    ``SET_READ_AFTER`` seconds of wall clock: under the tests' call budgets (``check_budget``) the number of
+    reads, and so the trees, would then depend on the machine's speed. Off in the tests; the tests of that
+    read set it themselves."""
+    from ompl_taskspace.planners import rg_rrt
+
+    monkeypatch.setattr(rg_rrt, "SET_READ_AFTER", math.inf)
 
 
 def check_budget(calls: int) -> ob.PlannerTerminationCondition:

@@ -100,6 +100,9 @@ def all_cases(pattern: str = "*") -> dict[str, dict[str, Any]]:
 
 
 if __name__ == "__main__":
+    from ompl_taskspace.planners import rg_rrt
+
+    rg_rrt.SET_READ_AFTER = math.inf  # as in the tests (conftest.py): reads by count only, not by the clock
     out = Path(sys.argv[1])
     pattern = sys.argv[2] if len(sys.argv) > 2 else "*"
     stored = json.loads(out.read_text()) if pattern != "*" and out.exists() else {}

@@ -19,9 +19,10 @@ import pytest
 from conftest import check_budget
 from control_setups import check_path, double_integrator, read_double_integrator
 from ompl import base as ob
+from ompl import control as oc
 from plain_setups import single_integrator
 
-from ompl_taskspace.core.exceptions import InvalidValueError
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
 from ompl_taskspace.planners import RGRRT, RGRRTOptions
 from ompl_taskspace.planners.nearest import EmbeddedMetric, KDNearestNeighbors
@@ -428,10 +429,11 @@ def test_hand_built_double_integrator_setup():
 
 
 def test_a_tree_without_valid_reachable_points_stops_with_a_warning(caplog):
-    """Every corner control leaves the valid states: RG-RRT can never accept a sample, says so, stops."""
+    """Every corner control leaves the valid states and there are no goal refills: RG-RRT can never accept a
+    sample, says so, stops."""
     # the corners reach |v| = 0.1 after one step (the first path point) and 0.2 after reachable_steps = 2
     ss, _ = double_integrator(speed_limit=0.08)
-    planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2"})
+    planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2", "goal_refill": "0"})
     t0 = time.perf_counter()
     with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
         status = _solve(ss, planner)
@@ -444,6 +446,21 @@ def test_a_tree_without_valid_reachable_points_stops_with_a_warning(caplog):
     ss.clear()
     status = _solve(ss, planner, 2000)
     assert planner.tree_size > 1
+
+
+def test_a_tree_without_valid_reachable_points_grows_from_its_goal_samples(caplog):
+    """The same corners with goal refills (the default): a goal sample gives its nearest node random controls
+    from the whole box, some small enough to stay valid, so the planner goes on (as control::RRT's goal
+    samples do) instead of stopping at once."""
+    ss, _ = double_integrator(speed_limit=0.08)
+    planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2"})
+    with caplog.at_level("INFO", logger="ompl_taskspace.planners"):
+        _solve(ss, planner, 5000)
+    assert any("grows from goal samples alone" in r.getMessage() for r in caplog.records)
+    assert not any(
+        r.levelname == "WARNING" and "unused valid reachable point" in r.getMessage() for r in caplog.records
+    )
+    assert planner.stats["goal refills"] > 0 and planner.tree_size > 1
 
 
 def test_a_new_goal_is_measured_on_the_existing_tree():
@@ -506,6 +523,82 @@ def test_a_large_reachable_set_is_built_in_chunks_and_cut_by_the_termination_con
     calls = iter(range(8))  # the start's set reads it 7 times (between its 8 chunks), then the loop once
     planner.solve(ob.PlannerTerminationCondition(lambda: next(calls, 99) >= 7))
     assert planner.stats["expanded nodes"] == 1 and planner.index.n_reachable == 2 * 4096
+
+
+def test_a_slow_reachable_set_reads_the_termination_condition_inside_it(monkeypatch):
+    """A few controls of long durations through a slow propagator are seconds within one chunk: once a set has
+    propagated for SET_READ_AFTER seconds (0 here: at once) it reads the condition before each control (each
+    step in the batch form). A solve stopped inside the start's set leaves the start with no points, marked
+    unexpanded; the next solve builds its set and plans."""
+    from ompl_taskspace.planners import rg_rrt
+
+    monkeypatch.setattr(rg_rrt, "SET_READ_AFTER", 0.0)
+    ss = single_integrator(2, 2)
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=1, reachable_steps=10))
+    ss.setPlanner(planner)
+    ss.setup()
+    reads = iter(range(1000))
+    planner.solve(ob.PlannerTerminationCondition(lambda: next(reads) >= 3))  # the 4th read says stop
+    assert planner.tree_size == 1 and planner.index.n_reachable == 0
+    assert planner.index.unexpanded == 1 and planner.stats["expanded nodes"] == 1
+    assert 0 < planner.system.propagations < planner.controls.size * 10
+    ss.getProblemDefinition().clearSolutionPaths()
+    assert planner.solve(check_budget(100_000)) == ob.PlannerStatus.EXACT_SOLUTION
+    assert planner.stats["expanded nodes"] >= 2 and planner.index.expanded[0]  # the start's set, built now
+
+
+def _disc_setup():
+    """A user's 2-D system whose propagator is defined on the valid states only (the unit disc): the speed
+    field sqrt(1 - |x|^2) raises a math domain error outside it."""
+    space = ob.RealVectorStateSpace(2)
+    b = ob.RealVectorBounds(2)
+    b.setLow(-1.0)
+    b.setHigh(1.0)
+    space.setBounds(b)
+    cspace = oc.RealVectorControlSpace(space, 2)
+    cb = ob.RealVectorBounds(2)
+    cb.setLow(-1.0)
+    cb.setHigh(1.0)
+    cspace.setBounds(cb)
+    ss = oc.SimpleSetup(cspace)
+    si = ss.getSpaceInformation()
+
+    def propagate(s, c, d, r):
+        speed = math.sqrt(1.0 - s[0] * s[0] - s[1] * s[1])
+        r[0] = s[0] + speed * c[0] * d
+        r[1] = s[1] + speed * c[1] * d
+
+    ss.setStatePropagator(propagate)
+    ss.setStateValidityChecker(lambda s: si.satisfiesBounds(s) and s[0] ** 2 + s[1] ** 2 < 0.95)
+    si.setPropagationStepSize(0.05)
+    si.setMinMaxControlDuration(1, 10)
+    start, goal = space.allocState(), space.allocState()
+    start[0], start[1], goal[0], goal[1] = -0.5, 0.0, 0.5, 0.3
+    ss.setStartAndGoalStates(start, goal, 0.05)
+    return ss
+
+
+def test_the_duration_probe_skips_states_where_the_propagator_raises():
+    """The reachable-set duration is measured from states drawn in the bounds, valid or not; a propagation
+    that raises there counts as one that reached no finite state (before: the setup raised the user's
+    ValueError, outside solve's crash guard, and ended an ompl.tools.Benchmark)."""
+    ss = _disc_setup()
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=1))
+    assert _solve(ss, planner) == ob.PlannerStatus.EXACT_SOLUTION
+    assert planner.duration_probe is not None and planner.duration_probe["steps"] >= 1
+    assert planner.last_error is None
+
+
+def test_unset_control_bounds_are_named_and_a_geometric_setup_is_refused(caplog):
+    ss = single_integrator(2, 2)
+    ss.getControlSpace().setBounds(ob.RealVectorBounds(2))  # low = high = 0: as if never set
+    planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=1))
+    ss.setPlanner(planner)
+    with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
+        ss.setup()
+    assert any("admit one control only" in r.getMessage() for r in caplog.records)
+    with pytest.raises(PlannerError, match="needs an ompl.control.SpaceInformation"):
+        RGRRT(ob.SpaceInformation(ss.getStateSpace()), RGRRTOptions(seed=1))
 
 
 def test_solve_takes_a_time_limit_or_a_termination_condition_and_refuses_anything_else():

@@ -272,6 +272,50 @@ def test_tsrrt_accepts_a_plain_function_as_controller():
     assert planner.parameters()["damping"] == "n/a (custom controller)"
 
 
+def test_a_controller_that_returns_no_command_at_all_stops_the_planner_with_its_message():
+    """A control of the wrong size is the controller's defect, not a refusal: the solve ends at once as a
+    crash whose error names the controller (before: every command counted as refused, silently, until the
+    time limit)."""
+    ss, si, task, goal, fk, _keep = hand_built_setup()
+
+    def wrong_size(x, target):
+        return np.zeros(2), 1  # the arm has 3 joints
+
+    planner = TSRRT(si, task, wrong_size, TSRRTOptions(seed=5))
+    ss.setPlanner(planner)
+    status = ss.solve(check_budget(BUDGET))
+    assert status == ob.PlannerStatus.CRASH
+    assert "controller function returned a control of 2 values; the control space has 3" in planner.last_error
+    assert planner.stats["controller commands"] == 1
+
+
+def test_a_controller_that_refuses_every_command_is_reported(caplog):
+    """A non-finite control is a refusal (a controller's numerical failure at some states); one that refuses
+    every command the planner asked for gets a warning with its first refusal at the end of the solve."""
+    ss, si, task, goal, fk, _keep = hand_built_setup()
+    planner = TSRRT(si, task, lambda x, target: np.full(3, np.nan), TSRRTOptions(seed=5))
+    ss.setPlanner(planner)
+    with caplog.at_level("WARNING", logger="ompl_taskspace.planners"):
+        status = ss.solve(check_budget(200))
+    assert status != ob.PlannerStatus.EXACT_SOLUTION and planner.last_error is None
+    assert planner.stats["controller commands"] > 0
+    assert planner.stats["controller refusals"] == planner.stats["controller commands"]
+    message = next(r.getMessage() for r in caplog.records if "refused all" in r.getMessage())
+    assert "returned a non-finite control" in message
+
+
+def test_a_geometric_space_information_is_refused_when_the_planner_is_made():
+    space = ob.RealVectorStateSpace(2)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(-1.0)
+    bounds.setHigh(1.0)
+    space.setBounds(bounds)
+    si = ob.SpaceInformation(space)
+    _ss, _si, task, _goal, _fk, _keep = hand_built_setup()
+    with pytest.raises(PlannerError, match="needs an ompl.control.SpaceInformation"):
+        TSRRT(si, task, None, TSRRTOptions(seed=1))
+
+
 def test_tsrrt_runs_in_ompl_benchmark(tmp_path):
     from ompl import tools as ot
 

@@ -29,7 +29,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from ompl_taskspace.core.exceptions import ControllerError
+from ompl_taskspace.core.exceptions import ControllerError, MalformedCommandError
 
 FloatArray = NDArray[np.float64]
 
@@ -69,7 +69,10 @@ def as_command(
     to ``[low_i, high_i]`` (actuator saturation: the control space's bounds are the only controls
     OMPL's path and propagator accept), and the duration to ``[min_steps, max_steps]`` (OMPL's
     control durations). A result that cannot be a command at all (wrong size, a duration below
-    one step, a non-finite value) is refused with a :class:`ControllerError` naming ``source``.
+    one step, a non-finite value) is refused with a :class:`ControllerError` naming ``source``:
+    a :class:`MalformedCommandError` for what is no command at all (wrong size, not a vector, a
+    duration below one step or not finite: a defect of the controller), the plain error for a
+    non-finite control (a controller's numerical refusal, e.g. at a singularity).
 
     Args:
         result: A :class:`Command`, a ``(control, steps)`` pair or a control array.
@@ -82,8 +85,9 @@ def as_command(
         source: Who returned ``result``, for the error message (e.g. the controller's class name).
 
     Raises:
-        ControllerError: The result has the wrong size, a duration below one step, or a
-            non-finite control or duration.
+        MalformedCommandError: The result has the wrong size, is not a vector, or has a
+            duration below one step or not finite.
+        ControllerError: The control is not finite.
     """
     if isinstance(result, Command):
         u, steps = result
@@ -94,17 +98,21 @@ def as_command(
     try:
         u = np.asarray(u, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise ControllerError(f"{source} returned {type(u).__name__}, not a control vector") from None
+        raise MalformedCommandError(f"{source} returned {type(u).__name__}, not a control vector") from None
     if u.size != control_dim:
-        raise ControllerError(f"{source} returned a control of {u.size} values; the control space has {control_dim}")
+        raise MalformedCommandError(
+            f"{source} returned a control of {u.size} values; the control space has {control_dim}"
+        )
     if not np.all(np.isfinite(u)):
         raise ControllerError(f"{source} returned a non-finite control {u.tolist()}")
     try:
         steps_f = float(steps)
     except (TypeError, ValueError):
-        raise ControllerError(f"{source} returned a duration of {steps!r}; durations are whole steps >= 1") from None
+        raise MalformedCommandError(
+            f"{source} returned a duration of {steps!r}; durations are whole steps >= 1"
+        ) from None
     if not (math.isfinite(steps_f) and steps_f >= 1):
-        raise ControllerError(f"{source} returned a duration of {steps} steps; durations are >= 1 step")
+        raise MalformedCommandError(f"{source} returned a duration of {steps} steps; durations are >= 1 step")
     n = int(steps_f)
     n = max(n, int(min_steps))
     if max_steps is not None:

@@ -105,6 +105,11 @@ class ControllerError(OmplTaskspaceError):
     """A task-space controller that cannot produce a command (rank condition failed, ...)."""
 
 
+class MalformedCommandError(ControllerError):
+    """A controller returned something that is no command at all (a control of the wrong size, not a
+    vector, a duration below one step): a defect of the controller, not a refusal."""
+
+
 class RankConditionError(ControllerError):
     """Partial feedback linearization refused: the task is not controllable through the actuators.
 
