@@ -68,19 +68,22 @@ def experiment_rows(folders: list[Path]) -> tuple[list[str], dict[tuple[str, str
             experiment, planners = parse_ompl_log(log)
             values = {k.split()[0]: v for k, v in experiment.items()}
             seed_sets.add(values.pop("seed_set", "development"))
-            settle = _truth(values.pop("settle", None) or problem_parameter(folder, "settle") or "false")
+            settle = _truth(values.pop("settle", None) or problem_parameter(folder / "RESULTS.md", "settle") or "false")
             if "terrain" not in values:
-                values = {"terrain": problem_parameter(folder, "terrain") or "?", **values}
+                values = {"terrain": problem_parameter(folder / "RESULTS.md", "terrain") or "?", **values}
             course = ", ".join(f"{k} = {v}" for k, v in values.items())
             for label, runs in planners.items():
                 name = label.removeprefix("control_")  # OMPL's log names a control planner control_<name>
                 exact = [r for r in runs if _exact(r)]
                 lo, hi = wilson_interval(len(exact), len(runs)) if runs else (0.0, 0.0)
                 times = [t for t in (_num(r.get("time")) for r in runs) if t is not None]
-                speed = [v for v in (_num(r.get("plan speed mm per s")) for r in exact) if v is not None]
-                motion = [v for v in (_num(r.get("plan motion ms")) for r in exact) if v is not None]
-                slow = [v for v in (_num(r.get("plan slow nodes pct")) for r in exact) if v is not None]
-                node = [v for v in (_num(r.get("plan node speed mm per s")) for r in exact) if v is not None]
+                # a plan of no motion was not measured, not a plan speed of 0 (BoundingRRT measured the
+                # plans of reachability-guided runs only until it kept the ablation's goal node too)
+                measured = [r for r in exact if (_num(r.get("plan motion ms")) or 0) > 0]
+                speed = [v for v in (_num(r.get("plan speed mm per s")) for r in measured) if v is not None]
+                motion = [v for v in (_num(r.get("plan motion ms")) for r in measured) if v is not None]
+                slow = [v for v in (_num(r.get("plan slow nodes pct")) for r in measured) if v is not None]
+                node = [v for v in (_num(r.get("plan node speed mm per s")) for r in measured) if v is not None]
                 if speed and name == BASELINE:
                     speeds[(course, settle)] = statistics.median(speed) / 1000.0
                 if settle == "false" and name == BASELINE:

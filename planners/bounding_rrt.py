@@ -396,6 +396,8 @@ class BoundingRRT(TreePlanner):
                 solution = self._plain_step(sample)
             if solution < 0 and self._goal_node >= 0:
                 solution = self._goal_node
+        if solution >= 0:  # the goal node of a plain step too (the ablation): its plan is measured (progress)
+            self._goal_node = solution
         status = self._finish(solution)
         self.timing["total"] += time.perf_counter() - t_start
         self._sync_counters()

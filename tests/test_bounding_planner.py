@@ -466,6 +466,19 @@ def test_halton_primitives_are_each_nodes_own_sequence(problem, reachability):
     assert planner.options.control_sequence == "halton"
 
 
+def test_the_ablations_plans_are_measured_too(problem):
+    """Without reachability guidance the goal node comes from a plain step: its plan's counters are made as
+    the guided planner's are (they were 0 before: only a guided step kept the goal node)."""
+    from conftest import check_budget
+
+    ss = make_setup(problem)
+    planner = make_planner("bounding_rrt", ss, {"seed": "3", "reachability": "false"})
+    ss.setPlanner(planner)
+    assert ss.solve(check_budget(2000)) == ob.PlannerStatus.EXACT_SOLUTION
+    stats = planner.progress()
+    assert stats["plan motion ms"] > 0 and stats["plan speed mm per s"] > 0
+
+
 def test_plan_counters_measure_the_plan_they_name(problem):
     """``plan motion ms``, ``plan speed mm per s``, ``plan slow nodes pct``: the plan's, re-simulated."""
     from conftest import check_budget
