@@ -23,7 +23,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from bounding_report import parse_ompl_log
+from bounding_report import parse_ompl_log, ratio_interval
 from results_md import problem_parameter
 
 from ompl_taskspace.benchmark.stats import wilson_interval
@@ -53,14 +53,16 @@ def _truth(text: str) -> str:
     return "true" if text.strip().lower() in ("1", "true") else "false"
 
 
-def experiment_rows(folders: list[Path]) -> tuple[list[str], dict[tuple[str, str], float], dict[str, list[float]], str]:
-    """Rows per (experiment, planner); median plan speed per (course, settle); slow-node shares; the seed set.
+def experiment_rows(
+    folders: list[Path],
+) -> tuple[list[str], dict[tuple[str, str], list[float]], dict[str, list[float]], str]:
+    """Rows per (experiment, planner); the plan speeds [m/s] per (course, settle); slow-node shares; the seed set.
 
     An experiment's course is its swept values but ``settle`` (the terrain, a rough board's seed);
     values a run did not sweep come from its folder's ``RESULTS.md`` problem table.
     """
     rows = []
-    speeds: dict[tuple[str, str], float] = {}
+    speeds: dict[tuple[str, str], list[float]] = {}
     slow_chain: dict[str, list[float]] = {}
     seed_sets = set()
     for folder in folders:
@@ -85,7 +87,7 @@ def experiment_rows(folders: list[Path]) -> tuple[list[str], dict[tuple[str, str
                 slow = [v for v in (_num(r.get("plan slow nodes pct")) for r in measured) if v is not None]
                 node = [v for v in (_num(r.get("plan node speed mm per s")) for r in measured) if v is not None]
                 if speed and name == BASELINE:
-                    speeds[(course, settle)] = statistics.median(speed) / 1000.0
+                    speeds[(course, settle)] = [v / 1000.0 for v in speed]
                 if settle == "false" and name == BASELINE:
                     slow_chain.setdefault(course, []).extend(slow)
                 rows.append(
@@ -130,17 +132,28 @@ def main(argv: list[str] | None = None) -> int:
         *rows,
         "",
         f"Targets ({BASELINE}; issue 35): median plan speed >= {MIN_SPEED} m/s and >= {MIN_RATIO} x the"
-        f" hop-and-settle plans'; median share of slow nodes < {MAX_SLOW} %:",
+        f" hop-and-settle plans'; median share of slow nodes < {MAX_SLOW} % (in brackets the 95 % percentile-"
+        "bootstrap intervals of the median speed and of the ratio of the medians: a target is met by the"
+        " median, the interval says how sure it is):",
         "",
     ]
     for course in sorted({c for c, _ in speeds} | set(slow_chain)):
-        chain, settle = speeds.get((course, "false")), speeds.get((course, "true"))
+        fast, slowed = speeds.get((course, "false")), speeds.get((course, "true"))
+        chain = statistics.median(fast) if fast else None
+        settle = statistics.median(slowed) if slowed else None
         ratio = chain / settle if chain is not None and settle else None
         slow = statistics.median(slow_chain[course]) if slow_chain.get(course) else None
+        if fast:
+            _, s_lo, s_hi = ratio_interval(fast, [1.0])
+        if ratio is not None and fast and slowed:
+            _, r_lo, r_hi = ratio_interval(fast, slowed)
         verdict = [
-            f"speed {chain:.3f} m/s: {met if chain >= MIN_SPEED else 'MISSED'}" if chain is not None else "speed: -",
-            f"ratio {chain:.3f} / {settle:.3f} = {ratio:.2f}: {met if ratio >= MIN_RATIO else 'MISSED'}"
-            if ratio is not None
+            f"speed {chain:.3f} m/s [{s_lo:.3f}, {s_hi:.3f}]: {met if chain >= MIN_SPEED else 'MISSED'}"
+            if chain is not None
+            else "speed: -",
+            f"ratio {chain:.3f} / {settle:.3f} = {ratio:.2f} [{r_lo:.2f}, {r_hi:.2f}]: "
+            f"{met if ratio >= MIN_RATIO else 'MISSED'}"
+            if ratio is not None and chain is not None and settle is not None
             else "ratio: -",
             f"slow nodes {slow:.0f} %: {met if slow < MAX_SLOW else 'MISSED'}" if slow is not None else "slow nodes: -",
         ]

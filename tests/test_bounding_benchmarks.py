@@ -234,6 +234,29 @@ def test_chain_report_regenerates_from_the_committed_logs(tmp_path: Path, folder
     assert report.main([str(tmp_path / "missing")]) == 2
 
 
+def test_chain_report_reads_one_terrain_folders_of_the_two_primitives(tmp_path: Path) -> None:
+    """The evaluation's layout: each primitive's runs in a folder of their own, one terrain each, neither terrain
+    nor settle swept (both from the folder's RESULTS.md); targets judged met or MISSED on the evaluation set,
+    with the intervals; the committed report regenerates."""
+    report = benchmark_script("bounding_chain_report")
+    chain, settle = (BENCH / "results" / name / "steps" for name in ("bounding_eval", "bounding_eval_settle"))
+    a, b = tmp_path / "chain", tmp_path / "settle"
+    shutil.copytree(chain, a)
+    shutil.copytree(settle, b)
+    assert report.main([str(a), str(b)]) == 0
+    text = (a / "CHAIN_REPORT.md").read_text()
+    assert (
+        "| terrain = steps | false | BoundingRRT | 20 |" in text
+        and "| terrain = steps | true | BoundingRRT | 20 |" in text
+    )
+    assert "| terrain = steps | false | BoundingRRT-noRG | 20 |" in text
+    line = next(x for x in text.splitlines() if x.startswith("- terrain = steps: speed "))
+    assert line.count(": met") + line.count(": MISSED") == 3 and line.count(" [") == 2
+    stored = (chain / "CHAIN_REPORT.md").read_text()
+    rel = "benchmarks/results/bounding_eval/steps benchmarks/results/bounding_eval_settle/steps"
+    assert text.replace(f"{a.as_posix()} {b.as_posix()}", rel) == stored
+
+
 def test_chain_phases_walks_chain_valid_bounds() -> None:
     from ompl_taskspace.problems import make_problem
 
