@@ -86,8 +86,13 @@ def verdict(lo: float, hi: float, bound: float) -> str:
 
 def class_section(name: str, folder: Path) -> list[str]:
     """The markdown lines of one class."""
-    db = folder / f"rg_family_{name}.db"
     summary = json.loads((folder / "summary.json").read_text())
+    db = folder / f"rg_family_{name}.db"
+    if not db.is_file():  # a folder given with --folder: its benchmark's own database
+        found = sorted(folder.glob("*.db"))
+        if len(found) != 1:
+            raise SystemExit(f"{folder}: expected one benchmark database (*.db), found {len(found)}")
+        db = found[0]
     runs = runs_of(db)
     lines = [
         f"## {name}",

@@ -472,11 +472,11 @@ class Robot:
                 travel[jid] = abs(multiplier) * travel[lid] + abs(offset) if lid and travel[lid] else 0.0
                 continue
             v = speeds[joint.idx_v : joint.idx_v + joint.nv]
-            if "Prismatic" in kind:
+            if _joint_kind(kind) == "prismatic":  # PX, PY, PZ and PrismaticUnaligned (not "Prismatic" by name)
                 linear[jid] = float(v[0])
                 lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
                 travel[jid] = max(abs(lo), abs(hi))
-            elif "Planar" in kind:
+            elif _joint_kind(kind) == "planar":
                 linear[jid], angular[jid] = math.hypot(v[0], v[1]), float(v[2])
                 lo = np.abs(model.lowerPositionLimit[joint.idx_q : joint.idx_q + 2])
                 hi = np.abs(model.upperPositionLimit[joint.idx_q : joint.idx_q + 2])

@@ -11,6 +11,7 @@ for dynamic robots); ``jacobian`` returns ``dy/dq``, the derivative with respect
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
@@ -198,6 +199,11 @@ def _reach(robot: Robot) -> float:
     for f in model.frames:
         if f.type == pin.FrameType.FIXED_JOINT:
             total += float(np.linalg.norm(f.placement.translation))
+    # the travel of the sliding degrees of freedom (a prismatic joint's stroke, a planar joint's x and y):
+    # the joint placements alone leave it out, and a goal the slider brings in reach would be refused
+    for dof in robot.dofs:
+        if dof.kind == "linear" and math.isfinite(dof.lower) and math.isfinite(dof.upper):
+            total += max(abs(dof.lower), abs(dof.upper))
     return max(total, 1e-3)
 
 

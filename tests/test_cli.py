@@ -79,6 +79,53 @@ def test_bad_input_is_one_clear_line(capsys: pytest.CaptureFixture[str], argv: l
     assert "Traceback" not in err
 
 
+PLANAR_BASE = """<?xml version="1.0"?>
+<robot name="mobile">
+  <link name="world"/>
+  <link name="body"><inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/>
+    </inertial><collision><geometry><box size="0.2 0.2 0.1"/></geometry></collision></link>
+  <joint name="base_joint" type="planar"><parent link="world"/><child link="body"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_a_planar_base_without_bounds_and_two_goals_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A URDF planar joint's x and y have no limits: the urdf problem says so, and how to model it, instead of a
+    bare "invalid bounds"; a state goal and a task goal given together are refused, not one silently dropped."""
+    (tmp_path / "mobile.urdf").write_text(PLANAR_BASE)
+    cfg = tmp_path / "mobile.cfg"
+    cfg.write_text("[problem]\nrobot = mobile.urdf\nvelocity_limit = 0.5\ngoal = 0.5 0.5 0\n")
+    code, _, err = run(capsys, "plan", str(cfg))
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "base_joint/x, base_joint/y have none" in err and "two prismatic joints" in err
+    two_goals = ["--set", "goal=0.1 0.2"]
+    code, _, err = run(capsys, "plan", str(ROOT / "benchmarks" / "problems" / "two_link_urdf.cfg"), *two_goals)
+    assert code == 2 and "either goal (a state) or goal_position (a task point), not both" in err
+
+
+def test_npz_without_a_path_says_it_was_not_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import ompl_taskspace.plan as plan_module
+
+    class NoPath:
+        trajectory = None
+        solved = False
+
+        def summary(self) -> str:
+            return "no solution"
+
+    monkeypatch.setattr(plan_module, "plan", lambda *a, **k: NoPath())
+    stale = tmp_path / "old.npz"
+    stale.write_text("an earlier run's")
+    code, out, err = run(capsys, "plan", "pendulum", "--npz", str(stale))
+    assert code == 0 and "wrote" not in out
+    assert f"so {stale} was not written" in err
+
+
 def test_malformed_cfg_names_file_line_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "bad.cfg"
     cfg.write_text("[problem]\nname = arm\nn_links = -3\n")

@@ -420,3 +420,7 @@ def test_open_viewer_missing_file(tmp_path: Path) -> None:
     missing = tmp_path / "nothing.rrd"
     with pytest.raises(OmplTaskspaceError, match="nothing.rrd"):
         open_viewer(missing)
+    other = tmp_path / "robot.urdf"
+    other.write_text("<robot/>")
+    with pytest.raises(OmplTaskspaceError, match=r"a Rerun recording \(.rrd\), not a .urdf"):
+        open_viewer(other)

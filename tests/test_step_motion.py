@@ -89,12 +89,33 @@ def test_the_bound_is_reached_on_the_straight_two_link_arm() -> None:
     assert fastest == pytest.approx(bound, rel=1e-5)  # the sphere's far point
 
 
-@pytest.mark.parametrize("urdf", ["two_link", "slide_arm"])
+# a cart on a rail along x (Pinocchio's JointModelPX, whose name has no "Prismatic") carrying a 0.3 m arm
+RAIL = """<?xml version="1.0"?>
+<robot name="rail">
+  <link name="base"/>
+  <link name="cart"><inertial><mass value="2.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>
+    </inertial><collision><geometry><box size="0.1 0.1 0.05"/></geometry></collision></link>
+  <link name="arm"><inertial><origin xyz="0.15 0 0"/><mass value="0.5"/>
+    <inertia ixx="0.001" iyy="0.004" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.15 0 0" rpy="0 1.5708 0"/><geometry><cylinder radius="0.02" length="0.3"/></geometry>
+    </collision></link>
+  <link name="tip"/>
+  <joint name="rail" type="prismatic"><parent link="base"/><child link="cart"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="2" effort="20" velocity="1"/></joint>
+  <joint name="pivot" type="revolute"><parent link="cart"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="5" velocity="1"/></joint>
+  <joint name="tipj" type="fixed"><parent link="arm"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+URDFS = {"slide_arm": THREE_D, "rail": RAIL}
+
+
+@pytest.mark.parametrize("urdf", ["two_link", "slide_arm", "rail"])
 def test_no_point_moves_faster_than_the_bound(urdf: str, tmp_path: Path) -> None:
     path = TWO_LINK
-    if urdf == "slide_arm":
-        path = tmp_path / "slide_arm.urdf"
-        path.write_text(THREE_D)
+    if urdf in URDFS:
+        path = tmp_path / f"{urdf}.urdf"
+        path.write_text(URDFS[urdf])
     robot = load_urdf(path)
     speeds = np.array([d.velocity for d in robot.dofs])
     bound = robot.max_point_speed(speeds)
@@ -106,6 +127,20 @@ def test_no_point_moves_faster_than_the_bound(urdf: str, tmp_path: Path) -> None
         # points of the bounding spheres the bound is made of (they hold the geometry)
         fastest = max(fastest, _fastest_point(robot, q, qdot, rng))
     assert 0.3 * bound < fastest <= bound * (1 + 1e-6)
+
+
+def test_an_axis_aligned_slider_counts_as_linear_motion(tmp_path: Path) -> None:
+    """The rail alone at 1 m/s moves every point at 1 m/s (the bound was 0.303: its speed read as an angular rate
+    about the cart, its travel left out); the default task-space bounds of the tip reach over the rail's 2 m."""
+    from ompl_taskspace.spaces.task_space import FramePosition
+
+    path = tmp_path / "rail.urdf"
+    path.write_text(RAIL)
+    robot = load_urdf(path)
+    assert robot.max_point_speed([1.0, 0.0]) >= 1.0
+    assert robot.max_point_speed([1.0, 1.0]) >= 1.0 + 0.3
+    low, high = FramePosition(robot, "tip", (0, 1)).bounds
+    assert np.all(high >= 2.3) and np.all(low <= -2.3)
 
 
 def test_bad_speeds_are_refused() -> None:

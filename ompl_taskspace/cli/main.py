@@ -188,16 +188,21 @@ def cmd_plan(args: argparse.Namespace) -> int:
     written: list[str] = []
     if args.rrd:
         written.append(str(_write("--rrd", args.rrd, lambda: _write_replay(result, args.rrd, args.tree))))
+    unwritten = None
     if args.npz and result.trajectory is not None:
         traj = result.trajectory
         Path(args.npz).parent.mkdir(parents=True, exist_ok=True)
         written.append(str(_write("--npz", args.npz, lambda: traj.save(args.npz))))
+    elif args.npz:  # said, not silent: a file of an earlier run there is not this run's
+        unwritten = f"--npz: no path (not even an approximate one), so {args.npz} was not written"
     if args.json:
         print(json.dumps(result.as_json()))
     else:
         print(result.summary())
         for w in written:
             print(f"wrote {w}")
+    if unwritten:
+        print(unwritten, file=sys.stderr)
     return 0 if result.solved or not args.require_solution else 1
 
 

@@ -21,6 +21,7 @@ Pinocchio's ABA does not support them, so ``mode = dynamic`` needs them locked.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -203,6 +204,15 @@ def build(v: dict[str, Any]) -> Problem:
         dyn = ArticulatedDynamics(robot, v["integrator"], v["integration_step"], v["effort_limit"])
     else:
         dyn = KinematicJoints(robot, v["velocity_limit"])
+    unbounded = [d.name for d in robot.dofs if not d.wraps and not (math.isfinite(d.lower) and math.isfinite(d.upper))]
+    if unbounded:
+        raise InvalidValueError(
+            "robot",
+            spec,
+            f"position limits on every sliding joint: {', '.join(unbounded)} have none (a URDF planar joint's x "
+            "and y never do, and the urdf problem has no key to give them): model the base as two prismatic "
+            "joints with limits and a continuous joint",
+        )
     layout = StateLayout(
         robot.dofs, velocities=dynamic, velocity_limit=v["velocity_limit"], velocity_weight=v["velocity_weight"]
     )
@@ -225,6 +235,8 @@ def build(v: dict[str, Any]) -> Problem:
             raise InvalidValueError("task_axes", v["task_axes"], "letters among x, y, z, e.g. xy")
         ts = FramePosition(robot, v["frame"], ["xyz".index(c) for c in axes_txt])
     goal: StateGoal | TaskGoal
+    if v.get("goal_position") is not None and v.get("goal") is not None:
+        raise InvalidValueError("goal", v["goal"], "either goal (a state) or goal_position (a task point), not both")
     if v.get("goal_position") is not None:
         if ts is None:
             raise InvalidValueError("goal_position", v["goal_position"], "a task space: set frame = <link name> too")

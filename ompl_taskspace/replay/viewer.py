@@ -54,7 +54,7 @@ def open_viewer(path: str | Path, *, wait: float = 1.0) -> str:
         command that opens it.
 
     Raises:
-        InvalidValueError: ``path`` is not an existing file.
+        InvalidValueError: ``path`` is not an existing ``.rrd`` file.
     """
     p = Path(path).expanduser()
     if not p.is_file():
@@ -62,6 +62,10 @@ def open_viewer(path: str | Path, *, wait: float = 1.0) -> str:
             "replay file",
             str(p),
             "an existing .rrd file (write one with ompl_taskspace.replay.write_rrd or `ompl-taskspace plan ... --rrd FILE`)",
+        )
+    if p.suffix.lower() != ".rrd":
+        raise InvalidValueError(
+            "replay file", str(p), "a Rerun recording (.rrd), not a " + (p.suffix or "file without suffix")
         )
     p = p.resolve()
     how = f"open it with: rerun {shlex.quote(str(p))}"
