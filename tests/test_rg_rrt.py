@@ -19,8 +19,7 @@ import pytest
 from conftest import check_budget
 from control_setups import check_path, double_integrator, read_double_integrator
 from ompl import base as ob
-from ompl import control as oc
-from plain_setups import single_integrator
+from plain_setups import single_integrator, unit_disc
 
 from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
 from ompl_taskspace.planner_registry import make_planner
@@ -547,42 +546,11 @@ def test_a_slow_reachable_set_reads_the_termination_condition_inside_it(monkeypa
     assert planner.stats["expanded nodes"] >= 2 and planner.index.expanded[0]  # the start's set, built now
 
 
-def _disc_setup():
-    """A user's 2-D system whose propagator is defined on the valid states only (the unit disc): the speed
-    field sqrt(1 - |x|^2) raises a math domain error outside it."""
-    space = ob.RealVectorStateSpace(2)
-    b = ob.RealVectorBounds(2)
-    b.setLow(-1.0)
-    b.setHigh(1.0)
-    space.setBounds(b)
-    cspace = oc.RealVectorControlSpace(space, 2)
-    cb = ob.RealVectorBounds(2)
-    cb.setLow(-1.0)
-    cb.setHigh(1.0)
-    cspace.setBounds(cb)
-    ss = oc.SimpleSetup(cspace)
-    si = ss.getSpaceInformation()
-
-    def propagate(s, c, d, r):
-        speed = math.sqrt(1.0 - s[0] * s[0] - s[1] * s[1])
-        r[0] = s[0] + speed * c[0] * d
-        r[1] = s[1] + speed * c[1] * d
-
-    ss.setStatePropagator(propagate)
-    ss.setStateValidityChecker(lambda s: si.satisfiesBounds(s) and s[0] ** 2 + s[1] ** 2 < 0.95)
-    si.setPropagationStepSize(0.05)
-    si.setMinMaxControlDuration(1, 10)
-    start, goal = space.allocState(), space.allocState()
-    start[0], start[1], goal[0], goal[1] = -0.5, 0.0, 0.5, 0.3
-    ss.setStartAndGoalStates(start, goal, 0.05)
-    return ss
-
-
 def test_the_duration_probe_skips_states_where_the_propagator_raises():
     """The reachable-set duration is measured from states drawn in the bounds, valid or not; a propagation
     that raises there counts as one that reached no finite state (before: the setup raised the user's
     ValueError, outside solve's crash guard, and ended an ompl.tools.Benchmark)."""
-    ss = _disc_setup()
+    ss = unit_disc()
     planner = RGRRT(ss.getSpaceInformation(), RGRRTOptions(seed=1))
     assert _solve(ss, planner) == ob.PlannerStatus.EXACT_SOLUTION
     assert planner.duration_probe is not None and planner.duration_probe["steps"] >= 1
