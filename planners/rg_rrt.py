@@ -965,7 +965,9 @@ class RGRRT(TreePlanner):
                     return found
         except PropagationInterrupted:
             self._log_cut(node, lo, len(U))
-            if own and lo == 0:
+            # no point of the node stored yet (with path points the table is written as they are added; without,
+            # a set is only interrupted while it propagates, before its points are added)
+            if own and lo == 0 and node not in self._paths:
                 self.index.mark_unexpanded(node)
         finally:
             sysm.interrupt = outer
