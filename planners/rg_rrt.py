@@ -68,7 +68,12 @@ now does the same within its rule: a goal sample whose nearest entry is a node g
 ``goal_refill`` random controls (uniform in the control box, their points along the path added to
 the node's reachable set, the same propagations as a node's own control) and is decided again;
 it is rejected only if the node is still nearer. Uniform samples are not refilled (they are the
-rule's saving).
+rule's saving), but for one case: a tree in which no node has an unused valid reachable point rejects
+every sample, and there every sample refills its nearest node the same way (a random extension, as
+``control::RRT`` makes) until a node has points again. An rg-family double integrator boxed in by walls
+(member 1013, ``tests/test_rg_rrt.py::test_a_tree_boxed_in_by_walls_grows_again_from_random_extensions``)
+had stalled there for a whole 60 s run with 47 nodes: goal refills alone give the node nearest the goal
+controls that lead away from it. With ``goal_refill = 0`` such a tree stops with a warning.
 
 Lazy reachable sets (``lazy_reachable``, off by default). A node's set can instead be built only
 when a sample first has the node as its nearest entry (the nodes no sample comes near never pay
@@ -242,6 +247,7 @@ PLANNER_COUNTERS = (
     "extension steps",
     "expanded nodes",
     "goal refills",
+    "exhausted refills",
     "reused path states",
     "known extension stops",
     "set propagations",
@@ -343,8 +349,9 @@ class RGRRTOptions:
             node is added. False (the default): see "Lazy reachable sets" in the module docstring.
         goal_refill: Random controls a node gets when a goal sample would be rejected by it
             (their reachable points are added to the node's set and the sample is decided again;
-            once per goal sample). 0: goal samples are rejected like any other (the thesis's rule;
-            the default before). See "Goal samples" in the module docstring.
+            once per goal sample; any sample's nearest node gets them in a tree with no unused valid
+            reachable point). 0: goal samples are rejected like any other (the thesis's rule; the default
+            before), and a tree without points stops. See "Goal samples" in the module docstring.
         batch_size: Samples drawn and tested per vectorised batch (the decisions do not depend
             on it; only the random stream's chunking does).
         record_samples: Keep every sample and its fate in :attr:`RGRRT.samples` (for tests and
@@ -572,6 +579,7 @@ class RGRRT(TreePlanner):
         self._durations()
         self.index = ReachabilityIndex(self.metric, sysm.control_dim)
         self.pending = PendingSamples(self.index)
+        self._pending_goal = np.zeros(0, dtype=bool)  # which pending samples are goal samples
         self.tree = Tree(sysm.dim, sysm.control_dim, 1024)
         # path points: reachable id -> its control's slot in the owner's set; node -> its (steps, k) ids
         self._slot: list[int] = []
@@ -816,32 +824,38 @@ class RGRRT(TreePlanner):
         stats = self.stats
         timing = self.timing
         record = self.options.record_samples
-        # goal samples give their nearest node new random controls (goal_refill): the tree can still grow
-        # when no node has a reachable point left, as control::RRT's does from its goal samples
-        refills = self.options.goal_refill > 0 and self.options.goal_bias > 0 and self._goal_sampler is not None
+        # with no unused valid reachable point in the tree the rule rejects every sample (the nearest entry of
+        # each is a node): then every sample, not only the goal samples, gives its nearest node goal_refill new
+        # random controls and is decided again, a random extension as control::RRT makes, until a node has
+        # points again (a tree boxed in by walls stalled for a whole run without it)
         told = False
         while solution < 0 and not ptc():
-            if self.index.active_reachable == 0 and self.index.unexpanded == 0 and not told:
-                # the nearest entry of any sample is a node: every uniform sample is rejected until ptc
+            exhausted = self.index.active_reachable == 0 and self.index.unexpanded == 0
+            if exhausted and not told:
                 told = True
-                if not refills:
+                if self.options.goal_refill == 0:
                     log.warning(
                         "%s: no tree node has an unused valid reachable point (every reachable-set control "
                         "leaves the valid states, or all were used), so every sample would be rejected; "
-                        "stopping. Try shorter reachable_steps or more controls (grid_points, sampled_controls)",
+                        "stopping. Try shorter reachable_steps or more controls (grid_points, sampled_controls), "
+                        "or goal_refill >= 1",
                         self.getName(),
                     )
                     break
                 log.info(
-                    "%s: no tree node has an unused valid reachable point; the tree grows from goal samples "
-                    "alone (goal_refill) until one does. Shorter reachable_steps or more controls (grid_points, "
-                    "sampled_controls) may help",
+                    "%s: no tree node has an unused valid reachable point; every sample gives its nearest node "
+                    "new random controls (goal_refill) until one has. Shorter reachable_steps or more controls "
+                    "(grid_points, sampled_controls) may help",
                     self.getName(),
                 )
             if len(pending) == 0:
                 batch, goal_picks = self._draw(self.options.batch_size)
                 t0 = time.perf_counter()
-                pending.fill(batch, goal_picks if self.options.goal_refill > 0 else None)
+                self._pending_goal = goal_picks  # which pending samples are goal samples (the refill counters)
+                if self.options.goal_refill == 0:
+                    pending.fill(batch, None)
+                else:
+                    pending.fill(batch, np.ones_like(goal_picks) if exhausted else goal_picks)
                 timing["nearest neighbour"] += time.perf_counter() - t0
             if self._unchecked:
                 self._confirm_pending()
@@ -873,9 +887,11 @@ class RGRRT(TreePlanner):
                 # the sample's nearest entry is a node without its set: build it, decide again
                 solution = self._expand(lazy)
             elif lazy >= 0:
-                # a goal sample the node would reject: new random controls for the node, decide again
+                # a goal sample the node would reject (any sample, in a tree without points): new random
+                # controls for the node, decide again
                 pending.retry[j] = False
-                stats["goal refills"] += 1
+                is_goal = j >= len(self._pending_goal) or bool(self._pending_goal[j])
+                stats["goal refills" if is_goal else "exhausted refills"] += 1
                 U = self.control_rng.uniform(
                     sysm.control_low, sysm.control_high, size=(self.options.goal_refill, sysm.control_dim)
                 )

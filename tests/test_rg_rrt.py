@@ -170,12 +170,13 @@ def test_by_default_a_large_control_box_gives_each_node_a_bounded_random_set_of_
 
 def test_corner_subsets_keep_the_invariants_on_a_hand_built_double_integrator():
     """``corners = 2`` on a user's 2-D double integrator: every reachable point is si.propagate of its
-    owner with its control (a corner) and duration; the path re-propagates; same seed, same tree."""
+    owner with its control (a corner) and duration; the path re-propagates; same seed, same tree. (No refills:
+    they add random controls of the whole box, which a tree whose points are all used gets.)"""
     trees = []
     for _ in range(2):
         ss, goal = double_integrator()
         si = ss.getSpaceInformation()
-        planner = RGRRT(si, RGRRTOptions(seed=7, corners=2))
+        planner = RGRRT(si, RGRRTOptions(seed=7, corners=2, goal_refill=0))
         ss.setPlanner(planner)
         ss.setup()
         ss.solve(check_budget(3000))
@@ -447,19 +448,31 @@ def test_a_tree_without_valid_reachable_points_stops_with_a_warning(caplog):
     assert planner.tree_size > 1
 
 
-def test_a_tree_without_valid_reachable_points_grows_from_its_goal_samples(caplog):
-    """The same corners with goal refills (the default): a goal sample gives its nearest node random controls
-    from the whole box, some small enough to stay valid, so the planner goes on (as control::RRT's goal
-    samples do) instead of stopping at once."""
+def test_a_tree_without_valid_reachable_points_grows_from_its_samples(caplog):
+    """The same corners with refills (the default goal_refill = 1): in a tree without an unused valid point every
+    sample gives its nearest node random controls from the whole box, some small enough to stay valid, so the
+    planner goes on (a random extension, as control::RRT makes) instead of stopping at once; once nodes have
+    points again only goal samples are refilled."""
     ss, _ = double_integrator(speed_limit=0.08)
     planner = make_planner("rgrrt", ss, {"seed": str(SEED), "reachable_steps": "2"})
     with caplog.at_level("INFO", logger="ompl_taskspace.planners"):
         _solve(ss, planner, 5000)
-    assert any("grows from goal samples alone" in r.getMessage() for r in caplog.records)
+    assert any("every sample gives its nearest node new random controls" in r.getMessage() for r in caplog.records)
     assert not any(
         r.levelname == "WARNING" and "unused valid reachable point" in r.getMessage() for r in caplog.records
     )
-    assert planner.stats["goal refills"] > 0 and planner.tree_size > 1
+    assert planner.stats["exhausted refills"] > 0 and planner.tree_size > 1
+
+
+def test_a_tree_boxed_in_by_walls_grows_again_from_random_extensions():
+    """rg-family double integrator 1013 on the seed of its stalled evaluation run: its 47 nodes used every valid
+    reachable point, and goal refills alone (new controls for the node nearest the goal, which lead away from
+    it) never gave a uniform sample a point again: 3488887 of 3488933 samples rejected in 60 s. Refills from
+    every sample in that state free the tree; it solves within the budget."""
+    ss = make_setup(make_problem("rg-family", {"class": "double_integrator", "member": 1013}))
+    planner = make_planner("rgrrt", ss, {"seed": "761454669"})
+    assert _solve(ss, planner, 400_000) == ob.PlannerStatus.EXACT_SOLUTION
+    assert planner.stats["exhausted refills"] > 0
 
 
 def test_a_new_goal_is_measured_on_the_existing_tree():
