@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         settle = statistics.median(slowed) if slowed else None
         ratio = chain / settle if chain is not None and settle else None
         slow = statistics.median(slow_chain[course]) if slow_chain.get(course) else None
-        if fast:
+        if fast:  # the median speed's own bootstrap interval: its ratio to the constant 1
             _, s_lo, s_hi = ratio_interval(fast, [1.0])
         if ratio is not None and fast and slowed:
             _, r_lo, r_hi = ratio_interval(fast, slowed)

@@ -556,9 +556,12 @@ def spread_duration(
     extent = float(np.median(embedding.distance(A, B)))
     X = low + rng.random((probes, len(low))) * span
     U = np.array([u[rng.integers(len(u))] for u in (controls.draw(rng) for _ in range(probes))])
+    counted = getattr(system, "propagations", None)
     try:
         Y = system.propagate_batch(X, U)
     except Exception:  # a propagator defined on the valid states only: probe the states one by one
+        if counted is not None:  # the batch that raised counted its rows already; each is counted again below
+            system.propagations = counted
         Y = np.stack([_probe(system, x, u) for x, u in zip(X, U, strict=True)])
     d = embedding.distance(Y, X)
     d = d[np.isfinite(d)]

@@ -802,6 +802,7 @@ class RGRRT(TreePlanner):
             if self.tree_size:
                 self.goal_dist.view[:] = self._goal_batch(self.X.view)
             self.pending.fill(np.zeros((0, sysm.dim)))
+            self._pending_goal = np.zeros(0, dtype=bool)
         solution = -1
         for x0 in self.new_start_states():
             if not sysm.is_valid(x0):
@@ -890,8 +891,7 @@ class RGRRT(TreePlanner):
                 # a goal sample the node would reject (any sample, in a tree without points): new random
                 # controls for the node, decide again
                 pending.retry[j] = False
-                is_goal = j >= len(self._pending_goal) or bool(self._pending_goal[j])
-                stats["goal refills" if is_goal else "exhausted refills"] += 1
+                stats["goal refills" if self._pending_goal[j] else "exhausted refills"] += 1
                 U = self.control_rng.uniform(
                     sysm.control_low, sysm.control_high, size=(self.options.goal_refill, sysm.control_dim)
                 )

@@ -463,7 +463,7 @@ class Robot:
         travel = np.zeros(model.njoints)  # how far a prismatic joint moves its child from the origin
         for jid in range(1, model.njoints):
             joint = model.joints[jid]
-            kind = joint.shortname()
+            kind = _joint_kind(joint.shortname())  # PX, PY, PZ are prismatic too ("Prismatic" is not in their name)
             if joint.nv == 0:  # a mimic joint: its leader's motion times the multiplier, counted as either kind
                 leader, multiplier, offset = mimic.get(names[jid], ("", 1.0, 0.0))
                 lid = names.index(leader) if leader in names else 0
@@ -472,11 +472,11 @@ class Robot:
                 travel[jid] = abs(multiplier) * travel[lid] + abs(offset) if lid and travel[lid] else 0.0
                 continue
             v = speeds[joint.idx_v : joint.idx_v + joint.nv]
-            if _joint_kind(kind) == "prismatic":  # PX, PY, PZ and PrismaticUnaligned (not "Prismatic" by name)
+            if kind == "prismatic":
                 linear[jid] = float(v[0])
                 lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
                 travel[jid] = max(abs(lo), abs(hi))
-            elif _joint_kind(kind) == "planar":
+            elif kind == "planar":
                 linear[jid], angular[jid] = math.hypot(v[0], v[1]), float(v[2])
                 lo = np.abs(model.lowerPositionLimit[joint.idx_q : joint.idx_q + 2])
                 hi = np.abs(model.upperPositionLimit[joint.idx_q : joint.idx_q + 2])
