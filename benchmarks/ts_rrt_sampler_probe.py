@@ -102,12 +102,21 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
             "follow_fraction": "1",
         },
     ),
+    # round 10 (constricted): trees grown in turn (planners/ts_rrt.py, "Restarts")
+    "free + clearance + fold + goal visibility + 2 trees": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true", "trees": "2"},
+    ),
+    "free + clearance + fold + goal visibility + 3 trees": (
+        {"task_sampler": "free"},
+        {"null_space": "clearance", "fold_fraction": "0.5", "goal_visibility": "true", "trees": "3"},
+    ),
 }
 #: TSRRT's parameters of every variant beneath its own: fold moves, restarts and goal visibility off unless the variant
 #: names them (the corridor's TSRRT defaults since round 7 and 8 are fold_fraction = 0.5 and restart_patience = 500,
-#: the constricted problem's since round 8 fold_fraction = 0.5 and goal_visibility = true; the earlier variants are the
-#: planners they were)
-BENEATH: dict[str, str] = {"fold_fraction": "0", "restart_patience": "0", "goal_visibility": "false"}
+#: the constricted problem's since round 8 fold_fraction = 0.5 and goal_visibility = true, since round 10 trees = 2; the
+#: earlier variants are the planners they were)
+BENEATH: dict[str, str] = {"fold_fraction": "0", "restart_patience": "0", "goal_visibility": "false", "trees": "1"}
 #: the counters written per run
 COUNTERS = (
     "blocked commands",

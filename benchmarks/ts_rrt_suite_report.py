@@ -3,7 +3,8 @@
 Reads what ``ompl-taskspace bench`` wrote for ``ts_rrt_scene_suite.cfg`` (TSRRT on the 100
 evaluation scenes of the ``arm-scene`` suite), ``ts_rrt_scene_suite_baselines.cfg`` (TSRRT, RRT,
 KPIECE1, EST on 20 of them), ``ts_rrt_corridor.cfg``, ``ts_rrt_corridor_confirm.cfg`` (the corridor's TSRRT
-once more on fresh run seeds) and ``ts_rrt_constricted.cfg`` (OMPL's PlanarManipulator problems): each benchmark's ``summary.json`` (the experiments and their swept
+once more on fresh run seeds), ``ts_rrt_constricted.cfg`` and ``ts_rrt_constricted_confirm.cfg`` (likewise; OMPL's
+PlanarManipulator problems): each benchmark's ``summary.json`` (the experiments and their swept
 values) and the OMPL log of every experiment (one row per run, with the planner's counters). It
 writes ``benchmarks/results/ts_rrt_suite_report.md``:
 
@@ -47,6 +48,7 @@ SUITES = (
     "ts_rrt_corridor",
     "ts_rrt_corridor_confirm",
     "ts_rrt_constricted",
+    "ts_rrt_constricted_confirm",
 )
 #: OMPL's status enum index of an exact solution (the log's ``status|...`` line)
 EXACT_STATUS = 6
@@ -265,7 +267,7 @@ def targets(loaded: dict[str, tuple[dict[str, Any], list[Run]]]) -> list[str]:
             rows.append(
                 ("suite: median nodes(1500) <= 2 x nodes(10)", f"{_fmt(nb, 5)} vs 2 x {_fmt(ns, 5)}", nb <= 2 * ns)
             )
-    for name in ("ts_rrt_corridor", "ts_rrt_corridor_confirm", "ts_rrt_constricted"):
+    for name in ("ts_rrt_corridor", "ts_rrt_corridor_confirm", "ts_rrt_constricted", "ts_rrt_constricted_confirm"):
         if name in loaded:
             cells = {n: rs for (p, n, _), rs in groups(loaded[name][1]).items() if p == "TSRRT"}
             judged = [(n, *rate(rs)) for n, rs in sorted(cells.items())]

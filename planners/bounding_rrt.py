@@ -369,10 +369,11 @@ class BoundingRRT(TreePlanner):
             return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
         self._threshold = float(goal.getThreshold())
         self._goal = self.goal_distance_fn()
-        if goal is not self._goal_seen:  # a new goal (ss.setGoal): the tree's distances are stale
-            self._goal_seen = goal
-            if self.tree_size:
-                self._remeasure()
+        # a tree grown before this solve is measured again: a new goal (ss.setGoal), or the same goal object
+        # changed in place (a user's own region), makes its distances and its goal node stale
+        new_goal, self._goal_seen = goal is not self._goal_seen, goal
+        if self.tree_size:
+            self._remeasure(new_goal)
         solution = self._goal_node
         for x0 in self.new_start_states():
             if not sysm.is_valid(x0):
@@ -523,13 +524,16 @@ class BoundingRRT(TreePlanner):
                 self._expand(node)
         return node
 
-    def _remeasure(self) -> None:
-        """Every node's goal distance against the current goal; the goal node is one of the new goal.
+    def _remeasure(self, new_goal: bool = True) -> None:
+        """Every node's goal distance against the goal as it is now; the goal node is one of that goal.
 
         A node that lay in the old goal was never expanded (a goal node ends the search); outside
-        the new goal it gets its reachable set now, as it would have when it was added.
+        the new goal it gets its reachable set now, as it would have when it was added. Nothing changes
+        when the goal is the same object and every distance is the same.
         """
         d = np.array([float(self._goal(x)) for x in self.X.view], dtype=float)
+        if not new_goal and np.array_equal(d, self.goal_dist.view):
+            return
         self.goal_dist.view[:] = d
         inside = np.flatnonzero(d <= self._threshold)
         self._goal_node = int(inside[0]) if inside.size else -1

@@ -797,10 +797,17 @@ class RGRRT(TreePlanner):
         except PlannerError as exc:
             log.error("%s", exc)
             return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
-        if goal is not self._goal_seen:  # a new goal: re-measure the tree, forget pending samples
-            self._goal_seen = goal
-            if self.tree_size:
-                self.goal_dist.view[:] = self._goal_batch(self.X.view)
+        # a tree grown before this solve is measured again: a new goal (ss.setGoal), or the same goal object changed
+        # in place (GoalState.setState, GoalStates.addState, a user's own region), makes its distances stale; then
+        # the pending samples are forgotten too
+        changed = goal is not self._goal_seen
+        self._goal_seen = goal
+        if self.tree_size:
+            fresh = np.asarray(self._goal_batch(self.X.view), dtype=float)
+            if changed or not np.array_equal(fresh, self.goal_dist.view):
+                self.goal_dist.view[:] = fresh
+                changed = True
+        if changed:
             self.pending.fill(np.zeros((0, sysm.dim)))
             self._pending_goal = np.zeros(0, dtype=bool)
         solution = -1

@@ -224,6 +224,15 @@ One iteration (``ptc`` is checked before every controller command):
    tell the two apart. With goal visibility the planner can: ``hidden_patience = h > 0`` (default 0: off)
    sets the tree aside, as above, once ``h 2^k`` goal samples in a row were seen by no node of it (the
    counter ``hidden samples`` counts them), and a goal sample that some node sees starts the count again.
+   A restart throws the tree's work away, and neither rule tells a trapped tree from one that is slow on the
+   right way. With ``trees = k > 1`` (default 1) the planner grows ``k`` trees from the same start states *in
+   turn* instead, one iteration each (iteration ``i`` grows tree ``i mod k``; each with its own dynamic
+   domains, failure regions and restart rule), and stops when any of them reaches the goal: a portfolio of
+   ``k`` runs on one random stream. A run trapped with probability ``q`` leaves all ``k`` trapped with about
+   ``q^k`` at ``k`` times the cost of one tree's iterations, which pays where the trap, not the budget, is
+   what is left (OMPL's constricted problem at N = 100: docs/experiments.md E1, round 10). The planner's
+   :attr:`tree` (its arrays, ``PlannerData``, the replay) is the tree that solved or, unsolved, the one
+   holding the node nearest the goal; :attr:`forest` holds all of them.
 6. A node inside the goal region ends the search with an exact solution; on timeout the node
    nearest the goal is returned as an approximate one.
 
@@ -421,6 +430,8 @@ class TSRRTOptions:
             from the start states, ``hidden_patience * 2^k`` with ``k`` the restarts made (module docstring,
             "Restarts": a tree none of whose hands ever came in sight of the goal went round the obstacles the
             wrong way); 0 turns it off (the default).
+        trees: Number of trees grown in turn from the start states, one iteration each (module docstring,
+            "Restarts": a portfolio against a tree trapped on the wrong way round); 1 (the default) grows one.
         window_fraction: Probability that an extension moves only a random *joint window*, the
             last ``L`` of the ``n_q`` joint coordinates with ``L`` uniform in ``p + 1 .. n_q``
             (the others held), instead of the controller's all-joint command [-]; needs a
@@ -497,6 +508,7 @@ class TSRRTOptions:
     fold_on_block: float = 0.0
     restart_patience: int = 0
     hidden_patience: int = 0
+    trees: int = 1
     window_fraction: float = 0.5
     window_retries: int | None = 1
     follow_fraction: float = 0.0
@@ -550,6 +562,8 @@ class TSRRTOptions:
             and self.hidden_patience >= 0
         ):
             raise InvalidValueError("hidden_patience", self.hidden_patience, "an integer >= 0 (0: off)")
+        if not (isinstance(self.trees, int) and not isinstance(self.trees, bool) and self.trees >= 1):
+            raise InvalidValueError("trees", self.trees, "an integer >= 1 (1: one tree)")
         if not (0.0 <= self.window_fraction <= 1.0):
             raise InvalidValueError("window_fraction", self.window_fraction, "a probability in [0, 1]")
         if self.window_retries is not None and not (
@@ -732,6 +746,11 @@ class TSRRT(TreePlanner):
                 f"the task space '{self.task_space.name}' has n_q = {self.task_space.n_q} position "
                 f"coordinates but the state has only {sysm.dim}"
             )
+        if self.options.trees > 1 and not self._trees_supported:
+            raise PlannerError(
+                f"{self.getName()}: trees = {self.options.trees} is not supported by {type(self).__name__} "
+                "(its search nodes are indexed beside the tree); use trees = 1"
+            )
         if self.controller is None:
             self.controller = KinematicTaskController.from_space_information(
                 self.si, self._memo_task, self.options.controller_options(), clearance=self.clearance
@@ -787,6 +806,67 @@ class TSRRT(TreePlanner):
         self._tree_best = math.inf  # the tree's best goal distance at its last progress (restarts)
         self._tree_start = self._progress_at = int(self.stats.get("iterations", 0))
         self._hidden_run = 0  # goal samples in a row that no node of this tree saw (hidden_patience)
+        self._forest: list[dict[str, Any] | None] = []  # trees grown in turn (``trees``): None at the active one
+        self._active = 0
+
+    # ----------------------------------------------------------------- trees in turn
+    #: What each tree of :attr:`forest` has of its own (module docstring, "Restarts"); the rest is the planner's.
+    _TREE_ATTRS = (
+        "tree",
+        "nn",
+        "domain",
+        "blocks",
+        "_fail_from",
+        "_fail_to",
+        "_fail_radius",
+        "_tree_best",
+        "_progress_at",
+        "_tree_start",
+        "_hidden_run",
+    )
+    #: Whether a subclass keeps no per-node state beyond :data:`_TREE_ATTRS` (``trees > 1`` allowed).
+    _trees_supported = True
+
+    @property
+    def forest(self) -> list[Tree]:
+        """Every tree grown (``trees``; the active one, :attr:`tree`, among them in its place)."""
+        if not self._forest:
+            return [] if self.tree is None else [self.tree]
+        return [self.tree if saved is None else saved["tree"] for saved in self._forest]
+
+    def _switch_tree(self, j: int) -> None:
+        """Make tree ``j`` of the forest the active one (its arrays become the planner's; no forest: nothing)."""
+        if not self._forest or j == self._active:
+            return
+        self._forest[self._active] = {a: getattr(self, a) for a in self._TREE_ATTRS}
+        saved = self._forest[j]
+        assert saved is not None
+        for a, value in saved.items():
+            setattr(self, a, value)
+        self._forest[j] = None
+        self._active = j
+
+    def _plant_forest(self) -> None:
+        """Grow the other ``trees - 1`` trees from the active tree's roots (the first solve after a clear)."""
+        k = self.options.trees
+        roots = np.flatnonzero(self.parent.view < 0)
+        starts = [(self.X[i].copy(), self.nn.points[i].copy(), float(self.goal_dist[i])) for i in roots]
+        keep = {a: getattr(self, a) for a in self._TREE_ATTRS}
+        shared = (self.timing, self._goal_seen, self._set_aside, self._first_refusal)
+        forest: list[dict[str, Any] | None] = [None]
+        for _ in range(k - 1):
+            self._reset_tree()
+            for x, y, d in starts:
+                self._add_node(x, y, -1, None, 0, d)
+            forest.append({a: getattr(self, a) for a in self._TREE_ATTRS})
+        for a, value in keep.items():
+            setattr(self, a, value)
+        self.timing, self._goal_seen, self._set_aside, self._first_refusal = shared
+        self._forest, self._active = forest, 0
+
+    def _each_tree(self) -> range:
+        """The forest's tree indices (``range(1)`` with one tree); :meth:`_switch_tree` to visit each."""
+        return range(len(self._forest) or 1)
 
     # ----------------------------------------------------------------- tree
     def tree_task_points(self) -> FloatArray:
@@ -827,9 +907,10 @@ class TSRRT(TreePlanner):
             aside = (float(tree.goal_dist[node]), *tree.path_to(node))
         roots = np.flatnonzero(self.parent.view < 0)
         starts = [(self.X[i].copy(), self.nn.points[i].copy(), float(self.goal_dist[i])) for i in roots]
-        timing, goal_seen = self.timing, self._goal_seen
+        timing, goal_seen, forest, active = self.timing, self._goal_seen, self._forest, self._active
         self._reset_tree()
         self.timing, self._goal_seen, self._set_aside = timing, goal_seen, aside
+        self._forest, self._active = forest, active
         self.stats["restarts"] += 1
         for x, y, d in starts:
             self._add_node(x, y, -1, None, 0, d)
@@ -1074,11 +1155,15 @@ class TSRRT(TreePlanner):
         by_state = self.goal_distance_fn()
         return (lambda x, y: by_state(x)), threshold
 
-    def _remeasure(self) -> None:
-        """Every node's goal distance against the current goal (after ``setGoal`` between solves)."""
+    def _remeasure(self) -> bool:
+        """Every node's goal distance against the goal as it is now (at each solve); whether any changed."""
         dist = self._dist
         X, Y = self.X.view, self.nn.points.view
-        self.goal_dist.view[:] = [dist(X[i], Y[i]) for i in range(len(X))]
+        fresh = np.array([dist(X[i], Y[i]) for i in range(len(X))], dtype=float)
+        changed = not np.array_equal(fresh, self.goal_dist.view)
+        if changed:
+            self.goal_dist.view[:] = fresh
+        return changed
 
     def _sample_task(self) -> FloatArray:
         """A task-space sample: a goal point with probability ``goal_bias``, else uniform in the bounds.
@@ -1123,24 +1208,33 @@ class TSRRT(TreePlanner):
         self._scratch = sysm.space.allocState()
         dist, threshold = self._goal_functions(goal)
         self._dist, self._threshold = dist, threshold
-        if goal is not self._goal_seen:  # a new goal (ss.setGoal): the tree's distances are stale
-            self._goal_seen = goal
-            self._set_aside, self._tree_best = None, math.inf  # (measured against the old goal)
-            if self.tree_size:
-                self._remeasure()
+        # a tree grown before this solve is measured again: a new goal (ss.setGoal), or the same goal object
+        # changed in place (GoalState.setState, GoalStates.addState, a user's own region), makes its distances stale
+        new_goal, self._goal_seen = goal is not self._goal_seen, goal
+        for j in self._each_tree():
+            self._switch_tree(j)
+            if (self._remeasure() if self.tree_size else False) or new_goal:
+                self._set_aside, self._tree_best = None, math.inf  # (measured against the old goal)
         project = self._memo_task.project
-        for x0 in self.new_start_states():
-            y0 = np.asarray(project(x0), dtype=float)
-            self._add_node(x0, y0, -1, None, 0, dist(x0, y0))
+        new_starts = [(x0, np.asarray(project(x0), dtype=float)) for x0 in self.new_start_states()]
+        for j in self._each_tree():  # every tree grows from every start
+            self._switch_tree(j)
+            for x0, y0 in new_starts:
+                self._add_node(x0, y0, -1, None, 0, dist(x0, y0))
         if self.tree_size == 0:
             log.error("%s: there are no valid initial states", self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        if self.options.trees > 1 and not self._forest:
+            self._plant_forest()
         log.info("%s: starting planning with %d states already in the tree", self.getName(), self.tree_size)
         solution = self._first_in_goal()
         rng = self.rng
         timing = self.timing
+        turns = len(self._forest)
         while solution < 0 and not ptc():
             self.stats["iterations"] += 1
+            if turns:  # trees in turn (module docstring, "Restarts")
+                self._switch_tree(self.stats["iterations"] % turns)
             if self._restart_on and self._stalled():  # no progress for long: a new tree (module docstring)
                 self._restart()
             if self.config_fraction > 0 and rng.random() < self.config_fraction:
@@ -1180,6 +1274,8 @@ class TSRRT(TreePlanner):
                 self.stats["reassigned samples"] += 1
                 i_near = i_open
             solution = self._extend(i_near, y_rand, ptc)
+        if solution < 0 and self._forest:
+            self._nearest_tree()
         status = self._finish_best(solution)
         timing["total"] += time.perf_counter() - t_start
         self._sync_counters()
@@ -1191,13 +1287,36 @@ class TSRRT(TreePlanner):
                 commands,
                 f" (the first: {self._first_refusal})" if self._first_refusal else "",
             )
-        log.info("%s: created %d states (%d iterations)", self.getName(), self.tree_size, self.stats["iterations"])
+        if self._forest:
+            log.info(
+                "%s: created %d states in %d trees (%d iterations)",
+                self.getName(),
+                sum(len(t) for t in self.forest),
+                len(self._forest),
+                self.stats["iterations"],
+            )
+        else:
+            log.info("%s: created %d states (%d iterations)", self.getName(), self.tree_size, self.stats["iterations"])
         return status
 
     def _first_in_goal(self) -> int:
-        d = self.goal_dist.view
-        hits = np.flatnonzero(d <= self._threshold)
-        return int(hits[0]) if hits.size else -1
+        """The first node in the goal (of the first tree holding one, made the active tree), or -1."""
+        for j in self._each_tree():
+            self._switch_tree(j)
+            hits = np.flatnonzero(self.goal_dist.view <= self._threshold)
+            if hits.size:
+                return int(hits[0])
+        return -1
+
+    def _nearest_tree(self) -> None:
+        """Make the tree whose motions end nearest the goal the active one (an unsolved forest's answer)."""
+        best, best_j = math.inf, self._active
+        for j in self._each_tree():
+            self._switch_tree(j)
+            node = self._the_tree().nearest_to_goal()
+            if node >= 0 and float(self.goal_dist[node]) < best:
+                best, best_j = float(self.goal_dist[node]), j
+        self._switch_tree(best_j)
 
     def _sync_counters(self) -> None:
         assert self.system is not None

@@ -458,6 +458,8 @@ class KinodynamicTSRRT(TSRRT):
             as long as each came nearer the goal (module docstring; 1: one horizon).
     """
 
+    _trees_supported = False  # its search nodes are indexed beside the tree (TSRRTOptions.trees)
+
     def __init__(
         self,
         si: Any,

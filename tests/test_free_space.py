@@ -175,7 +175,7 @@ def test_problems_give_the_callbacks():
     assert planner.options.fold_fraction == 0.5 and planner.options.restart_patience == 500
     constricted = make_setup(make_problem("constricted", {"n_links": "12"}))
     assert constricted.problem.extras[PROBLEM_DEFAULTS] == CONSTRICTED_TSRRT_DEFAULTS
-    assert CONSTRICTED_TSRRT_DEFAULTS == {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "goal_visibility": True}
+    assert CONSTRICTED_TSRRT_DEFAULTS == {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "goal_visibility": True, "trees": 2}
     planner = make_planner("tsrrt", constricted, {"seed": "1"})
     assert planner.options.fold_fraction == 0.5 and planner.options.goal_visibility
     assert planner.options.goal_waypoints == 0 and planner.options.restart_patience == 0
@@ -228,7 +228,7 @@ def test_free_samples_and_clearance_solve_a_constricted_seed_that_neither_alone_
     results = {}
     for sampler, null_space in (("free", "clearance"), ("free", "none"), ("uniform", "clearance")):
         setup = make_setup(make_problem("constricted", {"n_links": "50", "task_sampler": sampler}))
-        params = {"seed": "6", "null_space": null_space, "fold_fraction": "0", "goal_visibility": "false"}
+        params = {"seed": "6", "null_space": null_space, "fold_fraction": "0", "goal_visibility": "false", "trees": "1"}
         planner = make_planner("tsrrt", setup, params)  # round 5's planner (the constricted defaults since round 8 off)
         setup.setPlanner(planner)
         setup.solve(check_budget(900))

@@ -100,7 +100,7 @@ def test_goal_waypoints_solve_a_constricted_seed_that_goal_visibility_alone_does
     setup = make_setup(make_problem("constricted", {"n_links": "50"}))
     solved = {}
     for k in ("32", "0"):
-        params = {"seed": "1", "fold_fraction": "0.5", "goal_visibility": "true", "goal_waypoints": k}
+        params = {"seed": "1", "fold_fraction": "0.5", "goal_visibility": "true", "goal_waypoints": k, "trees": "1"}
         planner = _grow(setup, params, 3400)
         solved[k] = setup.haveExactSolutionPath()
         if k == "32":

@@ -143,7 +143,7 @@ def test_a_disc_hides_the_segments_that_pass_within_its_radius_and_the_margin():
 
 def test_goal_visibility_filters_the_goal_samples_alone(constricted20):
     setup = make_setup(constricted20)
-    params = {"seed": "3", "goal_visibility": "true", "goal_bias": "0.5"}
+    params = {"seed": "3", "goal_visibility": "true", "goal_bias": "0.5", "trees": "1"}  # one tree (round 10's 2 off)
     planner = make_planner("tsrrt", setup, params)
     visible = planner.task_visible
     chosen = []

@@ -83,6 +83,13 @@ _DOCS = {
         0,
         None,
     ),
+    "trees": (
+        "int",
+        "trees grown in turn from the start states, one iteration each; the first to reach the goal ends the solve "
+        "(1: one tree)",
+        1,
+        None,
+    ),
     "window_fraction": (
         "float",
         "probability that an extension moves only a random window of the last joints (others held)",

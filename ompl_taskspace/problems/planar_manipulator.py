@@ -55,7 +55,10 @@ hand sees the goal and is dropped while none does, so that the goal bias stops f
 plate, none of which can reach it; planners/ts_rrt.py step 3, "Visibility"), chosen the same way
 (docs/experiments.md E1, round 8: over 12 development seeds in 8000 checks N = 100 solved 6 times against once
 with the round-5 defaults and 4 times with fold moves alone, N = 50 9 times against 7, N = 20 10 against 9, N = 10
-12 against 12).
+12 against 12), and ``trees = 2``: two trees grown in turn (planners/ts_rrt.py, "Restarts"), so that a tree whose
+chain turned down under the plate on leaving the channel, a trap more checks do not leave, is not the run's only
+one (docs/experiments.md E1, round 10: over the same 12 development seeds N = 100 and 50 solved 12 times each within
+40000 checks against 11, N = 20 11 times in 8000 against 10, N = 10 12 against 12).
 """
 
 from __future__ import annotations
@@ -127,7 +130,12 @@ TSRRT_DEFAULTS: dict[str, Any] = {"null_space": "clearance", "null_gain": 1.0}
 CORRIDOR_TSRRT_DEFAULTS: dict[str, Any] = {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "restart_patience": 500}
 #: the constricted problem's TSRRT defaults: those of both problems, fold moves in place of half of the posture moves,
 #: and the goal bias's samples to the nodes that see the goal (module docstring, "TSRRT on these problems")
-CONSTRICTED_TSRRT_DEFAULTS: dict[str, Any] = {**TSRRT_DEFAULTS, "fold_fraction": 0.5, "goal_visibility": True}
+CONSTRICTED_TSRRT_DEFAULTS: dict[str, Any] = {
+    **TSRRT_DEFAULTS,
+    "fold_fraction": 0.5,
+    "goal_visibility": True,
+    "trees": 2,
+}
 #: the key of ``Problem.extras`` the registry reads them from (``planner_registry.ts_rrt.PROBLEM_DEFAULTS``)
 TSRRT_DEFAULTS_KEY = "tsrrt_defaults"
 
