@@ -255,6 +255,7 @@ PLANNER_COUNTERS = (
     "extrapolated points",
     "realized steps",
     "extrapolation misses",
+    "short realizations",
     "invalid extension steps",
     "set checks",
     "chosen points",
@@ -380,7 +381,9 @@ class RGRRTOptions:
     seed: int | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.goal_bias, int | float) and 0.0 <= self.goal_bias <= 1.0):
+        if not (isinstance(self.goal_bias, int | float) and not isinstance(self.goal_bias, bool)) or not (
+            0.0 <= self.goal_bias <= 1.0
+        ):
             raise InvalidValueError("goal_bias", self.goal_bias, "a probability in [0, 1]")
         # corners: up to the fixed-set cap (the automatic choice above m = 12 draws 4096 per node)
         for key, top in (
@@ -404,8 +407,14 @@ class RGRRTOptions:
             raise InvalidValueError("lazy_reachable", self.lazy_reachable, "True or False")
         if not isinstance(self.extremes, bool):
             raise InvalidValueError("extremes", self.extremes, "True or False")
+        if not isinstance(self.goal_check_reachable, bool):
+            raise InvalidValueError("goal_check_reachable", self.goal_check_reachable, "True or False")
+        if not isinstance(self.record_samples, bool):
+            raise InvalidValueError("record_samples", self.record_samples, "True or False")
         if self.reachable_steps is not None and not (
-            isinstance(self.reachable_steps, int) and self.reachable_steps >= 1
+            isinstance(self.reachable_steps, int)
+            and not isinstance(self.reachable_steps, bool)
+            and self.reachable_steps >= 1
         ):
             raise InvalidValueError("reachable_steps", self.reachable_steps, "an integer >= 1 or None")
         if not (
@@ -416,7 +425,9 @@ class RGRRTOptions:
         ):
             raise InvalidValueError("reachable_spread", self.reachable_spread, "a number in [0, 10] (0: off)")
         if self.max_extension_steps is not None and not (
-            isinstance(self.max_extension_steps, int) and self.max_extension_steps >= 1
+            isinstance(self.max_extension_steps, int)
+            and not isinstance(self.max_extension_steps, bool)
+            and self.max_extension_steps >= 1
         ):
             raise InvalidValueError("max_extension_steps", self.max_extension_steps, "an integer >= 1 or None")
         if self.metric_weights is not None:
@@ -426,9 +437,13 @@ class RGRRTOptions:
                     "metric_weights", self.metric_weights, "finite non-negative weights, not all zero"
                 )
             object.__setattr__(self, "metric_weights", w)
-        if not (isinstance(self.batch_size, int) and 1 <= self.batch_size <= 4096):
+        if not (
+            isinstance(self.batch_size, int) and not isinstance(self.batch_size, bool) and 1 <= self.batch_size <= 4096
+        ):
             raise InvalidValueError("batch_size", self.batch_size, "an integer in [1, 4096]")
-        if self.seed is not None and not (isinstance(self.seed, int) and self.seed >= 0):
+        if self.seed is not None and not (
+            isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0
+        ):
             raise InvalidValueError("seed", self.seed, "a non-negative integer or None")
 
 
@@ -519,6 +534,14 @@ class RGRRT(TreePlanner):
             scale = np.where(span > 0, 1.0 / np.where(span > 0, span, 1.0), 1.0)
             weights = scale if weights is None else weights * scale
         self.metric = StateMetric(sysm.space, weights)
+        if not self.metric.exact:
+            log.warning(
+                "%s: the state space's distance (%s) is not the norm of its parts; nearest neighbours and the "
+                "reachability rule use the norm of the space it extends (SE2StateSpace's for a car), and the goal "
+                "is judged by OMPL's distance",
+                self.getName(),
+                self.metric.inexact,
+            )
         self.controls = ControlSet(
             sysm.control_low, sysm.control_high, opts.grid_points, opts.sampled_controls, opts.extremes, opts.corners
         )
@@ -709,6 +732,8 @@ class RGRRT(TreePlanner):
         if isinstance(goal, StateRegionGoal) or type(goal) is not ob.GoalState:
             return None
         metric = StateMetric(sysm.space)
+        if not metric.exact:  # OMPL's distance of this space is not the parts' norms (a Dubins car): no screen
+            return None
         center = sysm.read(goal.getState())
         angles = np.flatnonzero(metric.angle_mask)
         # d(x, c) = sum over the space's parts g of w_g ||x_g - c_g||, an SO2 part's |d| replaced by
@@ -1090,6 +1115,9 @@ class RGRRT(TreePlanner):
                 return self._add_node(states[hit], node, u, k, hit_d)
             # an extrapolated point in the goal: propagate to it; a node only if the real state is there too
             y, k_real, stop = self._realize(states[hit], row2, u, k)
+            if k_real < sysm.min_steps:  # the real motion left the valid states before the shortest control
+                self.stats["short realizations"] += 1
+                return -1
             gd = self._goal_distance(y)
             child = self._add_node(y, node, u, k_real, gd)
             if gd <= self._threshold:
@@ -1568,6 +1596,9 @@ class RGRRT(TreePlanner):
         row2 = self._step2_row(owner, slot) if k > 2 else None
         if row2 is not None:  # an extrapolated point: propagated now that it becomes a node
             x, k, stop = self._realize(x, row2, u, k)
+            if k < sysm.min_steps:  # the real motion left the valid states before the shortest control: no edge
+                self.stats["short realizations"] += 1
+                return -1
             if stop is not None:
                 ahead = (stop, False)
         k_reached = k

@@ -106,11 +106,22 @@ class StateMetric:
             compound spaces of them (``SE2StateSpace`` too).
         weights: Optional extra per-coordinate weights (multiplying each coordinate's
             difference before the subspace norm); default 1.
+
+    Attributes:
+        exact: Whether the metric is OMPL's distance of ``space``. A subclass of one of those spaces with a
+            distance of its own (``DubinsStateSpace``, ``ReedsSheppStateSpace``: a car's shortest path length)
+            gets the metric of the space it extends (``SE2StateSpace``'s), which is not its distance: then
+            ``exact`` is False and :attr:`inexact` names the space.
     """
+
+    #: the spaces whose distance the metric computes (the weighted sum of its parts' norms)
+    EXACT_TYPES = (ob.SO2StateSpace, ob.RealVectorStateSpace, ob.SE2StateSpace, ob.CompoundStateSpace)
 
     def __init__(self, space: Any, weights: FloatArray | None = None) -> None:
         self.parts: list[_Part] = []
+        self.inexact: str | None = None
         self._layout(self._walk(space, 0, 1.0), weights)
+        self.exact = self.inexact is None
 
     @classmethod
     def real_vector(cls, dim: int, weights: FloatArray | None = None) -> StateMetric:
@@ -142,6 +153,8 @@ class StateMetric:
         self.weights = np.ones(size) if weights is None else np.asarray(weights, dtype=float).reshape(size)
 
     def _walk(self, space: Any, offset: int, weight: float) -> int:
+        if type(space) not in self.EXACT_TYPES and self.inexact is None:  # a subclass with a distance of its own
+            self.inexact = f"{type(space).__name__} '{space.getName()}'"
         if isinstance(space, ob.SO2StateSpace):
             self.parts.append(_Part("so2", offset, offset + 1, weight))
             return offset + 1

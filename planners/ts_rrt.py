@@ -17,7 +17,9 @@ One iteration (``ptc`` is checked before every controller command):
 1. With probability ``config_fraction`` (default ``p / (n_q - p)``: 0.67 for a 5-link arm,
    0.0013 for 1500 links): a configuration-space RRT iteration (uniform state sample, nearest
    node in OMPL's state metric, a step of at most ``config_step`` toward it by the controller's
-   ``configuration_command`` or a random control). It keeps the search probabilistically
+   ``configuration_command`` or a random control; when the goal can be sampled, an
+   ``ob.GoalSampleableRegion`` such as ``ob.GoalState``, the sample is a goal state with probability
+   ``goal_bias``, as in OMPL's ``control::RRT``: counter ``configuration-space goal samples``). It keeps the search probabilistically
    complete without relying on the task space alone, and it is what solves short arms, whose
    few redundant joints make the task value a poor guide (the 5-link arm must fold its links
    to pass the obstacle field of the benchmark).
@@ -316,6 +318,7 @@ PLANNER_COUNTERS = (
     "task-space samples",
     "goal samples",
     "configuration-space samples",
+    "configuration-space goal samples",
     "controller commands",
     "blocked commands",
     "stalled commands",
@@ -385,6 +388,16 @@ def _eye(p: int) -> FloatArray:
         eye = _EYES[p] = np.eye(p)
         eye.setflags(write=False)
     return eye
+
+
+def state_size(si: Any) -> int | None:
+    """The number of reals in a state of ``si``'s state space (None when the space cannot say yet)."""
+    try:
+        from ompl_taskspace.spaces.conversions import Buffer
+
+        return int(Buffer(si.getStateSpace()).size)
+    except Exception:  # a space the buffer cannot walk (yet): the check at setup decides
+        return None
 
 
 @dataclass(frozen=True)
@@ -705,6 +718,14 @@ class TSRRT(TreePlanner):
             raise PlannerError(
                 f"{name}: goal_point has {len(options.goal_point)} values; the task space "
                 f"'{getattr(task_space, 'name', 'task')}' has {self.task_dim}"
+            )
+        # the state's size is known now: a task space of more position coordinates than the state has is refused
+        # here, not at setup (an error at setup escapes ompl.tools.Benchmark and ends the whole benchmark)
+        size = state_size(si)
+        if size is not None and int(task_space.n_q) > size:
+            raise PlannerError(
+                f"the task space '{getattr(task_space, 'name', 'task')}' has n_q = {task_space.n_q} position "
+                f"coordinates but the state has only {size}"
             )
         self._goal_seen: Any = None  # the goal the tree's goal distances were measured against
         self._goal_warned: Any = None  # the last goal the "goal bias is off" warning was given for
@@ -1120,6 +1141,9 @@ class TSRRT(TreePlanner):
         self._goal_center: FloatArray | None = None
         self._goal_radius = 0.0
         self._goal_state_sampler: Any = None
+        # the goal states the configuration-space steps are biased toward (module docstring, step 1)
+        sampleable = isinstance(goal, ob.GoalSampleableRegion) and goal.maxSampleCount() > 0
+        self._config_goal_sampler: Any = goal if sampleable else None
         same_space = isinstance(goal, TaskRegionGoal) and goal.task_space is self.task_space
         self.goal_point_source = "none"
         if self.options.goal_point is not None:
@@ -1753,7 +1777,13 @@ class TSRRT(TreePlanner):
         assert sysm is not None and self._metric is not None
         rng = self.rng
         self.stats["configuration-space samples"] += 1
-        x_rand = rng.uniform(self._state_low, self._state_high)
+        sampler = self._config_goal_sampler
+        if sampler is not None and rng.random() < self.options.goal_bias:  # a goal state, as control::RRT's bias
+            sampler.sampleGoal(self._scratch)
+            x_rand = np.asarray(self.system.read(self._scratch), dtype=float)  # type: ignore[union-attr]
+            self.stats["configuration-space goal samples"] += 1
+        else:
+            x_rand = rng.uniform(self._state_low, self._state_high)
         t0 = time.perf_counter()
         d_all = self._metric.distance(self.X.view, x_rand)
         i_near = int(np.argmin(d_all))

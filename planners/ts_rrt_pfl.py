@@ -184,7 +184,7 @@ from ompl_taskspace.controllers.pfl import (
 from ompl_taskspace.controllers.pfl_steering import PFLSteeringController, PFLSteeringOptions
 from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, PlannerError
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
-from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
+from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions, state_size
 from ompl_taskspace.spaces.com_task_space import PolarCom, nearest_actuated_joint
 from ompl_taskspace.spaces.joint_task_space import JointTaskSpace
 from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace
@@ -523,6 +523,17 @@ class KinodynamicTSRRT(TSRRT):
         self._threshold = -math.inf  # the goal threshold: no node is in the goal until a solve sets it
         if self.rate_joints is not None and np.any(self.rate_joints < 0):
             raise InvalidValueError("rate_joints", self.rate_joints.tolist(), "non-negative joint indices")
+        if controller is None:  # TSRRT's default is a kinematic (joint-velocity) controller: no torques
+            raise PlannerError(
+                f"{name}: KinodynamicTSRRT needs a task-space controller of the dynamics (e.g. "
+                "make_swingup_controller(...)[0]); None would command joint velocities as torques"
+            )
+        size = state_size(si)
+        if self.rate_joints is not None and size is not None and np.any(self.rate_joints >= size // 2):
+            half = size // 2
+            raise PlannerError(
+                f"rate_joints {self.rate_joints.tolist()}: the state has {half} joint rates (indices 0-{half - 1})"
+            )
         super().__init__(si, task_space, controller, options, dynamics=dynamics, validity=validity, name=name)
 
     def parameters(self) -> dict[str, str]:

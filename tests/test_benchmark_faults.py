@@ -269,6 +269,9 @@ def test_sigkill_loses_no_finished_run_and_resume_completes_it(tmp_path: Path) -
     from ompl_taskspace.cli import main
 
     assert main(["bench", str(cfg), "--out", str(out), "--resume", "--set", "torque_limit=3", "--no-progress"]) == 2
+    # --dry-run --resume says the same as the run would, not a count of runs the run then refuses
+    assert main(["bench", str(cfg), "--out", str(out), "--resume", "--set", "torque_limit=3", "--dry-run"]) == 2
+    assert main(["bench", str(cfg), "--out", str(out), "--resume", "--dry-run"]) == 0
 
     # Ctrl-C during a re-run into this complete folder: the complete results stay as they were
     before_files = {p.name: p.read_bytes() for p in out.iterdir() if p.suffix in (".log", ".db", ".md", ".json")}

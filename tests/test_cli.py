@@ -126,6 +126,17 @@ def test_npz_without_a_path_says_it_was_not_written(
     assert f"so {stale} was not written" in err
 
 
+def test_require_solution_fails_on_an_approximate_path(capsys: pytest.CaptureFixture[str]) -> None:
+    # the 0.5 N m pendulum is not swung up in half a second: RRT returns an approximate path
+    argv = ["plan", "pendulum", "--set", "torque_limit=0.5", "--time", "0.5", "--seed", "1", "--json"]
+    code, out, _ = run(capsys, *argv, "--require-solution")
+    got = json.loads(out.strip().splitlines()[-1])
+    assert got["solved"] and not got["exact"]
+    assert code == 1
+    code, _, _ = run(capsys, *argv)
+    assert code == 0
+
+
 def test_malformed_cfg_names_file_line_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "bad.cfg"
     cfg.write_text("[problem]\nname = arm\nn_links = -3\n")

@@ -21,7 +21,7 @@ from test_planner_goals import arm_setup, read3
 
 from ompl_taskspace.controllers.base import Command, as_command
 from ompl_taskspace.core.dynamics import KinematicJoints
-from ompl_taskspace.core.exceptions import ControllerError, PlannerError
+from ompl_taskspace.core.exceptions import ControllerError, MalformedCommandError, PlannerError
 from ompl_taskspace.planners import RGRRT, TSRRT, RGRRTOptions, TSRRTOptions
 from ompl_taskspace.planners.fast_paths import BatchDynamics, BatchValidity, PlannerDynamics, PlannerValidity
 from ompl_taskspace.spaces.task_goal import TaskSpaceGoal
@@ -138,6 +138,11 @@ def test_as_command_refuses_what_is_no_command_naming_the_controller():
         as_command((np.zeros(2), 0), 1, 2, source="MyController")
     with pytest.raises(ControllerError, match="duration"):
         as_command((np.zeros(2), "long"), 1, 2, source="MyController")
+    with pytest.raises(MalformedCommandError, match="MyController returned None, not a control vector"):
+        as_command(None, 1, 2, source="MyController")
+    with pytest.raises(MalformedCommandError, match="duration of 2.7 steps; durations are whole steps"):
+        as_command((np.zeros(2), 2.7), 1, 2, source="MyController")
+    assert as_command((np.zeros(2), 3.0), 1, 2, source="MyController").steps == 3  # a whole float is a duration
 
 
 def test_tsrrt_applies_a_greedy_controller_saturated():

@@ -163,7 +163,32 @@ def test_a_sampleable_goal_gives_its_samples_projected_by_the_task_space():
     planner = TSRRT(si, task, None, TSRRTOptions(seed=3))
     solve(ss, planner)
     assert planner.goal_point_source == "goal samples"
-    assert planner.stats["goal samples"] > 0 and goal._k == planner.stats["goal samples"]
+    assert planner.stats["goal samples"] > 0
+    # each goal sample of the task-space bias and of the configuration-space steps' bias is one sampleGoal
+    assert goal._k == planner.stats["goal samples"] + planner.stats["configuration-space goal samples"]
+    assert ss.haveExactSolutionPath()
+    check_path(si, goal, ss.getSolutionPath(), read3)
+
+
+def test_a_goal_state_biases_the_configuration_space_steps():
+    """An ``ob.GoalState`` of the 3-link arm (joint-space threshold 0.1): the task-space bias has its hand, and
+    the configuration-space steps (most of a 3-link arm's iterations) go to the goal state with probability
+    goal_bias, as control::RRT's do, so the joint-space ball is reached (before: 20 s, 0.138 left)."""
+    ss, si, task = arm_setup()
+    space = si.getStateSpace()
+    target = space.allocState()
+    for i, v in enumerate([0.6, 0.3, 0.2]):
+        target[i] = v
+    goal = ob.GoalState(si)
+    goal.setState(target)
+    goal.setThreshold(0.1)
+    ss.setGoal(goal)
+    planner = TSRRT(si, task, None, TSRRTOptions(seed=1))
+    ss.setPlanner(planner)
+    ss.setup()
+    planner.solve(check_budget(4000))
+    assert planner.last_error is None
+    assert planner.stats["configuration-space goal samples"] > 0
     assert ss.haveExactSolutionPath()
     check_path(si, goal, ss.getSolutionPath(), read3)
 

@@ -174,3 +174,35 @@ def test_the_extrapolation_is_the_quadratic_through_three_states_angles_the_shor
 def test_option_is_validated():
     with pytest.raises(InvalidValueError, match="extrapolate_sets"):
         RGRRTOptions(extrapolate_sets=1)
+
+
+def test_a_realized_point_that_leaves_the_valid_states_early_makes_no_edge_below_the_shortest_control():
+    """A user's double integrator whose velocity bound the extrapolated points meet exactly (the propagated ones
+    pass it by rounding), durations 20 to 100 steps, sets of 4 x 6 steps: where the real motion leaves the valid
+    states before step 20 the point makes no node (counter ``short realizations``), so every edge of the tree
+    lasts at least the setup's shortest control (before: an exact path with a 19-step edge)."""
+    ss, space, _ = real_vector_setup([(-5.0, 5.0), (-5.0, 5.0), (-2.0, 2.0), (-2.0, 2.0)], 2)
+    si = ss.getSpaceInformation()
+
+    def propagate(start, control, duration, result):
+        for i in range(2):
+            result[i] = start[i] + start[2 + i] * duration + 0.5 * control[i] * duration * duration
+            result[2 + i] = start[2 + i] + control[i] * duration
+
+    ss.setStatePropagator(propagate)
+    ss.setStateValidityChecker(lambda state: si.satisfiesBounds(state))
+    si.setPropagationStepSize(0.1)
+    si.setMinMaxControlDuration(20, 100)
+    start, goal = space.allocState(), space.allocState()
+    for i, (a, b) in enumerate(zip([-3, -3, 0, 0], [3, 3, 0, 0], strict=True)):
+        start[i], goal[i] = float(a), float(b)
+    ss.setStartAndGoalStates(start, goal, 0.5)
+    planner = RGRRT(si, RGRRTOptions(seed=1, reachable_steps=4, max_extension_steps=6))
+    ss.setPlanner(planner)
+    ss.setup()
+    planner.solve(check_budget(4000))
+    assert planner.last_error is None
+    assert planner.stats["extrapolation misses"] >= 1 and planner.stats["short realizations"] >= 1
+    steps = planner.steps.view[planner.parent.view >= 0]
+    assert steps.size and int(steps.min()) >= 20
+    _edges_repropagate(si, planner, lambda s: np.array([s[i] for i in range(4)]))

@@ -76,6 +76,14 @@ def _rgrrt(setup, **kw):
         {"metric_weights": (1.0, -1.0)},
         {"batch_size": 0},
         {"seed": -3},
+        # a bool is no number, a truthy string no bool (each was accepted and misread before)
+        {"goal_check_reachable": "no"},
+        {"record_samples": 1},
+        {"reachable_steps": True},
+        {"max_extension_steps": True},
+        {"batch_size": True},
+        {"seed": True},
+        {"goal_bias": True},
     ],
 )
 def test_options_are_validated(kw):

@@ -332,3 +332,14 @@ def test_tsrrt_runs_in_ompl_benchmark(tmp_path):
     text = out.read_text()
     assert "TSRRT" in text
     assert planner.last_error is None
+
+
+def test_a_task_space_longer_than_the_state_is_refused_when_the_planner_is_built():
+    """Refused in the constructor (the state's size is known there), not at setup: an error at setup would
+    escape ompl.tools.Benchmark and end every planner's runs."""
+    from ompl_taskspace.spaces.task_space import FunctionTaskSpace
+
+    _, si, _ = three_link_arm()
+    hand5 = FunctionTaskSpace(lambda q: q[:2], [-1, -1], [1, 1], n_q=5, name="hand5")
+    with pytest.raises(PlannerError, match="'hand5' has n_q = 5 position coordinates but the state has only 3"):
+        TSRRT(si, hand5, None, TSRRTOptions(seed=1))

@@ -290,11 +290,12 @@ def test_state_rate_bound_joints_are_checked():
     planner = make_planner("tsrrt_pfl", setup, {"seed": 1})
     with pytest.raises(InvalidValueError, match="rate_joints"):
         KinodynamicTSRRT(setup.getSpaceInformation(), problem.task_space, planner.controller, rate_joints=[-1])
-    bad = KinodynamicTSRRT(setup.getSpaceInformation(), problem.task_space, planner.controller, rate_joints=[3])
-    setup.setPlanner(bad)
-    bad.setProblemDefinition(setup.getProblemDefinition())
+    # refused when built (the state's size is known then), not at setup, where the error would escape
+    # ompl.tools.Benchmark and end the whole benchmark
     with pytest.raises(PlannerError, match=r"rate_joints \[3\]: the state has 3 joint rates"):
-        bad.setup()
+        KinodynamicTSRRT(setup.getSpaceInformation(), problem.task_space, planner.controller, rate_joints=[3])
+    with pytest.raises(PlannerError, match="needs a task-space controller of the dynamics"):
+        KinodynamicTSRRT(setup.getSpaceInformation(), problem.task_space, None)  # type: ignore[arg-type]
 
 
 #: pfl_family_dev_n5.cfg's problem (a development member is added per test)

@@ -184,6 +184,24 @@ def read_journal(path: Path) -> JournalContents:
     return JournalContents(path, header, records)
 
 
+def read_resumable(path: Path, spec: BenchmarkSpec) -> JournalContents:
+    """The journal at ``path`` if ``spec`` may resume it (what ``--resume`` and ``--dry-run --resume`` read).
+
+    Raises:
+        JournalError: The journal is damaged, or was written for another config (the message says what changed).
+    """
+    contents = read_journal(path)
+    fp = fingerprint(spec)
+    old = contents.header.get("fingerprint")
+    if contents.header.get("digest") != digest(fp) or not isinstance(old, dict):
+        what = "; ".join(changes(old, fp)) if isinstance(old, dict) else "the journal has no fingerprint"
+        raise JournalError(
+            f"cannot resume {spec.name}: the config changed since {path} was written ({what}); "
+            "run without --resume to start again"
+        )
+    return contents
+
+
 class Journal:
     """An open journal: :meth:`append` makes one finished run durable."""
 
@@ -215,15 +233,7 @@ class Journal:
             JournalError: The journal is damaged, or was written for another config (the message
                 says what changed).
         """
-        contents = read_journal(path)
-        fp = fingerprint(spec)
-        old = contents.header.get("fingerprint")
-        if contents.header.get("digest") != digest(fp) or not isinstance(old, dict):
-            what = "; ".join(changes(old, fp)) if isinstance(old, dict) else "the journal has no fingerprint"
-            raise JournalError(
-                f"cannot resume {spec.name}: the config changed since {path} was written ({what}); "
-                "run without --resume to start again"
-            )
+        contents = read_resumable(path, spec)
         raw = path.read_bytes()
         if raw and not raw.endswith(b"\n"):  # drop a line cut short by a kill before appending
             with open(path, "r+b") as f:

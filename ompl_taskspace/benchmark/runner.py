@@ -36,7 +36,7 @@ from ompl_taskspace.benchmark import plots as _plots
 from ompl_taskspace.benchmark.database import make_database
 from ompl_taskspace.benchmark.executors import run_dask, run_local
 from ompl_taskspace.benchmark.isolation import INTERRUPTED, kill_all_workers
-from ompl_taskspace.benchmark.journal import Journal, journal_path, latest, read_journal
+from ompl_taskspace.benchmark.journal import Journal, journal_path, latest, read_journal, read_resumable
 from ompl_taskspace.benchmark.machine import machine_info
 from ompl_taskspace.benchmark.ompl_log import merge_records, write_log
 from ompl_taskspace.benchmark.outdir import (
@@ -531,5 +531,5 @@ def pending_tasks(spec: BenchmarkSpec) -> list[RunTask]:
     path = journal_path(spec)
     if not path.exists():
         return tasks
-    done = {(*r.task.key, r.task.seed) for r in latest(read_journal(path).records, tasks)}
+    done = {(*r.task.key, r.task.seed) for r in latest(read_resumable(path, spec).records, tasks)}
     return [t for t in tasks if (*t.key, t.seed) not in done]

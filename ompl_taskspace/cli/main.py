@@ -203,7 +203,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             print(f"wrote {w}")
     if unwritten:
         print(unwritten, file=sys.stderr)
-    return 0 if result.solved or not args.require_solution else 1
+    return 0 if not args.require_solution or result.exact else 1  # an approximate path is no solution
 
 
 # ---------------------------------------------------------------------------- demo
@@ -332,7 +332,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--npz", metavar="FILE", help="write the trajectory arrays")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    p.add_argument("--require-solution", action="store_true", help="exit 1 when no solution was found")
+    p.add_argument(
+        "--require-solution",
+        action="store_true",
+        help="exit 1 unless an exact solution was found (an approximate path is not one)",
+    )
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("demo", help="plan a default problem and write a replay file")

@@ -70,8 +70,8 @@ def as_command(
     OMPL's path and propagator accept), and the duration to ``[min_steps, max_steps]`` (OMPL's
     control durations). A result that cannot be a command at all (wrong size, a duration below
     one step, a non-finite value) is refused with a :class:`ControllerError` naming ``source``:
-    a :class:`MalformedCommandError` for what is no command at all (wrong size, not a vector, a
-    duration below one step or not finite: a defect of the controller), the plain error for a
+    a :class:`MalformedCommandError` for what is no command at all (wrong size, None or not a vector,
+    a duration below one step, not a whole number of steps or not finite: a defect of the controller), the plain error for a
     non-finite control (a controller's numerical refusal, e.g. at a singularity).
 
     Args:
@@ -85,8 +85,8 @@ def as_command(
         source: Who returned ``result``, for the error message (e.g. the controller's class name).
 
     Raises:
-        MalformedCommandError: The result has the wrong size, is not a vector, or has a
-            duration below one step or not finite.
+        MalformedCommandError: The result has the wrong size, is None or not a vector, or has a
+            duration below one step, not whole or not finite.
         ControllerError: The control is not finite.
     """
     if isinstance(result, Command):
@@ -95,6 +95,8 @@ def as_command(
         u, steps = result
     else:
         u, steps = result, default_steps
+    if u is None:  # np.asarray(None, float) is one NaN: name it for what it is
+        raise MalformedCommandError(f"{source} returned None, not a control vector")
     try:
         u = np.asarray(u, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -113,6 +115,8 @@ def as_command(
         ) from None
     if not (math.isfinite(steps_f) and steps_f >= 1):
         raise MalformedCommandError(f"{source} returned a duration of {steps} steps; durations are >= 1 step")
+    if steps_f != math.floor(steps_f):  # not rounded silently: 2.7 steps is no OMPL control duration
+        raise MalformedCommandError(f"{source} returned a duration of {steps} steps; durations are whole steps")
     n = int(steps_f)
     n = max(n, int(min_steps))
     if max_steps is not None:
