@@ -165,13 +165,18 @@ def problem_from_config(cfg: Config, extra: dict[str, str] | None = None) -> Pro
             spec.param(key).parse(value)
         except OmplTaskspaceError as exc:
             raise cfg.error(where[key], str(exc)) from None
-    overrides.update(extra or {})
+    extra = dict(extra or {})
+    for key, value in extra.items():  # a bad --set value is the command line's, not a line of the file
+        spec.param(key, "--set").parse(value, "--set")
+    overrides.update(extra)
     try:
-        return spec.make(overrides, where=str(cfg.path), base_dir=str(cfg.path.parent.resolve()))
+        return spec.make(overrides, base_dir=str(cfg.path.parent.resolve()))
     except ConfigError:
         raise
     except OmplTaskspaceError as exc:
         exc_key = getattr(exc, "key", None)
+        if isinstance(exc_key, str) and exc_key in extra:
+            raise OmplTaskspaceError(f"--set: {exc} (with [problem] of {cfg.path})") from None
         if isinstance(exc_key, str) and exc_key in where:
             raise cfg.error(where[exc_key], str(exc)) from None
         raise ConfigError(str(exc), cfg.path) from None

@@ -1898,11 +1898,21 @@ class _MemoTaskSpace(TaskSpace):
         if seen is not None and seen.shape == x.shape and seen[-1] == x[-1] and (seen == x).all():
             return self._y.copy()  # type: ignore[union-attr]
         y = np.asarray(self.base.project(x), dtype=float).reshape(-1)
+        if y.size != self.low.size:
+            raise PlannerError(
+                f"the task space '{self.name}' returned {y.size} values from project; its bounds have {self.low.size}"
+            )
         self._x, self._y = x.copy(), y
         return y.copy()
 
     def jacobian(self, x: FloatArray) -> FloatArray:
-        return self.base.jacobian(x)
+        J = np.asarray(self.base.jacobian(x), dtype=float)
+        if J.ndim != 2 or J.shape[0] != self.low.size or J.shape[1] < self.n_q:
+            raise PlannerError(
+                f"the task space '{self.name}' returned a Jacobian of shape {J.shape}; expected "
+                f"({self.low.size}, {self.n_q}): one row per task coordinate, one column per position coordinate"
+            )
+        return J
 
     def project_batch(self, X: FloatArray) -> FloatArray:
         return self.base.project_batch(X)

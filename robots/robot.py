@@ -287,6 +287,7 @@ class Robot:
 
                 full = self.full_model.copy() if hasattr(self.full_model, "copy") else self.full_model
                 _check_srdf(self.srdf)
+                _check_srdf_names(self.srdf, full)
                 try:
                     pin.loadReferenceConfigurations(full, self.srdf, False)
                 except (ValueError, RuntimeError) as exc:
@@ -326,6 +327,7 @@ class Robot:
         import pinocchio as pin
 
         _check_srdf(self.srdf)
+        _check_srdf_names(self.srdf, self.full_model)
         before = len(geometry_model.collisionPairs)
         try:
             pin.removeCollisionPairs(self.model, geometry_model, self.srdf, False)
@@ -747,6 +749,46 @@ def _check_srdf(path: str) -> None:
         raise RobotModelError(f"malformed XML at line {line}, column {col}: {exc}", p) from None
     if root.tag != "robot":
         raise RobotModelError(f"the root element is <{root.tag}>, an SRDF needs <robot>", p)
+
+
+def _check_srdf_names(path: str, model: Any) -> None:
+    """Refuse an SRDF whose group states name a joint the model lacks or give it a value that is not its
+    coordinates, or whose ``disable_collisions`` name a link the model lacks (Pinocchio prints such a line and goes
+    on without the value: a start from the wrong configuration, a pair never removed)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    joints = {str(name): model.joints[i] for i, name in enumerate(model.names)}
+    links = {str(f.name) for f in model.frames}
+    for state in root.iter("group_state"):
+        sname = state.get("name", "?")
+        for joint in state.iter("joint"):
+            jname = joint.get("name")
+            if jname not in joints:
+                raise RobotModelError(
+                    f"group_state '{sname}' names joint '{jname}', which the robot does not have "
+                    f"(its joints: {', '.join(n for n in joints if n != 'universe')})",
+                    Path(path),
+                )
+            text = joint.get("value", "")
+            try:
+                values = [float(v) for v in text.split()]
+            except ValueError:
+                values = []
+            nq, nv = int(joints[jname].nq), int(joints[jname].nv)  # a continuous joint: its angle, or cos and sin
+            if len(values) not in (nq, nv) or not all(math.isfinite(v) for v in values):
+                counts = f"{nv}" if nq == nv else f"{nv} or {nq}"
+                raise RobotModelError(
+                    f"group_state '{sname}': joint '{jname}' has value {text!r}; it takes {counts} finite number(s)",
+                    Path(path),
+                )
+    for pair in root.iter("disable_collisions"):
+        for key in ("link1", "link2"):
+            link = pair.get(key)
+            if link not in links:
+                raise RobotModelError(
+                    f"disable_collisions names link '{link}' ({key}), which the robot does not have", Path(path)
+                )
 
 
 def _neutral(model: Any) -> FloatArray:

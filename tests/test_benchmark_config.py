@@ -148,6 +148,12 @@ PLANNERS = "[planner]\nrrt =\n"
         (HEAD + "[benchmark]\nrun_count = many\n" + PLANNERS, 4, "run_count", ["invalid value 'many'", "integer"]),
         (HEAD + "[benchmark]\nseed = 1\nseed = 2\n" + PLANNERS, 5, "seed", ["given twice", "line 4"]),
         (HEAD + "[benchmark]\nbaseline = sst\n" + PLANNERS, 4, "baseline", ["unknown planner 'sst'"]),
+        (
+            HEAD + PLANNERS + "rrt.goal_bias = 0.1\nrrt.goal_bias = 0.9\n",
+            6,
+            "rrt.goal_bias",
+            ["given twice", "line 4"],
+        ),
         ("[problem]\nname = pendulum\ntorq = 3\n" + PLANNERS, 3, "torq", ["torq", "torque_limit"]),
         ("[problem]\nname = pendulum\ntorque_limit = 1, x\n" + PLANNERS, 3, "torque_limit", ["sweep value 'x'"]),
         ("[problem]\nname = pendulum\ntorque_limit = 1, , 2\n" + PLANNERS, 3, "torque_limit", ["empty sweep value"]),
@@ -261,3 +267,21 @@ def test_seed_set_is_read_recorded_and_checked(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as info:
         read_benchmark(path)
     assert info.value.key == "seed_set" and "development" in str(info.value) and "evaluation" in str(info.value)
+
+
+def test_a_plugin_planner_whose_builder_raises_is_named_before_any_run(tmp_path: Path) -> None:
+    # the plugin's own error (not one of the package's) is reported with the planner, its line and the file
+    (tmp_path / "raising_plugin.py").write_text(
+        "from ompl_taskspace.planner_registry import PlannerSpec, register_planner\n"
+        "def _build(setup, values):\n"
+        "    raise RuntimeError('cannot build me')\n"
+        "register_planner(PlannerSpec('raising_plugin_planner', 'raises when built', _build, (), python=True))\n"
+    )
+    path = _write(
+        tmp_path, HEAD + "[benchmark]\nplugins = raising_plugin.py\n" + PLANNERS + "raising_plugin_planner =\n"
+    )
+    with pytest.raises(ConfigError) as info:
+        preflight(read_benchmark(path))
+    err = info.value
+    assert err.path == str(path) and err.line == 7 and err.key == "raising_plugin_planner"
+    assert "could not be built: RuntimeError: cannot build me" in str(err)

@@ -132,3 +132,15 @@ def test_feet_are_not_collisions_but_the_body_is(robot):
     low[1] = 0.02  # the body box in the ground
     assert not checker.is_free(low)
     assert any(name.startswith("body") for name, _ in checker.colliding(low))
+
+
+@pytest.mark.parametrize("kind", TERRAINS)
+def test_a_course_past_the_default_end_lengthens_the_terrain(kind):
+    """A course that ends past 2.5 m (the default terrain's end) gets a terrain that reaches 0.5 m past it (before:
+    an error about 'terrain vertices', naming no key); the default course's terrain is unchanged."""
+    far = make_terrain(kind, begin=3.0, length=1.0)
+    assert far.vertices[-1, 0] == pytest.approx(4.5)
+    assert np.all(np.diff(far.vertices[:, 0]) >= 0)
+    assert make_terrain(kind).vertices[-1, 0] == 2.5
+    with pytest.raises(InvalidValueError, match="'end'"):
+        make_terrain(kind, begin=0.3, length=0.8, end=1.0)

@@ -67,6 +67,7 @@ def test_plan_from_cfg_file(capsys: pytest.CaptureFixture[str]) -> None:
         (["plan", "pendulum", "--set", "goal=0 20"], "goal state"),
         (["plan", "/no/such/file.cfg"], "no such file"),
         (["replay", "/no/such/file.rrd"], "expected an existing .rrd file"),
+        (["crawl", "--seed", "-1", "--cycles", "1"], "invalid value -1 for '--seed'"),
     ],
 )
 def test_bad_input_is_one_clear_line(capsys: pytest.CaptureFixture[str], argv: list[str], needle: str) -> None:
@@ -179,3 +180,13 @@ def test_help_everywhere(capsys: pytest.CaptureFixture[str]) -> None:
             main(argv)
         assert exc.value.code == 0
         assert "usage:" in capsys.readouterr().out
+
+
+def test_a_bad_set_on_a_cfg_problem_blames_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "swing.cfg"
+    cfg.write_text("[problem]\nname = pendulum\ntorque_limit = 5\n")
+    code, _, err = run(capsys, "plan", str(cfg), "--set", "torque_limit=abc")
+    assert code == 2
+    assert "error: --set: invalid value 'abc' for 'torque_limit'" in err and ":3:" not in err, err
+    code, _, err = run(capsys, "demo", "--n-links", "0", "--out", str(tmp_path))
+    assert code == 2 and "error: --n-links: invalid value '0' for 'n_links'" in err, err

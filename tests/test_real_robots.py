@@ -199,6 +199,26 @@ def test_malformed_srdf_names_the_file_and_line(tiny: dict[str, Path]) -> None:
         make_problem("urdf", {"robot": str(tiny["urdf"]), "srdf": str(bad), "self_collision": True, "goal": FOLDED})
 
 
+@pytest.mark.parametrize(
+    ("body", "needle"),
+    [
+        (
+            "<group_state name='up' group='arm'><joint name='elbow' value='abc'/></group_state>",
+            "'elbow' has value 'abc'",
+        ),
+        ("<group_state name='up' group='arm'><joint name='nosuch' value='0'/></group_state>", "joint 'nosuch'"),
+        ("<disable_collisions link1='base' link2='ghost' reason='x'/>", "link 'ghost' \\(link2\\)"),
+    ],
+)
+def test_an_srdf_naming_what_the_robot_lacks_is_refused(tiny: dict[str, Path], body: str, needle: str) -> None:
+    # Pinocchio prints a line and goes on without the value: a start from the wrong posture, a pair kept
+    bad = tiny["srdf"].parent / "names.srdf"
+    bad.write_text(f"<robot name='tiny'>{body}</robot>")
+    base = {"robot": str(tiny["urdf"]), "srdf": str(bad), "self_collision": True, "goal": FOLDED}
+    with pytest.raises(RobotModelError, match=needle):
+        make_problem("urdf", {**base, "start": "up"} if "group_state" in body else base)
+
+
 # ---------------------------------------------------------------------------- locked and mimic joints
 def _frame(robot: object, model: object, q: np.ndarray, frame: str) -> np.ndarray:
     import pinocchio as pin

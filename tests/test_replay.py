@@ -424,3 +424,11 @@ def test_open_viewer_missing_file(tmp_path: Path) -> None:
     other.write_text("<robot/>")
     with pytest.raises(OmplTaskspaceError, match=r"a Rerun recording \(.rrd\), not a .urdf"):
         open_viewer(other)
+    empty = tmp_path / "empty.rrd"
+    empty.write_bytes(b"")
+    with pytest.raises(OmplTaskspaceError, match="is empty"):
+        open_viewer(empty)
+    garbage = tmp_path / "garbage.rrd"
+    garbage.write_text("garbage")
+    with pytest.raises(OmplTaskspaceError, match="does not start like one"):
+        open_viewer(garbage)

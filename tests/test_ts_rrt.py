@@ -343,3 +343,32 @@ def test_a_task_space_longer_than_the_state_is_refused_when_the_planner_is_built
     hand5 = FunctionTaskSpace(lambda q: q[:2], [-1, -1], [1, 1], n_q=5, name="hand5")
     with pytest.raises(PlannerError, match="'hand5' has n_q = 5 position coordinates but the state has only 3"):
         TSRRT(si, hand5, None, TSRRTOptions(seed=1))
+
+
+def test_a_task_space_of_the_wrong_shapes_is_named_in_the_crash():
+    """A user's task space whose project returns more values than its bounds have, or whose Jacobian is a flat
+    gradient: the solve ends as a crash whose error names the task space and the shape it should have."""
+    from ompl_taskspace.spaces.task_space import FunctionTaskSpace
+
+    ss, si, _ = three_link_arm()
+    ss.setGoal(EndEffectorDisc(si, arm_fk, [-0.3, 0.6], 0.05))
+    long = FunctionTaskSpace(lambda q: np.append(arm_fk(q), 0.0), [-1, -1], [1, 1], n_q=3, name="long")
+    planner = TSRRT(si, long, None, TSRRTOptions(seed=1, goal_point=(-0.3, 0.6)))
+    ss.setPlanner(planner)
+    assert ss.solve(check_budget(50)) == ob.PlannerStatus.CRASH
+    assert "the task space 'long' returned 3 values from project; its bounds have 2" in planner.last_error
+
+    class Flat:  # a duck-typed 1-D task space whose Jacobian is the gradient (n_q,), not (1, n_q)
+        n_q, bounds, name = 3, ([-1.0], [1.0]), "flat"
+
+        def project(self, x):
+            return arm_fk(x)[:1]
+
+        def jacobian(self, x):
+            return np.ones(3)
+
+    ss.clear()
+    planner = TSRRT(si, Flat(), None, TSRRTOptions(seed=1, goal_point=(-0.3,)))
+    ss.setPlanner(planner)
+    assert ss.solve(check_budget(50)) == ob.PlannerStatus.CRASH
+    assert "the task space 'flat' returned a Jacobian of shape (3,); expected (1, 3)" in planner.last_error

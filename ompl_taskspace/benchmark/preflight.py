@@ -62,4 +62,11 @@ def preflight(spec: BenchmarkSpec, planners: bool = True) -> list[dict[str, Any]
                     raise ConfigError(
                         f"planner '{p.label}' cannot run on this problem{where}: {exc}", spec.path, p.line, p.kind
                     ) from None
+                except Exception as exc:  # a plugin's builder: its own error, named with where it was asked for
+                    raise ConfigError(
+                        f"planner '{p.label}' could not be built{where}: {type(exc).__name__}: {exc}",
+                        spec.path,
+                        p.line,
+                        p.kind,
+                    ) from None
     return out

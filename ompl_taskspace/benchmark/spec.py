@@ -378,6 +378,8 @@ def _planner_section(r: _Reader) -> list[PlannerEntry]:
                 spec.param(pname).parse(e.value)
             except OmplTaskspaceError as exc:
                 raise r.error(e, str(exc)) from None
+            if any(name == pname for name, _ in target["params"]):  # the last would win unseen
+                raise r.error(e, f"'{kind}.{pname}' is given twice for the planner of line {target['line']}")
             target["params"].append((pname, e.value))
             continue
         try:

@@ -209,9 +209,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------------- demo
 def cmd_demo(args: argparse.Namespace) -> int:
     from ompl_taskspace.plan import plan
+    from ompl_taskspace.problems import problem_spec
 
     out = check_output_folder("--out", args.out)
     problem, overrides, planner = "arm", {"n_links": str(args.n_links)}, "tsrrt"
+    problem_spec(problem).param("n_links").parse(overrides["n_links"], "--n-links")  # named as the user gave it
     print(f"demo: planning '{problem}' {overrides} with {planner} (limit {args.time:g} s, seed {args.seed})")
     result = plan(problem, overrides, planner=planner, time=args.time, seed=args.seed)
     print(result.summary())
@@ -250,6 +252,8 @@ def cmd_crawl(args: argparse.Namespace) -> int:
 
     if args.cycles < 1:
         raise InvalidValueError("--cycles", args.cycles, "a positive integer")
+    if not 0 <= args.seed < 2**63:
+        raise InvalidValueError("--seed", args.seed, "an integer in [0, 2^63)")
     if args.rrd is not None:
         check_output_file("--rrd", args.rrd)
     feet = None

@@ -126,6 +126,16 @@ class KinematicJoints(Dynamics):
         else:
             vmax = np.broadcast_to(np.asarray(velocity_limit, dtype=float), (n,)).copy()
         if np.any(vmax <= 0):
+            if velocity_limit is None:  # the robot's own limits: name the joints and where they come from
+                zero = [d.name for d in robot.dofs if not d.velocity > 0]
+                source = getattr(robot, "source", None)
+                raise InvalidValueError(
+                    "velocity_limit",
+                    None,
+                    f"positive velocity limits: joints {zero} of '{robot.name}'"
+                    + (f" ({source})" if source else "")
+                    + " have velocity limit 0 (set velocity_limit)",
+                )
             raise InvalidValueError("velocity_limit", velocity_limit, "positive velocity limits")
         self.state_dim = n
         self.control_low = -vmax

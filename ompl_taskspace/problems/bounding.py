@@ -123,6 +123,7 @@ def standing_state(robot: Any, dynamics: BoundingDynamics, x: float = 0.0, groun
 )
 def _bounding(v: dict[str, Any]) -> Problem:
     robot = make_bounding_dog(v["torque_limit"], v["joint_speed"])
+    # the terrain's last vertex is 0.5 m past the course (2.5 m unless the course ends later); it goes on flat
     terrain = make_terrain(
         v["terrain"], robot.metadata["leg_length"], v["course_start"], v["course_length"], v["terrain_seed"]
     )

@@ -54,7 +54,8 @@ def open_viewer(path: str | Path, *, wait: float = 1.0) -> str:
         command that opens it.
 
     Raises:
-        InvalidValueError: ``path`` is not an existing ``.rrd`` file.
+        InvalidValueError: ``path`` is not an existing ``.rrd`` file, or the file is empty or not a Rerun
+            recording.
     """
     p = Path(path).expanduser()
     if not p.is_file():
@@ -66,6 +67,14 @@ def open_viewer(path: str | Path, *, wait: float = 1.0) -> str:
     if p.suffix.lower() != ".rrd":
         raise InvalidValueError(
             "replay file", str(p), "a Rerun recording (.rrd), not a " + (p.suffix or "file without suffix")
+        )
+    with open(p, "rb") as f:  # a Rerun recording starts with its file magic, "RRF" and a version digit
+        head = f.read(4)
+    if not head.startswith(b"RRF"):
+        raise InvalidValueError(
+            "replay file",
+            str(p),
+            "a Rerun recording (.rrd); this file " + ("is empty" if not head else "does not start like one"),
         )
     p = p.resolve()
     how = f"open it with: rerun {shlex.quote(str(p))}"

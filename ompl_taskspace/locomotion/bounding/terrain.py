@@ -418,7 +418,12 @@ TERRAINS = ("flat", "steps", "gaps", "slope", "rough")
 
 
 def make_terrain(
-    kind: str, leg_length: float = 0.187, begin: float = 0.3, length: float = 0.8, seed: int = 0
+    kind: str,
+    leg_length: float = 0.187,
+    begin: float = 0.3,
+    length: float = 0.8,
+    seed: int = 0,
+    end: float | None = None,
 ) -> Terrain:
     """A terrain of the suite by name, scaled to the leg length.
 
@@ -435,18 +440,23 @@ def make_terrain(
         begin: x where the obstacles begin [m].
         length: Length of the obstacle course along x [m].
         seed: Seed of the random boards.
+        end: x where the terrain ends [m] (it goes on flat at its last height beyond); None: 2.5 m, or 0.5 m
+            past the course when the course ends later.
     """
+    end = max(2.5, begin + length + 0.5) if end is None else float(end)
+    if not end > begin + length:
+        raise InvalidValueError("end", end, f"an x past the obstacle course's end ({begin + length:g} m)")
     if kind == "flat":
-        return flat()
+        return flat(end=end)
     if kind == "steps":
         third = length / 3
         hs = [0.2 * leg_length, 0.4 * leg_length, 0.2 * leg_length]
-        return steps([begin, begin + third, begin + 2 * third], [round(h, 4) for h in hs])
+        return steps([begin, begin + third, begin + 2 * third], [round(h, 4) for h in hs], end=end)
     if kind == "gaps":
         w1, w2 = round(0.35 * leg_length, 4), round(0.5 * leg_length, 4)
-        return gaps([begin + 0.1, begin + 0.5 * length + 0.05], [w1, w2])
+        return gaps([begin + 0.1, begin + 0.5 * length + 0.05], [w1, w2], end=end)
     if kind == "slope":
-        return slope(begin, 0.5 * length, math.radians(15.0))
+        return slope(begin, 0.5 * length, math.radians(15.0), end=end)
     if kind == "rough":
-        return rough_boards(begin, begin + length, round(0.2 * leg_length, 4), seed=seed)
+        return rough_boards(begin, begin + length, round(0.2 * leg_length, 4), seed=seed, end=end)
     raise UnknownNameError("terrain", kind, TERRAINS)
