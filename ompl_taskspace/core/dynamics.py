@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -210,6 +210,7 @@ class ArticulatedDynamics(Dynamics):
         self.angle_mask = np.concatenate([[d.wraps for d in robot.dofs], np.zeros(n, dtype=bool)])
         self._tau = np.zeros(n)
         self._check_mass_matrix()
+        self._vector_q = self._integrate_is_addition()
 
     def _check_mass_matrix(self) -> None:
         """Refuse a model whose joint-space inertia matrix ``M(q)`` is singular.
@@ -243,6 +244,23 @@ class ArticulatedDynamics(Dynamics):
             + (f"joints {', '.join(names)} move none" if names else "its inertia matrix is singular"),
         )
 
+    def _integrate_is_addition(self) -> bool:
+        """Whether Pinocchio's ``integrate(model, q, dq)`` is ``q + dq`` for this model, bit for bit.
+
+        It is for joints whose configuration is their coordinate (revolute with limits, prismatic:
+        ``nq == nv``, Pinocchio computes ``q + dq``); then the propagation adds in numpy instead of
+        calling Pinocchio per RK4 stage (the same numbers). Checked on fixed configurations once.
+        """
+        pin, model = self._pin, self.model
+        if model.nq != model.nv or any(j.nq != j.nv for j in model.joints):
+            return False
+        rng = np.random.default_rng(0)
+        for _ in range(3):
+            q, dq = rng.uniform(-3.0, 3.0, model.nq), rng.uniform(-1.0, 1.0, model.nv)
+            if not np.array_equal(np.asarray(pin.integrate(model, q, dq)), q + dq):
+                return False
+        return True
+
     def acceleration(self, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
         """``v'`` for Pinocchio configuration ``q``, velocity ``v`` and control ``u`` (a copy)."""
         tau = self._tau
@@ -259,9 +277,26 @@ class ArticulatedDynamics(Dynamics):
         v = x[n:].copy()
         steps = max(1, math.ceil(duration / self.integration_step - 1e-9))
         h = duration / steps
-        integrate = self._pin.integrate
         model = self.model
-        acc = self.acceleration
+        if self._vector_q:  # integrate is q + dq (checked at construction): the same sums without the calls
+
+            def integrate(_model: Any, q: FloatArray, dq: FloatArray) -> FloatArray:
+                return q + dq
+
+        else:
+            integrate = self._pin.integrate
+        # the torque of the held control, less the damping at each stage: the same as acceleration()'s
+        aba, data = self._pin.aba, self.data
+        tau_u = np.zeros(n)
+        tau_u[self.actuated_index] = u
+        damping = self.damping
+
+        def fast_acc(q: FloatArray, v: FloatArray, _u: FloatArray) -> FloatArray:
+            return np.array(aba(model, data, q, v, tau_u - damping * v))
+
+        # a subclass's own acceleration (other forces) is used as it is
+        acc = fast_acc if type(self).acceleration is ArticulatedDynamics.acceleration else self.acceleration
+
         with np.errstate(all="ignore"):
             if self.integrator == "semi_implicit_euler":
                 for _ in range(steps):
