@@ -10,6 +10,7 @@ point from Python::
 
 from __future__ import annotations
 
+import numbers
 import time as _time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -159,7 +160,8 @@ def plan(
     """
     from ompl_taskspace.planner_registry import make_planner, planner_spec
 
-    if not 0 < time <= MAX_TIME:  # OMPL's clock overflows long before 1e308 s: it stopped at once
+    if isinstance(time, bool) or not isinstance(time, numbers.Real) or not 0 < time <= MAX_TIME:
+        # (OMPL's clock overflows long before 1e308 s: it stopped at once)
         raise InvalidValueError("time", time, f"a positive time limit [s] of at most {MAX_TIME:g} s (a week)")
     if seed is not None:
         check_seed(seed)

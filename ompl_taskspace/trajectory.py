@@ -110,7 +110,7 @@ class Trajectory:
         return errors
 
     def save(self, path: str | Path) -> Path:
-        """Write the arrays to an ``.npz`` file."""
+        """Write the arrays to an ``.npz`` file at ``path`` as named (numpy adds no suffix); returns ``path``."""
         p = Path(path)
         arrays: dict[str, Any] = {
             "times": self.times,
@@ -122,5 +122,6 @@ class Trajectory:
         }
         if self.task is not None:
             arrays["task"] = self.task
-        np.savez(p, **arrays)
+        with open(p, "wb") as f:  # a file object: np.savez would append ".npz" to a name without it
+            np.savez(f, **arrays)
         return p

@@ -23,8 +23,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from ompl import base as ob
+from ompl import control as oc
 
-from ompl_taskspace.core.exceptions import OmplTaskspaceError
+from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
 
 # nanobind accepts a ``void*`` argument as a capsule named "nb_handle"; the name must stay alive.
 _CAPSULE_NAME = ctypes.create_string_buffer(b"nb_handle")
@@ -60,6 +62,12 @@ class Buffer:
                 f"space '{getattr(space, 'getName', lambda: '?')()}' serializes to {nbytes} bytes, "
                 "not a whole number of doubles; it cannot be converted to numpy"
             )
+        integer = _integer_part(space)
+        if integer is not None:
+            raise OmplTaskspaceError(
+                f"space '{getattr(space, 'getName', lambda: '?')()}' has a part of integers ({integer}): its "
+                "serialization is not doubles, so it cannot be converted to numpy"
+            )
         self.space = space
         self.size = nbytes // 8
         self.array: NDArray[np.float64] = np.zeros(self.size)
@@ -71,9 +79,41 @@ class Buffer:
         return self.array
 
     def write(self, values: NDArray[np.float64] | Any, obj: Any) -> None:
-        """Copy ``values`` (length ``size``) into the OMPL state/control ``obj``."""
+        """Copy ``values`` (length ``size``) into the OMPL state/control ``obj``.
+
+        ``obj`` must be a state (control) of this buffer's space: OMPL cannot tell, and one of a smaller
+        space is written past its end.
+
+        Raises:
+            InvalidValueError: ``values`` does not have ``size`` values (a scalar is not spread over them).
+        """
+        count = getattr(values, "size", None)
+        if count != self.size:
+            count = np.size(values)
+            if count != self.size:
+                raise InvalidValueError(
+                    f"values for space '{self.space.getName()}'",
+                    np.asarray(values).tolist(),
+                    f"{self.size} values",
+                )
         self.array[:] = values
         self.space.deserialize(obj, self._capsule)
+
+
+def _integer_part(space: Any) -> str | None:
+    """The name of a part of ``space`` that serializes integers (OMPL's discrete spaces), or None."""
+    discrete = tuple(
+        t for t in (getattr(ob, "DiscreteStateSpace", None), getattr(oc, "DiscreteControlSpace", None)) if t
+    )
+    if discrete and isinstance(space, discrete):
+        return f"{type(space).__name__} '{space.getName()}'"
+    is_compound = getattr(space, "isCompound", None)
+    if callable(is_compound) and is_compound() and hasattr(space, "getSubspaceCount"):
+        for i in range(space.getSubspaceCount()):
+            found = _integer_part(space.getSubspace(i))
+            if found is not None:
+                return found
+    return None
 
 
 def to_numpy(space: Any, obj: Any) -> NDArray[np.float64]:

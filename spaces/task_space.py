@@ -80,11 +80,11 @@ def numerical_jacobian(
     y0 = np.asarray(fn(x), dtype=float)
     J = np.empty((y0.size, n_q))
     xp = x.copy()
-    for i in range(n_q):
+    for i in range(n_q):  # copies: a function may return a view of its argument (x[:2]), which xp then changes
         xp[i] = x[i] + eps
-        yp = np.asarray(fn(xp), dtype=float)
+        yp = np.array(fn(xp), dtype=float)
         xp[i] = x[i] - eps
-        ym = np.asarray(fn(xp), dtype=float)
+        ym = np.array(fn(xp), dtype=float)
         xp[i] = x[i]
         J[:, i] = (yp - ym) / (2 * eps)
     return J
@@ -234,7 +234,8 @@ class FunctionTaskSpace(TaskSpace):
         self._set_bounds(low, high)
 
     def project(self, x: FloatArray) -> FloatArray:
-        return np.asarray(self._project(np.asarray(x, dtype=float)), dtype=float).reshape(-1)
+        # a copy: the user's function may return a view of x (x[:2]), which the caller may change later
+        return np.array(self._project(np.asarray(x, dtype=float)), dtype=float).reshape(-1)
 
     def jacobian(self, x: FloatArray) -> FloatArray:
         if self._jacobian is None:

@@ -129,6 +129,11 @@ def test_targets_met_and_missed(tmp_path: Path) -> None:
     assert all(r.reference == 150 for r in ratio)
     fast = [r for r in results if r.target.key == "target.Fast.time_median_max"]
     assert fast and all(not r.met and r.actual == 20.0 for r in fast)
+    assert {r.status for r in results} == {"met", "MISSED"}
+    # on a development set a bound that holds is not a met target (as summary.json and RESULTS.md say)
+    development = evaluate_targets(spec.targets, experiments, counts=False)
+    assert [r.met for r in development] == [r.met for r in results]
+    assert {r.status for r in development} == {"holds (development set: not evaluated as met)", "MISSED"}
 
 
 HEAD = "[problem]\nname = pendulum\n"
@@ -285,3 +290,17 @@ def test_a_plugin_planner_whose_builder_raises_is_named_before_any_run(tmp_path:
     err = info.value
     assert err.path == str(path) and err.line == 7 and err.key == "raising_plugin_planner"
     assert "could not be built: RuntimeError: cannot build me" in str(err)
+
+
+def test_python_overrides_of_runs_time_and_jobs_must_be_numbers(tmp_path: Path) -> None:
+    from ompl_taskspace.benchmark import run_benchmark
+    from ompl_taskspace.core.exceptions import InvalidValueError
+
+    path = _write(tmp_path, HEAD + PLANNERS)
+    for runs in (1.5, True):  # truncated to a run count before
+        with pytest.raises(ConfigError, match="--runs"):
+            read_benchmark(path, runs=runs)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="--time"):
+        read_benchmark(path, time="2")  # type: ignore[arg-type]
+    with pytest.raises(InvalidValueError, match="--jobs"):
+        run_benchmark(path, jobs="2", out=tmp_path / "out")  # type: ignore[arg-type]

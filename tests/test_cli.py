@@ -190,3 +190,14 @@ def test_a_bad_set_on_a_cfg_problem_blames_the_command_line(tmp_path: Path, caps
     assert "error: --set: invalid value 'abc' for 'torque_limit'" in err and ":3:" not in err, err
     code, _, err = run(capsys, "demo", "--n-links", "0", "--out", str(tmp_path))
     assert code == 2 and "error: --n-links: invalid value '0' for 'n_links'" in err, err
+
+
+def test_npz_is_written_under_the_name_given(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import numpy as np
+
+    target = tmp_path / "swing_traj"  # no suffix: numpy's savez would have written swing_traj.npz
+    code, out, _ = run(capsys, "plan", "pendulum", "--set", "torque_limit=20", "--seed", "3", "--npz", str(target))
+    assert code == 0 and f"wrote {target}" in out
+    assert target.is_file() and not (tmp_path / "swing_traj.npz").exists()
+    with np.load(target) as data:
+        assert data["states"].shape[0] == data["times"].shape[0]

@@ -124,3 +124,21 @@ def test_the_straight_chain_has_the_fastest_damped_mode(n):
     for scale in (0.05, 0.5, np.pi):
         for q in rng.uniform(-scale, scale, (100, n)):
             assert damping_rate(links, q) <= straight * (1 + 1e-9)
+
+
+@pytest.mark.parametrize(
+    ("name", "params"),
+    [("acrobot", {"damping": "1000"}), ("pendulum", {"damping": "100", "mass": "0.01"})],
+)
+def test_the_acrobot_and_pendulum_refuse_a_step_above_the_damping_bound(name: str, params: dict) -> None:
+    """As the passive arm does: at that damping every propagation diverged to NaN (the acrobot) or to 1e81 (the
+    pendulum) before; below the bound the same problem builds and propagates finitely."""
+    from ompl_taskspace.problems import make_problem
+    from ompl_taskspace.problems.common import damping_bound
+
+    with pytest.raises(InvalidValueError, match="unstable on this robot's joint damping"):
+        make_problem(name, params)
+    ok = make_problem(name, {**params, "integration_step": "0.0001"})
+    assert damping_bound(ok.dynamics) > 1e-4
+    x = ok.dynamics.propagate(ok.start, np.zeros(ok.dynamics.control_dim), 0.25)
+    assert np.all(np.isfinite(x))

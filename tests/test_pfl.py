@@ -445,6 +445,13 @@ def test_lqr_balances_the_upright_and_solves_the_riccati_equation() -> None:
     assert lqr.cost(x) < 1e-4 and np.all(np.abs(lqr(x)) <= 3.0)
     with pytest.raises(ControllerError, match="not an equilibrium"):
         EquilibriumLQR(PinocchioModel(robot), robot.actuated, np.array([1.0, 0, 0, 0, 0, 0]), dt, [-3, -3], [3, 3])
+    # weights that make the cost indefinite (a negative r_weight gave an indefinite P, a zero one a bare
+    # LinAlgError) and a non-finite equilibrium are refused by name
+    for key, bad in (("r_weight", -1.0), ("r_weight", 0.0), ("q_weight", -1.0), ("v_weight", math.nan)):
+        with pytest.raises(InvalidValueError, match=key):
+            EquilibriumLQR(PinocchioModel(robot), robot.actuated, upright, dt, [-3, -3], [3, 3], **{key: bad})
+    with pytest.raises(InvalidValueError, match="x_eq"):
+        EquilibriumLQR(PinocchioModel(robot), robot.actuated, upright * math.nan, dt, [-3, -3], [3, 3])
 
 
 def test_linear_accelerations_are_the_pfl_solution_before_the_torque_limits() -> None:
@@ -568,3 +575,13 @@ def test_energy_is_pinocchios_and_equals_the_closed_form_of_a_two_link_chain() -
     for _ in range(20):
         x = dyn.propagate(x, np.zeros(1), 0.05)
     assert sum(pin_model.energy(x)) == pytest.approx(e0, rel=1e-6)
+
+
+def test_a_scaled_task_beyond_the_tasks_is_refused() -> None:
+    # saturation = "scale" shrinks task scaled_task's deviation; an index past the tasks silently clipped instead
+    robot = make_passive_arm(3, effort_limit=1.0)
+    theta = PolarCom.from_robot(robot, ("theta",))
+    with pytest.raises(InvalidValueError, match="scaled_task"):
+        TaskSpacePFL(robot, [PFLTask(theta)], PFLOptions(scaled_task=5))
+    TaskSpacePFL(robot, [PFLTask(theta)], PFLOptions(scaled_task=0))
+    TaskSpacePFL(robot, [PFLTask(theta)], PFLOptions(scaled_task=5, saturation="clip"))  # not used: allowed

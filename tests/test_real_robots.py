@@ -303,6 +303,11 @@ def test_dynamic_mode_refuses_mimic_joints_unless_they_are_locked(tiny: dict[str
     problem = make_problem("urdf", {**base, "locked_joints": "grip=0.01", "goal": np.zeros(4)})
     x = problem.dynamics.propagate(problem.start, np.array([0.5, -0.5]), 0.05)
     assert np.all(np.isfinite(x)) and x.shape == (4,)
+    # from Python too: the dynamics refuse the robot when built, not at its first propagation
+    from ompl_taskspace.core.dynamics import ArticulatedDynamics
+
+    with pytest.raises(InvalidValueError, match="grip_mirror mimic other joints"):
+        ArticulatedDynamics(load_urdf(tiny["urdf"]), effort_limit=1.0)
 
 
 # ---------------------------------------------------------------------------- replays

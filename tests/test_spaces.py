@@ -353,3 +353,55 @@ def test_planar_end_effector_default_bounds_are_the_reach_square():
     np.testing.assert_array_equal(ts.low, [-2.0, -2.0])
     np.testing.assert_array_equal(ts.high, [2.0, 2.0])
     assert ts.dimension == 2
+
+
+def test_a_function_task_space_returning_a_view_of_the_state_has_its_jacobian():
+    """``lambda x: x[:2]`` returns a view of its argument: the finite differences must not see it change under
+    them (before: an all-zero Jacobian), and the projection is the planner's own copy."""
+    from ompl_taskspace.spaces.task_space import FunctionTaskSpace
+
+    first = FunctionTaskSpace(lambda x: x[:2], [-2, -2], [2, 2], n_q=3)
+    x = np.array([0.1, 0.2, 0.3])
+    np.testing.assert_allclose(first.jacobian(x), [[1, 0, 0], [0, 1, 0]], atol=1e-9)
+    y = first.project(x)
+    x[0] = 9.0
+    assert y[0] == 0.1
+
+
+def test_a_task_space_goal_compares_angle_coordinates_the_short_way():
+    """A goal on the COM angle at pi: a state 0.01 rad past the seam is 0.01 from it (before: 2 pi - 0.01)."""
+    from ompl_taskspace.problems import make_problem
+    from ompl_taskspace.setup import make_setup
+    from ompl_taskspace.spaces.com_task_space import PolarCom
+    from ompl_taskspace.spaces.task_goal import TaskSpaceGoal
+
+    problem = make_problem("pendulum", {})
+    setup = make_setup(problem)
+    theta = PolarCom.from_robot(problem.robot, components=("theta",))
+    assert theta.angle_mask.tolist() == [True]
+    goal = TaskSpaceGoal(setup.getSpaceInformation(), theta, [math.pi], 0.1)
+    for th in (math.pi - 0.01, -math.pi + 0.01):
+        x = np.array([th, 0.0])
+        assert goal.distance(x) == pytest.approx(0.01, abs=1e-9)
+        assert goal.isSatisfied(setup.layout.alloc_state(x))
+
+
+def test_buffers_refuse_integer_parts_and_values_of_the_wrong_length():
+    from ompl import base as ob
+
+    from ompl_taskspace.core.exceptions import InvalidValueError, OmplTaskspaceError
+    from ompl_taskspace.spaces.conversions import Buffer, from_numpy
+
+    pair = ob.CompoundStateSpace()
+    pair.addSubspace(ob.DiscreteStateSpace(0, 5), 1.0)
+    pair.addSubspace(ob.DiscreteStateSpace(0, 5), 1.0)  # 8 bytes: not one double
+    with pytest.raises(OmplTaskspaceError, match="a part of integers"):
+        Buffer(pair)
+    rv = ob.RealVectorStateSpace(3)
+    state = rv.allocState()
+    with pytest.raises(InvalidValueError, match="expected 3 values"):
+        from_numpy(rv, [0.7], state)  # a one-value list was spread over the three coordinates
+    with pytest.raises(InvalidValueError, match="expected 3 values"):
+        from_numpy(rv, 0.2, state)
+    from_numpy(rv, [1.0, 2.0, 3.0], state)
+    assert [state[i] for i in range(3)] == [1.0, 2.0, 3.0]

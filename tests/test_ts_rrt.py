@@ -372,3 +372,24 @@ def test_a_task_space_of_the_wrong_shapes_is_named_in_the_crash():
     ss.setPlanner(planner)
     assert ss.solve(check_budget(50)) == ob.PlannerStatus.CRASH
     assert "the task space 'flat' returned a Jacobian of shape (3,); expected (1, 3)" in planner.last_error
+
+
+def test_a_non_finite_task_value_is_a_refusal_not_a_crash():
+    """A user's task space that returns NaN in part of the state space: the J+ controller's command there is a
+    refusal (counted; the search goes on), not a crash of the solve."""
+    from ompl_taskspace.spaces.task_space import FunctionTaskSpace
+
+    ss, si, _ = three_link_arm()
+    ss.setGoal(EndEffectorDisc(si, arm_fk, [-0.3, 0.6], 0.05))
+
+    def hand(x):
+        return arm_fk(x) if x[0] < 0.3 else np.full(2, np.nan)
+
+    task = FunctionTaskSpace(hand, [-1, -1], [1, 1], n_q=3, name="patchy")
+    planner = TSRRT(si, task, None, TSRRTOptions(seed=1, goal_point=(-0.3, 0.6)))
+    ss.setPlanner(planner)
+    status = ss.solve(check_budget(1500))
+    assert planner.last_error is None and status != ob.PlannerStatus.CRASH
+    assert planner.stats["controller refusals"] > 0
+    with pytest.raises(ControllerError, match="not finite"):
+        planner.controller(np.array([1.0, 0.0, 0.0]), np.array([0.1, 0.2]))

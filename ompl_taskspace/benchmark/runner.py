@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import numbers
 import os
 import shlex
 import signal
@@ -296,7 +297,9 @@ def write_outputs(
             database = out_dir / f"{spec.name}.db"
             make_database([tmp for tmp, final in staged if final in logs], stage(database))
         targets = evaluate_targets(
-            spec.targets, [(x.experiment.label, dict(x.experiment.resolved), x.stats) for x in experiments]
+            spec.targets,
+            [(x.experiment.label, dict(x.experiment.resolved), x.stats) for x in experiments],
+            counts=spec.seed_set == "evaluation",
         )
         png: list[Path] = []
         if plots and experiments and _plots.available():
@@ -388,7 +391,7 @@ def run_benchmark(
         BenchmarkInterrupted: Ctrl-C, SIGTERM or SIGHUP stopped it (the finished runs are on disk).
     """
     started = _time.monotonic()
-    if jobs < 0:
+    if isinstance(jobs, bool) or not isinstance(jobs, numbers.Integral) or jobs < 0:
         raise InvalidValueError("--jobs", jobs, "a number of parallel runs >= 1 (0: one per core)")
     jobs = jobs or os.cpu_count() or 1
     sets = _pairs(overrides)

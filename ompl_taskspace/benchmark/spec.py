@@ -16,6 +16,7 @@ line and the key; ``--set`` overrides name ``--set`` instead of a line.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -447,12 +448,12 @@ def read_benchmark(
     r = _Reader(cfg)
     bench, bench_where, target_entries = _benchmark_section(r)
     if runs is not None:
-        if not 1 <= runs <= MAX_RUN_COUNT:
-            raise ConfigError(f"--runs must be in [1, {MAX_RUN_COUNT}], not {runs}", "--runs")
+        if isinstance(runs, bool) or not isinstance(runs, numbers.Integral) or not 1 <= runs <= MAX_RUN_COUNT:
+            raise ConfigError(f"expected an integer run count in [1, {MAX_RUN_COUNT}], not {runs!r}", "--runs")
         bench["run_count"] = runs
     if time is not None:
-        if not 0 < time <= MAX_TIME_LIMIT:
-            raise ConfigError(f"--time must be positive and at most {MAX_TIME_LIMIT:g} s, not {time}", "--time")
+        if isinstance(time, bool) or not isinstance(time, numbers.Real) or not 0 < time <= MAX_TIME_LIMIT:
+            raise ConfigError(f"expected a positive time limit of at most {MAX_TIME_LIMIT:g} s, not {time!r}", "--time")
         bench["time_limit"] = float(time)
     base_dir = cfg.path.parent.resolve()
     plugins = tuple(resolve_plugin(item, base_dir) for item in bench["plugins"].split())

@@ -113,8 +113,9 @@ class TargetResult:
         experiment: The experiment's label (its swept values, ``""`` without a sweep).
         actual: The planner's value (the ratio, for ratio targets), None without data.
         reference: The reference value of a ratio target.
-        met: Whether the bound holds.
+        met: Whether the bound holds (on a development set that is not a met target: see :attr:`status`).
         note: Why there is no value, when there is none.
+        counts: Whether the run was on an evaluation set, where a bound that holds is a met target.
     """
 
     target: Target
@@ -123,10 +124,14 @@ class TargetResult:
     reference: float | None
     met: bool
     note: str = ""
+    counts: bool = True
 
     @property
     def status(self) -> str:
-        return "met" if self.met else "MISSED"
+        """``met`` or ``MISSED`` on an evaluation set; on a development set ``holds (...)`` or ``MISSED``."""
+        if not self.met:
+            return "MISSED"
+        return "met" if self.counts else "holds (development set: not evaluated as met)"
 
 
 def parse_metric(metric: str) -> tuple[str, str]:
@@ -224,13 +229,16 @@ def quantity_of(stats: PlannerStats, quantity: str) -> float | None:
 
 
 def evaluate_targets(
-    targets: Sequence[Target], experiments: Sequence[tuple[str, Mapping[str, Any], Mapping[str, PlannerStats]]]
+    targets: Sequence[Target],
+    experiments: Sequence[tuple[str, Mapping[str, Any], Mapping[str, PlannerStats]]],
+    counts: bool = True,
 ) -> list[TargetResult]:
     """Evaluate every target on every experiment it applies to.
 
     Args:
         targets: The targets.
         experiments: ``(label, swept values, statistics by planner display name)`` per experiment.
+        counts: Whether the runs are on an evaluation set (a bound that holds is then a met target).
     """
     out = []
     for target in targets:
@@ -260,5 +268,5 @@ def evaluate_targets(
                 met = actual >= target.value
             else:
                 met = actual <= target.value
-            out.append(TargetResult(target, label, actual, reference, met, note))
+            out.append(TargetResult(target, label, actual, reference, met, note, counts))
     return out

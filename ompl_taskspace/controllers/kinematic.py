@@ -337,6 +337,8 @@ class KinematicTaskController:
             with np.errstate(divide="ignore", invalid="ignore"):
                 ratio = np.where(dq != 0, np.abs(dq) / (np.maximum(vmax, 1e-300) * dt), 0.0)
         need = float(ratio.max(initial=0.0))
+        if not math.isfinite(need):  # a non-finite step (a NaN task value or Jacobian): a refusal, not a crash
+            raise ControllerError(f"{type(self).__name__}: the joint step is not finite ({dq.tolist()})")
         steps = min(max(int(math.ceil(need - 1e-9)), self.min_steps), self.max_steps)
         u = dq * (1.0 / (steps * dt))
         if need > steps:  # still too fast at the longest duration: scale down, keeping the direction

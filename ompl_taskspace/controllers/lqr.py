@@ -19,6 +19,7 @@ cost-to-go ``V(x) = dx^T P dx`` measures how deep a state is in the controller's
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -95,10 +96,18 @@ class EquilibriumLQR:
         self.n = n
         self.actuated = np.flatnonzero(mask)
         x_eq = np.asarray(x_eq, dtype=float).reshape(-1)
-        if x_eq.size != 2 * n or np.any(x_eq[n:] != 0):
-            raise InvalidValueError("x_eq", x_eq.tolist(), f"an equilibrium (q*, 0) of {2 * n} values")
+        if x_eq.size != 2 * n or not np.all(np.isfinite(x_eq)) or np.any(x_eq[n:] != 0):
+            raise InvalidValueError("x_eq", x_eq.tolist(), f"a finite equilibrium (q*, 0) of {2 * n} values")
         if not (dt > 0 and math.isfinite(dt)):
             raise InvalidValueError("dt", dt, "a positive step [s]")
+        # the cost x^T Q x + u^T R u must be positive definite (a negative weight gave an indefinite P)
+        for key, value in (("q_weight", q_weight), ("v_weight", v_weight), ("r_weight", r_weight)):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, numbers.Real)
+                or not (math.isfinite(value) and value > 0)
+            ):
+                raise InvalidValueError(key, value, "a positive finite cost weight")
         self.x_eq = x_eq
         self.control_low = np.asarray(control_low, dtype=float)
         self.control_high = np.asarray(control_high, dtype=float)

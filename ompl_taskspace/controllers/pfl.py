@@ -432,6 +432,11 @@ class TaskSpacePFL:
         if posture is not None and len(posture) != self.m:
             raise InvalidValueError("posture", posture, f"{self.m} values (one per actuated joint)")
         self._posture = np.zeros(self.m) if posture is None else np.asarray(posture, dtype=float)
+        if self.options.saturation == "scale" and self.tasks and self.options.scaled_task >= len(self.tasks):
+            # (the "scale" branch would silently clip instead)
+            raise InvalidValueError(
+                "scaled_task", self.options.scaled_task, f"the index of one of the {len(self.tasks)} tasks (0-based)"
+            )
         weights = self.options.joint_weights
         if weights is not None and len(weights) != self.m:
             raise InvalidValueError("joint_weights", weights, f"{self.m} values (one per actuated joint)")

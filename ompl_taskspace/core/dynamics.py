@@ -179,6 +179,16 @@ class ArticulatedDynamics(Dynamics):
             raise InvalidValueError("integration_step", integration_step, "a positive duration [s]")
         self.robot = robot
         self.model = robot.model
+        mimic = [
+            str(name) for name, j in zip(robot.model.names, robot.model.joints, strict=True) if "Mimic" in j.shortname()
+        ]
+        if mimic:  # Pinocchio's ABA refuses them at the first propagation
+            raise InvalidValueError(
+                "robot",
+                robot.name,
+                f"a robot without mimic joints for the dynamics (Pinocchio's ABA has none); {', '.join(mimic)} "
+                "mimic other joints: lock them or use the kinematic mode",
+            )
         self.data = robot.new_data()
         self._pin = pin
         self.integrator = integrator

@@ -152,10 +152,17 @@ class TaskRegionGoal(ob.GoalRegion):
         self.max_speed = max_speed
         self.setThreshold(self.radius)
         self._buf = reader if reader is not None else layout.buffer()  # type: ignore[union-attr]
+        # the task space's angle coordinates (its angle_mask) are compared the short way round
+        mask = np.asarray(getattr(task_space, "angle_mask", np.zeros(self.center.size, dtype=bool)), dtype=bool)
+        self._angles = mask.reshape(-1) if mask.size == self.center.size and mask.any() else None
 
     def task_distance(self, y: FloatArray) -> FloatArray | float:
-        """Distance of task-space point(s) ``y`` to the centre."""
-        return np.linalg.norm(np.asarray(y) - self.center, axis=-1)
+        """Distance of task-space point(s) ``y`` to the centre (angle coordinates the short way round)."""
+        d = np.asarray(y, dtype=float) - self.center
+        if self._angles is not None:
+            d = d.copy()
+            d[..., self._angles] = np.remainder(d[..., self._angles] + math.pi, 2 * math.pi) - math.pi
+        return np.linalg.norm(d, axis=-1)
 
     def distance(self, x: FloatArray) -> float:
         """Goal distance of the numpy state ``x``."""

@@ -84,7 +84,36 @@ def chain_dynamics(robot: Robot, v: dict[str, Any]) -> Dynamics:
         v: The problem's parameter values (``dynamics_model``, ``integrator``, ``integration_step``).
     """
     cls = ClosedFormChainDynamics if v["dynamics_model"] == "closed_form" else ArticulatedDynamics
-    return cls(robot, v["integrator"], v["integration_step"])
+    dyn = cls(robot, v["integrator"], v["integration_step"])
+    bound = damping_bound(dyn)
+    if min(v["integration_step"], v.get("propagation_step", math.inf)) > bound:  # every propagation diverges
+        raise InvalidValueError(
+            "integration_step",
+            v["integration_step"],
+            f"at most {bound:.3g} s: {v['integrator']} is unstable on this robot's joint damping above "
+            f"c / lambda_max(M^-1 B) = {bound:.3g} s (every propagation would diverge)",
+        )
+    return dyn
+
+
+def damping_bound(dyn: ArticulatedDynamics) -> float:
+    """The largest integration step [s] at which the explicit integrator is stable on the joint damping alone.
+
+    The damped mode ``M v' = -B v`` decays at the rates ``lambda`` of ``M^-1 B``; an explicit step ``h`` keeps the
+    fastest of them only for ``h lambda_max <= c`` (2 for semi-implicit Euler, 2.785 for RK4). Taken at the neutral
+    (hanging) configuration; ``inf`` without damping.
+    """
+    from ompl_taskspace.robots.passive_arm import STABILITY_LIMITS
+
+    B = np.diag(np.asarray(dyn.damping, dtype=float))
+    if not np.any(B > 0):
+        return math.inf
+    import pinocchio as pin
+
+    M = np.array(pin.crba(dyn.model, dyn.model.createData(), pin.neutral(dyn.model)))
+    M = np.triu(M) + np.triu(M, 1).T
+    rate = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, B)))))
+    return math.inf if rate <= 0 else STABILITY_LIMITS[dyn.integrator] / rate
 
 
 def nlink_model_param() -> list[Param]:

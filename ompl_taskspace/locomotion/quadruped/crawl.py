@@ -134,8 +134,31 @@ class CrawlOptions:
             value = getattr(self, key)
             if not (np.isfinite(value) and value > 0):
                 raise InvalidValueError(key, value, "a positive number")
-        if self.cycles < 1 or self.search_grid < 1 or self.collision_every < 1:
-            raise InvalidValueError("cycles/search_grid/collision_every", self, "positive integers")
+        for key in ("cycles", "search_grid", "collision_every"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise InvalidValueError(key, value, "a positive integer")
+        for key in (
+            "pit_radius",
+            "w_edge",
+            "w_pit",
+            "w_height",
+            "w_dist",
+            "stability_margin",
+            "min_com_height",
+            "min_leg_singular_value",
+            "planning_margin",
+            "foot_zone",
+        ):
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value >= 0):
+                raise InvalidValueError(key, value, "a finite number >= 0")
+        if not (np.isfinite(self.max_com_height) and self.max_com_height > self.min_com_height):
+            raise InvalidValueError(
+                "max_com_height", self.max_com_height, f"a height above min_com_height ({self.min_com_height:g} m)"
+            )
+        if not (np.isfinite(self.tilt) and 0.0 <= self.tilt <= 1.0):
+            raise InvalidValueError("tilt", self.tilt, "a fraction in [0, 1]")
         if sorted(self.order) != [0, 1, 2, 3]:
             raise InvalidValueError("order", self.order, "a permutation of the foot indices 0..3")
         if self.terrain_collision not in ("boxes", "heightfield"):
