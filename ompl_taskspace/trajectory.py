@@ -59,20 +59,27 @@ class Trajectory:
         return int(self.controls.shape[0])
 
     @classmethod
-    def from_path(cls, path: Any, setup: TaskspaceSetup, task_space: TaskSpace | None = None) -> Trajectory:
-        """Extract the arrays of an ``oc.PathControl`` made on ``setup``."""
-        layout = setup.layout
-        sbuf = layout.buffer()
-        ubuf = Buffer(setup.cspace)
+    def from_path(cls, path: Any, setup: TaskspaceSetup | Any, task_space: TaskSpace | None = None) -> Trajectory:
+        """Extract the arrays of an ``oc.PathControl`` made on ``setup``.
+
+        ``setup`` is the package's :class:`TaskspaceSetup` (its layout names the coordinates, its problem's task
+        space projects the states) or any ``oc.SimpleSetup`` (the coordinates unnamed; ``task_space`` if given).
+        """
+        layout = getattr(setup, "layout", None)
+        si = setup.getSpaceInformation()
+        sbuf = layout.buffer() if layout is not None else Buffer(si.getStateSpace())
+        ubuf = Buffer(getattr(setup, "cspace", None) or si.getControlSpace())
         n_states = path.getStateCount()
-        states = np.array([sbuf.read(path.getState(i)).copy() for i in range(n_states)]).reshape(n_states, layout.dim)
+        states = np.array([sbuf.read(path.getState(i)).copy() for i in range(n_states)]).reshape(n_states, sbuf.size)
         n_ctrl = path.getControlCount()
         controls = np.array([ubuf.read(path.getControl(i)).copy() for i in range(n_ctrl)]).reshape(n_ctrl, ubuf.size)
         durations = np.array([path.getControlDuration(i) for i in range(n_ctrl)], dtype=float)
-        ts = task_space if task_space is not None else setup.problem.task_space
+        problem = getattr(setup, "problem", None)
+        ts = task_space if task_space is not None else getattr(problem, "task_space", None)
         task = ts.project_batch(states) if ts is not None and n_states else None
-        step = setup.getSpaceInformation().getPropagationStepSize()
-        return cls(states, controls, durations, float(step), task, list(layout.names))
+        step = si.getPropagationStepSize()
+        names = list(layout.names) if layout is not None else []
+        return cls(states, controls, durations, float(step), task, names)
 
     def dense(self, dynamics: Dynamics) -> tuple[FloatArray, FloatArray]:
         """Every intermediate state at the propagation step: ``(times, states)``."""

@@ -240,3 +240,19 @@ def test_setup_has_the_problem_and_its_goal():
     assert goal.distanceGoal(at_goal) == pytest.approx(
         np.linalg.norm(problem.robot.chain.end_effector(problem.start) - problem.goal.center)
     )
+
+
+def test_a_trajectory_from_a_hand_built_setup():
+    """Trajectory.from_path on a plain oc.SimpleSetup (no layout, no problem): the arrays from the path, the
+    coordinates unnamed, the task projected by the task space given (before: AttributeError 'layout')."""
+    from control_setups import EndEffectorDisc, arm_fk, three_link_arm
+
+    ss, si, task = three_link_arm()
+    ss.setGoal(EndEffectorDisc(si, arm_fk, [-0.3, 0.6], 0.05))
+    ss.setPlanner(oc.RRT(si))
+    assert ss.solve(5.0)
+    traj = Trajectory.from_path(ss.getSolutionPath(), ss, task)
+    path = ss.getSolutionPath()
+    assert traj.states.shape == (path.getStateCount(), 3) and traj.controls.shape == (path.getControlCount(), 3)
+    assert traj.names == [] and traj.task is not None and traj.task.shape == (path.getStateCount(), 2)
+    np.testing.assert_allclose(traj.task[-1], arm_fk(traj.states[-1]))
