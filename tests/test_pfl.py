@@ -585,3 +585,16 @@ def test_a_scaled_task_beyond_the_tasks_is_refused() -> None:
         TaskSpacePFL(robot, [PFLTask(theta)], PFLOptions(scaled_task=5))
     TaskSpacePFL(robot, [PFLTask(theta)], PFLOptions(scaled_task=0))
     TaskSpacePFL(robot, [PFLTask(theta)], PFLOptions(scaled_task=5, saturation="clip"))  # not used: allowed
+
+
+def test_a_state_or_target_of_the_wrong_size_is_named():
+    # a short state reached Pinocchio's rnea (its own ValueError), a long one was truncated; a target of the wrong
+    # size failed on a boolean index
+    robot = make_passive_arm(3, effort_limit=1.0)
+    theta = PolarCom.from_robot(robot, ("theta",))
+    pfl = TaskSpacePFL(robot, [PFLTask(theta)])
+    for x in (np.zeros(4), np.zeros(8)):
+        with pytest.raises(InvalidValueError, match="a state \\(q, q'\\) of 6 values"):
+            pfl.compute(x)
+    with pytest.raises(InvalidValueError, match="1 values \\(the task space's dimension\\)"):
+        PFLTask(theta, target=[1.0, 2.0, 3.0], kp=1.0)

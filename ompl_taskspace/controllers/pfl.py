@@ -256,6 +256,11 @@ class PFLTask:
             raise InvalidValueError("kp, kd", (self.kp, self.kd), "non-negative gains")
         if self.target is not None:
             object.__setattr__(self, "target", np.asarray(self.target, dtype=float).reshape(-1))
+            dim = getattr(self.space, "dimension", None)
+            if dim is not None and self.target.size != int(dim):
+                raise InvalidValueError(
+                    "target", self.target.tolist(), f"{int(dim)} values (the task space's dimension)"
+                )
         if not self.name:
             object.__setattr__(self, "name", str(getattr(self.space, "name", "task")))
 
@@ -465,6 +470,8 @@ class TaskSpacePFL:
     def reduced(self, x: FloatArray) -> tuple[list[FloatArray], list[FloatArray], dict[str, Any]]:
         """``Hbar_i`` and ``c_i`` of every task at ``x``, and the model and task terms (module docstring)."""
         x = np.asarray(x, dtype=float)
+        if x.shape != (2 * self.n,):
+            raise InvalidValueError("x", x.tolist(), f"a state (q, q') of {2 * self.n} values")
         M, b = self.model.mass_and_bias(x)
         p, a = self.passive, self.actuated
         rhs = np.empty((p.size, self.m + 1))
