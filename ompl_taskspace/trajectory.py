@@ -48,7 +48,9 @@ class Trajectory:
 
     @property
     def times(self) -> FloatArray:
-        """``(K + 1,)`` time of every state [s]."""
+        """``(K + 1,)`` time of every state [s] (empty for a path without states)."""
+        if len(self.states) == 0:
+            return np.zeros(0)
         return np.concatenate([[0.0], np.cumsum(self.durations)])
 
     @property
@@ -83,6 +85,8 @@ class Trajectory:
 
     def dense(self, dynamics: Dynamics) -> tuple[FloatArray, FloatArray]:
         """Every intermediate state at the propagation step: ``(times, states)``."""
+        if len(self.states) == 0:
+            return np.zeros(0), np.zeros((0, self.states.shape[1] if self.states.ndim == 2 else 0))
         times = [0.0]
         states = [self.states[0].copy()]
         t = 0.0

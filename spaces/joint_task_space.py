@@ -24,7 +24,8 @@ FloatArray = NDArray[np.float64]
 
 
 class JointTaskSpace(TaskSpace):
-    """``y = q[indices]`` (angles of continuous joints stay wrapped to [-pi, pi)).
+    """``y = q[indices]``, as the state holds them (not wrapped: the coordinates ``angle_mask`` marks as
+    unbounded angles are compared the short way round where a difference is taken, by the PD laws and goals).
 
     Args:
         n_q: Number of position coordinates of the state.
@@ -48,7 +49,10 @@ class JointTaskSpace(TaskSpace):
             raise InvalidValueError("indices", list(indices), f"distinct joint indices in [0, {n_q})")
         self.n_q = int(n_q)
         self.indices = idx
-        mask = np.zeros(n_q, dtype=bool) if angle_mask is None else np.asarray(angle_mask, dtype=bool)[:n_q]
+        mask = np.zeros(n_q, dtype=bool) if angle_mask is None else np.asarray(angle_mask, dtype=bool).reshape(-1)
+        if mask.size < n_q:
+            raise InvalidValueError("angle_mask", mask.tolist(), f"one flag per position coordinate ({n_q})")
+        mask = mask[:n_q]
         self.angle_mask = mask[idx]
         self.name = name
         self._H = np.zeros((idx.size, n_q))

@@ -405,3 +405,17 @@ def test_buffers_refuse_integer_parts_and_values_of_the_wrong_length():
         from_numpy(rv, 0.2, state)
     from_numpy(rv, [1.0, 2.0, 3.0], state)
     assert [state[i] for i in range(3)] == [1.0, 2.0, 3.0]
+
+
+def test_joint_task_space_refuses_a_short_angle_mask_and_an_empty_trajectory_is_empty():
+    from ompl_taskspace.core.exceptions import InvalidValueError
+    from ompl_taskspace.spaces.joint_task_space import JointTaskSpace
+    from ompl_taskspace.trajectory import Trajectory
+
+    with pytest.raises(InvalidValueError, match="one flag per position coordinate"):
+        JointTaskSpace(3, [0, 2], angle_mask=[True])  # an IndexError before
+    assert JointTaskSpace(3, [0, 2], angle_mask=[True, False, False]).angle_mask.tolist() == [True, False]
+    empty = Trajectory(np.zeros((0, 2)), np.zeros((0, 1)), np.zeros(0), 0.1)
+    assert empty.times.shape == (0,)  # as many times as states
+    times, states = empty.dense(None)  # type: ignore[arg-type]
+    assert times.shape == (0,) and states.shape == (0, 2)

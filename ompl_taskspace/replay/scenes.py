@@ -80,7 +80,8 @@ def write_problem_replay(
     Args:
         path: The ``.rrd`` file to write (parent directories are created).
         problem: The problem the motion was planned for.
-        trajectory: The planned motion (None: the start state only, in the generic scene).
+        trajectory: The planned motion. None: the start state only, in the generic scene; the bounding
+            scene, which replays a plan's primitives, needs one.
         tree: The planner's tree (the generic scene draws it).
         extra: Lines for the file's ``info`` (the generic scene lists them).
 
@@ -89,6 +90,7 @@ def write_problem_replay(
 
     Raises:
         UnknownNameError: The problem names a scene that has no writer.
+        InvalidValueError: No trajectory for the bounding scene.
     """
     scene = problem.replay_scene
     if scene not in SCENES:
