@@ -87,6 +87,7 @@ def parse_config(text: str, path: str | Path = "<config>", sections: tuple[str, 
     text = text.removeprefix("\ufeff")
     current: str | None = None
     last: Entry | None = None
+    seen_headers: dict[str, int] = {}
     for lineno, raw in enumerate(text.splitlines(), start=1):
         stripped = raw.strip()
         if not stripped or stripped[0] in "#;":
@@ -101,6 +102,13 @@ def parse_config(text: str, path: str | Path = "<config>", sections: tuple[str, 
                 raise ConfigError(
                     f"unknown section [{header.group(1)}]; valid sections are: {', '.join(sections)}", cfg.path, lineno
                 )
+            if current in seen_headers:  # merged silently before: a pasted section's keys mixed into the first
+                raise ConfigError(
+                    f"section [{current}] appears twice (first at line {seen_headers[current]}); give its keys once",
+                    cfg.path,
+                    lineno,
+                )
+            seen_headers[current] = lineno
             cfg._headers.add(current)
             last = None
             continue

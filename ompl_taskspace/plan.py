@@ -167,6 +167,11 @@ def plan(
         check_seed(seed)
         ou.RNG.setSeed(int(seed))  # before any OMPL sampler or planner exists
     spec = planner_spec(planner)  # unknown planner names fail before any work
+    if seed is not None and "seed" in (planner_params or {}) and str((planner_params or {})["seed"]) != str(seed):
+        # the run's seed would replace the planner's own silently: one of them is the user's mistake
+        raise InvalidValueError(
+            "seed", seed, f"one seed: the planner parameter seed = {(planner_params or {})['seed']} differs"
+        )
     prob = problem if isinstance(problem, Problem) else load_problem(problem, overrides)
     setup = make_setup(prob)
     planner_obj = make_planner(spec.name, setup, planner_params or {})

@@ -177,19 +177,47 @@ def _point_reach(ts: TaskSpace) -> tuple[FloatArray, float] | None:
     if isinstance(ts, PlanarEndEffector):
         return np.asarray(ts.chain.base, dtype=float), float(ts.chain.total_length)
     if isinstance(ts, FramePosition):
+        model = ts.model
+        # the joints between the frame and the world: with revolute joints only, the first one's origin never
+        # moves, and the frame stays within the sum of the later joints' offsets and its own from that origin
+        frame = model.frames[int(ts.frame_id)]
+        chain, j = [], int(frame.parentJoint)
+        while j > 0:
+            chain.append(j)
+            j = int(model.parents[j])
+        if not chain:  # a frame of the world itself
+            point = np.asarray(frame.placement.translation, dtype=float)
+            return point[ts.axes], 0.0
+        if not all(model.joints[k].shortname().startswith("JointModelR") for k in chain):
+            return None  # prismatic, planar or free joints: the base moves or links stretch
+        chain.reverse()  # from the world to the frame
+        # a joint whose origin lies on the axis of the one before stays where it is too: the base moves along
+        fixed = 0
+        while fixed + 1 < len(chain) and _on_axis(model, chain[fixed], chain[fixed + 1]):
+            fixed += 1
         import pinocchio as pin
 
-        model = ts.model
-        if not all(j.shortname().startswith("JointModelR") for j in list(model.joints)[1:]):
-            return None  # prismatic, planar or free joints: the base moves or links stretch
-        total = sum(float(np.linalg.norm(p.translation)) for p in list(model.jointPlacements)[1:])
-        total += sum(
-            float(np.linalg.norm(f.placement.translation))
-            for f in model.frames
-            if f.type in (pin.FrameType.FIXED_JOINT, pin.FrameType.OP_FRAME)
-        )
-        return np.zeros(ts.axes.size), total
+        data = model.createData()
+        pin.forwardKinematics(model, data, pin.neutral(model))
+        base = np.asarray(data.oMi[chain[fixed]].translation, dtype=float)
+        total = sum(float(np.linalg.norm(model.jointPlacements[k].translation)) for k in chain[fixed + 1 :])
+        total += float(np.linalg.norm(frame.placement.translation))
+        return base[ts.axes], total
     return None
+
+
+def _on_axis(model: Any, joint: int, child: int) -> bool:
+    """Whether the origin of joint ``child`` lies on the rotation axis of revolute joint ``joint`` (its parent)."""
+    name = model.joints[joint].shortname()
+    axes = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
+    if name in axes:
+        axis = np.array(axes[name])
+    elif hasattr(model.joints[joint], "axis"):
+        axis = np.asarray(model.joints[joint].axis, dtype=float).reshape(-1)
+    else:
+        return False
+    p = np.asarray(model.jointPlacements[child].translation, dtype=float)
+    return bool(np.linalg.norm(np.cross(axis, p)) <= 1e-12 * max(1.0, float(np.linalg.norm(p))))
 
 
 def make_propagator(problem: Problem, layout: StateLayout, cspace: Any, counters: Counters) -> Any:

@@ -194,7 +194,7 @@ def test_bounding_configs_declare_their_seed_set() -> None:
     the evaluation configs have other seeds, and the rough boards of terrain seeds no other config has."""
     from ompl_taskspace.benchmark.spec import read_benchmark
 
-    evaluation = {"bounding_eval", "bounding_eval_settle", "bounding_eval_rough"}
+    evaluation = {"bounding_eval", "bounding_eval_settle", "bounding_eval_rough", "bounding_eval_norg"}
     dev_terrain_seeds = set()
     for path in sorted(BENCH.glob("bounding*.cfg")):
         spec = read_benchmark(path)

@@ -68,6 +68,15 @@ def test_plan_from_cfg_file(capsys: pytest.CaptureFixture[str]) -> None:
         (["plan", "/no/such/file.cfg"], "no such file"),
         (["replay", "/no/such/file.rrd"], "expected an existing .rrd file"),
         (["crawl", "--seed", "-1", "--cycles", "1"], "invalid value -1 for '--seed'"),
+        (["plan", "pendulum", "--planner", "rgrrt", "--param", "seed=5", "--seed", "1"], "one seed"),
+        (
+            ["crawl", "--package-dir", "/no/such/meshes", "--cycles", "1"],
+            "invalid value '/no/such/meshes' for '--package-dir'",
+        ),
+        (
+            ["bench", str(ROOT / "benchmarks" / "pendulum.cfg"), "--out", "", "--dry-run"],
+            "--out: expected an output folder",
+        ),
     ],
 )
 def test_bad_input_is_one_clear_line(capsys: pytest.CaptureFixture[str], argv: list[str], needle: str) -> None:

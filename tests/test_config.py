@@ -240,3 +240,14 @@ def test_problem_from_parts_errors_name_the_line(tmp_path):
     assert "no such file" in str(err) and "missing.urdf" in str(err)
     err = config_error(write(tmp_path, "[problem]\nrobot = arm.urdf\ngoal_position = 0 0.6\n"))
     assert err.line == 3 and err.key == "goal_position" and "frame" in str(err)
+
+
+def test_a_section_given_twice_is_refused(tmp_path):
+    # its keys were merged into the first silently (a pasted [planner] block ran with the other's options)
+    from ompl_taskspace.config import read_config
+    from ompl_taskspace.core.exceptions import ConfigError
+
+    path = tmp_path / "twice.cfg"
+    path.write_text("[problem]\nname = pendulum\n[planner]\nrrt =\n[problem]\ntorque_limit = 3\n")
+    with pytest.raises(ConfigError, match=r"twice\.cfg:5: .*section \[problem\] appears twice \(first at line 1\)"):
+        read_config(path)

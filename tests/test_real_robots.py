@@ -344,7 +344,9 @@ def test_an_unsolved_plan_still_writes_its_best_approximate_motion_marked_so(
     tiny: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     rrd = tmp_path / "far.rrd"
-    cfg = _cfg(tiny, tmp_path, "1.6 0 0")  # out of reach (the arm reaches 1.2 m)
+    # out of reach (at the shoulder's height the finger reaches 0.62 m), though within the 1.23 m the finger never
+    # leaves the shoulder's origin by, so it is planned (1.6 m is refused before planning)
+    cfg = _cfg(tiny, tmp_path, "1.15 0 0.05")
     code = main(["plan", str(cfg), "--planner", "rrt", "--time", "0.3", "--seed", "1", "--rrd", str(rrd), "--json"])
     result = json.loads(capsys.readouterr().out)
     assert code == 0 and not result["exact"]

@@ -256,3 +256,37 @@ def test_a_trajectory_from_a_hand_built_setup():
     assert traj.states.shape == (path.getStateCount(), 3) and traj.controls.shape == (path.getControlCount(), 3)
     assert traj.names == [] and traj.task is not None and traj.task.shape == (path.getStateCount(), 2)
     np.testing.assert_allclose(traj.task[-1], arm_fk(traj.states[-1]))
+
+
+REACH_URDF = """<?xml version="1.0"?>
+<robot name="mast">
+  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="l1"><collision><origin xyz="0 0 0.15"/><geometry><box size="0.05 0.05 0.3"/></geometry></collision></link>
+  <link name="l2"><collision><origin xyz="0 0 0.15"/><geometry><box size="0.04 0.04 0.3"/></geometry></collision></link>
+  <link name="tool"/>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.2"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" velocity="1" effort="10"/></joint>
+  <joint name="pitch" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" velocity="1" effort="10"/></joint>
+  <joint name="tip" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="0 0 0.3"/></joint>
+</robot>
+"""
+
+
+def test_a_task_goal_beyond_the_arm_from_its_fixed_shoulder_is_refused(tmp_path):
+    """The yaw joint's axis passes through the pitch joint's origin (0, 0, 0.5), which no configuration moves: the
+    tool stays within 0.3 m of it. A goal 0.54 m from that shoulder (0.49 m from the world origin, within the sum of
+    all the offsets, 0.8 m) is refused before planning; one within reach is planned."""
+    urdf = tmp_path / "mast.urdf"
+    urdf.write_text(REACH_URDF)
+    base = {"robot": str(urdf), "frame": "tool", "goal_radius": "0.02"}
+    with pytest.raises(InvalidProblemError, match="never leaves by more than 0.3"):
+        make_setup(make_problem("urdf", {**base, "goal_position": "0.45 0 0.2"}))
+    make_setup(make_problem("urdf", {**base, "goal_position": "0.2 0 0.6"}))
+
+
+def test_a_task_axis_given_twice_is_refused(tmp_path):
+    urdf = tmp_path / "mast.urdf"
+    urdf.write_text(REACH_URDF)
+    with pytest.raises(InvalidValueError, match="each at most once"):
+        make_problem("urdf", {"robot": str(urdf), "frame": "tool", "task_axes": "xx", "goal_position": "0.3 -0.3"})

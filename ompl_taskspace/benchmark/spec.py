@@ -503,6 +503,8 @@ def read_benchmark(
         tags = (*point.parameters, ("seed_set", "TEXT", str(bench["seed_set"])))
         experiments.append(Experiment(i, point.label, point.slug, overrides, tags, point.values, resolved))
     if out is not None:
+        if not str(out).strip():  # Path("") is the current folder: outputs would land where the user stands
+            raise ConfigError("expected an output folder, not an empty name", "--out")
         output = Path(out)
     elif bench["output"]:
         output = Path(bench["output"])

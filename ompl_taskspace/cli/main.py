@@ -261,6 +261,9 @@ def cmd_crawl(args: argparse.Namespace) -> int:
         feet = [f.strip() for f in args.feet.split(",") if f.strip()]
         if len(feet) != 4:
             raise InvalidValueError("--feet", args.feet, "four foot frame names separated by commas")
+    for folder in args.package_dir or ():  # as the urdf problem's package_dirs: a folder that is not there is refused
+        if not Path(folder).is_dir():
+            raise InvalidValueError("--package-dir", folder, "an existing folder of package:// meshes")
     quadruped = load_quadruped(args.robot, srdf=args.srdf, feet=feet, package_dirs=args.package_dir or ())
     terrain = crawl_terrain(quadruped, args.terrain, args.seed)
     summary, result = run_crawl(quadruped, terrain, kind=args.terrain, seed=args.seed, cycles=args.cycles)

@@ -231,8 +231,8 @@ def build(v: dict[str, Any]) -> Problem:
     ts: TaskSpace | None = None
     if v.get("frame"):
         axes_txt = v["task_axes"].lower()
-        if not axes_txt or any(c not in "xyz" for c in axes_txt):
-            raise InvalidValueError("task_axes", v["task_axes"], "letters among x, y, z, e.g. xy")
+        if not axes_txt or any(c not in "xyz" for c in axes_txt) or len(set(axes_txt)) != len(axes_txt):
+            raise InvalidValueError("task_axes", v["task_axes"], "letters among x, y, z, each at most once, e.g. xy")
         ts = FramePosition(robot, v["frame"], ["xyz".index(c) for c in axes_txt])
     goal: StateGoal | TaskGoal
     if v.get("goal_position") is not None and v.get("goal") is not None:

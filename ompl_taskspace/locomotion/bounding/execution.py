@@ -1284,7 +1284,7 @@ def _track(
     n = plant.nq
     scaled = [0]
     speed = problem.dynamics.options.touchdown_speed  # type: ignore[attr-defined]
-    servo = TouchdownServo(model, o, speed) if touchdown and (o.landing_servo or not landing) else None
+    servo = TouchdownServo(model, o, speed, mu) if touchdown and (o.landing_servo or not landing) else None
     lander = AdmissibleLanding(model, o, speed, plant.options.integration_step) if landing else None
     solver = StanceSolver(model, mu, o.force_margin, plant.tau_max) if stance else None
     placer = FootPlacement(model, nominal, o) if placement else None
@@ -1735,13 +1735,16 @@ class TouchdownServo:
         steps: Steps with a servoed foot so far (a counter).
     """
 
-    def __init__(self, model: ContactDynamics, options: ExecutionOptions, speed: float) -> None:
+    def __init__(
+        self, model: ContactDynamics, options: ExecutionOptions, speed: float, mu: float | None = None
+    ) -> None:
         import pinocchio as pin
 
         self._pin = pin
         self.model = model
         self.options = options
         self.speed = float(speed)
+        self.mu = mu  # the controller's friction cone: a landing inside it is left alone (None: always servoed)
         self.data = model.model.createData()
         self.steps = 0
 
@@ -1795,8 +1798,16 @@ class TouchdownServo:
         acc = pin.getFrameClassicalAcceleration(model, data, fid, rf).linear[0:3:2]
         vf = pin.getFrameVelocity(model, data, fid, rf).linear[0:3:2]
         _, s = cd.gap(leg)
-        target = impact_cone_velocity(inverse_inertia(M, Jf, Jc), s.normal, vf, o.impact_cone * cd.friction, self.speed)
-        a_star = _at_most(o.touchdown_gain * (target - vf), o.touchdown_accel)
+        G = inverse_inertia(M, Jf, Jc)
+        # do no harm: a landing whose impulse is inside the controller's friction cone as it comes (the plan's own
+        # landing on the nominal model) keeps the torques it has; servoing it onto the narrower impact cone and
+        # the primitive's touchdown speed made the unperturbed robot slip at its first landing
+        if self.mu is not None and np.array_equal(impact_cone_velocity(G, s.normal, vf, self.mu, 0.0), vf):
+            return u
+        target = impact_cone_velocity(G, s.normal, vf, o.impact_cone * cd.friction, self.speed)
+        # a correction of the foot's acceleration under u (not a replacement: a* = k (v* - p') alone stopped the
+        # plan's own acceleration of the foot into the ground)
+        a_star = acc + _at_most(o.touchdown_gain * (target - vf), o.touchdown_accel)
         out = _feet_acceleration_torques(cd, q, v, u, contacts, fw0, [leg], [Jf], [acc], [a_star])
         if out is None:
             return u
