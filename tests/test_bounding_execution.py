@@ -105,10 +105,12 @@ def test_no_perturbation_and_no_noise_reproduce_the_plan_exactly(plan, gains):
         assert run.crossed, (method, run.status)
         assert run.work > 0
         if method in ("tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement", "tvlqr_phase"):
-            # the servo replaces the plan's leg torques before each touchdown: near the plan, not on it
+            # the plan's landings are inside the controller's friction cone: the servo leaves them alone (before it
+            # replaced the plan's leg torques and, on planner-made plans, made the unperturbed robot slip); the
+            # stance torques kept inside the cone's margin leave the run near the plan, not on it
             first = next(k for k, s in enumerate(nominal.steps) if s.landing) - 6  # 24 ms before the first landing
-            assert run.servo_steps > 0 and np.array_equal(run.states[:first], nominal.states[:first])
-            assert 0.0 < run.tracking_max < 0.01
+            assert run.servo_steps == 0 and np.array_equal(run.states[:first], nominal.states[:first])
+            assert 0.0 <= run.tracking_max < 0.01
             continue
         if method in ("tvlqr_landing", "tvlqr_clearance"):
             # the plan's first landing is outside impact_cone's cone: corrected in the 40 ms before it
@@ -412,7 +414,8 @@ def test_the_touchdown_servo_sets_the_landing_foots_acceleration_and_keeps_the_o
     plant = ex.Plant(problem.dynamics, problem.robot)
     cd = plant.contact
     o = ex.ExecutionOptions()
-    servo = ex.TouchdownServo(cd, o, problem.dynamics.options.touchdown_speed)
+    servo = ex.TouchdownServo(cd, o, problem.dynamics.options.touchdown_speed)  # no cone: every landing servoed
+    kept = ex.TouchdownServo(cd, o, problem.dynamics.options.touchdown_speed, 0.9 * cd.friction)
     data = cd.model.createData()
     rf = pin.LOCAL_WORLD_ALIGNED
     checked = 0
@@ -426,12 +429,17 @@ def test_the_touchdown_servo_sets_the_landing_foots_acceleration_and_keeps_the_o
         out = servo.torques(x, u, contacts, s.landing)
         other = [j - 3 for leg in ("back", "front") if leg != s.landing for j in ex.LEG_JOINTS[leg]]
         assert np.array_equal(out[other], u[other])
+        # the foot's acceleration under the plan's torques, which the servo corrects (adds to, not replaces)
+        fw_u = cd.forward(x[:7], x[7:], u, contacts)
+        pin.forwardKinematics(cd.model, data, x[:7], x[7:], fw_u.a)
+        pin.updateFramePlacements(cd.model, data)
+        acc_u = pin.getFrameClassicalAcceleration(cd.model, data, cd.foot_id[s.landing], rf).linear[0:3:2].copy()
         fw = cd.forward(x[:7], x[7:], out, contacts)
         pin.forwardKinematics(cd.model, data, x[:7], x[7:], fw.a)
         pin.updateFramePlacements(cd.model, data)
         fid = cd.foot_id[s.landing]
         acc = pin.getFrameClassicalAcceleration(cd.model, data, fid, rf).linear[0:3:2]
-        assert np.linalg.norm(acc) <= o.touchdown_accel + 1e-6
+        assert np.linalg.norm(acc - acc_u) <= o.touchdown_accel + 1e-6
         vf = pin.getFrameVelocity(cd.model, data, fid, rf).linear[0:3:2]
         # the commanded acceleration points from the foot's velocity toward an admissible one
         pin.computeJointJacobians(cd.model, data, x[:7])
@@ -446,9 +454,14 @@ def test_the_touchdown_servo_sets_the_landing_foots_acceleration_and_keeps_the_o
         _, surf = cd.gap(s.landing)
         G = ex.inverse_inertia(M, Jf, Jc)
         target = ex.impact_cone_velocity(G, surf.normal, vf, o.impact_cone * cd.friction, servo.speed)
-        a_star = o.touchdown_gain * (target - vf)
-        a_star *= min(1.0, o.touchdown_accel / max(np.linalg.norm(a_star), 1e-12))
+        a_corr = o.touchdown_gain * (target - vf)
+        a_corr *= min(1.0, o.touchdown_accel / max(np.linalg.norm(a_corr), 1e-12))
+        a_star = acc_u + a_corr
         assert np.allclose(acc, a_star, atol=1e-6 * max(1.0, np.linalg.norm(a_star)))
+        # with the controller's cone: a landing whose impulse is inside it keeps the plan's torques
+        inside = np.array_equal(ex.impact_cone_velocity(G, surf.normal, vf, 0.9 * cd.friction, 0.0), vf)
+        if inside:
+            assert np.array_equal(kept.torques(x, u, contacts, s.landing), u)
         checked += 1
     assert checked >= 2 and servo.steps == checked
 
@@ -488,11 +501,8 @@ def test_tvlqr_touchdown_runs_are_valid_simulations_and_reproducible(plan, gains
     run = runs[0]
     assert run.method == method
     assert np.array_equal(runs[1].states, run.states) and runs[1].status == run.status
-    assert (
-        run.servo_steps > 0
-        if method in ("tvlqr_touchdown", "tvlqr_stance", "tvlqr_placement")
-        else run.landing_steps > 0
-    )
+    if method in ("tvlqr_landing", "tvlqr_clearance"):  # (the servo acts only on landings outside the cone)
+        assert run.landing_steps > 0
     if method != "tvlqr_touchdown":
         assert run.releases >= 1  # the plan's push-offs, solved
     plant = ex.Plant(problem.dynamics, ex.perturbed_robot(problem.robot, error))
