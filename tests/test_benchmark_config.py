@@ -274,8 +274,14 @@ def test_seed_set_is_read_recorded_and_checked(tmp_path: Path) -> None:
     assert info.value.key == "seed_set" and "development" in str(info.value) and "evaluation" in str(info.value)
 
 
-def test_a_plugin_planner_whose_builder_raises_is_named_before_any_run(tmp_path: Path) -> None:
-    # the plugin's own error (not one of the package's) is reported with the planner, its line and the file
+def test_a_plugin_planner_whose_builder_raises_is_named_before_any_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the plugin's own error (not one of the package's) is reported with the planner, its line and the file; the
+    # registry is restored afterwards (the README's generated planner table is the package's own)
+    from ompl_taskspace import planner_registry
+
+    monkeypatch.setattr(planner_registry, "PLANNERS", dict(planner_registry.PLANNERS))
     (tmp_path / "raising_plugin.py").write_text(
         "from ompl_taskspace.planner_registry import PlannerSpec, register_planner\n"
         "def _build(setup, values):\n"

@@ -1101,3 +1101,13 @@ def test_every_tvlqr_tracker_is_an_execution_method_by_its_own_name() -> None:
     assert set(ex.TRACKING_METHODS) == set(ex.TRACKERS)
     assert all(m.name == name for name, m in ex.TRACKING_METHODS.items())
     assert ex.METHODS == ("open_loop", *ex.TRACKERS, "primitives")
+
+
+def test_a_plan_control_or_leg_inertia_the_robot_cannot_take_is_named(plan):
+    problem, states, _, _ = plan
+    with pytest.raises(InvalidValueError, match="control 0 of the plan.*3 primitive parameters"):
+        ex.record_nominal(problem, [states[0], states[1]], [np.zeros(2)])
+    # a factor that leaves a leg link no inertia about its centre of mass: the least factor and the largest
+    # Perturbation half-width are named (a Perturbation(leg_inertia=0.9) passed its own check and failed later)
+    with pytest.raises(InvalidValueError, match="a factor above 0.3.* may be at most 0.6"):
+        ex.perturbed_robot(problem.robot, ex.ModelError(1.0, (0.3, 0.3, 0.3, 0.3)))

@@ -193,7 +193,9 @@ class Perturbation:
 
     Attributes:
         body_mass: Half-width of the body mass's relative error (0.1: +-10 %).
-        leg_inertia: Half-width of each leg link's relative inertia error (0.2: +-20 %).
+        leg_inertia: Half-width of each leg link's relative inertia error (0.2: +-20 %). A draw must leave every
+            link an inertia about its centre of mass: for the planar dog a factor above ``m c^2 / I_joint`` of each
+            link, which :func:`perturbed_robot` checks (the error names the largest half-width that allows).
         position_noise: Standard deviation of the measured positions [m, rad].
         velocity_noise: Standard deviation of the measured velocities [m/s, rad/s].
     """
@@ -259,7 +261,13 @@ def perturbed_robot(robot: Robot, error: ModelError) -> ExecutionRobot:
         parallel = m * (c[0] ** 2 + c[2] ** 2)
         inertia_c[1, 1] = factor * (inertia_c[1, 1] + parallel) - parallel
         if not inertia_c[1, 1] > 0:
-            raise InvalidValueError("leg_inertia", factor, f"a factor that leaves {name}'s inertia positive")
+            least = parallel / (link.inertia[1, 1] + parallel)  # the point mass at its COM alone
+            raise InvalidValueError(
+                "leg_inertia",
+                factor,
+                f"a factor above {least:.3g} for {name} (below it the link's inertia about its centre of mass would "
+                f"be negative: a Perturbation's leg_inertia may be at most {1 - least:.3g} for this robot)",
+            )
         model.inertias[jid] = pin.Inertia(m, c, inertia_c)
     return ExecutionRobot(robot.name, model, list(robot.dofs), dict(robot.metadata))
 
@@ -662,6 +670,10 @@ def record_nominal(problem: Problem, states: Sequence[FloatArray], controls: Seq
         raise InvalidValueError(
             "plan", f"{len(states)} states, {len(controls)} controls", "K + 1 states, K >= 1 controls"
         )
+    width = int(np.size(dyn.control_low))
+    for k, u in enumerate(controls):
+        if np.size(u) != width:
+            raise InvalidValueError(f"control {k} of the plan", np.asarray(u).tolist(), f"{width} primitive parameters")
     recorder = _TorqueRecorder(dyn.controller)
     sim = dyn.simulator_for(recorder)  # type: ignore[arg-type]
     primitives: list[PrimitiveResult] = []

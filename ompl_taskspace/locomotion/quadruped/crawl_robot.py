@@ -172,7 +172,10 @@ def run_crawl(
         failure = res.failure.removeprefix("crawl: ")
     elif margin <= 0:
         k = int(np.argmin(res.margin))
-        failure = f"the ZMP left the support polygon at t = {res.times[k]:.2f} s (margin {1e3 * margin:.1f} mm)"
+        if math.isfinite(margin):
+            failure = f"the ZMP left the support polygon at t = {res.times[k]:.2f} s (margin {1e3 * margin:.1f} mm)"
+        else:  # no vertical support force there: the ZMP is not defined
+            failure = f"the feet bore no weight at t = {res.times[k]:.2f} s: the ZMP is not defined (the robot fell)"
     elif res.collisions:
         failure = f"collision with the terrain at {res.collisions} of {res.checks} checked samples"
     else:
