@@ -152,10 +152,15 @@ def plan(
         planner: Planner name (``rrt``, ``kpiece``, ``est``, ``tsrrt``, ``rgrrt``).
         planner_params: Planner parameters, text values.
         time: Time limit [s].
-        seed: Seed of OMPL's RNG and of the Python planners, in :data:`SEED_RANGE` (None: OMPL's default).
+        seed: Seed of OMPL's RNG and of the Python planners, in :data:`SEED_RANGE` (None: OMPL's default). OMPL's
+            generator takes a seed only before its first draw, and building some problems draws (a URDF robot's
+            state space samples when it is set up): with a ``Problem`` built beforehand, call
+            ``ompl.util.RNG.setSeed(seed)`` before building it to get the run a problem name and ``seed`` (the
+            command line's ``--seed``) give; a planner parameter ``seed`` must agree with this one.
 
     Raises:
-        InvalidValueError: A time limit outside ``(0, MAX_TIME]``, or a seed outside :data:`SEED_RANGE`.
+        InvalidValueError: A time limit outside ``(0, MAX_TIME]``, a seed outside :data:`SEED_RANGE`, or a seed
+            beside a different planner parameter ``seed``.
         InvalidProblemError: The start is invalid or the goal cannot be reached (see :func:`make_setup`).
     """
     from ompl_taskspace.planner_registry import make_planner, planner_spec
