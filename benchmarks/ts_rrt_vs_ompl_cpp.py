@@ -19,7 +19,8 @@ script
 The scenes: OMPL's PlanarManipulator ``corridor`` (the package's built-in problem) at N = 10, 20, and the open
 scene of ``benchmarks/ts_rrt_open_scene.cfg`` (the ``arm`` problem with two boxes, the goal behind one of them,
 tolerance 0.01) at N = 10, 100, 500, 1500. Seeds 1-5 are a development set: the figures say where the planners
-stand, they are not an evaluation.
+stand, they are not an evaluation; ``--seed-set evaluation`` marks a run on seeds no choice was made on (the report
+says which).
 
     python benchmarks/ts_rrt_vs_ompl_cpp.py --seeds 1-5 --time 60 --out-dir benchmarks/results/ts_rrt_vs_ompl_cpp
     python benchmarks/ts_rrt_vs_ompl_cpp.py --report-only --out-dir benchmarks/results/ts_rrt_vs_ompl_cpp
@@ -373,7 +374,7 @@ def _seed_text(seeds: Sequence[int]) -> str:
     return ", ".join(str(s) for s in seeds)
 
 
-def report(runs: list[dict[str, Any]], command: str) -> str:
+def report(runs: list[dict[str, Any]], command: str, seed_set: str = "development") -> str:
     """The generated report of ``runs`` (the lines of ``runs.jsonl``)."""
     keys: list[tuple[str, int]] = []
     for r in runs:
@@ -408,8 +409,13 @@ def report(runs: list[dict[str, Any]], command: str) -> str:
         ", geometric TSRRT, default range and goal bias, its own task-space configuration and IK goal sampler); "
         "the package's is `tsrrt` with its defaults, one process per run, the two alternating.",
         "",
-        f"Seeds {_seed_text([r['seed'] for r in runs])}: a DEVELOPMENT seed set; these figures are not an "
-        "evaluation. The machine (2 cores) was shared with other work: load average (1 min) over the runs "
+        f"Seeds {_seed_text([r['seed'] for r in runs])}: "
+        + (
+            "an EVALUATION seed set (no default or setting was chosen on it: the verdicts count). "
+            if seed_set == "evaluation"
+            else "a DEVELOPMENT seed set; these figures are not an evaluation. "
+        )
+        + "The machine (2 cores) was shared with other work: load average (1 min) over the runs "
         + (f"{min(loads):.1f}-{max(loads):.1f}" if loads else "not recorded")
         + ".",
         "",
@@ -546,6 +552,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--corridor-n", default="10,20", help="N of the corridor")
     ap.add_argument("--out-dir", type=Path, default=HERE / "results" / "ts_rrt_vs_ompl_cpp")
     ap.add_argument("--report-only", action="store_true", help="regenerate REPORT.md from runs.jsonl")
+    ap.add_argument(
+        "--seed-set",
+        choices=("development", "evaluation"),
+        default="development",
+        help="which set the seeds are (the report says it; default development)",
+    )
     ap.add_argument("--python-run", nargs=2, metavar=("PROBLEM", "VALUES_JSON"), help=argparse.SUPPRESS)
     ap.add_argument("--seed", type=int, default=1, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -562,7 +574,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         runs = [json.loads(ln) for ln in runs_path.read_text().splitlines() if ln.strip()]
         command = runs[0].get("command", command) if runs else command
-        emit(report(runs, command), args.out_dir / "REPORT.md")
+        emit(report(runs, command, args.seed_set), args.out_dir / "REPORT.md")
         return 0
     try:
         binary = build_cpp()
@@ -603,7 +615,7 @@ def main(argv: list[str] | None = None) -> int:
                         f"time={out['time']:.3f} nodes={out['nodes']}",
                         file=sys.stderr,
                     )
-    emit(report(runs, command), args.out_dir / "REPORT.md")
+    emit(report(runs, command, args.seed_set), args.out_dir / "REPORT.md")
     return 0
 
 

@@ -189,6 +189,9 @@ def test_report_verdicts_follow_the_target() -> None:
     assert "| a | 10 | 3/3 100% [44%, 100%] | 3/3 100% [44%, 100%] | 1 | 2.9 | 2.9 [2.9, 2.9] | 2 | 5.8 | 2.9 |" in text
     assert "target met in 1, missed in 2, undecided in 1." in text
     assert "Seeds 1-3: a DEVELOPMENT seed set" in text
+    assert "Seeds 1-3: an EVALUATION seed set" in vs.report(
+        runs, "python benchmarks/ts_rrt_vs_ompl_cpp.py", "evaluation"
+    )
 
 
 @pytest.mark.skipif(vs.shutil.which("cmake") is None, reason="needs cmake")
