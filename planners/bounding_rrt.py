@@ -83,7 +83,7 @@ import numpy as np
 from numpy.typing import NDArray
 from ompl import base as ob
 
-from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError, checked_options
 from ompl_taskspace.planners.reachability import (
     CONTROL_SEQUENCES,
     ControlSet,
@@ -116,6 +116,7 @@ SLOW_SPEED = 0.05
 TIMING_KEYS = ("nearest neighbour", "propagation", "validity", "total")
 
 
+@checked_options
 @dataclass(frozen=True)
 class BoundingRRTOptions:
     """Options of :class:`BoundingRRT` (all recorded in benchmark logs).

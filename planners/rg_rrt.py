@@ -211,7 +211,7 @@ import numpy as np
 from numpy.typing import NDArray
 from ompl import base as ob
 
-from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError
+from ompl_taskspace.core.exceptions import InvalidValueError, PlannerError, checked_options
 from ompl_taskspace.planners.base import PropagationInterrupted
 from ompl_taskspace.planners.nearest import EmbeddedMetric
 from ompl_taskspace.planners.reachability import (
@@ -272,6 +272,7 @@ DEFAULT_REACHABLE_STEPS = 5
 TIMING_KEYS = ("nearest neighbour", "propagation", "validity", "goal", "total")
 
 
+@checked_options
 @dataclass(frozen=True)
 class RGRRTOptions:
     """Options of :class:`RGRRT` (all recorded in benchmark logs).

@@ -304,7 +304,13 @@ from ompl_taskspace.controllers.kinematic import (
     KinematicTaskController,
     state_bounds,
 )
-from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, MalformedCommandError, PlannerError
+from ompl_taskspace.core.exceptions import (
+    ControllerError,
+    InvalidValueError,
+    MalformedCommandError,
+    PlannerError,
+    checked_options,
+)
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric, Tree, TreePlanner
 from ompl_taskspace.spaces.task_space import TaskSpace
 
@@ -400,6 +406,7 @@ def state_size(si: Any) -> int | None:
         return None
 
 
+@checked_options
 @dataclass(frozen=True)
 class TSRRTOptions:
     """Options of :class:`TSRRT` (all recorded in benchmark logs).

@@ -226,3 +226,17 @@ def test_cell_scale_on_a_hand_built_setup_without_a_projection() -> None:
     make_planner("est", setup, {"range": "0"})
     with pytest.raises(OmplTaskspaceError, match="cell_scale"):
         make_planner("kpiece", setup, {"cell_scale": "2"})
+
+
+@pytest.mark.parametrize("name", ["TSRRTOptions", "RGRRTOptions", "BoundingRRTOptions"])
+def test_an_unknown_option_lists_the_options_there_are(name):
+    # Python's own TypeError named the keyword only; the error is still a TypeError
+    import ompl_taskspace.planners as planners
+    from ompl_taskspace.core.exceptions import UnknownOptionError
+
+    cls = getattr(planners, name)
+    with pytest.raises(TypeError) as info:
+        cls(goal_bais=0.1)
+    assert isinstance(info.value, UnknownOptionError)
+    assert f"unknown {name} option 'goal_bais'" in str(info.value) and "goal_bias" in str(info.value)
+    assert cls(goal_bias=0.1).goal_bias == 0.1

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 
 class OmplTaskspaceError(Exception):
@@ -38,6 +39,30 @@ class UnknownNameError(OmplTaskspaceError, KeyError):
 
     def __str__(self) -> str:  # KeyError would add quotes around the message
         return str(self.args[0])
+
+
+class UnknownOptionError(UnknownNameError, TypeError):
+    """An options class given a keyword it has no field for (a TypeError, as Python's own for a keyword argument)."""
+
+
+def checked_options(cls: Any) -> Any:
+    """Make a dataclass of options refuse an unknown keyword with its valid field names (a class decorator, above
+    ``@dataclass``): Python's own error names the keyword but not the options there are."""
+    import dataclasses
+    import functools
+
+    names = [f.name for f in dataclasses.fields(cls)]
+    init = cls.__init__
+
+    @functools.wraps(init)
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        for key in kwargs:
+            if key not in names:
+                raise UnknownOptionError(f"{cls.__name__} option", key, names)
+        init(self, *args, **kwargs)
+
+    cls.__init__ = __init__
+    return cls
 
 
 class InvalidValueError(OmplTaskspaceError, ValueError):
