@@ -1,9 +1,9 @@
 """How accurate the E3 integration is along the plans it makes (issue 34: an energy-correct integrator).
 
 ``chain_energy_drift.py`` measures the integrators on free swings of the straight chain released at rest
-(``--angle``): at 1 rad the E3 settings keep a 5 s undamped swing within 0.01 %, while released at 3 rad (near the
-upright a swing-up goes to) the free chain whips its light tip links and the same settings drift by 3-46 % or
-diverge (docs/experiments.md, E3, "Integration"). A plan does not visit such states: TSRRT+PFL bounds the held
+(``--angle``): released near the upright a swing-up goes to, the free chain whips its light tip links, and the E3
+settings keep its energy far worse than at 1 rad (``results/energy_3rad/ENERGY_DRIFT.md`` beside
+``results/energy/ENERGY_DRIFT.md``; docs/experiments.md, E3, "Integration"). A plan does not visit such states: TSRRT+PFL bounds the held
 joints' rates (``max_state_rate``) and the problem bounds every rate. This script asks the question on the plans
 themselves. It plans TSRRT+PFL on DEVELOPMENT members of ``passive-arm-family`` with the settings of an E3
 evaluation config (its problem keys and TSRRT+PFL parameters; a call budget, not a clock), takes the solution path

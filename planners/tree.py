@@ -121,7 +121,11 @@ class StateMetric:
         self.parts: list[_Part] = []
         self.inexact: str | None = None
         self._layout(self._walk(space, 0, 1.0), weights)
-        self.exact = self.inexact is None
+
+    @property
+    def exact(self) -> bool:
+        """Whether the metric is OMPL's distance of the space (class docstring)."""
+        return self.inexact is None
 
     @classmethod
     def real_vector(cls, dim: int, weights: FloatArray | None = None) -> StateMetric:

@@ -728,17 +728,20 @@ class TSRRT(TreePlanner):
             )
         # the state's size is known now: a task space of more position coordinates than the state has is refused
         # here, not at setup (an error at setup escapes ompl.tools.Benchmark and ends the whole benchmark)
-        size = state_size(si)
-        if size is not None and int(task_space.n_q) > size:
-            raise PlannerError(
-                f"the task space '{getattr(task_space, 'name', 'task')}' has n_q = {task_space.n_q} position "
-                f"coordinates but the state has only {size}"
-            )
+        self._check_state_size(state_size(si))
         self._goal_seen: Any = None  # the goal the tree's goal distances were measured against
         self._goal_warned: Any = None  # the last goal the "goal bias is off" warning was given for
         self.goal_point_source = "none"  # where the goal bias's point comes from (option, goal region, ...)
         self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
         self._reset_counters()
+
+    def _check_state_size(self, size: int | None) -> None:
+        """Refuse a task space with more position coordinates than a state of ``size`` reals (None: not known)."""
+        if size is not None and int(self.task_space.n_q) > size:
+            raise PlannerError(
+                f"the task space '{getattr(self.task_space, 'name', 'task')}' has n_q = {self.task_space.n_q} position "
+                f"coordinates but the state has only {size}"
+            )
 
     # ----------------------------------------------------------------- registry
     def parameters(self) -> dict[str, str]:
@@ -769,11 +772,7 @@ class TSRRT(TreePlanner):
     def _setup(self) -> None:
         sysm = self.system
         assert sysm is not None
-        if self.task_space.n_q > sysm.dim:
-            raise PlannerError(
-                f"the task space '{self.task_space.name}' has n_q = {self.task_space.n_q} position "
-                f"coordinates but the state has only {sysm.dim}"
-            )
+        self._check_state_size(sysm.dim)  # (a space whose size was not known when the planner was made)
         if self.options.trees > 1 and not self._trees_supported:
             raise PlannerError(
                 f"{self.getName()}: trees = {self.options.trees} is not supported by {type(self).__name__} "
@@ -874,22 +873,25 @@ class TSRRT(TreePlanner):
         self._forest[j] = None
         self._active = j
 
-    def _plant_forest(self) -> None:
-        """Grow the other ``trees - 1`` trees from the active tree's roots (the first solve after a clear)."""
-        k = self.options.trees
+    def _fresh_tree(self) -> None:
+        """Replace the active tree by a new one holding only its roots; the rest of the planner's state stays."""
         roots = np.flatnonzero(self.parent.view < 0)
         starts = [(self.X[i].copy(), self.nn.points[i].copy(), float(self.goal_dist[i])) for i in roots]
+        shared = (self.timing, self._goal_seen, self._set_aside, self._first_refusal, self._forest, self._active)
+        self._reset_tree()
+        self.timing, self._goal_seen, self._set_aside, self._first_refusal, self._forest, self._active = shared
+        for x, y, d in starts:
+            self._add_node(x, y, -1, None, 0, d)
+
+    def _plant_forest(self) -> None:
+        """Grow the other ``trees - 1`` trees from the active tree's roots (the first solve after a clear)."""
         keep = {a: getattr(self, a) for a in self._TREE_ATTRS}
-        shared = (self.timing, self._goal_seen, self._set_aside, self._first_refusal)
         forest: list[dict[str, Any] | None] = [None]
-        for _ in range(k - 1):
-            self._reset_tree()
-            for x, y, d in starts:
-                self._add_node(x, y, -1, None, 0, d)
+        for _ in range(self.options.trees - 1):
+            self._fresh_tree()
             forest.append({a: getattr(self, a) for a in self._TREE_ATTRS})
         for a, value in keep.items():
             setattr(self, a, value)
-        self.timing, self._goal_seen, self._set_aside, self._first_refusal = shared
         self._forest, self._active = forest, 0
 
     def _each_tree(self) -> range:
@@ -933,15 +935,9 @@ class TSRRT(TreePlanner):
         aside = self._set_aside
         if node >= 0 and (aside is None or float(tree.goal_dist[node]) < aside[0]):
             aside = (float(tree.goal_dist[node]), *tree.path_to(node))
-        roots = np.flatnonzero(self.parent.view < 0)
-        starts = [(self.X[i].copy(), self.nn.points[i].copy(), float(self.goal_dist[i])) for i in roots]
-        timing, goal_seen, forest, active = self.timing, self._goal_seen, self._forest, self._active
-        self._reset_tree()
-        self.timing, self._goal_seen, self._set_aside = timing, goal_seen, aside
-        self._forest, self._active = forest, active
+        self._fresh_tree()
+        self._set_aside = aside
         self.stats["restarts"] += 1
-        for x, y, d in starts:
-            self._add_node(x, y, -1, None, 0, d)
 
     def _finish_best(self, solution: int) -> Any:
         """:meth:`_finish`, with the path of a tree set aside by a restart when no tree reached the goal and that
@@ -1244,7 +1240,8 @@ class TSRRT(TreePlanner):
         new_goal, self._goal_seen = goal is not self._goal_seen, goal
         for j in self._each_tree():
             self._switch_tree(j)
-            if (self._remeasure() if self.tree_size else False) or new_goal:
+            changed = self._remeasure() if self.tree_size else False
+            if changed or new_goal:
                 self._set_aside, self._tree_best = None, math.inf  # (measured against the old goal)
         project = self._memo_task.project
         new_starts = [(x0, np.asarray(project(x0), dtype=float)) for x0 in self.new_start_states()]
@@ -1787,7 +1784,7 @@ class TSRRT(TreePlanner):
         sampler = self._config_goal_sampler
         if sampler is not None and rng.random() < self.options.goal_bias:  # a goal state, as control::RRT's bias
             sampler.sampleGoal(self._scratch)
-            x_rand = np.asarray(self.system.read(self._scratch), dtype=float)  # type: ignore[union-attr]
+            x_rand = np.asarray(sysm.read(self._scratch), dtype=float)
             self.stats["configuration-space goal samples"] += 1
         else:
             x_rand = rng.uniform(self._state_low, self._state_high)

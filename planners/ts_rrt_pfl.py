@@ -184,7 +184,7 @@ from ompl_taskspace.controllers.pfl import (
 from ompl_taskspace.controllers.pfl_steering import PFLSteeringController, PFLSteeringOptions
 from ompl_taskspace.core.exceptions import ControllerError, InvalidValueError, PlannerError
 from ompl_taskspace.planners.tree import GrowingArray, NearestNeighbors, StateMetric
-from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions, state_size
+from ompl_taskspace.planners.ts_rrt import TSRRT, TSRRTOptions
 from ompl_taskspace.spaces.com_task_space import PolarCom, nearest_actuated_joint
 from ompl_taskspace.spaces.joint_task_space import JointTaskSpace
 from ompl_taskspace.spaces.phase_task_space import PhaseTaskSpace
@@ -528,12 +528,6 @@ class KinodynamicTSRRT(TSRRT):
                 f"{name}: KinodynamicTSRRT needs a task-space controller of the dynamics (e.g. "
                 "make_swingup_controller(...)[0]); None would command joint velocities as torques"
             )
-        size = state_size(si)
-        if self.rate_joints is not None and size is not None and np.any(self.rate_joints >= size // 2):
-            half = size // 2
-            raise PlannerError(
-                f"rate_joints {self.rate_joints.tolist()}: the state has {half} joint rates (indices 0-{half - 1})"
-            )
         super().__init__(si, task_space, controller, options, dynamics=dynamics, validity=validity, name=name)
 
     def parameters(self) -> dict[str, str]:
@@ -555,15 +549,19 @@ class KinodynamicTSRRT(TSRRT):
             out.update({f"controller {k}": v for k, v in given().items()})
         return out
 
+    def _check_state_size(self, size: int | None) -> None:
+        """TSRRT's check, and that ``rate_joints`` index the state's rates (when it is made, and at setup)."""
+        super()._check_state_size(size)
+        if self.rate_joints is not None and size is not None and np.any(self.rate_joints >= size // 2):
+            half = size // 2
+            raise PlannerError(
+                f"rate_joints {self.rate_joints.tolist()}: the state has {half} joint rates (indices 0-{half - 1})"
+            )
+
     # ----------------------------------------------------------------- search nodes
     def _reset_tree(self) -> None:
         super()._reset_tree()
         assert self.system is not None
-        half = self.system.dim // 2
-        if self.rate_joints is not None and np.any(self.rate_joints >= half):
-            raise PlannerError(
-                f"rate_joints {self.rate_joints.tolist()}: the state has {half} joint rates (indices 0-{half - 1})"
-            )
         # the base class's `nn` keeps the task value of every node (read when an extension starts,
         # and by tree_task_points); queries go to the search nodes alone, in the order they were
         # added (their node indices in `_search`): node_every times fewer rows than the tree

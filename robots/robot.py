@@ -286,8 +286,7 @@ class Robot:
                 import pinocchio as pin
 
                 full = self.full_model.copy() if hasattr(self.full_model, "copy") else self.full_model
-                _check_srdf(self.srdf)
-                _check_srdf_names(self.srdf, full)
+                _check_srdf(self.srdf, full)
                 try:
                     pin.loadReferenceConfigurations(full, self.srdf, False)
                 except (ValueError, RuntimeError) as exc:
@@ -326,8 +325,7 @@ class Robot:
             return 0
         import pinocchio as pin
 
-        _check_srdf(self.srdf)
-        _check_srdf_names(self.srdf, self.full_model)
+        _check_srdf(self.srdf, self.full_model)
         before = len(geometry_model.collisionPairs)
         try:
             pin.removeCollisionPairs(self.model, geometry_model, self.srdf, False)
@@ -735,8 +733,9 @@ def _resolved_meshes(urdf: str, resolver: Any, tag: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def _check_srdf(path: str) -> None:
-    """Refuse an SRDF file that does not exist or is not XML (naming the file and line)."""
+def _check_srdf(path: str, model: Any = None) -> None:
+    """Refuse an SRDF file that does not exist or is not XML (naming the file and line); with ``model``, also one
+    that names what the model lacks (:func:`_check_srdf_names`)."""
     import xml.etree.ElementTree as ET
 
     p = Path(path)
@@ -749,15 +748,14 @@ def _check_srdf(path: str) -> None:
         raise RobotModelError(f"malformed XML at line {line}, column {col}: {exc}", p) from None
     if root.tag != "robot":
         raise RobotModelError(f"the root element is <{root.tag}>, an SRDF needs <robot>", p)
+    if model is not None:
+        _check_srdf_names(root, p, model)
 
 
-def _check_srdf_names(path: str, model: Any) -> None:
-    """Refuse an SRDF whose group states name a joint the model lacks or give it a value that is not its
-    coordinates, or whose ``disable_collisions`` name a link the model lacks (Pinocchio prints such a line and goes
-    on without the value: a start from the wrong configuration, a pair never removed)."""
-    import xml.etree.ElementTree as ET
-
-    root = ET.parse(path).getroot()
+def _check_srdf_names(root: Any, path: Path, model: Any) -> None:
+    """Refuse an SRDF (its parsed ``root``) whose group states name a joint the model lacks or give it a value that is
+    not its coordinates, or whose ``disable_collisions`` name a link the model lacks (Pinocchio prints such a line and
+    goes on without the value: a start from the wrong configuration, a pair never removed)."""
     joints = {str(name): model.joints[i] for i, name in enumerate(model.names)}
     links = {str(f.name) for f in model.frames}
     for state in root.iter("group_state"):
@@ -768,7 +766,7 @@ def _check_srdf_names(path: str, model: Any) -> None:
                 raise RobotModelError(
                     f"group_state '{sname}' names joint '{jname}', which the robot does not have "
                     f"(its joints: {', '.join(n for n in joints if n != 'universe')})",
-                    Path(path),
+                    path,
                 )
             text = joint.get("value", "")
             try:
@@ -780,14 +778,14 @@ def _check_srdf_names(path: str, model: Any) -> None:
                 counts = f"{nv}" if nq == nv else f"{nv} or {nq}"
                 raise RobotModelError(
                     f"group_state '{sname}': joint '{jname}' has value {text!r}; it takes {counts} finite number(s)",
-                    Path(path),
+                    path,
                 )
     for pair in root.iter("disable_collisions"):
         for key in ("link1", "link2"):
             link = pair.get(key)
             if link not in links:
                 raise RobotModelError(
-                    f"disable_collisions names link '{link}' ({key}), which the robot does not have", Path(path)
+                    f"disable_collisions names link '{link}' ({key}), which the robot does not have", path
                 )
 
 

@@ -418,7 +418,7 @@ def test_the_touchdown_servo_sets_the_landing_foots_acceleration_and_keeps_the_o
     kept = ex.TouchdownServo(cd, o, problem.dynamics.options.touchdown_speed, 0.9 * cd.friction)
     data = cd.model.createData()
     rf = pin.LOCAL_WORLD_ALIGNED
-    checked = 0
+    checked = kept_alone = 0
     for k, s in enumerate(nominal.steps):
         if not s.landing or s.reanchor:
             continue
@@ -462,8 +462,10 @@ def test_the_touchdown_servo_sets_the_landing_foots_acceleration_and_keeps_the_o
         inside = np.array_equal(ex.impact_cone_velocity(G, surf.normal, vf, 0.9 * cd.friction, 0.0), vf)
         if inside:
             assert np.array_equal(kept.torques(x, u, contacts, s.landing), u)
+            kept_alone += 1
         checked += 1
     assert checked >= 2 and servo.steps == checked
+    assert kept_alone >= 1  # (the plan's landings are inside the cone: the do-no-harm branch is exercised)
 
 
 def test_stance_safe_torque_keeps_a_stance_foot_the_feedforward_keeps(plan):

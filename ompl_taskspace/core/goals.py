@@ -158,9 +158,8 @@ class TaskRegionGoal(ob.GoalRegion):
 
     def task_distance(self, y: FloatArray) -> FloatArray | float:
         """Distance of task-space point(s) ``y`` to the centre (angle coordinates the short way round)."""
-        d = np.asarray(y, dtype=float) - self.center
+        d = np.asarray(y, dtype=float) - self.center  # (a new array)
         if self._angles is not None:
-            d = d.copy()
             d[..., self._angles] = np.remainder(d[..., self._angles] + math.pi, 2 * math.pi) - math.pi
         return np.linalg.norm(d, axis=-1)
 
