@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
 
@@ -29,6 +30,15 @@ def _reachable_sets_read_the_condition_by_count_only(monkeypatch: pytest.MonkeyP
     from ompl_taskspace.planners import rg_rrt
 
     monkeypatch.setattr(rg_rrt, "SET_READ_AFTER", math.inf)
+
+
+@pytest.fixture(autouse=True)
+def _ompl_log_level_restored() -> Iterator[None]:
+    """OMPL's log level is the process's: a test that runs the CLI in process (``--log-level``) would otherwise
+    leave it for the next, whose OMPL warnings then never reach the log (tests that read them failed by order)."""
+    level = ou.getLogLevel()
+    yield
+    ou.setLogLevel(level)
 
 
 def check_budget(calls: int) -> ob.PlannerTerminationCondition:
